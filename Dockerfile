@@ -1,0 +1,23 @@
+# backhoe-planner service image. Build: docker build -t backhoe-planner .
+# Run:   docker run --rm -p 8000:8000 backhoe-planner
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    BACKHOE_MODELS_DIR=/app/models
+
+WORKDIR /app
+COPY pyproject.toml README.md ./
+COPY planning ./planning
+COPY service ./service
+COPY models ./models
+RUN pip install . \
+    && useradd --system --uid 10001 --home-dir /app planner \
+    && chown -R planner /app
+
+USER planner
+EXPOSE 8000
+HEALTHCHECK --interval=30s --timeout=3s --start-period=20s \
+    CMD python -c "import urllib.request,sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"
+CMD ["uvicorn", "service.app:app", "--host", "0.0.0.0", "--port", "8000"]

@@ -1,0 +1,37 @@
+# Quick start: `make serve` runs the service, `make test` runs the tests. Each creates .venv if missing.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+HOST ?= 127.0.0.1
+PORT ?= 8000
+
+.PHONY: serve test openapi bench clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip
+
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -e .
+	touch $@
+
+$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -e '.[test]'
+	touch $(VENV)/.installed $@
+
+serve: $(VENV)/.installed
+	$(BIN)/uvicorn service.app:app --host $(HOST) --port $(PORT)
+
+test: $(VENV)/.installed-test
+	$(BIN)/python -m pytest
+
+openapi: $(VENV)/.installed
+	$(BIN)/python -m openapi.generate
+
+bench: $(VENV)/.installed-test
+	$(BIN)/python -m benchmarks.linkage_accuracy
+	$(BIN)/python -m benchmarks.plan_latency
+	$(BIN)/python -m benchmarks.serialization
+
+clean:
+	rm -rf $(VENV)

@@ -1,0 +1,1 @@
+"""Time-law building blocks: polynomials and splines in time."""

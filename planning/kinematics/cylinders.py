@@ -1,0 +1,103 @@
+"""Cylinder space: lengths, rod displacements and their derivatives, and the inverse map.
+
+``q`` is an (N, 3) array of joint angles (rad), columns boom, stick, bucket; each cylinder length
+depends on its own joint only, so the Jacobian dL/dq is diagonal and is returned as (N, 3) arrays
+of ``dL_j/dtheta_j`` (m/rad) and ``d2L_j/dtheta_j^2`` (m/rad^2). Derivatives are exact: forward-mode
+differentiation (``jet.py``) of the one linkage implementation (``linkage.py``).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from planning.errors import Unreachable
+from planning.kinematics import linkage
+from planning.kinematics.jet import Jet
+from planning.machine.model import JOINTS, Machine
+
+def cylinder_lengths(machine: Machine, q) -> np.ndarray:
+    """Cylinder lengths (m), shape of ``q`` ((..., 3) joint angles, rad)."""
+    q = np.asarray(q, dtype=float)
+    k = machine.linkage_constants
+    return np.stack([f(k, q[..., j]) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)], axis=-1)
+
+
+def rod_displacements(machine: Machine, lengths) -> np.ndarray:
+    """Rod displacement (m): length minus fully retracted length, per cylinder."""
+    return np.asarray(lengths, dtype=float) - machine.min_lengths
+
+
+def casadi_cylinder_lengths(machine: Machine, theta):
+    """Cylinder lengths as a CasADi expression of a 3-vector ``theta`` (for the optimisers)."""
+    import casadi as ca
+
+    k = machine.linkage_constants
+    return ca.vertcat(*[f(k, theta[j]) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)])
+
+
+def cylinder_derivatives(machine: Machine, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(L, dL/dtheta, d2L/dtheta2) for (N, 3) joint angles: each (N, 3), in m, m/rad, m/rad^2."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    k = machine.linkage_constants
+    jets = [f(k, Jet.variable(q[:, j])) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
+    return tuple(np.stack([getattr(jet, part) for jet in jets], axis=-1)
+                 for part in ("v", "d1", "d2"))
+
+
+def cylinder_motion(machine: Machine, q, qd, qdd):
+    """Cylinder length, rate and acceleration from joint motion, by the chain rule.
+
+    ``L' = (dL/dtheta) theta'`` and ``L'' = (d2L/dtheta2) theta'^2 + (dL/dtheta) theta''``.
+    Returns three (N, 3) arrays in m, m/s, m/s^2.
+    """
+    lengths, first, second = cylinder_derivatives(machine, q)
+    return lengths, first * qd, second * qd**2 + first * qdd
+
+
+@lru_cache(maxsize=None)
+def _inverse_table(machine: Machine, points: int = 4001):
+    grid = np.linspace(machine.joint_limits[:, 0], machine.joint_limits[:, 1], points)
+    return grid, cylinder_lengths(machine, grid)
+
+
+ROUND_OFF = 1e-12
+"""m: lengths this close outside a stroke end count as at it (the limits are solved to ~1e-15)."""
+
+
+def check_cylinder_lengths(machine: Machine, lengths, field: str = "cylinders") -> None:
+    """Raise ``Unreachable`` naming the first length outside its cylinder's stroke."""
+    lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
+    low, high = machine.min_lengths, machine.max_lengths
+    bad = (lengths < low - ROUND_OFF) | (lengths > high + ROUND_OFF)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        value = float(lengths[i, j])
+        raise Unreachable(
+            f"{JOINTS[j]} cylinder length {value:.6f} m at sample {i} is outside its stroke "
+            f"[{low[j]:.4f}, {high[j]:.4f}] m",
+            field=f"{field}.{JOINTS[j]}.{i}", value=value, limit=[float(low[j]), float(high[j])])
+
+
+def joint_angles(machine: Machine, lengths, field: str = "cylinders") -> np.ndarray:
+    """Joint angles (rad) that give the (N, 3) cylinder lengths (m), to about 1e-12 rad.
+
+    Each length is monotonic in its joint over the joint range (checked when the model loads), so
+    a table lookup followed by Newton's method on the linkage equations converges.
+    """
+    lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
+    check_cylinder_lengths(machine, lengths, field)
+    grid, table = _inverse_table(machine)
+    q = np.empty_like(lengths)
+    for j in range(3):
+        order = np.argsort(table[:, j])
+        q[:, j] = np.interp(lengths[:, j], table[order, j], grid[order, j])
+    low, high = machine.joint_limits[:, 0], machine.joint_limits[:, 1]
+    for _ in range(30):
+        value, slope, _second = cylinder_derivatives(machine, q)
+        step = (value - lengths) / slope
+        q = np.clip(q - step, low, high)
+        if np.max(np.abs(step)) < 1e-13:
+            break
+    return q

@@ -1,0 +1,172 @@
+"""The paper's quintic time law (18)-(21) through joint waypoints, within the rod limits.
+
+Segment durations are shared out in proportion to the largest rod travel of each segment divided
+by that rod's speed limit, then scaled together to the total duration. Rest-to-rest, a plan's rod
+speeds scale exactly with 1/T and its rod accelerations with 1/T^2 (the geometric path does not
+change), so the shortest duration follows in closed form from one dense evaluation. With non-zero
+boundary velocities or accelerations the shape changes with T; the shortest duration is then
+found by a scan and bisection.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planning.errors import Infeasible, InvalidProblem, Unreachable
+from planning.interpolation.quintic import QuinticSpline
+from planning.kinematics.cylinders import cylinder_lengths, cylinder_motion
+from planning.kinematics.tip import check_joint_angles
+from planning.machine.model import JOINTS
+from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
+from planning.planners.sampling import assemble_result, limit_ratio, rod_peaks, sample_times
+
+NAME = "quintic"
+DENSE_POINTS_PER_SEGMENT = 1000
+MARGIN = 1e-5
+"""Relative margin on the rod limits, for peaks that fall between dense grid points (the dense grid
+misses a peak by about 1e-6 of its value)."""
+FEASIBLE_RATIO = 1.0 - MARGIN / 2
+"""Largest peak/limit ratio on the dense grid that counts as within the limits."""
+LONGEST_SEARCHED_DURATION = 3600.0
+
+
+def _segment_fractions(problem: PlanProblem) -> np.ndarray:
+    waypoints = problem.path.waypoints
+    lengths = cylinder_lengths(problem.machine, waypoints)
+    effort = np.max(np.abs(np.diff(lengths, axis=0)) / problem.limits.max_speed, axis=1)
+    return effort / effort.sum()
+
+
+def _validate_waypoints(problem: PlanProblem) -> None:
+    waypoints = problem.path.waypoints
+    check_joint_angles(problem.machine, waypoints, field="path.waypoints", rows=True)
+    still = np.all(np.abs(np.diff(waypoints, axis=0)) < 1e-12, axis=1)
+    if still.any():
+        i = int(np.argmax(still))
+        raise InvalidProblem(f"waypoints {i} and {i + 1} are equal: every segment must move",
+                             field=f"path.waypoints.{i + 1}", value=waypoints[i + 1].tolist())
+
+
+def _spline(problem: PlanProblem, fractions: np.ndarray, duration: float) -> QuinticSpline:
+    knots = duration * np.concatenate([[0.0], np.cumsum(fractions)])
+    knots[-1] = duration
+    b = problem.boundary
+    return QuinticSpline(knots, problem.path.waypoints, b.start_velocity, b.start_acceleration,
+                         b.end_velocity, b.end_acceleration)
+
+
+def _range_violation(problem: PlanProblem, t: np.ndarray, q: np.ndarray) -> Unreachable | None:
+    """An error naming the first time the motion leaves a joint range, or None."""
+    low, high = problem.machine.joint_limits[:, 0], problem.machine.joint_limits[:, 1]
+    bad = (q < low - 1e-12) | (q > high + 1e-12)
+    if not bad.any():
+        return None
+    i, j = np.argwhere(bad)[0]
+    return Unreachable(
+        f"the quintic through these waypoints leaves the {JOINTS[j]} joint range "
+        f"[{low[j]:.6f}, {high[j]:.6f}] rad at t = {t[i]:.4f} s ({q[i, j]:.6f} rad): "
+        f"move the waypoints inward or add one where it overshoots",
+        field="path.waypoints", value=float(q[i, j]), limit=[float(low[j]), float(high[j])])
+
+
+def _dense_check(problem: PlanProblem, spline: QuinticSpline):
+    """(peaks, ratio, reason, joint-range error or None) on a dense grid of the spline."""
+    points = DENSE_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1
+    t = np.linspace(0.0, spline.duration, points)
+    q = spline(t)
+    peaks = rod_peaks(problem.machine, q, spline(t, 1), spline(t, 2))
+    ratio, reason = limit_ratio(peaks, problem.limits)
+    return peaks, ratio, reason, _range_violation(problem, t, q)
+
+
+def _check_boundary_speeds(problem: PlanProblem) -> None:
+    """A boundary velocity that alone breaks a rod limit makes every duration infeasible."""
+    b = problem.boundary
+    waypoints = problem.path.waypoints
+    for name, q, qd, qdd in (("start", waypoints[0], b.start_velocity, b.start_acceleration),
+                             ("end", waypoints[-1], b.end_velocity, b.end_acceleration)):
+        _length, speed, acceleration = cylinder_motion(problem.machine, q[None], qd[None],
+                                                       qdd[None])
+        for label, value, limit, unit in (
+                ("velocity", np.abs(speed[0]), problem.limits.max_speed, "m/s"),
+                ("acceleration", np.abs(acceleration[0]), problem.limits.max_acceleration,
+                 "m/s^2")):
+            over = value > limit
+            if over.any():
+                j = int(np.argmax(over))
+                raise Infeasible(
+                    f"{name}_{label}.{JOINTS[j]} alone gives the {JOINTS[j]} rod a {label} of "
+                    f"{value[j]:.4f} {unit}, over its limit {limit[j]} {unit}: no duration helps",
+                    field=f"{name}_{label}.{JOINTS[j]}", value=float(value[j]),
+                    limit=float(limit[j]))
+
+
+def _unit_time_peaks(problem: PlanProblem, fractions: np.ndarray) -> CylinderPeaks:
+    """Rest-to-rest peaks of the plan stretched to 1 s; at duration T they are v/T and a/T^2."""
+    peaks, _ratio, _reason, range_error = _dense_check(problem,
+                                                           _spline(problem, fractions, 1.0))
+    if range_error is not None:
+        raise range_error
+    return peaks
+
+
+def _shortest_at_rest(problem: PlanProblem, unit: CylinderPeaks) -> float:
+    speed = np.max(unit.speed / problem.limits.max_speed)
+    acceleration = np.max(unit.acceleration / problem.limits.max_acceleration)
+    return max(speed, math.sqrt(acceleration)) * (1.0 + MARGIN)
+
+
+def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray) -> float:
+    def feasible(duration: float) -> bool:
+        _peaks, ratio, _reason, range_error = _dense_check(
+            problem, _spline(problem, fractions, duration))
+        return range_error is None and ratio <= FEASIBLE_RATIO
+
+    grid = np.geomspace(1e-2, LONGEST_SEARCHED_DURATION, 80)
+    for i, duration in enumerate(grid):
+        if feasible(duration):
+            if i == 0:
+                return float(duration)
+            low, high = grid[i - 1], duration
+            while high - low > 1e-6 * high:
+                middle = 0.5 * (low + high)
+                low, high = (low, middle) if feasible(middle) else (middle, high)
+            return float(high)
+    raise Infeasible(
+        f"no duration up to {LONGEST_SEARCHED_DURATION:.0f} s keeps the rods within their limits "
+        f"and the joints within their ranges with these boundary velocities and accelerations",
+        field="duration", value=problem.duration)
+
+
+def plan(problem: PlanProblem) -> PlanResult:
+    """Quintic plan through ``problem.path`` (joint waypoints)."""
+    _validate_waypoints(problem)
+    _check_boundary_speeds(problem)
+    fractions = _segment_fractions(problem)
+    if problem.boundary.at_rest:
+        unit = _unit_time_peaks(problem, fractions)
+        shortest = _shortest_at_rest(problem, unit)
+        duration = problem.duration if problem.duration is not None else shortest
+        peaks = CylinderPeaks(unit.speed / duration, unit.acceleration / duration**2)
+        ratio, reason = limit_ratio(peaks, problem.limits)
+        spline = _spline(problem, fractions, duration)
+    else:
+        shortest = _shortest_by_search(problem, fractions)
+        duration = problem.duration if problem.duration is not None else shortest
+        spline = _spline(problem, fractions, duration)
+        peaks, ratio, reason, range_error = _dense_check(problem, spline)
+        if range_error is not None:
+            raise range_error
+    if ratio > FEASIBLE_RATIO:
+        raise Infeasible(
+            f"duration {duration:.4f} s is too short: {reason}; the shortest feasible duration "
+            f"is {math.ceil(shortest * 1e4) / 1e4:.4f} s", field="duration", value=duration,
+            limit=shortest)
+
+    t = sample_times(problem, duration)
+    return assemble_result(
+        NAME, problem, t, spline(t), spline(t, 1), spline(t, 2), spline(t, 3),
+        shortest_duration=shortest, peaks=peaks,
+        diagnostics={"segment_durations": np.diff(spline.knots).tolist()})

@@ -1,0 +1,1 @@
+"""The HTTP adapter of backhoe-planner: schemas, routes and error mapping around ``planning``."""

@@ -1,0 +1,85 @@
+"""Conversions between the wire schemas and the planning library's types."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planning.machine.model import JOINTS, Machine
+from planning.planners.problem import BoundaryState, JointPath, PlanProblem, PlanResult, RodLimits
+from service.schemas.plan import PlanRequest
+from service.settings import Settings
+
+
+def machine_detail(machine: Machine) -> dict:
+    """The ``MachineDetail`` payload of a machine."""
+    constants = machine.linkage_constants
+    return {
+        "id": machine.id, "name": machine.name, "estimated": machine.estimated,
+        "pins": {body: {name: list(point) for name, point in pins.items()}
+                 for body, pins in machine.pins.items()},
+        "linkage": {"rocker": machine.rocker, "link": machine.link,
+                    "assembly_sign": machine.assembly_sign},
+        "joint_limits": {name: machine.joint_limits[j].tolist() for j, name in enumerate(JOINTS)},
+        "cylinders": {c.name: {"min_length": c.min_length, "max_length": c.max_length,
+                               "stroke": c.stroke, "max_speed": c.max_speed,
+                               "max_acceleration": c.max_acceleration, "bore": c.bore,
+                               "rod": c.rod, "mass": c.mass} for c in machine.cylinders},
+        "masses": {b.name: {"mass": b.mass, "com": list(b.com), "inertia": b.inertia}
+                   for b in machine.bodies},
+        "segment_lengths": list(machine.segment_lengths),
+        "o1_height": machine.o1_height,
+        "paper_constants": {name: float(value) for name, value in vars(constants).items()},
+    }
+
+
+def plan_problem(request: PlanRequest, machine: Machine, settings: Settings) -> PlanProblem:
+    """A ``PlanProblem`` from a validated ``PlanRequest``."""
+    return PlanProblem(
+        machine=machine,
+        path=JointPath(np.array(request.path.waypoints, dtype=float)),
+        limits=RodLimits.of(machine, request.limits.max_speed.as_list(),
+                            request.limits.max_acceleration.as_list()),
+        boundary=BoundaryState(*(np.array(v.as_list()) for v in (
+            request.start_velocity, request.start_acceleration,
+            request.end_velocity, request.end_acceleration))),
+        duration=request.duration,
+        sample_time=request.sample_time,
+        max_samples=settings.max_samples,
+    )
+
+
+def _columns(array: np.ndarray) -> list[np.ndarray]:
+    return [np.ascontiguousarray(array[:, j]) for j in range(array.shape[1])]
+
+
+def plan_payload(machine: Machine, result: PlanResult, sample_time: float) -> dict:
+    """The ``PlanResponse`` payload (numpy arrays, serialised by ``NumpyJSONResponse``)."""
+    joints, cylinders = result.joints, result.cylinders
+    joint_columns = [_columns(a) for a in (joints.q, joints.qd, joints.qdd, joints.qddd)]
+    cylinder_columns = [_columns(a) for a in (cylinders.length, cylinders.displacement,
+                                              cylinders.velocity, cylinders.acceleration)]
+    tip = _columns(result.tip)
+    return {
+        "machine": machine.id,
+        "t": joints.t,
+        "joints": {name: dict(zip(("angle", "velocity", "acceleration", "jerk"),
+                                  (c[j] for c in joint_columns)))
+                   for j, name in enumerate(JOINTS)},
+        "cylinders": {name: dict(zip(("length", "displacement", "velocity", "acceleration"),
+                                     (c[j] for c in cylinder_columns)))
+                      for j, name in enumerate(JOINTS)},
+        "tip": {"x": tip[0], "y": tip[1], "bucket_angle": tip[2]},
+        "summary": {
+            "method": result.method,
+            "duration": result.duration,
+            "shortest_duration": result.shortest_duration,
+            "sample_count": int(joints.t.size),
+            "sample_time": sample_time,
+            "cylinders": {name: {"peak_speed": float(result.peaks.speed[j]),
+                                 "max_speed": float(result.limits.max_speed[j]),
+                                 "peak_acceleration": float(result.peaks.acceleration[j]),
+                                 "max_acceleration": float(result.limits.max_acceleration[j])}
+                          for j, name in enumerate(JOINTS)},
+            "segment_durations": result.diagnostics.get("segment_durations", []),
+        },
+    }

@@ -1,0 +1,42 @@
+"""Batch conversion between joint angles, cylinder lengths and tip poses."""
+
+from __future__ import annotations
+
+import numpy as np
+from fastapi import APIRouter, Request
+
+from planning.kinematics.cylinders import cylinder_lengths, joint_angles, rod_displacements
+from planning.kinematics.tip import check_joint_angles, joints_for_tip, tip_pose
+from planning.machine.model import JOINTS
+from service.dependencies import resolve_machine
+from service.responses import NumpyJSONResponse
+from service.routes import ERRORS
+from service.schemas.kinematics import KinematicsRequest, KinematicsResponse
+
+router = APIRouter(tags=["kinematics"])
+
+
+@router.post("/kinematics", operation_id="convert_kinematics", response_model=KinematicsResponse,
+             responses=ERRORS, summary="Joint angles <-> cylinder lengths <-> tip poses")
+def convert(body: KinematicsRequest, request: Request) -> NumpyJSONResponse:
+    machine = resolve_machine(request, body.machine)
+    if body.joints is not None:
+        q = np.column_stack([getattr(body.joints, name) for name in JOINTS])
+        check_joint_angles(machine, q, field="joints")
+    elif body.cylinders is not None:
+        lengths = np.column_stack([getattr(body.cylinders, name) for name in JOINTS])
+        q = joint_angles(machine, lengths, field="cylinders")
+    else:
+        pose = np.column_stack([body.tip.x, body.tip.y, body.tip.bucket_angle])
+        q = joints_for_tip(machine, pose, field="tip")
+    lengths = cylinder_lengths(machine, q)
+    displacement = rod_displacements(machine, lengths)
+    tip = tip_pose(machine, q)
+    column = lambda a, j: np.ascontiguousarray(a[:, j])  # noqa: E731
+    return NumpyJSONResponse({
+        "machine": machine.id,
+        "joints": {name: {"angle": column(q, j)} for j, name in enumerate(JOINTS)},
+        "cylinders": {name: {"length": column(lengths, j), "displacement": column(displacement, j)}
+                      for j, name in enumerate(JOINTS)},
+        "tip": {"x": column(tip, 0), "y": column(tip, 1), "bucket_angle": column(tip, 2)},
+    })

@@ -1,0 +1,1 @@
+"""Request and response models, split by endpoint and direction; the OpenAPI spec comes from them."""

@@ -1,0 +1,78 @@
+"""``POST /kinematics``: convert a batch between joint angles, cylinder lengths and tip poses."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from pydantic import Field, model_validator
+
+from service.schemas.common import Batch, Schema, per_joint
+
+
+class JointBatch(Schema):
+    boom: Batch = Field(description="theta2, boom angle from world x, rad.")
+    stick: Batch = Field(description="theta3, stick angle from boom x, rad.")
+    bucket: Batch = Field(description="theta4, bucket angle from stick x, rad.")
+
+
+class CylinderBatch(Schema):
+    boom: Batch = Field(description="Boom cylinder length A1A2 pin to pin, m.")
+    stick: Batch = Field(description="Stick cylinder length B1B2 pin to pin, m.")
+    bucket: Batch = Field(description="Bucket cylinder length C1C2 pin to pin, m.")
+
+
+class TipBatch(Schema):
+    x: Batch = Field(description="Tooth tip x in the world frame (from O1, away from the "
+                                 "machine), m.")
+    y: Batch = Field(description="Tooth tip y in the world frame (up), m.")
+    bucket_angle: Batch = Field(description="psi = theta2 + theta3 + theta4, bucket frame angle "
+                                            "in the world, rad.")
+
+
+class KinematicsRequest(Schema):
+    """Exactly one of ``joints``, ``cylinders`` or ``tip``; lists of equal length."""
+
+    machine: Optional[str] = Field(None, description="Machine id; the default machine if omitted.")
+    joints: Optional[JointBatch] = Field(None, description="Joint angles to convert, rad.")
+    cylinders: Optional[CylinderBatch] = Field(None, description="Cylinder lengths to convert, "
+                                                                 "m.")
+    tip: Optional[TipBatch] = Field(None, description="Tip poses to convert (m, m, rad).")
+
+    @model_validator(mode="after")
+    def _one_input(self):
+        given = [name for name in ("joints", "cylinders", "tip") if getattr(self, name) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of joints, cylinders, tip (got {given or 'none'})")
+        batch = getattr(self, given[0])
+        sizes = {name: len(values) for name, values in batch}
+        if len(set(sizes.values())) != 1:
+            raise ValueError(f"{given[0]}: lists must have equal lengths, got {sizes}")
+        return self
+
+
+class JointAngles(Schema):
+    angle: list[float] = Field(description="Joint angle, rad.")
+
+
+class CylinderLengths(Schema):
+    length: list[float] = Field(description="Length pin to pin, m.")
+    displacement: list[float] = Field(description="Rod displacement: length minus fully "
+                                                  "retracted length, m.")
+
+
+JointsOut = per_joint("JointsOut", JointAngles, "joint angle samples, rad.", "Joint angles.")
+CylindersOut = per_joint("CylindersOut", CylinderLengths, "length samples, m.",
+                         "Cylinder lengths and rod displacements.")
+
+
+class TipOut(Schema):
+    x: list[float] = Field(description="Tooth tip x, world frame, m.")
+    y: list[float] = Field(description="Tooth tip y, world frame, m.")
+    bucket_angle: list[float] = Field(description="Bucket angle psi in the world, rad.")
+
+
+class KinematicsResponse(Schema):
+    machine: str = Field(description="Machine id used.")
+    joints: JointsOut = Field(description="Joint angles of every sample, rad.")
+    cylinders: CylindersOut = Field(description="Cylinder lengths of every sample, m.")
+    tip: TipOut = Field(description="Tooth tip pose of every sample (m, m, rad).")

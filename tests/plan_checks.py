@@ -1,0 +1,51 @@
+"""One check every plan must pass, whatever planner made it."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from planning.planners import plan
+from planning.planners.sampling import rod_peaks
+from tests import oracles
+
+
+def _agrees(derivative, samples, t, relative=2e-3):
+    """Sampled derivative against a second-order finite difference of the samples."""
+    numeric = np.gradient(samples, t, axis=0, edge_order=2)
+    scale = np.abs(derivative).max() + 1e-12
+    return np.abs(numeric[1:-1] - derivative[1:-1]).max() <= relative * scale
+
+
+def assert_valid_plan(problem, result, method, dense_factor=20):
+    machine, joints, cylinders = problem.machine, result.joints, result.cylinders
+    t = joints.t
+    # sampling: from 0 to the duration, every sample_time
+    assert t[0] == 0.0 and np.isclose(t[-1], result.duration)
+    assert np.allclose(np.diff(t)[:-1], problem.sample_time)
+    assert 0 < t[-1] - t[-2] <= problem.sample_time + 1e-12
+    # derivatives are derivatives
+    for derivative, samples in ((joints.qd, joints.q), (joints.qdd, joints.qd),
+                                (joints.qddd, joints.qdd), (cylinders.velocity, cylinders.length),
+                                (cylinders.acceleration, cylinders.velocity)):
+        assert _agrees(derivative, samples, t)
+    # cylinders and tip are what independent geometry says of the joints
+    assert np.abs(cylinders.length - oracles.cylinder_lengths(machine, joints.q)).max() < 1e-9
+    assert np.allclose(cylinders.displacement, cylinders.length - machine.min_lengths)
+    assert np.abs(result.tip[:, :2] - oracles.world_pins(machine, joints.q)["tip"]).max() < 1e-9
+    # ranges and strokes
+    assert np.all(joints.q >= machine.joint_limits[:, 0] - 1e-12)
+    assert np.all(joints.q <= machine.joint_limits[:, 1] + 1e-12)
+    # rod limits on a grid much denser than the samples
+    dense_problem = dataclasses.replace(problem, duration=result.duration,
+                                        sample_time=problem.sample_time / dense_factor,
+                                        max_samples=10**7)
+    dense = plan(dense_problem, method)
+    peaks = rod_peaks(machine, dense.joints.q, dense.joints.qd, dense.joints.qdd)
+    assert np.all(peaks.speed <= problem.limits.max_speed * (1 + 1e-9)), peaks.speed
+    assert np.all(peaks.acceleration <= problem.limits.max_acceleration * (1 + 1e-9))
+    # the reported peaks are the real ones
+    assert np.allclose(result.peaks.speed, peaks.speed, rtol=1e-4)
+    assert np.allclose(result.peaks.acceleration, peaks.acceleration, rtol=1e-4)
+    return peaks

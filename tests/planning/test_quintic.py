@@ -1,0 +1,173 @@
+"""Equation (21), quintic chains through waypoints, and the quintic planner."""
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from planning.errors import Infeasible, InvalidProblem, Unreachable
+from planning.interpolation.quintic import QuinticSpline, quintic_coefficients
+from planning.planners import PLANNERS, plan
+from planning.planners.problem import BoundaryState, JointPath, PlanProblem, RodLimits
+from tests.plan_checks import assert_valid_plan
+
+DIG = np.radians([[0.0, -90.0, -60.0], [20.0, -60.0, -20.0]])
+THREE = np.radians([[0.0, -90.0, -60.0], [20.0, -60.0, -20.0], [-10.0, -100.0, -90.0]])
+
+
+def problem_for(machine, waypoints, **kwargs):
+    return PlanProblem(machine=machine, path=JointPath(np.asarray(waypoints)),
+                       limits=RodLimits.of(machine), **kwargs)
+
+
+def polynomial(coefficients, t, order):
+    """Evaluate sum a_k t^k (or its derivative) directly, as in (18)-(20)."""
+    total = 0.0
+    for k in range(order, 6):
+        factor = np.prod(range(k - order + 1, k + 1)) if order else 1
+        total = total + factor * coefficients[k] * t ** (k - order)
+    return total
+
+
+def test_equation_21_meets_all_six_boundary_conditions_at_any_t0():
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        t0 = rng.uniform(-5, 5)
+        tf = t0 + rng.uniform(0.2, 4)
+        start, end = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+        a = quintic_coefficients(t0, tf, start, end)
+        for t, values in ((t0, start), (tf, end)):
+            for order in range(3):
+                # (21) in absolute time: t^5 up to ~6e4 costs digits, hence 1e-6
+                assert polynomial(a, t, order) == pytest.approx(values[order], abs=1e-6)
+
+
+def test_rest_to_rest_quintic_is_the_textbook_minimum_jerk_profile():
+    q0, qf, T = np.array([0.1, -1.0, 2.0]), np.array([0.9, -0.2, -1.0]), 2.5
+    spline = QuinticSpline([0, T], [q0, qf], 0, 0, 0, 0)
+    t = np.linspace(0, T, 101)
+    s = t / T
+    expected = q0 + (qf - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None]
+    assert np.abs(spline(t) - expected).max() < 1e-12
+
+
+def test_waypoint_chain_passes_through_waypoints_and_is_continuous_to_snap():
+    knots = np.array([0.0, 1.0, 2.5, 3.0])
+    waypoints = np.array([[0, 0, 0], [1, 2, 3], [0, 1, 0], [0.5, 0.5, 0.5]], dtype=float)
+    spline = QuinticSpline(knots, waypoints, [0.1, 0, 0], 0, 0, [0, 0.2, 0])
+    assert np.abs(spline(knots) - waypoints).max() < 1e-12
+    assert spline(knots[:1], 1)[0] == pytest.approx([0.1, 0, 0])
+    assert spline(knots[-1:], 2)[0] == pytest.approx([0, 0.2, 0])
+    eps = 1e-9
+    for knot in knots[1:-1]:
+        for order in range(4):
+            left, right = spline(np.array([knot - eps, knot + eps]), order)
+            assert np.abs(left - right).max() < 1e-5
+
+
+def test_shortest_duration_puts_a_rod_limit_exactly_at_its_bound(machine):
+    problem = problem_for(machine, DIG)
+    result = plan(problem, "quintic")
+    peaks = assert_valid_plan(problem, result, "quintic")
+    ratio = max(np.max(peaks.speed / problem.limits.max_speed),
+                np.max(peaks.acceleration / problem.limits.max_acceleration))
+    assert 1 - 1e-4 < ratio <= 1
+    assert result.duration == result.shortest_duration
+
+
+def test_shortest_duration_scales_as_speed_and_acceleration_do(machine):
+    """Rest to rest, halving the acceleration limit alone multiplies T by at most sqrt(2)."""
+    base = plan(problem_for(machine, DIG), "quintic").duration
+    slower = dataclasses.replace(problem_for(machine, DIG),
+                                 limits=RodLimits.of(machine, max_acceleration=[0.25] * 3))
+    assert plan(slower, "quintic").duration == pytest.approx(2 * base, rel=1e-4)
+
+
+def test_given_duration_is_kept_and_too_short_names_the_shortest(machine):
+    shortest = plan(problem_for(machine, DIG), "quintic").duration
+    longer = plan(problem_for(machine, DIG, duration=2 * shortest), "quintic")
+    assert longer.duration == pytest.approx(2 * shortest)
+    assert_valid_plan(problem_for(machine, DIG, duration=2 * shortest), longer, "quintic")
+    with pytest.raises(Infeasible) as info:
+        plan(problem_for(machine, DIG, duration=0.5 * shortest), "quintic")
+    assert info.value.field == "duration"
+    assert info.value.limit == pytest.approx(shortest)
+    assert f"{np.ceil(shortest * 1e4) / 1e4:.4f} s" in info.value.message
+
+
+def test_boundary_states_are_honoured_and_the_search_finds_the_shortest(machine):
+    boundary = BoundaryState(start_velocity=np.array([0.05, 0.0, -0.05]),
+                             end_acceleration=np.array([0.0, 0.02, 0.0]))
+    problem = problem_for(machine, THREE, boundary=boundary)
+    result = plan(problem, "quintic")
+    peaks = assert_valid_plan(problem, result, "quintic")
+    assert result.joints.qd[0] == pytest.approx(boundary.start_velocity, abs=1e-12)
+    assert result.joints.qdd[-1] == pytest.approx(boundary.end_acceleration, abs=1e-12)
+    ratio = max(np.max(peaks.speed / problem.limits.max_speed),
+                np.max(peaks.acceleration / problem.limits.max_acceleration))
+    assert ratio > 1 - 1e-4
+    with pytest.raises(Infeasible):
+        plan(dataclasses.replace(problem, duration=result.duration * 0.98), "quintic")
+
+
+def test_a_boundary_velocity_over_the_rod_limit_is_infeasible_at_any_duration(machine):
+    boundary = BoundaryState(start_velocity=np.array([0.0, 2.0, 0.0]))
+    with pytest.raises(Infeasible) as info:
+        plan(problem_for(machine, DIG, boundary=boundary), "quintic")
+    assert info.value.field == "start_velocity.stick"
+
+
+def test_through_waypoints(machine):
+    problem = problem_for(machine, THREE, sample_time=0.01)
+    result = plan(problem, "quintic")
+    assert_valid_plan(problem, result, "quintic")
+    knots = np.concatenate([[0], np.cumsum(result.diagnostics["segment_durations"])])
+    middle = np.argmin(np.abs(result.joints.t - knots[1]))
+    assert np.abs(result.joints.t[middle] - knots[1]) < 0.006
+
+
+def test_bad_waypoints_are_named(machine):
+    with pytest.raises(Unreachable) as info:
+        plan(problem_for(machine, [[0, -1.5, -1.0], [0, -1.5, 2.0]]), "quintic")
+    assert info.value.field == "path.waypoints.1.2"
+    with pytest.raises(InvalidProblem) as info:
+        plan(problem_for(machine, [[0, -1.5, -1.0], [0, -1.5, -1.0], [0.1, -1.5, -1.0]]),
+             "quintic")
+    assert info.value.field == "path.waypoints.1"
+
+
+def test_a_chain_that_overshoots_a_joint_range_is_refused(machine):
+    low, high = machine.joint_limits[0]
+    waypoints = [[high - 1e-3, -1.5, -1.0], [low + 0.1, -1.5, -1.0], [high - 1e-3, -1.5, -1.0],
+                 [low + 0.1, -1.5, -1.0]]
+    with pytest.raises(Unreachable) as info:
+        plan(problem_for(machine, waypoints), "quintic")
+    assert "leaves the boom joint range" in info.value.message
+
+
+def test_too_many_samples_names_the_sample_time(machine):
+    with pytest.raises(InvalidProblem) as info:
+        plan(problem_for(machine, DIG, duration=100.0, sample_time=1e-4, max_samples=1000),
+             "quintic")
+    assert info.value.field == "sample_time"
+
+
+def test_limit_overrides_may_only_tighten(machine):
+    with pytest.raises(InvalidProblem) as info:
+        RodLimits.of(machine, max_speed=[None, 0.9, None])
+    assert info.value.field == "limits.max_speed.stick" and info.value.limit == 0.5
+
+
+def test_unknown_method_is_named(machine):
+    with pytest.raises(InvalidProblem) as info:
+        plan(problem_for(machine, DIG), "no-such-method")
+    assert info.value.field == "method" and info.value.limit == sorted(PLANNERS)
+
+
+def test_planning_never_imports_the_web_stack():
+    code = ("import sys, planning.planners, planning.machine.catalog, planning.trajectory; "
+            "print(any(m.split('.')[0] in ('fastapi', 'pydantic', 'starlette') for m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

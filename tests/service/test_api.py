@@ -1,0 +1,187 @@
+"""Every endpoint through FastAPI's TestClient, good and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+from openapi.generate import TARGET, render
+from service.schemas.kinematics import KinematicsResponse
+from service.schemas.machines import MachineDetail
+from service.schemas.plan import PlanResponse
+from tests import oracles
+
+DIG = [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]
+
+
+def plan_body(**overrides):
+    body = {"path": {"kind": "joint", "waypoints": DIG}}
+    body.update(overrides)
+    return body
+
+
+def assert_error(response, status, code, field=None):
+    assert response.status_code == status, response.text
+    error = response.json()["error"]
+    assert error["code"] == code
+    assert error["message"]
+    if field is not None:
+        assert error["field"] == field, error
+    return error
+
+
+def test_health(client):
+    assert client.get("/healthz").json() == {"status": "ok"}
+
+
+def test_machines_list_and_detail(client, machine):
+    listing = client.get("/machines").json()
+    assert {"id": "boreks2201", "name": machine.name, "estimated": True} in listing
+    detail = client.get("/machines/boreks2201").json()
+    MachineDetail.model_validate(detail)
+    assert set(detail["pins"]) == {"base", "boom", "stick", "bucket"}
+    names = {name for pins in detail["pins"].values() for name in pins}
+    assert {"O1", "A1", "A2", "B1", "O2", "B2", "C1", "C3", "O3", "C4", "tip"} <= names
+    assert detail["cylinders"]["stick"]["max_speed"] == 0.5
+    assert detail["joint_limits"]["bucket"] == pytest.approx(machine.joint_limits[2].tolist())
+    assert detail["paper_constants"]["theta_b"] == pytest.approx(np.radians(-111.1), abs=1e-3)
+
+
+def test_unknown_machine_is_404(client):
+    assert_error(client.get("/machines/nope"), 404, "unknown_machine", "machine")
+    assert_error(client.post("/plan", json=plan_body(machine="nope")), 404, "unknown_machine")
+
+
+def test_plan_returns_a_valid_quintic(client, machine):
+    response = client.post("/plan", json=plan_body())
+    assert response.status_code == 200
+    body = response.json()
+    PlanResponse.model_validate(body)
+    t = np.array(body["t"])
+    assert t[0] == 0 and t[-1] == pytest.approx(body["summary"]["duration"])
+    q = np.column_stack([body["joints"][n]["angle"] for n in ("boom", "stick", "bucket")])
+    lengths = np.column_stack([body["cylinders"][n]["length"] for n in ("boom", "stick", "bucket")])
+    assert np.abs(lengths - oracles.cylinder_lengths(machine, q)).max() < 1e-9
+    assert q[0] == pytest.approx(DIG[0]) and q[-1] == pytest.approx(DIG[1])
+    for name, peak in body["summary"]["cylinders"].items():
+        speed = np.abs(body["cylinders"][name]["velocity"]).max()
+        assert speed <= peak["max_speed"] and peak["max_speed"] == 0.5
+    tip = body["tip"]
+    assert np.abs(np.column_stack([tip["x"], tip["y"]])
+                  - oracles.world_pins(machine, q)["tip"]).max() < 1e-9
+
+
+def test_plan_with_duration_and_overrides(client):
+    body = client.post("/plan", json=plan_body(
+        duration=4.0, sample_time=0.01,
+        limits={"max_speed": {"stick": 0.3}, "max_acceleration": {"bucket": 0.5}})).json()
+    assert body["summary"]["duration"] == 4.0 and len(body["t"]) == 401
+    assert body["summary"]["cylinders"]["stick"]["max_speed"] == 0.3
+    assert body["summary"]["cylinders"]["bucket"]["max_acceleration"] == 0.5
+
+
+def test_too_short_duration_names_the_shortest(client):
+    shortest = client.post("/plan", json=plan_body()).json()["summary"]["duration"]
+    error = assert_error(client.post("/plan", json=plan_body(duration=0.2)), 422, "infeasible",
+                         "duration")
+    assert error["limit"] == pytest.approx(shortest)
+    assert "shortest feasible duration" in error["message"]
+
+
+BAD_PLANS = [
+    (plan_body(method="nope"), "method"),
+    (plan_body(path={"kind": "spiral", "waypoints": DIG}), "path.kind"),
+    (plan_body(path={"kind": "joint", "waypoints": [DIG[0]]}), "path.waypoints"),
+    (plan_body(path={"kind": "joint", "waypoints": [[0, 1], [0, 2]]}), "path.waypoints.0"),
+    (plan_body(duration=-1), "duration"),
+    (plan_body(duration=0), "duration"),
+    (plan_body(sample_time=0), "sample_time"),
+    (plan_body(extra=1), "extra"),
+    (plan_body(start_velocity={"boom": "fast"}), "start_velocity.boom"),
+    (plan_body(limits={"max_speed": {"boom": -0.1}}), "limits.max_speed.boom"),
+]
+
+
+@pytest.mark.parametrize("body, field", BAD_PLANS)
+def test_bad_plan_requests_are_422_naming_the_field(client, body, field):
+    assert_error(client.post("/plan", json=body), 422, "invalid_request", field)
+
+
+def test_nan_and_infinity_are_refused(client):
+    for literal in ("NaN", "Infinity", "-Infinity"):
+        text = json.dumps(plan_body()).replace("-1.5708", literal, 1)
+        response = client.post("/plan", content=text, headers={"content-type": "application/json"})
+        assert_error(response, 422, "invalid_request", "path.waypoints.0.1")
+
+
+def test_planning_errors_are_422_naming_the_field(client):
+    out_of_range = plan_body(path={"kind": "joint", "waypoints": [DIG[0], [3.0, -1.0, -0.3]]})
+    error = assert_error(client.post("/plan", json=out_of_range), 422, "unreachable",
+                         "path.waypoints.1.0")
+    assert len(error["limit"]) == 2
+    assert_error(client.post("/plan", json=plan_body(limits={"max_speed": {"boom": 0.9}})), 422,
+                 "invalid_request", "limits.max_speed.boom")
+    assert_error(client.post("/plan", json=plan_body(duration=3000, sample_time=1e-4)), 422,
+                 "invalid_request", "sample_time")
+    assert_error(client.post("/plan", json=plan_body(start_velocity={"stick": 3.0})), 422,
+                 "infeasible", "start_velocity.stick")
+    assert_error(client.post("/plan", json=plan_body(
+        path={"kind": "joint", "waypoints": [DIG[0], DIG[0]]})), 422, "invalid_request",
+        "path.waypoints.1")
+
+
+def test_kinematics_round_trips(client, machine):
+    q = np.array([[0.0, -np.pi / 2, -np.pi / 3], [0.3, -1.0, -2.2]])
+    joints = {n: q[:, j].tolist() for j, n in enumerate(("boom", "stick", "bucket"))}
+    forward = client.post("/kinematics", json={"joints": joints}).json()
+    KinematicsResponse.model_validate(forward)
+    assert forward["cylinders"]["bucket"]["length"][0] == pytest.approx(1.544, abs=5e-4)
+    lengths = {n: forward["cylinders"][n]["length"] for n in ("boom", "stick", "bucket")}
+    back = client.post("/kinematics", json={"cylinders": lengths}).json()
+    assert np.array([back["joints"][n]["angle"] for n in lengths]).T == pytest.approx(q, abs=1e-9)
+    tip = forward["tip"]
+    again = client.post("/kinematics", json={"tip": tip}).json()
+    assert np.array([again["joints"][n]["angle"] for n in lengths]).T == pytest.approx(q, abs=1e-9)
+
+
+@pytest.mark.parametrize("body, status, code, field", [
+    ({}, 422, "invalid_request", ""),
+    ({"joints": {"boom": [0.0], "stick": [-1.0], "bucket": [-1.0]},
+      "tip": {"x": [1.0], "y": [0.0], "bucket_angle": [0.0]}}, 422, "invalid_request", ""),
+    ({"joints": {"boom": [0.0, 0.1], "stick": [-1.0], "bucket": [-1.0]}}, 422, "invalid_request", ""),
+    ({"joints": {"boom": [2.0], "stick": [-1.0], "bucket": [-1.0]}}, 422, "unreachable",
+     "joints.boom.0"),
+    ({"cylinders": {"boom": [1.4], "stick": [3.0], "bucket": [1.5]}}, 422, "unreachable",
+     "cylinders.stick.0"),
+    ({"tip": {"x": [20.0], "y": [0.0], "bucket_angle": [0.0]}}, 422, "unreachable", "tip.0"),
+    ({"joints": {"boom": [], "stick": [], "bucket": []}}, 422, "invalid_request", "joints.boom"),
+])
+def test_bad_kinematics_requests(client, body, status, code, field):
+    error = assert_error(client.post("/kinematics", json=body), status, code)
+    assert error["field"] == field or (field == "" and error["field"] in ("", None))
+
+
+def test_unknown_route_uses_the_error_format(client):
+    assert_error(client.get("/nope"), 404, "not_found")
+
+
+def test_committed_openapi_matches_the_app():
+    assert TARGET.read_text() == render(), "run `make openapi` and commit openapi/openapi.json"
+
+
+def test_operation_ids_are_stable(client):
+    spec = client.get("/openapi.json").json()
+    ids = {op["operationId"] for path in spec["paths"].values() for op in path.values()}
+    assert {"list_machines", "get_machine", "convert_kinematics", "plan_trajectory",
+            "health"} <= ids
+
+
+def test_every_schema_field_is_described(client):
+    """Every property of every schema carries a description (units for quantities)."""
+    spec = client.get("/openapi.json").json()
+    missing = [f"{schema_name}.{name}"
+               for schema_name, schema in spec["components"]["schemas"].items()
+               if schema_name not in ("HTTPValidationError", "ValidationError")
+               for name, field in schema.get("properties", {}).items()
+               if not field.get("description")]
+    assert not missing, missing
