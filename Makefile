@@ -31,6 +31,7 @@ openapi: $(VENV)/.installed
 bench: $(VENV)/.installed-test
 	$(BIN)/python -m benchmarks.linkage_accuracy
 	$(BIN)/python -m benchmarks.plan_latency
+	$(BIN)/python -m benchmarks.presets
 	$(BIN)/python -m benchmarks.serialization
 
 clean:

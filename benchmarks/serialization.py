@@ -21,7 +21,7 @@ from planning.machine.catalog import MachineCatalog
 from planning.planners import plan
 from planning.planners.problem import JointPath, PlanProblem, RodLimits
 from service.convert import plan_payload
-from service.schemas.plan import PlanResponse
+from service.schemas.plan import PlanRequest, PlanResponse
 
 
 def to_lists(value):
@@ -50,7 +50,9 @@ def main() -> None:
     waypoints = np.array([[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]])
     result = plan(PlanProblem(machine, JointPath(waypoints), RodLimits.of(machine), duration=8.0),
                   "quintic")
-    payload = plan_payload(machine, result, 0.005)
+    request = PlanRequest.model_validate({"path": {"kind": "joint",
+                                                   "waypoints": waypoints.tolist()}})
+    payload = plan_payload(machine, result, request)
     size = len(orjson.dumps(payload, option=orjson.OPT_SERIALIZE_NUMPY))
     rows = {
         "orjson from numpy (service)": lambda: orjson.dumps(payload,

@@ -23,7 +23,11 @@ class PlanningError(Exception):
         self.limit = limit
 
 
-class UnknownMachine(PlanningError):
+class NotFound(PlanningError):
+    """A named thing (machine, preset) that does not exist."""
+
+
+class UnknownMachine(NotFound):
     """No machine model with the requested id."""
 
 

@@ -5,9 +5,38 @@ from __future__ import annotations
 import numpy as np
 
 from planning.machine.model import JOINTS, Machine
-from planning.planners.problem import BoundaryState, JointPath, PlanProblem, PlanResult, RodLimits
+from planning.paths.tip_paths import LinePath, ParabolaPath, SplinePath
+from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
+                                       PlanResult, RodLimits)
+from service.scenarios import scenario_request
 from service.schemas.plan import PlanRequest
 from service.settings import Settings
+
+
+def with_scenario(request: PlanRequest) -> PlanRequest:
+    """The request with its scenario's fields filled in (fields given explicitly win)."""
+    if request.scenario is None:
+        return request
+    given = request.model_dump(exclude_unset=True)
+    return PlanRequest.model_validate({**scenario_request(request.scenario), **given})
+
+
+def path_of(spec, machine: Machine):
+    """The planning library's path for a path schema."""
+    if spec.kind == "joint":
+        return JointPath(np.array(spec.waypoints, dtype=float))
+    if spec.kind == "levelling":
+        psi = spec.bucket_angle
+        return CartesianPath((LinePath(tuple(spec.start), tuple(spec.end), (psi, psi)),),
+                             "levelling")
+    if spec.kind == "digging":
+        return CartesianPath((ParabolaPath(tuple(spec.start), tuple(spec.end), spec.depth,
+                                           tuple(spec.bucket_angle)),), "digging")
+    waypoints = np.array(spec.waypoints, dtype=float)
+    if spec.interpolation == "spline":
+        return CartesianPath((SplinePath(waypoints, machine.segment_lengths[2]),), "cartesian")
+    return CartesianPath(tuple(LinePath(tuple(a[:2]), tuple(b[:2]), (a[2], b[2]))
+                               for a, b in zip(waypoints[:-1], waypoints[1:])), "cartesian")
 
 
 def machine_detail(machine: Machine) -> dict:
@@ -36,7 +65,7 @@ def plan_problem(request: PlanRequest, machine: Machine, settings: Settings) -> 
     """A ``PlanProblem`` from a validated ``PlanRequest``."""
     return PlanProblem(
         machine=machine,
-        path=JointPath(np.array(request.path.waypoints, dtype=float)),
+        path=path_of(request.path, machine),
         limits=RodLimits.of(machine, request.limits.max_speed.as_list(),
                             request.limits.max_acceleration.as_list()),
         boundary=BoundaryState(*(np.array(v.as_list()) for v in (
@@ -52,7 +81,7 @@ def _columns(array: np.ndarray) -> list[np.ndarray]:
     return [np.ascontiguousarray(array[:, j]) for j in range(array.shape[1])]
 
 
-def plan_payload(machine: Machine, result: PlanResult, sample_time: float) -> dict:
+def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> dict:
     """The ``PlanResponse`` payload (numpy arrays, serialised by ``NumpyJSONResponse``)."""
     joints, cylinders = result.joints, result.cylinders
     joint_columns = [_columns(a) for a in (joints.q, joints.qd, joints.qdd, joints.qddd)]
@@ -74,12 +103,14 @@ def plan_payload(machine: Machine, result: PlanResult, sample_time: float) -> di
             "duration": result.duration,
             "shortest_duration": result.shortest_duration,
             "sample_count": int(joints.t.size),
-            "sample_time": sample_time,
+            "sample_time": request.sample_time,
             "cylinders": {name: {"peak_speed": float(result.peaks.speed[j]),
                                  "max_speed": float(result.limits.max_speed[j]),
                                  "peak_acceleration": float(result.peaks.acceleration[j]),
                                  "max_acceleration": float(result.limits.max_acceleration[j])}
                           for j, name in enumerate(JOINTS)},
             "segment_durations": result.diagnostics.get("segment_durations", []),
+            "max_path_error": result.diagnostics.get("max_path_error"),
+            "scenario": request.scenario,
         },
     }

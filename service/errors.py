@@ -12,11 +12,14 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from planning import errors as planning_errors
+from service.scenarios import UnknownScenario
 
 log = logging.getLogger("backhoe.service")
 
 STATUS = {
     planning_errors.UnknownMachine: (404, "unknown_machine"),
+    UnknownScenario: (404, "unknown_scenario"),
+    planning_errors.NotFound: (404, "not_found"),
     planning_errors.InvalidModel: (503, "invalid_model"),
     planning_errors.InvalidProblem: (422, "invalid_request"),
     planning_errors.Unreachable: (422, "unreachable"),
@@ -61,11 +64,36 @@ async def _planning_error(_request: Request, exc: planning_errors.PlanningError)
                         status_code=status)
 
 
+def _field_of(item: dict, body: Any) -> str:
+    """The dotted input path of a pydantic error, as the client wrote it.
+
+    Pydantic puts a tagged union's tag into the location (``path.joint.waypoints``); the client
+    wrote ``path.waypoints``, so a location part that is the ``kind`` of the object there and not
+    one of its keys is dropped. An unknown tag is reported on the tag field itself.
+    """
+    location = list(item.get("loc", ()))
+    if location[:1] == ["body"]:
+        location = location[1:]
+    parts, node = [], body
+    for part in location:
+        if isinstance(node, dict) and part not in node and node.get("kind") == part:
+            continue
+        parts.append(str(part))
+        if isinstance(node, dict):
+            node = node.get(part)
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            node = node[part]
+        else:
+            node = None
+    if item.get("type") == "union_tag_invalid":
+        parts.append(str(item.get("ctx", {}).get("discriminator", "kind")).strip("'"))
+    return ".".join(parts)
+
+
 async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
     details = []
     for item in exc.errors():
-        location = [str(part) for part in item.get("loc", ()) if part != "body"]
-        details.append({"field": ".".join(location), "message": item.get("msg", ""),
+        details.append({"field": _field_of(item, exc.body), "message": item.get("msg", ""),
                         "value": _json_safe(item.get("input"))})
     first = details[0] if details else {"field": None, "message": "invalid request", "value": None}
     message = f"{first['field'] or 'request'}: {first['message']}"

@@ -11,11 +11,11 @@ from planning.planners.sampling import rod_peaks
 from tests import oracles
 
 
-def _agrees(derivative, samples, t, relative=2e-3):
+def _agrees(derivative, samples, t, keep, relative=2e-3):
     """Sampled derivative against a second-order finite difference of the samples."""
     numeric = np.gradient(samples, t, axis=0, edge_order=2)
     scale = np.abs(derivative).max() + 1e-12
-    return np.abs(numeric[1:-1] - derivative[1:-1]).max() <= relative * scale
+    return np.abs(numeric - derivative)[keep].max() <= relative * scale
 
 
 def assert_valid_plan(problem, result, method, dense_factor=20):
@@ -25,11 +25,20 @@ def assert_valid_plan(problem, result, method, dense_factor=20):
     assert t[0] == 0.0 and np.isclose(t[-1], result.duration)
     assert np.allclose(np.diff(t)[:-1], problem.sample_time)
     assert 0 < t[-1] - t[-2] <= problem.sample_time + 1e-12
-    # derivatives are derivatives
-    for derivative, samples in ((joints.qd, joints.q), (joints.qdd, joints.qd),
-                                (joints.qddd, joints.qdd), (cylinders.velocity, cylinders.length),
-                                (cylinders.acceleration, cylinders.velocity)):
-        assert _agrees(derivative, samples, t)
+    # derivatives are derivatives, away from the ends and from the instants where a time law's
+    # acceleration jumps (LSPB switches) or a segment ends (where jerk may jump)
+    switches = list(result.diagnostics.get("switch_times", []))
+    ends = list(np.cumsum(result.diagnostics.get("segment_durations", [])))
+    keep = np.ones(t.size, dtype=bool)
+    keep[[0, -1]] = False
+    for instant in switches + ends:
+        keep &= np.abs(t - instant) > 1.5 * problem.sample_time
+    pairs = [(joints.qd, joints.q), (joints.qdd, joints.qd),
+             (cylinders.velocity, cylinders.length), (cylinders.acceleration, cylinders.velocity)]
+    if not switches:
+        pairs.append((joints.qddd, joints.qdd))
+    for derivative, samples in pairs:
+        assert _agrees(derivative, samples, t, keep)
     # cylinders and tip are what independent geometry says of the joints
     assert np.abs(cylinders.length - oracles.cylinder_lengths(machine, joints.q)).max() < 1e-9
     assert np.allclose(cylinders.displacement, cylinders.length - machine.min_lengths)
@@ -45,7 +54,10 @@ def assert_valid_plan(problem, result, method, dense_factor=20):
     peaks = rod_peaks(machine, dense.joints.q, dense.joints.qd, dense.joints.qdd)
     assert np.all(peaks.speed <= problem.limits.max_speed * (1 + 1e-9)), peaks.speed
     assert np.all(peaks.acceleration <= problem.limits.max_acceleration * (1 + 1e-9))
-    # the reported peaks are the real ones
-    assert np.allclose(result.peaks.speed, peaks.speed, rtol=1e-4)
-    assert np.allclose(result.peaks.acceleration, peaks.acceleration, rtol=1e-4)
+    # the reported peaks are the real ones: below what the dense grid finds by no more than a grid
+    # misses on a smooth peak, above it only by what a grid can miss next to an acceleration jump
+    for reported, found in ((result.peaks.speed, peaks.speed),
+                            (result.peaks.acceleration, peaks.acceleration)):
+        assert np.all(found <= reported * (1 + 1e-5) + 1e-12)
+        assert np.all(reported <= found * (1 + 1e-3) + 1e-12)
     return peaks

@@ -48,14 +48,15 @@ _NUMPY = NumpyOps()
 _CASADI: CasadiOps | None = None
 
 
-def ops_for(x):
-    """The backend for ``x``: jets for ``Jet``, CasADi for CasADi types, numpy otherwise."""
+def ops_for(*values):
+    """The backend for the arguments: jets if any is a ``Jet``, CasADi if any is a CasADi type,
+    numpy otherwise."""
     global _CASADI
     from planning.kinematics.jet import Jet, JetOps
 
-    if isinstance(x, Jet):
+    if any(isinstance(x, Jet) for x in values):
         return JetOps
-    if type(x).__module__.startswith("casadi"):
+    if any(type(x).__module__.startswith("casadi") for x in values):
         if _CASADI is None:
             _CASADI = CasadiOps()
         return _CASADI

@@ -1,10 +1,10 @@
-"""Second-order forward-mode differentiation for numpy arrays: value, d/dx and d2/dx2 together.
+"""Third-order forward-mode differentiation for numpy arrays: a value and three derivatives.
 
-The linkage equations are written once (``linkage.py``); evaluated on a ``Jet`` seeded with
-``Jet.variable(x)`` they return the value with its exact first and second derivatives with respect
-to ``x``, vectorised over arrays. CasADi's symbolic AD of the same equations gives the same numbers
-(the tests compare them) but is about ten times slower for plan-sized batches, so numerical work
-uses jets and the optimisers use CasADi.
+The linkage equations (``linkage.py``) and the tip inverse kinematics (``tip.py``) are written
+once; evaluated on a ``Jet`` seeded with ``Jet.variable(x)`` they return the value with its exact
+first, second and third derivatives with respect to ``x``, vectorised over arrays. CasADi's
+symbolic AD of the same equations gives the same numbers (the tests compare them) but is about ten
+times slower for plan-sized batches, so numerical work uses jets and the optimisers use CasADi.
 """
 
 from __future__ import annotations
@@ -13,98 +13,116 @@ import numpy as np
 
 
 class Jet:
-    """A value with its first and second derivative with respect to one scalar variable."""
+    """A value ``v`` with derivatives ``d1``, ``d2``, ``d3`` with respect to one scalar variable."""
 
-    __slots__ = ("v", "d1", "d2")
+    __slots__ = ("v", "d1", "d2", "d3")
     __array_ufunc__ = None  # make numpy defer `array * jet` to Jet.__rmul__
 
-    def __init__(self, v, d1, d2) -> None:
-        self.v, self.d1, self.d2 = v, d1, d2
+    def __init__(self, v, d1, d2, d3) -> None:
+        self.v, self.d1, self.d2, self.d3 = v, d1, d2, d3
 
     @classmethod
     def variable(cls, x) -> "Jet":
-        """The independent variable x: dx/dx = 1, d2x/dx2 = 0."""
+        """The independent variable x: dx/dx = 1, higher derivatives 0."""
         x = np.asarray(x, dtype=float)
-        return cls(x, np.ones_like(x), np.zeros_like(x))
+        return cls(x, np.ones_like(x), np.zeros_like(x), np.zeros_like(x))
 
     @staticmethod
-    def _lift(other) -> "Jet":
-        return other if isinstance(other, Jet) else Jet(other, 0.0, 0.0)
+    def lift(value) -> "Jet":
+        """``value`` as a Jet: constants have zero derivatives."""
+        return value if isinstance(value, Jet) else Jet(value, 0.0, 0.0, 0.0)
 
     def __add__(self, other):
         if not isinstance(other, Jet):
-            return Jet(self.v + other, self.d1, self.d2)
-        return Jet(self.v + other.v, self.d1 + other.d1, self.d2 + other.d2)
+            return Jet(self.v + other, self.d1, self.d2, self.d3)
+        return Jet(self.v + other.v, self.d1 + other.d1, self.d2 + other.d2, self.d3 + other.d3)
 
     __radd__ = __add__
 
     def __neg__(self):
-        return Jet(-self.v, -self.d1, -self.d2)
+        return Jet(-self.v, -self.d1, -self.d2, -self.d3)
 
     def __sub__(self, other):
         if not isinstance(other, Jet):
-            return Jet(self.v - other, self.d1, self.d2)
-        return Jet(self.v - other.v, self.d1 - other.d1, self.d2 - other.d2)
+            return Jet(self.v - other, self.d1, self.d2, self.d3)
+        return Jet(self.v - other.v, self.d1 - other.d1, self.d2 - other.d2, self.d3 - other.d3)
 
     def __rsub__(self, other):
-        return Jet(other - self.v, -self.d1, -self.d2)
+        return Jet(other - self.v, -self.d1, -self.d2, -self.d3)
 
     def __mul__(self, other):
         if not isinstance(other, Jet):
-            return Jet(self.v * other, self.d1 * other, self.d2 * other)
-        o = other
-        return Jet(self.v * o.v, self.d1 * o.v + self.v * o.d1,
-                   self.d2 * o.v + 2.0 * self.d1 * o.d1 + self.v * o.d2)
+            return Jet(self.v * other, self.d1 * other, self.d2 * other, self.d3 * other)
+        u, w = self, other
+        return Jet(u.v * w.v,
+                   u.d1 * w.v + u.v * w.d1,
+                   u.d2 * w.v + 2.0 * u.d1 * w.d1 + u.v * w.d2,
+                   u.d3 * w.v + 3.0 * (u.d2 * w.d1 + u.d1 * w.d2) + u.v * w.d3)
 
     __rmul__ = __mul__
 
     def __truediv__(self, other):
         if not isinstance(other, Jet):
-            return Jet(self.v / other, self.d1 / other, self.d2 / other)
-        o = other
-        v = self.v / o.v
-        d1 = (self.d1 - v * o.d1) / o.v
-        return Jet(v, d1, (self.d2 - 2.0 * d1 * o.d1 - v * o.d2) / o.v)
+            return Jet(self.v / other, self.d1 / other, self.d2 / other, self.d3 / other)
+        u, w = self, other
+        q = u.v / w.v
+        q1 = (u.d1 - q * w.d1) / w.v
+        q2 = (u.d2 - 2.0 * q1 * w.d1 - q * w.d2) / w.v
+        q3 = (u.d3 - 3.0 * (q2 * w.d1 + q1 * w.d2) - q * w.d3) / w.v
+        return Jet(q, q1, q2, q3)
 
     def __rtruediv__(self, other):
-        return self._lift(other) / self
+        return Jet.lift(other) / self
 
-    def apply(self, f, df, ddf) -> "Jet":
-        """f(self) by the chain rule, given f, f' and f'' evaluated at the value."""
-        return Jet(f, df * self.d1, ddf * self.d1**2 + df * self.d2)
+    def apply(self, f, df, ddf, dddf) -> "Jet":
+        """f(self) by the chain rule (Faa di Bruno), given f and its derivatives at the value."""
+        u1, u2 = self.d1, self.d2
+        return Jet(f, df * u1, ddf * u1 * u1 + df * u2,
+                   dddf * u1 * u1 * u1 + 3.0 * ddf * u1 * u2 + df * self.d3)
 
 
 class JetOps:
-    """The backend functions of ``backend.py`` on jets."""
+    """The backend functions of ``backend.py`` on jets (constants are lifted)."""
 
     @staticmethod
-    def sqrt(x: Jet) -> Jet:
+    def sqrt(x) -> Jet:
+        x = Jet.lift(x)
         root = np.sqrt(x.v)
-        return x.apply(root, 0.5 / root, -0.25 / (root * x.v))
+        d1 = 0.5 / root
+        d2 = -0.5 * d1 / x.v
+        return x.apply(root, d1, d2, -1.5 * d2 / x.v)
 
     @staticmethod
-    def sin(x: Jet) -> Jet:
+    def sin(x) -> Jet:
+        x = Jet.lift(x)
         s, c = np.sin(x.v), np.cos(x.v)
-        return x.apply(s, c, -s)
+        return x.apply(s, c, -s, -c)
 
     @staticmethod
-    def cos(x: Jet) -> Jet:
+    def cos(x) -> Jet:
+        x = Jet.lift(x)
         s, c = np.sin(x.v), np.cos(x.v)
-        return x.apply(c, -s, -c)
+        return x.apply(c, -s, -c, s)
 
     @staticmethod
-    def arccos(x: Jet) -> Jet:
+    def arccos(x) -> Jet:
+        x = Jet.lift(x)
         u = np.clip(x.v, -1.0, 1.0)
         w = 1.0 - u * u
-        df = -1.0 / np.sqrt(w)
-        return x.apply(np.arccos(u), df, df * u / w)
+        d1 = -1.0 / np.sqrt(w)
+        return x.apply(np.arccos(u), d1, d1 * u / w, d1 * (1.0 + 2.0 * u * u) / (w * w))
 
     @staticmethod
     def atan2(y, x) -> Jet:
-        y, x = Jet._lift(y), Jet._lift(x)
-        norm = x.v * x.v + y.v * y.v
-        numerator = x.v * y.d1 - y.v * x.d1
-        d1 = numerator / norm
-        d2 = ((x.v * y.d2 - y.v * x.d2) * norm
-              - numerator * 2.0 * (x.v * x.d1 + y.v * y.d1)) / (norm * norm)
-        return Jet(np.arctan2(y.v, x.v), d1, d2)
+        """atan2(y, x): with r = x^2 + y^2 and n = x y' - y x', the derivative is n / r."""
+        y, x = Jet.lift(y), Jet.lift(x)
+        r = x.v * x.v + y.v * y.v
+        r1 = 2.0 * (x.v * x.d1 + y.v * y.d1)
+        r2 = 2.0 * (x.d1 * x.d1 + x.v * x.d2 + y.d1 * y.d1 + y.v * y.d2)
+        n = x.v * y.d1 - y.v * x.d1
+        n1 = x.v * y.d2 - y.v * x.d2
+        n2 = x.d1 * y.d2 + x.v * y.d3 - y.d1 * x.d2 - y.v * x.d3
+        d1 = n / r
+        d2 = (n1 - d1 * r1) / r
+        d3 = (n2 - 2.0 * d2 * r1 - d1 * r2) / r
+        return Jet(np.arctan2(y.v, x.v), d1, d2, d3)

@@ -8,13 +8,14 @@ from __future__ import annotations
 from typing import Callable
 
 from planning.errors import InvalidProblem
-from planning.planners import quintic
+from planning.planners import lspb, quintic
 from planning.planners.problem import PlanProblem, PlanResult
 
 Planner = Callable[[PlanProblem], PlanResult]
 
 PLANNERS: dict[str, Planner] = {
     quintic.NAME: quintic.plan,
+    lspb.NAME: lspb.plan,
 }
 
 

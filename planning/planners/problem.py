@@ -59,6 +59,15 @@ class JointPath:
 
 
 @dataclass(frozen=True)
+class CartesianPath:
+    """A tooth-tip path followed exactly: tip paths (``planning.paths.tip_paths``) traversed one
+    after another, each from rest to rest. ``kind`` names where it came from (levelling, ...)."""
+
+    segments: tuple
+    kind: str = "cartesian"
+
+
+@dataclass(frozen=True)
 class BoundaryState:
     """Joint velocity (rad/s) and acceleration (rad/s^2) at the path's start and end, (3,) each."""
 
@@ -83,7 +92,7 @@ class PlanProblem:
     """
 
     machine: Machine
-    path: JointPath
+    path: JointPath | CartesianPath
     limits: RodLimits
     boundary: BoundaryState = field(default_factory=BoundaryState)
     duration: float | None = None

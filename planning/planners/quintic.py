@@ -1,4 +1,7 @@
-"""The paper's quintic time law (18)-(21) through joint waypoints, within the rod limits.
+"""The paper's quintic time law (18)-(21), within the rod limits.
+
+On a Cartesian path, s(t) is the rest-to-rest quintic of (18)-(21) along the exact path (see
+``path_following``). Through joint waypoints the rest of this docstring applies.
 
 Segment durations are shared out in proportion to the largest rod travel of each segment divided
 by that rod's speed limit, then scaled together to the total duration. Rest-to-rest, a plan's rod
@@ -19,7 +22,10 @@ from planning.interpolation.quintic import QuinticSpline
 from planning.kinematics.cylinders import cylinder_lengths, cylinder_motion
 from planning.kinematics.tip import check_joint_angles
 from planning.machine.model import JOINTS
-from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
+from planning.interpolation.time_laws import QuinticLaw
+from planning.paths.joint_paths import TipFollowingPath
+from planning.planners.path_following import Segment, plan_segments, shortest_by_scaling, unit_peaks
+from planning.planners.problem import CartesianPath, CylinderPeaks, PlanProblem, PlanResult
 from planning.planners.sampling import assemble_result, limit_ratio, rod_peaks, sample_times
 
 NAME = "quintic"
@@ -39,7 +45,8 @@ def _segment_fractions(problem: PlanProblem) -> np.ndarray:
     return effort / effort.sum()
 
 
-def _validate_waypoints(problem: PlanProblem) -> None:
+def validate_joint_waypoints(problem: PlanProblem) -> None:
+    """Waypoints inside the joint ranges, and no two consecutive ones equal."""
     waypoints = problem.path.waypoints
     check_joint_angles(problem.machine, waypoints, field="path.waypoints", rows=True)
     still = np.all(np.abs(np.diff(waypoints, axis=0)) < 1e-12, axis=1)
@@ -141,8 +148,10 @@ def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray) -> float:
 
 
 def plan(problem: PlanProblem) -> PlanResult:
-    """Quintic plan through ``problem.path`` (joint waypoints)."""
-    _validate_waypoints(problem)
+    """Quintic plan: through joint waypoints, or s(t) along a Cartesian path."""
+    if isinstance(problem.path, CartesianPath):
+        return _plan_cartesian(problem)
+    validate_joint_waypoints(problem)
     _check_boundary_speeds(problem)
     fractions = _segment_fractions(problem)
     if problem.boundary.at_rest:
@@ -170,3 +179,17 @@ def plan(problem: PlanProblem) -> PlanResult:
         NAME, problem, t, spline(t), spline(t, 1), spline(t, 2), spline(t, 3),
         shortest_duration=shortest, peaks=peaks,
         diagnostics={"segment_durations": np.diff(spline.knots).tolist()})
+
+
+def _plan_cartesian(problem: PlanProblem) -> PlanResult:
+    if not problem.boundary.at_rest:
+        raise InvalidProblem("Cartesian paths are planned from rest to rest: boundary velocities "
+                             "and accelerations must be zero", field="start_velocity")
+    law = QuinticLaw()
+    segments = []
+    for tip_path in problem.path.segments:
+        path = TipFollowingPath(problem.machine, tip_path)
+        path.check()
+        shortest = shortest_by_scaling(problem, unit_peaks(problem, path, law))
+        segments.append(Segment(path, law, shortest, tip_path))
+    return plan_segments(problem, NAME, segments)

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Optional
+from typing import Annotated, Literal, Optional, Union
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from planning.planners import PLANNERS
-from service.schemas.common import JointVector, OptionalCylinderVector, Schema, per_joint
+from service.schemas.common import JointVector, OptionalCylinderVector, Pair, Schema, per_joint
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
 
@@ -24,6 +24,49 @@ class JointPathSpec(Schema):
                     "from boom x, bucket from stick x, counter-clockwise positive.")
 
 
+class LevellingPathSpec(Schema):
+    """The teeth on a straight line at a constant bucket angle (the paper's levelling)."""
+
+    kind: Literal["levelling"] = Field(description="Path kind: `levelling`.")
+    start: Pair = Field(description="[x, y] where the teeth start, world frame, m.")
+    end: Pair = Field(description="[x, y] where the teeth stop, world frame, m.")
+    bucket_angle: float = Field(description="Bucket angle psi = theta2 + theta3 + theta4, held "
+                                            "constant, rad.")
+
+
+class DiggingPathSpec(Schema):
+    """The teeth on a parabola below the chord (the paper's digging), the bucket curling."""
+
+    kind: Literal["digging"] = Field(description="Path kind: `digging`.")
+    start: Pair = Field(description="[x, y] where the cut starts, world frame, m.")
+    end: Pair = Field(description="[x, y] where the cut ends, world frame, m.")
+    depth: float = Field(ge=-10, le=10, description="How far the parabola sags below the chord at "
+                                                    "its middle, m: y(u) = chord(u) - 4 depth u "
+                                                    "(1 - u), u the fraction of the way in x.")
+    bucket_angle: Pair = Field(description="[psi_start, psi_end], rad, linear in u.")
+
+
+TipWaypoint = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
+class CartesianPathSpec(Schema):
+    """Tip waypoints [[x, y, psi], ...] joined by a smooth spline or by straight segments."""
+
+    kind: Literal["cartesian"] = Field(description="Path kind: `cartesian`.")
+    waypoints: list[TipWaypoint] = Field(
+        min_length=2, max_length=200,
+        description="[[x, y, psi], ...]: tip position in the world frame (m) and bucket angle "
+                    "(rad).")
+    interpolation: Literal["spline", "segments"] = Field(
+        "spline", description="`spline`: one C2 cubic spline through every waypoint, traversed "
+                              "without stopping. `segments`: straight lines (bucket angle linear), "
+                              "stopping at each waypoint.")
+
+
+PathSpec = Annotated[Union[JointPathSpec, LevellingPathSpec, DiggingPathSpec, CartesianPathSpec],
+                     Field(discriminator="kind")]
+
+
 class LimitOverrides(Schema):
     """Tighter rod limits than the machine's, per cylinder; omitted entries keep the machine's."""
 
@@ -35,8 +78,13 @@ class LimitOverrides(Schema):
 
 class PlanRequest(Schema):
     machine: Optional[str] = Field(None, description="Machine id; the default machine if omitted.")
-    method: MethodName = Field("quintic", description="Time law: `quintic` is the paper's (21).")
-    path: JointPathSpec = Field(description="The geometric path to follow.")
+    method: MethodName = Field("quintic", description="Time law: `quintic`, the paper's (21); "
+                                                      "`lspb`, linear segments with parabolic "
+                                                      "blends.")
+    scenario: Optional[str] = Field(None, description="A preset from `GET /scenarios` used as the "
+                                                      "request; fields given here override it.")
+    path: Optional[PathSpec] = Field(None, description="The geometric path to follow (required "
+                                                       "unless a scenario gives it).")
     duration: Optional[float] = Field(None, gt=0, le=3600,
                                       description="Total duration, s. Omitted: the shortest the "
                                                   "rod limits allow.")
@@ -54,12 +102,22 @@ class PlanRequest(Schema):
                                    description="Optional tighter rod limits.")
 
     model_config = {
-        "json_schema_extra": {"examples": [{
-            "method": "quintic",
-            "path": {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472],
-                                                    [0.3491, -1.0472, -0.3491]]},
-        }]},
+        "json_schema_extra": {"examples": [
+            {"method": "quintic",
+             "path": {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472],
+                                                     [0.3491, -1.0472, -0.3491]]}},
+            {"method": "lspb",
+             "path": {"kind": "levelling", "start": [3.5, -1.1], "end": [1.0, -1.1],
+                      "bucket_angle": -2.4435}},
+            {"scenario": "paper-digging", "method": "lspb"},
+        ]},
     }
+
+    @model_validator(mode="after")
+    def _path_or_scenario(self):
+        if self.path is None and self.scenario is None:
+            raise ValueError("give a path, or a scenario that has one")
+        return self
 
 
 class JointSeries(Schema):
@@ -109,7 +167,11 @@ class PlanSummary(Schema):
     sample_time: float = Field(description="Time between samples, s.")
     cylinders: CylinderPeaks = Field(description="Peak rod speed and acceleration, with limits.")
     segment_durations: list[float] = Field(default_factory=list,
-                                           description="Duration of each waypoint segment, s.")
+                                           description="Duration of each segment, s.")
+    max_path_error: Optional[float] = Field(
+        None, description="Cartesian paths: largest distance between the tip (forward "
+                          "kinematics of the planned joints) and the path, over the samples, m.")
+    scenario: Optional[str] = Field(None, description="The scenario the request used, if any.")
 
 
 class PlanResponse(Schema):
@@ -119,3 +181,11 @@ class PlanResponse(Schema):
     cylinders: CylindersPlan = Field(description="Cylinder lengths and derivatives per sample.")
     tip: TipSeries = Field(description="Tooth tip pose per sample (m, m, rad).")
     summary: PlanSummary = Field(description="Duration, peaks and limits.")
+
+
+class Scenario(Schema):
+    """A named /plan request."""
+
+    name: str = Field(description="Pass as `scenario` in a /plan request.")
+    description: str = Field(description="What the preset plans.")
+    request: PlanRequest = Field(description="The request body it stands for.")

@@ -185,3 +185,56 @@ def test_every_schema_field_is_described(client):
                for name, field in schema.get("properties", {}).items()
                if not field.get("description")]
     assert not missing, missing
+
+
+def test_scenarios_list_and_plan_by_name(client, machine):
+    listing = client.get("/scenarios").json()
+    names = {entry["name"] for entry in listing}
+    assert {"paper-digging", "paper-levelling"} <= names
+    for entry in listing:
+        by_name = client.post("/plan", json={"scenario": entry["name"], "sample_time": 0.02})
+        assert by_name.status_code == 200, by_name.text
+        by_body = client.post("/plan", json={**entry["request"], "sample_time": 0.02})
+        assert by_name.json()["t"] == by_body.json()["t"]
+        summary = by_name.json()["summary"]
+        assert summary["scenario"] == entry["name"] and summary["max_path_error"] < 1e-8
+    lspb = client.post("/plan", json={"scenario": "paper-digging", "method": "lspb"}).json()
+    assert lspb["summary"]["method"] == "lspb"
+    assert_error(client.post("/plan", json={"scenario": "nope"}), 404, "unknown_scenario",
+                 "scenario")
+
+
+@pytest.mark.parametrize("path", [
+    {"kind": "levelling", "start": [3.5, -1.1], "end": [1.0, -1.1], "bucket_angle": -2.4435},
+    {"kind": "digging", "start": [3.6, -1.1], "end": [1.6, -1.1], "depth": 0.5,
+     "bucket_angle": [-1.92, -3.14]},
+    {"kind": "cartesian", "waypoints": [[3.5, -1.1, -2.4], [2.5, -1.4, -2.6], [1.5, -1.1, -2.9]]},
+    {"kind": "cartesian", "interpolation": "segments",
+     "waypoints": [[3.5, -1.1, -2.4], [2.5, -1.4, -2.6], [1.5, -1.1, -2.9]]},
+])
+@pytest.mark.parametrize("method", ["quintic", "lspb"])
+def test_cartesian_path_kinds(client, machine, path, method):
+    response = client.post("/plan", json={"method": method, "path": path})
+    assert response.status_code == 200, response.text
+    body = response.json()
+    PlanResponse.model_validate(body)
+    q = np.column_stack([body["joints"][n]["angle"] for n in ("boom", "stick", "bucket")])
+    tip = oracles.world_pins(machine, q)["tip"]
+    start = path.get("start", path.get("waypoints", [[0, 0]])[0][:2])
+    assert tip[0] == pytest.approx(start, abs=1e-9)
+    for name, peak in body["summary"]["cylinders"].items():
+        assert peak["peak_speed"] <= peak["max_speed"]
+        assert peak["peak_acceleration"] <= peak["max_acceleration"]
+
+
+def test_unreachable_path_names_the_point(client):
+    error = assert_error(client.post("/plan", json={"path": {
+        "kind": "levelling", "start": [6.0, -1.1], "end": [1.0, -1.1], "bucket_angle": -2.44}}),
+        422, "unreachable", "path")
+    assert error["value"] == pytest.approx([6.0, -1.1])
+    assert_error(client.post("/plan", json={"path": {
+        "kind": "cartesian", "waypoints": [[3.5, -1.1, -2.4], [3.5, -1.1, -2.4]]}}),
+        422, "invalid_request", "path.waypoints.1")
+    assert_error(client.post("/plan", json={"path": {
+        "kind": "digging", "start": [3.6, -1.1], "end": [1.6, -1.1], "bucket_angle": [0, 0]}}),
+        422, "invalid_request", "path.depth")

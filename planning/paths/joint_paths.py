@@ -1,0 +1,86 @@
+"""Joint-space geometric paths q(s), s in [0, 1], with exact derivatives dq/ds, d2q/ds2, d3q/ds3.
+
+A ``TipFollowingPath`` is the inverse kinematics of a tip path, evaluated on jets, so the teeth
+follow the tip path exactly; a ``StraightJointPath`` moves all joints in proportion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from planning.errors import Unreachable
+from planning.kinematics.cylinders import cylinder_lengths
+from planning.kinematics.jet import Jet
+from planning.kinematics.tip import inverse_kinematics, whole_turns, wrist_reach_error
+from planning.machine.model import JOINTS, Machine
+
+VALIDATION_POINTS = 4001
+"""Points of s at which a path is checked for reach, joint ranges and strokes."""
+
+
+class JointPathOfS(Protocol):
+    """A geometric path in joint space: anything with ``derivatives(s)``."""
+
+    def derivatives(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(q, dq/ds, d2q/ds2, d3q/ds3) at (N,) values of s: (N, 3) arrays (rad, rad per unit s...)."""
+
+
+@dataclass(frozen=True)
+class StraightJointPath:
+    """q(s) = start + s (end - start), joint angles in rad."""
+
+    start: np.ndarray
+    end: np.ndarray
+
+    def derivatives(self, s):
+        s = np.asarray(s, dtype=float)[:, None]
+        delta = np.asarray(self.end) - np.asarray(self.start)
+        zeros = np.zeros((s.shape[0], 3))
+        return np.asarray(self.start) + s * delta, np.broadcast_to(delta, zeros.shape), zeros, zeros
+
+
+@dataclass(frozen=True, eq=False)
+class TipFollowingPath:
+    """q(s) = inverse kinematics of ``tip_path.pose(s)`` on ``machine``'s elbow branch."""
+
+    machine: Machine
+    tip_path: object
+
+    def __post_init__(self) -> None:
+        s = np.linspace(0.0, 1.0, 3)
+        q = np.stack(inverse_kinematics(self.machine, *self.tip_path.pose(s)), axis=-1)
+        object.__setattr__(self, "_turns", whole_turns(self.machine, q)[1])
+
+    def derivatives(self, s):
+        jets = inverse_kinematics(self.machine, *self.tip_path.pose(Jet.variable(s)))
+        parts = [np.stack([np.broadcast_to(getattr(jet, name), np.shape(s)) for jet in jets],
+                          axis=-1) for name in ("v", "d1", "d2", "d3")]
+        parts[0] = parts[0] - self._turns
+        return tuple(parts)
+
+    def check(self, field: str = "path", points: int = VALIDATION_POINTS) -> None:
+        """Raise ``Unreachable`` naming the first point (x, y) of the path that cannot be reached
+        and why: out of reach, outside a joint range, or a cylinder outside its stroke."""
+        s = np.linspace(0.0, 1.0, points)
+        pose = np.stack([np.broadcast_to(v, s.shape) for v in self.tip_path.pose(s)], axis=-1)
+        reach = wrist_reach_error(self.machine, pose, field)
+        if reach is not None:
+            i = int(reach.field.rsplit(".", 1)[1])
+            raise Unreachable(f"the path leaves the workspace at s = {s[i]:.4f}: {reach.message}",
+                              field=field, value=pose[i, :2].tolist(), limit=reach.limit)
+        q, *_ = self.derivatives(s)
+        low, high = self.machine.joint_limits[:, 0], self.machine.joint_limits[:, 1]
+        bad = (q < low - 1e-12) | (q > high + 1e-12)
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            length = float(cylinder_lengths(self.machine, q[i][None])[0, j])
+            cylinder = self.machine.cylinders[j]
+            raise Unreachable(
+                f"the path point ({pose[i, 0]:.4f}, {pose[i, 1]:.4f}) m at s = {s[i]:.4f} needs "
+                f"the {JOINTS[j]} at {q[i, j]:.4f} rad, outside its range [{low[j]:.4f}, "
+                f"{high[j]:.4f}] rad: the {JOINTS[j]} cylinder would be {length:.4f} m, outside "
+                f"its stroke [{cylinder.min_length}, {cylinder.max_length}] m",
+                field=field, value=pose[i, :2].tolist(), limit=[float(low[j]), float(high[j])])

@@ -1,0 +1,119 @@
+"""Linear segments with parabolic blends (LSPB): a trapezoid in the path parameter.
+
+On a Cartesian path the trapezoid is in s along the exact path; on joint waypoints each segment is
+the straight joint-space line between two waypoints with a trapezoid in s, which is each joint's
+trapezoid synchronised to start and finish together; the motion stops at every waypoint.
+
+Cruise rate v (1/s) and blend acceleration a (1/s^2) are the largest the limits allow along the
+whole segment. With the rod coefficients of ``PathCoefficients`` (rod velocity c1 s', rod
+acceleration c2 s'^2 + c1 s''), the trapezoid has s'^2 = 2 a s and s'' = a while accelerating,
+s' = v cruising, s'^2 = 2 a (1 - s) and s'' = -a braking; every rod must keep |c1| s' <= v_max and
+|c2 s'^2 + c1 s''| <= a_max at every s of a dense grid. For each v the largest such a is found by
+bisection (the duration 1/v + v/a falls as a grows), and v is chosen to minimise the duration.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from planning.errors import Infeasible
+from planning.interpolation.time_laws import TrapezoidLaw
+from planning.paths.joint_paths import StraightJointPath, TipFollowingPath
+from planning.planners.path_following import MARGIN, Segment, path_coefficients, plan_segments
+from planning.planners.problem import JointPath, PlanProblem, PlanResult
+from planning.planners.quintic import validate_joint_waypoints
+
+NAME = "lspb"
+SEARCH_POINTS = 1000
+"""Grid points in s for the (v, a) search; the final plan is checked on a denser grid."""
+
+
+class _Trapezoids:
+    """The largest blend acceleration for a cruise rate, along one path under the rod limits.
+
+    With v no higher than ``top_rate`` every cruising point is within the limits, and while
+    accelerating s'^2 = 2 a s < v^2 keeps the rod speeds within theirs too; what remains is the rod
+    acceleration a |2 c2 s + c1| <= a_max for s below the blend end x = v^2 / (2 a), and
+    a |2 c2 (1 - s) - c1| <= a_max above 1 - x. Prefix and suffix minima of a_max / |...| over
+    the grid make each test a lookup.
+    """
+
+    def __init__(self, problem: PlanProblem, path) -> None:
+        k = path_coefficients(problem, path, SEARCH_POINTS)
+        s = k.s[:, None]
+        speed_limit = problem.limits.max_speed * (1.0 - MARGIN)
+        acc_limit = problem.limits.max_acceleration * (1.0 - MARGIN)
+        with np.errstate(divide="ignore"):
+            self.top_rate = min(float(np.min(speed_limit / np.abs(k.velocity))),
+                                float(np.min(np.sqrt(acc_limit / np.abs(k.curvature)))))
+            rising = np.min(acc_limit / np.abs(2 * k.curvature * s + k.velocity), axis=1)
+            falling = np.min(acc_limit / np.abs(2 * k.curvature * (1 - s) - k.velocity), axis=1)
+        self.s = k.s
+        self.rising, self.falling = rising, falling
+        self.rising_bound = np.minimum.accumulate(rising)
+        self.falling_bound = np.minimum.accumulate(falling[::-1])[::-1]
+
+    def feasible(self, rate: float, acceleration: float) -> bool:
+        blend_end = min(rate * rate / (2.0 * acceleration), 0.5)
+        last_rising = np.searchsorted(self.s, blend_end, side="left") - 1
+        first_falling = np.searchsorted(self.s, 1.0 - blend_end, side="right")
+        # grid points inside each blend, and the blend's own end between grid points
+        bound = min(float(np.interp(blend_end, self.s, self.rising)),
+                    float(np.interp(1.0 - blend_end, self.s, self.falling)))
+        if last_rising >= 0:
+            bound = min(bound, self.rising_bound[last_rising])
+        if first_falling < self.s.size:
+            bound = min(bound, self.falling_bound[first_falling])
+        return acceleration <= bound
+
+    def largest_acceleration(self, rate: float) -> float:
+        low, high = 0.0, 1.0
+        while self.feasible(rate, high) and high < 1e9:
+            low, high = high, 4.0 * high
+        while high - low > 1e-10 * high:
+            middle = 0.5 * (low + high)
+            low, high = (middle, high) if self.feasible(rate, middle) else (low, middle)
+        return low
+
+    def duration(self, rate: float) -> float:
+        acceleration = self.largest_acceleration(rate)
+        return math.inf if acceleration <= 0 else TrapezoidLaw.from_rates(rate, acceleration)[1]
+
+
+def _fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, dict]:
+    """(law, shortest duration s, the trapezoid's rates) for one segment."""
+    trapezoids = _Trapezoids(problem, path)
+    top = trapezoids.top_rate
+    if not math.isfinite(top) or top <= 0:
+        raise Infeasible("the path does not move any cylinder", field="path")
+    best = minimize_scalar(trapezoids.duration, bounds=(1e-3 * top, top),
+                           method="bounded", options={"xatol": 1e-6 * top})
+    rate = float(best.x)
+    acceleration = trapezoids.largest_acceleration(rate)
+    law, shortest = TrapezoidLaw.from_rates(rate, acceleration)
+    return law, shortest, {"cruise_rate": min(rate, math.sqrt(acceleration)),
+                           "blend_acceleration": acceleration, "blend_fraction": law.blend}
+
+
+def plan(problem: PlanProblem) -> PlanResult:
+    """LSPB plan along ``problem.path`` (joint waypoints or a Cartesian path)."""
+    if isinstance(problem.path, JointPath):
+        validate_joint_waypoints(problem)
+        waypoints = problem.path.waypoints
+        paths = [(StraightJointPath(waypoints[i], waypoints[i + 1]), None)
+                 for i in range(len(waypoints) - 1)]
+    else:
+        paths = []
+        for tip_path in problem.path.segments:
+            path = TipFollowingPath(problem.machine, tip_path)
+            path.check()
+            paths.append((path, tip_path))
+    segments, rates = [], []
+    for path, tip_path in paths:
+        law, shortest, trapezoid = _fastest_trapezoid(problem, path)
+        segments.append(Segment(path, law, shortest, tip_path))
+        rates.append(trapezoid)
+    return plan_segments(problem, NAME, segments, {"trapezoids": rates})

@@ -1,0 +1,140 @@
+"""Planning along geometric paths: a time law s(t) on each segment of a joint path q(s).
+
+A plan is a chain of segments, each a path q(s), s in [0, 1], traversed rest to rest by a time law
+(``planning.interpolation.time_laws``). Joint motion follows by the chain rule::
+
+    q'   = q_s s'
+    q''  = q_ss s'^2 + q_s s''
+    q''' = q_sss s'^3 + 3 q_ss s' s'' + q_s s'''
+
+Each law is defined for 1 s; stretching segment i to duration T_i scales rod speeds by 1/T_i and
+rod accelerations by 1/T_i^2, so each segment's shortest duration is exact, and a longer total
+duration is reached by stretching every segment by the same factor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from planning.errors import Infeasible, SolverFailed
+from planning.kinematics.cylinders import cylinder_derivatives
+from planning.kinematics.tip import tip_pose
+from planning.paths.joint_paths import JointPathOfS
+from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
+from planning.planners.sampling import assemble_result, limit_ratio, rod_peaks, sample_times
+
+DENSE_POINTS = 2000
+"""Grid points per segment for limit checks (in s or in normalised time)."""
+MARGIN = 1e-5
+"""Relative margin on the limits for peaks that fall between grid points."""
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One rest-to-rest piece of a plan: a path, its time law and its shortest duration (s)."""
+
+    path: JointPathOfS
+    law: object
+    shortest: float
+    tip_path: object = None   # the tip path it follows, for the path error; None in joint space
+
+
+@dataclass(frozen=True)
+class PathCoefficients:
+    """Rod rate per unit ds/dt and rod acceleration per unit (ds/dt)^2 along a path.
+
+    Rod velocity = ``velocity`` s', rod acceleration = ``curvature`` s'^2 + ``velocity`` s''.
+    Arrays (N, 3) over the (N,) grid ``s``.
+    """
+
+    s: np.ndarray
+    velocity: np.ndarray       # dL/dtheta * dq/ds, m per unit s
+    curvature: np.ndarray      # d2L/dtheta2 (dq/ds)^2 + dL/dtheta d2q/ds2
+
+
+def path_coefficients(problem: PlanProblem, path: JointPathOfS,
+                      points: int = DENSE_POINTS) -> PathCoefficients:
+    s = np.linspace(0.0, 1.0, points)
+    q, qs, qss, _ = path.derivatives(s)
+    _, first, second = cylinder_derivatives(problem.machine, q)
+    return PathCoefficients(s, first * qs, second * qs**2 + first * qss)
+
+
+def joint_motion(path: JointPathOfS, law, duration: float, t) -> tuple[np.ndarray, ...]:
+    """(s, q, q', q'', q''') at times t in [0, duration] of one segment."""
+    s, s1, s2, s3 = law.unit(np.clip(np.asarray(t) / duration, 0.0, 1.0))
+    sd, sdd, sddd = s1 / duration, s2 / duration**2, s3 / duration**3
+    q, qs, qss, qsss = path.derivatives(s)
+    sd, sdd, sddd = sd[:, None], sdd[:, None], sddd[:, None]
+    return (s, q, qs * sd, qss * sd**2 + qs * sdd,
+            qsss * sd**3 + 3.0 * qss * sd * sdd + qs * sddd)
+
+
+def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
+    """Rod peaks of a segment stretched to 1 s, on a dense grid of normalised time (plus both
+    sides of the law's switch times, where a trapezoid's acceleration jumps)."""
+    switches = np.asarray(law.switch_times, dtype=float)
+    tau = np.unique(np.concatenate([np.linspace(0.0, 1.0, DENSE_POINTS), switches,
+                                    np.nextafter(switches, 0.0), np.nextafter(switches, 1.0)]))
+    _, q, qd, qdd, _ = joint_motion(path, law, 1.0, tau)
+    return rod_peaks(problem.machine, q, qd, qdd)
+
+
+def shortest_by_scaling(problem: PlanProblem, peaks_at_one_second: CylinderPeaks) -> float:
+    """The shortest duration (s) of a law whose peaks at 1 s are given: speed ~ 1/T, acc ~ 1/T^2."""
+    speed = np.max(peaks_at_one_second.speed / problem.limits.max_speed)
+    acceleration = np.max(peaks_at_one_second.acceleration / problem.limits.max_acceleration)
+    return max(speed, math.sqrt(acceleration)) * (1.0 + MARGIN)
+
+
+def _peaks(problem: PlanProblem, segments: Sequence[Segment], durations) -> CylinderPeaks:
+    each = [unit_peaks(problem, seg.path, seg.law) for seg in segments]
+    return CylinderPeaks(np.max([p.speed / d for p, d in zip(each, durations)], axis=0),
+                         np.max([p.acceleration / d**2 for p, d in zip(each, durations)], axis=0))
+
+
+def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment],
+                  diagnostics: dict | None = None) -> PlanResult:
+    """Sample a chain of rest-to-rest segments at the problem's duration (or the shortest)."""
+    shortest = sum(seg.shortest for seg in segments)
+    duration = problem.duration if problem.duration is not None else shortest
+    durations = [seg.shortest * duration / shortest for seg in segments]
+    peaks = _peaks(problem, segments, durations)
+    ratio, reason = limit_ratio(peaks, problem.limits)
+    if duration >= shortest and ratio > 1.0 + 1e-9:
+        raise SolverFailed(f"{method} produced a plan over the limits ({reason}); please report it",
+                           field="method", value=method)
+    if duration < shortest * (1.0 - 1e-12):
+        raise Infeasible(
+            f"duration {duration:.4f} s is too short: {reason}; the shortest feasible duration "
+            f"is {math.ceil(shortest * 1e4) / 1e4:.4f} s", field="duration", value=duration,
+            limit=shortest)
+    starts = np.concatenate([[0.0], np.cumsum(durations)])
+    starts[-1] = duration
+
+    t = sample_times(problem, duration)
+    index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
+    q, qd, qdd, qddd = (np.zeros((t.size, 3)) for _ in range(4))
+    path_error = 0.0
+    switch_times = []
+    for i, seg in enumerate(segments):
+        mask = index == i
+        s, *motion = joint_motion(seg.path, seg.law, durations[i], t[mask] - starts[i])
+        for target, values in zip((q, qd, qdd, qddd), motion):
+            target[mask] = values
+        if seg.tip_path is not None and mask.any():
+            wanted = np.stack([np.broadcast_to(v, s.shape) for v in seg.tip_path.pose(s)], axis=-1)
+            reached = tip_pose(problem.machine, motion[0])
+            path_error = max(path_error, float(np.max(np.hypot(*(reached - wanted)[:, :2].T))))
+        switch_times += [starts[i] + durations[i] * tau for tau in seg.law.switch_times]
+
+    extra = {"segment_durations": durations, "switch_times": switch_times}
+    if any(seg.tip_path is not None for seg in segments):
+        extra["max_path_error"] = path_error
+    extra.update(diagnostics or {})
+    return assemble_result(method, problem, t, q, qd, qdd, qddd, shortest_duration=shortest,
+                           peaks=peaks, diagnostics=extra)
