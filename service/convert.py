@@ -67,7 +67,10 @@ def plan_problem(request: PlanRequest, machine: Machine, settings: Settings) -> 
         machine=machine,
         path=path_of(request.path, machine),
         limits=RodLimits.of(machine, request.limits.max_speed.as_list(),
-                            request.limits.max_acceleration.as_list()),
+                            request.limits.max_acceleration.as_list(),
+                            request.limits.max_extend_speed.as_list(),
+                            request.limits.max_retract_speed.as_list(),
+                            request.limits.max_pump_flow),
         boundary=BoundaryState(*(np.array(v.as_list()) for v in (
             request.start_velocity, request.start_acceleration,
             request.end_velocity, request.end_acceleration))),
@@ -84,6 +87,7 @@ def _columns(array: np.ndarray) -> list[np.ndarray]:
 def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> dict:
     """The ``PlanResponse`` payload (numpy arrays, serialised by ``NumpyJSONResponse``)."""
     joints, cylinders = result.joints, result.cylinders
+    peaks, limits = result.peaks, result.limits
     joint_columns = [_columns(a) for a in (joints.q, joints.qd, joints.qdd, joints.qddd)]
     cylinder_columns = [_columns(a) for a in (cylinders.length, cylinders.displacement,
                                               cylinders.velocity, cylinders.acceleration)]
@@ -104,11 +108,19 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
             "shortest_duration": result.shortest_duration,
             "sample_count": int(joints.t.size),
             "sample_time": request.sample_time,
-            "cylinders": {name: {"peak_speed": float(result.peaks.speed[j]),
-                                 "max_speed": float(result.limits.max_speed[j]),
-                                 "peak_acceleration": float(result.peaks.acceleration[j]),
-                                 "max_acceleration": float(result.limits.max_acceleration[j])}
-                          for j, name in enumerate(JOINTS)},
+            "cylinders": {name: {
+                "peak_speed": float(peaks.speed[j]), "max_speed": float(limits.max_speed[j]),
+                "peak_extend_speed": float(peaks.extend_speed[j]),
+                "max_extend_speed": float(limits.max_extend_speed[j]),
+                "peak_retract_speed": float(peaks.retract_speed[j]),
+                "max_retract_speed": float(limits.max_retract_speed[j]),
+                "peak_acceleration": float(peaks.acceleration[j]),
+                "max_acceleration": float(limits.max_acceleration[j])}
+                for j, name in enumerate(JOINTS)},
+            "peak_pump_flow": peaks.pump_flow,
+            "max_pump_flow": limits.max_pump_flow,
+            "diagnostics": {k: v for k, v in result.diagnostics.items()
+                            if k not in ("segment_durations", "max_path_error")},
             "segment_durations": result.diagnostics.get("segment_durations", []),
             "max_path_error": result.diagnostics.get("max_path_error"),
             "scenario": request.scenario,

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from planning.planners import plan
-from planning.planners.sampling import rod_peaks
+from planning.planners.sampling import limit_ratio, rod_peaks
 from tests import oracles
 
 
@@ -54,6 +54,8 @@ def assert_valid_plan(problem, result, method, dense_factor=20):
     peaks = rod_peaks(machine, dense.joints.q, dense.joints.qd, dense.joints.qdd)
     assert np.all(peaks.speed <= problem.limits.max_speed * (1 + 1e-9)), peaks.speed
     assert np.all(peaks.acceleration <= problem.limits.max_acceleration * (1 + 1e-9))
+    ratio, reason = limit_ratio(peaks, problem.limits)     # direction limits and pump flow too
+    assert ratio <= 1 + 1e-9, reason
     # the reported peaks are the real ones: below what the dense grid finds by no more than a grid
     # misses on a smooth peak, above it only by what a grid can miss next to an acceleration jump
     for reported, found in ((result.peaks.speed, peaks.speed),

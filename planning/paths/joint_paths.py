@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from scipy.interpolate import make_interp_spline
 
 from planning.errors import Unreachable
 from planning.kinematics.cylinders import cylinder_lengths
@@ -40,6 +41,26 @@ class StraightJointPath:
         delta = np.asarray(self.end) - np.asarray(self.start)
         zeros = np.zeros((s.shape[0], 3))
         return np.asarray(self.start) + s * delta, np.broadcast_to(delta, zeros.shape), zeros, zeros
+
+
+@dataclass(frozen=True, eq=False)
+class JointSplinePath:
+    """A quintic spline (C4) through joint waypoints (M, 3) rad, M >= 3, s the cumulative chord
+    length in joint space normalised to [0, 1], natural end conditions."""
+
+    waypoints: np.ndarray
+
+    def __post_init__(self) -> None:
+        points = np.asarray(self.waypoints, dtype=float)
+        chords = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
+        natural = [(3, np.zeros(3)), (4, np.zeros(3))]
+        object.__setattr__(self, "_spline", make_interp_spline(knots, points, k=5,
+                                                               bc_type=(natural, natural)))
+
+    def derivatives(self, s):
+        s = np.asarray(s, dtype=float)
+        return tuple(self._spline(s, order) for order in range(4))
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Callable
 
 from planning.errors import InvalidProblem
-from planning.planners import lspb, quintic
+from planning.planners import lspb, quintic, time_optimal
 from planning.planners.problem import PlanProblem, PlanResult
 
 Planner = Callable[[PlanProblem], PlanResult]
@@ -16,6 +16,7 @@ Planner = Callable[[PlanProblem], PlanResult]
 PLANNERS: dict[str, Planner] = {
     quintic.NAME: quintic.plan,
     lspb.NAME: lspb.plan,
+    time_optimal.NAME: time_optimal.plan,
 }
 
 

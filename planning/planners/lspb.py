@@ -34,7 +34,8 @@ SEARCH_POINTS = 1000
 class _Trapezoids:
     """The largest blend acceleration for a cruise rate, along one path under the rod limits.
 
-    With v no higher than ``top_rate`` every cruising point is within the limits, and while
+    With v no higher than ``top_rate`` every cruising point is within the limits (rod speeds by
+    direction, pump flow, and the rod acceleration c2 v^2 of the path's curvature), and while
     accelerating s'^2 = 2 a s < v^2 keeps the rod speeds within theirs too; what remains is the rod
     acceleration a |2 c2 s + c1| <= a_max for s below the blend end x = v^2 / (2 a), and
     a |2 c2 (1 - s) - c1| <= a_max above 1 - x. Prefix and suffix minima of a_max / |...| over
@@ -44,11 +45,19 @@ class _Trapezoids:
     def __init__(self, problem: PlanProblem, path) -> None:
         k = path_coefficients(problem, path, SEARCH_POINTS)
         s = k.s[:, None]
-        speed_limit = problem.limits.max_speed * (1.0 - MARGIN)
-        acc_limit = problem.limits.max_acceleration * (1.0 - MARGIN)
+        limits = problem.limits
+        extending = k.velocity >= 0
+        speed_limit = np.where(extending, limits.max_extend_speed,
+                               limits.max_retract_speed) * (1.0 - MARGIN)
+        acc_limit = limits.max_acceleration * (1.0 - MARGIN)
+        rate = np.abs(k.velocity)
         with np.errstate(divide="ignore"):
-            self.top_rate = min(float(np.min(speed_limit / np.abs(k.velocity))),
-                                float(np.min(np.sqrt(acc_limit / np.abs(k.curvature)))))
+            bounds = [np.min(speed_limit / rate), np.min(np.sqrt(acc_limit / np.abs(k.curvature)))]
+            if limits.max_pump_flow is not None:
+                area = np.where(extending, limits.piston_area, limits.annulus_area)
+                flow_per_rate = np.sum(area * rate, axis=1)
+                bounds.append(np.min(limits.max_pump_flow * (1.0 - MARGIN) / flow_per_rate))
+            self.top_rate = float(min(bounds))
             rising = np.min(acc_limit / np.abs(2 * k.curvature * s + k.velocity), axis=1)
             falling = np.min(acc_limit / np.abs(2 * k.curvature * (1 - s) - k.velocity), axis=1)
         self.s = k.s

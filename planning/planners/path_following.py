@@ -84,17 +84,9 @@ def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
     return rod_peaks(problem.machine, q, qd, qdd)
 
 
-def shortest_by_scaling(problem: PlanProblem, peaks_at_one_second: CylinderPeaks) -> float:
-    """The shortest duration (s) of a law whose peaks at 1 s are given: speed ~ 1/T, acc ~ 1/T^2."""
-    speed = np.max(peaks_at_one_second.speed / problem.limits.max_speed)
-    acceleration = np.max(peaks_at_one_second.acceleration / problem.limits.max_acceleration)
-    return max(speed, math.sqrt(acceleration)) * (1.0 + MARGIN)
-
-
 def _peaks(problem: PlanProblem, segments: Sequence[Segment], durations) -> CylinderPeaks:
-    each = [unit_peaks(problem, seg.path, seg.law) for seg in segments]
-    return CylinderPeaks(np.max([p.speed / d for p, d in zip(each, durations)], axis=0),
-                         np.max([p.acceleration / d**2 for p, d in zip(each, durations)], axis=0))
+    return CylinderPeaks.worst([unit_peaks(problem, seg.path, seg.law).scaled(d)
+                                for seg, d in zip(segments, durations)])
 
 
 def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment],

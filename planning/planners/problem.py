@@ -23,30 +23,54 @@ DEFAULT_MAX_SAMPLES = 100_000
 
 @dataclass(frozen=True)
 class RodLimits:
-    """Per-cylinder rod limits: speed (m/s) and acceleration (m/s^2), shape (3,) each."""
+    """Per-cylinder rod limits, shape (3,) each, and an optional total pump flow.
+
+    ``max_speed`` (m/s) bounds |rod velocity|; ``max_extend_speed`` and ``max_retract_speed``
+    (m/s, at most ``max_speed``) bound it by direction; ``max_acceleration`` (m/s^2) bounds
+    |rod acceleration|. ``max_pump_flow`` (m^3/s, None for no limit) bounds the oil the rods draw
+    together: sum of piston area x extend speed + annulus area x retract speed.
+    """
 
     max_speed: np.ndarray
     max_acceleration: np.ndarray
+    max_extend_speed: np.ndarray
+    max_retract_speed: np.ndarray
+    piston_area: np.ndarray
+    annulus_area: np.ndarray
+    max_pump_flow: float | None = None
 
     @classmethod
-    def of(cls, machine: Machine, max_speed=None, max_acceleration=None) -> "RodLimits":
+    def of(cls, machine: Machine, max_speed=None, max_acceleration=None, max_extend_speed=None,
+           max_retract_speed=None, max_pump_flow: float | None = None) -> "RodLimits":
         """The machine's limits, optionally tightened per cylinder (``None`` entries keep them).
 
         Overrides may only tighten: a plan faster than the machine's rated rod speed is refused.
         """
-        speed, acceleration = machine.max_speeds.copy(), machine.max_accelerations.copy()
-        for name, target, override in (("max_speed", speed, max_speed),
-                                       ("max_acceleration", acceleration, max_acceleration)):
-            for j, value in enumerate(override if override is not None else [None] * 3):
-                if value is None:
-                    continue
-                if not (0 < value <= target[j]):
-                    raise InvalidProblem(
-                        f"limits.{name}.{JOINTS[j]} = {value} must be positive and at most the "
-                        f"machine's {target[j]}", field=f"limits.{name}.{JOINTS[j]}",
-                        value=value, limit=float(target[j]))
-                target[j] = value
-        return cls(speed, acceleration)
+        speed = _tightened("max_speed", machine.max_speeds, max_speed)
+        acceleration = _tightened("max_acceleration", machine.max_accelerations,
+                                  max_acceleration)
+        extend = _tightened("max_extend_speed", speed, max_extend_speed)
+        retract = _tightened("max_retract_speed", speed, max_retract_speed)
+        if max_pump_flow is not None and not max_pump_flow > 0:
+            raise InvalidProblem(f"limits.max_pump_flow = {max_pump_flow} must be positive",
+                                 field="limits.max_pump_flow", value=max_pump_flow, limit=0.0)
+        return cls(speed, acceleration, extend, retract,
+                   np.array([c.piston_area for c in machine.cylinders]),
+                   np.array([c.annulus_area for c in machine.cylinders]), max_pump_flow)
+
+
+def _tightened(name: str, ceiling: np.ndarray, override) -> np.ndarray:
+    values = np.array(ceiling, dtype=float)
+    for j, value in enumerate(override if override is not None else [None] * 3):
+        if value is None:
+            continue
+        if not (0 < value <= ceiling[j]):
+            raise InvalidProblem(
+                f"limits.{name}.{JOINTS[j]} = {value} must be positive and at most "
+                f"{ceiling[j]}", field=f"limits.{name}.{JOINTS[j]}", value=value,
+                limit=float(ceiling[j]))
+        values[j] = value
+    return values
 
 
 @dataclass(frozen=True)
@@ -102,10 +126,28 @@ class PlanProblem:
 
 @dataclass(frozen=True)
 class CylinderPeaks:
-    """Largest |rod speed| (m/s) and |rod acceleration| (m/s^2) per cylinder, (3,) each."""
+    """Largest |rod speed| (m/s), extend and retract speed (m/s) and |rod acceleration| (m/s^2)
+    per cylinder, (3,) each, and the largest total pump flow (m^3/s)."""
 
     speed: np.ndarray
     acceleration: np.ndarray
+    extend_speed: np.ndarray
+    retract_speed: np.ndarray
+    pump_flow: float
+
+    def scaled(self, stretch: float) -> "CylinderPeaks":
+        """The peaks after stretching time by ``stretch``: rates / stretch, accelerations /
+        stretch^2."""
+        return CylinderPeaks(self.speed / stretch, self.acceleration / stretch**2,
+                             self.extend_speed / stretch, self.retract_speed / stretch,
+                             self.pump_flow / stretch)
+
+    @staticmethod
+    def worst(peaks: list["CylinderPeaks"]) -> "CylinderPeaks":
+        """The largest of each peak over several plans (segments)."""
+        return CylinderPeaks(*(np.max([getattr(p, name) for p in peaks], axis=0)
+                               for name in ("speed", "acceleration", "extend_speed",
+                                            "retract_speed", "pump_flow")))
 
 
 @dataclass(frozen=True)

@@ -24,9 +24,11 @@ from planning.kinematics.tip import check_joint_angles
 from planning.machine.model import JOINTS
 from planning.interpolation.time_laws import QuinticLaw
 from planning.paths.joint_paths import TipFollowingPath
-from planning.planners.path_following import Segment, plan_segments, shortest_by_scaling, unit_peaks
+from planning.planners.path_following import MARGIN as PATH_MARGIN
+from planning.planners.path_following import Segment, plan_segments, unit_peaks
 from planning.planners.problem import CartesianPath, CylinderPeaks, PlanProblem, PlanResult
-from planning.planners.sampling import assemble_result, limit_ratio, rod_peaks, sample_times
+from planning.planners.sampling import (assemble_result, limit_ratio, rod_peaks, sample_times,
+                                       shortest_by_scaling)
 
 NAME = "quintic"
 DENSE_POINTS_PER_SEGMENT = 1000
@@ -119,12 +121,6 @@ def _unit_time_peaks(problem: PlanProblem, fractions: np.ndarray) -> CylinderPea
     return peaks
 
 
-def _shortest_at_rest(problem: PlanProblem, unit: CylinderPeaks) -> float:
-    speed = np.max(unit.speed / problem.limits.max_speed)
-    acceleration = np.max(unit.acceleration / problem.limits.max_acceleration)
-    return max(speed, math.sqrt(acceleration)) * (1.0 + MARGIN)
-
-
 def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray) -> float:
     def feasible(duration: float) -> bool:
         _peaks, ratio, _reason, range_error = _dense_check(
@@ -156,9 +152,9 @@ def plan(problem: PlanProblem) -> PlanResult:
     fractions = _segment_fractions(problem)
     if problem.boundary.at_rest:
         unit = _unit_time_peaks(problem, fractions)
-        shortest = _shortest_at_rest(problem, unit)
+        shortest = shortest_by_scaling(unit, problem.limits, MARGIN)
         duration = problem.duration if problem.duration is not None else shortest
-        peaks = CylinderPeaks(unit.speed / duration, unit.acceleration / duration**2)
+        peaks = unit.scaled(duration)
         ratio, reason = limit_ratio(peaks, problem.limits)
         spline = _spline(problem, fractions, duration)
     else:
@@ -190,6 +186,7 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
     for tip_path in problem.path.segments:
         path = TipFollowingPath(problem.machine, tip_path)
         path.check()
-        shortest = shortest_by_scaling(problem, unit_peaks(problem, path, law))
+        shortest = shortest_by_scaling(unit_peaks(problem, path, law), problem.limits,
+                                       PATH_MARGIN)
         segments.append(Segment(path, law, shortest, tip_path))
     return plan_segments(problem, NAME, segments)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from planning.errors import InvalidProblem
@@ -32,23 +34,54 @@ def sample_times(problem: PlanProblem, duration: float) -> np.ndarray:
 
 
 def rod_peaks(machine: Machine, q, qd, qdd) -> CylinderPeaks:
-    """Peak |rod speed| and |rod acceleration| over (N, 3) joint samples."""
+    """Peak rod speeds (both ways), accelerations and pump flow over (N, 3) joint samples."""
     _length, velocity, acceleration = cylinder_motion(machine, q, qd, qdd)
-    return CylinderPeaks(np.abs(velocity).max(axis=0), np.abs(acceleration).max(axis=0))
+    extend, retract = np.maximum(velocity, 0.0), np.maximum(-velocity, 0.0)
+    pistons = np.array([c.piston_area for c in machine.cylinders])
+    annuli = np.array([c.annulus_area for c in machine.cylinders])
+    flow = extend @ pistons + retract @ annuli
+    return CylinderPeaks(np.abs(velocity).max(axis=0), np.abs(acceleration).max(axis=0),
+                         extend.max(axis=0), retract.max(axis=0), float(flow.max()))
+
+
+def rate_ratios(peaks: CylinderPeaks, limits: RodLimits) -> tuple[float, float, str, str]:
+    """(largest rate ratio, largest acceleration ratio, the phrases naming each).
+
+    Rate ratios (speeds and pump flow, which scale as 1/T when a plan is stretched to duration T)
+    and acceleration ratios (1/T^2) are kept apart so that a shortest duration follows from them.
+    """
+    rates = []
+    for j, name in enumerate(JOINTS):
+        rates.append((peaks.extend_speed[j] / limits.max_extend_speed[j],
+                      f"{name} rod extend speed {peaks.extend_speed[j]:.4f} m/s against "
+                      f"{limits.max_extend_speed[j]} m/s"))
+        rates.append((peaks.retract_speed[j] / limits.max_retract_speed[j],
+                      f"{name} rod retract speed {peaks.retract_speed[j]:.4f} m/s against "
+                      f"{limits.max_retract_speed[j]} m/s"))
+    if limits.max_pump_flow is not None:
+        rates.append((peaks.pump_flow / limits.max_pump_flow,
+                      f"pump flow {peaks.pump_flow:.6f} m^3/s against {limits.max_pump_flow} "
+                      "m^3/s"))
+    accelerations = [(peaks.acceleration[j] / limits.max_acceleration[j],
+                      f"{name} rod acceleration {peaks.acceleration[j]:.4f} m/s^2 against "
+                      f"{limits.max_acceleration[j]} m/s^2") for j, name in enumerate(JOINTS)]
+    rate, rate_reason = max(rates, key=lambda item: item[0])
+    acceleration, acceleration_reason = max(accelerations, key=lambda item: item[0])
+    return float(rate), float(acceleration), rate_reason, acceleration_reason
 
 
 def limit_ratio(peaks: CylinderPeaks, limits: RodLimits) -> tuple[float, str]:
     """Largest peak/limit ratio and a phrase naming the cylinder and quantity that sets it."""
-    speed = peaks.speed / limits.max_speed
-    acceleration = peaks.acceleration / limits.max_acceleration
-    j_speed, j_acc = int(np.argmax(speed)), int(np.argmax(acceleration))
-    if speed[j_speed] >= acceleration[j_acc]:
-        return float(speed[j_speed]), (
-            f"{JOINTS[j_speed]} rod speed {peaks.speed[j_speed]:.4f} m/s against "
-            f"{limits.max_speed[j_speed]} m/s")
-    return float(acceleration[j_acc]), (
-        f"{JOINTS[j_acc]} rod acceleration {peaks.acceleration[j_acc]:.4f} m/s^2 against "
-        f"{limits.max_acceleration[j_acc]} m/s^2")
+    rate, acceleration, rate_reason, acceleration_reason = rate_ratios(peaks, limits)
+    return (rate, rate_reason) if rate >= acceleration else (acceleration, acceleration_reason)
+
+
+def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
+                        margin: float) -> float:
+    """The shortest duration (s) of a rest-to-rest plan whose peaks when it lasts 1 s are given:
+    rates scale as 1/T and accelerations as 1/T^2, so T = max(rate ratio, sqrt(acc. ratio))."""
+    rate, acceleration, _, _ = rate_ratios(peaks_at_one_second, limits)
+    return max(rate, math.sqrt(acceleration)) * (1.0 + margin)
 
 
 def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,

@@ -74,13 +74,23 @@ class LimitOverrides(Schema):
                                               description="Rod speed limit, m/s.")
     max_acceleration: OptionalCylinderVector = Field(default_factory=OptionalCylinderVector,
                                                      description="Rod acceleration limit, m/s^2.")
+    max_extend_speed: OptionalCylinderVector = Field(
+        default_factory=OptionalCylinderVector,
+        description="Rod speed limit while extending, m/s (at most max_speed).")
+    max_retract_speed: OptionalCylinderVector = Field(
+        default_factory=OptionalCylinderVector,
+        description="Rod speed limit while retracting, m/s (at most max_speed).")
+    max_pump_flow: Optional[float] = Field(
+        None, gt=0, description="Total oil flow the rods may draw, m^3/s: piston area x extend "
+                                "speed + annulus area x retract speed, summed. Omitted: no limit.")
 
 
 class PlanRequest(Schema):
     machine: Optional[str] = Field(None, description="Machine id; the default machine if omitted.")
     method: MethodName = Field("quintic", description="Time law: `quintic`, the paper's (21); "
                                                       "`lspb`, linear segments with parabolic "
-                                                      "blends.")
+                                                      "blends; `toppra`, time-optimal along the "
+                                                      "path (TOPP-RA).")
     scenario: Optional[str] = Field(None, description="A preset from `GET /scenarios` used as the "
                                                       "request; fields given here override it.")
     path: Optional[PathSpec] = Field(None, description="The geometric path to follow (required "
@@ -149,6 +159,10 @@ CylindersPlan = per_joint("CylindersPlan", CylinderSeries, "cylinder motion samp
 class CylinderPeak(Schema):
     peak_speed: float = Field(description="Largest |rod velocity| on a dense grid, m/s.")
     max_speed: float = Field(description="Rod speed limit used, m/s.")
+    peak_extend_speed: float = Field(description="Largest extending rod speed, m/s.")
+    max_extend_speed: float = Field(description="Extending speed limit used, m/s.")
+    peak_retract_speed: float = Field(description="Largest retracting rod speed, m/s.")
+    max_retract_speed: float = Field(description="Retracting speed limit used, m/s.")
     peak_acceleration: float = Field(description="Largest |rod acceleration| on a dense grid, "
                                                  "m/s^2.")
     max_acceleration: float = Field(description="Rod acceleration limit used, m/s^2.")
@@ -166,6 +180,12 @@ class PlanSummary(Schema):
     sample_count: int = Field(description="Number of samples in every series.")
     sample_time: float = Field(description="Time between samples, s.")
     cylinders: CylinderPeaks = Field(description="Peak rod speed and acceleration, with limits.")
+    peak_pump_flow: float = Field(description="Largest total oil flow the rods draw, m^3/s.")
+    max_pump_flow: Optional[float] = Field(None, description="Pump flow limit used, m^3/s "
+                                                             "(null: none).")
+    diagnostics: dict = Field(default_factory=dict,
+                              description="Method-specific details (solver status, iterations, "
+                                          "solve times in s, trapezoid rates in 1/s and 1/s^2).")
     segment_durations: list[float] = Field(default_factory=list,
                                            description="Duration of each segment, s.")
     max_path_error: Optional[float] = Field(

@@ -1,0 +1,168 @@
+"""Time-optimal motion along a path under the cylinder limits: TOPP-RA (the ``toppra`` library).
+
+The geometric path q(s), s in [0, 1], is exact: the inverse kinematics of a Cartesian path (with
+exact derivatives), the straight line between two joint waypoints, or a C4 spline through more.
+The constraints are in cylinder space, written for toppra as one linear constraint on
+(u, x) = (s'', s'^2) per grid point::
+
+    rod acceleration   |c2_j x + c1_j u| <= a_max_j       (c1 = dL/ds, c2 = d2L/ds2 terms)
+    rod speed          c1_j^2 x <= v_max_j(direction)^2   (extend or retract limit by sign(c1))
+    pump flow          (sum_j A_j |c1_j|)^2 x <= Q^2      (piston or annulus area by direction)
+
+discretised by interpolation (enforced at both ends of every interval). Between grid points
+toppra's answer can still exceed a limit slightly (toppra issues #41, #56, #150); ours cannot: the
+time law, constant s'' on each interval, is checked on a dense grid (both sides of every grid
+point) and, if needed, stretched uniformly in time by the exact factor that brings every peak
+within its limit.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from planning.errors import InvalidProblem, SolverFailed
+from planning.kinematics.cylinders import cylinder_derivatives
+from planning.paths.joint_paths import JointSplinePath, StraightJointPath, TipFollowingPath
+from planning.planners.path_following import Segment, plan_segments, unit_peaks
+from planning.planners.problem import JointPath, PlanProblem, PlanResult
+from planning.planners.quintic import validate_joint_waypoints
+from planning.planners.sampling import shortest_by_scaling
+
+NAME = "toppra"
+GRID_POINTS = 201
+"""toppra grid points along s."""
+
+
+def _toppra_path(path):
+    """Our path as a toppra geometric path (``__call__(s, order)``, ``dof``, ``path_interval``)."""
+    from toppra.interpolator import AbstractGeometricPath
+
+    class ToppraPath(AbstractGeometricPath):
+        def __call__(self, path_positions, order=0):
+            s = np.atleast_1d(np.asarray(path_positions, dtype=float))
+            values = path.derivatives(s)[order]
+            return values if np.ndim(path_positions) else values[0]
+
+        @property
+        def dof(self):
+            return 3
+
+        @property
+        def path_interval(self):
+            return np.array([0.0, 1.0])
+
+    return ToppraPath()
+
+
+def _rod_constraint(problem: PlanProblem, path):
+    """The cylinder-space limits of the module docstring as a toppra ``LinearConstraint``."""
+    from toppra.constraint import DiscretizationType, LinearConstraint
+
+    limits = problem.limits
+
+    class RodConstraint(LinearConstraint):
+        def __init__(self):
+            super().__init__()
+            self.discretization_type = DiscretizationType.Interpolation
+            self.identical = True
+
+        def compute_constraint_params(self, _path, gridpoints, *args, **kwargs):
+            q, qs, qss, _ = path.derivatives(np.asarray(gridpoints, dtype=float))
+            _, first, second = cylinder_derivatives(problem.machine, q)
+            c1, c2 = first * qs, second * qs**2 + first * qss
+            extending = c1 >= 0
+            speed = np.where(extending, limits.max_extend_speed, limits.max_retract_speed)
+            with np.errstate(divide="ignore"):
+                x_max = np.min((speed / np.abs(c1)) ** 2, axis=1)
+                if limits.max_pump_flow is not None:
+                    area = np.where(extending, limits.piston_area, limits.annulus_area)
+                    flow = np.sum(area * np.abs(c1), axis=1)
+                    x_max = np.minimum(x_max, (limits.max_pump_flow / flow) ** 2)
+            x_bound = np.column_stack([np.zeros_like(x_max), np.minimum(x_max, 1e12)])
+            F = np.vstack([np.eye(3), -np.eye(3)])
+            g = np.concatenate([limits.max_acceleration, limits.max_acceleration])
+            return c1, c2, np.zeros_like(c1), F, g, None, x_bound
+
+    return RodConstraint()
+
+
+class ConstantAccelerationLaw:
+    """s(t) with constant s'' on each grid interval, from toppra's s' at the grid points,
+    normalised to last 1 s like the other time laws (``planning.interpolation.time_laws``)."""
+
+    def __init__(self, grid: np.ndarray, rates: np.ndarray) -> None:
+        ds = np.diff(grid)
+        starts = np.concatenate([[0.0], np.cumsum(2.0 * ds / (rates[:-1] + rates[1:]))])
+        self.duration = float(starts[-1])     # s, as toppra planned it
+        self.grid = grid
+        self.rates = rates * self.duration    # per unit normalised time
+        self.accelerations = (self.rates[1:] ** 2 - self.rates[:-1] ** 2) / (2.0 * ds)
+        self.starts = starts / self.duration
+
+    @property
+    def switch_times(self) -> np.ndarray:
+        """Normalised times where s'' jumps: the inner grid points."""
+        return self.starts[1:-1]
+
+    def unit(self, tau):
+        """(s, ds, d2s, d3s) with respect to normalised time tau in [0, 1]."""
+        tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+        i = np.clip(np.searchsorted(self.starts, tau, side="right") - 1, 0, self.grid.size - 2)
+        dt = tau - self.starts[i]
+        u = self.accelerations[i]
+        s = np.minimum(self.grid[i] + self.rates[i] * dt + 0.5 * u * dt * dt, 1.0)
+        return s, self.rates[i] + u * dt, u, np.zeros_like(s)
+
+
+def _paths(problem: PlanProblem):
+    if isinstance(problem.path, JointPath):
+        validate_joint_waypoints(problem)
+        waypoints = problem.path.waypoints
+        if len(waypoints) == 2:
+            return [(StraightJointPath(waypoints[0], waypoints[1]), None)]
+        return [(JointSplinePath(waypoints), None)]
+    result = []
+    for tip_path in problem.path.segments:
+        path = TipFollowingPath(problem.machine, tip_path)
+        path.check()
+        result.append((path, tip_path))
+    return result
+
+
+def _solve(problem: PlanProblem, path) -> tuple[ConstantAccelerationLaw, dict]:
+    """toppra's time law along one segment, and what it reports."""
+    import toppra
+
+    started = time.perf_counter()
+    grid = np.linspace(0.0, 1.0, GRID_POINTS)
+    solver = toppra.algorithm.TOPPRA([_rod_constraint(problem, path)], _toppra_path(path),
+                                     gridpoints=grid, solver_wrapper="seidel")
+    solver.compute_parameterization(0.0, 0.0)
+    data = solver.problem_data
+    if data.return_code != toppra.algorithm.ParameterizationReturnCode.Ok or data.sd_vec is None:
+        raise SolverFailed(f"toppra found no parameterisation ({data.return_code})", field="path")
+    law = ConstantAccelerationLaw(grid, np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0))
+    return law, {"toppra_duration": law.duration, "grid_points": GRID_POINTS,
+                 "solve_time": time.perf_counter() - started}
+
+
+def plan(problem: PlanProblem) -> PlanResult:
+    """The time-optimal plan along ``problem.path`` (rest to rest) under the rod limits.
+
+    toppra gives the shape of the time law; its duration is then set exactly from the law's
+    dense peaks (rates ~ 1/T, accelerations ~ 1/T^2), which is toppra's own duration when its
+    answer holds between grid points and a slightly longer one when it does not.
+    """
+    if not problem.boundary.at_rest:
+        raise InvalidProblem("toppra plans are rest to rest: boundary velocities and "
+                             "accelerations must be zero", field="start_velocity")
+    segments, reports = [], []
+    for path, tip_path in _paths(problem):
+        law, report = _solve(problem, path)
+        shortest = shortest_by_scaling(unit_peaks(problem, path, law), problem.limits, 1e-9)
+        report["retimed_by"] = shortest / law.duration
+        segments.append(Segment(path, law, shortest, tip_path))
+        reports.append(report)
+    return plan_segments(problem, NAME, segments, {"toppra": reports})
