@@ -41,7 +41,7 @@ def cylinder_derivatives(machine: Machine, q) -> tuple[np.ndarray, np.ndarray, n
     """(L, dL/dtheta, d2L/dtheta2) for (N, 3) joint angles: each (N, 3), in m, m/rad, m/rad^2."""
     q = np.atleast_2d(np.asarray(q, dtype=float))
     k = machine.linkage_constants
-    jets = [f(k, Jet.variable(q[:, j])) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
+    jets = [f(k, Jet.variable(q[:, j], order=2)) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
     return tuple(np.stack([getattr(jet, part) for jet in jets], axis=-1)
                  for part in ("v", "d1", "d2"))
 

@@ -1,10 +1,11 @@
-"""Third-order forward-mode differentiation for numpy arrays: a value and three derivatives.
+"""Forward-mode differentiation for numpy arrays: a value and its first three derivatives.
 
 The linkage equations (``linkage.py``) and the tip inverse kinematics (``tip.py``) are written
 once; evaluated on a ``Jet`` seeded with ``Jet.variable(x)`` they return the value with its exact
-first, second and third derivatives with respect to ``x``, vectorised over arrays. CasADi's
-symbolic AD of the same equations gives the same numbers (the tests compare them) but is about ten
-times slower for plan-sized batches, so numerical work uses jets and the optimisers use CasADi.
+first, second and (unless ``order=2``) third derivatives with respect to ``x``, vectorised over
+arrays. CasADi's symbolic AD of the same equations gives the same numbers (the tests compare them)
+but is about ten times slower for plan-sized batches, so numerical work uses jets and the
+optimisers use CasADi.
 """
 
 from __future__ import annotations
@@ -13,19 +14,23 @@ import numpy as np
 
 
 class Jet:
-    """A value ``v`` with derivatives ``d1``, ``d2``, ``d3`` with respect to one scalar variable."""
+    """A value ``v`` with derivatives ``d1``, ``d2``, ``d3`` with respect to one scalar variable.
+
+    ``d3`` is None in a second-order jet; every result is then second order too.
+    """
 
     __slots__ = ("v", "d1", "d2", "d3")
     __array_ufunc__ = None  # make numpy defer `array * jet` to Jet.__rmul__
 
-    def __init__(self, v, d1, d2, d3) -> None:
+    def __init__(self, v, d1, d2, d3=None) -> None:
         self.v, self.d1, self.d2, self.d3 = v, d1, d2, d3
 
     @classmethod
-    def variable(cls, x) -> "Jet":
-        """The independent variable x: dx/dx = 1, higher derivatives 0."""
+    def variable(cls, x, order: int = 3) -> "Jet":
+        """The independent variable x: dx/dx = 1, higher derivatives 0. ``order`` 2 or 3."""
         x = np.asarray(x, dtype=float)
-        return cls(x, np.ones_like(x), np.zeros_like(x), np.zeros_like(x))
+        zeros = np.zeros_like(x)
+        return cls(x, np.ones_like(x), zeros, zeros if order >= 3 else None)
 
     @staticmethod
     def lift(value) -> "Jet":
@@ -35,50 +40,60 @@ class Jet:
     def __add__(self, other):
         if not isinstance(other, Jet):
             return Jet(self.v + other, self.d1, self.d2, self.d3)
-        return Jet(self.v + other.v, self.d1 + other.d1, self.d2 + other.d2, self.d3 + other.d3)
+        return Jet(self.v + other.v, self.d1 + other.d1, self.d2 + other.d2,
+                   _third(self, other, lambda: self.d3 + other.d3))
 
     __radd__ = __add__
 
     def __neg__(self):
-        return Jet(-self.v, -self.d1, -self.d2, -self.d3)
+        return Jet(-self.v, -self.d1, -self.d2, None if self.d3 is None else -self.d3)
 
     def __sub__(self, other):
         if not isinstance(other, Jet):
             return Jet(self.v - other, self.d1, self.d2, self.d3)
-        return Jet(self.v - other.v, self.d1 - other.d1, self.d2 - other.d2, self.d3 - other.d3)
+        return Jet(self.v - other.v, self.d1 - other.d1, self.d2 - other.d2,
+                   _third(self, other, lambda: self.d3 - other.d3))
 
     def __rsub__(self, other):
-        return Jet(other - self.v, -self.d1, -self.d2, -self.d3)
+        return Jet(other - self.v, -self.d1, -self.d2, None if self.d3 is None else -self.d3)
 
     def __mul__(self, other):
         if not isinstance(other, Jet):
-            return Jet(self.v * other, self.d1 * other, self.d2 * other, self.d3 * other)
+            return Jet(self.v * other, self.d1 * other, self.d2 * other,
+                       None if self.d3 is None else self.d3 * other)
         u, w = self, other
         return Jet(u.v * w.v,
                    u.d1 * w.v + u.v * w.d1,
                    u.d2 * w.v + 2.0 * u.d1 * w.d1 + u.v * w.d2,
-                   u.d3 * w.v + 3.0 * (u.d2 * w.d1 + u.d1 * w.d2) + u.v * w.d3)
+                   _third(u, w, lambda: u.d3 * w.v + 3.0 * (u.d2 * w.d1 + u.d1 * w.d2)
+                          + u.v * w.d3))
 
     __rmul__ = __mul__
 
     def __truediv__(self, other):
         if not isinstance(other, Jet):
-            return Jet(self.v / other, self.d1 / other, self.d2 / other, self.d3 / other)
+            return self * (1.0 / other)
         u, w = self, other
         q = u.v / w.v
         q1 = (u.d1 - q * w.d1) / w.v
         q2 = (u.d2 - 2.0 * q1 * w.d1 - q * w.d2) / w.v
-        q3 = (u.d3 - 3.0 * (q2 * w.d1 + q1 * w.d2) - q * w.d3) / w.v
-        return Jet(q, q1, q2, q3)
+        return Jet(q, q1, q2,
+                   _third(u, w, lambda: (u.d3 - 3.0 * (q2 * w.d1 + q1 * w.d2) - q * w.d3) / w.v))
 
     def __rtruediv__(self, other):
         return Jet.lift(other) / self
 
-    def apply(self, f, df, ddf, dddf) -> "Jet":
+    def apply(self, f, df, ddf, dddf=None) -> "Jet":
         """f(self) by the chain rule (Faa di Bruno), given f and its derivatives at the value."""
         u1, u2 = self.d1, self.d2
-        return Jet(f, df * u1, ddf * u1 * u1 + df * u2,
-                   dddf * u1 * u1 * u1 + 3.0 * ddf * u1 * u2 + df * self.d3)
+        third = None if self.d3 is None else (dddf * u1 * u1 * u1 + 3.0 * ddf * u1 * u2
+                                              + df * self.d3)
+        return Jet(f, df * u1, ddf * u1 * u1 + df * u2, third)
+
+
+def _third(a: Jet, b: Jet, compute):
+    """The third derivative of a binary result: None as soon as either operand is second order."""
+    return None if a.d3 is None or b.d3 is None else compute()
 
 
 class JetOps:
@@ -90,7 +105,7 @@ class JetOps:
         root = np.sqrt(x.v)
         d1 = 0.5 / root
         d2 = -0.5 * d1 / x.v
-        return x.apply(root, d1, d2, -1.5 * d2 / x.v)
+        return x.apply(root, d1, d2, None if x.d3 is None else -1.5 * d2 / x.v)
 
     @staticmethod
     def sin(x) -> Jet:
@@ -110,7 +125,8 @@ class JetOps:
         u = np.clip(x.v, -1.0, 1.0)
         w = 1.0 - u * u
         d1 = -1.0 / np.sqrt(w)
-        return x.apply(np.arccos(u), d1, d1 * u / w, d1 * (1.0 + 2.0 * u * u) / (w * w))
+        d3 = None if x.d3 is None else d1 * (1.0 + 2.0 * u * u) / (w * w)
+        return x.apply(np.arccos(u), d1, d1 * u / w, d3)
 
     @staticmethod
     def atan2(y, x) -> Jet:
@@ -118,11 +134,13 @@ class JetOps:
         y, x = Jet.lift(y), Jet.lift(x)
         r = x.v * x.v + y.v * y.v
         r1 = 2.0 * (x.v * x.d1 + y.v * y.d1)
-        r2 = 2.0 * (x.d1 * x.d1 + x.v * x.d2 + y.d1 * y.d1 + y.v * y.d2)
         n = x.v * y.d1 - y.v * x.d1
         n1 = x.v * y.d2 - y.v * x.d2
-        n2 = x.d1 * y.d2 + x.v * y.d3 - y.d1 * x.d2 - y.v * x.d3
         d1 = n / r
         d2 = (n1 - d1 * r1) / r
-        d3 = (n2 - 2.0 * d2 * r1 - d1 * r2) / r
+        d3 = None
+        if x.d3 is not None and y.d3 is not None:
+            r2 = 2.0 * (x.d1 * x.d1 + x.v * x.d2 + y.d1 * y.d1 + y.v * y.d2)
+            n2 = x.d1 * y.d2 + x.v * y.d3 - y.d1 * x.d2 - y.v * x.d3
+            d3 = (n2 - 2.0 * d2 * r1 - d1 * r2) / r
         return Jet(np.arctan2(y.v, x.v), d1, d2, d3)

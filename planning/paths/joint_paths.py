@@ -18,7 +18,7 @@ from planning.kinematics.jet import Jet
 from planning.kinematics.tip import inverse_kinematics, whole_turns, wrist_reach_error
 from planning.machine.model import JOINTS, Machine
 
-VALIDATION_POINTS = 4001
+VALIDATION_POINTS = 2001
 """Points of s at which a path is checked for reach, joint ranges and strokes."""
 
 
@@ -75,6 +75,12 @@ class TipFollowingPath:
         q = np.stack(inverse_kinematics(self.machine, *self.tip_path.pose(s)), axis=-1)
         object.__setattr__(self, "_turns", whole_turns(self.machine, q)[1])
 
+    def positions(self, s) -> np.ndarray:
+        """q(s) alone, (N, 3) rad: cheaper than ``derivatives`` when no derivative is needed."""
+        s = np.asarray(s, dtype=float)
+        angles = inverse_kinematics(self.machine, *self.tip_path.pose(s))
+        return np.stack([np.broadcast_to(a, s.shape) for a in angles], axis=-1) - self._turns
+
     def derivatives(self, s):
         jets = inverse_kinematics(self.machine, *self.tip_path.pose(Jet.variable(s)))
         parts = [np.stack([np.broadcast_to(getattr(jet, name), np.shape(s)) for jet in jets],
@@ -92,7 +98,7 @@ class TipFollowingPath:
             i = int(reach.field.rsplit(".", 1)[1])
             raise Unreachable(f"the path leaves the workspace at s = {s[i]:.4f}: {reach.message}",
                               field=field, value=pose[i, :2].tolist(), limit=reach.limit)
-        q, *_ = self.derivatives(s)
+        q = self.positions(s)
         low, high = self.machine.joint_limits[:, 0], self.machine.joint_limits[:, 1]
         bad = (q < low - 1e-12) | (q > high + 1e-12)
         if bad.any():

@@ -27,8 +27,9 @@ from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
 
 NAME = "lspb"
-SEARCH_POINTS = 1000
-"""Grid points in s for the (v, a) search; the final plan is checked on a denser grid."""
+SEARCH_POINTS = 1001
+"""Grid points in s for the (v, a) search (odd: symmetric about s = 1/2); the final plan is
+checked on a denser grid."""
 
 
 class _Trapezoids:
@@ -38,8 +39,9 @@ class _Trapezoids:
     direction, pump flow, and the rod acceleration c2 v^2 of the path's curvature), and while
     accelerating s'^2 = 2 a s < v^2 keeps the rod speeds within theirs too; what remains is the rod
     acceleration a |2 c2 s + c1| <= a_max for s below the blend end x = v^2 / (2 a), and
-    a |2 c2 (1 - s) - c1| <= a_max above 1 - x. Prefix and suffix minima of a_max / |...| over
-    the grid make each test a lookup.
+    a |2 c2 (1 - s) - c1| <= a_max above 1 - x. For x in each grid interval [s_k, s_k+1) that is
+    one bound on a (prefix and suffix minima over the grid, with the interval's far end standing
+    in for x itself), so the largest a follows for all intervals at once.
     """
 
     def __init__(self, problem: PlanProblem, path) -> None:
@@ -60,32 +62,26 @@ class _Trapezoids:
             self.top_rate = float(min(bounds))
             rising = np.min(acc_limit / np.abs(2 * k.curvature * s + k.velocity), axis=1)
             falling = np.min(acc_limit / np.abs(2 * k.curvature * (1 - s) - k.velocity), axis=1)
-        self.s = k.s
-        self.rising, self.falling = rising, falling
-        self.rising_bound = np.minimum.accumulate(rising)
-        self.falling_bound = np.minimum.accumulate(falling[::-1])[::-1]
-
-    def feasible(self, rate: float, acceleration: float) -> bool:
-        blend_end = min(rate * rate / (2.0 * acceleration), 0.5)
-        last_rising = np.searchsorted(self.s, blend_end, side="left") - 1
-        first_falling = np.searchsorted(self.s, 1.0 - blend_end, side="right")
-        # grid points inside each blend, and the blend's own end between grid points
-        bound = min(float(np.interp(blend_end, self.s, self.rising)),
-                    float(np.interp(1.0 - blend_end, self.s, self.falling)))
-        if last_rising >= 0:
-            bound = min(bound, self.rising_bound[last_rising])
-        if first_falling < self.s.size:
-            bound = min(bound, self.falling_bound[first_falling])
-        return acceleration <= bound
+        grid = k.s                                  # symmetric: 1 - grid[i] = grid[-1 - i]
+        half = grid.size // 2                       # intervals starting below s = 1/2
+        prefix = np.minimum.accumulate(rising)
+        suffix = np.minimum.accumulate(falling[::-1])[::-1]
+        i = np.arange(half)
+        # blend end in [grid[i], grid[i+1]): rising points 0..i+1, falling points n-2-i..n-1
+        self.interval_bound = np.minimum(prefix[i + 1], suffix[grid.size - 2 - i])
+        self.lower, self.upper = grid[i], grid[i + 1]
+        self.triangle_bound = min(prefix[half], suffix[grid.size - 1 - half])
 
     def largest_acceleration(self, rate: float) -> float:
-        low, high = 0.0, 1.0
-        while self.feasible(rate, high) and high < 1e9:
-            low, high = high, 4.0 * high
-        while high - low > 1e-10 * high:
-            middle = 0.5 * (low + high)
-            low, high = (middle, high) if self.feasible(rate, middle) else (low, middle)
-        return low
+        """Largest a (1/s^2) for cruise rate ``rate`` (1/s); a triangle if it exceeds rate^2."""
+        v2 = rate * rate
+        with np.errstate(divide="ignore"):
+            a_high = v2 / (2.0 * self.lower)        # blend end at the interval's start
+            a_low = v2 / (2.0 * self.upper)
+        candidate = np.minimum(a_high, self.interval_bound)
+        feasible = candidate >= a_low
+        best = float(np.max(candidate[feasible])) if feasible.any() else 0.0
+        return max(best, min(v2, self.triangle_bound))
 
     def duration(self, rate: float) -> float:
         acceleration = self.largest_acceleration(rate)

@@ -27,8 +27,10 @@ from planning.paths.joint_paths import JointPathOfS
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 from planning.planners.sampling import assemble_result, limit_ratio, rod_peaks, sample_times
 
-DENSE_POINTS = 2000
-"""Grid points per segment for limit checks (in s or in normalised time)."""
+DENSE_POINTS = 1000
+"""Grid points per segment for limit checks, in s or in normalised time (laws with switches get
+``POINTS_PER_SWITCH`` more per switch, both sides of each switch included)."""
+POINTS_PER_SWITCH = 8
 MARGIN = 1e-5
 """Relative margin on the limits for peaks that fall between grid points."""
 
@@ -78,7 +80,8 @@ def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
     """Rod peaks of a segment stretched to 1 s, on a dense grid of normalised time (plus both
     sides of the law's switch times, where a trapezoid's acceleration jumps)."""
     switches = np.asarray(law.switch_times, dtype=float)
-    tau = np.unique(np.concatenate([np.linspace(0.0, 1.0, DENSE_POINTS), switches,
+    points = DENSE_POINTS + POINTS_PER_SWITCH * switches.size
+    tau = np.unique(np.concatenate([np.linspace(0.0, 1.0, points), switches,
                                     np.nextafter(switches, 0.0), np.nextafter(switches, 1.0)]))
     _, q, qd, qdd, _ = joint_motion(path, law, 1.0, tau)
     return rod_peaks(problem.machine, q, qd, qdd)

@@ -25,7 +25,7 @@ import numpy as np
 from planning.errors import InvalidProblem, SolverFailed
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.paths.joint_paths import JointSplinePath, StraightJointPath, TipFollowingPath
-from planning.planners.path_following import Segment, plan_segments, unit_peaks
+from planning.planners.path_following import MARGIN, Segment, plan_segments, unit_peaks
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import shortest_by_scaling
@@ -161,7 +161,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     segments, reports = [], []
     for path, tip_path in _paths(problem):
         law, report = _solve(problem, path)
-        shortest = shortest_by_scaling(unit_peaks(problem, path, law), problem.limits, 1e-9)
+        shortest = shortest_by_scaling(unit_peaks(problem, path, law), problem.limits, MARGIN)
         report["retimed_by"] = shortest / law.duration
         segments.append(Segment(path, law, shortest, tip_path))
         reports.append(report)
