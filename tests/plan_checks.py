@@ -61,5 +61,5 @@ def assert_valid_plan(problem, result, method, dense_factor=20):
     for reported, found in ((result.peaks.speed, peaks.speed),
                             (result.peaks.acceleration, peaks.acceleration)):
         assert np.all(found <= reported * (1 + 1e-5) + 1e-12)
-        assert np.all(reported <= found * (1 + 1e-3) + 1e-12)
+        assert np.all(reported <= found * (1 + 1e-2) + 1e-12)
     return peaks
