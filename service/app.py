@@ -2,24 +2,42 @@
 
 from __future__ import annotations
 
+import logging
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI
+from fastapi import FastAPI, Request
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse, Response
 
 from planning.machine.catalog import MachineCatalog
 from service.errors import install_error_handlers
+from service.execution import Executor
+from service.metrics import Metrics
+from service.middleware import ServiceMiddleware
 from service.routes import kinematics, machines, plan
 from service.settings import Settings
 
 API_VERSION = "0.1.0"
 
 
+def _warm_up() -> list[str]:
+    """Import the heavy solver libraries once, so the first request does not pay for it."""
+    import toppra  # noqa: F401
+
+    from planning.planners import PLANNERS
+
+    return sorted(PLANNERS)
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
-    """An app with its own settings and machine catalog (every model loaded and validated)."""
+    """An app with its own settings, machine catalog (every model loaded and validated),
+    metrics and worker pool."""
     settings = settings or Settings.from_environment()
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        app.state.ready = {"models": app.state.catalog.ids(), "methods": _warm_up()}
         yield
 
     app = FastAPI(
@@ -28,7 +46,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description="Trajectory planning for the hydraulic backhoe of an excavator (reference "
                     "machine: Boreks 2201, estimated dimensions). SI units throughout: m, rad, "
                     "s, N, Pa, kg. World frame: origin at the boom foot pin O1, x away from the "
-                    "machine, y up; angles counter-clockwise positive.",
+                    "machine, y up; angles counter-clockwise positive. Errors share one format: "
+                    '`{"error": {"code", "message", "field", "value", "limit", "details"}}`.',
         lifespan=lifespan,
     )
     app.state.settings = settings
@@ -36,6 +55,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for machine_id in app.state.catalog.ids():
         app.state.catalog.get(machine_id)  # fail at start-up, not on a request
     app.state.catalog.get(settings.default_machine)
+    app.state.metrics = Metrics()
+    app.state.executor = Executor(settings.concurrency, app.state.metrics)
+    app.state.ready = None
     install_error_handlers(app)
     for module in (machines, kinematics, plan):
         app.include_router(module.router)
@@ -44,6 +66,25 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def healthz() -> dict:
         return {"status": "ok"}
 
+    @app.get("/readyz", operation_id="ready", tags=["operations"],
+             summary="Readiness: models loaded and solver libraries imported")
+    async def readyz(request: Request):
+        ready = request.app.state.ready
+        if ready is None:
+            return JSONResponse({"status": "starting"}, status_code=503)
+        return {"status": "ready", **ready}
+
+    @app.get("/metrics", operation_id="metrics", tags=["operations"],
+             summary="Prometheus metrics", response_class=Response)
+    async def metrics(request: Request) -> Response:
+        return Response(request.app.state.metrics.render(),
+                        media_type="text/plain; version=0.0.4")
+
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins),
+                           allow_methods=["GET", "POST"], allow_headers=["*"])
+    app.add_middleware(ServiceMiddleware, metrics=app.state.metrics, api_key=settings.api_key,
+                       max_body_bytes=settings.max_body_bytes)
     return app
 
 

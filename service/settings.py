@@ -5,6 +5,12 @@
 | ``BACKHOE_MODELS_DIR`` | the repository's ``models/`` | folder of machine data files |
 | ``BACKHOE_DEFAULT_MACHINE`` | ``boreks2201`` | machine used when a request names none |
 | ``BACKHOE_MAX_SAMPLES`` | ``100000`` | most samples a response may hold |
+| ``BACKHOE_MAX_BODY_BYTES`` | ``2000000`` | largest request body accepted, bytes |
+| ``BACKHOE_PLAN_BUDGET_S`` | ``10`` | wall-time budget of one optimisation, s |
+| ``BACKHOE_SIMULATION_BUDGET_S`` | ``30`` | wall-time budget of one simulation, s |
+| ``BACKHOE_CONCURRENCY`` | ``4`` | plans and simulations computed at once; more wait |
+| ``BACKHOE_API_KEY`` | unset | when set, every endpoint but ``/healthz`` needs it in ``X-API-Key`` |
+| ``BACKHOE_CORS_ORIGINS`` | unset | comma-separated origins allowed by CORS (closed when unset) |
 """
 
 from __future__ import annotations
@@ -23,10 +29,26 @@ class Settings:
     models_dir: Path
     default_machine: str = "boreks2201"
     max_samples: int = 100_000
+    max_body_bytes: int = 2_000_000
+    plan_budget_s: float = 10.0
+    simulation_budget_s: float = 30.0
+    concurrency: int = 4
+    api_key: str | None = None
+    cors_origins: tuple[str, ...] = ()
 
     @classmethod
     def from_environment(cls) -> "Settings":
         """Settings from ``BACKHOE_*`` environment variables (see the module docstring)."""
-        return cls(models_dir=default_models_dir(),
-                   default_machine=os.environ.get("BACKHOE_DEFAULT_MACHINE", "boreks2201"),
-                   max_samples=int(os.environ.get("BACKHOE_MAX_SAMPLES", "100000")))
+        env = os.environ.get
+        return cls(
+            models_dir=default_models_dir(),
+            default_machine=env("BACKHOE_DEFAULT_MACHINE", "boreks2201"),
+            max_samples=int(env("BACKHOE_MAX_SAMPLES", "100000")),
+            max_body_bytes=int(env("BACKHOE_MAX_BODY_BYTES", "2000000")),
+            plan_budget_s=float(env("BACKHOE_PLAN_BUDGET_S", "10")),
+            simulation_budget_s=float(env("BACKHOE_SIMULATION_BUDGET_S", "30")),
+            concurrency=int(env("BACKHOE_CONCURRENCY", "4")),
+            api_key=env("BACKHOE_API_KEY") or None,
+            cors_origins=tuple(o.strip() for o in env("BACKHOE_CORS_ORIGINS", "").split(",")
+                               if o.strip()),
+        )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from fastapi import APIRouter, Request
+from fastapi.responses import Response
 
 from planning.kinematics.cylinders import cylinder_lengths, joint_angles, rod_displacements
 from planning.kinematics.tip import check_joint_angles, joints_for_tip, tip_pose
@@ -18,8 +19,15 @@ router = APIRouter(tags=["kinematics"])
 
 @router.post("/kinematics", operation_id="convert_kinematics", response_model=KinematicsResponse,
              responses=ERRORS, summary="Joint angles <-> cylinder lengths <-> tip poses")
-def convert(body: KinematicsRequest, request: Request) -> NumpyJSONResponse:
+async def convert(body: KinematicsRequest, request: Request) -> Response:
     machine = resolve_machine(request, body.machine)
+    settings = request.app.state.settings
+    content = await request.app.state.executor.run(
+        "kinematics", "batch", settings.plan_budget_s, lambda: _convert(machine, body))
+    return Response(content, media_type="application/json")
+
+
+def _convert(machine, body: KinematicsRequest) -> bytes:
     if body.joints is not None:
         q = np.column_stack([getattr(body.joints, name) for name in JOINTS])
         check_joint_angles(machine, q, field="joints")
@@ -39,4 +47,4 @@ def convert(body: KinematicsRequest, request: Request) -> NumpyJSONResponse:
         "cylinders": {name: {"length": column(lengths, j), "displacement": column(displacement, j)}
                       for j, name in enumerate(JOINTS)},
         "tip": {"x": column(tip, 0), "y": column(tip, 1), "bucket_angle": column(tip, 2)},
-    })
+    }).body

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Depends, Request
+from fastapi.responses import Response
 
 from planning.planners import plan as run_planner
 from service.convert import plan_payload, plan_problem, with_scenario
@@ -18,13 +19,19 @@ router = APIRouter(tags=["planning"])
 
 @router.post("/plan", operation_id="plan_trajectory", response_model=PlanResponse,
              responses=ERRORS, summary="Plan a trajectory within the cylinder limits")
-def plan(body: PlanRequest, request: Request,
-         settings: Settings = Depends(get_settings)) -> NumpyJSONResponse:
-    # A plain `def`: FastAPI runs it in its thread pool, off the event loop.
+async def plan(body: PlanRequest, request: Request,
+               settings: Settings = Depends(get_settings)) -> NumpyJSONResponse:
     body = with_scenario(body)
     machine = resolve_machine(request, body.machine)
-    result = run_planner(plan_problem(body, machine, settings), body.method)
-    return NumpyJSONResponse(plan_payload(machine, result, body))
+    problem = plan_problem(body, machine, settings)
+
+    def work() -> bytes:
+        result = run_planner(problem, body.method)
+        return NumpyJSONResponse(plan_payload(machine, result, body)).body
+
+    content = await request.app.state.executor.run("plan", body.method, settings.plan_budget_s,
+                                                   work)
+    return Response(content, media_type="application/json")
 
 
 @router.get("/scenarios", operation_id="list_scenarios", response_model=list[Scenario],

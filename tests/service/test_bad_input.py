@@ -1,0 +1,125 @@
+"""A table of bad requests: each gets a 4xx in the one error format, naming the field at fault."""
+
+import json
+
+import pytest
+
+LEVEL = {"kind": "levelling", "start": [3.5, -1.1], "end": [1.0, -1.1], "bucket_angle": -2.44}
+JOINT = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
+NAN = float("nan")
+
+CASES = [
+    # (name, method, url, body, status, code, field)
+    ("unknown machine", "GET", "/machines/x", None, 404, "unknown_machine", "machine"),
+    ("unknown route", "GET", "/nowhere", None, 404, "not_found", None),
+    ("wrong verb", "GET", "/plan", None, 405, "method_not_allowed", None),
+    ("empty plan body", "POST", "/plan", {}, 422, "invalid_request", ""),
+    ("unknown method", "POST", "/plan", {"method": "magic", "path": JOINT}, 422,
+     "invalid_request", "method"),
+    ("unknown path kind", "POST", "/plan", {"path": {"kind": "circle"}}, 422, "invalid_request",
+     "path.kind"),
+    ("unknown scenario", "POST", "/plan", {"scenario": "nope"}, 404, "unknown_scenario",
+     "scenario"),
+    ("unknown machine in plan", "POST", "/plan", {"machine": "x", "path": JOINT}, 404,
+     "unknown_machine", "machine"),
+    ("extra field", "POST", "/plan", {"path": JOINT, "speed": 1}, 422, "invalid_request",
+     "speed"),
+    ("one waypoint", "POST", "/plan", {"path": {**JOINT, "waypoints": JOINT["waypoints"][:1]}},
+     422, "invalid_request", "path.waypoints"),
+    ("narrow waypoint", "POST", "/plan", {"path": {**JOINT, "waypoints": [[0, 0], [0, 1]]}},
+     422, "invalid_request", "path.waypoints.0"),
+    ("wide waypoint", "POST", "/plan", {"path": {**JOINT, "waypoints": [[0, 0, 0, 0]] * 2}},
+     422, "invalid_request", "path.waypoints.0"),
+    ("too many waypoints", "POST", "/plan", {"path": {**JOINT, "waypoints": [[0, -1, -1]] * 1001}},
+     422, "invalid_request", "path.waypoints"),
+    ("NaN waypoint", "POST", "/plan", {"path": {**JOINT, "waypoints": [[NAN, -1, -1], [0, -1, -2]]}},
+     422, "invalid_request", "path.waypoints.0.0"),
+    ("infinite duration", "POST", "/plan", {"path": JOINT, "duration": float("inf")}, 422,
+     "invalid_request", "duration"),
+    ("negative duration", "POST", "/plan", {"path": JOINT, "duration": -2}, 422,
+     "invalid_request", "duration"),
+    ("zero sample time", "POST", "/plan", {"path": JOINT, "sample_time": 0}, 422,
+     "invalid_request", "sample_time"),
+    ("too many samples", "POST", "/plan", {"path": JOINT, "duration": 3000, "sample_time": 1e-4},
+     422, "invalid_request", "sample_time"),
+    ("waypoint out of range", "POST", "/plan",
+     {"path": {**JOINT, "waypoints": [[0, -1.5, -1.0], [0, -0.1, -1.0]]}}, 422, "unreachable",
+     "path.waypoints.1.1"),
+    ("repeated waypoint", "POST", "/plan",
+     {"path": {**JOINT, "waypoints": [[0, -1.5, -1.0], [0, -1.5, -1.0]]}}, 422,
+     "invalid_request", "path.waypoints.1"),
+    ("duration too short", "POST", "/plan", {"path": JOINT, "duration": 0.1}, 422, "infeasible",
+     "duration"),
+    ("boundary speed over the rod limit", "POST", "/plan",
+     {"path": JOINT, "start_velocity": {"stick": 5.0}}, 422, "infeasible", "start_velocity.stick"),
+    ("limit override above machine", "POST", "/plan",
+     {"path": JOINT, "limits": {"max_speed": {"boom": 2.0}}}, 422, "invalid_request",
+     "limits.max_speed.boom"),
+    ("negative limit", "POST", "/plan", {"path": JOINT, "limits": {"max_acceleration":
+                                                                   {"stick": -1}}},
+     422, "invalid_request", "limits.max_acceleration.stick"),
+    ("zero pump flow", "POST", "/plan", {"path": JOINT, "limits": {"max_pump_flow": 0}}, 422,
+     "invalid_request", "limits.max_pump_flow"),
+    ("levelling out of reach", "POST", "/plan", {"path": {**LEVEL, "start": [7.0, -1.1]}}, 422,
+     "unreachable", "path"),
+    ("levelling out of stroke", "POST", "/plan", {"path": {**LEVEL, "start": [3.6, -1.1],
+                                                            "bucket_angle": -1.5708}},
+     422, "unreachable", "path"),
+    ("levelling bad point", "POST", "/plan", {"path": {**LEVEL, "start": [1.0]}}, 422,
+     "invalid_request", "path.start"),
+    ("digging without depth", "POST", "/plan",
+     {"path": {"kind": "digging", "start": [3.6, -1.1], "end": [1.6, -1.1],
+               "bucket_angle": [-1.9, -3.1]}}, 422, "invalid_request", "path.depth"),
+    ("cartesian bad interpolation", "POST", "/plan",
+     {"path": {"kind": "cartesian", "interpolation": "bezier",
+               "waypoints": [[3.5, -1.1, -2.4], [2.5, -1.4, -2.6]]}}, 422, "invalid_request",
+     "path.interpolation"),
+    ("cartesian repeated waypoint", "POST", "/plan",
+     {"path": {"kind": "cartesian", "waypoints": [[3.5, -1.1, -2.4], [3.5, -1.1, -2.4]]}}, 422,
+     "invalid_request", "path.waypoints.1"),
+    ("boundary velocity on a Cartesian path", "POST", "/plan",
+     {"path": LEVEL, "start_velocity": {"boom": 0.1}}, 422, "invalid_request", "start_velocity"),
+    ("kinematics with two inputs", "POST", "/kinematics",
+     {"joints": {"boom": [0], "stick": [-1], "bucket": [-1]},
+      "cylinders": {"boom": [1.4], "stick": [1.6], "bucket": [1.5]}}, 422, "invalid_request", ""),
+    ("kinematics ragged", "POST", "/kinematics",
+     {"joints": {"boom": [0, 0.1], "stick": [-1], "bucket": [-1]}}, 422, "invalid_request", ""),
+    ("kinematics out of stroke", "POST", "/kinematics",
+     {"cylinders": {"boom": [0.5], "stick": [1.6], "bucket": [1.5]}}, 422, "unreachable",
+     "cylinders.boom.0"),
+    ("kinematics out of range", "POST", "/kinematics",
+     {"joints": {"boom": [0], "stick": [0.5], "bucket": [-1]}}, 422, "unreachable",
+     "joints.stick.0"),
+    ("kinematics out of reach", "POST", "/kinematics",
+     {"tip": {"x": [9.0], "y": [0.0], "bucket_angle": [0.0]}}, 422, "unreachable", "tip.0"),
+    ("kinematics batch too large", "POST", "/kinematics",
+     {"joints": {"boom": [0.0] * 100_001, "stick": [-1.0], "bucket": [-1.0]}}, 422,
+     "invalid_request", "joints.boom"),
+]
+
+
+@pytest.mark.parametrize("name, method, url, body, status, code, field", CASES,
+                         ids=[case[0] for case in CASES])
+def test_bad_request(client, name, method, url, body, status, code, field):
+    if body is None:
+        response = client.request(method, url)
+    else:
+        text = json.dumps(body, allow_nan=True)   # NaN and Infinity as JSON clients send them
+        response = client.request(method, url, content=text,
+                                  headers={"content-type": "application/json"})
+    assert response.status_code == status, response.text
+    error = response.json()["error"]
+    assert error["code"] == code and error["message"]
+    if field is not None:
+        assert (error["field"] or "") == field, error
+
+
+def test_malformed_json_is_a_422(client):
+    response = client.post("/plan", content="{not json", headers={"content-type":
+                                                                   "application/json"})
+    assert response.status_code == 422
+    assert response.json()["error"]["code"] == "invalid_request"
+
+
+def test_the_table_is_long_enough():
+    assert len(CASES) >= 30

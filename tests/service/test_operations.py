@@ -1,0 +1,109 @@
+"""Operations: request ids, metrics, readiness, API keys, CORS, body size, time budgets."""
+
+import dataclasses
+import time
+
+import anyio
+import pytest
+from fastapi.testclient import TestClient
+
+from planning.errors import BudgetExceeded
+from service import execution
+from service.app import create_app
+from service.execution import Executor
+from service.metrics import Metrics
+from service.settings import Settings
+
+JOINT = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
+
+
+def app_with(**changes):
+    return create_app(dataclasses.replace(Settings.from_environment(), **changes))
+
+
+def test_request_id_is_echoed_or_made(client):
+    assert client.get("/healthz", headers={"X-Request-ID": "abc-123"}).headers["x-request-id"] \
+        == "abc-123"
+    made = client.get("/healthz").headers["x-request-id"]
+    assert len(made) == 32
+
+
+def test_readiness_and_metrics(client):
+    ready = client.get("/readyz").json()
+    assert ready["status"] == "ready" and "boreks2201" in ready["models"]
+    assert "toppra" in ready["methods"]
+    client.post("/plan", json={"path": JOINT})
+    client.post("/plan", json={"path": JOINT, "duration": 0.01})
+    text = client.get("/metrics").text
+    assert 'backhoe_requests_total{endpoint="/plan",method="POST",status="200"}' in text
+    assert 'backhoe_requests_total{endpoint="/plan",method="POST",status="422"}' in text
+    assert 'backhoe_planning_failures_total{error="Infeasible",method="quintic",operation="plan"}' \
+        in text
+    assert "backhoe_request_seconds_bucket" in text
+
+
+def test_api_key_guards_everything_but_health():
+    with TestClient(app_with(api_key="s3cret")) as guarded:
+        assert guarded.get("/healthz").status_code == 200
+        for method, url in (("GET", "/machines"), ("GET", "/metrics"), ("GET", "/scenarios"),
+                            ("POST", "/plan")):
+            response = guarded.request(method, url, json={"path": JOINT})
+            assert response.status_code == 401, url
+            assert response.json()["error"]["code"] == "unauthorized"
+        wrong = guarded.post("/plan", json={"path": JOINT}, headers={"X-API-Key": "nope"})
+        assert wrong.status_code == 401
+        right = guarded.post("/plan", json={"path": JOINT}, headers={"X-API-Key": "s3cret"})
+        assert right.status_code == 200
+
+
+def test_cors_is_closed_by_default_and_opens_by_setting(client):
+    preflight = {"Origin": "https://example.org", "Access-Control-Request-Method": "POST"}
+    closed = client.options("/plan", headers=preflight)
+    assert "access-control-allow-origin" not in closed.headers
+    with TestClient(app_with(cors_origins=("https://example.org",))) as opened:
+        response = opened.options("/plan", headers=preflight)
+        assert response.headers["access-control-allow-origin"] == "https://example.org"
+
+
+def test_bodies_over_the_limit_are_refused():
+    with TestClient(app_with(max_body_bytes=1000)) as small:
+        big = {"path": {"kind": "joint", "waypoints": [[0.0, -1.5, -1.0]] * 200}}
+        response = small.post("/plan", json=big)
+        assert response.status_code == 413
+        assert response.json()["error"]["code"] == "body_too_large"
+
+        def chunks():
+            yield b'{"path": {"kind": "joint", "waypoints": ['
+            for _ in range(200):
+                yield b"[0.0, -1.5, -1.0],"
+            yield b"[0.1, -1.5, -1.0]]}}"
+
+        streamed = small.post("/plan", content=chunks(),
+                              headers={"content-type": "application/json"})
+        assert streamed.status_code == 413
+
+
+def test_work_past_its_budget_ends_the_request(monkeypatch):
+    monkeypatch.setattr(execution, "GRACE_S", 0.0)
+    executor = Executor(1, Metrics())
+
+    async def main():
+        started = time.perf_counter()
+        with pytest.raises(BudgetExceeded):
+            await executor.run("plan", "slow", 0.05, lambda: time.sleep(1.0))
+        return time.perf_counter() - started
+
+    assert anyio.run(main) < 0.5
+
+
+def test_budget_exceeded_is_a_503(client, monkeypatch):
+    from planning import planners
+
+    def slow(problem):
+        raise BudgetExceeded("optimiser ran past its 0.1 s budget", field="method",
+                             value="quintic", limit=0.1)
+
+    monkeypatch.setitem(planners.PLANNERS, "quintic", slow)
+    response = client.post("/plan", json={"path": JOINT})
+    assert response.status_code == 503
+    assert response.json()["error"]["code"] == "budget_exceeded"
