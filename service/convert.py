@@ -17,7 +17,7 @@ def with_scenario(request: PlanRequest) -> PlanRequest:
     """The request with its scenario's fields filled in (fields given explicitly win)."""
     if request.scenario is None:
         return request
-    given = request.model_dump(exclude_unset=True)
+    given = {k: v for k, v in request.model_dump(exclude_unset=True).items() if v is not None}
     return PlanRequest.model_validate({**scenario_request(request.scenario), **given})
 
 

@@ -79,14 +79,18 @@ class SplinePath:
             raise InvalidProblem(f"tip waypoints {i} and {i + 1} are equal: every segment must move",
                                  field=f"path.waypoints.{i + 1}", value=points[i + 1].tolist())
         knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
-        natural = [(3, np.zeros(3)), (4, np.zeros(3))]
-        spline = make_interp_spline(knots, points, k=5, bc_type=(natural, natural))
+        if len(points) == 2:      # a natural quintic through two points is a straight line
+            spline = make_interp_spline(knots, points, k=1)
+        else:
+            natural = [(3, np.zeros(3)), (4, np.zeros(3))]
+            spline = make_interp_spline(knots, points, k=5, bc_type=(natural, natural))
         object.__setattr__(self, "_spline", spline)
 
     def pose(self, s):
         spline = self._spline
         if isinstance(s, Jet):
-            parts = [spline(s.v, order) for order in range(4)]
+            parts = [spline(s.v, order) if order <= spline.k else np.zeros(s.v.shape + (3,))
+                     for order in range(4)]
             columns = [s.apply(*(part[..., k] for part in parts)) for k in range(3)]
             return tuple(columns)
         if type(s).__module__.startswith("casadi"):

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from planning.errors import InvalidProblem
+from planning.errors import Infeasible, InvalidProblem
 from planning.kinematics.cylinders import cylinder_motion
 from planning.kinematics.tip import tip_pose
 from planning.machine.model import JOINTS, Machine
@@ -19,8 +19,17 @@ def sample_count(duration: float, sample_time: float) -> int:
     return int(np.ceil(duration / sample_time - 1e-9)) + 1
 
 
+MAX_DURATION = 3600.0
+"""s: the longest plan the library makes."""
+
+
 def sample_times(problem: PlanProblem, duration: float) -> np.ndarray:
-    """(N,) times 0, Ts, 2 Ts, ..., duration (s). ``InvalidProblem`` past ``max_samples``."""
+    """(N,) times 0, Ts, 2 Ts, ..., duration (s). ``InvalidProblem`` past ``max_samples``,
+    ``Infeasible`` for a duration longer than ``MAX_DURATION``."""
+    if not math.isfinite(duration) or duration > MAX_DURATION:
+        raise Infeasible(f"the plan would last {duration:.4g} s, longer than the "
+                         f"{MAX_DURATION:.0f} s a plan may: the limits are too tight for this "
+                         "path", field="limits", value=duration, limit=MAX_DURATION)
     count = sample_count(duration, problem.sample_time)
     if count > problem.max_samples:
         raise InvalidProblem(

@@ -143,7 +143,11 @@ def _solve(problem: PlanProblem, path) -> tuple[ConstantAccelerationLaw, dict]:
     data = solver.problem_data
     if data.return_code != toppra.algorithm.ParameterizationReturnCode.Ok or data.sd_vec is None:
         raise SolverFailed(f"toppra found no parameterisation ({data.return_code})", field="path")
-    law = ConstantAccelerationLaw(grid, np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0))
+    rates = np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0)
+    if not np.all(rates[:-1] + rates[1:] > 0):
+        raise SolverFailed("toppra's answer stops on the path: a limit allows no motion there",
+                           field="path")
+    law = ConstantAccelerationLaw(grid, rates)
     return law, {"toppra_duration": law.duration, "grid_points": GRID_POINTS,
                  "solve_time": time.perf_counter() - started}
 

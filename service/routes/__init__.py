@@ -3,6 +3,10 @@
 from service.schemas.common import ErrorResponse
 
 ERRORS = {status: {"model": ErrorResponse, "description": description}
-          for status, description in ((404, "Unknown machine or resource"),
-                                      (422, "Invalid, unreachable or infeasible request"))}
+          for status, description in (
+              (401, "Missing or wrong X-API-Key (when the service has a key)"),
+              (404, "Unknown machine, scenario or resource"),
+              (413, "Request body over the size limit"),
+              (422, "Invalid, unreachable or infeasible request"),
+              (503, "Time budget exceeded or solver failure"))}
 """The error responses every route documents (one format across the API)."""

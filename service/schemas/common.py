@@ -18,8 +18,14 @@ class Schema(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
-Batch = Annotated[list[float], Field(min_length=1, max_length=MAX_BATCH)]
-Pair = Annotated[list[float], Field(min_length=2, max_length=2)]
+BOUND = 1e4
+"""Largest magnitude any request number may have (m, rad, s...): far beyond any real machine,
+small enough that squares and products stay finite."""
+
+Bounded = Annotated[float, Field(ge=-BOUND, le=BOUND)]
+Batch = Annotated[list[Bounded], Field(min_length=1, max_length=MAX_BATCH)]
+Pair = Annotated[list[Bounded], Field(min_length=2, max_length=2)]
+Triple = Annotated[list[Bounded], Field(min_length=3, max_length=3)]
 
 
 def per_joint(name: str, item: Any, what: str, doc: str) -> type[Schema]:
@@ -31,10 +37,12 @@ def per_joint(name: str, item: Any, what: str, doc: str) -> type[Schema]:
 class JointVector(Schema):
     """One number per joint; the unit is stated by the field that holds it."""
 
-    boom: float = Field(0.0, description="Boom joint (theta2), in the unit of the parent field.")
-    stick: float = Field(0.0, description="Stick joint (theta3), in the unit of the parent field.")
-    bucket: float = Field(0.0, description="Bucket joint (theta4), in the unit of the parent "
-                                           "field.")
+    boom: float = Field(0.0, ge=-100, le=100,
+                        description="Boom joint (theta2), in the unit of the parent field.")
+    stick: float = Field(0.0, ge=-100, le=100,
+                         description="Stick joint (theta3), in the unit of the parent field.")
+    bucket: float = Field(0.0, ge=-100, le=100,
+                          description="Bucket joint (theta4), in the unit of the parent field.")
 
     def as_list(self) -> list[float]:
         return [self.boom, self.stick, self.bucket]
@@ -43,11 +51,11 @@ class JointVector(Schema):
 class OptionalCylinderVector(Schema):
     """An optional number per cylinder; ``null`` keeps the machine's value."""
 
-    boom: Optional[float] = Field(None, gt=0, description="Boom cylinder, in the unit of the "
+    boom: Optional[float] = Field(None, ge=1e-6, le=1e3, description="Boom cylinder, in the unit of the "
                                                           "parent field; null: the machine's.")
-    stick: Optional[float] = Field(None, gt=0, description="Stick cylinder, in the unit of the "
+    stick: Optional[float] = Field(None, ge=1e-6, le=1e3, description="Stick cylinder, in the unit of the "
                                                            "parent field; null: the machine's.")
-    bucket: Optional[float] = Field(None, gt=0, description="Bucket cylinder, in the unit of the "
+    bucket: Optional[float] = Field(None, ge=1e-6, le=1e3, description="Bucket cylinder, in the unit of the "
                                                             "parent field; null: the machine's.")
 
     def as_list(self) -> list[Optional[float]]:

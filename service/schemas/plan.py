@@ -7,11 +7,12 @@ from typing import Annotated, Literal, Optional, Union
 from pydantic import Field, model_validator
 
 from planning.planners import PLANNERS
-from service.schemas.common import JointVector, OptionalCylinderVector, Pair, Schema, per_joint
+from service.schemas.common import (Bounded, JointVector, OptionalCylinderVector, Pair, Schema,
+                                    Triple, per_joint)
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
 
-Waypoint = Annotated[list[float], Field(min_length=3, max_length=3)]
+Waypoint = Triple
 
 
 class JointPathSpec(Schema):
@@ -30,7 +31,7 @@ class LevellingPathSpec(Schema):
     kind: Literal["levelling"] = Field(description="Path kind: `levelling`.")
     start: Pair = Field(description="[x, y] where the teeth start, world frame, m.")
     end: Pair = Field(description="[x, y] where the teeth stop, world frame, m.")
-    bucket_angle: float = Field(description="Bucket angle psi = theta2 + theta3 + theta4, held "
+    bucket_angle: Bounded = Field(description="Bucket angle psi = theta2 + theta3 + theta4, held "
                                             "constant, rad.")
 
 
@@ -46,7 +47,7 @@ class DiggingPathSpec(Schema):
     bucket_angle: Pair = Field(description="[psi_start, psi_end], rad, linear in u.")
 
 
-TipWaypoint = Annotated[list[float], Field(min_length=3, max_length=3)]
+TipWaypoint = Triple
 
 
 class CartesianPathSpec(Schema):
@@ -81,7 +82,7 @@ class LimitOverrides(Schema):
         default_factory=OptionalCylinderVector,
         description="Rod speed limit while retracting, m/s (at most max_speed).")
     max_pump_flow: Optional[float] = Field(
-        None, gt=0, description="Total oil flow the rods may draw, m^3/s: piston area x extend "
+        None, ge=1e-6, le=10, description="Total oil flow the rods may draw, m^3/s: piston area x extend "
                                 "speed + annulus area x retract speed, summed. Omitted: no limit.")
 
 
@@ -95,7 +96,7 @@ class PlanRequest(Schema):
                                                       "request; fields given here override it.")
     path: Optional[PathSpec] = Field(None, description="The geometric path to follow (required "
                                                        "unless a scenario gives it).")
-    duration: Optional[float] = Field(None, gt=0, le=3600,
+    duration: Optional[float] = Field(None, ge=1e-3, le=3600,
                                       description="Total duration, s. Omitted: the shortest the "
                                                   "rod limits allow.")
     sample_time: float = Field(0.005, ge=1e-4, le=1.0,

@@ -1,0 +1,135 @@
+"""Load test on loopback: uvicorn with N workers, C concurrent clients, for S seconds.
+
+    python -m benchmarks.load_test [--workers 2] [--clients 16] [--seconds 30]
+
+Starts the real server on a free 127.0.0.1 port, drives `/plan` with a mix of methods and paths
+(and `/simulate` when the service has it) from C concurrent clients until the time is up, probes
+`/healthz` every 100 ms meanwhile, then stops the server. Prints per request kind: count,
+throughput, p50/p99 latency and errors (any status other than 200), and the /healthz latency.
+Traffic goes to loopback only; the run is bounded in time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import itertools
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[1]
+
+JOINT = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
+MIX = {
+    "plan quintic joint": ("/plan", {"method": "quintic", "path": JOINT}),
+    "plan quintic digging": ("/plan", {"scenario": "paper-digging", "method": "quintic"}),
+    "plan lspb levelling": ("/plan", {"scenario": "paper-levelling", "method": "lspb"}),
+    "plan toppra digging": ("/plan", {"scenario": "paper-digging", "method": "toppra"}),
+}
+OPTIONAL = {
+    "plan min_jerk digging": ("/plan", {"scenario": "paper-digging", "method": "min_jerk"}),
+    "simulate digging": ("/simulate", {"plan": {"scenario": "paper-digging"}}),
+}
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))] if ordered else float("nan")
+
+
+async def drive(url: str, clients: int, seconds: float, mix: dict) -> tuple[dict, list[float]]:
+    latencies: dict[str, list[float]] = defaultdict(list)
+    errors: dict[str, int] = defaultdict(int)
+    health: list[float] = []
+    deadline = time.monotonic() + seconds
+    kinds = itertools.cycle(mix)
+
+    async def client_loop(http: httpx.AsyncClient) -> None:
+        while time.monotonic() < deadline:
+            kind = next(kinds)
+            path, body = mix[kind]
+            started = time.perf_counter()
+            try:
+                response = await http.post(url + path, json=body)
+                ok = response.status_code == 200
+            except httpx.HTTPError:
+                ok = False
+            latencies[kind].append(time.perf_counter() - started)
+            if not ok:
+                errors[kind] += 1
+
+    async def health_loop(http: httpx.AsyncClient) -> None:
+        while time.monotonic() < deadline:
+            started = time.perf_counter()
+            try:
+                await http.get(url + "/healthz")
+            finally:
+                health.append(time.perf_counter() - started)
+            await asyncio.sleep(0.1)
+
+    limits = httpx.Limits(max_connections=clients + 2)
+    async with httpx.AsyncClient(timeout=60, limits=limits) as http:
+        await asyncio.gather(health_loop(http), *(client_loop(http) for _ in range(clients)))
+    return {kind: (latencies[kind], errors[kind]) for kind in mix}, health
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--clients", type=int, default=16)
+    parser.add_argument("--seconds", type=float, default=30.0)
+    args = parser.parse_args()
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    server = subprocess.Popen([sys.executable, "-m", "uvicorn", "service.app:app", "--host",
+                               "127.0.0.1", "--port", str(port), "--workers", str(args.workers),
+                               "--log-level", "warning"], cwd=ROOT, env={**os.environ},
+                              stderr=subprocess.DEVNULL)
+    try:
+        for _ in range(300):
+            try:
+                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.2)
+        mix = dict(MIX)
+        for kind, (path, body) in OPTIONAL.items():
+            if httpx.post(url + path, json=body, timeout=60).status_code == 200:
+                mix[kind] = (path, body)
+        results, health = asyncio.run(drive(url, args.clients, args.seconds, mix))
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+    print(f"uvicorn --workers {args.workers}, {args.clients} concurrent clients, "
+          f"{args.seconds:.0f} s, loopback")
+    print(f"{'request':24s} {'count':>6s} {'req/s':>7s} {'p50 (ms)':>9s} {'p99 (ms)':>9s} "
+          f"{'errors':>6s}")
+    total = 0
+    for kind, (latencies, errors) in results.items():
+        total += len(latencies)
+        print(f"{kind:24s} {len(latencies):6d} {len(latencies) / args.seconds:7.1f} "
+              f"{statistics.median(latencies) * 1e3:9.1f} {percentile(latencies, 0.99) * 1e3:9.1f} "
+              f"{errors:6d}")
+    print(f"{'all':24s} {total:6d} {total / args.seconds:7.1f}")
+    print(f"{'GET /healthz probe':24s} {len(health):6d} {'':7s} "
+          f"{statistics.median(health) * 1e3:9.1f} {percentile(health, 0.99) * 1e3:9.1f} "
+          f"  max {max(health) * 1e3:.1f} ms")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,22 @@
+"""Property-based tests from the committed OpenAPI spec: no input makes the service answer 5xx,
+and every answer matches its documented schema."""
+
+import pytest
+
+schemathesis = pytest.importorskip("schemathesis")
+from hypothesis import HealthCheck, settings  # noqa: E402
+from schemathesis.checks import not_a_server_error  # noqa: E402
+from schemathesis.specs.openapi.checks import response_schema_conformance  # noqa: E402
+
+from openapi.generate import TARGET  # noqa: E402
+from service.app import create_app  # noqa: E402
+
+schema = schemathesis.openapi.from_path(str(TARGET))
+schema.app = create_app()
+
+
+@schema.parametrize()
+@settings(max_examples=25, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
+def test_no_server_errors_and_answers_match_the_spec(case):
+    case.call_and_validate(checks=[not_a_server_error, response_schema_conformance])
