@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import sys
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
@@ -37,6 +38,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        # Worker threads hold the GIL in turns of this length; 1 ms instead of Python's 5 ms keeps
+        # /healthz and short plans answering promptly while long ones compute.
+        sys.setswitchinterval(0.001)
         app.state.ready = {"models": app.state.catalog.ids(), "methods": _warm_up()}
         yield
 

@@ -1,9 +1,11 @@
 """Running CPU-bound work off the event loop, bounded in concurrency and in time.
 
-Planning and simulation run in worker threads, at most ``Settings.concurrency`` at once; further
-requests wait their turn. Each operation has a wall-time budget: the optimisers and the simulator
-check it themselves and stop (freeing their thread), and the request is answered with a 503 as
-soon as the budget (plus a grace period) has passed, whatever the thread is doing.
+Work runs in worker threads in two lanes: ``fast`` (closed-form plans, kinematics: milliseconds)
+and ``heavy`` (optimisers and simulations: tens of milliseconds to seconds), each with its own
+concurrency limit, so a queue of heavy requests never delays the fast ones. Each operation has a
+wall-time budget: the optimisers and the simulator check it themselves and stop (freeing their
+thread), and the request is answered with a 503 as soon as the budget plus a grace period has
+passed, whatever the thread is doing.
 """
 
 from __future__ import annotations
@@ -20,20 +22,25 @@ from service.metrics import Metrics
 GRACE_S = 1.0
 """Seconds past the budget before the request is answered 503 regardless."""
 
+HEAVY_METHODS = frozenset({"toppra", "min_jerk", "simulate"})
+"""Methods that run in the heavy lane."""
+
 
 class Executor:
-    """Runs blocking work in a bounded thread pool, timing it and counting its failures."""
+    """Runs blocking work in bounded thread pools, timing it and counting its failures."""
 
     def __init__(self, concurrency: int, metrics: Metrics) -> None:
-        self.limiter = anyio.CapacityLimiter(max(1, concurrency))
+        self.lanes = {"fast": anyio.CapacityLimiter(max(1, concurrency)),
+                      "heavy": anyio.CapacityLimiter(max(1, concurrency // 2))}
         self.metrics = metrics
 
     async def run(self, operation: str, method: str, budget_s: float,
                   work: Callable[[], Any]) -> Any:
+        lane = self.lanes["heavy" if method in HEAVY_METHODS else "fast"]
         started = time.perf_counter()
         try:
             with anyio.fail_after(budget_s + GRACE_S):
-                return await run_sync(work, limiter=self.limiter, abandon_on_cancel=True)
+                return await run_sync(work, limiter=lane, abandon_on_cancel=True)
         except TimeoutError:
             self.metrics.failures.labels(operation, method, "BudgetExceeded").inc()
             raise BudgetExceeded(f"{operation} with {method} ran past its {budget_s} s budget",

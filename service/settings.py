@@ -8,7 +8,7 @@
 | ``BACKHOE_MAX_BODY_BYTES`` | ``2000000`` | largest request body accepted, bytes |
 | ``BACKHOE_PLAN_BUDGET_S`` | ``10`` | wall-time budget of one optimisation, s |
 | ``BACKHOE_SIMULATION_BUDGET_S`` | ``30`` | wall-time budget of one simulation, s |
-| ``BACKHOE_CONCURRENCY`` | ``4`` | plans and simulations computed at once; more wait |
+| ``BACKHOE_CONCURRENCY`` | ``2`` | fast plans computed at once per process (optimisers and simulations: half as many); more wait |
 | ``BACKHOE_API_KEY`` | unset | when set, every endpoint but ``/healthz`` needs it in ``X-API-Key`` |
 | ``BACKHOE_CORS_ORIGINS`` | unset | comma-separated origins allowed by CORS (closed when unset) |
 """
@@ -32,7 +32,7 @@ class Settings:
     max_body_bytes: int = 2_000_000
     plan_budget_s: float = 10.0
     simulation_budget_s: float = 30.0
-    concurrency: int = 4
+    concurrency: int = 2
     api_key: str | None = None
     cors_origins: tuple[str, ...] = ()
 
@@ -47,7 +47,7 @@ class Settings:
             max_body_bytes=int(env("BACKHOE_MAX_BODY_BYTES", "2000000")),
             plan_budget_s=float(env("BACKHOE_PLAN_BUDGET_S", "10")),
             simulation_budget_s=float(env("BACKHOE_SIMULATION_BUDGET_S", "30")),
-            concurrency=int(env("BACKHOE_CONCURRENCY", "4")),
+            concurrency=int(env("BACKHOE_CONCURRENCY", "2")),
             api_key=env("BACKHOE_API_KEY") or None,
             cors_origins=tuple(o.strip() for o in env("BACKHOE_CORS_ORIGINS", "").split(",")
                                if o.strip()),
