@@ -8,6 +8,7 @@ Prints a table: case, samples, planned duration, median / p90 latency of the who
 
 from __future__ import annotations
 
+import dataclasses
 import argparse
 import statistics
 import time
@@ -16,6 +17,7 @@ from fastapi.testclient import TestClient
 
 from planning.planners import plan
 from service.app import create_app
+from service.settings import Settings
 from service.convert import plan_problem
 from service.schemas.plan import PlanRequest
 
@@ -48,7 +50,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--calls", type=int, default=50)
     args = parser.parse_args()
-    app = create_app()
+    app = create_app(dataclasses.replace(Settings.from_environment(), log_level="warning"))
     client = TestClient(app)
     print(f"{'case':38s} {'samples':>8s} {'T (s)':>7s} {'/plan p50 (ms)':>15s} "
           f"{'p90 (ms)':>9s} {'planner p50 (ms)':>17s}")

@@ -30,11 +30,22 @@ def _warm_up() -> list[str]:
     return sorted(PLANNERS)
 
 
+def _configure_logging(level: str) -> None:
+    """JSON lines from the ``backhoe`` loggers to stdout, whatever else configures logging."""
+    logger = logging.getLogger("backhoe")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stdout)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        logger.addHandler(handler)
+        logger.propagate = False
+    logger.setLevel(level.upper())
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """An app with its own settings, machine catalog (every model loaded and validated),
     metrics and worker pool."""
     settings = settings or Settings.from_environment()
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    _configure_logging(settings.log_level)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):

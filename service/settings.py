@@ -11,6 +11,7 @@
 | ``BACKHOE_CONCURRENCY`` | ``2`` | fast plans computed at once per process (optimisers and simulations: half as many); more wait |
 | ``BACKHOE_API_KEY`` | unset | when set, every endpoint but ``/healthz`` needs it in ``X-API-Key`` |
 | ``BACKHOE_CORS_ORIGINS`` | unset | comma-separated origins allowed by CORS (closed when unset) |
+| ``BACKHOE_LOG_LEVEL`` | ``info`` | level of the JSON request log (``warning`` silences it) |
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ class Settings:
     concurrency: int = 2
     api_key: str | None = None
     cors_origins: tuple[str, ...] = ()
+    log_level: str = "info"
 
     @classmethod
     def from_environment(cls) -> "Settings":

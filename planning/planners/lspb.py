@@ -22,7 +22,8 @@ from scipy.optimize import minimize_scalar
 from planning.errors import Infeasible
 from planning.interpolation.time_laws import TrapezoidLaw
 from planning.paths.joint_paths import StraightJointPath, TipFollowingPath
-from planning.planners.path_following import MARGIN, Segment, path_coefficients, plan_segments
+from planning.planners.path_following import (MARGIN, Segment, path_coefficients, plan_segments,
+                                              unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
 
@@ -119,6 +120,6 @@ def plan(problem: PlanProblem) -> PlanResult:
     segments, rates = [], []
     for path, tip_path in paths:
         law, shortest, trapezoid = _fastest_trapezoid(problem, path)
-        segments.append(Segment(path, law, shortest, tip_path))
+        segments.append(Segment(path, law, shortest, unit_peaks(problem, path, law), tip_path))
         rates.append(trapezoid)
     return plan_segments(problem, NAME, segments, {"trapezoids": rates})

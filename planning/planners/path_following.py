@@ -28,20 +28,21 @@ from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 from planning.planners.sampling import assemble_result, limit_ratio, rod_peaks, sample_times
 
 DENSE_POINTS = 1000
-"""Grid points per segment for limit checks, in s or in normalised time (laws with switches get
-``POINTS_PER_SWITCH`` more per switch, both sides of each switch included)."""
-POINTS_PER_SWITCH = 8
+"""Grid points per segment for limit checks, in s or in normalised time; a law with switches is
+checked on both sides of each switch as well."""
 MARGIN = 1e-5
 """Relative margin on the limits for peaks that fall between grid points."""
 
 
 @dataclass(frozen=True)
 class Segment:
-    """One rest-to-rest piece of a plan: a path, its time law and its shortest duration (s)."""
+    """One rest-to-rest piece of a plan: a path, its time law, its shortest duration (s), and its
+    rod peaks when stretched to 1 s (``unit_peaks``)."""
 
     path: JointPathOfS
     law: object
     shortest: float
+    peaks: CylinderPeaks
     tip_path: object = None   # the tip path it follows, for the path error; None in joint space
 
 
@@ -80,16 +81,15 @@ def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
     """Rod peaks of a segment stretched to 1 s, on a dense grid of normalised time (plus both
     sides of the law's switch times, where a trapezoid's acceleration jumps)."""
     switches = np.asarray(law.switch_times, dtype=float)
-    points = DENSE_POINTS + POINTS_PER_SWITCH * switches.size
-    tau = np.unique(np.concatenate([np.linspace(0.0, 1.0, points), switches,
-                                    np.nextafter(switches, 0.0), np.nextafter(switches, 1.0)]))
+    tau = np.unique(np.concatenate([np.linspace(0.0, 1.0, DENSE_POINTS),
+                                    np.nextafter(switches, 0.0),
+                                    np.nextafter(switches, 1.0)]))
     _, q, qd, qdd, _ = joint_motion(path, law, 1.0, tau)
     return rod_peaks(problem.machine, q, qd, qdd)
 
 
-def _peaks(problem: PlanProblem, segments: Sequence[Segment], durations) -> CylinderPeaks:
-    return CylinderPeaks.worst([unit_peaks(problem, seg.path, seg.law).scaled(d)
-                                for seg, d in zip(segments, durations)])
+def _peaks(segments: Sequence[Segment], durations) -> CylinderPeaks:
+    return CylinderPeaks.worst([seg.peaks.scaled(d) for seg, d in zip(segments, durations)])
 
 
 def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment],
@@ -98,7 +98,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     shortest = sum(seg.shortest for seg in segments)
     duration = problem.duration if problem.duration is not None else shortest
     durations = [seg.shortest * duration / shortest for seg in segments]
-    peaks = _peaks(problem, segments, durations)
+    peaks = _peaks(segments, durations)
     ratio, reason = limit_ratio(peaks, problem.limits)
     if duration >= shortest and ratio > 1.0 + 1e-9:
         raise SolverFailed(f"{method} produced a plan over the limits ({reason}); please report it",

@@ -186,7 +186,7 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
     for tip_path in problem.path.segments:
         path = TipFollowingPath(problem.machine, tip_path)
         path.check()
-        shortest = shortest_by_scaling(unit_peaks(problem, path, law), problem.limits,
-                                       PATH_MARGIN)
-        segments.append(Segment(path, law, shortest, tip_path))
+        peaks = unit_peaks(problem, path, law)
+        shortest = shortest_by_scaling(peaks, problem.limits, PATH_MARGIN)
+        segments.append(Segment(path, law, shortest, peaks, tip_path))
     return plan_segments(problem, NAME, segments)

@@ -165,8 +165,9 @@ def plan(problem: PlanProblem) -> PlanResult:
     segments, reports = [], []
     for path, tip_path in _paths(problem):
         law, report = _solve(problem, path)
-        shortest = shortest_by_scaling(unit_peaks(problem, path, law), problem.limits, MARGIN)
+        peaks = unit_peaks(problem, path, law)
+        shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)
         report["retimed_by"] = shortest / law.duration
-        segments.append(Segment(path, law, shortest, tip_path))
+        segments.append(Segment(path, law, shortest, peaks, tip_path))
         reports.append(report)
     return plan_segments(problem, NAME, segments, {"toppra": reports})

@@ -1,0 +1,149 @@
+"""Every method on the paper's presets, side by side with toppra, Ruckig and jtraj.
+
+    python -m benchmarks.planner_comparison [--calls 30]
+
+Table 1, per preset and method: `/plan` latency through the ASGI app (median of N calls, in
+process) and the planned (shortest) duration.
+Table 2, the same run: our toppra planner against raw toppra (the same path object, constraint and
+grid: only `TOPPRA(...).compute_parameterization`), Ruckig's time-optimal rest-to-rest move
+between the same end poses with constant joint limits made safe for the rod limits over the whole
+joint range, and roboticstoolbox-python's `jtraj` against our quintic for a joint move with the
+same samples. Ruckig and roboticstoolbox are optional: rows say when they are missing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import argparse
+import statistics
+import time
+
+import numpy as np
+from fastapi.testclient import TestClient
+
+from planning.kinematics.cylinders import cylinder_derivatives
+from planning.machine.catalog import MachineCatalog
+from planning.planners import PLANNERS, plan
+from planning.planners.problem import JointPath, PlanProblem, RodLimits
+from planning.planners.time_optimal import GRID_POINTS, _rod_constraint, _toppra_path
+from service.app import create_app
+from service.settings import Settings
+from service.convert import plan_problem
+from service.schemas.plan import PlanRequest
+
+
+def median_ms(call, calls: int) -> float:
+    call()
+    samples = []
+    for _ in range(calls):
+        started = time.perf_counter()
+        call()
+        samples.append(time.perf_counter() - started)
+    return statistics.median(samples) * 1e3
+
+
+def safe_joint_limits(machine, limits):
+    """Constant joint velocity and acceleration limits that keep every rod within its limits
+    anywhere in the joint range (the conservative stand-in the planners avoid)."""
+    grid = np.linspace(machine.joint_limits[:, 0], machine.joint_limits[:, 1], 4001)
+    _, first, second = cylinder_derivatives(machine, grid)
+    velocity = limits.max_speed / np.abs(first).max(axis=0)
+    acceleration = (limits.max_acceleration - np.abs(second).max(axis=0) * velocity**2) \
+        / np.abs(first).max(axis=0)
+    return velocity, acceleration
+
+
+def ruckig_duration(q0, q1, velocity, acceleration) -> float:
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    otg, given, trajectory = Ruckig(3), InputParameter(3), Trajectory(3)
+    given.current_position, given.target_position = list(q0), list(q1)
+    given.current_velocity = given.current_acceleration = [0.0] * 3
+    given.target_velocity = given.target_acceleration = [0.0] * 3
+    given.max_velocity, given.max_acceleration = list(velocity), list(acceleration)
+    given.max_jerk = [1e4] * 3          # effectively no jerk limit: the limits above bind
+    if otg.calculate(given, trajectory) not in (Result.Working, Result.Finished):
+        return float("nan")
+    return trajectory.duration
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--calls", type=int, default=30)
+    args = parser.parse_args()
+    app = create_app(dataclasses.replace(Settings.from_environment(), log_level="warning"))
+    client = TestClient(app)
+    machine = MachineCatalog().get("boreks2201")
+    scenarios = [entry["name"] for entry in client.get("/scenarios").json()]
+
+    print(f"{'scenario':16s} {'method':9s} {'T (s)':>7s} {'/plan p50 (ms)':>15s}")
+    durations = {}
+    for name in scenarios:
+        for method in PLANNERS:
+            body = {"scenario": name, "method": method}
+            response = client.post("/plan", json=body)
+            if response.status_code != 200:
+                print(f"{name:16s} {method:9s} failed: {response.json()['error']['message']}")
+                continue
+            durations[name, method] = response.json()["summary"]["duration"]
+            latency = median_ms(lambda: client.post("/plan", json=body), args.calls)
+            print(f"{name:16s} {method:9s} {durations[name, method]:7.3f} {latency:15.2f}")
+
+    print()
+    print(f"{'scenario':16s} {'comparison':44s} {'ours':>9s} {'theirs':>9s} {'ratio':>7s}")
+    import toppra
+
+    for name in scenarios:
+        request = PlanRequest.model_validate(
+            {**client.get("/scenarios").json()[scenarios.index(name)]["request"]})
+        problem = plan_problem(request, machine, app.state.settings)
+        from planning.paths.joint_paths import TipFollowingPath
+
+        path = TipFollowingPath(machine, problem.path.segments[0])
+        grid = np.linspace(0.0, 1.0, GRID_POINTS)
+
+        def raw():
+            solver = toppra.algorithm.TOPPRA([_rod_constraint(problem, path)],
+                                             _toppra_path(path), gridpoints=grid,
+                                             solver_wrapper="seidel")
+            solver.compute_parameterization(0.0, 0.0)
+
+        ours_ms = median_ms(lambda: plan(problem, "toppra"), args.calls)
+        raw_ms = median_ms(raw, args.calls)
+        print(f"{name:16s} {'toppra planner vs raw toppra, ms':44s} {ours_ms:9.2f} "
+              f"{raw_ms:9.2f} {ours_ms / raw_ms:7.2f}")
+        fastest = plan(problem, "toppra")
+        q0, q1 = fastest.joints.q[0], fastest.joints.q[-1]
+        try:
+            velocity, acceleration = safe_joint_limits(machine, problem.limits)
+            theirs = ruckig_duration(q0, q1, velocity, acceleration)
+            print(f"{name:16s} {'duration: toppra vs Ruckig (safe joint limits), s':44s} "
+                  f"{fastest.duration:9.3f} {theirs:9.3f} {fastest.duration / theirs:7.2f}")
+        except ImportError:
+            print(f"{name:16s} Ruckig is not installed")
+
+    try:
+        from roboticstoolbox import jtraj
+    except ImportError:
+        print("roboticstoolbox-python is not installed: no jtraj row")
+        return
+    waypoints = np.array([[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]])
+    problem = PlanProblem(machine, JointPath(waypoints), RodLimits.of(machine), duration=8.0)
+    samples = plan(problem, "quintic").joints.t
+    ours_ms = median_ms(lambda: plan(problem, "quintic"), args.calls)
+    theirs_ms = median_ms(lambda: jtraj(waypoints[0], waypoints[1], samples), args.calls)
+    print(f"{'joint move':16s} {'quintic planner vs jtraj, 1,601 samples, ms':44s} "
+          f"{ours_ms:9.2f} {theirs_ms:9.2f} {ours_ms / theirs_ms:7.2f}")
+    from planning.interpolation.quintic import QuinticSpline
+
+    def polynomials_only():
+        spline = QuinticSpline([0.0, 8.0], waypoints, 0, 0, 0, 0)
+        return [spline(samples, order) for order in range(3)]
+
+    core_ms = median_ms(polynomials_only, args.calls)
+    print(f"{'joint move':16s} {'its joint polynomials alone vs jtraj, ms':44s} "
+          f"{core_ms:9.2f} {theirs_ms:9.2f} {core_ms / theirs_ms:7.2f}")
+
+
+if __name__ == "__main__":
+    main()
