@@ -89,7 +89,7 @@ class _Trapezoids:
         return math.inf if acceleration <= 0 else TrapezoidLaw.from_rates(rate, acceleration)[1]
 
 
-def _fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, dict]:
+def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, dict]:
     """(law, shortest duration s, the trapezoid's rates) for one segment."""
     trapezoids = _Trapezoids(problem, path)
     top = trapezoids.top_rate
@@ -119,7 +119,7 @@ def plan(problem: PlanProblem) -> PlanResult:
             paths.append((path, tip_path))
     segments, rates = [], []
     for path, tip_path in paths:
-        law, shortest, trapezoid = _fastest_trapezoid(problem, path)
+        law, shortest, trapezoid = fastest_trapezoid(problem, path)
         segments.append(Segment(path, law, shortest, unit_peaks(problem, path, law), tip_path))
         rates.append(trapezoid)
     return plan_segments(problem, NAME, segments, {"trapezoids": rates})

@@ -27,6 +27,8 @@ from planning.kinematics.cylinders import cylinder_derivatives
 from planning.paths.joint_paths import JointSplinePath, StraightJointPath, TipFollowingPath
 from planning.planners.path_following import MARGIN, Segment, plan_segments, unit_peaks
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
+from planning.interpolation.time_laws import QuinticLaw
+from planning.planners.lspb import fastest_trapezoid
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import shortest_by_scaling
 
@@ -157,7 +159,9 @@ def plan(problem: PlanProblem) -> PlanResult:
 
     toppra gives the shape of the time law; its duration is then set exactly from the law's
     dense peaks (rates ~ 1/T, accelerations ~ 1/T^2), which is toppra's own duration when its
-    answer holds between grid points and a slightly longer one when it does not.
+    answer holds between grid points and a slightly longer one when it does not. The diagnostics
+    give the quintic's and LSPB's shortest durations on the same path and how much shorter this
+    plan is.
     """
     if not problem.boundary.at_rest:
         raise InvalidProblem("toppra plans are rest to rest: boundary velocities and "
@@ -170,4 +174,14 @@ def plan(problem: PlanProblem) -> PlanResult:
         report["retimed_by"] = shortest / law.duration
         segments.append(Segment(path, law, shortest, peaks, tip_path))
         reports.append(report)
-    return plan_segments(problem, NAME, segments, {"toppra": reports})
+    baselines = {
+        "quintic": sum(shortest_by_scaling(unit_peaks(problem, seg.path, QuinticLaw()),
+                                           problem.limits, MARGIN) for seg in segments),
+        "lspb": sum(fastest_trapezoid(problem, seg.path)[1] for seg in segments),
+    }
+    total = sum(seg.shortest for seg in segments)
+    comparison = {f"{name}_duration": value for name, value in baselines.items()}
+    comparison.update({f"shorter_than_{name}": 1.0 - total / value
+                       for name, value in baselines.items()})
+    return plan_segments(problem, NAME, segments, {"toppra": reports,
+                                                    "same_path": comparison})
