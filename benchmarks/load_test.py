@@ -24,6 +24,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import httpx
+from benchmarks.timing import percentile
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -44,11 +45,6 @@ def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
-
-
-def percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, int(q * len(ordered)))] if ordered else float("nan")
 
 
 async def drive(url: str, clients: int, seconds: float, mix: dict) -> tuple[dict, list[float]]:

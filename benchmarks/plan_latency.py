@@ -20,6 +20,7 @@ from service.app import create_app
 from service.settings import Settings
 from service.convert import plan_problem
 from service.schemas.plan import PlanRequest
+from benchmarks.timing import timed
 
 CASES = {
     "joint rest-to-rest, Ts 5 ms": {
@@ -34,16 +35,6 @@ CASES = {
                                                                           -0.3491]]},
         "duration": 8.0},
 }
-
-
-def timed(call, calls: int) -> list[float]:
-    call()  # warm up
-    samples = []
-    for _ in range(calls):
-        start = time.perf_counter()
-        call()
-        samples.append(time.perf_counter() - start)
-    return samples
 
 
 def main() -> None:

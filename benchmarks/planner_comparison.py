@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import argparse
-import statistics
-import time
 
 import numpy as np
 from fastapi.testclient import TestClient
@@ -30,16 +28,7 @@ from service.app import create_app
 from service.settings import Settings
 from service.convert import plan_problem
 from service.schemas.plan import PlanRequest
-
-
-def median_ms(call, calls: int) -> float:
-    call()
-    samples = []
-    for _ in range(calls):
-        started = time.perf_counter()
-        call()
-        samples.append(time.perf_counter() - started)
-    return statistics.median(samples) * 1e3
+from benchmarks.timing import median_ms
 
 
 def safe_joint_limits(machine, limits):

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
-import time
 
 import numpy as np
 import orjson
@@ -22,6 +20,7 @@ from planning.planners import plan
 from planning.planners.problem import JointPath, PlanProblem, RodLimits
 from service.convert import plan_payload
 from service.schemas.plan import PlanRequest, PlanResponse
+from benchmarks.timing import median_ms
 
 
 def to_lists(value):
@@ -30,16 +29,6 @@ def to_lists(value):
     if isinstance(value, np.ndarray):
         return value.tolist()
     return value
-
-
-def median_ms(call, calls: int) -> float:
-    call()
-    samples = []
-    for _ in range(calls):
-        start = time.perf_counter()
-        call()
-        samples.append(time.perf_counter() - start)
-    return statistics.median(samples) * 1e3
 
 
 def main() -> None:

@@ -13,6 +13,7 @@ from functools import lru_cache
 import numpy as np
 
 from planning.errors import Unreachable
+from planning.kinematics.bounds import first_outside
 from planning.kinematics import linkage
 from planning.kinematics.jet import Jet
 from planning.machine.model import JOINTS, Machine
@@ -70,9 +71,9 @@ def check_cylinder_lengths(machine: Machine, lengths, field: str = "cylinders") 
     """Raise ``Unreachable`` naming the first length outside its cylinder's stroke."""
     lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
     low, high = machine.min_lengths, machine.max_lengths
-    bad = (lengths < low - ROUND_OFF) | (lengths > high + ROUND_OFF)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
+    outside = first_outside(lengths, low, high, ROUND_OFF)
+    if outside is not None:
+        i, j = outside
         value = float(lengths[i, j])
         raise Unreachable(
             f"{JOINTS[j]} cylinder length {value:.6f} m at sample {i} is outside its stroke "

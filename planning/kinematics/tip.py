@@ -10,6 +10,10 @@ import numpy as np
 
 from planning.errors import Unreachable
 from planning.kinematics.backend import ops_for
+from planning.kinematics.bounds import first_outside
+
+ANGLE_ROUND_OFF = 1e-12
+"""rad: angles this close outside a joint range count as at its end."""
 from planning.machine.model import JOINTS, Machine
 
 
@@ -33,9 +37,9 @@ def check_joint_angles(machine: Machine, q, field: str = "joints", rows: bool = 
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     low, high = machine.joint_limits[:, 0], machine.joint_limits[:, 1]
-    bad = (q < low - 1e-12) | (q > high + 1e-12)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
+    outside = first_outside(q, low, high, ANGLE_ROUND_OFF)
+    if outside is not None:
+        i, j = outside
         value = float(q[i, j])
         raise Unreachable(
             f"{JOINTS[j]} angle {value:.6f} rad at sample {i} is outside the joint range "

@@ -15,7 +15,9 @@ from scipy.interpolate import make_interp_spline
 from planning.errors import Unreachable
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.jet import Jet
-from planning.kinematics.tip import inverse_kinematics, whole_turns, wrist_reach_error
+from planning.kinematics.bounds import first_outside
+from planning.kinematics.tip import (ANGLE_ROUND_OFF, inverse_kinematics, whole_turns,
+                                     wrist_reach_error)
 from planning.machine.model import JOINTS, Machine
 
 VALIDATION_POINTS = 2001
@@ -100,9 +102,9 @@ class TipFollowingPath:
                               field=field, value=pose[i, :2].tolist(), limit=reach.limit)
         q = self.positions(s)
         low, high = self.machine.joint_limits[:, 0], self.machine.joint_limits[:, 1]
-        bad = (q < low - 1e-12) | (q > high + 1e-12)
-        if bad.any():
-            i, j = np.argwhere(bad)[0]
+        outside = first_outside(q, low, high, ANGLE_ROUND_OFF)
+        if outside is not None:
+            i, j = outside
             length = float(cylinder_lengths(self.machine, q[i][None])[0, j])
             cylinder = self.machine.cylinders[j]
             raise Unreachable(

@@ -20,7 +20,8 @@ import numpy as np
 from planning.errors import Infeasible, InvalidProblem, Unreachable
 from planning.interpolation.quintic import QuinticSpline
 from planning.kinematics.cylinders import cylinder_lengths, cylinder_motion
-from planning.kinematics.tip import check_joint_angles
+from planning.kinematics.bounds import first_outside
+from planning.kinematics.tip import ANGLE_ROUND_OFF, check_joint_angles
 from planning.machine.model import JOINTS
 from planning.interpolation.time_laws import QuinticLaw
 from planning.paths.joint_paths import TipFollowingPath
@@ -69,10 +70,10 @@ def _spline(problem: PlanProblem, fractions: np.ndarray, duration: float) -> Qui
 def _range_violation(problem: PlanProblem, t: np.ndarray, q: np.ndarray) -> Unreachable | None:
     """An error naming the first time the motion leaves a joint range, or None."""
     low, high = problem.machine.joint_limits[:, 0], problem.machine.joint_limits[:, 1]
-    bad = (q < low - 1e-12) | (q > high + 1e-12)
-    if not bad.any():
+    outside = first_outside(q, low, high, ANGLE_ROUND_OFF)
+    if outside is None:
         return None
-    i, j = np.argwhere(bad)[0]
+    i, j = outside
     return Unreachable(
         f"the quintic through these waypoints leaves the {JOINTS[j]} joint range "
         f"[{low[j]:.6f}, {high[j]:.6f}] rad at t = {t[i]:.4f} s ({q[i, j]:.6f} rad): "
