@@ -1,0 +1,33 @@
+"""Simulation of planned motions on the Boreks-class backhoe: plant, controller, results.
+
+``simulate(machine, plan_joints, ...) -> SimulationResult`` runs a ``JointTrajectory`` on a
+rigid-body (Pinocchio) plant driven by valve-controlled hydraulic cylinders (or ideal force
+actuators), under the paper's digital PID (equation (22)) with feedforward, optionally with a
+payload, soil resistance at the teeth and plant mass errors.
+
+One module per concern:
+
+- ``bodies``: the links with cylinders, rocker and link lumped in;
+- ``multibody``: the Pinocchio model; ``urdf``: the same as URDF (``models/<id>.urdf``);
+- ``linkage_table``: cylinder lengths and levers as a dense table for per-step use;
+- ``hydraulics``: valve, chambers, friction, steady states, oil-column frequencies;
+- ``soil``: digging resistance at the tooth;
+- ``controller``: equation (22), anti-windup, gain sets; ``tuning``: linearised loops, margins
+  and how the default gains were found;
+- ``reference``: the plan at the controller's samples and the feedforward;
+- ``plant``: the integrator; ``closed_loop``: ``simulate``; ``result``: what it returns.
+"""
+
+from planning.simulation.closed_loop import simulate
+from planning.simulation.controller import (GAIN_SETS, PAPER_TABLE1, TUNED, Controller,
+                                            PidGains)
+from planning.simulation.hydraulics import HydraulicParameters
+from planning.simulation.result import (CylinderSamples, JointSamples, SimulationResult,
+                                        SimulationSummary, TipSamples)
+from planning.simulation.soil import SOILS, Soil
+
+__all__ = [
+    "simulate", "SimulationResult", "SimulationSummary", "JointSamples", "CylinderSamples",
+    "TipSamples", "Controller", "PidGains", "GAIN_SETS", "PAPER_TABLE1", "TUNED",
+    "HydraulicParameters", "Soil", "SOILS",
+]

@@ -1,0 +1,72 @@
+"""``POST /simulate`` through the API: contract, oracles and bad input."""
+
+import numpy as np
+import pytest
+
+from service.schemas.simulate import SimulateResponse
+from tests import oracles
+
+DIGGING = {"plan": {"scenario": "paper-digging"}}
+
+
+def simulate(client, **body):
+    response = client.post("/simulate", json={**DIGGING, **body})
+    assert response.status_code == 200, response.text
+    answer = response.json()
+    SimulateResponse.model_validate(answer)
+    return answer
+
+
+def worst_rod_error(answer):
+    return max(v["max_abs_error"] for v in answer["summary"]["cylinders"].values())
+
+
+def test_simulated_tip_is_the_forward_kinematics_of_the_simulated_joints(client, machine):
+    answer = simulate(client)
+    q = np.column_stack([answer["joints"][n]["actual"] for n in ("boom", "stick", "bucket")])
+    tip = oracles.world_pins(machine, q)["tip"]
+    assert np.abs(tip[:, 0] - answer["tip"]["actual_x"]).max() < 1e-9
+    assert np.abs(tip[:, 1] - answer["tip"]["actual_y"]).max() < 1e-9
+    error = np.array(answer["tip"]["desired_x"]) - np.array(answer["tip"]["actual_x"])
+    assert np.abs(error - answer["tip"]["error_x"]).max() < 1e-12
+    assert answer["summary"]["tip_max_abs_error_x"] == pytest.approx(np.abs(error).max())
+    for name, cylinder in answer["cylinders"].items():
+        difference = np.array(cylinder["desired"]) - np.array(cylinder["actual"])
+        assert np.abs(difference - cylinder["error"]).max() < 1e-12
+        assert answer["summary"]["cylinders"][name]["max_abs_error"] == pytest.approx(
+            np.abs(difference).max())
+
+
+def test_pid_beats_feedforward_and_loads_make_it_worse(client):
+    pid = worst_rod_error(simulate(client))
+    feedforward = worst_rod_error(simulate(client, controller={"kind": "none"}))
+    assert pid <= 0.5 * feedforward
+    loaded = worst_rod_error(simulate(client, payload=450))
+    digging = worst_rod_error(simulate(client, soil={"category": "II"}))
+    assert loaded > pid and digging > pid
+
+
+def test_gain_sets_and_overrides_are_used(client):
+    table1 = simulate(client, controller={"kind": "pid", "gains": "paper_table1"})
+    assert table1["summary"]["controller"].endswith("paper_table1")
+    tuned = simulate(client, controller={"kind": "pid", "boom": {"kp": 3.0}})
+    assert "overrides" in tuned["summary"]["controller"]
+    force = simulate(client, actuator="force", controller={"kind": "none"})
+    assert force["summary"]["actuator"] == "force"
+
+
+@pytest.mark.parametrize("body, status, field", [
+    ({"controller": {"kind": "pid", "gains": "mine"}}, 422, "controller.gains"),
+    ({"controller": {"kind": "lqr"}}, 422, "controller.kind"),
+    ({"soil": {}}, 422, "soil.category"),
+    ({"soil": {"category": "V"}}, 422, "soil.category"),
+    ({"payload": -1}, 422, "payload"),
+    ({"plant_step": 0.01}, 422, "plant_step"),
+    ({"controller": {"kind": "pid", "boom": {"n": 500.0}}}, 422, "controller.n.boom"),
+    ({"plan": {"scenario": "paper-digging", "duration": 0.2}}, 422, "duration"),
+    ({"plan": {"scenario": "nope"}}, 404, "scenario"),
+])
+def test_bad_simulations_name_the_field(client, body, status, field):
+    response = client.post("/simulate", json={**DIGGING, **body})
+    assert response.status_code == status, response.text
+    assert response.json()["error"]["field"] == field
