@@ -128,7 +128,7 @@ CylindersFigures = per_joint("CylindersFigures", CylinderFigures, "tracking figu
 class SimulationSummarySchema(Schema):
     controller: str = Field(description="Controller kind and gain set used.")
     actuator: str = Field(description="Actuator model used.")
-    cylinders: CylindersFigures = Field(description="Per-cylinder figures.")
+    cylinders: CylindersFigures = Field(description="Errors, peaks and flags of each cylinder.")
     tip_max_abs_error_x: float = Field(description="Largest |tip error| in x, m.")
     tip_max_abs_error_y: float = Field(description="Largest |tip error| in y, m.")
     tip_rms_error_x: float = Field(description="RMS tip error in x, m.")
