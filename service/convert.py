@@ -77,6 +77,8 @@ def plan_problem(request: PlanRequest, machine: Machine, settings: Settings) -> 
         duration=request.duration,
         sample_time=request.sample_time,
         max_samples=settings.max_samples,
+        time_weight=request.time_weight,
+        budget_s=settings.plan_budget_s,
     )
 
 

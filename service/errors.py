@@ -24,7 +24,7 @@ STATUS = {
     planning_errors.InvalidProblem: (422, "invalid_request"),
     planning_errors.Unreachable: (422, "unreachable"),
     planning_errors.Infeasible: (422, "infeasible"),
-    planning_errors.SolverFailed: (503, "solver_failed"),
+    planning_errors.SolverFailed: (422, "solver_failed"),
     planning_errors.BudgetExceeded: (503, "budget_exceeded"),
 }
 """Planning error class -> (HTTP status, error code)."""

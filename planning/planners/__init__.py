@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Callable
 
 from planning.errors import InvalidProblem
-from planning.planners import lspb, quintic, time_optimal
+from planning.planners import lspb, min_jerk, quintic, time_optimal
 from planning.planners.problem import PlanProblem, PlanResult
 
 Planner = Callable[[PlanProblem], PlanResult]
@@ -17,6 +17,7 @@ PLANNERS: dict[str, Planner] = {
     quintic.NAME: quintic.plan,
     lspb.NAME: lspb.plan,
     time_optimal.NAME: time_optimal.plan,
+    min_jerk.NAME: min_jerk.plan,
 }
 
 

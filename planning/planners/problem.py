@@ -111,8 +111,10 @@ class BoundaryState:
 class PlanProblem:
     """A planning request: follow ``path`` on ``machine`` within ``limits``.
 
-    ``duration`` (s) None asks for the shortest duration the limits allow. Samples are taken every
-    ``sample_time`` (s) from 0, with a last sample at the duration; at most ``max_samples``.
+    ``duration`` (s) None asks for the shortest duration the limits allow (for ``min_jerk``: the
+    best trade of ``time_weight`` (rad^2/s^6) x T against the jerk integral). Samples are taken
+    every ``sample_time`` (s) from 0, with a last sample at the duration; at most
+    ``max_samples``. ``budget_s`` (s) bounds the wall time of an optimiser.
     """
 
     machine: Machine
@@ -122,6 +124,8 @@ class PlanProblem:
     duration: float | None = None
     sample_time: float = DEFAULT_SAMPLE_TIME
     max_samples: int = DEFAULT_MAX_SAMPLES
+    time_weight: float | None = None
+    budget_s: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -162,7 +166,7 @@ class PlanResult:
     joints: JointTrajectory
     cylinders: CylinderTrajectory
     tip: np.ndarray                 # (N, 3): x (m), y (m), bucket angle (rad)
-    shortest_duration: float
+    shortest_duration: float | None  # None when the method did not compute it
     peaks: CylinderPeaks
     limits: RodLimits
     diagnostics: dict = field(default_factory=dict)

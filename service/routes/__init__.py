@@ -7,6 +7,7 @@ ERRORS = {status: {"model": ErrorResponse, "description": description}
               (401, "Missing or wrong X-API-Key (when the service has a key)"),
               (404, "Unknown machine, scenario or resource"),
               (413, "Request body over the size limit"),
-              (422, "Invalid, unreachable or infeasible request"),
-              (503, "Time budget exceeded or solver failure"))}
+              (422, "Invalid, unreachable or infeasible request, or no plan the optimiser "
+                    "could find"),
+              (503, "Time budget exceeded"))}
 """The error responses every route documents (one format across the API)."""

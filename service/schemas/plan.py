@@ -91,7 +91,8 @@ class PlanRequest(Schema):
     method: MethodName = Field("quintic", description="Time law: `quintic`, the paper's (21); "
                                                       "`lspb`, linear segments with parabolic "
                                                       "blends; `toppra`, time-optimal along the "
-                                                      "path (TOPP-RA).")
+                                                      "path (TOPP-RA); `min_jerk`, least "
+                                                      "integrated squared jerk (CasADi, Ipopt).")
     scenario: Optional[str] = Field(None, description="A preset from `GET /scenarios` used as the "
                                                       "request; fields given here override it.")
     path: Optional[PathSpec] = Field(None, description="The geometric path to follow (required "
@@ -111,6 +112,10 @@ class PlanRequest(Schema):
                                           description="Joint acceleration at the end, rad/s^2.")
     limits: LimitOverrides = Field(default_factory=LimitOverrides,
                                    description="Optional tighter rod limits.")
+    time_weight: Optional[float] = Field(
+        None, ge=1e-3, le=1e9,
+        description="`min_jerk` without a duration: the weight on T in time_weight T + integral "
+                    "of squared jerk, rad^2/s^6 (default 1e4: near the fastest plan, smooth).")
 
     model_config = {
         "json_schema_extra": {"examples": [
@@ -176,8 +181,9 @@ CylinderPeaks = per_joint("CylinderPeaks", CylinderPeak, "peaks and limits (m/s,
 class PlanSummary(Schema):
     method: str = Field(description="Time law used.")
     duration: float = Field(description="Planned duration, s.")
-    shortest_duration: float = Field(description="Shortest duration this method allows on this "
-                                                 "path under the limits, s.")
+    shortest_duration: Optional[float] = Field(
+        description="Shortest duration this method allows on this path under the limits, s "
+                    "(null when the method did not need to compute it).")
     sample_count: int = Field(description="Number of samples in every series.")
     sample_time: float = Field(description="Time between samples, s.")
     cylinders: CylinderPeaks = Field(description="Peak rod speed and acceleration, with limits.")

@@ -238,3 +238,16 @@ def test_unreachable_path_names_the_point(client):
     assert_error(client.post("/plan", json={"path": {
         "kind": "digging", "start": [3.6, -1.1], "end": [1.6, -1.1], "bucket_angle": [0, 0]}}),
         422, "invalid_request", "path.depth")
+
+
+def test_min_jerk_through_the_api(client):
+    body = client.post("/plan", json={"scenario": "paper-digging", "method": "min_jerk",
+                                      "sample_time": 0.01}).json()
+    PlanResponse.model_validate(body)
+    summary = body["summary"]
+    assert summary["method"] == "min_jerk"
+    assert summary["diagnostics"]["solver"][0]["status"] == "Solve_Succeeded"
+    assert summary["diagnostics"]["jerk_cost"] > 0 and summary["diagnostics"]["time_cost"] > 0
+    slower = client.post("/plan", json={"scenario": "paper-digging", "method": "min_jerk",
+                                        "time_weight": 10.0, "sample_time": 0.01}).json()
+    assert slower["summary"]["duration"] > summary["duration"]

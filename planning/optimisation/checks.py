@@ -1,0 +1,73 @@
+"""After-the-solve checks of an optimised motion: rod limits and joint ranges on a dense grid,
+and the integrated squared jerk (numpy only).
+
+The optimiser enforces the rod limits at its knots only; these checks look between them, on the
+exact piecewise-polynomial motion, with the library's own chain rule (``rod_peaks``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.machine.model import JOINTS, Machine
+from planning.optimisation.motion import JointMotion, PathMotion
+from planning.planners.problem import CylinderPeaks, RodLimits
+from planning.planners.sampling import rate_ratios, rod_peaks
+
+DENSE_POINTS_PER_INTERVAL = 16
+"""Grid points per optimiser interval for the dense re-check (the motion is smooth inside one)."""
+
+GAUSS_POINTS = 6
+"""Gauss-Legendre points per interval for a path motion's jerk integral (exact to degree 11)."""
+
+
+@dataclass(frozen=True)
+class DenseCheck:
+    """What the dense grid shows: rod peaks, their worst ratio to the limits, joint excursion."""
+
+    peaks: CylinderPeaks
+    ratio: float                 # largest peak / limit over every limit
+    reason: str                  # names the cylinder and quantity that set ``ratio``
+    rate_ratio: float            # largest of the speed (by direction) and pump-flow ratios
+    acceleration_ratio: float    # largest peak acceleration / limit
+    range_excess: float          # rad, furthest excursion outside a joint range (0 when inside)
+    range_reason: str            # names the joint, or "" when inside
+    points: int
+
+
+def dense_check(machine: Machine, motion: JointMotion | PathMotion, limits: RodLimits,
+                per_interval: int = DENSE_POINTS_PER_INTERVAL) -> DenseCheck:
+    """Rod peaks and joint-range excursion of ``motion`` at every knot and between them."""
+    t = motion.joints.dense_times(per_interval) if isinstance(motion, JointMotion) else \
+        motion.time_law.dense_times(per_interval)
+    q, qd, qdd, _jerk = motion.sample(t)
+    peaks = rod_peaks(machine, q, qd, qdd)
+    rate, acceleration, rate_reason, acceleration_reason = rate_ratios(peaks, limits)
+    ratio, reason = (rate, rate_reason) if rate >= acceleration else \
+        (acceleration, acceleration_reason)
+    low, high = machine.joint_limits[:, 0], machine.joint_limits[:, 1]
+    excess = np.maximum(low - q, q - high).max(axis=0)
+    j = int(np.argmax(excess))
+    range_excess = max(float(excess[j]), 0.0)
+    range_reason = (f"{JOINTS[j]} angle leaves [{low[j]:.6f}, {high[j]:.6f}] rad by "
+                    f"{range_excess:.3g} rad") if range_excess > 0 else ""
+    return DenseCheck(peaks, ratio, reason, rate, acceleration, range_excess, range_reason,
+                      t.size)
+
+
+def squared_jerk_integral(motion: JointMotion | PathMotion) -> float:
+    """Integral over the motion of the summed squared joint jerk (rad^2/s^5).
+
+    Exact for a ``JointMotion`` (constant jerk per interval); Gauss-Legendre with
+    ``GAUSS_POINTS`` per interval for a ``PathMotion`` (its jerk is smooth inside an interval).
+    """
+    if isinstance(motion, JointMotion):
+        return float(motion.joints.squared_jerk_integral().sum())
+    nodes, weights = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+    knots = motion.knots
+    half = np.diff(knots)[:, None] / 2
+    t = (knots[:-1, None] + half * (nodes + 1)).ravel()
+    jerk = motion.sample(t).qddd
+    return float(np.sum((half * weights).ravel() * np.sum(jerk**2, axis=1)))

@@ -1,0 +1,255 @@
+"""The solve loop shared by the joint-space and the path formulations.
+
+1. Take a built solver for the formulation's structure from the cache (build it once).
+2. Solve from the quintic-like initial guess: minimum jerk in the given duration, or
+   ``time_weight * T + integral of jerk^2`` with the duration free.
+3. Re-check the exact motion on a dense grid. The rod rows hold (1 - margin) of each limit at the
+   knots; if a limit is still crossed between knots, a free-time rest-to-rest plan is slowed down
+   uniformly (rod speeds scale with 1/factor, accelerations with 1/factor^2: exact), otherwise the
+   margin (or the joint range) is tightened by what was seen and the problem solved again, warm.
+4. A given duration: Ipopt is slow to prove a problem infeasible, so feasibility comes first.
+   When the duration is below what a quintic through the waypoints needs (a cheap estimate), the
+   fastest plan is solved for first (free time with a time weight that makes jerk negligible,
+   re-checked like any other); shorter than it is ``Infeasible``, naming its duration (rounded up
+   to 0.1 ms) as the shortest feasible one, and otherwise the minimum-jerk solve starts from it
+   (slowed down to the duration when the motion is rest to rest). Above the estimate the solve
+   starts from the quintic, and falls back to the same diagnosis if it fails. Rest to rest, every
+   duration from the fastest plan's up is feasible by construction, since slowing a plan down
+   uniformly only lowers its rod peaks; if the solve from it still fails, that slowed-down
+   fastest plan is returned, with a status that says so. Otherwise ``SolverFailed``.
+
+The formulation (``joint_problem.JointFormulation``, ``path_problem.PathFormulation``) supplies the
+symbolic problem, bounds, guesses and the motion of a solution; nothing here knows which it is.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from planning.errors import BudgetExceeded, Infeasible, SolverFailed
+from planning.optimisation.checks import DenseCheck, dense_check, squared_jerk_integral
+from planning.optimisation.motion import JointMotion, PathMotion
+from planning.optimisation.nlp import NlpSpec
+from planning.optimisation.result import MinJerkResult
+from planning.optimisation.solver import SOLVERS, Bounds, BuiltSolver, SolveOutcome
+from planning.planners.problem import RodLimits
+
+CONSTRAINT_MARGIN = 5e-3
+"""Relative margin of the rod rows at the knots: they hold 99.5 % of each limit. Between knots
+the rod acceleration of a plan at its limits rises above the knot values by up to 0.3 % at 24
+intervals per segment (0.6 % at 16) on the test problems, so the dense re-check rarely needs a
+tightening; the cost is a fastest plan about 0.25 % slower than with exact limits."""
+ACCEPTED_RATIO = 1.0 - 1e-5
+"""Largest dense peak / limit accepted (room for a peak between dense points, as the quintic
+planner leaves)."""
+RANGE_TOLERANCE = 1e-9
+"""rad: joint-range excursion on the dense grid that counts as inside."""
+WAYPOINT_TOLERANCE = 1e-6
+"""Largest miss (rad, rad/s, rad/s^2) of a waypoint or end state by the integrated motion."""
+MAX_TIGHTENINGS = 2
+SHORTEST_TIME_WEIGHT = 1e6
+"""rad^2/s^6: time weight of the fastest-plan solve. From 1e6 to 1e7 the fastest plans of the test
+problems agree to 1e-4 s: the rod limits, not the jerk, stop the plan there."""
+SHORTEST_RETRY_WEIGHT = 1e4
+"""rad^2/s^6: with jerk that cheap, a pump-flow limited plan lets the flow bulge between its rows
+(4 % on a test problem), and slowing it down to the limits costs as much; a plan whose jerk still
+counts does not, so when the fastest plan needed more than a margin's worth of slowing down, a
+solve at this weight is tried too and the faster verified plan kept."""
+FALLBACK_STATUS = "Fastest_Plan_Slowed_Down"
+"""Status of a plan that is the fastest plan stretched to the requested duration (see above)."""
+INFEASIBLE_STATUSES = frozenset({"Infeasible_Problem_Detected", "Restoration_Failed",
+                                 "Not_Enough_Degrees_Of_Freedom"})
+
+
+class Formulation(Protocol):
+    """What the loop needs from a problem formulation."""
+
+    key: tuple
+    intervals: int
+    rest_to_rest: bool
+
+    limits: RodLimits
+
+    def spec(self) -> NlpSpec: ...
+    def bounds(self, duration: float | None, margin: float, range_shrink: float) -> Bounds: ...
+    def parameters(self, time_weight: float, scale: float) -> np.ndarray: ...
+    def guess(self, duration: float | None) -> tuple[np.ndarray, float]: ...
+    def duration_lower_bound(self) -> float: ...
+    def quintic_duration(self) -> float: ...
+    def motion(self, x: np.ndarray) -> JointMotion | PathMotion: ...
+    def decision(self, motion) -> np.ndarray: ...
+    def waypoint_times(self, motion) -> np.ndarray: ...
+    def waypoint_error(self, motion) -> float: ...
+
+
+@dataclass(frozen=True)
+class _Verified:
+    """A solution that passed the dense re-check."""
+
+    motion: JointMotion | PathMotion
+    check: DenseCheck
+    margin: float
+    stretch: float
+    status: str
+
+
+class _Run:
+    """One call: a checked-out solver, the deadline, and the effort spent so far."""
+
+    def __init__(self, formulation: Formulation, solver: BuiltSolver, machine,
+                 budget_s: float) -> None:
+        self.f = formulation
+        self.solver = solver
+        self.machine = machine
+        self.limits = formulation.limits
+        self.budget_s = budget_s
+        self.deadline = time.perf_counter() + budget_s
+        self.iterations = 0
+        self.solve_time = 0.0
+        self.shortest: float | None = None
+        self.unverified = ""        # what the last failed dense re-check found
+
+    def _solve(self, x0, duration, weight, scale, margin, shrink) -> SolveOutcome:
+        try:
+            outcome = self.solver.solve(x0, self.f.bounds(duration, margin, shrink),
+                                        self.f.parameters(weight, scale), self.deadline)
+        except BudgetExceeded as error:
+            raise BudgetExceeded(f"minimum jerk exceeded its {self.budget_s:g} s time budget: "
+                                 f"{error.message}", field="budget_s",
+                                 value=self.budget_s) from None
+        self.iterations += outcome.iterations
+        self.solve_time += outcome.wall_time
+        return outcome
+
+    def scale(self, x0: np.ndarray, weight: float, duration: float) -> float:
+        """Objective scale: the cost of the initial guess, so Ipopt sees an objective near 1."""
+        return max(squared_jerk_integral(self.f.motion(x0)) + weight * duration, 1e-9)
+
+    def verified(self, x0, duration: float | None, weight: float, scale: float,
+                 margin: float | None = None, tightenings: int = MAX_TIGHTENINGS
+                 ) -> tuple[_Verified | None, SolveOutcome]:
+        """Solve, re-check densely, stretch or tighten; (None, outcome) if Ipopt fails or the
+        re-check still fails after ``tightenings`` re-solves. ``margin`` defaults to
+        ``CONSTRAINT_MARGIN``."""
+        margin = CONSTRAINT_MARGIN if margin is None else margin
+        shrink = 0.0
+        for attempt in range(tightenings + 1):
+            outcome = self._solve(x0, duration, weight, scale, margin, shrink)
+            if not outcome.success:
+                return None, outcome
+            motion = self.f.motion(outcome.x)
+            error = self.f.waypoint_error(motion)
+            if error > WAYPOINT_TOLERANCE:
+                raise SolverFailed(f"the optimiser's plan misses a waypoint or end state by "
+                                   f"{error:.3g} (status {outcome.status})")
+            check = dense_check(self.machine, motion, self.limits)
+            rods_ok = check.ratio <= ACCEPTED_RATIO
+            range_ok = check.range_excess <= RANGE_TOLERANCE
+            if rods_ok and range_ok:
+                return _Verified(motion, check, margin, 1.0, outcome.status), outcome
+            if duration is None and self.f.rest_to_rest and range_ok:
+                factor = max(check.rate_ratio / ACCEPTED_RATIO,
+                             math.sqrt(check.acceleration_ratio / ACCEPTED_RATIO))
+                stretched = motion.stretched(factor)
+                check = dense_check(self.machine, stretched, self.limits)
+                if check.ratio <= ACCEPTED_RATIO:
+                    return _Verified(stretched, check, margin, factor, outcome.status), outcome
+            if attempt == tightenings:
+                break
+            if not rods_ok:
+                margin += 1.5 * (check.ratio - (1.0 - margin)) + 1e-4
+            if not range_ok:
+                shrink += 2.0 * check.range_excess + 1e-9
+            x0 = outcome.x
+        self.unverified = check.range_reason or check.reason
+        return None, outcome
+
+    def _failure(self, outcome: SolveOutcome, what: str) -> Exception:
+        if outcome.success:
+            return SolverFailed(f"after {MAX_TIGHTENINGS} tightenings of the rod margin the dense "
+                                f"re-check still finds {self.unverified} ({what})")
+        if outcome.status in INFEASIBLE_STATUSES:
+            return Infeasible(f"no {what} keeps the rods within their limits and the joints within "
+                              f"their ranges (Ipopt: {outcome.status})", field="path")
+        return SolverFailed(f"the optimiser stopped without a plan ({what}): Ipopt status "
+                            f"{outcome.status} after {outcome.iterations} iterations")
+
+    def free(self, weight: float, what: str = "plan of any duration") -> _Verified:
+        x0, guess_duration = self.f.guess(None)
+        plan, outcome = self.verified(x0, None, weight, self.scale(x0, weight, guess_duration))
+        if plan is None:
+            raise self._failure(outcome, what)
+        return plan
+
+    def fastest(self) -> tuple[float, _Verified]:
+        """(shortest duration to report, s, rounded up to 0.1 ms; the fastest verified plan)."""
+        plan = self.free(SHORTEST_TIME_WEIGHT, "plan of any duration")
+        if plan.stretch > 1.0 + CONSTRAINT_MARGIN:
+            other = self.free(SHORTEST_RETRY_WEIGHT, "plan of any duration")
+            if other.motion.duration < plan.motion.duration:
+                plan = other
+        self.shortest = math.ceil(plan.motion.duration * 1e4 - 1e-6) / 1e4
+        return self.shortest, plan
+
+    def _too_short(self, duration: float, shortest: float, plan: _Verified) -> Infeasible:
+        return Infeasible(
+            f"duration {duration:.4f} s is too short for this motion within the rod limits; the "
+            f"shortest feasible duration is {shortest:.4f} s (at the fastest plan found, "
+            f"{plan.motion.duration:.4f} s, the {plan.check.reason})",
+            field="duration", value=duration, limit=shortest)
+
+    def fixed(self, duration: float) -> _Verified:
+        if duration < self.f.duration_lower_bound():
+            shortest, fastest = self.fastest()
+            raise self._too_short(duration, shortest, fastest)
+        x0, _ = self.f.guess(duration)
+        scale = self.scale(x0, 0.0, duration)
+        if duration >= self.f.quintic_duration():
+            plan, _outcome = self.verified(x0, duration, 0.0, scale)
+            if plan is not None:
+                return plan
+        shortest, fastest = self.fastest()
+        if duration < fastest.motion.duration:
+            raise self._too_short(duration, shortest, fastest)
+        return self._from_fastest(duration, fastest, scale)
+
+    def _from_fastest(self, duration: float, fastest: _Verified, scale: float) -> _Verified:
+        """Minimum jerk in ``duration`` (>= the fastest plan's) warm-started from that plan."""
+        start = fastest.motion
+        if self.f.rest_to_rest:
+            start = start.stretched(duration / start.duration)
+        plan, outcome = self.verified(self.f.decision(start), duration, 0.0, scale,
+                                      margin=fastest.margin, tightenings=1)
+        if plan is not None:
+            return plan
+        if self.f.rest_to_rest:
+            factor = duration / fastest.motion.duration
+            return _Verified(start, dense_check(self.machine, start, self.limits),
+                             fastest.margin, fastest.stretch * factor, FALLBACK_STATUS)
+        raise SolverFailed(f"the optimiser found no plan of {duration:.4f} s (Ipopt status "
+                           f"{outcome.status} from the fastest plan, "
+                           f"{fastest.motion.duration:.4f} s)", field="duration", value=duration)
+
+
+def solve(formulation: Formulation, machine, duration: float | None, time_weight: float,
+          budget_s: float) -> MinJerkResult:
+    """Minimum jerk for ``formulation``: in ``duration`` (s), or trading time at ``time_weight``."""
+    pool = SOLVERS.pool(formulation.key, lambda: BuiltSolver("min_jerk", formulation.spec()))
+    with pool.checkout() as (solver, build_time):
+        run = _Run(formulation, solver, machine, budget_s)
+        plan = run.free(time_weight) if duration is None else run.fixed(duration)
+    weight = time_weight if duration is None else 0.0
+    return MinJerkResult(
+        motion=plan.motion, jerk_cost=squared_jerk_integral(plan.motion),
+        time_cost=weight * plan.motion.duration, time_weight=weight, peaks=plan.check.peaks,
+        peak_ratio=plan.check.ratio, limits=formulation.limits, status=plan.status,
+        iterations=run.iterations, solve_time=run.solve_time, build_time=build_time,
+        intervals=formulation.intervals,
+        waypoint_times=formulation.waypoint_times(plan.motion),
+        waypoint_error=formulation.waypoint_error(plan.motion), time_stretch=plan.stretch,
+        margin=plan.margin, shortest_duration=run.shortest)

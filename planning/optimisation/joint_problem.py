@@ -1,0 +1,251 @@
+"""Joint-space minimum jerk through waypoints as an NLP (the formulation; the solve loop is in
+``driver.py``).
+
+Discretisation: S = M - 1 segments between the M waypoints, each split into ``n`` equal intervals
+of free length h_i = D_i / n, D_i the segment's duration (a decision variable; so the optimiser
+shares time between segments). On every interval the jerk u (3,) is constant and the state
+(q, qd, qdd) at the knots follows the exact triple-integrator step
+
+    q+ = q + h qd + h^2/2 qdd + h^3/6 u,   qd+ = qd + h qdd + h^2/2 u,   qdd+ = qdd + h u,
+
+so the plan is exactly a piecewise cubic with integral of jerk^2 = sum h |u|^2. Waypoint i is the
+knot i n. Rod rows (``rod_rows.py``) sit at every interior knot and at the middle of every
+interval; joint ranges are bounds on every knot.
+
+Decision vector: knot states [q(3), qd(3), qdd(3)] for knots 0..N, then jerks u(3) for intervals
+0..N-1, then the S segment durations. Parameters: [time weight / scale, 1 / scale]; the objective
+is (integral of jerk^2 + time weight * T) / scale, scale making it of order one at the initial
+guess. Everything else (waypoints, boundary state, limits, duration) is a bound, so one built
+solver serves every problem with the same machine, S and n (and whether the pump flow is limited,
+which adds flow rows).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from planning.errors import InvalidProblem
+from planning.interpolation.quintic import QuinticSpline
+from planning.kinematics.cylinders import cylinder_lengths
+from planning.machine.model import Machine
+from planning.optimisation.motion import JointMotion
+from planning.optimisation.nlp import NlpSpec
+from planning.optimisation.rod_rows import (
+    RodLayout,
+    RodMidpoint,
+    RodPoint,
+    flow_coefficients,
+    rod_bounds,
+)
+from planning.optimisation.solver import Bounds
+from planning.optimisation.stacks import cylinder_stack
+from planning.optimisation.timelaw import PiecewiseCubic
+from planning.planners.problem import BoundaryState, RodLimits
+from planning.planners.sampling import rod_peaks, shortest_by_scaling
+
+STATE = 9
+MIN_SEGMENT_DURATION = 1e-3    # s
+MAX_SEGMENT_DURATION = 3600.0  # s
+GUESS_POINTS_PER_SEGMENT = 40
+"""Grid of the quintic initial guess when estimating the duration the limits allow."""
+
+
+def rest_to_rest_time(distance: np.ndarray, speed: np.ndarray, acceleration: np.ndarray):
+    """Shortest time (s) to move ``distance`` (m) from rest to rest under a speed and an
+    acceleration bound: 2 sqrt(d/a), or d/v + v/a once the speed bound is reached. Elementwise."""
+    return np.where(distance <= speed**2 / acceleration, 2.0 * np.sqrt(distance / acceleration),
+                    distance / speed + speed / acceleration)
+
+
+def machine_flow_coefficients(machine: Machine) -> np.ndarray:
+    """(8, 3) pump-flow row coefficients (m^2) from the machine's cylinder areas."""
+    return flow_coefficients([c.piston_area for c in machine.cylinders],
+                             [c.annulus_area for c in machine.cylinders])
+
+
+def pump_limited(machine: Machine, limits: RodLimits) -> bool:
+    """Whether ``limits`` bound the pump flow; they must use the machine's cylinder areas, which
+    the flow rows are built with."""
+    if limits.max_pump_flow is None:
+        return False
+    areas = np.array([[c.piston_area, c.annulus_area] for c in machine.cylinders])
+    if not np.allclose(np.stack([limits.piston_area, limits.annulus_area], axis=1), areas,
+                       rtol=1e-12, atol=0.0):
+        raise InvalidProblem("limits.piston_area and annulus_area must be the machine's cylinder "
+                             "areas (build the limits with RodLimits.of(machine))",
+                             field="limits")
+    return True
+
+
+def rod_layout(knot_points: list[RodPoint], step: callable, flow: np.ndarray | None) -> RodLayout:
+    """Rod rows at every interior knot and the middle of every interval.
+
+    ``knot_points`` are all knots 0..N (the first and last without rows of their own: their state
+    is fixed); ``step(i)`` gives (column, scale) of interval i's length, scale * x[column].
+    """
+    midpoints = [RodMidpoint(i, i + 1, *step(i)) for i in range(len(knot_points) - 1)]
+    return RodLayout(knot_points, midpoints, flow)
+
+
+class JointFormulation:
+    """The NLP for one request: waypoints (M, 3) rad, boundary state, limits, ``n`` intervals per
+    segment."""
+
+    def __init__(self, machine: Machine, waypoints: np.ndarray, boundary: BoundaryState,
+                 limits: RodLimits, intervals_per_segment: int) -> None:
+        self.machine = machine
+        self.waypoints = np.asarray(waypoints, dtype=float)
+        self.boundary = boundary
+        self.limits = limits
+        self.flow = pump_limited(machine, limits)
+        self.segments = self.waypoints.shape[0] - 1
+        self.n = intervals_per_segment
+        self.intervals = self.segments * self.n
+        self._u0 = STATE * (self.intervals + 1)
+        self._d0 = self._u0 + 3 * self.intervals
+        self.size = self._d0 + self.segments
+
+    @property
+    def key(self) -> tuple:
+        """What the built solver depends on."""
+        return ("joint", self.machine, self.segments, self.n, self.flow)
+
+    @property
+    def rest_to_rest(self) -> bool:
+        return self.boundary.at_rest
+
+    # -- the symbolic problem (depends on ``key`` only) ----------------------------------------
+
+    def spec(self) -> NlpSpec:
+        x = ca.SX.sym("x", self.size)
+        p = ca.SX.sym("p", 2)
+        stack = cylinder_stack(self.machine)
+        durations = x[self._d0:]
+        g, jerk = [], 0
+        for k in range(self.intervals):
+            h = durations[k // self.n] / self.n
+            i = STATE * k
+            q, v, a = x[i:i + 3], x[i + 3:i + 6], x[i + 6:i + 9]
+            u = x[self._u0 + 3 * k:self._u0 + 3 * k + 3]
+            nxt = x[i + STATE:i + 2 * STATE]
+            g.append(nxt - ca.vertcat(q + h * v + h * h / 2 * a + h**3 / 6 * u,
+                                      v + h * a + h * h / 2 * u,
+                                      a + h * u))
+            jerk += h * ca.sumsqr(u)
+        g.append(ca.sum1(durations))
+        knots = []
+        for k in range(self.intervals + 1):
+            i = STATE * k
+            knots.append(RodPoint(stack(x[i:i + 3]), (i, i + 1, i + 2), (i + 3, i + 4, i + 5),
+                                  (i + 6, i + 7, i + 8), rows=0 < k < self.intervals))
+        layout = rod_layout(knots, lambda k: (self._d0 + k // self.n, 1.0 / self.n),
+                            machine_flow_coefficients(self.machine) if self.flow else None)
+        return NlpSpec(x, p, p[1] * jerk + p[0] * ca.sum1(durations), ca.vertcat(*g), layout)
+
+    # -- numbers for one solve -----------------------------------------------------------------
+
+    def bounds(self, duration: float | None, margin: float, range_shrink: float) -> Bounds:
+        """Bounds for a fixed ``duration`` (s) or free time (None); rod limits scaled by
+        (1 - margin); joint ranges narrowed by ``range_shrink`` (rad) at non-waypoint knots."""
+        low = self.machine.joint_limits[:, 0] + range_shrink
+        high = self.machine.joint_limits[:, 1] - range_shrink
+        lbx = np.full(self.size, -np.inf)
+        ubx = np.full(self.size, np.inf)
+        states_lb = lbx[:self._u0].reshape(-1, STATE)
+        states_ub = ubx[:self._u0].reshape(-1, STATE)
+        states_lb[:, :3], states_ub[:, :3] = low, high
+        states_lb[::self.n, :3] = states_ub[::self.n, :3] = self.waypoints
+        b = self.boundary
+        states_lb[0, 3:] = states_ub[0, 3:] = np.concatenate([b.start_velocity,
+                                                              b.start_acceleration])
+        states_lb[-1, 3:] = states_ub[-1, 3:] = np.concatenate([b.end_velocity, b.end_acceleration])
+        lbx[self._d0:], ubx[self._d0:] = MIN_SEGMENT_DURATION, MAX_SEGMENT_DURATION
+        rod_lower, rod_upper = rod_bounds(self.limits, margin, self.intervals - 1,
+                                          self.intervals, self.flow)
+        total = [duration, duration] if duration is not None else [-np.inf, np.inf]
+        zeros = np.zeros(STATE * self.intervals)
+        return Bounds(lbx, ubx, np.concatenate([zeros, total[:1], rod_lower]),
+                      np.concatenate([zeros, total[1:], rod_upper]))
+
+    @staticmethod
+    def parameters(time_weight: float, scale: float) -> np.ndarray:
+        return np.array([time_weight / scale, 1.0 / scale])
+
+    def _fractions(self) -> np.ndarray:
+        """Segment shares of the duration, as the quintic planner shares them (rod travel/speed)."""
+        travel = np.abs(np.diff(cylinder_lengths(self.machine, self.waypoints), axis=0))
+        effort = np.max(travel / self.limits.max_speed, axis=1)
+        return effort / effort.sum()
+
+    def _quintic(self, fractions: np.ndarray, duration: float) -> QuinticSpline:
+        knots = duration * np.concatenate([[0.0], np.cumsum(fractions)])
+        knots[-1] = duration
+        b = self.boundary
+        return QuinticSpline(knots, self.waypoints, b.start_velocity, b.start_acceleration,
+                             b.end_velocity, b.end_acceleration)
+
+    def quintic_duration(self) -> float:
+        """Rest-to-rest quintic's shortest duration (s) on a coarse grid: the free-time guess."""
+        spline = self._quintic(self._fractions(), 1.0)
+        t = np.linspace(0.0, 1.0, GUESS_POINTS_PER_SEGMENT * self.segments + 1)
+        peaks = rod_peaks(self.machine, spline(t), spline(t, 1), spline(t, 2))
+        return shortest_by_scaling(peaks, self.limits, 0.0)
+
+    def guess(self, duration: float | None) -> tuple[np.ndarray, float]:
+        """Initial point (the quintic through the waypoints, ``duration`` or its own shortest) and
+        its duration (s)."""
+        duration = duration if duration is not None else self.quintic_duration()
+        fractions = self._fractions()
+        spline = self._quintic(fractions, duration)
+        steps = np.repeat(duration * fractions / self.n, self.n)
+        t = np.concatenate([[0.0], np.cumsum(steps)])
+        t[-1] = duration
+        middle = 0.5 * (t[1:] + t[:-1])
+        x = np.concatenate([np.hstack([spline(t), spline(t, 1), spline(t, 2)]).ravel(),
+                            spline(middle, 3).ravel(), duration * fractions])
+        return x, duration
+
+    def duration_lower_bound(self) -> float:
+        """A duration (s) no plan can beat: each segment moves every rod by its length change at
+        most at the speed limit of its direction; at rest at both ends each rod covers its total
+        travel at best with a speed and acceleration bang-bang."""
+        limits = self.limits
+        change = np.diff(cylinder_lengths(self.machine, self.waypoints), axis=0)
+        travel = np.abs(change)
+        speed = np.where(change > 0, limits.max_extend_speed, limits.max_retract_speed)
+        bound = float(np.sum(np.max(travel / speed, axis=1)))
+        if self.rest_to_rest:
+            bound = max(bound, float(np.max(rest_to_rest_time(
+                travel.sum(axis=0), limits.max_speed, limits.max_acceleration))))
+        return bound
+
+    # -- from a solution -------------------------------------------------------------------------
+
+    def motion(self, x: np.ndarray) -> JointMotion:
+        """The exact piecewise cubic of a decision vector (integrated from its initial state)."""
+        states = x[:self._u0].reshape(-1, STATE)
+        jerk = x[self._u0:self._d0].reshape(-1, 3)
+        steps = np.repeat(x[self._d0:] / self.n, self.n)
+        return JointMotion(PiecewiseCubic.integrate(steps, states[0, :3], states[0, 3:6],
+                                                    states[0, 6:], jerk))
+
+    def decision(self, motion: JointMotion) -> np.ndarray:
+        """The decision vector of a motion with this structure (to warm-start from it)."""
+        c = motion.joints
+        states = np.hstack([c.position, c.velocity, c.acceleration])
+        durations = c.steps.reshape(self.segments, self.n).sum(axis=1)
+        return np.concatenate([states.ravel(), c.jerk.ravel(), durations])
+
+    def waypoint_times(self, motion: JointMotion) -> np.ndarray:
+        """(M,) s: when the motion passes the waypoints."""
+        return np.array(motion.knots[::self.n])
+
+    def waypoint_error(self, motion: JointMotion) -> float:
+        """Largest distance (rad, rad/s, rad/s^2 mixed) between the integrated motion and the
+        waypoints and end state it must meet (the NLP meets them to its tolerance)."""
+        c = motion.joints
+        b = self.boundary
+        return float(max(np.abs(c.position[::self.n] - self.waypoints).max(),
+                         np.abs(c.velocity[-1] - b.end_velocity).max(),
+                         np.abs(c.acceleration[-1] - b.end_acceleration).max()))

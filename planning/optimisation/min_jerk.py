@@ -1,0 +1,185 @@
+"""Minimum-jerk planning with CasADi and Ipopt: the two entry points and their input checks.
+
+- ``solve_joint_min_jerk``: through joint waypoints, with a boundary state at both ends.
+- ``solve_path_min_jerk``: along a geometric path q(s), s in [0, 1], rest to rest.
+
+Both minimise the integral of the squared joint jerk (summed over boom, stick, bucket) with every
+cylinder's rod speed dL/dtheta * thetadot (by direction) and rod acceleration
+|d2L/dtheta2 * thetadot^2 + dL/dtheta * thetaddot| within its limits (``RodLimits``: speed by
+direction, acceleration, optional pump flow), the joints within their ranges.
+``duration`` given: the least jerk in exactly that time, or ``Infeasible`` naming the shortest
+feasible duration. ``duration`` None: the least ``time_weight * T + integral of jerk^2``.
+
+Defaults, and why (Boreks 2201, default limits; DIG = (0, -90, -60) -> (20, -60, -20) deg, THREE
+adds (-10, -100, -90) deg, SMALL = (0, -90, -60) -> (2, -88, -58) deg):
+
+- ``time_weight`` 1e4 rad^2/s^6. DIG then takes 1.015 s, against 1.009 s for the fastest plan
+  the rods allow and 1.165 s for the quintic planner; THREE 2.156 s (fastest 2.131 s, quintic
+  2.837 s): close to the fastest, without paying for the last fraction of a percent in jerk
+  (DIG: 788 against 954 rad^2/s^5). SMALL takes 0.332 s (fastest 0.261 s, quintic 0.299 s): for
+  small moves the jerk term, not the rods, sets the pace. At 1e3 DIG is slower than the quintic
+  planner (1.214 s); at 1e5 plans are practically the fastest, at 1.2 to 3.8 times the jerk.
+- ``intervals_per_segment`` 24 (joint) and ``intervals`` 48 (path): the plan is piecewise cubic,
+  constant jerk on each interval. With 24 the rest-to-rest plan is within 3.3e-4 rad of the exact
+  quintic (16: 7.4e-4, 32: 1.8e-4) at 0.9 % more jerk than the continuous optimum; a warm solve
+  takes 14-19 ms for two waypoints and 23-32 ms for three on this 2-core machine
+  (``python -m benchmarks.min_jerk_speed``).
+- ``budget_s`` 1 s: the Ipopt iterations of the call (retries and a shortest-duration search
+  included) must finish within it, else ``BudgetExceeded``. The one-time solver build for a new
+  problem structure (0.2-0.5 s, reported as ``build_time``) is not counted.
+
+Solvers are built once per structure (machine, number of waypoints, intervals; for a path, the path
+function object and its number of parameters) and reused across calls and threads.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from planning.errors import Infeasible, InvalidProblem
+from planning.kinematics.cylinders import cylinder_motion
+from planning.kinematics.tip import check_joint_angles
+from planning.machine.model import JOINTS, Machine
+from planning.optimisation import driver
+from planning.optimisation.joint_problem import JointFormulation
+from planning.optimisation.path_problem import PathFormulation
+from planning.optimisation.result import MinJerkResult
+from planning.planners.problem import BoundaryState, RodLimits
+
+DEFAULT_TIME_WEIGHT = 1e4
+"""rad^2/s^6: weight of the duration against the integrated squared jerk (see the module doc)."""
+DEFAULT_INTERVALS_PER_SEGMENT = 24
+DEFAULT_PATH_INTERVALS = 48
+DEFAULT_BUDGET_S = 1.0
+MIN_INTERVALS = 4
+
+
+def _positive(value, name: str, allow_none: bool = False):
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(value) or value <= 0:
+        raise InvalidProblem(f"{name} must be a positive finite number, got {value!r}",
+                             field=name, value=value)
+    return float(value)
+
+
+def _count(value, name: str, least: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+        raise InvalidProblem(f"{name} must be an integer of at least {least}, got {value!r}",
+                             field=name, value=value, limit=least)
+    return int(value)
+
+
+def _waypoints(machine: Machine, waypoints) -> np.ndarray:
+    array = np.asarray(waypoints, dtype=float)
+    if array.ndim != 2 or array.shape[1] != 3 or array.shape[0] < 2:
+        raise InvalidProblem(f"waypoints must have shape (M, 3) with M >= 2, got {array.shape}",
+                             field="path.waypoints")
+    if not np.all(np.isfinite(array)):
+        raise InvalidProblem("waypoints must be finite", field="path.waypoints")
+    check_joint_angles(machine, array, field="path.waypoints", rows=True)
+    still = np.all(np.abs(np.diff(array, axis=0)) < 1e-12, axis=1)
+    if still.any():
+        i = int(np.argmax(still))
+        raise InvalidProblem(f"waypoints {i} and {i + 1} are equal: every segment must move",
+                             field=f"path.waypoints.{i + 1}", value=array[i + 1].tolist())
+    return array
+
+
+def _check_boundary(machine: Machine, waypoints: np.ndarray, boundary: BoundaryState,
+                    limits: RodLimits) -> None:
+    """A boundary state that alone reaches a rod limit makes every duration infeasible."""
+    for name, q, qd, qdd in (("start", waypoints[0], boundary.start_velocity,
+                              boundary.start_acceleration),
+                             ("end", waypoints[-1], boundary.end_velocity,
+                              boundary.end_acceleration)):
+        for label, vector in (("velocity", qd), ("acceleration", qdd)):
+            vector = np.asarray(vector, dtype=float)
+            if vector.shape != (3,) or not np.all(np.isfinite(vector)):
+                raise InvalidProblem(f"{name}_{label} must be 3 finite numbers",
+                                     field=f"{name}_{label}")
+        _length, velocity, acceleration = cylinder_motion(
+            machine, q[None], np.asarray(qd, dtype=float)[None],
+            np.asarray(qdd, dtype=float)[None])
+        velocity, acceleration = velocity[0], acceleration[0]
+        speed_limit = np.where(velocity >= 0, limits.max_extend_speed, limits.max_retract_speed)
+        checks = [("velocity", j, abs(velocity[j]), speed_limit[j], "m/s") for j in range(3)]
+        checks += [("acceleration", j, abs(acceleration[j]), limits.max_acceleration[j], "m/s^2")
+                   for j in range(3)]
+        for label, j, value, limit, unit in checks:
+            if value > limit * driver.ACCEPTED_RATIO:
+                raise Infeasible(
+                    f"{name}_{label}.{JOINTS[j]} alone gives the {JOINTS[j]} rod a {label} of "
+                    f"{value:.4f} {unit}, at or over its limit {limit} {unit}: no duration helps",
+                    field=f"{name}_{label}.{JOINTS[j]}", value=float(value), limit=float(limit))
+        if limits.max_pump_flow is not None:
+            flow = (np.maximum(velocity, 0.0) @ limits.piston_area
+                    + np.maximum(-velocity, 0.0) @ limits.annulus_area)
+            if flow > limits.max_pump_flow * driver.ACCEPTED_RATIO:
+                raise Infeasible(
+                    f"{name}_velocity alone draws a pump flow of {flow:.6f} m^3/s, at or over the "
+                    f"limit {limits.max_pump_flow} m^3/s: no duration helps",
+                    field=f"{name}_velocity", value=float(flow), limit=limits.max_pump_flow)
+
+
+def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None = None,
+                         boundary: BoundaryState | None = None, duration: float | None = None, *,
+                         time_weight: float = DEFAULT_TIME_WEIGHT,
+                         intervals_per_segment: int = DEFAULT_INTERVALS_PER_SEGMENT,
+                         budget_s: float = DEFAULT_BUDGET_S) -> MinJerkResult:
+    """Minimum joint jerk through ``waypoints`` (M, 3) rad, visited in order.
+
+    ``limits`` default to the machine's; ``boundary`` (joint velocity and acceleration at both
+    ends) defaults to rest. ``duration`` (s) fixes T; None trades T against jerk at
+    ``time_weight`` (rad^2/s^6). Each of the M - 1 segments gets ``intervals_per_segment``
+    constant-jerk intervals; the optimiser shares the time between segments.
+
+    Raises ``InvalidProblem`` (malformed input), ``Unreachable`` (a waypoint outside a joint range),
+    ``Infeasible`` (``limit`` = the shortest feasible duration, s), ``BudgetExceeded`` (past
+    ``budget_s`` s of solving), ``SolverFailed``.
+    """
+    waypoints = _waypoints(machine, waypoints)
+    limits = limits if limits is not None else RodLimits.of(machine)
+    boundary = boundary if boundary is not None else BoundaryState()
+    duration = _positive(duration, "duration", allow_none=True)
+    time_weight = _positive(time_weight, "time_weight")
+    budget_s = _positive(budget_s, "budget_s")
+    n = _count(intervals_per_segment, "intervals_per_segment", MIN_INTERVALS)
+    _check_boundary(machine, waypoints, boundary, limits)
+    formulation = JointFormulation(machine, waypoints, boundary, limits, n)
+    return driver.solve(formulation, machine, duration, time_weight, budget_s)
+
+
+def solve_path_min_jerk(machine: Machine, q_of_s: Callable, limits: RodLimits | None = None,
+                        duration: float | None = None, *, parameters=None,
+                        time_weight: float = DEFAULT_TIME_WEIGHT,
+                        intervals: int = DEFAULT_PATH_INTERVALS,
+                        budget_s: float = DEFAULT_BUDGET_S) -> MinJerkResult:
+    """Minimum joint jerk along the path ``q_of_s``, rest to rest, s from 0 to 1.
+
+    ``q_of_s(s)`` takes a CasADi SX scalar and returns the 3 joint angles (rad) as a CasADi
+    expression (a (3,) SX, or a list of three); it must be differentiable three times (four for
+    the rod rows). With ``parameters`` (a (P,) array) it is called ``q_of_s(s, p)`` with p a (P,)
+    SX, and the built solver is reused for any parameter values: pass the same function object
+    with new parameters to plan a new path of the same family without a rebuild (a new function
+    object is a new structure). The time law s(t) has ``intervals`` constant-s''' intervals.
+    Other arguments and errors as ``solve_joint_min_jerk``; ``Unreachable`` if the path leaves a
+    joint range.
+    """
+    if not callable(q_of_s):
+        raise InvalidProblem("q_of_s must be callable", field="path")
+    parameters = np.zeros(0) if parameters is None else np.asarray(parameters, dtype=float).ravel()
+    if not np.all(np.isfinite(parameters)):
+        raise InvalidProblem("path parameters must be finite", field="path.parameters")
+    limits = limits if limits is not None else RodLimits.of(machine)
+    duration = _positive(duration, "duration", allow_none=True)
+    time_weight = _positive(time_weight, "time_weight")
+    budget_s = _positive(budget_s, "budget_s")
+    n = _count(intervals, "intervals", MIN_INTERVALS)
+    formulation = PathFormulation(machine, q_of_s, parameters, limits, n)
+    formulation.check_path()
+    return driver.solve(formulation, machine, duration, time_weight, budget_s)

@@ -1,0 +1,82 @@
+"""Assemble an NLP whose rod rows carry hand-written derivatives into an Ipopt solver.
+
+An ``NlpSpec`` splits the constraints in two: ``g_smooth`` (dynamics, duration; polynomial, cheap
+for CasADi's automatic differentiation) and the rod rows of a ``RodLayout`` (``rod_rows.py``;
+derivatives from the linkage's derivative stack). The solver gets the Jacobian and the Hessian of
+the Lagrangian as explicit functions, so Ipopt's exact-Hessian iterations stay cheap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from planning.optimisation.rod_rows import RodLayout, rod_rows
+
+IPOPT_OPTIONS = {
+    "print_level": 0,
+    "sb": "yes",
+    "max_iter": 500,
+    # The initial guess (a quintic) is close: a small initial barrier parameter saves iterations.
+    # Measured over rest-to-rest, free-time, shortest-time and 2 to 5 waypoint cases: 6-22
+    # iterations against 7-41 with Ipopt's default 0.1 (mu_strategy adaptive: 5-57).
+    "mu_init": 1e-3,
+    # Ipopt's default acceptable point may violate constraints by 1e-2: far too loose for
+    # waypoints and the dynamics; the dense re-check would catch it, but better not to return it.
+    "acceptable_constr_viol_tol": 1e-7,
+}
+
+CALLBACK_STEP = 3
+"""Iterations between deadline checks."""
+
+
+@dataclass(frozen=True)
+class NlpSpec:
+    """Decision vector ``x``, parameters ``p``, objective ``f``, smooth rows ``g_smooth`` and the
+    rod rows of ``rods`` (appended after ``g_smooth``)."""
+
+    x: ca.SX
+    p: ca.SX
+    f: ca.SX
+    g_smooth: ca.SX
+    rods: RodLayout
+
+    @property
+    def smooth_rows(self) -> int:
+        return self.g_smooth.shape[0]
+
+    @property
+    def rows(self) -> int:
+        """All constraint rows."""
+        return self.smooth_rows + self.rods.rows
+
+
+def derivative_functions(spec: NlpSpec) -> tuple[ca.SX, ca.Function, ca.Function]:
+    """(all rows g, ``nlp_jac_g``: (x, p) -> (g, dg/dx), ``nlp_hess_l``: (x, p, lam_f, lam_g) ->
+    upper triangle of the Hessian of lam_f f + lam_g' g), in the form ``nlpsol`` takes."""
+    x, p = spec.x, spec.p
+    lam_f = ca.SX.sym("lam_f")
+    lam_g = ca.SX.sym("lam_g", spec.rows)
+    rods = rod_rows(spec.rods, x, lam_g[spec.smooth_rows:])
+    g = ca.vertcat(spec.g_smooth, rods.g)
+    jacobian = ca.vertcat(ca.jacobian(spec.g_smooth, x), rods.jacobian)
+    lagrangian = lam_f * spec.f + ca.dot(lam_g[:spec.smooth_rows], spec.g_smooth)
+    hessian = ca.triu(ca.hessian(lagrangian, x)[0]) + rods.hessian
+    jac_g = ca.Function("nlp_jac_g", [x, p], [g, jacobian], ["x", "p"], ["g", "jac_g_x"])
+    hess_lag = ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hessian],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+    return g, jac_g, hess_lag
+
+
+def ipopt_solver(name: str, spec: NlpSpec, iteration_callback: ca.Function | None = None,
+                 ipopt_options: dict | None = None) -> ca.Function:
+    """An ``nlpsol`` Ipopt function for ``spec`` with explicit Jacobian and Lagrangian Hessian."""
+    g, jac_g, hess_lag = derivative_functions(spec)
+    options = {"ipopt": {**IPOPT_OPTIONS, **(ipopt_options or {})}, "print_time": False,
+               "jac_g": jac_g, "hess_lag": hess_lag, "calc_lam_p": False}
+    if iteration_callback is not None:
+        # A Python callback costs ~60 us a call; every few iterations is enough for a deadline.
+        options["iteration_callback"] = iteration_callback
+        options["iteration_callback_step"] = CALLBACK_STEP
+    return ca.nlpsol(name, "ipopt", {"x": spec.x, "p": spec.p, "f": spec.f, "g": g}, options)

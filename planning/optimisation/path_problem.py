@@ -1,0 +1,264 @@
+"""Minimum jerk along a geometric path q(s), s in [0, 1], as an NLP (the formulation; the solve loop
+is in ``driver.py``).
+
+The decision is the time law s(t), rest to rest: N equal intervals of length h = T / N, constant
+s''' on each, the state (s, s', s'') at the knots linked by the exact triple-integrator step (as in
+the joint problem). Joint jerk follows by the chain rule,
+
+    q''' = q_s s''' + 3 q_ss s' s'' + q_sss s'^3,
+
+and its squared norm is integrated by Simpson's rule on each interval (left end, middle, right end
+of the exact cubic s(t)). The result's ``jerk_cost`` is recomputed on the exact motion by
+Gauss-Legendre quadrature. The rod rows (``rod_rows.py``, at the interior knots and the middle of
+every interval) use L_j(q_j(s)) as a function of s (``stacks.path_stacks``); s' >= 0 at the knots
+keeps the motion moving forward along the path.
+
+Decision vector: (s, s', s'') for knots 0..N, s''' for intervals 0..N-1, then T. Parameters:
+[time weight / scale, 1 / scale, path parameters...]. The path's own joint ranges are checked
+before solving (``check_path``): the time law cannot leave the path.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import casadi as ca
+import numpy as np
+
+from planning.errors import InvalidProblem, Unreachable
+from planning.machine.model import JOINTS, Machine
+from planning.optimisation.joint_problem import (
+    machine_flow_coefficients,
+    pump_limited,
+    rest_to_rest_time,
+    rod_layout,
+)
+from planning.optimisation.motion import PathMotion
+from planning.optimisation.nlp import NlpSpec
+from planning.optimisation.rod_rows import RodPoint, rod_bounds
+from planning.optimisation.solver import Bounds
+from planning.optimisation.stacks import path_stacks
+from planning.optimisation.timelaw import PiecewiseCubic
+from planning.planners.problem import CylinderPeaks, RodLimits
+from planning.planners.sampling import shortest_by_scaling
+
+STATE = 3
+MIN_DURATION = 1e-3      # s
+MAX_DURATION = 3600.0    # s
+CHECK_POINTS = 2001
+"""Points in s at which the path is checked (joint ranges, finite values) before solving."""
+TRAVEL_POINTS = 501
+"""Points in s on which the rods' travel is summed (for a lower bound on the duration)."""
+
+
+def _quintic_profile(tau: np.ndarray) -> tuple[np.ndarray, ...]:
+    """s, ds/dtau, ..., d3s/dtau3 of 10 tau^3 - 15 tau^4 + 6 tau^5 (rest-to-rest minimum jerk)."""
+    return (tau**3 * (10 - 15 * tau + 6 * tau**2), 30 * tau**2 * (1 - tau) ** 2,
+            60 * tau * (1 - tau) * (1 - 2 * tau), 60 * (1 - 6 * tau + 6 * tau**2))
+
+
+class PathEvaluator:
+    """s (M,) -> (q, q_s, q_ss, q_sss), each (M, 3): the path's stack evaluated numerically."""
+
+    def __init__(self, stack: ca.Function, parameters: np.ndarray) -> None:
+        self._stack = stack
+        self._parameters = parameters
+        self._lock = threading.Lock()
+
+    def blocks(self, s) -> np.ndarray:
+        """(K, M, 3) derivative blocks at ``s`` (M,): K = the stack's columns."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        with self._lock:
+            out = np.array(self._stack(s[None, :], self._parameters))
+        return out.reshape(3, s.size, -1).transpose(2, 1, 0)
+
+    def __call__(self, s):
+        return tuple(self.blocks(s))
+
+
+class PathFormulation:
+    """The NLP for one request: a CasADi path ``q_of_s`` (with ``parameters``), limits, N
+    intervals."""
+
+    def __init__(self, machine: Machine, q_of_s, parameters: np.ndarray, limits: RodLimits,
+                 intervals: int) -> None:
+        self.machine = machine
+        self.limits = limits
+        self.flow = pump_limited(machine, limits)
+        self.q_of_s = q_of_s
+        self.path_parameters = np.asarray(parameters, dtype=float).ravel()
+        self.intervals = intervals
+        self._u0 = STATE * (intervals + 1)
+        self.size = self._u0 + intervals + 1
+        functions = path_stacks(machine, q_of_s, self.path_parameters.size)
+        self.path = PathEvaluator(functions.path_stack, self.path_parameters)
+        self._path_values = PathEvaluator(functions.path_values, self.path_parameters)
+        self._rod_motion = PathEvaluator(functions.rod_motion, self.path_parameters)
+        self._travel_cache: np.ndarray | None = None
+
+    @property
+    def key(self) -> tuple:
+        """What the built solver depends on (the path function object itself, not its values)."""
+        return ("path", self.machine, self.q_of_s, self.path_parameters.size, self.intervals,
+                self.flow)
+
+    rest_to_rest = True
+
+    # -- before solving --------------------------------------------------------------------------
+
+    def check_path(self) -> None:
+        """``Unreachable`` if the path leaves a joint range, ``InvalidProblem`` if it is not finite
+        or does not move."""
+        s = np.linspace(0.0, 1.0, CHECK_POINTS)
+        q = self._path_values(s)[0]
+        if not np.all(np.isfinite(q)):
+            i = int(np.argmax(~np.all(np.isfinite(q), axis=1)))
+            raise InvalidProblem(f"the path is not finite at s = {s[i]:.4f}", field="path",
+                                 value=float(s[i]))
+        low, high = self.machine.joint_limits[:, 0], self.machine.joint_limits[:, 1]
+        bad = (q < low - 1e-12) | (q > high + 1e-12)
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            raise Unreachable(
+                f"the path leaves the {JOINTS[j]} joint range [{low[j]:.6f}, {high[j]:.6f}] rad "
+                f"at s = {s[i]:.4f} ({q[i, j]:.6f} rad)", field="path", value=float(q[i, j]),
+                limit=[float(low[j]), float(high[j])])
+        if np.abs(q - q[0]).max() <= 1e-12:
+            raise InvalidProblem("the path does not move any joint", field="path")
+
+    def _travel(self) -> np.ndarray:
+        """(3,) m: total variation of each cylinder length along the path, on ``TRAVEL_POINTS``
+        points (so at most the true one)."""
+        if self._travel_cache is None:
+            lengths = self._rod_motion(np.linspace(0.0, 1.0, TRAVEL_POINTS))[0]
+            self._travel_cache = np.abs(np.diff(lengths, axis=0)).sum(axis=0)
+        return self._travel_cache
+
+    # -- the symbolic problem (depends on ``key`` only) ----------------------------------------
+
+    def spec(self) -> NlpSpec:
+        steps = self.intervals
+        functions = path_stacks(self.machine, self.q_of_s, self.path_parameters.size)
+        path_stack, rod_stack = functions.path_stack, functions.rod_stack
+        x = ca.SX.sym("x", self.size)
+        p = ca.SX.sym("p", 2 + self.path_parameters.size)
+        path_p = p[2:]
+        duration = x[-1]
+        h = duration / steps
+
+        def state(k):
+            i = STATE * k
+            return x[i], x[i + 1], x[i + 2]
+
+        def jerk_squared(stack, sd, sdd, sddd):
+            jerk = stack[:, 1] * sddd + 3 * stack[:, 2] * sd * sdd + stack[:, 3] * sd**3
+            return ca.sumsqr(jerk)
+
+        stacks = [path_stack(state(k)[0], path_p) for k in range(steps + 1)]
+        g, cost = [], 0
+        for k in range(steps):
+            s, sd, sdd = state(k)
+            u = x[self._u0 + k]
+            step = ca.vertcat(s + h * sd + h * h / 2 * sdd + h**3 / 6 * u,
+                              sd + h * sdd + h * h / 2 * u, sdd + h * u)
+            g.append(ca.vertcat(*state(k + 1)) - step)
+            half = h / 2
+            middle = (s + half * sd + half**2 / 2 * sdd + half**3 / 6 * u,
+                      sd + half * sdd + half**2 / 2 * u, sdd + half * u)
+            _s1, sd1, sdd1 = state(k + 1)
+            cost += h / 6 * (jerk_squared(stacks[k], sd, sdd, u)
+                             + 4 * jerk_squared(path_stack(middle[0], path_p), middle[1],
+                                                middle[2], u)
+                             + jerk_squared(stacks[k + 1], sd1, sdd1, u))
+        knots = []
+        for k in range(steps + 1):
+            i = STATE * k
+            knots.append(RodPoint(rod_stack(x[i], path_p), (i,) * 3, (i + 1,) * 3, (i + 2,) * 3,
+                                  rows=0 < k < steps))
+        layout = rod_layout(knots, lambda k: (self.size - 1, 1.0 / steps),
+                            machine_flow_coefficients(self.machine) if self.flow else None)
+        return NlpSpec(x, p, p[1] * cost + p[0] * duration, ca.vertcat(*g), layout)
+
+    # -- numbers for one solve -----------------------------------------------------------------
+
+    def bounds(self, duration: float | None, margin: float, range_shrink: float) -> Bounds:
+        """Bounds for a fixed ``duration`` (s) or free time (None); rod limits scaled by
+        (1 - margin). ``range_shrink`` is unused: the path's joint ranges are checked up front."""
+        lbx = np.full(self.size, -np.inf)
+        ubx = np.full(self.size, np.inf)
+        states_lb = lbx[:self._u0].reshape(-1, STATE)
+        states_ub = ubx[:self._u0].reshape(-1, STATE)
+        states_lb[:, 0], states_ub[:, 0] = 0.0, 1.0
+        states_lb[:, 1] = 0.0
+        states_lb[0] = states_ub[0] = (0.0, 0.0, 0.0)
+        states_lb[-1] = states_ub[-1] = (1.0, 0.0, 0.0)
+        if duration is None:
+            lbx[-1], ubx[-1] = MIN_DURATION, MAX_DURATION
+        else:
+            lbx[-1] = ubx[-1] = duration
+        rod_lower, rod_upper = rod_bounds(self.limits, margin, self.intervals - 1,
+                                          self.intervals, self.flow)
+        zeros = np.zeros(STATE * self.intervals)
+        return Bounds(lbx, ubx, np.concatenate([zeros, rod_lower]),
+                      np.concatenate([zeros, rod_upper]))
+
+    def parameters(self, time_weight: float, scale: float) -> np.ndarray:
+        return np.concatenate([[time_weight / scale, 1.0 / scale], self.path_parameters])
+
+    def quintic_duration(self) -> float:
+        """Shortest duration (s) of the quintic time law on a grid: the free-time guess."""
+        tau = np.linspace(0.0, 1.0, 401)
+        s, s1, s2, _s3 = _quintic_profile(tau)
+        _lengths, first, second = self._rod_motion.blocks(s)
+        velocity = first * s1[:, None]
+        acceleration = second * s1[:, None] ** 2 + first * s2[:, None]
+        extend, retract = np.maximum(velocity, 0.0), np.maximum(-velocity, 0.0)
+        flow = extend @ self.limits.piston_area + retract @ self.limits.annulus_area
+        peaks = CylinderPeaks(np.abs(velocity).max(axis=0), np.abs(acceleration).max(axis=0),
+                              extend.max(axis=0), retract.max(axis=0), float(flow.max()))
+        return max(shortest_by_scaling(peaks, self.limits, 0.0), MIN_DURATION)
+
+    def guess(self, duration: float | None) -> tuple[np.ndarray, float]:
+        """Initial point (the quintic time law over ``duration`` or its own shortest) and its
+        duration (s)."""
+        duration = duration if duration is not None else self.quintic_duration()
+        n = self.intervals
+        tau = np.arange(n + 1) / n
+        s, s1, s2, _s3 = _quintic_profile(tau)
+        middle = (np.arange(n) + 0.5) / n
+        states = np.stack([s, s1 / duration, s2 / duration**2], axis=1)
+        return np.concatenate([states.ravel(), _quintic_profile(middle)[3] / duration**3,
+                               [duration]]), duration
+
+    def duration_lower_bound(self) -> float:
+        """A duration (s) no time law can beat: each rod covers its travel along the path from rest
+        to rest, at best with a speed and acceleration bang-bang."""
+        travel = self._travel()
+        return float(np.max(rest_to_rest_time(travel, self.limits.max_speed,
+                                              self.limits.max_acceleration)))
+
+    # -- from a solution -------------------------------------------------------------------------
+
+    def motion(self, x: np.ndarray) -> PathMotion:
+        """The exact motion of a decision vector: the time law integrated from rest at s = 0."""
+        steps = np.full(self.intervals, x[-1] / self.intervals)
+        law = PiecewiseCubic.integrate(steps, [0.0], [0.0], [0.0],
+                                       x[self._u0:self._u0 + self.intervals, None])
+        return PathMotion(law, self.path)
+
+    def decision(self, motion: PathMotion) -> np.ndarray:
+        """The decision vector of a motion with this structure (to warm-start from it)."""
+        law = motion.time_law
+        states = np.hstack([law.position, law.velocity, law.acceleration])
+        return np.concatenate([states.ravel(), law.jerk[:, 0], [law.duration]])
+
+    @staticmethod
+    def waypoint_times(motion: PathMotion) -> np.ndarray:
+        return np.array([0.0, motion.duration])
+
+    @staticmethod
+    def waypoint_error(motion: PathMotion) -> float:
+        """Miss of the end state s = 1, s' = 0, s'' = 0 by the integrated time law."""
+        law = motion.time_law
+        return float(max(abs(law.position[-1, 0] - 1.0), abs(law.velocity[-1, 0]),
+                         abs(law.acceleration[-1, 0])))

@@ -1,0 +1,170 @@
+"""Built Ipopt solvers: a thread-safe cache keyed by problem structure, deadlines, outcomes.
+
+Building a solver (symbolic problem, derivative functions, Ipopt set-up) costs far more than a
+solve, so each problem structure is built once and reused: everything that varies between calls
+(waypoints, boundary state, limits, duration, weights) enters through bounds and parameters. A
+built solver is not safe to call from two threads at once, so the cache keeps a small pool per
+structure: a thread checks an instance out, and builds another only if all are busy.
+
+The time budget is a deadline checked by Ipopt's iteration callback; past it Ipopt stops with
+``User_Requested_Stop``, reported as ``BudgetExceeded``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Hashable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from planning.errors import BudgetExceeded
+from planning.optimisation.nlp import NlpSpec, ipopt_solver
+from planning.optimisation.stacks import BUILD_LOCK
+
+SUCCESS = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
+OUT_OF_TIME = frozenset({"User_Requested_Stop", "Maximum_WallTime_Exceeded",
+                         "Maximum_CpuTime_Exceeded"})
+CACHE_SIZE = 32
+"""Problem structures kept built (least recently used dropped first)."""
+
+
+class DeadlineCallback(ca.Callback):
+    """Ipopt iteration callback asking Ipopt to stop once ``deadline`` (perf_counter, s) passed."""
+
+    def __init__(self, nx: int, ng: int, np_: int) -> None:
+        ca.Callback.__init__(self)
+        self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "f": 1, "lam_p": np_}
+        self.deadline = math.inf
+        self.construct("deadline", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "stop"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, _arguments):
+        return [1.0 if time.perf_counter() > self.deadline else 0.0]
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Numeric bounds of one solve: on the decision vector and on the constraint rows."""
+
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+
+@dataclass(frozen=True)
+class SolveOutcome:
+    """One Ipopt run: final iterate ``x``, objective, Ipopt's return status and effort."""
+
+    x: np.ndarray
+    objective: float
+    status: str
+    iterations: int
+    wall_time: float     # s
+
+    @property
+    def success(self) -> bool:
+        return self.status in SUCCESS
+
+
+class BuiltSolver:
+    """An Ipopt function for one structure with its deadline callback. One thread at a time."""
+
+    def __init__(self, name: str, spec: NlpSpec) -> None:
+        start = time.perf_counter()
+        self._callback = DeadlineCallback(spec.x.shape[0], spec.rows, spec.p.shape[0])
+        self._function = ipopt_solver(name, spec, self._callback)
+        self.build_time = time.perf_counter() - start
+
+    def solve(self, x0, bounds: Bounds, p, deadline: float) -> SolveOutcome:
+        """Run Ipopt from ``x0``; ``BudgetExceeded`` if ``deadline`` passes first."""
+        if time.perf_counter() >= deadline:
+            raise BudgetExceeded("the optimisation time budget ran out before the solve started",
+                                 field="budget_s")
+        self._callback.deadline = deadline
+        start = time.perf_counter()
+        result = self._function(x0=x0, p=p, lbx=bounds.lbx, ubx=bounds.ubx, lbg=bounds.lbg,
+                                ubg=bounds.ubg)
+        wall = time.perf_counter() - start
+        stats = self._function.stats()
+        outcome = SolveOutcome(np.array(result["x"]).ravel(), float(result["f"]),
+                               str(stats["return_status"]), int(stats["iter_count"]), wall)
+        if outcome.status in OUT_OF_TIME:
+            raise BudgetExceeded(
+                f"the optimiser ran out of its time budget after {outcome.iterations} "
+                f"iterations ({wall * 1e3:.1f} ms in this solve, status {outcome.status})",
+                field="budget_s")
+        return outcome
+
+
+class SolverPool:
+    """Instances of one structure's solver; ``checkout`` lends one to the calling thread."""
+
+    def __init__(self, build: Callable[[], BuiltSolver]) -> None:
+        self._build = build
+        self._free: list[BuiltSolver] = []
+        self._lock = threading.Lock()
+
+    @contextmanager
+    def checkout(self) -> Iterator[tuple[BuiltSolver, float]]:
+        """(solver, seconds spent building it now: 0 when an instance was free)."""
+        with self._lock:
+            solver = self._free.pop() if self._free else None
+        built = 0.0
+        if solver is None:
+            with BUILD_LOCK:
+                solver = self._build()
+            built = solver.build_time
+        try:
+            yield solver, built
+        finally:
+            with self._lock:
+                self._free.append(solver)
+
+
+class SolverCache:
+    """Least-recently-used pools keyed by problem structure. Safe to use from several threads."""
+
+    def __init__(self, size: int = CACHE_SIZE) -> None:
+        self._size = size
+        self._pools: OrderedDict[Hashable, SolverPool] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def pool(self, key: Hashable, build: Callable[[], BuiltSolver]) -> SolverPool:
+        """The pool for ``key``, created with ``build`` when new."""
+        with self._lock:
+            pool = self._pools.get(key)
+            if pool is None:
+                pool = self._pools[key] = SolverPool(build)
+            self._pools.move_to_end(key)
+            while len(self._pools) > self._size:
+                self._pools.popitem(last=False)
+            return pool
+
+    def clear(self) -> None:
+        with self._lock:
+            self._pools.clear()
+
+
+SOLVERS = SolverCache()
+"""The process-wide cache used by the entry points."""

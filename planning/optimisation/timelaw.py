@@ -1,0 +1,103 @@
+"""Piecewise-constant jerk: the exact piecewise-cubic motion the optimisers work with (numpy only).
+
+A ``PiecewiseCubic`` has ``N`` intervals between ``N + 1`` strictly increasing knots (s); on each
+interval the third derivative (the jerk) is constant, so value, first and second derivative are a
+cubic, a quadratic and a linear function of the time since the interval's knot. The state at the
+knots is obtained by exact triple integration from the initial state, so the object is one C2
+function of time with no approximation anywhere. ``D`` columns are independent coordinates (the
+three joints, or the single path parameter s); any unit u: u, u/s, u/s^2, u/s^3.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _read_only(array) -> np.ndarray:
+    array = np.array(array, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True)
+class PiecewiseCubic:
+    """C2 motion with constant jerk on each interval.
+
+    ``knots`` (N+1,) s, from 0, strictly increasing; ``position``, ``velocity``, ``acceleration``
+    (N+1, D) the state at the knots; ``jerk`` (N, D), constant on interval i = [knots[i],
+    knots[i+1]]. Build it with ``integrate`` so that the knot states are consistent.
+    """
+
+    knots: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+    @classmethod
+    def integrate(cls, steps, position, velocity, acceleration, jerk) -> PiecewiseCubic:
+        """Exact triple integration of ``jerk`` (N, D) over interval lengths ``steps`` (N,) s.
+
+        ``position``, ``velocity``, ``acceleration`` are the (D,) initial state.
+        """
+        steps = np.asarray(steps, dtype=float)
+        jerk = np.atleast_2d(np.asarray(jerk, dtype=float))
+        if steps.ndim != 1 or steps.size != jerk.shape[0] or not np.all(steps > 0):
+            raise ValueError("steps must be (N,) positive interval lengths, one per jerk row")
+        count, width = jerk.shape
+        p = np.empty((count + 1, width))
+        v = np.empty_like(p)
+        a = np.empty_like(p)
+        p[0], v[0], a[0] = position, velocity, acceleration
+        for i, (h, u) in enumerate(zip(steps, jerk)):
+            p[i + 1] = p[i] + h * v[i] + h * h / 2 * a[i] + h**3 / 6 * u
+            v[i + 1] = v[i] + h * a[i] + h * h / 2 * u
+            a[i + 1] = a[i] + h * u
+        knots = np.concatenate([[0.0], np.cumsum(steps)])
+        return cls(_read_only(knots), _read_only(p), _read_only(v), _read_only(a),
+                   _read_only(jerk))
+
+    @property
+    def duration(self) -> float:
+        """Last knot (s)."""
+        return float(self.knots[-1])
+
+    @property
+    def steps(self) -> np.ndarray:
+        """(N,) interval lengths (s)."""
+        return np.diff(self.knots)
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(value, 1st, 2nd, 3rd derivative) at times ``t`` (M,) s, each (M, D), exact.
+
+        Times outside [0, duration] are clipped to it (as ``QuinticSpline`` does). At an interior
+        knot the jerk is the right-hand one (of the interval that starts there).
+        """
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
+        i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, self.jerk.shape[0] - 1)
+        tau = (t - self.knots[i])[:, None]
+        p, v, a, u = self.position[i], self.velocity[i], self.acceleration[i], self.jerk[i]
+        return (p + tau * (v + tau * (a / 2 + tau * u / 6)),
+                v + tau * (a + tau * u / 2),
+                a + tau * u,
+                u.copy())
+
+    def squared_jerk_integral(self) -> np.ndarray:
+        """(D,) integral of jerk^2 over [0, duration] (u^2/s^5), exact."""
+        return self.steps @ self.jerk**2
+
+    def stretched(self, factor: float) -> PiecewiseCubic:
+        """The same curve ``factor`` times slower: t -> factor t, so x^(k) scales by factor^-k."""
+        return PiecewiseCubic.integrate(self.steps * factor, self.position[0],
+                                        self.velocity[0] / factor,
+                                        self.acceleration[0] / factor**2,
+                                        self.jerk / factor**3)
+
+    def dense_times(self, per_interval: int) -> np.ndarray:
+        """Times (s): every knot and ``per_interval - 1`` evenly spaced points inside each
+        interval."""
+        fractions = np.arange(per_interval) / per_interval
+        inner = (self.knots[:-1, None] + self.steps[:, None] * fractions).ravel()
+        return np.concatenate([inner, self.knots[-1:]])

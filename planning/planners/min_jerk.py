@@ -1,0 +1,158 @@
+"""Minimum jerk under the rod limits (CasADi + Ipopt, ``planning.optimisation``) as a planner.
+
+Through joint waypoints the decision is the joint motion itself; along a Cartesian path it is the
+time law s(t) on the exact path (the closed-form inverse kinematics of the path as a CasADi
+expression, the same code the other methods evaluate with numpy). With ``duration`` given the
+plan has the least integrated squared jerk in that time; without, it minimises
+``time_weight`` T + the jerk integral. Line and parabola paths are solved as parametric families,
+so a new path of a known kind reuses the built solver. Spline tip paths are not available here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import lru_cache
+
+import numpy as np
+
+from planning.errors import InvalidProblem
+from planning.kinematics.tip import inverse_kinematics, tip_pose
+from planning.machine.model import Machine
+from planning.paths.joint_paths import TipFollowingPath
+from planning.paths.tip_paths import LinePath, ParabolaPath
+from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
+from planning.planners.quintic import validate_joint_waypoints
+from planning.planners import time_optimal
+from planning.planners.sampling import assemble_result, rod_peaks, sample_times
+
+NAME = "min_jerk"
+DENSE_PER_INTERVAL = 64
+PATH_INTERVALS = 32
+"""Constant-jerk intervals of a path's time law s(t): plans as good as with 48 here (durations
+within 0.05 %) at 60 % of the solve time."""
+
+
+@lru_cache(maxsize=None)
+def _path_family(machine: Machine, kind: str):
+    """q(s, p) for line or parabola tip paths with coefficients p: one function object per
+    (machine, kind), so that its built solver is reused.
+
+    p = (x0, y0, x1, y1, psi0, psi1, depth, turns2, turns3, turns4): ends (m), bucket angles (rad),
+    parabola depth (m) and the whole turns (rad) that bring the angles into their ranges.
+    """
+
+    def q_of_s(s, p):
+        start, end, angles = (p[0], p[1]), (p[2], p[3]), (p[4], p[5])
+        tip = (LinePath(start, end, angles) if kind == "line"
+               else ParabolaPath(start, end, p[6], angles))
+        theta = inverse_kinematics(machine, *tip.pose(s))
+        return [theta[j] - p[7 + j] for j in range(3)]
+
+    return q_of_s
+
+
+def _path_parameters(problem: PlanProblem, tip_path) -> tuple[str, np.ndarray]:
+    if isinstance(tip_path, ParabolaPath):
+        kind, depth = "parabola", tip_path.depth
+    elif isinstance(tip_path, LinePath):
+        kind, depth = "line", 0.0
+    else:
+        raise InvalidProblem("min_jerk plans lines and parabolas; for tip waypoints use "
+                             "interpolation 'segments'", field="path.interpolation",
+                             value="spline", limit=["segments"])
+    following = TipFollowingPath(problem.machine, tip_path)
+    following.check()
+    turns = following.positions(np.array([0.5]))[0] - np.stack(
+        inverse_kinematics(problem.machine, *tip_path.pose(np.array([0.5]))), axis=-1)[0]
+    parameters = np.array([*tip_path.start, *tip_path.end, *tip_path.bucket_angle, depth,
+                           *(-turns)])
+    return kind, parameters
+
+
+def _solve(problem: PlanProblem, duration: float | None):
+    """One optimiser result per rest-to-rest segment."""
+    # Imported here: planning.optimisation builds on planning.planners.problem, and casadi loads
+    # only when this method is used.
+    from planning.optimisation import (DEFAULT_TIME_WEIGHT, solve_joint_min_jerk,
+                                       solve_path_min_jerk)
+
+    weight = problem.time_weight or DEFAULT_TIME_WEIGHT
+    if isinstance(problem.path, JointPath):
+        validate_joint_waypoints(problem)
+        return [solve_joint_min_jerk(problem.machine, problem.path.waypoints, problem.limits,
+                                     problem.boundary, duration, time_weight=weight,
+                                     budget_s=problem.budget_s)]
+    if not problem.boundary.at_rest:
+        raise InvalidProblem("Cartesian paths are planned from rest to rest: boundary velocities "
+                             "and accelerations must be zero", field="start_velocity")
+    families = [_path_parameters(problem, tip_path) for tip_path in problem.path.segments]
+
+    def solve_all(durations):
+        return [solve_path_min_jerk(problem.machine, _path_family(problem.machine, kind),
+                                    problem.limits, segment_duration, parameters=parameters,
+                                    time_weight=weight, intervals=PATH_INTERVALS,
+                                    budget_s=problem.budget_s)
+                for (kind, parameters), segment_duration in zip(families, durations)]
+
+    if duration is None or len(families) == 1:
+        return solve_all([duration] * len(families))
+    free = [result.duration for result in solve_all([None] * len(families))]
+    return solve_all([duration * d / sum(free) for d in free])
+
+
+def _dense_peaks(problem: PlanProblem, result) -> CylinderPeaks:
+    """Rod peaks of one optimised segment on a grid denser than the optimiser's own check:
+    ``DENSE_PER_INTERVAL`` points per interval and both sides of every knot."""
+    knots = result.knots
+    t = np.unique(np.concatenate([np.linspace(0.0, result.duration,
+                                              DENSE_PER_INTERVAL * (knots.size - 1) + 1),
+                                  np.nextafter(knots, 0.0), knots]))
+    q, qd, qdd, _ = result.sample(np.clip(t, 0.0, result.duration))
+    return rod_peaks(problem.machine, q, qd, qdd)
+
+
+def _check_reasonable(problem: PlanProblem) -> None:
+    """Refuse, before any optimisation, a problem whose fastest plan (TOPP-RA on the path, rest
+    to rest, sampled coarsely) already lasts longer than any plan may (``Infeasible``): Ipopt
+    would only wander there."""
+    if problem.boundary.at_rest:
+        time_optimal.plan(dataclasses.replace(problem, duration=None, sample_time=1.0))
+
+
+def plan(problem: PlanProblem) -> PlanResult:
+    """Minimum-jerk plan along ``problem.path``."""
+    _check_reasonable(problem)
+    results = _solve(problem, problem.duration)
+    durations = [result.duration for result in results]
+    duration = sum(durations)
+    starts = np.concatenate([[0.0], np.cumsum(durations)])
+    t = sample_times(problem, duration)
+    index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(results) - 1)
+    q, qd, qdd, qddd = (np.zeros((t.size, 3)) for _ in range(4))
+    path_error = 0.0
+    for i, result in enumerate(results):
+        mask = index == i
+        for target, values in zip((q, qd, qdd, qddd), result.sample(t[mask] - starts[i])):
+            target[mask] = values
+        if not isinstance(problem.path, JointPath) and mask.any():
+            s = result.motion.time_law.evaluate(t[mask] - starts[i])[0][:, 0]
+            wanted = np.stack(problem.path.segments[i].pose(s), axis=-1)
+            reached = tip_pose(problem.machine, q[mask])
+            path_error = max(path_error, float(np.max(np.hypot(*(reached - wanted)[:, :2].T))))
+    shortest = [result.shortest_duration for result in results]
+    solver = [{"status": r.status, "iterations": r.iterations, "solve_time": r.solve_time,
+               "build_time": r.build_time, "jerk_cost": r.jerk_cost, "time_cost": r.time_cost,
+               "time_weight": r.time_weight, "intervals": r.intervals,
+               "time_stretch": r.time_stretch} for r in results]
+    diagnostics = {"segment_durations": durations, "solver": solver,
+                   "jerk_cost": sum(r.jerk_cost for r in results),
+                   "time_cost": sum(r.time_cost for r in results),
+                   "switch_times": [float(x) for r, start in zip(results, starts)
+                                    for x in start + r.knots[1:-1]]}
+    if not isinstance(problem.path, JointPath):
+        diagnostics["max_path_error"] = path_error
+    return assemble_result(
+        NAME, problem, t, q, qd, qdd, qddd,
+        shortest_duration=sum(shortest) if all(s is not None for s in shortest) else None,
+        peaks=CylinderPeaks.worst([_dense_peaks(problem, result) for result in results]),
+        diagnostics=diagnostics)

@@ -1,0 +1,57 @@
+"""Hand-written rod-row derivatives against CasADi's automatic differentiation of the same NLP."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planning.optimisation.joint_problem import JointFormulation
+from planning.optimisation.nlp import derivative_functions
+from planning.optimisation.path_problem import PathFormulation
+from planning.planners.problem import BoundaryState, RodLimits
+from tests.planning.optimisation.helpers import THREE
+
+
+def curved(s):
+    return ca.vertcat(0.1 + 0.3 * s + 0.1 * ca.sin(3 * s), -1.6 + 0.5 * s**2, -1.0 + 0.6 * s)
+
+
+def check_against_ad(spec, x, p, rng):
+    g, jac_g, hess_lag = derivative_functions(spec)
+    lam_f = ca.SX.sym("lam_f")
+    lam_g = ca.SX.sym("lam_g", g.shape[0])
+    reference_jacobian = ca.Function("j", [spec.x, spec.p], [ca.jacobian(g, spec.x)])
+    lagrangian = lam_f * spec.f + ca.dot(lam_g, g)
+    reference_hessian = ca.Function("h", [spec.x, spec.p, lam_f, lam_g],
+                                    [ca.triu(ca.hessian(lagrangian, spec.x)[0])])
+    lf, lg = rng.uniform(0.5, 2.0), rng.normal(size=g.shape[0])
+    values, jacobian = jac_g(x, p)
+    assert np.allclose(np.array(values).ravel(),
+                       np.array(ca.Function("g", [spec.x, spec.p], [g])(x, p)).ravel())
+    expected_j = np.array(reference_jacobian(x, p))
+    found_j = np.array(jacobian)
+    assert np.abs(found_j - expected_j).max() <= 1e-10 * (np.abs(expected_j).max() + 1)
+    expected_h = np.array(reference_hessian(x, p, lf, lg))
+    found_h = np.array(hess_lag(x, p, lf, lg))
+    assert np.abs(found_h - expected_h).max() <= 1e-9 * (np.abs(expected_h).max() + 1)
+
+
+@pytest.mark.parametrize("pump", [None, 2e-3], ids=["rods", "rods-and-pump"])
+def test_joint_rows(machine, pump):
+    rng = np.random.default_rng(1)
+    limits = RodLimits.of(machine, max_pump_flow=pump)
+    formulation = JointFormulation(machine, THREE, BoundaryState(), limits, 3)
+    spec = formulation.spec()
+    x, _ = formulation.guess(2.0)
+    x = x + rng.normal(scale=0.05, size=x.size)
+    check_against_ad(spec, x, formulation.parameters(3.0, 7.0), rng)
+
+
+@pytest.mark.parametrize("pump", [None, 2e-3], ids=["rods", "rods-and-pump"])
+def test_path_rows(machine, pump):
+    rng = np.random.default_rng(2)
+    limits = RodLimits.of(machine, max_pump_flow=pump)
+    formulation = PathFormulation(machine, curved, np.zeros(0), limits, 5)
+    spec = formulation.spec()
+    x, _ = formulation.guess(1.5)
+    x = x + rng.normal(scale=0.05, size=x.size)
+    check_against_ad(spec, x, formulation.parameters(3.0, 7.0), rng)

@@ -1,0 +1,51 @@
+"""The min_jerk planner (CasADi + Ipopt) behind the common interface, against the other methods."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from planning.errors import InvalidProblem
+from planning.paths.tip_paths import SplinePath
+from planning.planners import plan
+from planning.planners.problem import CartesianPath, JointPath, PlanProblem, RodLimits
+from tests.plan_checks import assert_valid_plan
+from tests.planning.test_paths import DIGGING, LEVELLING
+
+PATHS = [CartesianPath((DIGGING,)), CartesianPath((LEVELLING,)),
+         JointPath(np.radians([[0, -90, -60], [20, -60, -20]]))]
+
+
+def squared_jerk(result) -> float:
+    """The integral of the summed squared joint jerk, from the samples (trapezoid rule)."""
+    return float(np.trapezoid(np.sum(result.joints.qddd**2, axis=1), result.joints.t))
+
+
+@pytest.mark.parametrize("path", PATHS, ids=["digging", "levelling", "joint"])
+def test_min_jerk_plans_are_valid_and_no_faster_than_toppra(machine, path):
+    problem = PlanProblem(machine, path, RodLimits.of(machine), sample_time=0.01)
+    free = plan(problem, "min_jerk")
+    assert free.diagnostics["solver"][0]["status"] == "Solve_Succeeded"
+    assert free.diagnostics["time_cost"] > 0 and free.diagnostics["jerk_cost"] > 0
+    fixed = dataclasses.replace(problem, duration=free.duration)
+    assert_valid_plan(fixed, plan(fixed, "min_jerk"), "min_jerk")
+    assert plan(problem, "toppra").duration <= free.duration * (1 + 1e-9)
+    if isinstance(path, CartesianPath):
+        assert free.diagnostics["max_path_error"] < 1e-8
+
+
+@pytest.mark.parametrize("path", PATHS[:2], ids=["digging", "levelling"])
+def test_min_jerk_has_less_jerk_than_the_quintic_in_the_quintics_time(machine, path):
+    problem = PlanProblem(machine, path, RodLimits.of(machine), sample_time=0.002)
+    quintic = plan(problem, "quintic")
+    smooth = plan(dataclasses.replace(problem, duration=quintic.duration), "min_jerk")
+    assert smooth.duration == pytest.approx(quintic.duration)
+    assert squared_jerk(smooth) <= squared_jerk(quintic) * 1.01
+
+
+def test_min_jerk_refuses_spline_tip_paths(machine):
+    spline = SplinePath(np.array([[3.5, -1.1, -2.4], [2.5, -1.4, -2.6], [1.5, -1.1, -2.9]]),
+                        machine.segment_lengths[2])
+    with pytest.raises(InvalidProblem) as info:
+        plan(PlanProblem(machine, CartesianPath((spline,)), RodLimits.of(machine)), "min_jerk")
+    assert info.value.field == "path.interpolation"
