@@ -93,7 +93,8 @@ def main() -> None:
     url = f"http://127.0.0.1:{port}"
     server = subprocess.Popen([sys.executable, "-m", "uvicorn", "service.app:app", "--host",
                                "127.0.0.1", "--port", str(port), "--workers", str(args.workers),
-                               "--log-level", "warning"], cwd=ROOT, env={**os.environ},
+                               "--log-level", "warning"], cwd=ROOT,
+                              env={**os.environ, "BACKHOE_LOG_LEVEL": "warning"},
                               stderr=subprocess.DEVNULL)
     try:
         for _ in range(300):

@@ -22,6 +22,14 @@ class PlanningError(Exception):
         self.value = value
         self.limit = limit
 
+    def __reduce__(self):
+        # Keyword arguments survive pickling (errors cross from worker processes).
+        return _rebuild, (type(self), self.message, self.field, self.value, self.limit)
+
+
+def _rebuild(cls, message, field, value, limit) -> PlanningError:
+    return cls(message, field=field, value=value, limit=limit)
+
 
 class NotFound(PlanningError):
     """A named thing (machine, preset) that does not exist."""

@@ -17,6 +17,7 @@ from service.metrics import Metrics
 from service.middleware import ServiceMiddleware
 from service.routes import kinematics, machines, plan, simulate
 from service.settings import Settings
+from service.work import warm_up
 
 API_VERSION = "0.1.0"
 
@@ -52,8 +53,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # Worker threads hold the GIL in turns of this length; 1 ms instead of Python's 5 ms keeps
         # /healthz and short plans answering promptly while long ones compute.
         sys.setswitchinterval(0.001)
+        executor = app.state.executor
+        warm = [executor.processes.submit(warm_up) for _ in range(executor.process_count)]
         app.state.ready = {"models": app.state.catalog.ids(), "methods": _warm_up()}
-        yield
+        app.state.warming = warm
+        try:
+            yield
+        finally:
+            executor.close()
 
     app = FastAPI(
         title="backhoe-planner",
@@ -85,9 +92,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
              summary="Readiness: models loaded and solver libraries imported")
     async def readyz(request: Request):
         ready = request.app.state.ready
-        if ready is None:
+        warming = getattr(request.app.state, "warming", [])
+        if ready is None or not all(future.done() for future in warming):
             return JSONResponse({"status": "starting"}, status_code=503)
-        return {"status": "ready", **ready}
+        return {"status": "ready", **ready, "worker_processes": len(warming)}
 
     @app.get("/metrics", operation_id="metrics", tags=["operations"],
              summary="Prometheus metrics", response_class=Response)

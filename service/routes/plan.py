@@ -5,14 +5,14 @@ from __future__ import annotations
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import Response
 
-from planning.planners import plan as run_planner
-from service.convert import plan_payload, plan_problem, with_scenario
-from service.dependencies import get_settings, resolve_machine
-from service.responses import NumpyJSONResponse
+from service.convert import with_scenario
+from service.dependencies import get_settings
+from service.execution import HEAVY_METHODS
 from service.routes import ERRORS
 from service.scenarios import scenarios
 from service.schemas.plan import PlanRequest, PlanResponse, Scenario
 from service.settings import Settings
+from service.work import plan_in_process, plan_response
 
 router = APIRouter(tags=["planning"])
 
@@ -20,17 +20,17 @@ router = APIRouter(tags=["planning"])
 @router.post("/plan", operation_id="plan_trajectory", response_model=PlanResponse,
              responses=ERRORS, summary="Plan a trajectory within the cylinder limits")
 async def plan(body: PlanRequest, request: Request,
-               settings: Settings = Depends(get_settings)) -> NumpyJSONResponse:
-    body = with_scenario(body)
-    machine = resolve_machine(request, body.machine)
-    problem = plan_problem(body, machine, settings)
-
-    def work() -> bytes:
-        result = run_planner(problem, body.method)
-        return NumpyJSONResponse(plan_payload(machine, result, body)).body
-
-    content = await request.app.state.executor.run("plan", body.method, settings.plan_budget_s,
-                                                   work)
+               settings: Settings = Depends(get_settings)) -> Response:
+    executor = request.app.state.executor
+    method = with_scenario(body).method
+    if method in HEAVY_METHODS:
+        content = await executor.run_in_process("plan", method, settings.plan_budget_s,
+                                                plan_in_process, settings,
+                                                body.model_dump(exclude_unset=True))
+    else:
+        catalog = request.app.state.catalog
+        content = await executor.run("plan", method, settings.plan_budget_s,
+                                     lambda: plan_response(catalog, settings, body))
     return Response(content, media_type="application/json")
 
 

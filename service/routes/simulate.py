@@ -2,109 +2,23 @@
 
 from __future__ import annotations
 
-import numpy as np
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
-from planning.errors import InvalidProblem
-from planning.machine.model import JOINTS
-from planning.planners import plan as run_planner
-from planning.simulation.closed_loop import simulate as run_simulation
-from planning.simulation.controller import GAIN_SETS, Controller, PidGains
-from planning.simulation.soil import SOILS, Soil
-from service.convert import plan_problem, with_scenario
-from service.dependencies import resolve_machine
-from service.responses import NumpyJSONResponse
 from service.routes import ERRORS
 from service.schemas.simulate import SimulateRequest, SimulateResponse
+from service.work import simulate_in_process
 
 router = APIRouter(tags=["simulation"])
-
-
-def controller_of(spec) -> Controller:
-    """The library's controller for a controller schema."""
-    if spec.kind == "none":
-        return Controller("none", None, spec.sample_time)
-    base = GAIN_SETS[spec.gains]
-    overrides = [getattr(spec, name) for name in JOINTS]
-    if not any(o.model_fields_set for o in overrides):
-        return Controller("pid", base, spec.sample_time)
-    gains = {key: tuple(getattr(o, key) if getattr(o, key) is not None else getattr(base, key)[j]
-                        for j, o in enumerate(overrides)) for key in ("kp", "ki", "kd", "n")}
-    return Controller("pid", PidGains(f"{base.name}+overrides", **gains), spec.sample_time)
-
-
-def soil_of(spec) -> Soil | None:
-    """The library's soil for a soil schema (a category, or a resistance of one's own)."""
-    if spec is None:
-        return None
-    if spec.specific_cutting_resistance is not None:
-        return Soil("custom", spec.specific_cutting_resistance, spec.normal_ratio)
-    if spec.category is None:
-        raise InvalidProblem("soil needs a category or a specific_cutting_resistance",
-                             field="soil.category", limit=sorted(SOILS))
-    base = SOILS[spec.category]
-    return Soil(base.name, base.specific_cutting_resistance_pa, spec.normal_ratio,
-                base.description)
-
-
-def _columns(array) -> list[np.ndarray]:
-    return [np.ascontiguousarray(array[:, j]) for j in range(3)]
-
-
-def simulation_payload(machine, result) -> dict:
-    """The ``SimulateResponse`` payload (numpy arrays, serialised by ``NumpyJSONResponse``)."""
-    j, c, s = result.joints, result.cylinders, result.summary
-    joints = {name: dict(zip(("desired", "actual"), columns))
-              for name, *columns in zip(JOINTS, _columns(j.desired), _columns(j.actual))}
-    keys = ("desired", "actual", "error", "force", "pressure_piston", "pressure_rod", "command")
-    cylinders = {name: dict(zip(keys, columns)) for name, *columns in
-                 zip(JOINTS, *(_columns(getattr(c, key)) for key in keys))}
-    tip = {key: getattr(result.tip, key) for key in ("desired_x", "desired_y", "actual_x",
-                                                     "actual_y", "error_x", "error_y")}
-    figures = {name: {"max_abs_error": float(s.max_abs_error[i]),
-                      "rms_error": float(s.rms_error[i]),
-                      "peak_force": float(s.peak_force[i]),
-                      "peak_pressure": float(s.peak_pressure[i]),
-                      "valve_saturated": bool(s.valve_saturated[i]),
-                      "relief_opened": bool(s.relief_opened[i]),
-                      "oil_column_hz": float(s.oil_column_hz[i])}
-               for i, name in enumerate(JOINTS)}
-    return {
-        "machine": machine.id, "t": result.t, "joints": joints, "cylinders": cylinders,
-        "tip": tip,
-        "summary": {
-            "controller": s.controller,
-            "actuator": s.actuator, "cylinders": figures,
-            "tip_max_abs_error_x": s.tip_max_abs_error_x,
-            "tip_max_abs_error_y": s.tip_max_abs_error_y,
-            "tip_rms_error_x": s.tip_rms_error_x, "tip_rms_error_y": s.tip_rms_error_y,
-            "saturated": s.saturated, "oil_column_coupled_hz": s.oil_column_coupled_hz,
-            "simulated_time": s.simulated_time_s, "wall_time": s.wall_time_s,
-            "real_time_factor": s.real_time_factor, "plant_steps": s.plant_steps,
-        },
-    }
 
 
 @router.post("/simulate", operation_id="simulate_plan", response_model=SimulateResponse,
              responses=ERRORS, summary="Simulate a plan: Pinocchio dynamics, hydraulic cylinders, "
                                        "digital PID (22)")
 async def simulate(body: SimulateRequest, request: Request) -> Response:
-    plan_request = with_scenario(body.plan)
-    machine = resolve_machine(request, body.machine or plan_request.machine)
     settings = request.app.state.settings
-    problem = plan_problem(plan_request, machine, settings)
-    controller, soil = controller_of(body.controller), soil_of(body.soil)
-
-    def work() -> bytes:
-        planned = run_planner(problem, plan_request.method)
-        result = run_simulation(machine, planned.joints, controller=controller,
-                                actuator=body.actuator, payload_kg=body.payload, soil=soil,
-                                model_error=body.model_error, plant_step=body.plant_step,
-                                hold_time=body.hold_time,
-                                time_budget_s=settings.simulation_budget_s)
-        return NumpyJSONResponse(simulation_payload(machine, result)).body
-
-    content = await request.app.state.executor.run("simulate", "simulate",
-                                                   settings.simulation_budget_s, work)
+    request.app.state.catalog.get(body.machine or body.plan.machine or settings.default_machine)
+    content = await request.app.state.executor.run_in_process(
+        "simulate", "simulate", settings.simulation_budget_s, simulate_in_process, settings,
+        body.model_dump(exclude_unset=True))
     return Response(content, media_type="application/json")
