@@ -35,10 +35,18 @@ WORKER_NICENESS = 10
 """How much lower the worker processes' OS priority is than the web process's."""
 
 
-def _lower_priority() -> None:
+def _start_worker() -> None:
+    """Lower the worker's priority, and on Linux have it end when its parent ends."""
     try:
         os.nice(WORKER_NICENESS)
     except OSError:  # not permitted here: run at normal priority
+        pass
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: the pool's own shutdown has to do
         pass
 
 
@@ -57,14 +65,17 @@ class Executor:
         """The worker processes, started on first use."""
         if self._processes is None:
             self._processes = ProcessPoolExecutor(
-                max_workers=self.process_count, initializer=_lower_priority,
+                max_workers=self.process_count, initializer=_start_worker,
                 mp_context=multiprocessing.get_context("spawn"))
         return self._processes
 
     def close(self) -> None:
         """Stop the worker processes (running work is abandoned)."""
         if self._processes is not None:
+            workers = list(getattr(self._processes, "_processes", {}).values())
             self._processes.shutdown(wait=False, cancel_futures=True)
+            for worker in workers:
+                worker.terminate()
             self._processes = None
 
     async def run(self, operation: str, method: str, budget_s: float,

@@ -16,6 +16,12 @@ schema = schemathesis.openapi.from_path(str(TARGET)).exclude(path="/readyz")
 schema.app = create_app()
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _stop_workers():
+    yield
+    schema.app.state.executor.close()
+
+
 @schema.parametrize()
 @settings(max_examples=25, deadline=None, derandomize=True,
           suppress_health_check=list(HealthCheck))
