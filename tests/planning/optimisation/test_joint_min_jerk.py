@@ -151,7 +151,8 @@ def test_a_tiny_budget_raises_budget_exceeded(machine):
     assert info.value.field == "budget_s" and info.value.value == 1e-6
     with pytest.raises(BudgetExceeded) as info:      # stopped by Ipopt's iteration callback
         solve_joint_min_jerk(machine, THREE, budget_s=2e-3)
-    assert "iterations" in info.value.message and "0.002 s time budget" in info.value.message
+    # the budget may run out before Ipopt's first iteration or after some: both say so
+    assert "0.002 s time budget" in info.value.message
 
 
 def test_the_solver_is_built_once_per_structure(machine):
