@@ -62,9 +62,10 @@ class ServiceMiddleware:
             endpoint = getattr(route, "path", None) or ("unmatched" if status["code"] == 404
                                                         else path)
             self.metrics.observe_request(scope["method"], endpoint, status["code"], elapsed)
-            log.info(json.dumps({"request_id": request_id, "method": scope["method"],
-                                 "path": path, "status": status["code"],
-                                 "duration_ms": round(elapsed * 1e3, 3)}))
+            if log.isEnabledFor(logging.INFO):
+                log.info(json.dumps({"request_id": request_id, "method": scope["method"],
+                                     "path": path, "status": status["code"],
+                                     "duration_ms": round(elapsed * 1e3, 3)}))
 
     def _refusal(self, path: str, headers: dict) -> tuple[int, dict] | None:
         if self.api_key and path not in OPEN_PATHS:
