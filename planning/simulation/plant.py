@@ -231,7 +231,10 @@ def advance(plant: Plant, state: State, command: tuple[float, float, float], ste
         d2 = e1 + s * (e2 + s * (e3 + s * (e4 + s * e5)))
         if hydraulic:
             # 3. chamber pressures, linearly implicit Euler, with the rod's mean speed over the
-            #    step (its exact stroke change over h, so the oil volume balance is exact)
+            #    step (its exact stroke change over h, so the oil volume balance is exact).
+            #    The six chamber updates below are ``hydraulics.chamber_flow`` written out by
+            #    hand, once per chamber: a function call per chamber per step would cost about a
+            #    third of the simulation's speed (it runs at ~100x real time on 2 cores).
             # boom: mean rod speed over the step, displacement, then the two chambers
             v = (L0 - o0) * inv_h
             x = L0 - lm0
