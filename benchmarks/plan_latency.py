@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import argparse
 import statistics
-import time
 
 from fastapi.testclient import TestClient
 

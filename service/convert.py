@@ -8,6 +8,7 @@ from planning.machine.model import JOINTS, Machine
 from planning.paths.tip_paths import LinePath, ParabolaPath, SplinePath
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
                                        PlanResult, RodLimits)
+from service.responses import columns
 from service.scenarios import scenario_request
 from service.schemas.plan import PlanRequest
 from service.settings import Settings
@@ -82,18 +83,14 @@ def plan_problem(request: PlanRequest, machine: Machine, settings: Settings) -> 
     )
 
 
-def _columns(array: np.ndarray) -> list[np.ndarray]:
-    return [np.ascontiguousarray(array[:, j]) for j in range(array.shape[1])]
-
-
 def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> dict:
     """The ``PlanResponse`` payload (numpy arrays, serialised by ``NumpyJSONResponse``)."""
     joints, cylinders = result.joints, result.cylinders
     peaks, limits = result.peaks, result.limits
-    joint_columns = [_columns(a) for a in (joints.q, joints.qd, joints.qdd, joints.qddd)]
-    cylinder_columns = [_columns(a) for a in (cylinders.length, cylinders.displacement,
+    joint_columns = [columns(a) for a in (joints.q, joints.qd, joints.qdd, joints.qddd)]
+    cylinder_columns = [columns(a) for a in (cylinders.length, cylinders.displacement,
                                               cylinders.velocity, cylinders.acceleration)]
-    tip = _columns(result.tip)
+    tip = columns(result.tip)
     return {
         "machine": machine.id,
         "t": joints.t,

@@ -8,8 +8,15 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import orjson
 from fastapi.responses import Response
+
+
+def columns(array) -> list[np.ndarray]:
+    """The columns of a time-major (N, k) array, each contiguous (as orjson needs numpy arrays)."""
+    array = np.asarray(array)
+    return [np.ascontiguousarray(array[:, j]) for j in range(array.shape[1])]
 
 
 class NumpyJSONResponse(Response):

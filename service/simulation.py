@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from planning.errors import InvalidProblem
 from planning.machine.model import JOINTS
 from planning.simulation.controller import GAIN_SETS, Controller, PidGains
 from planning.simulation.soil import SOILS, Soil
+from service.responses import columns
 
 
 def controller_of(spec) -> Controller:
@@ -37,18 +36,14 @@ def soil_of(spec) -> Soil | None:
                 base.description)
 
 
-def _columns(array) -> list[np.ndarray]:
-    return [np.ascontiguousarray(array[:, j]) for j in range(3)]
-
-
 def simulation_payload(machine, result) -> dict:
     """The ``SimulateResponse`` payload (numpy arrays, serialised by ``NumpyJSONResponse``)."""
     j, c, s = result.joints, result.cylinders, result.summary
     joints = {name: dict(zip(("desired", "actual"), columns))
-              for name, *columns in zip(JOINTS, _columns(j.desired), _columns(j.actual))}
+              for name, *columns in zip(JOINTS, columns(j.desired), columns(j.actual))}
     keys = ("desired", "actual", "error", "force", "pressure_piston", "pressure_rod", "command")
     cylinders = {name: dict(zip(keys, columns)) for name, *columns in
-                 zip(JOINTS, *(_columns(getattr(c, key)) for key in keys))}
+                 zip(JOINTS, *(columns(getattr(c, key)) for key in keys))}
     tip = {key: getattr(result.tip, key) for key in ("desired_x", "desired_y", "actual_x",
                                                      "actual_y", "error_x", "error_y")}
     figures = {name: {"max_abs_error": float(s.max_abs_error[i]),

@@ -10,7 +10,7 @@ from planning.kinematics.cylinders import cylinder_lengths, joint_angles, rod_di
 from planning.kinematics.tip import check_joint_angles, joints_for_tip, tip_pose
 from planning.machine.model import JOINTS
 from service.dependencies import resolve_machine
-from service.responses import NumpyJSONResponse
+from service.responses import NumpyJSONResponse, columns
 from service.routes import ERRORS
 from service.schemas.kinematics import KinematicsRequest, KinematicsResponse
 
@@ -40,11 +40,12 @@ def _convert(machine, body: KinematicsRequest) -> bytes:
     lengths = cylinder_lengths(machine, q)
     displacement = rod_displacements(machine, lengths)
     tip = tip_pose(machine, q)
-    column = lambda a, j: np.ascontiguousarray(a[:, j])  # noqa: E731
+    angles, lengths, displacement = columns(q), columns(lengths), columns(displacement)
+    x, y, psi = columns(tip)
     return NumpyJSONResponse({
         "machine": machine.id,
-        "joints": {name: {"angle": column(q, j)} for j, name in enumerate(JOINTS)},
-        "cylinders": {name: {"length": column(lengths, j), "displacement": column(displacement, j)}
+        "joints": {name: {"angle": angles[j]} for j, name in enumerate(JOINTS)},
+        "cylinders": {name: {"length": lengths[j], "displacement": displacement[j]}
                       for j, name in enumerate(JOINTS)},
-        "tip": {"x": column(tip, 0), "y": column(tip, 1), "bucket_angle": column(tip, 2)},
+        "tip": {"x": x, "y": y, "bucket_angle": psi},
     }).body
