@@ -54,7 +54,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # /healthz and short plans answering promptly while long ones compute.
         sys.setswitchinterval(0.001)
         executor = app.state.executor
-        warm = [executor.processes.submit(warm_up) for _ in range(executor.process_count)]
+        warm = [executor.processes.submit(warm_up, app.state.settings)
+                for _ in range(executor.process_count)] if settings.warm_up else []
         app.state.ready = {"models": app.state.catalog.ids(), "methods": _warm_up()}
         app.state.warming = warm
         try:
@@ -89,7 +90,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"status": "ok"}
 
     @app.get("/readyz", operation_id="ready", tags=["operations"],
-             summary="Readiness: models loaded and solver libraries imported")
+             summary="Readiness: models loaded, worker processes up, min-jerk solvers built")
     async def readyz(request: Request):
         ready = request.app.state.ready
         warming = getattr(request.app.state, "warming", [])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from planning.errors import InvalidProblem
 from planning.machine.model import JOINTS, Machine
 from planning.paths.tip_paths import LinePath, ParabolaPath, SplinePath
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
@@ -62,6 +63,18 @@ def machine_detail(machine: Machine) -> dict:
     }
 
 
+def pump_flow_limit(request: PlanRequest, machine: Machine) -> float | None:
+    """The pump flow limit (m^3/s) a request asks for, or None."""
+    limits = [request.limits.max_pump_flow]
+    if request.limits.use_machine_pump_flow:
+        if "pump_flow_m3ps" not in machine.extras:
+            raise InvalidProblem(f"machine {machine.id} states no pump flow",
+                                 field="limits.use_machine_pump_flow", value=True)
+        limits.append(machine.extras["pump_flow_m3ps"])
+    limits = [value for value in limits if value is not None]
+    return min(limits) if limits else None
+
+
 def plan_problem(request: PlanRequest, machine: Machine, settings: Settings) -> PlanProblem:
     """A ``PlanProblem`` from a validated ``PlanRequest``."""
     return PlanProblem(
@@ -71,7 +84,7 @@ def plan_problem(request: PlanRequest, machine: Machine, settings: Settings) -> 
                             request.limits.max_acceleration.as_list(),
                             request.limits.max_extend_speed.as_list(),
                             request.limits.max_retract_speed.as_list(),
-                            request.limits.max_pump_flow),
+                            pump_flow_limit(request, machine)),
         boundary=BoundaryState(*(np.array(v.as_list()) for v in (
             request.start_velocity, request.start_acceleration,
             request.end_velocity, request.end_acceleration))),

@@ -12,6 +12,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from planning import errors as planning_errors
+from service.execution import WorkerLost
 from service.scenarios import UnknownScenario
 
 log = logging.getLogger("backhoe.service")
@@ -26,6 +27,7 @@ STATUS = {
     planning_errors.Infeasible: (422, "infeasible"),
     planning_errors.SolverFailed: (422, "solver_failed"),
     planning_errors.BudgetExceeded: (503, "budget_exceeded"),
+    WorkerLost: (503, "worker_lost"),
 }
 """Planning error class -> (HTTP status, error code)."""
 

@@ -17,6 +17,7 @@ import multiprocessing
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable
 
 import anyio
@@ -36,18 +37,15 @@ WORKER_NICENESS = 10
 
 
 def _start_worker() -> None:
-    """Lower the worker's priority, and on Linux have it end when its parent ends."""
+    """Lower the worker's priority."""
     try:
         os.nice(WORKER_NICENESS)
     except OSError:  # not permitted here: run at normal priority
         pass
-    try:
-        import ctypes
-        import signal
 
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):  # not Linux: the pool's own shutdown has to do
-        pass
+
+class WorkerLost(PlanningError):
+    """A worker process died mid-request (killed, out of memory); the pool is restarted."""
 
 
 class Executor:
@@ -88,9 +86,16 @@ class Executor:
     async def run_in_process(self, operation: str, method: str, budget_s: float,
                              function: Callable, *args) -> Any:
         """``function(*args)`` in a worker process (function and arguments must pickle)."""
-        future = self.processes.submit(function, *args)
-        return await self._timed(operation, method, budget_s,
-                                 lambda: asyncio.wrap_future(future))
+        try:
+            future = self.processes.submit(function, *args)
+            return await self._timed(operation, method, budget_s,
+                                     lambda: asyncio.wrap_future(future))
+        except BrokenProcessPool:
+            self.close()
+            self.metrics.failures.labels(operation, method, "WorkerLost").inc()
+            raise WorkerLost(f"the worker process running this {operation} stopped; the pool "
+                             "has been restarted: retry the request", field="method",
+                             value=method) from None
 
     async def _timed(self, operation: str, method: str, budget_s: float, start) -> Any:
         started = time.perf_counter()

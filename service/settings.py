@@ -12,6 +12,7 @@
 | ``BACKHOE_API_KEY`` | unset | when set, every endpoint but ``/healthz`` needs it in ``X-API-Key`` |
 | ``BACKHOE_CORS_ORIGINS`` | unset | comma-separated origins allowed by CORS (closed when unset) |
 | ``BACKHOE_LOG_LEVEL`` | ``info`` | level of the JSON request log (``warning`` silences it) |
+| ``BACKHOE_WARM_UP`` | ``1`` | build the min-jerk solvers in the worker processes at start-up (``0``: on first use) |
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ class Settings:
     api_key: str | None = None
     cors_origins: tuple[str, ...] = ()
     log_level: str = "info"
+    warm_up: bool = True
 
     @classmethod
     def from_environment(cls) -> "Settings":

@@ -60,12 +60,18 @@ def simulate_in_process(settings: Settings, body: dict) -> bytes:
                              SimulateRequest.model_validate(body))
 
 
-def warm_up() -> bool:
-    """Import the solver libraries in a fresh worker process."""
-    import casadi  # noqa: F401
-    import pinocchio  # noqa: F401
-    import toppra  # noqa: F401
-
-    import planning.optimisation  # noqa: F401
+def warm_up(settings: Settings) -> bool:
+    """Make a fresh worker process ready: import the solver libraries and build the min-jerk
+    solvers of the commonest problem structures by planning the presets once (a new structure
+    costs 0.2-0.7 s to build; a built one is reused)."""
     import planning.simulation  # noqa: F401
+    from service.scenarios import scenarios
+
+    catalog = _process_catalog(settings.models_dir)
+    for name in scenarios():
+        plan_response(catalog, settings, PlanRequest.model_validate(
+            {"scenario": name, "method": "min_jerk", "sample_time": 0.1}))
+    joint = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
+    plan_response(catalog, settings, PlanRequest.model_validate(
+        {"path": joint, "method": "min_jerk", "sample_time": 0.1}))
     return True

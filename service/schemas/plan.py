@@ -84,6 +84,10 @@ class LimitOverrides(Schema):
     max_pump_flow: Optional[float] = Field(
         None, ge=1e-6, le=10, description="Total oil flow the rods may draw, m^3/s: piston area x extend "
                                 "speed + annulus area x retract speed, summed. Omitted: no limit.")
+    use_machine_pump_flow: bool = Field(
+        False, description="Limit the total oil flow to the machine's pump delivery "
+                           "(`pump_flow_m3ps` of its model, m^3/s); with max_pump_flow too, the "
+                           "smaller applies.")
 
 
 class PlanRequest(Schema):

@@ -251,3 +251,13 @@ def test_min_jerk_through_the_api(client):
     slower = client.post("/plan", json={"scenario": "paper-digging", "method": "min_jerk",
                                         "time_weight": 10.0, "sample_time": 0.01}).json()
     assert slower["summary"]["duration"] > summary["duration"]
+
+
+def test_the_machines_pump_flow_can_limit_a_plan(client):
+    free = client.post("/plan", json={"scenario": "paper-digging", "method": "lspb"}).json()
+    limited = client.post("/plan", json={"scenario": "paper-digging", "method": "lspb",
+                                         "limits": {"use_machine_pump_flow": True}}).json()
+    summary = limited["summary"]
+    assert summary["max_pump_flow"] == pytest.approx(2.2e-3)
+    assert summary["peak_pump_flow"] <= 2.2e-3 * (1 + 1e-9) < free["summary"]["peak_pump_flow"]
+    assert summary["duration"] > free["summary"]["duration"]

@@ -81,3 +81,17 @@ def test_generated_client_plans_through_the_real_server(generated, server):
     error = plan_trajectory.sync(client=client, body=too_short)
     assert isinstance(error, ErrorResponse)
     assert error.error.code == "infeasible" and error.error.field == "duration"
+
+
+def test_generated_client_simulates_through_the_real_server(generated, server):
+    from backhoe_client.api.simulation import simulate_plan
+    from backhoe_client.models import SimulateRequest, SimulateResponse
+
+    client = generated.Client(base_url=server, timeout=60)
+    request = SimulateRequest.from_dict({"plan": {"scenario": "paper-digging"},
+                                         "controller": {"kind": "pid"}})
+    answer = simulate_plan.sync(client=client, body=request)
+    assert isinstance(answer, SimulateResponse)
+    assert len(answer.t) == len(answer.joints.boom.actual) == len(answer.tip.actual_x)
+    assert answer.summary.cylinders.stick.max_abs_error < 0.005
+    assert answer.summary.real_time_factor > 1

@@ -18,7 +18,7 @@ JOINT = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.047
 
 
 def app_with(**changes):
-    return create_app(dataclasses.replace(Settings.from_environment(), **changes))
+    return create_app(dataclasses.replace(Settings.from_environment(), warm_up=False, **changes))
 
 
 def test_request_id_is_echoed_or_made(client):
@@ -29,9 +29,12 @@ def test_request_id_is_echoed_or_made(client):
 
 
 def test_readiness_and_metrics(client):
+    deadline = time.monotonic() + 120
+    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
+        time.sleep(0.5)          # the worker process is still building its solvers
     ready = client.get("/readyz").json()
     assert ready["status"] == "ready" and "boreks2201" in ready["models"]
-    assert "toppra" in ready["methods"]
+    assert "toppra" in ready["methods"] and ready["worker_processes"] >= 1
     client.post("/plan", json={"path": JOINT})
     client.post("/plan", json={"path": JOINT, "duration": 0.01})
     text = client.get("/metrics").text
@@ -107,3 +110,15 @@ def test_budget_exceeded_is_a_503(client, monkeypatch):
     response = client.post("/plan", json={"path": JOINT})
     assert response.status_code == 503
     assert response.json()["error"]["code"] == "budget_exceeded"
+
+
+def test_a_lost_worker_process_is_a_503_and_the_pool_restarts():
+    body = {"scenario": "paper-digging", "method": "toppra", "sample_time": 0.05}
+    with TestClient(app_with()) as client:
+        assert client.post("/plan", json=body).status_code == 200
+        for worker in list(client.app.state.executor.processes._processes.values()):
+            worker.kill()
+        time.sleep(0.5)
+        lost = client.post("/plan", json=body)
+        assert lost.status_code == 503 and lost.json()["error"]["code"] == "worker_lost"
+        assert client.post("/plan", json=body).status_code == 200

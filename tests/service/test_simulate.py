@@ -37,10 +37,16 @@ def test_simulated_tip_is_the_forward_kinematics_of_the_simulated_joints(client,
             np.abs(difference).max())
 
 
-def test_pid_beats_feedforward_and_loads_make_it_worse(client):
-    pid = worst_rod_error(simulate(client))
-    feedforward = worst_rod_error(simulate(client, controller={"kind": "none"}))
+@pytest.mark.parametrize("scenario", ["paper-digging", "paper-levelling"])
+def test_pid_at_least_halves_the_peak_rod_error_of_feedforward(client, scenario):
+    plan = {"plan": {"scenario": scenario}}
+    pid = worst_rod_error(simulate(client, **plan))
+    feedforward = worst_rod_error(simulate(client, **plan, controller={"kind": "none"}))
     assert pid <= 0.5 * feedforward
+
+
+def test_loads_make_tracking_worse(client):
+    pid = worst_rod_error(simulate(client))
     loaded = worst_rod_error(simulate(client, payload=450))
     digging = worst_rod_error(simulate(client, soil={"category": "II"}))
     assert loaded > pid and digging > pid
