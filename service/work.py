@@ -20,8 +20,8 @@ from service.settings import Settings
 
 
 def plan_response(catalog: MachineCatalog, settings: Settings, body: PlanRequest) -> bytes:
-    """A /plan answer: the scenario filled in, the plan made and serialised."""
-    body = with_scenario(body)
+    """A /plan answer for a request whose scenario is filled in (``with_scenario``): the plan
+    made and serialised."""
     machine = catalog.get(body.machine or settings.default_machine)
     result = run_planner(plan_problem(body, machine, settings), body.method)
     return NumpyJSONResponse(plan_payload(machine, result, body)).body
@@ -69,8 +69,8 @@ def warm_up(settings: Settings) -> bool:
 
     catalog = _process_catalog(settings.models_dir)
     for name in scenarios():
-        plan_response(catalog, settings, PlanRequest.model_validate(
-            {"scenario": name, "method": "min_jerk", "sample_time": 0.1}))
+        plan_response(catalog, settings, with_scenario(PlanRequest.model_validate(
+            {"scenario": name, "method": "min_jerk", "sample_time": 0.1})))
     joint = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
     plan_response(catalog, settings, PlanRequest.model_validate(
         {"path": joint, "method": "min_jerk", "sample_time": 0.1}))

@@ -22,7 +22,8 @@ router = APIRouter(tags=["planning"])
 async def plan(body: PlanRequest, request: Request,
                settings: Settings = Depends(get_settings)) -> Response:
     executor = request.app.state.executor
-    method = with_scenario(body).method
+    body = with_scenario(body)
+    method = body.method
     if method in HEAVY_METHODS:
         content = await executor.run_in_process("plan", method, settings.plan_budget_s,
                                                 plan_in_process, settings,
