@@ -27,18 +27,19 @@ VALIDATION_POINTS = 2001
 class JointPathOfS(Protocol):
     """A geometric path in joint space: anything with ``derivatives(s)``."""
 
-    def derivatives(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(q, dq/ds, d2q/ds2, d3q/ds3) at (N,) values of s: (N, 3) arrays (rad, rad per unit s...)."""
+    def derivatives(self, s, order: int = 3) -> tuple[np.ndarray, ...]:
+        """(q, dq/ds, d2q/ds2, d3q/ds3) at (N,) values of s: (N, 3) arrays (rad, rad per unit
+        s...); with ``order`` 2 the last may be None (not computed)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StraightJointPath:
     """q(s) = start + s (end - start), joint angles in rad."""
 
     start: np.ndarray
     end: np.ndarray
 
-    def derivatives(self, s):
+    def derivatives(self, s, order: int = 3):
         s = np.asarray(s, dtype=float)[:, None]
         delta = np.asarray(self.end) - np.asarray(self.start)
         zeros = np.zeros((s.shape[0], 3))
@@ -60,9 +61,9 @@ class JointSplinePath:
         object.__setattr__(self, "_spline", make_interp_spline(knots, points, k=5,
                                                                bc_type=(natural, natural)))
 
-    def derivatives(self, s):
+    def derivatives(self, s, order: int = 3):
         s = np.asarray(s, dtype=float)
-        return tuple(self._spline(s, order) for order in range(4))
+        return tuple(self._spline(s, k) for k in range(4))
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,12 +84,13 @@ class TipFollowingPath:
         angles = inverse_kinematics(self.machine, *self.tip_path.pose(s))
         return np.stack([np.broadcast_to(a, s.shape) for a in angles], axis=-1) - self._turns
 
-    def derivatives(self, s):
-        jets = inverse_kinematics(self.machine, *self.tip_path.pose(Jet.variable(s)))
+    def derivatives(self, s, order: int = 3):
+        jets = inverse_kinematics(self.machine, *self.tip_path.pose(Jet.variable(s, order)))
+        names = ("v", "d1", "d2", "d3") if order >= 3 else ("v", "d1", "d2")
         parts = [np.stack([np.broadcast_to(getattr(jet, name), np.shape(s)) for jet in jets],
-                          axis=-1) for name in ("v", "d1", "d2", "d3")]
+                          axis=-1) for name in names]
         parts[0] = parts[0] - self._turns
-        return tuple(parts)
+        return tuple(parts) + ((None,) if order < 3 else ())
 
     def check(self, field: str = "path", points: int = VALIDATION_POINTS) -> None:
         """Raise ``Unreachable`` naming the first point (x, y) of the path that cannot be reached

@@ -16,16 +16,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from planning.errors import Infeasible, SolverFailed
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
-from planning.planners.sampling import assemble_result, limit_ratio, rod_peaks, sample_times
+from planning.planners.sampling import assemble_result, limit_ratio, rate_peaks, sample_times
 
 DENSE_POINTS = 1000
 """Grid points per segment for limit checks, in s or in normalised time; a law with switches is
@@ -46,25 +48,51 @@ class Segment:
     tip_path: object = None   # the tip path it follows, for the path error; None in joint space
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PathCoefficients:
     """Rod rate per unit ds/dt and rod acceleration per unit (ds/dt)^2 along a path.
 
     Rod velocity = ``velocity`` s', rod acceleration = ``curvature`` s'^2 + ``velocity`` s''.
-    Arrays (N, 3) over the (N,) grid ``s``.
+    Arrays (N, 3) over the (N,) grid ``s``; ``at(s)`` interpolates both between grid points
+    (cubic: both are smooth in s, and the grid is fine enough that this is exact to ~1e-12).
     """
 
     s: np.ndarray
     velocity: np.ndarray       # dL/dtheta * dq/ds, m per unit s
     curvature: np.ndarray      # d2L/dtheta2 (dq/ds)^2 + dL/dtheta d2q/ds2
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_spline", CubicSpline(
+            self.s, np.concatenate([self.velocity, self.curvature], axis=1)))
+
+    def at(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """(velocity, curvature) coefficients at (M,) values of s: (M, 3) each."""
+        values = self._spline(np.clip(np.asarray(s, dtype=float), 0.0, 1.0))
+        return values[:, :3], values[:, 3:]
+
+
+COEFFICIENT_POINTS = 1001
+"""Grid points in s at which a path's rod coefficients are evaluated, once per path."""
+
+
+@lru_cache(maxsize=64)
+def _coefficients(machine, path) -> PathCoefficients:
+    s = np.linspace(0.0, 1.0, COEFFICIENT_POINTS)
+    q, qs, qss, _ = path.derivatives(s, order=2)
+    _, first, second = cylinder_derivatives(machine, q)
+    return PathCoefficients(s, first * qs, second * qs**2 + first * qss)
+
 
 def path_coefficients(problem: PlanProblem, path: JointPathOfS,
-                      points: int = DENSE_POINTS) -> PathCoefficients:
-    s = np.linspace(0.0, 1.0, points)
-    q, qs, qss, _ = path.derivatives(s)
-    _, first, second = cylinder_derivatives(problem.machine, q)
-    return PathCoefficients(s, first * qs, second * qs**2 + first * qss)
+                      points: int = COEFFICIENT_POINTS) -> PathCoefficients:
+    """The path's rod coefficients on ``points`` evenly spaced values of s (a sub-grid of the
+    cached ``COEFFICIENT_POINTS`` grid when it divides it)."""
+    full = _coefficients(problem.machine, path)
+    stride, rest = divmod(COEFFICIENT_POINTS - 1, points - 1)
+    if rest:
+        s = np.linspace(0.0, 1.0, points)
+        return PathCoefficients(s, *full.at(s))
+    return PathCoefficients(full.s[::stride], full.velocity[::stride], full.curvature[::stride])
 
 
 def joint_motion(path: JointPathOfS, law, duration: float, t) -> tuple[np.ndarray, ...]:
@@ -84,8 +112,10 @@ def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
     tau = np.unique(np.concatenate([np.linspace(0.0, 1.0, DENSE_POINTS),
                                     np.nextafter(switches, 0.0),
                                     np.nextafter(switches, 1.0)]))
-    _, q, qd, qdd, _ = joint_motion(path, law, 1.0, tau)
-    return rod_peaks(problem.machine, q, qd, qdd)
+    s, s1, s2, _ = law.unit(tau)
+    velocity, curvature = _coefficients(problem.machine, path).at(s)
+    s1, s2 = s1[:, None], s2[:, None]
+    return rate_peaks(problem.machine, velocity * s1, curvature * s1**2 + velocity * s2)
 
 
 def _peaks(segments: Sequence[Segment], durations) -> CylinderPeaks:

@@ -45,6 +45,11 @@ def sample_times(problem: PlanProblem, duration: float) -> np.ndarray:
 def rod_peaks(machine: Machine, q, qd, qdd) -> CylinderPeaks:
     """Peak rod speeds (both ways), accelerations and pump flow over (N, 3) joint samples."""
     _length, velocity, acceleration = cylinder_motion(machine, q, qd, qdd)
+    return rate_peaks(machine, velocity, acceleration)
+
+
+def rate_peaks(machine: Machine, velocity, acceleration) -> CylinderPeaks:
+    """The same peaks from (N, 3) rod velocities (m/s) and accelerations (m/s^2)."""
     extend, retract = np.maximum(velocity, 0.0), np.maximum(-velocity, 0.0)
     pistons = np.array([c.piston_area for c in machine.cylinders])
     annuli = np.array([c.annulus_area for c in machine.cylinders])

@@ -23,9 +23,9 @@ import time
 import numpy as np
 
 from planning.errors import InvalidProblem, SolverFailed
-from planning.kinematics.cylinders import cylinder_derivatives
 from planning.paths.joint_paths import JointSplinePath, StraightJointPath, TipFollowingPath
-from planning.planners.path_following import MARGIN, Segment, plan_segments, unit_peaks
+from planning.planners.path_following import (MARGIN, Segment, path_coefficients, plan_segments,
+                                              unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.interpolation.time_laws import QuinticLaw
 from planning.planners.lspb import fastest_trapezoid
@@ -71,9 +71,7 @@ def _rod_constraint(problem: PlanProblem, path):
             self.identical = True
 
         def compute_constraint_params(self, _path, gridpoints, *args, **kwargs):
-            q, qs, qss, _ = path.derivatives(np.asarray(gridpoints, dtype=float))
-            _, first, second = cylinder_derivatives(problem.machine, q)
-            c1, c2 = first * qs, second * qs**2 + first * qss
+            c1, c2 = path_coefficients(problem, path).at(gridpoints)
             extending = c1 >= 0
             speed = np.where(extending, limits.max_extend_speed, limits.max_retract_speed)
             with np.errstate(divide="ignore"):
