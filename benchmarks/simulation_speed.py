@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
 import numpy as np
 import pinocchio as pin
@@ -23,6 +22,7 @@ from planning.planners import plan
 from planning.planners.problem import JointPath, PlanProblem, RodLimits
 from planning.simulation import simulate
 from planning.simulation.multibody import build_model
+from benchmarks.timing import timed
 
 
 def plans(machine):
@@ -51,13 +51,8 @@ CASES = [
 
 
 def median_wall(call, runs: int) -> float:
-    call()
-    samples = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        call()
-        samples.append(time.perf_counter() - start)
-    return statistics.median(samples)
+    """Median wall time (s) of ``runs`` calls after a warm-up."""
+    return statistics.median(timed(call, runs))
 
 
 def aba_floor(model: pin.Model, q: np.ndarray, steps: int, runs: int) -> float:

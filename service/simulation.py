@@ -39,10 +39,10 @@ def soil_of(spec) -> Soil | None:
 def simulation_payload(machine, result) -> dict:
     """The ``SimulateResponse`` payload (numpy arrays, serialised by ``NumpyJSONResponse``)."""
     j, c, s = result.joints, result.cylinders, result.summary
-    joints = {name: dict(zip(("desired", "actual"), columns))
-              for name, *columns in zip(JOINTS, columns(j.desired), columns(j.actual))}
+    joints = {name: dict(zip(("desired", "actual"), series))
+              for name, *series in zip(JOINTS, columns(j.desired), columns(j.actual))}
     keys = ("desired", "actual", "error", "force", "pressure_piston", "pressure_rod", "command")
-    cylinders = {name: dict(zip(keys, columns)) for name, *columns in
+    cylinders = {name: dict(zip(keys, series)) for name, *series in
                  zip(JOINTS, *(columns(getattr(c, key)) for key in keys))}
     tip = {key: getattr(result.tip, key) for key in ("desired_x", "desired_y", "actual_x",
                                                      "actual_y", "error_x", "error_y")}
