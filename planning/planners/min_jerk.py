@@ -10,20 +10,19 @@ so a new path of a known kind reuses the built solver. Spline tip paths are not 
 
 from __future__ import annotations
 
-import dataclasses
 from functools import lru_cache
 
 import numpy as np
 
-from planning.errors import InvalidProblem
+from planning.errors import Infeasible, InvalidProblem
+from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import inverse_kinematics, tip_pose
 from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath
 from planning.paths.tip_paths import LinePath, ParabolaPath
 from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
-from planning.planners import time_optimal
-from planning.planners.sampling import assemble_result, rod_peaks, sample_times
+from planning.planners.sampling import MAX_DURATION, assemble_result, rod_peaks, sample_times
 
 NAME = "min_jerk"
 DENSE_PER_INTERVAL = 64
@@ -112,11 +111,22 @@ def _dense_peaks(problem: PlanProblem, result) -> CylinderPeaks:
 
 
 def _check_reasonable(problem: PlanProblem) -> None:
-    """Refuse, before any optimisation, a problem whose fastest plan (TOPP-RA on the path, rest
-    to rest, sampled coarsely) already lasts longer than any plan may (``Infeasible``): Ipopt
-    would only wander there."""
+    """Refuse, before any optimisation, limits so tight that no plan of at most ``MAX_DURATION``
+    exists: each rod must cover its net travel at no more than its speed limit, and in no less
+    than 2 sqrt(travel / acceleration limit). Ipopt would only wander on such problems."""
     if problem.boundary.at_rest:
-        time_optimal.plan(dataclasses.replace(problem, duration=None, sample_time=1.0))
+        if isinstance(problem.path, JointPath):
+            ends = problem.path.waypoints[[0, -1]]
+        else:
+            ends = np.stack([TipFollowingPath(problem.machine, problem.path.segments[i])
+                             .positions(np.array([s]))[0] for i, s in ((0, 0.0), (-1, 1.0))])
+        travel = np.abs(np.diff(cylinder_lengths(problem.machine, ends), axis=0))[0]
+        bound = max(np.max(travel / problem.limits.max_speed),
+                    np.max(2.0 * np.sqrt(travel / problem.limits.max_acceleration)))
+        if bound > MAX_DURATION:
+            raise Infeasible(f"the rod limits make any plan last at least {bound:.4g} s, longer "
+                             f"than the {MAX_DURATION:.0f} s a plan may", field="limits",
+                             value=bound, limit=MAX_DURATION)
 
 
 def plan(problem: PlanProblem) -> PlanResult:

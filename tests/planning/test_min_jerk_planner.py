@@ -49,3 +49,12 @@ def test_min_jerk_refuses_spline_tip_paths(machine):
     with pytest.raises(InvalidProblem) as info:
         plan(PlanProblem(machine, CartesianPath((spline,)), RodLimits.of(machine)), "min_jerk")
     assert info.value.field == "path.interpolation"
+
+
+def test_limits_too_tight_for_any_plan_are_refused_before_optimising(machine):
+    from planning.errors import Infeasible
+
+    limits = RodLimits.of(machine, max_speed=[1e-6] * 3)
+    with pytest.raises(Infeasible) as info:
+        plan(PlanProblem(machine, PATHS[0], limits), "min_jerk")
+    assert info.value.field == "limits" and info.value.value > 3600
