@@ -28,11 +28,20 @@ test: $(VENV)/.installed-test
 openapi: $(VENV)/.installed
 	$(BIN)/python -m openapi.generate
 
-bench: $(VENV)/.installed-test
+$(VENV)/.installed-bench: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -e '.[test,bench]'
+	touch $(VENV)/.installed $(VENV)/.installed-test $@
+
+bench: $(VENV)/.installed-bench
 	$(BIN)/python -m benchmarks.linkage_accuracy
 	$(BIN)/python -m benchmarks.plan_latency
 	$(BIN)/python -m benchmarks.presets
 	$(BIN)/python -m benchmarks.serialization
+	$(BIN)/python -m benchmarks.planner_comparison
+	$(BIN)/python -m benchmarks.min_jerk_speed
+	$(BIN)/python -m benchmarks.simulation_speed
+	$(BIN)/python -m benchmarks.tracking
+	$(BIN)/python -m benchmarks.load_test
 
 clean:
 	rm -rf $(VENV)
