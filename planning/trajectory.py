@@ -13,7 +13,6 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from planning.kinematics.cylinders import cylinder_motion, rod_displacements
-from planning.kinematics.tip import tip_pose
 from planning.machine.model import Machine
 
 
@@ -70,8 +69,3 @@ class CylinderTrajectory:
         """Cylinder motion of a joint trajectory by the chain rule through the linkage."""
         length, velocity, acceleration = cylinder_motion(machine, joints.q, joints.qd, joints.qdd)
         return cls(joints.t, length, rod_displacements(machine, length), velocity, acceleration)
-
-
-def tip_samples(machine: Machine, joints: JointTrajectory) -> np.ndarray:
-    """(N, 3) tooth tip x (m), y (m) and bucket angle (rad) along a joint trajectory."""
-    return tip_pose(machine, joints.q)
