@@ -1,0 +1,1 @@
+"""The ``backhoe`` command line: plan, simulate and draw the paper's figures."""
