@@ -137,6 +137,25 @@ def _turn_at_far_vertex(ops, pq, pr, turn_at_p):
     return ops.atan2(-pq * ops.sin(turn_at_p), pr - pq * ops.cos(turn_at_p))
 
 
+def _rocker_turns(ops, k: LinkageConstants, theta4):
+    """(10) rot(O3C4 -> O3C3) and (9)/(11) rot(C3O3 -> C3C2), the rocker's angle on the stick."""
+    c3o3c4 = math.pi - theta4 - k.phi6 - k.phi7      # (10): rot(O3C4 -> O3C3); (8) is its negative
+    c3c4 = _law_of_cosines(ops, k.O3C3, k.O3C4, c3o3c4)                      # (5)
+    # (6) rot(C3O3 -> C3C4). Its sign is the paper's branch: >= 0 for theta4 >= theta_b, where
+    # (10)/(11) apply, < 0 below, where (8)/(9) apply.
+    o3c3c4 = _turn_at_far_vertex(ops, k.O3C4, k.O3C3, -c3o3c4)
+    # (7) rot(C3C4 -> C3C2): the four-bar never folds flat (checked on load), so arccos is safe and
+    # the assembly fixes the sense.
+    c2c3c4 = k.sigma * _angle_from_sides(ops, c3c4, k.C2C3, k.C2C4)
+    return c3o3c4, o3c3c4 + c2c3c4                   # (9)/(11): rot(C3O3 -> C3C2)
+
+
+def rocker_angle(k: LinkageConstants, theta4):
+    """rot(C3O3 -> C3C2), rad: where the rocker points, turned from the ray C3->O3 on the stick,
+    for the bucket angle theta4 (rad); equations (5)-(11), signed."""
+    return _rocker_turns(ops_for(theta4), k, theta4)[1]
+
+
 def boom_cylinder_length(k: LinkageConstants, theta2):
     """A1A2 (m) from the boom angle theta2 (rad): equations (1)-(2)."""
     ops = ops_for(theta2)
@@ -157,15 +176,7 @@ def bucket_cylinder_length(k: LinkageConstants, theta4):
     ``rot(XA -> XB)`` below is the counter-clockwise rotation at vertex X from ray XA to ray XB.
     """
     ops = ops_for(theta4)
-    c3o3c4 = math.pi - theta4 - k.phi6 - k.phi7      # (10): rot(O3C4 -> O3C3); (8) is its negative
-    c3c4 = _law_of_cosines(ops, k.O3C3, k.O3C4, c3o3c4)                      # (5)
-    # (6) rot(C3O3 -> C3C4). Its sign is the paper's branch: >= 0 for theta4 >= theta_b, where
-    # (10)/(11) apply, < 0 below, where (8)/(9) apply.
-    o3c3c4 = _turn_at_far_vertex(ops, k.O3C4, k.O3C3, -c3o3c4)
-    # (7) rot(C3C4 -> C3C2): the four-bar never folds flat (checked on load), so arccos is safe and
-    # the assembly fixes the sense.
-    c2c3c4 = k.sigma * _angle_from_sides(ops, c3c4, k.C2C3, k.C2C4)
-    c2c3o3 = o3c3c4 + c2c3c4                         # (9)/(11): rot(C3O3 -> C3C2)
+    c3o3c4, c2c3o3 = _rocker_turns(ops, k, theta4)
     c2o3 = _law_of_cosines(ops, k.O3C3, k.C2C3, c2c3o3)                      # (12)
     # (13) rot(C4C2 -> C4O3), solved at O3 where rot(O3C4 -> O3C2) is known:
     # rot(O3C4 -> O3C3) + rot(O3C3 -> O3C2).

@@ -7,6 +7,7 @@ from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
 from planning.kinematics.cylinders import cylinder_lengths, joint_angles, rod_displacements
+from planning.kinematics.pins import world_pins
 from planning.kinematics.tip import check_joint_angles, joints_for_tip, tip_pose
 from planning.machine.model import JOINTS
 from service.dependencies import resolve_machine
@@ -42,10 +43,13 @@ def _convert(machine, body: KinematicsRequest) -> bytes:
     tip = tip_pose(machine, q)
     angles, lengths, displacement = columns(q), columns(lengths), columns(displacement)
     x, y, psi = columns(tip)
+    points = ({name: {"x": np.ascontiguousarray(p[:, 0]), "y": np.ascontiguousarray(p[:, 1])}
+               for name, p in world_pins(machine, q).items()} if body.points else None)
     return NumpyJSONResponse({
         "machine": machine.id,
         "joints": {name: {"angle": angles[j]} for j, name in enumerate(JOINTS)},
         "cylinders": {name: {"length": lengths[j], "displacement": displacement[j]}
                       for j, name in enumerate(JOINTS)},
         "tip": {"x": x, "y": y, "bucket_angle": psi},
+        "points": points,
     }).body

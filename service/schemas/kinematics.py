@@ -37,6 +37,8 @@ class KinematicsRequest(Schema):
     cylinders: Optional[CylinderBatch] = Field(None, description="Cylinder lengths to convert, "
                                                                  "m.")
     tip: Optional[TipBatch] = Field(None, description="Tip poses to convert (m, m, rad).")
+    points: bool = Field(False, description="Also answer the world position of every pin of "
+                                            "every sample (m), for drawing the arm.")
 
     @model_validator(mode="after")
     def _one_input(self):
@@ -71,8 +73,19 @@ class TipOut(Schema):
     bucket_angle: list[float] = Field(description="Bucket angle psi in the world, rad.")
 
 
+class PointSeries(Schema):
+    x: list[float] = Field(description="Pin x, world frame, m.")
+    y: list[float] = Field(description="Pin y, world frame, m.")
+
+
 class KinematicsResponse(Schema):
     machine: str = Field(description="Machine id used.")
     joints: JointsOut = Field(description="Joint angles of every sample, rad.")
     cylinders: CylindersOut = Field(description="Cylinder lengths of every sample, m.")
     tip: TipOut = Field(description="Tooth tip pose of every sample (m, m, rad).")
+    points: Optional[dict[str, PointSeries]] = Field(
+        None, description="With `points`: pin name -> world positions per sample, m. O1 boom "
+                          "foot; A1, A2 boom cylinder base and rod end; O2 boom-stick joint; B1, "
+                          "B2 stick cylinder base and rod end; O3 stick-bucket joint; C1 bucket "
+                          "cylinder base; C2 rocker, link and bucket cylinder rod joint; C3 "
+                          "rocker pivot; C4 link pin on the bucket; tip the tooth tip.")

@@ -144,6 +144,19 @@ def test_kinematics_round_trips(client, machine):
     assert np.array([again["joints"][n]["angle"] for n in lengths]).T == pytest.approx(q, abs=1e-9)
 
 
+def test_kinematics_points_draw_the_arm(client, machine):
+    q = np.array([[0.0, -np.pi / 2, -np.pi / 3], [0.3, -1.0, -2.2]])
+    joints = {n: q[:, j].tolist() for j, n in enumerate(("boom", "stick", "bucket"))}
+    answer = client.post("/kinematics", json={"joints": joints, "points": True}).json()
+    assert KinematicsResponse.model_validate(answer).points is not None
+    reference = oracles.world_pins(machine, q)
+    assert set(answer["points"]) == set(reference)
+    for name, xy in reference.items():
+        assert np.column_stack([answer["points"][name]["x"], answer["points"][name]["y"]]) \
+            == pytest.approx(xy, abs=1e-12)
+    assert client.post("/kinematics", json={"joints": joints}).json()["points"] is None
+
+
 @pytest.mark.parametrize("body, status, code, field", [
     ({}, 422, "invalid_request", ""),
     ({"joints": {"boom": [0.0], "stick": [-1.0], "bucket": [-1.0]},
