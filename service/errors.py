@@ -13,6 +13,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from planning import errors as planning_errors
 from service.execution import WorkerLost
+from service.responses import NotAcceptable
 from service.scenarios import UnknownScenario
 
 log = logging.getLogger("backhoe.service")
@@ -28,6 +29,7 @@ STATUS = {
     planning_errors.SolverFailed: (422, "solver_failed"),
     planning_errors.BudgetExceeded: (503, "budget_exceeded"),
     WorkerLost: (503, "worker_lost"),
+    NotAcceptable: (406, "not_acceptable"),
 }
 """Planning error class -> (HTTP status, error code)."""
 

@@ -1,7 +1,8 @@
-"""A JSON response that serialises numpy arrays directly (orjson), for large sampled plans.
+"""Answer media: JSON serialised from numpy directly (orjson), and Accept negotiation of JSON
+against CSV.
 
-The route still declares its pydantic response model, so the schema lives in OpenAPI; the tests
-validate real responses against that model. ``benchmarks/serialization.py`` measures why.
+Routes still declare their pydantic response models, so the schema lives in OpenAPI; the tests
+validate real responses against those models. ``benchmarks/serialization.py`` measures why orjson.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from typing import Any
 import numpy as np
 import orjson
 from fastapi.responses import Response
+
+from planning.errors import PlanningError
 
 
 def columns(array) -> list[np.ndarray]:
@@ -24,3 +27,48 @@ class NumpyJSONResponse(Response):
 
     def render(self, content: Any) -> bytes:
         return orjson.dumps(content, option=orjson.OPT_SERIALIZE_NUMPY)
+
+
+class NotAcceptable(PlanningError):
+    """The Accept header admits none of the media types an endpoint can answer."""
+
+
+MEDIA_TYPES = {"json": "application/json", "csv": "text/csv"}
+"""What /plan and /simulate answer: short name -> media type."""
+
+
+def _quality(media_type: str, ranges: list[tuple[str, float]]) -> float:
+    """q of the most specific Accept range matching ``media_type`` (0 when none does)."""
+    kind = media_type.split("/")[0]
+    best, rank = 0.0, -1
+    for pattern, q in ranges:
+        specificity = (2 if pattern == media_type else 1 if pattern == f"{kind}/*"
+                       else 0 if pattern == "*/*" else -1)
+        if specificity > rank:
+            best, rank = q, specificity
+    return best if rank >= 0 else 0.0
+
+
+def negotiate(accept: str | None) -> str:
+    """``json`` or ``csv`` for an Accept header (RFC 9110 ranges and q values; JSON on a tie or
+    without a header). Raises ``NotAcceptable`` when neither is acceptable."""
+    if not accept or not accept.strip():
+        return "json"
+    ranges = []
+    for part in accept.split(","):
+        media, *params = [p.strip() for p in part.split(";")]
+        q = 1.0
+        for param in params:
+            if param.lower().startswith("q="):
+                try:
+                    q = float(param[2:])
+                except ValueError:
+                    q = 0.0
+        if media:
+            ranges.append((media.lower(), q))
+    scores = {name: _quality(media, ranges) for name, media in MEDIA_TYPES.items()}
+    if max(scores.values()) <= 0:
+        raise NotAcceptable(f"Accept: {accept[:200]} admits neither application/json nor "
+                            "text/csv", field="Accept", value=accept[:200],
+                            limit=list(MEDIA_TYPES.values()))
+    return "csv" if scores["csv"] > scores["json"] else "json"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from planning.errors import InvalidProblem
+from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.model import JOINTS
 from planning.simulation.controller import GAIN_SETS, Controller, PidGains
 from planning.simulation.soil import SOILS, Soil
@@ -39,11 +40,22 @@ def soil_of(spec) -> Soil | None:
 def simulation_payload(machine, result) -> dict:
     """The ``SimulateResponse`` payload (numpy arrays, serialised by ``NumpyJSONResponse``)."""
     j, c, s = result.joints, result.cylinders, result.summary
-    joints = {name: dict(zip(("desired", "actual"), series))
-              for name, *series in zip(JOINTS, columns(j.desired), columns(j.actual))}
-    keys = ("desired", "actual", "error", "force", "pressure_piston", "pressure_rod", "command")
-    cylinders = {name: dict(zip(keys, series)) for name, *series in
-                 zip(JOINTS, *(columns(getattr(c, key)) for key in keys))}
+    # Each cylinder moves one joint: joint rate = rod rate / (dL/dtheta), and by virtual work the
+    # joint torque of the rod force is force * dL/dtheta.
+    desired_slope = cylinder_derivatives(machine, j.desired)[1]
+    actual_slope = cylinder_derivatives(machine, j.actual)[1]
+    joint_series = {"desired": j.desired, "actual": j.actual,
+                    "desired_velocity": c.velocity_desired / desired_slope,
+                    "actual_velocity": c.velocity_actual / actual_slope,
+                    "effort": c.force * actual_slope}
+    joints = {name: dict(zip(joint_series, series)) for name, *series in
+              zip(JOINTS, *(columns(value) for value in joint_series.values()))}
+    cylinder_series = {key: getattr(c, key) for key in (
+        "desired", "actual", "error", "force", "pressure_piston", "pressure_rod", "command")}
+    cylinder_series["desired_velocity"] = c.velocity_desired
+    cylinder_series["actual_velocity"] = c.velocity_actual
+    cylinders = {name: dict(zip(cylinder_series, series)) for name, *series in
+                 zip(JOINTS, *(columns(value) for value in cylinder_series.values()))}
     tip = {key: getattr(result.tip, key) for key in ("desired_x", "desired_y", "actual_x",
                                                      "actual_y", "error_x", "error_y")}
     figures = {name: {"max_abs_error": float(s.max_abs_error[i]),

@@ -1,4 +1,5 @@
-"""The work behind /plan and /simulate, as functions of validated requests that return JSON bytes.
+"""The work behind /plan and /simulate, as functions of validated requests that return the
+answer's bytes (JSON, or CSV when asked).
 
 They run in the web process's threads (fast methods) or in worker processes (optimisers and
 simulations, see ``execution.py``); a worker process gets the request as a plain dict and loads
@@ -12,6 +13,7 @@ from pathlib import Path
 
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan as run_planner
+from service import exports
 from service.convert import plan_payload, plan_problem, with_scenario
 from service.responses import NumpyJSONResponse
 from service.schemas.plan import PlanRequest
@@ -19,17 +21,17 @@ from service.schemas.simulate import SimulateRequest
 from service.settings import Settings
 
 
-def plan_response(catalog: MachineCatalog, settings: Settings, body: PlanRequest) -> bytes:
-    """A /plan answer for a request whose scenario is filled in (``with_scenario``): the plan
-    made and serialised."""
+def make_plan(catalog: MachineCatalog, settings: Settings, body: PlanRequest) -> dict:
+    """The /plan payload (``PlanResponse`` shape, numpy arrays) for a request whose scenario is
+    filled in (``with_scenario``)."""
     machine = catalog.get(body.machine or settings.default_machine)
     result = run_planner(plan_problem(body, machine, settings), body.method)
-    return NumpyJSONResponse(plan_payload(machine, result, body)).body
+    return plan_payload(machine, result, body)
 
 
-def simulate_response(catalog: MachineCatalog, settings: Settings,
-                      body: SimulateRequest) -> bytes:
-    """A /simulate answer: the plan made, then run on the dynamic model, serialised."""
+def make_simulation(catalog: MachineCatalog, settings: Settings, body: SimulateRequest) -> dict:
+    """The /simulate payload (``SimulateResponse`` shape): the plan made, then run on the
+    dynamic model."""
     from planning.simulation.closed_loop import simulate
     from service.simulation import controller_of, simulation_payload, soil_of
 
@@ -40,7 +42,37 @@ def simulate_response(catalog: MachineCatalog, settings: Settings,
                       actuator=body.actuator, payload_kg=body.payload, soil=soil_of(body.soil),
                       model_error=body.model_error, plant_step=body.plant_step,
                       hold_time=body.hold_time, time_budget_s=settings.simulation_budget_s)
-    return NumpyJSONResponse(simulation_payload(machine, result)).body
+    return simulation_payload(machine, result)
+
+
+RENDERERS = {
+    ("plan", "csv"): exports.plan_csv,
+    ("plan", "joint_trajectory"): exports.plan_joint_trajectory,
+    ("simulate", "csv"): exports.simulation_csv,
+    ("simulate", "joint_trajectory"): exports.simulation_joint_trajectory,
+}
+
+
+def render(payload: dict, operation: str, format: str, media: str) -> bytes:
+    """A payload as the bytes of the answer: CSV for ``media`` ``csv``, else JSON of ``format``
+    (``columns`` as is, ``joint_trajectory`` reshaped)."""
+    if media == "csv":
+        return RENDERERS[operation, "csv"](payload).encode()
+    if format != "columns":
+        payload = RENDERERS[operation, format](payload)
+    return NumpyJSONResponse(payload).body
+
+
+def plan_response(catalog: MachineCatalog, settings: Settings, body: PlanRequest,
+                  media: str = "json") -> bytes:
+    """A /plan answer: the plan made and rendered (see ``render``)."""
+    return render(make_plan(catalog, settings, body), "plan", body.format, media)
+
+
+def simulate_response(catalog: MachineCatalog, settings: Settings, body: SimulateRequest,
+                      media: str = "json") -> bytes:
+    """A /simulate answer: the simulation run and rendered (see ``render``)."""
+    return render(make_simulation(catalog, settings, body), "simulate", body.format, media)
 
 
 @lru_cache(maxsize=None)
@@ -48,16 +80,16 @@ def _process_catalog(models_dir: Path) -> MachineCatalog:
     return MachineCatalog(models_dir)
 
 
-def plan_in_process(settings: Settings, body: dict) -> bytes:
+def plan_in_process(settings: Settings, body: dict, media: str = "json") -> bytes:
     """``plan_response`` in a worker process, from the request as a dict."""
     return plan_response(_process_catalog(settings.models_dir), settings,
-                         PlanRequest.model_validate(body))
+                         PlanRequest.model_validate(body), media)
 
 
-def simulate_in_process(settings: Settings, body: dict) -> bytes:
+def simulate_in_process(settings: Settings, body: dict, media: str = "json") -> bytes:
     """``simulate_response`` in a worker process, from the request as a dict."""
     return simulate_response(_process_catalog(settings.models_dir), settings,
-                             SimulateRequest.model_validate(body))
+                             SimulateRequest.model_validate(body), media)
 
 
 def warm_up(settings: Settings) -> bool:

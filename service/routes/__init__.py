@@ -11,3 +11,13 @@ ERRORS = {status: {"model": ErrorResponse, "description": description}
                     "could find"),
               (503, "Time budget exceeded"))}
 """The error responses every route documents (one format across the API)."""
+
+
+def media_responses(description: str) -> dict:
+    """The documented answers of an endpoint that negotiates JSON against CSV (``Accept``)."""
+    return {**ERRORS,
+            200: {"description": description,
+                  "content": {"text/csv": {"schema": {"type": "string"},
+                                           "example": "t [s],joint.boom.angle [rad],...\n"}}},
+            406: {"model": ErrorResponse, "description": "The Accept header admits neither "
+                                                         "application/json nor text/csv"}}

@@ -2,37 +2,45 @@
 
 from __future__ import annotations
 
+from typing import Union
+
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import Response
 
 from service.convert import with_scenario
 from service.dependencies import get_settings
 from service.execution import HEAVY_METHODS
-from service.routes import ERRORS
+from service.responses import MEDIA_TYPES, negotiate
+from service.routes import media_responses
 from service.scenarios import scenarios
-from service.schemas.plan import PlanRequest, PlanResponse, Scenario
+from service.schemas.plan import CSV_DESCRIPTION, JointTrajectory, PlanRequest, PlanResponse, \
+    Scenario
 from service.settings import Settings
 from service.work import plan_in_process, plan_response
 
 router = APIRouter(tags=["planning"])
 
 
-@router.post("/plan", operation_id="plan_trajectory", response_model=PlanResponse,
-             responses=ERRORS, summary="Plan a trajectory within the cylinder limits")
+@router.post("/plan", operation_id="plan_trajectory",
+             response_model=Union[PlanResponse, JointTrajectory],
+             responses=media_responses("The plan: PlanResponse, or a JointTrajectory with "
+                                       "`format: joint_trajectory`. " + CSV_DESCRIPTION),
+             summary="Plan a trajectory within the cylinder limits")
 async def plan(body: PlanRequest, request: Request,
                settings: Settings = Depends(get_settings)) -> Response:
+    media = negotiate(request.headers.get("accept"))
     executor = request.app.state.executor
     body = with_scenario(body)
     method = body.method
     if method in HEAVY_METHODS:
         content = await executor.run_in_process("plan", method, settings.plan_budget_s,
                                                 plan_in_process, settings,
-                                                body.model_dump(exclude_unset=True))
+                                                body.model_dump(exclude_unset=True), media)
     else:
         catalog = request.app.state.catalog
         content = await executor.run("plan", method, settings.plan_budget_s,
-                                     lambda: plan_response(catalog, settings, body))
-    return Response(content, media_type="application/json")
+                                     lambda: plan_response(catalog, settings, body, media))
+    return Response(content, media_type=MEDIA_TYPES[media])
 
 
 @router.get("/scenarios", operation_id="list_scenarios", response_model=list[Scenario],

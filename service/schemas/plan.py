@@ -14,6 +14,8 @@ MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
 
 Waypoint = Triple
 
+ResponseFormat = Literal["columns", "joint_trajectory"]
+
 
 class JointPathSpec(Schema):
     """Joint-space waypoints visited in order, rest to rest unless boundary states are given."""
@@ -116,6 +118,11 @@ class PlanRequest(Schema):
                                           description="Joint acceleration at the end, rad/s^2.")
     limits: LimitOverrides = Field(default_factory=LimitOverrides,
                                    description="Optional tighter rod limits.")
+    format: ResponseFormat = Field(
+        "columns", description="Shape of a JSON answer: `columns`, this API's PlanResponse "
+                               "(series per quantity); `joint_trajectory`, a ROS 2 "
+                               "trajectory_msgs/JointTrajectory (joint_names, points). "
+                               "`Accept: text/csv` answers a CSV table instead.")
     time_weight: Optional[float] = Field(
         None, ge=1e-3, le=1e9,
         description="`min_jerk` without a duration: the weight on T in time_weight T + integral "
@@ -220,3 +227,40 @@ class Scenario(Schema):
     name: str = Field(description="Pass as `scenario` in a /plan request.")
     description: str = Field(description="What the preset plans.")
     request: PlanRequest = Field(description="The request body it stands for.")
+
+
+class RosTime(Schema):
+    """builtin_interfaces/Time or Duration: whole seconds and nanoseconds."""
+
+    sec: int = Field(description="Whole seconds, s.")
+    nanosec: int = Field(description="Nanoseconds past `sec`, 0..999999999, ns.")
+
+
+class RosHeader(Schema):
+    stamp: RosTime = Field(description="Time stamp: zero, the trajectory starts when executed.")
+    frame_id: str = Field(description="Empty: joint trajectories have no frame.")
+
+
+class JointTrajectoryPoint(Schema):
+    """trajectory_msgs/JointTrajectoryPoint, values in the order of `joint_names`."""
+
+    positions: list[float] = Field(description="Joint angles, rad.")
+    velocities: list[float] = Field(description="Joint rates, rad/s (empty when not given).")
+    accelerations: list[float] = Field(description="Joint accelerations, rad/s^2 (empty when "
+                                                   "not given).")
+    effort: list[float] = Field(description="Joint torques, N m (empty when not given).")
+    time_from_start: RosTime = Field(description="Time of this point from the start.")
+
+
+class JointTrajectory(Schema):
+    """A ROS 2 trajectory_msgs/msg/JointTrajectory as JSON (`format: joint_trajectory`)."""
+
+    header: RosHeader = Field(description="Message header.")
+    joint_names: list[str] = Field(description="`boom`, `stick`, `bucket` (theta2, theta3, "
+                                               "theta4).")
+    points: list[JointTrajectoryPoint] = Field(description="One point per sample.")
+
+
+CSV_DESCRIPTION = ("With `Accept: text/csv`: one row per sample, comma separated; the header "
+                   "names each column by its JSON path and unit, e.g. `t [s]`, "
+                   "`cylinder.boom.velocity [m/s]`.")

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Literal, Optional, Union
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from service.schemas.common import Schema, per_joint
-from service.schemas.plan import PlanRequest
+from service.schemas.plan import PlanRequest, ResponseFormat
 
 
 class GainOverrides(Schema):
@@ -71,8 +71,22 @@ class SimulateRequest(Schema):
     model_error: float = Field(1.0, ge=0.2, le=5.0, description="Plant masses over the "
                                                                 "controller's nominal ones, -.")
     plant_step: float = Field(1e-3, ge=1e-4, le=1e-3, description="Plant integration step, s.")
+    format: ResponseFormat = Field(
+        "columns", description="Shape of a JSON answer: `columns`, SimulateResponse; "
+                               "`joint_trajectory`, the simulated motion as a ROS 2 "
+                               "trajectory_msgs/JointTrajectory (actual angles, rates, and the "
+                               "cylinders' joint torques as effort). `Accept: text/csv` answers "
+                               "a CSV table instead. The plan's own `format` must stay unset.")
     hold_time: float = Field(0.0, ge=0, le=30, description="Time simulated past the plan's end "
                                                            "holding its last pose, s.")
+
+    @field_validator("plan")
+    @classmethod
+    def _format_on_top(cls, plan: PlanRequest) -> PlanRequest:
+        if plan.format != "columns":
+            raise ValueError("plan.format must stay unset: give `format` on the /simulate "
+                             "request itself")
+        return plan
 
     model_config = {"json_schema_extra": {"examples": [
         {"plan": {"scenario": "paper-digging"}, "controller": {"kind": "pid"}},
@@ -84,12 +98,19 @@ class SimulateRequest(Schema):
 class JointTrack(Schema):
     desired: list[float] = Field(description="Planned joint angle, rad.")
     actual: list[float] = Field(description="Simulated joint angle, rad.")
+    desired_velocity: list[float] = Field(description="Planned joint rate, rad/s.")
+    actual_velocity: list[float] = Field(description="Simulated joint rate, rad/s.")
+    effort: list[float] = Field(description="Joint torque of the net cylinder force (force x "
+                                            "dL/dtheta), N m.")
 
 
 class CylinderTrack(Schema):
     desired: list[float] = Field(description="Planned rod displacement, m.")
     actual: list[float] = Field(description="Simulated rod displacement, m.")
     error: list[float] = Field(description="Desired minus actual rod displacement, m.")
+    desired_velocity: list[float] = Field(description="Planned rod velocity, m/s (positive "
+                                                      "extends).")
+    actual_velocity: list[float] = Field(description="Simulated rod velocity, m/s.")
     force: list[float] = Field(description="Net hydraulic force, positive extending, N.")
     pressure_piston: list[float] = Field(description="Piston chamber pressure (gauge), Pa.")
     pressure_rod: list[float] = Field(description="Rod chamber pressure (gauge), Pa.")
