@@ -4,7 +4,8 @@
 
 Encodes the same 1,601-sample plan (8 s at 5 ms) four ways and prints the median time of each:
 orjson straight from numpy (what the service does), validating through the pydantic response model
-then dumping it, pydantic built from lists, and the standard library's json.
+then dumping it, pydantic built from lists, and the standard library's json. Then the other answer
+shapes the service offers: CSV (``Accept: text/csv``) and the ROS JointTrajectory JSON.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from planning.machine.catalog import MachineCatalog
 from planning.planners import plan
 from planning.planners.problem import JointPath, PlanProblem, RodLimits
 from service.convert import plan_payload
+from service.work import render
 from service.schemas.plan import PlanRequest, PlanResponse
 from benchmarks.timing import median_ms
 
@@ -50,6 +52,8 @@ def main() -> None:
             to_lists(payload)).model_dump_json(),
         "lists -> orjson": lambda: orjson.dumps(to_lists(payload)),
         "lists -> stdlib json": lambda: json.dumps(to_lists(payload)),
+        "CSV (Accept: text/csv)": lambda: render(payload, "plan", "columns", "csv"),
+        "JointTrajectory JSON": lambda: render(payload, "plan", "joint_trajectory", "json"),
     }
     print(f"plan: {result.joints.t.size} samples, {size / 1e3:.0f} kB of JSON")
     print(f"{'encoding':34s} {'median (ms)':>12s}")
