@@ -11,6 +11,7 @@ WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY planning ./planning
 COPY service ./service
+COPY cli ./cli
 COPY models ./models
 RUN pip install . \
     && useradd --system --uid 10001 --home-dir /app planner \
@@ -20,4 +21,6 @@ USER planner
 EXPOSE 8000
 HEALTHCHECK --interval=30s --timeout=3s --start-period=20s \
     CMD python -c "import urllib.request,sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"
+# The page at / is in service/page (package data); `backhoe` (cli/) is installed for one-off runs:
+#   docker run --rm backhoe-planner backhoe plan --scenario paper-digging
 CMD ["uvicorn", "service.app:app", "--host", "0.0.0.0", "--port", "8000"]
