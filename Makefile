@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-.PHONY: serve test openapi bench clean
+.PHONY: serve test browser openapi bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,7 +22,11 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 serve: $(VENV)/.installed
 	$(BIN)/uvicorn service.app:app --host $(HOST) --port $(PORT)
 
-test: $(VENV)/.installed-test
+# Debian's Chromium for the browser test (tests/browser), installed with apt-get when missing.
+browser:
+	scripts/install-browser
+
+test: $(VENV)/.installed-test browser
 	$(BIN)/python -m pytest
 
 openapi: $(VENV)/.installed

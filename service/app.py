@@ -15,7 +15,7 @@ from service.errors import install_error_handlers
 from service.execution import Executor
 from service.metrics import Metrics
 from service.middleware import ServiceMiddleware
-from service.routes import kinematics, machines, plan, simulate
+from service.routes import kinematics, machines, page, plan, simulate
 from service.settings import Settings
 from service.work import warm_up
 
@@ -82,7 +82,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.executor = Executor(settings.concurrency, app.state.metrics)
     app.state.ready = None
     install_error_handlers(app)
-    for module in (machines, kinematics, plan, simulate):
+    for module in (machines, kinematics, plan, simulate, page):
         app.include_router(module.router)
 
     @app.get("/healthz", operation_id="health", tags=["operations"], summary="Liveness")

@@ -17,8 +17,11 @@ from service.metrics import Metrics
 
 log = logging.getLogger("backhoe.requests")
 
-OPEN_PATHS = frozenset({"/healthz"})
-"""Paths that need no API key."""
+OPEN_PATHS = frozenset({"/healthz", "/"})
+"""Paths that need no API key (``/`` is the web page)."""
+
+OPEN_PREFIXES = ("/page/",)
+"""Path prefixes that need no API key: the web page's static files."""
 
 
 class ServiceMiddleware:
@@ -68,7 +71,7 @@ class ServiceMiddleware:
                                      "duration_ms": round(elapsed * 1e3, 3)}))
 
     def _refusal(self, path: str, headers: dict) -> tuple[int, dict] | None:
-        if self.api_key and path not in OPEN_PATHS:
+        if self.api_key and path not in OPEN_PATHS and not path.startswith(OPEN_PREFIXES):
             given = headers.get("x-api-key", "")
             if not hmac.compare_digest(given.encode(), self.api_key.encode()):
                 return 401, error_body("unauthorized", "missing or wrong X-API-Key header",
