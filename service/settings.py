@@ -55,4 +55,16 @@ class Settings:
             api_key=env("BACKHOE_API_KEY") or None,
             cors_origins=tuple(o.strip() for o in env("BACKHOE_CORS_ORIGINS", "").split(",")
                                if o.strip()),
+            log_level=env("BACKHOE_LOG_LEVEL", "info"),
+            warm_up=_flag("BACKHOE_WARM_UP", env("BACKHOE_WARM_UP", "1")),
         )
+
+
+def _flag(name: str, text: str) -> bool:
+    """A yes/no environment variable: 1/true/yes/on or 0/false/no/off, any case."""
+    value = text.strip().lower()
+    if value in ("1", "true", "yes", "on"):
+        return True
+    if value in ("0", "false", "no", "off"):
+        return False
+    raise ValueError(f"{name}={text!r}: expected 1/true/yes/on or 0/false/no/off")

@@ -1,6 +1,7 @@
 """Operations: request ids, metrics, readiness, API keys, CORS, body size, time budgets."""
 
 import dataclasses
+import re
 import time
 
 import anyio
@@ -8,6 +9,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from planning.errors import BudgetExceeded
+from planning.machine.catalog import default_models_dir
 from service import execution
 from service.app import create_app
 from service.execution import Executor
@@ -122,3 +124,26 @@ def test_a_lost_worker_process_is_a_503_and_the_pool_restarts():
         lost = client.post("/plan", json=body)
         assert lost.status_code == 503 and lost.json()["error"]["code"] == "worker_lost"
         assert client.post("/plan", json=body).status_code == 200
+
+
+def test_settings_read_every_documented_variable(monkeypatch):
+    monkeypatch.setenv("BACKHOE_WARM_UP", "0")
+    monkeypatch.setenv("BACKHOE_LOG_LEVEL", "warning")
+    monkeypatch.setenv("BACKHOE_PLAN_BUDGET_S", "2.5")
+    settings = Settings.from_environment()
+    assert (settings.warm_up, settings.log_level, settings.plan_budget_s) == (False, "warning", 2.5)
+    monkeypatch.setenv("BACKHOE_WARM_UP", "On")
+    assert Settings.from_environment().warm_up is True
+    monkeypatch.setenv("BACKHOE_WARM_UP", "maybe")
+    with pytest.raises(ValueError, match="BACKHOE_WARM_UP"):
+        Settings.from_environment()
+    # Every variable the module documents is read by from_environment.
+    import inspect
+
+    import service.settings as module
+    documented = set(re.findall(r"``(BACKHOE_[A-Z_]+)``", module.__doc__))
+    source = inspect.getsource(module)
+    read = set(re.findall(r'"(BACKHOE_[A-Z_]+)"', source))
+    read |= {"BACKHOE_MODELS_DIR"} & set(re.findall(r"BACKHOE_MODELS_DIR",
+                                                   inspect.getsource(default_models_dir)))
+    assert documented == read
