@@ -1,5 +1,158 @@
-"""``backhoe``: the command-line entry point (placeholder until the CLI lands)."""
+"""``backhoe``: plan, simulate and draw the paper's figures from the command line.
+
+    backhoe plan --scenario paper-digging --method all
+    backhoe simulate --scenario paper-levelling --payload 200 --soil II --out run.csv
+    backhoe figures --out docs/figures
+
+Requests are the JSON bodies of POST /plan and POST /simulate (SI units: m, rad, s, kg), from a
+file, from flags, or both (flags win). Invalid or infeasible requests print one line naming the
+field, the value and the limit, and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import pydantic
+
+from cli.errors import USAGE_ERROR, CliError, describe
+from cli.output import FORMATS
+from planning.errors import PlanningError
 
 
-def main(argv=None) -> int:
-    raise SystemExit("backhoe: not built yet")
+def _add_plan_flags(parser: argparse.ArgumentParser, request_help: str) -> None:
+    parser.add_argument("--scenario", help="a named request (paper-digging, paper-levelling)")
+    parser.add_argument("--method", help="quintic, lspb, toppra or min_jerk" + (
+        "; several comma-separated, or all, to compare" if parser.prog.endswith("plan") else ""))
+    parser.add_argument("--request", metavar="FILE.json", help=request_help)
+    parser.add_argument("--duration", type=float, metavar="S", help="plan duration, s "
+                        "(default: the shortest the rod limits allow)")
+    parser.add_argument("--sample-time", type=float, metavar="S", dest="sample_time",
+                        help="time between plan samples, s (default 0.005)")
+    parser.add_argument("--machine", metavar="ID", help="machine id (default boreks2201)")
+    parser.add_argument("--out", metavar="FILE", help="write the result: .json or .csv")
+    parser.add_argument("--format", choices=FORMATS, default="columns",
+                        help="columns (the API's payload) or joint_trajectory (ROS "
+                             "trajectory_msgs/JointTrajectory JSON)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="backhoe", description=__doc__.split("\n\n")[0])
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    plan = commands.add_parser("plan", help="plan a trajectory and print its summary",
+                               description="Plan a trajectory (the POST /plan body) and print "
+                                           "durations, peak rod speeds and accelerations against "
+                                           "their limits.")
+    _add_plan_flags(plan, "a POST /plan body")
+    plan.set_defaults(run=_plan)
+
+    simulate = commands.add_parser("simulate", help="run a plan on the dynamic model",
+                                   description="Run a plan on the dynamic model (the POST "
+                                               "/simulate body) and print tracking errors.")
+    _add_plan_flags(simulate, "a POST /simulate body")
+    simulate.add_argument("--controller", choices=("pid", "none"),
+                          help="pid (feedforward + equation (22)) or none (feedforward only)")
+    simulate.add_argument("--gains", choices=("tuned", "paper_table1"), help="PID gain set")
+    simulate.add_argument("--payload", type=float, metavar="KG", help="soil in the bucket, kg")
+    simulate.add_argument("--soil", choices=("I", "II", "III", "IV"),
+                          help="soil category digging resistance")
+    simulate.set_defaults(run=_simulate)
+
+    figures = commands.add_parser("figures", help="draw the paper's Figs. 4-14 and a method "
+                                                  "comparison as PNGs",
+                                  description="Plan and simulate the paper's digging and "
+                                              "levelling and draw Figs. 4-14 for our model, plus "
+                                              "methods_<path>.png comparing planners.")
+    figures.add_argument("--out", required=True, metavar="DIR", help="folder for the PNGs")
+    figures.add_argument("--methods", default="all",
+                         help="methods compared in methods_<path>.png (comma-separated or all)")
+    figures.add_argument("--only", metavar="NAMES",
+                         help="comma-separated subset, e.g. fig05,fig09,methods_digging")
+    figures.add_argument("--sample-time", type=float, default=0.005, metavar="S",
+                         dest="sample_time", help="plan sample time, s (default 0.005)")
+    figures.add_argument("--dpi", type=int, default=100, help="PNG resolution (default 100)")
+    figures.add_argument("--list", action="store_true",
+                         help="print the files that would be written, and stop")
+    figures.set_defaults(run=_figures)
+    return parser
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from cli import engine, output, requests, tables
+
+    methods = requests.methods_of(args.method)
+    target = output.check_target(args.out, args.format)
+    results: dict[str, dict | str] = {}
+    for method in methods:
+        body = requests.plan_dict(args, method)
+        request = requests.plan_request(body)
+        try:
+            results[method or requests.effective_method(request)] = engine.plan(request)
+        except (PlanningError, pydantic.ValidationError) as exc:
+            if len(methods) == 1:
+                raise
+            results[method] = describe(exc, body)
+    first = next((r for r in results.values() if isinstance(r, dict)), None)
+    where = (first and first["summary"]["scenario"]) or args.scenario or "request"
+    machine = first["machine"] if first else args.machine or "-"
+    print(tables.plan_table(results, f"plan: {where} on {machine}"))
+    written = []
+    if target is not None:
+        for method, payload in results.items():
+            if isinstance(payload, dict):
+                path = target if len(results) == 1 else output.with_suffix_tag(target, method)
+                written.append(output.write(path, args.format, payload, "plan"))
+    for path in written:
+        print(f"wrote {path}")
+    return USAGE_ERROR if any(isinstance(r, str) for r in results.values()) else 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from cli import engine, output, requests, tables
+
+    target = output.check_target(args.out, args.format)
+    request = requests.simulate_request(requests.simulate_dict(args))
+    payload = engine.simulate(request)
+    where = request.plan.scenario or "request"
+    method = requests.effective_method(request.plan)
+    print(tables.simulation_table(payload, f"simulate: {where} ({method}) on "
+                                           f"{payload['machine']}"))
+    if target is not None:
+        print(f"wrote {output.write(target, args.format, payload, 'simulation')}")
+    return 0
+
+
+def _figures(args: argparse.Namespace) -> int:
+    from cli import paper, requests
+
+    methods = [m for m in requests.methods_of(args.methods) if m]
+    names = paper.selected(args.only)
+    if args.list:
+        for name in names:
+            print(paper.FIGURES[name].file)
+        return 0
+    written = paper.run(args.out, names, methods, args.sample_time, args.dpi)
+    print("wrote:")
+    for path in written:
+        print(f"  {path}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; the exit code: 0, or 2 for a request that cannot be fulfilled."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (pydantic.ValidationError, PlanningError) as exc:
+        message = describe(exc)
+    except CliError as exc:
+        message = str(exc)
+    print(f"backhoe {args.command}: {message}", file=sys.stderr)
+    return USAGE_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,255 @@
+"""The ``backhoe`` command line: its tables, files and errors against the service's own work."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import orjson
+import pytest
+
+from cli.main import main
+from service.convert import with_scenario
+from service.schemas.plan import PlanRequest
+from service.schemas.simulate import SimulateRequest
+from service.settings import Settings
+from service.work import make_plan, make_simulation
+
+BACKHOE = Path(sys.executable).with_name("backhoe")
+PAPER_FIGURES = [
+    "fig04_paths.png",
+    "fig05_digging_rod_displacement.png", "fig06_digging_rod_velocity.png",
+    "fig07_digging_rod_acceleration.png", "fig08_digging_rod_tracking_error.png",
+    "fig09_digging_tip_error.png",
+    "fig10_levelling_rod_displacement.png", "fig11_levelling_rod_velocity.png",
+    "fig12_levelling_rod_acceleration.png", "fig13_levelling_rod_tracking_error.png",
+    "fig14_levelling_tip_error.png",
+    "methods_digging.png", "methods_levelling.png",
+]
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def settings():
+    return Settings.from_environment()
+
+
+def planned(catalog, settings, body: dict) -> dict:
+    return make_plan(catalog, settings, with_scenario(PlanRequest.model_validate(body)))
+
+
+def table_row(text: str, label: str) -> list[str]:
+    """The cells after ``label`` on the table line that starts with it."""
+    for line in text.splitlines():
+        if line.startswith(label):
+            return line[len(label):].split()
+    raise AssertionError(f"no row {label!r} in:\n{text}")
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_plan_table_shows_the_plans_duration_and_peaks(capsys, catalog, settings):
+    code, out, _ = run(capsys, "plan", "--scenario", "paper-digging", "--sample-time", "0.01")
+    payload = planned(catalog, settings, {"scenario": "paper-digging", "sample_time": 0.01})
+    assert code == 0
+    s = payload["summary"]
+    assert float(table_row(out, "duration (s)")[0]) == pytest.approx(s["duration"], abs=5e-5)
+    assert int(table_row(out, "samples")[0]) == s["sample_count"]
+    limit, peak = map(float, table_row(out, "stick rod peak acceleration (m/s^2)"))
+    assert limit == pytest.approx(s["cylinders"]["stick"]["max_acceleration"], abs=5e-4)
+    assert peak == pytest.approx(s["cylinders"]["stick"]["peak_acceleration"], abs=5e-5)
+    assert "quintic" in out.splitlines()[1]          # the scenario's method, as the header says
+
+
+def test_plan_compares_methods_in_one_table(capsys, catalog, settings):
+    code, out, _ = run(capsys, "plan", "--scenario", "paper-levelling",
+                       "--method", "quintic,toppra", "--sample-time", "0.02")
+    assert code == 0
+    assert out.splitlines()[1].split()[-2:] == ["quintic", "toppra"]
+    durations = [float(cell) for cell in table_row(out, "duration (s)")]
+    expected = [planned(catalog, settings, {"scenario": "paper-levelling", "method": m,
+                                            "sample_time": 0.02})["summary"]["duration"]
+                for m in ("quintic", "toppra")]
+    assert durations == pytest.approx(expected, abs=5e-5)
+    assert durations[1] < durations[0]               # time-optimal is faster
+
+
+def test_request_file_with_flags_overriding_it(capsys, tmp_path, catalog, settings):
+    body = {"path": {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472],
+                                                    [0.3491, -1.0472, -0.3491]]},
+            "duration": 3.0, "sample_time": 0.1}
+    request = tmp_path / "request.json"
+    request.write_bytes(orjson.dumps(body))
+    code, out, _ = run(capsys, "plan", "--request", str(request), "--duration", "4.5")
+    assert code == 0
+    assert float(table_row(out, "duration (s)")[0]) == 4.5
+    expected = planned(catalog, settings, {**body, "duration": 4.5})["summary"]
+    assert int(table_row(out, "samples")[0]) == expected["sample_count"] == 46
+
+
+def test_csv_has_units_and_the_payloads_samples(capsys, tmp_path, catalog, settings):
+    out_file = tmp_path / "plan.csv"
+    code, out, _ = run(capsys, "plan", "--scenario", "paper-digging", "--out", str(out_file))
+    payload = planned(catalog, settings, {"scenario": "paper-digging"})
+    assert code == 0 and f"wrote {out_file}" in out
+    header, *rows = out_file.read_text().splitlines()
+    columns = header.split(",")
+    assert columns[0] == "t [s]"
+    assert all(re.fullmatch(r"[\w.]+ \[[^\]]+\]", column) for column in columns)
+    assert "cylinder.stick.velocity [m/s]" in columns
+    assert len(rows) == payload["summary"]["sample_count"] == payload["t"].size
+    data = np.loadtxt(out_file, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(data[:, 0], payload["t"], rtol=1e-11, atol=1e-12)
+    stick = data[:, columns.index("cylinder.stick.velocity [m/s]")]
+    np.testing.assert_allclose(stick, payload["cylinders"]["stick"]["velocity"], rtol=1e-10,
+                               atol=1e-12)
+    angle = data[:, columns.index("joint.bucket.angle [rad]")]
+    np.testing.assert_allclose(angle, payload["joints"]["bucket"]["angle"], rtol=1e-10)
+
+
+def test_json_out_is_the_payload(capsys, tmp_path, catalog, settings):
+    out_file = tmp_path / "plan.json"
+    assert run(capsys, "plan", "--scenario", "paper-levelling", "--sample-time", "0.05",
+               "--out", str(out_file))[0] == 0
+    written = orjson.loads(out_file.read_bytes())
+    payload = planned(catalog, settings, {"scenario": "paper-levelling", "sample_time": 0.05})
+    assert written["summary"]["duration"] == payload["summary"]["duration"]
+    np.testing.assert_array_equal(written["cylinders"]["boom"]["length"],
+                                  payload["cylinders"]["boom"]["length"])
+
+
+def test_joint_trajectory_positions_are_the_planned_angles(capsys, tmp_path, catalog, settings):
+    out_file = tmp_path / "trajectory.json"
+    code, _, _ = run(capsys, "plan", "--scenario", "paper-digging", "--sample-time", "0.02",
+                     "--format", "joint_trajectory", "--out", str(out_file))
+    assert code == 0
+    trajectory = orjson.loads(out_file.read_bytes())
+    payload = planned(catalog, settings, {"scenario": "paper-digging", "sample_time": 0.02})
+    assert trajectory["joint_names"] == ["boom", "stick", "bucket"]
+    points = trajectory["points"]
+    assert len(points) == payload["t"].size
+    angles = np.stack([payload["joints"][n]["angle"] for n in ("boom", "stick", "bucket")], 1)
+    np.testing.assert_array_equal([p["positions"] for p in points], angles)
+    times = [p["time_from_start"]["sec"] + p["time_from_start"]["nanosec"] * 1e-9 for p in points]
+    np.testing.assert_allclose(times, payload["t"], atol=1e-9)
+
+
+def test_too_short_a_duration_names_the_field_and_the_limit(capsys, catalog, settings):
+    code, out, err = run(capsys, "plan", "--scenario", "paper-digging", "--duration", "0.5")
+    shortest = planned(catalog, settings, {"scenario": "paper-digging"})["summary"]["duration"]
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "duration" in err and "value 0.5" in err
+    assert f"limit {shortest:.6g}" in err
+
+
+@pytest.mark.parametrize("argv, field, limit", [
+    (["plan", "--scenario", "paper-digging", "--sample-time", "5"], "sample_time", "limit 1"),
+    (["plan", "--scenario", "paper-digging", "--duration", "0"], "duration", "limit 0.001"),
+    (["plan", "--scenario", "paper-digging", "--method", "bogus"], "method", "quintic"),
+    (["simulate", "--scenario", "paper-digging", "--payload", "9000"], "payload", "limit 5000"),
+    (["plan", "--scenario", "nowhere"], "scenario", "paper-digging"),
+    (["plan", "--scenario", "paper-digging", "--out", "x.txt"], "--out", ".csv"),
+])
+def test_invalid_requests_exit_2_with_one_line(capsys, argv, field, limit):
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert field in err and limit in err
+
+
+def test_a_failing_method_of_a_comparison_is_reported_in_the_table(capsys):
+    code, out, _ = run(capsys, "plan", "--scenario", "paper-digging", "--duration", "1.4",
+                       "--method", "quintic,toppra")
+    assert code == 2                                  # quintic cannot make it in 1.4 s
+    assert table_row(out, "duration (s)") == ["failed", "1.4000"]
+    assert "quintic failed: infeasible: duration" in out
+
+
+def test_simulate_table_matches_make_simulation(capsys, tmp_path, catalog, settings):
+    out_file = tmp_path / "run.csv"
+    code, out, _ = run(capsys, "simulate", "--scenario", "paper-levelling", "--payload", "200",
+                       "--soil", "II", "--out", str(out_file))
+    assert code == 0
+    payload = make_simulation(catalog, settings, SimulateRequest.model_validate(
+        {"plan": {"scenario": "paper-levelling"}, "controller": {"kind": "pid"}, "payload": 200,
+         "soil": {"category": "II"}}))
+    s = payload["summary"]
+    for name in ("boom", "stick", "bucket"):
+        cells = table_row(out, name + " ")
+        assert float(cells[0]) == pytest.approx(s["cylinders"][name]["max_abs_error"] * 1e3,
+                                                abs=0.006)
+        assert cells[3] == ("yes" if s["cylinders"][name]["valve_saturated"] else "no")
+    assert f"x {s['tip_max_abs_error_x'] * 1e3:.2f} mm" in out
+    assert "real-time factor" in out
+    header, *rows = out_file.read_text().splitlines()
+    assert header.startswith("t [s],") and "cylinder.stick.error [m]" in header
+    assert len(rows) == payload["t"].size
+
+
+def test_simulate_joint_trajectory_and_controller_flags(capsys, tmp_path):
+    out_file = tmp_path / "sim.json"
+    code, out, _ = run(capsys, "simulate", "--scenario", "paper-digging", "--controller", "none",
+                       "--format", "joint_trajectory", "--out", str(out_file))
+    assert code == 0 and "controller none" in out
+    trajectory = orjson.loads(out_file.read_bytes())
+    assert trajectory["joint_names"] == ["boom", "stick", "bucket"]
+    assert all(len(p["effort"]) == 3 for p in trajectory["points"])
+
+
+def test_the_installed_executable(tmp_path, catalog, settings):
+    assert BACKHOE.exists(), BACKHOE
+    out_file = tmp_path / "plan.csv"
+    done = subprocess.run([str(BACKHOE), "plan", "--scenario", "paper-levelling",
+                           "--sample-time", "0.01", "--out", str(out_file)],
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    payload = planned(catalog, settings, {"scenario": "paper-levelling", "sample_time": 0.01})
+    assert float(table_row(done.stdout, "duration (s)")[0]) == pytest.approx(
+        payload["summary"]["duration"], abs=5e-5)
+    assert len(out_file.read_text().splitlines()) == payload["t"].size + 1
+    failed = subprocess.run([str(BACKHOE), "plan", "--scenario", "paper-digging",
+                             "--duration", "0.5"], capture_output=True, text=True, timeout=120,
+                            check=False)
+    assert failed.returncode == 2
+    assert "Traceback" not in failed.stderr and "duration" in failed.stderr
+
+
+def test_figures_lists_every_file_without_computing(capsys, tmp_path):
+    code, out, _ = run(capsys, "figures", "--out", str(tmp_path), "--list")
+    assert code == 0 and out.split() == PAPER_FIGURES
+    assert not any(tmp_path.iterdir())
+
+
+def test_figures_writes_every_paper_figure_as_a_png(capsys, tmp_path):
+    from matplotlib.image import imread
+
+    code, out, err = run(capsys, "figures", "--out", str(tmp_path))
+    assert code == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(PAPER_FIGURES)
+    for name in PAPER_FIGURES:
+        path = tmp_path / name
+        assert str(path) in out
+        assert path.read_bytes()[:8] == PNG_SIGNATURE
+        assert 10_000 < path.stat().st_size < 400_000
+        height, width, channels = imread(path).shape
+        assert height >= 250 and width >= 700 and channels in (3, 4)
+    steps = [line for line in err.splitlines() if line.startswith("[")]
+    assert steps[0].startswith("[1/") and "simulating paper-digging" in err
+    assert len(steps) == int(steps[0].split("/")[1].split("]")[0])
+
+
+def test_figures_only_a_subset(capsys, tmp_path):
+    code, _, _ = run(capsys, "figures", "--out", str(tmp_path), "--only", "fig06,fig14",
+                       "--methods", "quintic")
+    assert code == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "fig06_digging_rod_velocity.png", "fig14_levelling_tip_error.png"]
+    assert run(capsys, "figures", "--out", str(tmp_path), "--only", "fig99")[0] == 2
