@@ -8,6 +8,7 @@ from typing import Any
 import pydantic
 
 from planning.errors import PlanningError
+from service.errors import field_of
 
 USAGE_ERROR = 2
 """Exit code of a request the tools cannot fulfil (bad flags, invalid or infeasible request)."""
@@ -28,27 +29,6 @@ def _short(value: Any) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-UNION_TAGS = {"joint", "levelling", "digging", "cartesian", "pid", "none"}
-"""The ``kind`` values pydantic puts into error locations of tagged unions."""
-
-
-def _field_of(location: tuple, body: Any) -> str:
-    """The dotted field as the request wrote it: pydantic's tagged-union tags (``path.digging``)
-    are dropped (they are not keys of the request)."""
-    parts, node = [], body
-    for part in location:
-        if part in UNION_TAGS and not (isinstance(node, dict) and part in node):
-            continue
-        parts.append(str(part))
-        if isinstance(node, dict):
-            node = node.get(part)
-        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
-            node = node[part]
-        else:
-            node = None
-    return ".".join(parts)
-
-
 def _limit_of(item: dict) -> Any:
     """The bound a pydantic error item names (ge, le, gt, lt, lengths, expected literals)."""
     ctx = item.get("ctx") or {}
@@ -66,7 +46,7 @@ def describe(exc: BaseException, body: Any = None) -> str:
     if isinstance(exc, pydantic.ValidationError):
         items = exc.errors(include_url=False)
         first = items[0]
-        field = _field_of(tuple(first.get("loc", ())), body) or "request"
+        field = field_of(first, body) or "request"
         message = str(first.get("msg", "invalid")).removeprefix("Value error, ")
         text = f"invalid request: {field}: {message}"
         if first.get("type") != "missing" and "input" in first and first["loc"]:

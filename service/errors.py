@@ -68,7 +68,7 @@ async def _planning_error(_request: Request, exc: planning_errors.PlanningError)
                         status_code=status)
 
 
-def _field_of(item: dict, body: Any) -> str:
+def field_of(item: dict, body: Any) -> str:
     """The dotted input path of a pydantic error, as the client wrote it.
 
     Pydantic puts a tagged union's tag into the location (``path.joint.waypoints``); the client
@@ -97,7 +97,7 @@ def _field_of(item: dict, body: Any) -> str:
 async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
     details = []
     for item in exc.errors():
-        details.append({"field": _field_of(item, exc.body), "message": item.get("msg", ""),
+        details.append({"field": field_of(item, exc.body), "message": item.get("msg", ""),
                         "value": _json_safe(item.get("input"))})
     first = details[0] if details else {"field": None, "message": "invalid request", "value": None}
     message = f"{first['field'] or 'request'}: {first['message']}"
