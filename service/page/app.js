@@ -43,8 +43,9 @@ class ApiError extends Error {
   }
 }
 
-async function api(method, path, body, context) {
-  const headers = {};
+async function send(method, path, body, context, accept = "application/json") {
+  // The fetch every API call goes through: the API key, and errors as ApiError.
+  const headers = {Accept: accept};
   const key = $("api-key").value.trim();
   if (key) headers["X-API-Key"] = key;
   if (body !== undefined) headers["Content-Type"] = "application/json";
@@ -54,15 +55,72 @@ async function api(method, path, body, context) {
   } catch (exc) {
     throw new ApiError(0, {code: "network", message: `the service did not answer (${exc.message})`}, context);
   }
-  const text = await response.text();
-  let data = null;
-  try { data = text ? JSON.parse(text) : null; } catch (exc) { data = null; }
   if (!response.ok) {
+    const text = await response.text();
+    let data = null;
+    try { data = text ? JSON.parse(text) : null; } catch (exc) { data = null; }
     const error = data && data.error ? data.error
       : {code: `http_${response.status}`, message: text.slice(0, 300) || response.statusText};
     throw new ApiError(response.status, error, context);
   }
-  return data;
+  return response;
+}
+
+async function api(method, path, body, context) {
+  const text = await (await send(method, path, body, context)).text();
+  return text ? JSON.parse(text) : null;
+}
+
+const DOWNLOADS = {
+  // Label, Accept header, request change and file suffix of each export of /plan and /simulate.
+  csv: {label: "CSV", accept: "text/csv", format: null, suffix: ".csv"},
+  joint_trajectory: {label: "JointTrajectory", accept: "application/json", format: "joint_trajectory",
+                     suffix: "-joint_trajectory.json"},
+  json: {label: "JSON", accept: "application/json", format: null, suffix: ".json"},
+};
+
+async function download(kind, path, request, name) {
+  // The same request again, answered as a file: CSV by Accept, JointTrajectory by `format`.
+  const spec = DOWNLOADS[kind];
+  const body = spec.format ? {...request, format: spec.format} : request;
+  const context = `Download ${spec.label} (${name})`;
+  setBusy(true, `Downloading ${name}${spec.suffix}…`);
+  try {
+    const blob = await (await send("POST", path, body, context, spec.accept)).blob();
+    const url = URL.createObjectURL(blob);
+    const link = document.createElement("a");
+    link.href = url;
+    link.download = name + spec.suffix;
+    document.body.appendChild(link);
+    link.click();
+    link.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 10_000);
+    setBusy(false, `Downloaded ${link.download}`);
+  } catch (exc) {
+    showErrors([exc]);
+    setBusy(false, "");
+  }
+}
+
+function downloadLinks(path, request, name) {
+  // "download: CSV · JointTrajectory · JSON" for a plan or a simulation.
+  const box = document.createElement("div");
+  box.className = "downloads";
+  box.append("download: ");
+  Object.entries(DOWNLOADS).forEach(([kind, spec], i) => {
+    if (i) box.append(" · ");
+    const link = document.createElement("a");
+    link.href = "#";
+    link.textContent = spec.label;
+    link.dataset.download = kind;
+    link.addEventListener("click", (event) => {
+      event.preventDefault();
+      event.stopPropagation();
+      download(kind, path, request, name);
+    });
+    box.appendChild(link);
+  });
+  return box;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -506,6 +564,7 @@ function renderSummary() {
         <tr><td>speed (m/s)</td>${peaks("peak_speed")}</tr>
         <tr><td>acc. (m/s²)</td>${peaks("peak_acceleration")}</tr>
       </table>`;
+    card.appendChild(downloadLinks("/plan", plan.request, `plan-${plan.method}`));
     card.addEventListener("click", () => setActive(plan.method));
     box.appendChild(card);
   }
@@ -857,6 +916,7 @@ async function simulate() {
     const answer = await api("POST", "/simulate", request, `Simulate (${plan.method})`);
     if (generation !== state.generation || plan !== activePlan()) { setBusy(false, ""); return; }
     state.simulation = answer;
+    state.simulationRequest = request;
     renderSimulation(plan);
     setBusy(false, `Simulated ${plan.method}`);
   } catch (exc) {
@@ -891,6 +951,8 @@ function renderSimulation(plan) {
         <th>peak pressure (MPa)</th><th>valve saturated</th><th>relief opened</th><th>oil column (Hz)</th></tr></thead>
       <tbody>${rows}</tbody>
     </table>`;
+  $("sim-summary").appendChild(downloadLinks("/simulate", state.simulationRequest,
+                                             `simulation-${plan.method}`));
 
   const box = $("sim-plots");
   box.replaceChildren();

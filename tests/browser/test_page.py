@@ -2,7 +2,8 @@
 
 One walk through the page: no key, then the key; plan one method and check the arm (drawn to
 scale from the server's pins, moving with the time slider), the tooth path and the nine rod plots
-with their limit lines; compare two methods; simulate; a too-short duration shown as an error.
+with their limit lines; compare two methods; simulate; download CSV and JointTrajectory files; a
+too-short duration shown as an error.
 Screenshots go to ``tests/browser/artifacts/``.
 """
 
@@ -12,6 +13,7 @@ import json
 import math
 import re
 import urllib.request
+from pathlib import Path
 
 from tests.browser.conftest import API_KEY, ARTIFACTS
 
@@ -260,6 +262,23 @@ def test_page_plans_draws_compares_simulates_and_shows_errors(server, page):
     assert "tip peak error" in page.inner_text("#sim-summary")
     page.screenshot(path=str(ARTIFACTS / "page.png"), full_page=True)
 
+    # Downloads: the plan as CSV and as a JointTrajectory, the simulation as CSV.
+    def downloaded(selector: str) -> str:
+        with page.expect_download() as info:
+            page.click(selector)
+        return Path(info.value.path()).read_text()
+
+    table = downloaded('.plan-card[data-method="toppra"] a[data-download="csv"]').splitlines()
+    assert table[0].startswith("t [s],joint.boom.angle [rad],") and len(table) == len(expected["t"]) + 1
+    assert [float(v) for v in table[1].split(",")[:2]] == [0.0, expected["joints"]["boom"]["angle"][0]]
+    trajectory = json.loads(downloaded('.plan-card[data-method="toppra"] '
+                                       'a[data-download="joint_trajectory"]'))
+    assert trajectory["joint_names"] == list(JOINTS) and len(trajectory["points"]) == len(expected["t"])
+    assert trajectory["points"][-1]["positions"] == [expected["joints"][j]["angle"][-1] for j in JOINTS]
+    simulated = downloaded('#sim-summary a[data-download="csv"]').splitlines()
+    assert "cylinder.stick.error [m]" in simulated[0].split(",") and len(simulated) > 100
+    assert page.is_hidden("#error"), page.inner_text("#error")
+
     # A duration too short: the API's error, readable, with the shortest feasible duration.
     page.fill("#duration", "0.2")
     page.uncheck("#method-quintic")
@@ -272,7 +291,7 @@ def test_page_plans_draws_compares_simulates_and_shows_errors(server, page):
     print(f"\nscreenshots: {ARTIFACTS / 'page.png'}, {ARTIFACTS / 'page-error.png'}")
 
     # Offline: nothing but this server was asked for anything; no script errors.
-    assert requests and all(url.startswith((server, "data:")) for url in requests)
+    assert requests and all(url.startswith((server, "data:", "blob:" + server)) for url in requests)
     unexpected = [p for p in page.problems if not re.search(
         r"Failed to load resource: the server responded with a status of (401|422)", p)]
     assert unexpected == []
