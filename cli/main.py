@@ -3,6 +3,7 @@
     backhoe plan --scenario paper-digging --method all
     backhoe simulate --scenario paper-levelling --payload 200 --soil II --out run.csv
     backhoe figures --out docs/figures
+    backhoe animate --scenario paper-digging --method toppra --out digging.gif
 
 Requests are the JSON bodies of POST /plan and POST /simulate (SI units: m, rad, s, kg), from a
 file, from flags, or both (flags win). Invalid or infeasible requests print one line naming the
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import pydantic
 
@@ -22,7 +24,8 @@ from cli.output import FORMATS
 from planning.errors import PlanningError
 
 
-def _add_plan_flags(parser: argparse.ArgumentParser, request_help: str) -> None:
+def _add_plan_flags(parser: argparse.ArgumentParser, request_help: str,
+                    outputs: bool = True) -> None:
     parser.add_argument("--scenario", help="a named request (paper-digging, paper-levelling)")
     parser.add_argument("--method", help="quintic, lspb, toppra or min_jerk" + (
         "; several comma-separated, or all, to compare" if parser.prog.endswith("plan") else ""))
@@ -32,6 +35,8 @@ def _add_plan_flags(parser: argparse.ArgumentParser, request_help: str) -> None:
     parser.add_argument("--sample-time", type=float, metavar="S", dest="sample_time",
                         help="time between plan samples, s (default 0.005)")
     parser.add_argument("--machine", metavar="ID", help="machine id (default boreks2201)")
+    if not outputs:
+        return
     parser.add_argument("--out", metavar="FILE", help="write the result: .json or .csv")
     parser.add_argument("--format", choices=FORMATS, default="columns",
                         help="columns (the API's payload) or joint_trajectory (ROS "
@@ -60,6 +65,16 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--soil", choices=("I", "II", "III", "IV"),
                           help="soil category digging resistance")
     simulate.set_defaults(run=_simulate)
+
+    animate = commands.add_parser("animate", help="a GIF of the arm moving along a plan",
+                                  description="Plan a trajectory (the POST /plan body) and write "
+                                              "a GIF of the arm, drawn to scale from its pins, "
+                                              "moving along it.")
+    _add_plan_flags(animate, "a POST /plan body", outputs=False)
+    animate.add_argument("--out", required=True, metavar="FILE.gif", help="the GIF to write")
+    animate.add_argument("--fps", type=float, default=25.0,
+                         help="frames per second of plan time, Hz (default 25; 1 to 100)")
+    animate.set_defaults(run=_animate)
 
     figures = commands.add_parser("figures", help="draw the paper's Figs. 4-14 and a method "
                                                   "comparison as PNGs",
@@ -122,6 +137,33 @@ def _simulate(args: argparse.Namespace) -> int:
                                            f"{payload['machine']}"))
     if target is not None:
         print(f"wrote {output.write(target, args.format, payload, 'simulation')}")
+    return 0
+
+
+def _animate(args: argparse.Namespace) -> int:
+    from cli import engine, requests
+    from cli.animation import write_gif
+
+    target = Path(args.out)
+    if target.suffix.lower() != ".gif":
+        raise CliError(f"--out {args.out}: an animation is written as GIF (limit .gif)")
+    if not target.parent.exists():
+        raise CliError(f"--out {args.out}: folder {target.parent} does not exist")
+    if not 1.0 <= args.fps <= 100.0:
+        raise CliError(f"--fps {args.fps:g}: outside [1, 100] Hz")
+    methods = requests.methods_of(args.method)
+    if len(methods) > 1:
+        raise CliError(f"--method {args.method}: animate draws one method (limit 1)")
+    method = methods[0]
+    request = requests.plan_request(requests.plan_dict(args, method))
+    payload = engine.plan(request)
+    summary = payload["summary"]
+    title = f"{summary['scenario'] or 'plan'}: {summary['method']}, T = {summary['duration']:.2f} s"
+    try:
+        frames = write_gif(engine.machine(payload["machine"]), payload, target, args.fps, title)
+    except OSError as exc:
+        raise CliError(f"cannot write {target}: {exc.strerror or exc}") from None
+    print(f"wrote {target}: {frames} frames at {args.fps:g} fps, {title}")
     return 0
 
 

@@ -253,3 +253,66 @@ def test_figures_only_a_subset(capsys, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "fig06_digging_rod_velocity.png", "fig14_levelling_tip_error.png"]
     assert run(capsys, "figures", "--out", str(tmp_path), "--only", "fig99")[0] == 2
+
+
+def test_animate_writes_a_gif_with_a_frame_per_step_of_plan_time(capsys, catalog, settings,
+                                                                  tmp_path):
+    from PIL import Image
+
+    target = tmp_path / "digging.gif"
+    code, out, _ = run(capsys, "animate", "--scenario", "paper-digging", "--method", "toppra",
+                       "--fps", "20", "--out", str(target))
+    assert code == 0 and str(target) in out
+    duration = planned(catalog, settings, {"scenario": "paper-digging",
+                                           "method": "toppra"})["summary"]["duration"]
+    with Image.open(target) as gif:
+        frames = gif.n_frames
+        gif.seek(0)
+        first = np.asarray(gif.convert("RGB"), dtype=float)
+        gif.seek(frames - 1)
+        last = np.asarray(gif.convert("RGB"), dtype=float)
+    assert frames == int(np.floor(duration * 20 - 1e-9)) + 2  # 0, 1/20 s, ..., and the end
+    assert f"{frames} frames" in out
+    assert np.abs(first - last).mean() > 1.0  # the arm moved
+
+
+def test_animation_draws_the_cylinders_at_the_plans_lengths(catalog, settings):
+    import matplotlib.pyplot as plt
+
+    from cli.animation import arm_frames, frame_indices
+
+    plan = planned(catalog, settings, {"scenario": "paper-levelling", "sample_time": 0.01})
+    machine = catalog.get(plan["machine"])
+    t = np.asarray(plan["t"])
+    index = frame_indices(t, 10.0)
+    assert index[0] == 0 and index[-1] == t.size - 1
+    assert np.all(np.abs(t[index[:-1]] - np.arange(index.size - 1) / 10.0) <= 0.01 / 2 + 1e-12)
+    figure, draw, frames = arm_frames(machine, plan, fps=10.0)
+    try:
+        assert frames == index.size
+        for k in (0, frames // 2, frames - 1):
+            draw(k)
+            bars = {line.get_gid(): line for line in figure.axes[0].lines if line.get_gid()}
+            for name in ("boom", "stick", "bucket"):
+                x, y = bars[f"{name} cylinder"].get_data()
+                assert np.hypot(x[1] - x[0], y[1] - y[0]) == pytest.approx(
+                    plan["cylinders"][name]["length"][index[k]], abs=1e-9)
+            for name, length in (("rocker", machine.rocker), ("link", machine.link)):
+                x, y = bars[name].get_data()
+                assert np.hypot(x[1] - x[0], y[1] - y[0]) == pytest.approx(length, abs=1e-9)
+    finally:
+        plt.close(figure)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--method", "quintic,toppra", "--out", "x.gif"], ["one method", "limit 1"]),
+    (["--out", "x.png"], ["GIF", ".gif"]),
+    (["--fps", "0", "--out", "x.gif"], ["--fps", "[1, 100]"]),
+    (["--duration", "0.1", "--out", "x.gif"], ["duration", "shortest"]),
+])
+def test_animate_refuses_bad_requests_in_one_line(capsys, tmp_path, argv, words):
+    argv = [str(tmp_path / a) if a.startswith("x.") else a for a in argv]
+    code, out, err = run(capsys, "animate", "--scenario", "paper-digging", *argv)
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert all(word in err for word in words), err
+    assert not list(tmp_path.iterdir())
