@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+from cli.errors import CliError
 from planning.machine.catalog import MachineCatalog
 from planning.machine.model import Machine
 from service.convert import with_scenario
@@ -19,7 +20,10 @@ from service.work import make_plan, make_simulation
 @lru_cache(maxsize=1)
 def context() -> tuple[MachineCatalog, Settings]:
     """The machine catalog and the settings, read once."""
-    settings = Settings.from_environment()
+    try:
+        settings = Settings.from_environment()
+    except ValueError as exc:  # a BACKHOE_* variable that does not parse
+        raise CliError(str(exc)) from None
     return MachineCatalog(settings.models_dir), settings
 
 

@@ -38,9 +38,10 @@ def _add_plan_flags(parser: argparse.ArgumentParser, request_help: str,
     if not outputs:
         return
     parser.add_argument("--out", metavar="FILE", help="write the result: .json or .csv")
-    parser.add_argument("--format", choices=FORMATS, default="columns",
+    parser.add_argument("--format", choices=FORMATS,
                         help="columns (the API's payload) or joint_trajectory (ROS "
-                             "trajectory_msgs/JointTrajectory JSON)")
+                             "trajectory_msgs/JointTrajectory JSON); default: the request's "
+                             "`format`, else columns")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -99,7 +100,8 @@ def _plan(args: argparse.Namespace) -> int:
     from cli import engine, output, requests, tables
 
     methods = requests.methods_of(args.method)
-    target = output.check_target(args.out, args.format)
+    fmt = output.format_of(args.format, requests.load_json(args.request))
+    target = output.check_target(args.out, fmt)
     results: dict[str, dict | str] = {}
     for method in methods:
         body = requests.plan_dict(args, method)
@@ -119,7 +121,7 @@ def _plan(args: argparse.Namespace) -> int:
         for method, payload in results.items():
             if isinstance(payload, dict):
                 path = target if len(results) == 1 else output.with_suffix_tag(target, method)
-                written.append(output.write(path, args.format, payload, "plan"))
+                written.append(output.write(path, fmt, payload, "plan"))
     for path in written:
         print(f"wrote {path}")
     return USAGE_ERROR if any(isinstance(r, str) for r in results.values()) else 0
@@ -128,7 +130,8 @@ def _plan(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from cli import engine, output, requests, tables
 
-    target = output.check_target(args.out, args.format)
+    fmt = output.format_of(args.format, requests.load_json(args.request))
+    target = output.check_target(args.out, fmt)
     request = requests.simulate_request(requests.simulate_dict(args))
     payload = engine.simulate(request)
     where = request.plan.scenario or "request"
@@ -136,7 +139,7 @@ def _simulate(args: argparse.Namespace) -> int:
     print(tables.simulation_table(payload, f"simulate: {where} ({method}) on "
                                            f"{payload['machine']}"))
     if target is not None:
-        print(f"wrote {output.write(target, args.format, payload, 'simulation')}")
+        print(f"wrote {output.write(target, fmt, payload, 'simulate')}")
     return 0
 
 
@@ -176,6 +179,8 @@ def _figures(args: argparse.Namespace) -> int:
         for name in names:
             print(paper.FIGURES[name].file)
         return 0
+    if not 10 <= args.dpi <= 600:
+        raise CliError(f"--dpi {args.dpi}: outside [10, 600]")
     written = paper.run(args.out, names, methods, args.sample_time, args.dpi)
     print("wrote:")
     for path in written:

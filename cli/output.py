@@ -5,11 +5,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import orjson
-
 from cli.errors import CliError
 
 FORMATS = ("columns", "joint_trajectory")
+
+
+def format_of(flag: str | None, request: dict) -> str:
+    """The output format: ``--format`` if given, else the request file's ``format``, else
+    ``columns``."""
+    fmt = flag or request.get("format") or "columns"
+    if fmt not in FORMATS:
+        raise CliError(f"invalid request: format: {fmt!r} is not one of {', '.join(FORMATS)}")
+    return fmt
 
 
 def check_target(out: str | None, fmt: str) -> Path | None:
@@ -34,18 +41,12 @@ def with_suffix_tag(path: Path, tag: str) -> Path:
     return path.with_name(f"{path.stem}-{tag}{path.suffix}")
 
 
-def write(path: Path, fmt: str, payload: dict, kind: str) -> Path:
-    """Write a /plan (``kind="plan"``) or /simulate (``kind="simulation"``) payload."""
-    from service import exports
+def write(path: Path, fmt: str, payload: dict, operation: str) -> Path:
+    """Write a ``plan`` or ``simulate`` payload as the service would answer it: CSV for a .csv
+    path, else JSON of ``fmt``."""
+    from service.work import render
 
-    if fmt == "joint_trajectory":
-        convert = exports.plan_joint_trajectory if kind == "plan" else \
-            exports.simulation_joint_trajectory
-        data = orjson.dumps(convert(payload), option=orjson.OPT_SERIALIZE_NUMPY)
-    elif path.suffix.lower() == ".csv":
-        data = (exports.plan_csv if kind == "plan" else exports.simulation_csv)(payload).encode()
-    else:
-        data = orjson.dumps(payload, option=orjson.OPT_SERIALIZE_NUMPY)
+    data = render(payload, operation, fmt, "csv" if path.suffix.lower() == ".csv" else "json")
     try:
         path.write_bytes(data)
     except OSError as exc:

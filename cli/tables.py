@@ -47,6 +47,14 @@ def plan_table(results: dict[str, dict | str], title: str) -> str:
             limit = _number(limits[name][limit_key], 3) if limits else ""
             rows.append(row(f"{name} rod peak {quantity} ({unit})", limit,
                             lambda s, n=name, k=key: _number(s["cylinders"][n][k])))
+    # Direction limits tighter than the speed limit get rows of their own: they may bind.
+    for direction in ("extend", "retract"):
+        for name in JOINTS if limits else ():
+            limit = limits[name][f"max_{direction}_speed"]
+            if limit < limits[name]["max_speed"]:
+                rows.append(row(f"{name} rod peak {direction} speed (m/s)", _number(limit, 3),
+                                lambda s, n=name, d=direction:
+                                _number(s["cylinders"][n][f"peak_{d}_speed"])))
     rows.append(row("max path error (m)", "",
                     lambda s: "-" if s.get("max_path_error") is None
                     else f"{s['max_path_error']:.2e}"))

@@ -41,6 +41,8 @@ def _json_safe(value: Any) -> Any:
         return str(value)
     if isinstance(value, (list, tuple)):
         return [_json_safe(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
     if hasattr(value, "tolist"):
         return _json_safe(value.tolist())
     if isinstance(value, (str, int, float, bool)) or value is None:

@@ -2,7 +2,7 @@
 
 Both are built from the payload dicts (``convert.plan_payload``, ``simulation.simulation_payload``)
 so every format carries the same numbers. CSV: one row per sample, the header naming each column
-by its JSON path and its unit, e.g. ``cylinder.boom.velocity [m/s]``. JointTrajectory: the fields
+by its JSON path and its unit, e.g. ``cylinders.boom.velocity [m/s]``. JointTrajectory: the fields
 of ROS 2 ``trajectory_msgs/msg/JointTrajectory``, ``time_from_start`` as ``{sec, nanosec}``.
 """
 
@@ -33,11 +33,8 @@ SIMULATION_COLUMNS = (
                                            "error_x", "error_y")])
 """(group, joint or cylinder, quantity, unit) of each /simulate CSV column after t."""
 
-_SINGULAR = {"joints": "joint", "cylinders": "cylinder", "tip": "tip"}
-
-
 def _csv(payload: dict, columns) -> str:
-    names = ["t [s]"] + [".".join(filter(None, (_SINGULAR[group], name, key))) + f" [{unit}]"
+    names = ["t [s]"] + [".".join(filter(None, (group, name, key))) + f" [{unit}]"
                          for group, name, key, unit in columns]
     data = np.column_stack([payload["t"]] + [
         payload[group][key] if name is None else payload[group][name][key]

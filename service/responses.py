@@ -7,6 +7,7 @@ validate real responses against those models. ``benchmarks/serialization.py`` me
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -49,23 +50,32 @@ def _quality(media_type: str, ranges: list[tuple[str, float]]) -> float:
     return best if rank >= 0 else 0.0
 
 
-def negotiate(accept: str | None) -> str:
-    """``json`` or ``csv`` for an Accept header (RFC 9110 ranges and q values; JSON on a tie or
-    without a header). Raises ``NotAcceptable`` when neither is acceptable."""
-    if not accept or not accept.strip():
-        return "json"
+def _ranges(accept: str) -> list[tuple[str, float]]:
+    """(media range, q) of an Accept header; ranges with an unreadable q are skipped, q is
+    clamped to [0, 1]."""
     ranges = []
     for part in accept.split(","):
         media, *params = [p.strip() for p in part.split(";")]
         q = 1.0
         for param in params:
-            if param.lower().startswith("q="):
+            name, _, value = (item.strip() for item in param.partition("="))
+            if name.lower() == "q":
                 try:
-                    q = float(param[2:])
+                    q = float(value)
                 except ValueError:
-                    q = 0.0
-        if media:
-            ranges.append((media.lower(), q))
+                    q = math.nan
+        if media and math.isfinite(q):
+            ranges.append((media.lower(), min(max(q, 0.0), 1.0)))
+    return ranges
+
+
+def negotiate(accept: str | None) -> str:
+    """``json`` or ``csv`` for an Accept header (RFC 9110 ranges and q values; JSON on a tie, or
+    when the header is absent or holds no readable range). Raises ``NotAcceptable`` when neither
+    is acceptable."""
+    ranges = _ranges(accept or "")
+    if not ranges:
+        return "json"
     scores = {name: _quality(media, ranges) for name, media in MEDIA_TYPES.items()}
     if max(scores.values()) <= 0:
         raise NotAcceptable(f"Accept: {accept[:200]} admits neither application/json nor "

@@ -47,7 +47,8 @@ class Settings:
         return cls(
             models_dir=default_models_dir(),
             default_machine=env("BACKHOE_DEFAULT_MACHINE", "boreks2201"),
-            max_samples=int(env("BACKHOE_MAX_SAMPLES", "100000")),
+            max_samples=_at_least("BACKHOE_MAX_SAMPLES", env("BACKHOE_MAX_SAMPLES", "100000"),
+                                  low=2),
             max_body_bytes=int(env("BACKHOE_MAX_BODY_BYTES", "2000000")),
             plan_budget_s=float(env("BACKHOE_PLAN_BUDGET_S", "10")),
             simulation_budget_s=float(env("BACKHOE_SIMULATION_BUDGET_S", "30")),
@@ -55,7 +56,7 @@ class Settings:
             api_key=env("BACKHOE_API_KEY") or None,
             cors_origins=tuple(o.strip() for o in env("BACKHOE_CORS_ORIGINS", "").split(",")
                                if o.strip()),
-            log_level=env("BACKHOE_LOG_LEVEL", "info"),
+            log_level=_log_level(env("BACKHOE_LOG_LEVEL", "info")),
             warm_up=_flag("BACKHOE_WARM_UP", env("BACKHOE_WARM_UP", "1")),
         )
 
@@ -68,3 +69,22 @@ def _flag(name: str, text: str) -> bool:
     if value in ("0", "false", "no", "off"):
         return False
     raise ValueError(f"{name}={text!r}: expected 1/true/yes/on or 0/false/no/off")
+
+
+def _log_level(text: str) -> str:
+    """A logging level name (debug, info, warning, error, critical), any case."""
+    if text.strip().lower() not in ("debug", "info", "warning", "error", "critical"):
+        raise ValueError(f"BACKHOE_LOG_LEVEL={text!r}: expected debug, info, warning, error or "
+                         "critical")
+    return text.strip().lower()
+
+
+def _at_least(name: str, text: str, low: int) -> int:
+    """An integer environment variable of at least ``low``."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise ValueError(f"{name}={text!r}: expected an integer >= {low}") from None
+    if value < low:
+        raise ValueError(f"{name}={value}: expected an integer >= {low}")
+    return value

@@ -8,9 +8,11 @@ its own machine catalog once.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from pathlib import Path
 
+from planning.errors import InvalidProblem
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan as run_planner
 from service import exports
@@ -38,11 +40,26 @@ def make_simulation(catalog: MachineCatalog, settings: Settings, body: SimulateR
     plan_request = with_scenario(body.plan)
     machine = catalog.get(body.machine or plan_request.machine or settings.default_machine)
     planned = run_planner(plan_problem(plan_request, machine, settings), plan_request.method)
+    _check_simulation_samples(planned.duration + body.hold_time, body.controller.sample_time,
+                              settings.max_samples)
     result = simulate(machine, planned.joints, controller=controller_of(body.controller),
                       actuator=body.actuator, payload_kg=body.payload, soil=soil_of(body.soil),
                       model_error=body.model_error, plant_step=body.plant_step,
                       hold_time=body.hold_time, time_budget_s=settings.simulation_budget_s)
     return simulation_payload(machine, result)
+
+
+def _check_simulation_samples(simulated_s: float, sample_time_s: float, most: int) -> None:
+    """Refuse a simulation whose answer would hold more than ``most`` samples (one per
+    controller sample over the plan and the hold)."""
+    samples = math.ceil(simulated_s / sample_time_s - 1e-9) + 1  # the last hold reaches the end
+    if samples > most:
+        shortest = simulated_s / (most - 1) * (1 + 1e-9)
+        raise InvalidProblem(
+            f"the simulation would answer {samples} samples ({simulated_s:.4g} s at "
+            f"{sample_time_s:g} s), over the limit of {most}: raise controller.sample_time to at "
+            f"least {shortest:.4g} s or shorten the plan or hold_time",
+            field="controller.sample_time", value=sample_time_s, limit=shortest)
 
 
 RENDERERS = {

@@ -79,30 +79,40 @@ const DOWNLOADS = {
   json: {label: "JSON", accept: "application/json", format: null, suffix: ".json"},
 };
 
-async function download(kind, path, request, name) {
-  // The same request again, answered as a file: CSV by Accept, JointTrajectory by `format`.
+function saveFile(blob, filename) {
+  const url = URL.createObjectURL(blob);
+  const link = document.createElement("a");
+  link.href = url;
+  link.download = filename;
+  document.body.appendChild(link);
+  link.click();
+  link.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10_000);
+}
+
+async function download(kind, path, request, name, answer) {
+  // JSON: the answer on screen. CSV and JointTrajectory: the same request again, answered by
+  // Accept or by `format` (the service computes it anew; a plan comes out the same).
   const spec = DOWNLOADS[kind];
+  const filename = name + spec.suffix;
+  if (kind === "json") {
+    saveFile(new Blob([JSON.stringify(answer)], {type: "application/json"}), filename);
+    setStatus(`Saved ${filename}`);
+    return;
+  }
   const body = spec.format ? {...request, format: spec.format} : request;
-  const context = `Download ${spec.label} (${name})`;
-  setBusy(true, `Downloading ${name}${spec.suffix}…`);
+  setStatus(`Downloading ${filename}…`);
   try {
-    const blob = await (await send("POST", path, body, context, spec.accept)).blob();
-    const url = URL.createObjectURL(blob);
-    const link = document.createElement("a");
-    link.href = url;
-    link.download = name + spec.suffix;
-    document.body.appendChild(link);
-    link.click();
-    link.remove();
-    setTimeout(() => URL.revokeObjectURL(url), 10_000);
-    setBusy(false, `Downloaded ${link.download}`);
+    const response = await send("POST", path, body, `Download ${spec.label} (${name})`, spec.accept);
+    saveFile(await response.blob(), filename);
+    setStatus(`Downloaded ${filename}`);
   } catch (exc) {
     showErrors([exc]);
-    setBusy(false, "");
+    setStatus("");
   }
 }
 
-function downloadLinks(path, request, name) {
+function downloadLinks(path, request, name, answer) {
   // "download: CSV · JointTrajectory · JSON" for a plan or a simulation.
   const box = document.createElement("div");
   box.className = "downloads";
@@ -116,7 +126,7 @@ function downloadLinks(path, request, name) {
     link.addEventListener("click", (event) => {
       event.preventDefault();
       event.stopPropagation();
-      download(kind, path, request, name);
+      download(kind, path, request, name, answer);
     });
     box.appendChild(link);
   });
@@ -502,8 +512,10 @@ async function planAll() {
   state.active = plans.length ? plans[0].method : null;
   const first = plans[0];
   const parametric = referencePath(base.path);
+  // Tip-space requests draw their path; a joint path requested no tooth path, so none is drawn.
+  const tipSpace = base.path && base.path.kind !== "joint";
   state.reference = parametric ||
-    (first ? {x: first.response.tip.x, y: first.response.tip.y} : null);
+    (first && tipSpace ? {x: first.response.tip.x, y: first.response.tip.y} : null);
   state.referenceLabel = parametric ? "requested path"
     : `requested path (${first ? first.method : ""} plan's tip samples)`;
   state.duration = Math.max(0, ...plans.map((p) => p.response.summary.duration));
@@ -564,7 +576,7 @@ function renderSummary() {
         <tr><td>speed (m/s)</td>${peaks("peak_speed")}</tr>
         <tr><td>acc. (m/s²)</td>${peaks("peak_acceleration")}</tr>
       </table>`;
-    card.appendChild(downloadLinks("/plan", plan.request, `plan-${plan.method}`));
+    card.appendChild(downloadLinks("/plan", plan.request, `plan-${plan.method}`, plan.response));
     card.addEventListener("click", () => setActive(plan.method));
     box.appendChild(card);
   }
@@ -585,6 +597,7 @@ function setActive(method) {
   renderSummary();
   renderLegend();
   buildArmView();
+  renderPlanPlots();
   setTime(state.t);
 }
 
@@ -598,7 +611,8 @@ function renderLegend() {
     box.appendChild(span);
   };
   if (!state.plans.length) return;
-  add("#9aa5b1", state.referenceLabel || "requested path", "5 3");
+  if (state.reference) add("#9aa5b1", state.referenceLabel, "5 3");
+  if (state.simulation) add("#e65100", "simulated tooth path", "2 3");
   for (const plan of state.plans) {
     add(METHOD_COLOURS[plan.method],
         `${plan.method} tooth path, ${fmt(plan.response.summary.duration)} s` +
@@ -682,6 +696,14 @@ function buildArmView() {
     state.traceNodes[p.method] = el("path", {d: "", fill: "none", stroke: METHOD_COLOURS[p.method],
                                              "stroke-width": 3, "stroke-linecap": "round",
                                              class: "tip-trace", "data-method": p.method}, traces);
+  }
+  // After a simulation: where the simulated tooth went (forward kinematics of the simulated
+  // joints, computed by the service), against the plan.
+  if (state.simulation) {
+    const tip = state.simulation.tip;
+    el("path", {d: pathData(tip.actual_x, tip.actual_y, X, Y), fill: "none", stroke: "#e65100",
+                "stroke-width": 1.6, "stroke-dasharray": "2 3", class: "simulated-tip-path"},
+       traces);
   }
   // Tooth tips of the other plans as dots, so a comparison shows who is where.
   state.tipDots = {};
@@ -929,6 +951,8 @@ function renderSimulation(plan) {
   const sim = state.simulation;
   const s = sim.summary;
   $("sim-section").hidden = false;
+  renderLegend();
+  buildArmView();
   $("sim-title").textContent = `(${plan.method}, ${s.controller}, ${s.actuator})`;
   const mm = (v) => fmt(v * 1000, 2);
   const yes = (b) => b ? '<span class="warn">yes</span>' : "no";
@@ -952,7 +976,7 @@ function renderSimulation(plan) {
       <tbody>${rows}</tbody>
     </table>`;
   $("sim-summary").appendChild(downloadLinks("/simulate", state.simulationRequest,
-                                             `simulation-${plan.method}`));
+                                             `simulation-${plan.method}`, sim));
 
   const box = $("sim-plots");
   box.replaceChildren();
@@ -1013,7 +1037,10 @@ async function loadCatalog() {
     const chosen = $("scenario").value;
     $("scenario").replaceChildren(...scenarios.map((s) => new Option(s.name, s.name)));
     if (scenarios.some((s) => s.name === chosen)) $("scenario").value = chosen;
-    scenarioChanged();
+    // The forms take the scenario's path on the first load only: a reload (a new API key)
+    // keeps what the user typed.
+    if (!state.catalogLoaded || $("scenario").value !== chosen) scenarioChanged();
+    state.catalogLoaded = true;
     setStatus("Ready");
     $("plan-button").disabled = false;
   } catch (exc) {

@@ -18,6 +18,6 @@ def media_responses(description: str) -> dict:
     return {**ERRORS,
             200: {"description": description,
                   "content": {"text/csv": {"schema": {"type": "string"},
-                                           "example": "t [s],joint.boom.angle [rad],...\n"}}},
+                                           "example": "t [s],joints.boom.angle [rad],...\n"}}},
             406: {"model": ErrorResponse, "description": "The Accept header admits neither "
                                                          "application/json nor text/csv"}}

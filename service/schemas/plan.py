@@ -263,4 +263,4 @@ class JointTrajectory(Schema):
 
 CSV_DESCRIPTION = ("With `Accept: text/csv`: one row per sample, comma separated; the header "
                    "names each column by its JSON path and unit, e.g. `t [s]`, "
-                   "`cylinder.boom.velocity [m/s]`.")
+                   "`cylinders.boom.velocity [m/s]`.")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal, Optional, Union
 
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from service.schemas.common import Schema, per_joint
 from service.schemas.plan import PlanRequest, ResponseFormat
@@ -56,9 +56,17 @@ class SoilSpec(Schema):
     normal_ratio: float = Field(0.2, ge=0, le=1, description="Normal over tangential force, -.")
 
 
+class SimulatedPlan(PlanRequest):
+    """A /plan request inside /simulate. Its answer is the simulation's, so its own `format`
+    stays `columns`; the /simulate request has a `format` of its own."""
+
+    format: Literal["columns"] = Field(
+        "columns", description="Must stay `columns`: give `format` on the /simulate request.")
+
+
 class SimulateRequest(Schema):
     machine: Optional[str] = Field(None, description="Machine id; the plan's, else the default.")
-    plan: PlanRequest = Field(description="A /plan request body (or `{\"scenario\": name}`).")
+    plan: SimulatedPlan = Field(description="A /plan request body (or `{\"scenario\": name}`).")
     controller: ControllerSpec = Field(default_factory=lambda: PidControllerSpec(kind="pid"),
                                        discriminator="kind",
                                        description="`{\"kind\": \"pid\"}` or `{\"kind\": "
@@ -79,14 +87,6 @@ class SimulateRequest(Schema):
                                "a CSV table instead. The plan's own `format` must stay unset.")
     hold_time: float = Field(0.0, ge=0, le=30, description="Time simulated past the plan's end "
                                                            "holding its last pose, s.")
-
-    @field_validator("plan")
-    @classmethod
-    def _format_on_top(cls, plan: PlanRequest) -> PlanRequest:
-        if plan.format != "columns":
-            raise ValueError("plan.format must stay unset: give `format` on the /simulate "
-                             "request itself")
-        return plan
 
     model_config = {"json_schema_extra": {"examples": [
         {"plan": {"scenario": "paper-digging"}, "controller": {"kind": "pid"}},

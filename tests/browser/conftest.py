@@ -68,7 +68,7 @@ def browser():
     # is started, which other tests' TestClient (anyio) refuses to run under.
     if not os.access(CHROMIUM, os.X_OK):
         pytest.fail(f"Chromium is missing ({CHROMIUM}): `make test` installs it "
-                    "(scripts/install-browser: apt-get install chromium chromium-driver)")
+                    "(scripts/install-browser: apt-get install chromium)")
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:

@@ -260,6 +260,9 @@ def test_page_plans_draws_compares_simulates_and_shows_errors(server, page):
     errors_mm = [float(r[1]) for r in rows]
     assert all(0 < e < 50 for e in errors_mm), errors_mm
     assert "tip peak error" in page.inner_text("#sim-summary")
+    simulated_path = page.get_attribute(".simulated-tip-path", "d")
+    assert len(re.findall("[ML]", simulated_path)) > 100
+    assert "simulated tooth path" in page.inner_text("#arm-legend")
     page.screenshot(path=str(ARTIFACTS / "page.png"), full_page=True)
 
     # Downloads: the plan as CSV and as a JointTrajectory, the simulation as CSV.
@@ -269,15 +272,24 @@ def test_page_plans_draws_compares_simulates_and_shows_errors(server, page):
         return Path(info.value.path()).read_text()
 
     table = downloaded('.plan-card[data-method="toppra"] a[data-download="csv"]').splitlines()
-    assert table[0].startswith("t [s],joint.boom.angle [rad],") and len(table) == len(expected["t"]) + 1
+    assert table[0].startswith("t [s],joints.boom.angle [rad],") and len(table) == len(expected["t"]) + 1
     assert [float(v) for v in table[1].split(",")[:2]] == [0.0, expected["joints"]["boom"]["angle"][0]]
     trajectory = json.loads(downloaded('.plan-card[data-method="toppra"] '
                                        'a[data-download="joint_trajectory"]'))
     assert trajectory["joint_names"] == list(JOINTS) and len(trajectory["points"]) == len(expected["t"])
     assert trajectory["points"][-1]["positions"] == [expected["joints"][j]["angle"][-1] for j in JOINTS]
     simulated = downloaded('#sim-summary a[data-download="csv"]').splitlines()
-    assert "cylinder.stick.error [m]" in simulated[0].split(",") and len(simulated) > 100
+    assert "cylinders.stick.error [m]" in simulated[0].split(",") and len(simulated) > 100
     assert page.is_hidden("#error"), page.inner_text("#error")
+
+    # A path of one's own survives a reload of the catalog (a new API key).
+    page.select_option("#path-source", "json")
+    own = '{"kind": "levelling", "start": [3.0, -1.0], "end": [1.5, -1.0], "bucket_angle": -2.4}'
+    page.fill("#path-json", own)
+    page.press("#api-key", "Enter")
+    page.wait_for_function("document.querySelector('#status').textContent === 'Ready'")
+    assert page.input_value("#path-json") == own
+    page.select_option("#path-source", "scenario")
 
     # A duration too short: the API's error, readable, with the shortest feasible duration.
     page.fill("#duration", "0.2")

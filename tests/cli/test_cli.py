@@ -103,14 +103,14 @@ def test_csv_has_units_and_the_payloads_samples(capsys, tmp_path, catalog, setti
     columns = header.split(",")
     assert columns[0] == "t [s]"
     assert all(re.fullmatch(r"[\w.]+ \[[^\]]+\]", column) for column in columns)
-    assert "cylinder.stick.velocity [m/s]" in columns
+    assert "cylinders.stick.velocity [m/s]" in columns
     assert len(rows) == payload["summary"]["sample_count"] == payload["t"].size
     data = np.loadtxt(out_file, delimiter=",", skiprows=1)
     np.testing.assert_allclose(data[:, 0], payload["t"], rtol=1e-11, atol=1e-12)
-    stick = data[:, columns.index("cylinder.stick.velocity [m/s]")]
+    stick = data[:, columns.index("cylinders.stick.velocity [m/s]")]
     np.testing.assert_allclose(stick, payload["cylinders"]["stick"]["velocity"], rtol=1e-10,
                                atol=1e-12)
-    angle = data[:, columns.index("joint.bucket.angle [rad]")]
+    angle = data[:, columns.index("joints.bucket.angle [rad]")]
     np.testing.assert_allclose(angle, payload["joints"]["bucket"]["angle"], rtol=1e-10)
 
 
@@ -190,7 +190,7 @@ def test_simulate_table_matches_make_simulation(capsys, tmp_path, catalog, setti
     assert f"x {s['tip_max_abs_error_x'] * 1e3:.2f} mm" in out
     assert "real-time factor" in out
     header, *rows = out_file.read_text().splitlines()
-    assert header.startswith("t [s],") and "cylinder.stick.error [m]" in header
+    assert header.startswith("t [s],") and "cylinders.stick.error [m]" in header
     assert len(rows) == payload["t"].size
 
 
@@ -316,3 +316,37 @@ def test_animate_refuses_bad_requests_in_one_line(capsys, tmp_path, argv, words)
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
     assert all(word in err for word in words), err
     assert not list(tmp_path.iterdir())
+
+
+def test_the_request_files_format_and_direction_limits_are_honoured(capsys, catalog, settings,
+                                                                   tmp_path):
+    body = {"scenario": "paper-digging", "format": "joint_trajectory", "sample_time": 0.02,
+            "limits": {"max_extend_speed": {"stick": 0.1}}}
+    request = tmp_path / "request.json"
+    request.write_bytes(orjson.dumps(body))
+    target = tmp_path / "plan.json"
+    code, out, _ = run(capsys, "plan", "--request", str(request), "--out", str(target))
+    assert code == 0
+    written = orjson.loads(target.read_bytes())
+    assert written["joint_names"] == ["boom", "stick", "bucket"]
+    payload = planned(catalog, settings, body)
+    assert len(written["points"]) == payload["summary"]["sample_count"]
+    # The extend limit binds the stick: its row shows it beside the peak the plan reaches.
+    limit, peak = table_row(out, "stick rod peak extend speed (m/s)")
+    assert float(limit) == 0.1
+    assert float(peak) == pytest.approx(payload["summary"]["cylinders"]["stick"]
+                                        ["peak_extend_speed"], abs=1e-4)
+    assert float(peak) == pytest.approx(0.1, abs=1e-3)
+    assert "boom rod peak extend speed" not in out  # no tighter limit there, no row
+
+
+def test_unparsable_settings_are_one_line_errors(capsys, monkeypatch):
+    from cli import engine
+
+    engine.context.cache_clear()
+    monkeypatch.setenv("BACKHOE_MAX_SAMPLES", "many")
+    try:
+        code, out, err = run(capsys, "plan", "--scenario", "paper-digging")
+    finally:
+        engine.context.cache_clear()
+    assert code == 2 and "BACKHOE_MAX_SAMPLES" in err and "Traceback" not in err

@@ -21,6 +21,25 @@ def table(text: str) -> tuple[list[str], np.ndarray]:
     return rows[0], np.array(rows[1:], dtype=float)
 
 
+def series(node: dict, samples: int, prefix: str = "") -> dict[str, list]:
+    """Every per-sample series (a list of ``samples`` numbers) of a JSON answer, by JSON path."""
+    found = {}
+    for key, value in node.items():
+        if isinstance(value, dict):
+            found.update(series(value, samples, f"{prefix}{key}."))
+        elif isinstance(value, list) and len(value) == samples:
+            found[f"{prefix}{key}"] = value
+    return found
+
+
+def assert_columns_are_the_series(column: dict, payload: dict) -> None:
+    """The CSV holds exactly the answer's per-sample series, named by JSON path, equal values."""
+    expected = series(payload, len(payload["t"]))
+    assert set(column) == set(expected)
+    for path, values in expected.items():
+        np.testing.assert_array_equal(column[path], values, err_msg=path)
+
+
 @pytest.fixture(scope="module")
 def digging(client):
     body = {"scenario": "paper-digging", "method": "lspb"}
@@ -37,7 +56,9 @@ def simulated(client):
     (None, "json"), ("", "json"), ("*/*", "json"), ("text/csv", "csv"), ("text/*", "csv"),
     ("application/json, text/csv;q=0.5", "json"), ("application/json;q=0.4, text/csv", "csv"),
     ("text/csv;q=0, */*", "json"), ("text/html,application/xhtml+xml,*/*;q=0.8", "json"),
-    ("TEXT/CSV", "csv")])
+    ("TEXT/CSV", "csv"), ("text/csv; charset=utf-8", "csv"), ("text/csv;q = 0.9, */*;q=0.5", "csv"),
+    ("text/csv;q=2, application/json", "json"), ("text/csv;q=0.5x, application/json;q=0.1", "json"),
+    (",,,;", "json"), ("text/csv;q=nan", "json")])
 def test_accept_negotiation(accept, media):
     assert negotiate(accept) == media
 
@@ -59,18 +80,12 @@ def test_plan_csv_holds_the_json_samples_with_units(client, digging):
     answer = client.post("/plan", json=body, headers=CSV)
     assert answer.status_code == 200 and answer.headers["content-type"].startswith("text/csv")
     header, data = table(answer.text)
-    assert header[0] == "t [s]" and "cylinder.boom.velocity [m/s]" in header
-    assert "joint.bucket.jerk [rad/s^3]" in header and "tip.bucket_angle [rad]" in header
+    assert header[0] == "t [s]" and "cylinders.boom.velocity [m/s]" in header
+    assert "joints.bucket.jerk [rad/s^3]" in header and "tip.bucket_angle [rad]" in header
     assert all(name.endswith("]") and " [" in name for name in header)
     assert data.shape == (plan["summary"]["sample_count"], len(header))
     column = {name.split(" [")[0]: data[:, i] for i, name in enumerate(header)}
-    np.testing.assert_allclose(column["t"], plan["t"], rtol=1e-11, atol=1e-12)
-    for group, singular in (("joints", "joint"), ("cylinders", "cylinder")):
-        for name in JOINTS:
-            for key, values in plan[group][name].items():
-                np.testing.assert_allclose(column[f"{singular}.{name}.{key}"], values,
-                                           rtol=1e-11, atol=1e-12)
-    np.testing.assert_allclose(column["tip.x"], plan["tip"]["x"], rtol=1e-11)
+    assert_columns_are_the_series(column, plan)
 
 
 def test_plan_joint_trajectory_is_the_planned_motion(client, digging):
@@ -96,9 +111,10 @@ def test_simulation_csv_matches_its_json(client, simulated):
     header, data = table(client.post("/simulate", json=body, headers=CSV).text)
     column = {name.split(" [")[0]: data[:, i] for i, name in enumerate(header)}
     assert data.shape[0] == len(result.t)
-    assert "cylinder.stick.pressure_piston [Pa]" in header and "joint.boom.effort [N m]" in header
+    assert_columns_are_the_series(column, result.model_dump())
+    assert "cylinders.stick.pressure_piston [Pa]" in header and "joints.boom.effort [N m]" in header
     for name in JOINTS:
-        np.testing.assert_allclose(column[f"cylinder.{name}.error"],
+        np.testing.assert_allclose(column[f"cylinders.{name}.error"],
                                    getattr(result.cylinders, name).error, rtol=1e-11, atol=1e-15)
     np.testing.assert_allclose(column["tip.error_y"], result.tip.error_y, rtol=1e-11, atol=1e-15)
 
@@ -126,7 +142,9 @@ def test_simulation_joint_trajectory_is_the_simulated_motion(client, machine, si
 def test_simulate_refuses_a_format_on_the_nested_plan(client):
     answer = client.post("/simulate", json={"plan": {"scenario": "paper-digging",
                                                       "format": "joint_trajectory"}})
-    assert answer.status_code == 422 and answer.json()["error"]["field"] == "plan"
+    error = answer.json()["error"]
+    assert answer.status_code == 422 and error["field"] == "plan.format"
+    assert error["value"] == "joint_trajectory" and "columns" in error["message"]
 
 
 def test_the_spec_documents_both_media_and_shapes(client):

@@ -147,3 +147,27 @@ def test_settings_read_every_documented_variable(monkeypatch):
     read |= {"BACKHOE_MODELS_DIR"} & set(re.findall(r"BACKHOE_MODELS_DIR",
                                                    inspect.getsource(default_models_dir)))
     assert documented == read
+
+
+def test_simulations_answer_at_most_max_samples():
+    body = {"plan": {"scenario": "paper-digging", "sample_time": 0.01}, "hold_time": 0.5,
+            "controller": {"kind": "none", "sample_time": 0.01}}
+    with TestClient(app_with()) as client:
+        samples = len(client.post("/simulate", json=body).json()["t"])
+    with TestClient(app_with(max_samples=samples)) as client:
+        assert client.post("/simulate", json=body).status_code == 200
+    with TestClient(app_with(max_samples=samples - 1)) as client:
+        answer = client.post("/simulate", json=body)
+    error = answer.json()["error"]
+    assert answer.status_code == 422 and error["field"] == "controller.sample_time"
+    assert error["value"] == 0.01 and 0.01 < error["limit"] < 0.0102
+    assert str(samples) in error["message"]
+
+
+@pytest.mark.parametrize("variable, value", [("BACKHOE_LOG_LEVEL", "verbose"),
+                                             ("BACKHOE_MAX_SAMPLES", "abc"),
+                                             ("BACKHOE_MAX_SAMPLES", "1")])
+def test_bad_settings_are_named_at_start_up(monkeypatch, variable, value):
+    monkeypatch.setenv(variable, value)
+    with pytest.raises(ValueError, match=variable):
+        Settings.from_environment()
