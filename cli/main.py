@@ -21,6 +21,7 @@ import pydantic
 
 from cli.errors import USAGE_ERROR, CliError, describe
 from cli.output import FORMATS
+from cli.progress import Progress
 from planning.errors import PlanningError
 
 
@@ -103,9 +104,12 @@ def _plan(args: argparse.Namespace) -> int:
     fmt = output.format_of(args.format, requests.load_json(args.request))
     target = output.check_target(args.out, fmt)
     results: dict[str, dict | str] = {}
+    progress = Progress(len(methods)) if len(methods) > 1 else None  # a comparison takes a while
     for method in methods:
         body = requests.plan_dict(args, method)
         request = requests.plan_request(body)
+        if progress:
+            progress.step(f"planning with {method}")
         try:
             results[method or requests.effective_method(request)] = engine.plan(request)
         except (PlanningError, pydantic.ValidationError) as exc:
@@ -133,9 +137,13 @@ def _simulate(args: argparse.Namespace) -> int:
     fmt = output.format_of(args.format, requests.load_json(args.request))
     target = output.check_target(args.out, fmt)
     request = requests.simulate_request(requests.simulate_dict(args))
-    payload = engine.simulate(request)
     where = request.plan.scenario or "request"
     method = requests.effective_method(request.plan)
+    progress = Progress(1)
+    progress.step(f"planning with {method} and simulating ({request.controller.kind}, "
+                  f"{request.actuator})")
+    payload = engine.simulate(request)
+    progress.done()
     print(tables.simulation_table(payload, f"simulate: {where} ({method}) on "
                                            f"{payload['machine']}"))
     if target is not None:
@@ -161,11 +169,14 @@ def _animate(args: argparse.Namespace) -> int:
     request = requests.plan_request(requests.plan_dict(args, method))
     payload = engine.plan(request)
     summary = payload["summary"]
+    progress = Progress(1)
+    progress.step(f"drawing {target.name} at {args.fps:g} fps")
     title = f"{summary['scenario'] or 'plan'}: {summary['method']}, T = {summary['duration']:.2f} s"
     try:
         frames = write_gif(engine.machine(payload["machine"]), payload, target, args.fps, title)
     except OSError as exc:
         raise CliError(f"cannot write {target}: {exc.strerror or exc}") from None
+    progress.done()
     print(f"wrote {target}: {frames} frames at {args.fps:g} fps, {title}")
     return 0
 

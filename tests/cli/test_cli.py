@@ -350,3 +350,15 @@ def test_unparsable_settings_are_one_line_errors(capsys, monkeypatch):
     finally:
         engine.context.cache_clear()
     assert code == 2 and "BACKHOE_MAX_SAMPLES" in err and "Traceback" not in err
+
+
+def test_long_runs_show_progress_on_stderr_only(capsys):
+    code, out, err = run(capsys, "plan", "--scenario", "paper-digging", "--method",
+                         "quintic,lspb", "--sample-time", "0.02")
+    assert code == 0 and "[" not in out.split("\n")[0]
+    assert err.splitlines() == ["[1/2] planning with quintic ...", "[2/2] planning with lspb ..."]
+    code, out, err = run(capsys, "simulate", "--scenario", "paper-digging", "--sample-time",
+                         "0.02")
+    lines = err.splitlines()
+    assert code == 0 and lines[0].startswith("[1/1] planning with quintic and simulating")
+    assert re.fullmatch(r"done in \d+\.\d s", lines[1]) and "[1/1]" not in out
