@@ -5,21 +5,25 @@ displacements and velocities of the plant, computes a command and holds it (zero
 while the plant integrates with its own fixed step (at most 1 ms; ``Ts / ceil(Ts / plant_step)``
 exactly). Outputs are taken at the samples.
 
-Controller (``controller.py``): the feedforward rod velocity of each hold interval plus, for
-"pid", the correction of equation (22) on the rod displacement error. Actuators:
+Controller (``controller.py``): the feedforward of each hold interval plus, for "pid", the
+correction of equation (22) on the rod displacement error (a rod velocity). Actuators:
 
-- ``"hydraulic"`` (default): the velocity command becomes a spool command by the inverse of the
-  valve's flow gain at the nominal load force of the interval (``hydraulics.valve_command``),
-  clipped to [-1, 1];
+- ``"hydraulic"`` (default): the valve feedforward of ``feedforward.py`` (the spool command under
+  which the controller's nominal chamber model delivers the planned force at the interval's end:
+  compressibility, the valve gain at the planned pressures and the nominal friction included),
+  the correction added through the slope of the valve's steady flow gain at the planned force
+  (``reference.py``), clipped to [-1, 1];
 - ``"force"``: an ideal force actuator (no oil, no valve, no stroke-end or pressure limit). It
   applies the nominal inverse-dynamics force of the interval plus a rod-velocity loop
   ``m_nominal * FORCE_LOOP_BANDWIDTH * (v_desired + correction - v)`` on the sampled rod
   velocity (``m_nominal`` the rod-space inertia of the nominal model; ``v_desired`` the plan's
   rod velocity at the sample, which the sampled ``v`` is compared with).
 
-The controller knows the nominal machine: its masses, gravity and the valve's turbulent orifice
-law. It does not know the payload, the soil, the mass errors (``model_error``), the friction or
-the leaks; those are the plant's.
+The controller knows the nominal machine: its masses, gravity, the circuit of the machine file
+(supply and tank pressures, bulk modulus, chamber volumes, the valve's orifice law) and the
+nominal seal friction. It does not know the payload, the soil, the mass errors
+(``model_error``) or the leaks; those are the plant's. (``friction=False`` drops friction from
+both: it switches the machine's friction model off, not the controller's knowledge of it.)
 
 The start state is steady: the plan's first pose and rates, each cylinder at the valve opening
 and pressures that deliver the plant's own inverse-dynamics force there (``hold_pressures``), the
@@ -42,7 +46,7 @@ from planning.simulation.bodies import lumped_bodies
 from planning.simulation.controller import (DEFAULT_SAMPLE_TIME, Controller, PidState,
                                             pid_update, resolve_controller)
 from planning.simulation.hydraulics import (HydraulicParameters, cylinder_hydraulics,
-                                            hold_pressures, oil_column, valve_command)
+                                            hold_pressures, oil_column)
 from planning.simulation.linkage_table import MARGIN, linkage_table
 from planning.simulation.multibody import build_model, joint_bounds
 from planning.simulation.plant import advance, build_plant, levers
@@ -160,7 +164,9 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
     plant = build_plant(machine, plant_model, linkage_table(machine), params, cylinders, soil,
                         width, friction)
     reference = build_reference(machine, nominal, plan_joints, ts, hold_time, plant.table,
-                                with_mass=not hydraulic)
+                                with_mass=not hydraulic,
+                                hydraulics=(params, cylinders) if hydraulic else None,
+                                friction=friction)
     substeps = int(math.ceil(ts / plant_step - 1e-9))
     h = ts / substeps
 
@@ -191,10 +197,13 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
     limits = machine.max_speeds.tolist()
     push_limit = [c.piston_area * params.relief_pressure_pa for c in cylinders]
     desired = reference.displacement.tolist()
-    hold_velocity = reference.hold_velocity.tolist()
     desired_velocity = reference.velocity.tolist()
     hold_force = reference.hold_force.tolist()
     hold_mass = reference.hold_mass.tolist()
+    if hydraulic:
+        valve_velocity = reference.valve_velocity.tolist()
+        extend_slope = reference.valve_slope[..., 0].tolist()
+        retract_slope = reference.valve_slope[..., 1].tolist()
     low0, low1, low2 = (machine.joint_limits[:, 0] - MARGIN).tolist()
     high0, high1, high2 = (machine.joint_limits[:, 1] + MARGIN).tolist()
     lengths, lever = levers(plant, state[0], state[1], state[2])
@@ -212,9 +221,21 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
                     gains.kp[j], gains.ki[j], gains.kd[j], gains.n[j], ts, pid[j],
                     desired[k][j] - rods[j], blocked[j], limits[j], k == 0)
             if hydraulic:
-                command[j], clipped[j] = valve_command(
-                    cylinders[j], params, hold_velocity[k][j] + correction, hold_force[k][j])
-                blocked[j] = math.copysign(1.0, command[j]) if clipped[j] else 0.0
+                # the valve feedforward plus the correction through the steady inverse's slope
+                # (reference.py); an infinite slope (no supply margin that way) saturates
+                speed = valve_velocity[k][j] + correction
+                if speed > 0.0:
+                    u = speed * extend_slope[k][j]
+                elif speed < 0.0:
+                    u = speed * retract_slope[k][j]
+                else:
+                    u = 0.0
+                if u > 1.0:
+                    command[j], clipped[j], blocked[j] = 1.0, True, 1.0
+                elif u < -1.0:
+                    command[j], clipped[j], blocked[j] = -1.0, True, -1.0
+                else:
+                    command[j], blocked[j] = u, 0.0
             else:
                 command[j] = hold_force[k][j] + hold_mass[k][j] * FORCE_LOOP_BANDWIDTH * (
                     desired_velocity[k][j] + correction - rods[3 + j])

@@ -10,11 +10,20 @@ Per hold interval [t_k, t_k + Ts] the feedforward uses:
 - the mean rod velocity ``(x_d(t_k + Ts) - x_d(t_k)) / Ts`` (m/s): the plan's rod travel over the
   interval, so that holding it for one sample moves the rod exactly as planned (holding the
   instantaneous velocity would lag by half a sample);
-- the cylinder forces of the controller's nominal rigid-body model along the plan at mid-interval
-  (N): inverse dynamics ``tau = RNEA(q, qd, qdd)`` (gravity and inertia, empty bucket, no
-  friction, no soil), mapped to the rods by ``F_j = tau_j / (dL_j / dtheta_j)``;
-- the nominal rod-space inertia ``M_jj / (dL_j/dtheta_j)^2`` (kg) at mid-interval, for the ideal
-  force actuator's velocity loop.
+- the cylinder forces of the controller's nominal rigid-body model along the plan (N): inverse
+  dynamics ``tau = RNEA(q, qd, qdd)`` (gravity and inertia, empty bucket, no soil), mapped to the
+  rods by ``F_j = tau_j / (dL_j / dtheta_j)``;
+- for the ideal force actuator, those forces and the nominal rod-space inertia
+  ``M_jj / (dL_j/dtheta_j)^2`` (kg) at mid-interval, for its velocity loop;
+- for the hydraulic actuator, the valve feedforward of ``feedforward.py``: the spool command
+  ``u_k`` under which the controller's nominal chamber model delivers the planned force (inverse
+  dynamics plus nominal seal friction) at the interval's end, compressibility and the valve gain
+  at the planned pressures included. The PID's velocity correction ``c`` is added through the
+  slope of the steady valve inverse at the planned force (``hydraulics.steady_valve_opening``,
+  the ``du/dv`` the tuning's linearised loops use): the command is ``(v_ff + c) s_+`` for
+  ``v_ff + c >= 0``, ``(v_ff + c) s_-`` below, ``s_+-`` the slopes of the extending and
+  retracting branch and ``v_ff = u_k / s_(sign u_k)`` the feedforward expressed as a rod
+  velocity, so that ``c = 0`` gives ``u_k`` exactly.
 
 Rod quantities are rod displacements (m, length minus fully retracted length), as in the paper.
 """
@@ -28,6 +37,9 @@ import pinocchio as pin
 
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.model import Machine
+from planning.simulation.feedforward import valve_feedforward
+from planning.simulation.hydraulics import (CylinderHydraulics, HydraulicParameters,
+                                            hold_pressures)
 from planning.simulation.linkage_table import LinkageTable, hermite_coefficients
 from planning.trajectory import JointTrajectory
 
@@ -64,6 +76,12 @@ class Reference:
     ``q``, ``qd`` (K, 3) desired joints (rad, rad/s); ``displacement``, ``velocity`` (K, 3) desired
     rod displacement (m) and rate (m/s); ``hold_velocity``, ``hold_force``, ``hold_mass`` (K, 3)
     the feedforward of the interval starting at each sample (m/s, N, kg; see the module notes).
+    For the hydraulic actuator (else ``None``): ``valve_command`` (K, 3) the valve feedforward
+    ``u_k``, ``valve_velocity`` (K, 3) it as a rod velocity ``v_ff`` (m/s), ``valve_slope``
+    (K, 3, 2) the slopes ``s_+``, ``s_-`` (s/m; ``inf`` where the supply cannot move the rod
+    that way against the planned force), ``planned_pressure`` (K + 1, 3, 2) the nominal model's
+    chamber pressures p_A, p_B at the interval ends (Pa); ``hold_force`` then includes the
+    nominal seal friction.
     """
 
     t: np.ndarray
@@ -74,6 +92,10 @@ class Reference:
     hold_velocity: np.ndarray
     hold_force: np.ndarray
     hold_mass: np.ndarray
+    valve_command: np.ndarray | None = None
+    valve_velocity: np.ndarray | None = None
+    valve_slope: np.ndarray | None = None
+    planned_pressure: np.ndarray | None = None
 
 
 def controller_times(plan: JointTrajectory, sample_time: float, hold_time: float) -> np.ndarray:
@@ -86,12 +108,17 @@ def controller_times(plan: JointTrajectory, sample_time: float, hold_time: float
 
 def build_reference(machine: Machine, nominal: pin.Model, plan: JointTrajectory,
                     sample_time: float, hold_time: float, table: LinkageTable,
-                    with_mass: bool = True) -> Reference:
+                    with_mass: bool = True,
+                    hydraulics: tuple[HydraulicParameters, tuple[CylinderHydraulics, ...]]
+                    | None = None, friction: bool = True) -> Reference:
     """The reference and feedforward for ``plan`` on the controller's ``nominal`` model.
 
     Desired rod displacements and rates at the samples come from the exact chain; the lengths
     and levers of the feedforward from the machine's linkage ``table`` (agreeing to ~1e-13).
-    ``with_mass`` False leaves ``hold_mass`` at zero (only the force actuator uses it).
+    ``hydraulics`` (the circuit parameters and cylinders) asks for the valve feedforward, with
+    the nominal seal friction in its forces unless ``friction`` is False (the same switch as the
+    plant's); without it the force actuator's mid-interval forces and, with ``with_mass``, its
+    rod-space inertia.
     """
     t = controller_times(plan, sample_time, hold_time)
     q, qd, _qdd = joint_state_at(plan, t)
@@ -99,16 +126,54 @@ def build_reference(machine: Machine, nominal: pin.Model, plan: JointTrajectory,
     displacement = length - machine.min_lengths
     velocity = lever * qd
     knots = np.append(t, t[-1] + sample_time)
-    hold_velocity = np.diff(table.evaluate(joint_state_at(plan, knots)[0])[0], axis=0) \
-        / sample_time
-    mid_q, mid_qd, mid_qdd = joint_state_at(plan, t + 0.5 * sample_time)
-    mid_lever = table.evaluate(mid_q)[1]
     data = nominal.createData()
     rnea = pin.rnea
-    torque = np.array([rnea(nominal, data, a, b, c) for a, b, c in zip(mid_q, mid_qd, mid_qdd)])
-    if with_mass:
-        inertia = np.array([np.diag(pin.crba(nominal, data, a)) for a in mid_q])
-    else:
-        inertia = np.zeros_like(mid_q)
-    return Reference(t, q, qd, displacement, velocity, hold_velocity, torque / mid_lever,
-                     inertia / mid_lever**2)
+    if hydraulics is None:
+        hold_velocity = np.diff(table.evaluate(joint_state_at(plan, knots)[0])[0], axis=0) \
+            / sample_time
+        mid_q, mid_qd, mid_qdd = joint_state_at(plan, t + 0.5 * sample_time)
+        mid_lever = table.evaluate(mid_q)[1]
+        torque = np.array([rnea(nominal, data, a, b, c)
+                           for a, b, c in zip(mid_q, mid_qd, mid_qdd)])
+        if with_mass:
+            inertia = np.array([np.diag(pin.crba(nominal, data, a)) for a in mid_q])
+        else:
+            inertia = np.zeros_like(mid_q)
+        return Reference(t, q, qd, displacement, velocity, hold_velocity, torque / mid_lever,
+                         inertia / mid_lever**2)
+    params, cylinders = hydraulics
+    knot_q, knot_qd, knot_qdd = joint_state_at(plan, knots)
+    knot_length, knot_lever, _second = table.evaluate(knot_q)
+    hold_velocity = np.diff(knot_length, axis=0) / sample_time
+    force = np.array([rnea(nominal, data, a, b, c)
+                      for a, b, c in zip(knot_q, knot_qd, knot_qdd)]) / knot_lever
+    speed = knot_lever * knot_qd
+    if friction:
+        force += np.array([c.coulomb for c in cylinders]) * np.tanh(
+            speed / params.friction_smoothing_speed_mps) \
+            + np.array([c.viscous for c in cylinders]) * speed
+    knot_x = knot_length - machine.min_lengths
+    command = np.empty((t.size, 3))
+    pressure = np.empty((t.size + 1, 3, 2))
+    for j, cyl in enumerate(cylinders):
+        _u, pa, pb = hold_pressures(params, cyl, float(speed[0, j]), float(force[0, j]),
+                                    cyl.name)
+        command[:, j], pressure[:, j] = valve_feedforward(params, cyl, knot_x[:, j],
+                                                          force[:, j], sample_time, (pa, pb))
+    # the steady inverse's slopes at the interval's mean planned force (its midpoint to O(Ts^2))
+    hold_force = 0.5 * (force[1:] + force[:-1])
+    aa = np.array([c.piston_area for c in cylinders])
+    ab = np.array([c.annulus_area for c in cylinders])
+    gain = np.array([c.valve_gain for c in cylinders])
+    ps, pt = params.relief_pressure_pa, params.tank_pressure_pa
+    cube = aa**3 + ab**3
+    margin = np.stack([aa * ps - ab * pt - hold_force, ab * ps - aa * pt + hold_force], axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.where(margin > 0, np.sqrt(cube[:, None] / np.maximum(margin, 1e-300))
+                         / gain[:, None], np.inf)
+        branch = np.where(command >= 0, slope[..., 0], slope[..., 1])
+        valve_velocity = np.where(command == 0, 0.0,
+                                  np.where(np.isfinite(branch), command / branch,
+                                           np.copysign(np.inf, command)))
+    return Reference(t, q, qd, displacement, velocity, hold_velocity, hold_force,
+                     np.zeros_like(hold_force), command, valve_velocity, slope, pressure)
