@@ -7,6 +7,7 @@ follow the tip path exactly; a ``StraightJointPath`` moves all joints in proport
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -115,3 +116,31 @@ class TipFollowingPath:
                 f"{high[j]:.4f}] rad: the {JOINTS[j]} cylinder would be {length:.4f} m, outside "
                 f"its stroke [{cylinder.min_length}, {cylinder.max_length}] m",
                 field=field, value=pose[i, :2].tolist(), limit=[float(low[j]), float(high[j])])
+
+
+CHECKED_PATHS = 64
+"""Checked ``TipFollowingPath`` objects kept per (machine, tip path)."""
+
+
+@lru_cache(maxsize=CHECKED_PATHS)
+def _checked(machine: Machine, tip_path) -> TipFollowingPath:
+    path = TipFollowingPath(machine, tip_path)
+    path.check()
+    return path
+
+
+def checked_tip_following_path(machine: Machine, tip_path) -> TipFollowingPath:
+    """``TipFollowingPath(machine, tip_path)`` after ``check()`` (which raises ``Unreachable``).
+
+    Line and parabola tip paths are frozen values: the same path asked for again (a preset, a
+    repeated request) gets the same checked object, and with it everything cached per path
+    object (``path_following``'s rod coefficients). Paths compared by identity (splines) are
+    new objects each request and get a new path. Nothing is cached when the check fails.
+    """
+    try:
+        hash(tip_path)
+    except TypeError:
+        path = TipFollowingPath(machine, tip_path)
+        path.check()
+        return path
+    return _checked(machine, tip_path)

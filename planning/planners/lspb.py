@@ -9,7 +9,8 @@ whole segment. With the rod coefficients of ``PathCoefficients`` (rod velocity c
 acceleration c2 s'^2 + c1 s''), the trapezoid has s'^2 = 2 a s and s'' = a while accelerating,
 s' = v cruising, s'^2 = 2 a (1 - s) and s'' = -a braking; every rod must keep |c1| s' <= v_max and
 |c2 s'^2 + c1 s''| <= a_max at every s of a dense grid. For each v the largest such a is found by
-bisection (the duration 1/v + v/a falls as a grows), and v is chosen to minimise the duration.
+bisection (the duration 1/v + v/a falls as a grows), and v is chosen to minimise the duration
+(a grid of rates evaluated at once, narrowed around its best point).
 """
 
 from __future__ import annotations
@@ -17,11 +18,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from planning.errors import Infeasible
 from planning.interpolation.time_laws import TrapezoidLaw
-from planning.paths.joint_paths import StraightJointPath, TipFollowingPath
+from planning.paths.joint_paths import StraightJointPath, checked_tip_following_path
 from planning.planners.path_following import (MARGIN, Segment, path_coefficients, plan_segments,
                                               unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
@@ -73,20 +73,39 @@ class _Trapezoids:
         self.lower, self.upper = grid[i], grid[i + 1]
         self.triangle_bound = min(prefix[half], suffix[grid.size - 1 - half])
 
-    def largest_acceleration(self, rate: float) -> float:
-        """Largest a (1/s^2) for cruise rate ``rate`` (1/s); a triangle if it exceeds rate^2."""
-        v2 = rate * rate
+    def largest_accelerations(self, rates: np.ndarray) -> np.ndarray:
+        """Largest a (1/s^2) for each cruise rate of ``rates`` (R,) (1/s), all at once; a
+        triangle where it exceeds rate^2."""
+        v2 = (np.asarray(rates, dtype=float) ** 2)[:, None]
         with np.errstate(divide="ignore"):
             a_high = v2 / (2.0 * self.lower)        # blend end at the interval's start
             a_low = v2 / (2.0 * self.upper)
         candidate = np.minimum(a_high, self.interval_bound)
-        feasible = candidate >= a_low
-        best = float(np.max(candidate[feasible])) if feasible.any() else 0.0
-        return max(best, min(v2, self.triangle_bound))
+        best = np.max(np.where(candidate >= a_low, candidate, 0.0), axis=1)
+        return np.maximum(best, np.minimum(v2[:, 0], self.triangle_bound))
+
+    def largest_acceleration(self, rate: float) -> float:
+        """Largest a (1/s^2) for cruise rate ``rate`` (1/s); a triangle if it exceeds rate^2."""
+        return float(self.largest_accelerations(np.array([rate]))[0])
+
+    def durations(self, rates: np.ndarray) -> np.ndarray:
+        """Trapezoid durations (s) for cruise rates (R,): inf where no acceleration is allowed."""
+        rates = np.asarray(rates, dtype=float)
+        a = self.largest_accelerations(rates)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            trapezoid = 1.0 / rates + rates / a
+            triangle = 2.0 / np.sqrt(a)
+        return np.where(a <= 0, np.inf, np.where(rates * rates >= a, triangle, trapezoid))
 
     def duration(self, rate: float) -> float:
         acceleration = self.largest_acceleration(rate)
         return math.inf if acceleration <= 0 else TrapezoidLaw.from_rates(rate, acceleration)[1]
+
+
+SEARCH_RATES = 17
+"""Cruise rates tried per round of the rate search: each round narrows the bracket 8 times."""
+SEARCH_TOLERANCE = 1e-6
+"""The rate search stops when its bracket is this fraction of the top rate."""
 
 
 def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, dict]:
@@ -95,9 +114,17 @@ def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, 
     top = trapezoids.top_rate
     if not math.isfinite(top) or top <= 0:
         raise Infeasible("the path does not move any cylinder", field="path")
-    best = minimize_scalar(trapezoids.duration, bounds=(1e-3 * top, top),
-                           method="bounded", options={"xatol": 1e-6 * top})
-    rate = float(best.x)
+    # The duration as a function of the cruise rate, on a grid of rates evaluated at once, then
+    # on a grid between the best one's neighbours, until the bracket is SEARCH_TOLERANCE wide.
+    low, high = 1e-3 * top, top
+    rate = high
+    while True:
+        rates = np.linspace(low, high, SEARCH_RATES)
+        i = int(np.argmin(trapezoids.durations(rates)))
+        rate = float(rates[i])
+        if high - low <= SEARCH_TOLERANCE * top:
+            break
+        low, high = rates[max(i - 1, 0)], rates[min(i + 1, SEARCH_RATES - 1)]
     acceleration = trapezoids.largest_acceleration(rate)
     law, shortest = TrapezoidLaw.from_rates(rate, acceleration)
     return law, shortest, {"cruise_rate": min(rate, math.sqrt(acceleration)),
@@ -114,8 +141,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     else:
         paths = []
         for tip_path in problem.path.segments:
-            path = TipFollowingPath(problem.machine, tip_path)
-            path.check()
+            path = checked_tip_following_path(problem.machine, tip_path)
             paths.append((path, tip_path))
     segments, rates = [], []
     for path, tip_path in paths:

@@ -18,7 +18,7 @@ from planning.errors import Infeasible, InvalidProblem
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import inverse_kinematics, tip_pose
 from planning.machine.model import Machine
-from planning.paths.joint_paths import TipFollowingPath
+from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
 from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
@@ -59,8 +59,7 @@ def _path_parameters(problem: PlanProblem, tip_path) -> tuple[str, np.ndarray]:
         raise InvalidProblem("min_jerk plans lines and parabolas; for tip waypoints use "
                              "interpolation 'segments'", field="path.interpolation",
                              value="spline", limit=["segments"])
-    following = TipFollowingPath(problem.machine, tip_path)
-    following.check()
+    following = checked_tip_following_path(problem.machine, tip_path)
     turns = following.positions(np.array([0.5]))[0] - np.stack(
         inverse_kinematics(problem.machine, *tip_path.pose(np.array([0.5]))), axis=-1)[0]
     parameters = np.array([*tip_path.start, *tip_path.end, *tip_path.bucket_angle, depth,

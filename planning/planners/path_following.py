@@ -61,13 +61,13 @@ class PathCoefficients:
     velocity: np.ndarray       # dL/dtheta * dq/ds, m per unit s
     curvature: np.ndarray      # d2L/dtheta2 (dq/ds)^2 + dL/dtheta d2q/ds2
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_spline", CubicSpline(
-            self.s, np.concatenate([self.velocity, self.curvature], axis=1)))
-
     def at(self, s) -> tuple[np.ndarray, np.ndarray]:
         """(velocity, curvature) coefficients at (M,) values of s: (M, 3) each."""
-        values = self._spline(np.clip(np.asarray(s, dtype=float), 0.0, 1.0))
+        spline = self.__dict__.get("_spline")
+        if spline is None:     # built on first use: toppra's grid needs only the grid values
+            spline = CubicSpline(self.s, np.concatenate([self.velocity, self.curvature], axis=1))
+            object.__setattr__(self, "_spline", spline)
+        values = spline(np.clip(np.asarray(s, dtype=float), 0.0, 1.0))
         return values[:, :3], values[:, 3:]
 
 
@@ -145,6 +145,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
     q, qd, qdd, qddd = (np.zeros((t.size, 3)) for _ in range(4))
     path_error = 0.0
+    wanted = np.full((t.size, 2), np.nan)      # the tip path's (x, y) where one is followed
     switch_times = []
     for i, seg in enumerate(segments):
         mask = index == i
@@ -152,14 +153,17 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
         for target, values in zip((q, qd, qdd, qddd), motion):
             target[mask] = values
         if seg.tip_path is not None and mask.any():
-            wanted = np.stack([np.broadcast_to(v, s.shape) for v in seg.tip_path.pose(s)], axis=-1)
-            reached = tip_pose(problem.machine, motion[0])
-            path_error = max(path_error, float(np.max(np.hypot(*(reached - wanted)[:, :2].T))))
+            wanted[mask] = np.stack([np.broadcast_to(v, s.shape) for v in seg.tip_path.pose(s)],
+                                    axis=-1)[:, :2]
         switch_times += [starts[i] + durations[i] * tau for tau in seg.law.switch_times]
+    tip = tip_pose(problem.machine, q)      # once: the path error and the result's tip
+    followed = ~np.isnan(wanted[:, 0])
+    if followed.any():
+        path_error = float(np.max(np.hypot(*(tip[followed, :2] - wanted[followed]).T)))
 
     extra = {"segment_durations": durations, "switch_times": switch_times}
     if any(seg.tip_path is not None for seg in segments):
         extra["max_path_error"] = path_error
     extra.update(diagnostics or {})
     return assemble_result(method, problem, t, q, qd, qdd, qddd, shortest_duration=shortest,
-                           peaks=peaks, diagnostics=extra)
+                           peaks=peaks, diagnostics=extra, tip=tip)

@@ -24,7 +24,7 @@ from planning.kinematics.bounds import first_outside
 from planning.kinematics.tip import ANGLE_ROUND_OFF, check_joint_angles
 from planning.machine.model import JOINTS
 from planning.interpolation.time_laws import QuinticLaw
-from planning.paths.joint_paths import TipFollowingPath
+from planning.paths.joint_paths import checked_tip_following_path
 from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.path_following import Segment, plan_segments, unit_peaks
 from planning.planners.problem import CartesianPath, CylinderPeaks, PlanProblem, PlanResult
@@ -185,8 +185,7 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
     law = QuinticLaw()
     segments = []
     for tip_path in problem.path.segments:
-        path = TipFollowingPath(problem.machine, tip_path)
-        path.check()
+        path = checked_tip_following_path(problem.machine, tip_path)
         peaks = unit_peaks(problem, path, law)
         shortest = shortest_by_scaling(peaks, problem.limits, PATH_MARGIN)
         segments.append(Segment(path, law, shortest, peaks, tip_path))

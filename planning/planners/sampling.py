@@ -100,11 +100,13 @@ def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
 
 def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
                     shortest_duration: float, peaks: CylinderPeaks,
-                    diagnostics: dict | None = None) -> PlanResult:
-    """A ``PlanResult`` from sampled joint motion: cylinders by the chain rule, tip by FK."""
+                    diagnostics: dict | None = None, tip=None) -> PlanResult:
+    """A ``PlanResult`` from sampled joint motion: cylinders by the chain rule, tip by FK
+    (``tip``: the caller's ``tip_pose(machine, q)`` when it already has it)."""
     machine = problem.machine
     joints = JointTrajectory(t, q, qd, qdd, qddd)
     return PlanResult(method=method, joints=joints,
                       cylinders=CylinderTrajectory.from_joints(machine, joints),
-                      tip=tip_pose(machine, joints.q), shortest_duration=shortest_duration,
+                      tip=tip_pose(machine, joints.q) if tip is None else tip,
+                      shortest_duration=shortest_duration,
                       peaks=peaks, limits=problem.limits, diagnostics=diagnostics or {})

@@ -19,11 +19,13 @@ within its limit.
 from __future__ import annotations
 
 import time
+from functools import lru_cache
 
 import numpy as np
 
 from planning.errors import InvalidProblem, SolverFailed
-from planning.paths.joint_paths import JointSplinePath, StraightJointPath, TipFollowingPath
+from planning.paths.joint_paths import (JointSplinePath, StraightJointPath,
+                                        checked_tip_following_path)
 from planning.planners.path_following import (MARGIN, Segment, path_coefficients, plan_segments,
                                               unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
@@ -71,7 +73,11 @@ def _rod_constraint(problem: PlanProblem, path):
             self.identical = True
 
         def compute_constraint_params(self, _path, gridpoints, *args, **kwargs):
-            c1, c2 = path_coefficients(problem, path).at(gridpoints)
+            grid = path_coefficients(problem, path, len(gridpoints))
+            if np.array_equal(grid.s, gridpoints):     # toppra's grid: the values themselves
+                c1, c2 = grid.velocity, grid.curvature
+            else:
+                c1, c2 = path_coefficients(problem, path).at(gridpoints)
             extending = c1 >= 0
             speed = np.where(extending, limits.max_extend_speed, limits.max_retract_speed)
             with np.errstate(divide="ignore"):
@@ -125,8 +131,7 @@ def _paths(problem: PlanProblem):
         return [(JointSplinePath(waypoints), None)]
     result = []
     for tip_path in problem.path.segments:
-        path = TipFollowingPath(problem.machine, tip_path)
-        path.check()
+        path = checked_tip_following_path(problem.machine, tip_path)
         result.append((path, tip_path))
     return result
 
@@ -152,6 +157,12 @@ def _solve(problem: PlanProblem, path) -> tuple[ConstantAccelerationLaw, dict]:
                  "solve_time": time.perf_counter() - started}
 
 
+@lru_cache(maxsize=64)
+def _quintic_unit_peaks(machine, path):
+    """The quintic's rod peaks at 1 s along ``path``: geometry only, so kept per path object."""
+    return unit_peaks(PlanProblem(machine, None, None), path, QuinticLaw())
+
+
 def plan(problem: PlanProblem) -> PlanResult:
     """The time-optimal plan along ``problem.path`` (rest to rest) under the rod limits.
 
@@ -173,7 +184,7 @@ def plan(problem: PlanProblem) -> PlanResult:
         segments.append(Segment(path, law, shortest, peaks, tip_path))
         reports.append(report)
     baselines = {
-        "quintic": sum(shortest_by_scaling(unit_peaks(problem, seg.path, QuinticLaw()),
+        "quintic": sum(shortest_by_scaling(_quintic_unit_peaks(problem.machine, seg.path),
                                            problem.limits, MARGIN) for seg in segments),
         "lspb": sum(fastest_trapezoid(problem, seg.path)[1] for seg in segments),
     }
