@@ -14,7 +14,9 @@ One module per concern:
 - ``soil``: digging resistance at the tooth;
 - ``controller``: equation (22), anti-windup, gain sets; ``tuning``: linearised loops, margins
   and how the default gains were found;
-- ``reference``: the plan at the controller's samples and the feedforward;
+- ``reference``: the plan at the controller's samples and the feedforward; ``feedforward``: the
+  valve command from the controller's nominal chamber model (compressibility, valve gain at the
+  planned pressures, friction);
 - ``plant``: the integrator; ``closed_loop``: ``simulate``; ``result``: what it returns.
 """
 

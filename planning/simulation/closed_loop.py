@@ -43,8 +43,7 @@ from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import check_joint_angles, tip_pose
 from planning.machine.model import JOINTS, Machine
 from planning.simulation.bodies import lumped_bodies
-from planning.simulation.controller import (DEFAULT_SAMPLE_TIME, Controller, PidState,
-                                            pid_update, resolve_controller)
+from planning.simulation.controller import DEFAULT_SAMPLE_TIME, Controller, resolve_controller
 from planning.simulation.hydraulics import (HydraulicParameters, cylinder_hydraulics,
                                             hold_pressures, oil_column)
 from planning.simulation.linkage_table import MARGIN, linkage_table
@@ -191,9 +190,13 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
     count = reference.t.size
     rows = []          # per sample: q, rod velocities, net forces, pA, pB, command, saturated
     relief = 0
-    pid = [PidState(), PidState(), PidState()]
+    integral, derivative, last_error = [0.0] * 3, [0.0] * 3, [0.0] * 3   # PidState, unpacked
     blocked = [0.0, 0.0, 0.0]
     gains = ctrl.gains
+    if gains is not None:
+        kp, kd = list(gains.kp), list(gains.kd)
+        ki_ts = [ki * ts for ki in gains.ki]
+        decay = [1.0 - n * ts for n in gains.n]
     limits = machine.max_speeds.tolist()
     push_limit = [c.piston_area * params.relief_pressure_pa for c in cylinders]
     desired = reference.displacement.tolist()
@@ -214,12 +217,22 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
                 cache[4] * state[4], cache[5] * state[5])
         command = [0.0, 0.0, 0.0]
         clipped = [False, False, False]
+        target = desired[k]
         for j in range(3):
             correction = 0.0
             if gains is not None:
-                correction, pid[j] = pid_update(
-                    gains.kp[j], gains.ki[j], gains.kd[j], gains.n[j], ts, pid[j],
-                    desired[k][j] - rods[j], blocked[j], limits[j], k == 0)
+                # controller.pid_update, inlined (a call and a named tuple per cylinder per
+                # sample cost ~5 % of the run); the tests replay pid_update on the errors
+                error = target[j] - rods[j]
+                last = error if k == 0 else last_error[j]
+                step = ki_ts[j] * last
+                if not (blocked[j] and step * blocked[j] > 0.0):
+                    value = integral[j] + step
+                    integral[j] = limits[j] if value > limits[j] else (
+                        -limits[j] if value < -limits[j] else value)
+                derivative[j] = decay[j] * derivative[j] + kd[j] * (error - last)
+                last_error[j] = error
+                correction = kp[j] * error + integral[j] + derivative[j]
             if hydraulic:
                 # the valve feedforward plus the correction through the steady inverse's slope
                 # (reference.py); an infinite slope (no supply margin that way) saturates

@@ -3,8 +3,9 @@
     C(z) = kp + ki Ts / (z - 1) + kd / (1 + N Ts / (z - 1))                          (22)
 
 one controller per cylinder, acting on the rod displacement error ``e = x_desired - x`` (m); its
-output is a rod velocity correction (m/s) added to the plan's rod velocity (the feedforward), so
-``kp`` is in 1/s, ``ki`` in 1/s^2, ``kd`` dimensionless and ``N`` in 1/s. As difference equations
+output is a rod velocity correction (m/s) added to the feedforward expressed as a rod velocity
+(``reference.py``; for the valves the command of ``feedforward.py``), so ``kp`` is in 1/s, ``ki``
+in 1/s^2, ``kd`` dimensionless and ``N`` in 1/s. As difference equations
 at sample k (forward-Euler integrator and filter, as (22) is written):
 
     I_k = I_{k-1} + ki Ts e_{k-1}
@@ -73,13 +74,20 @@ points (``python -m planning.simulation.tuning``):
 
     cylinder   kp     ki      Ms    gain margin  phase margin
     boom     1.587   1.001   1.96      2.04         67 deg
-    stick    2.516  12.611   1.99      9.2          29 deg
+    stick    2.516  12.611   1.99      9.1          29 deg
     bucket   3.988  31.684   2.00      2.02         38 deg
 
 Table 1 on the same loops: boom and stick unstable (closed-loop spectral radius 1.020 and
 1.007, at the hold points where only friction and leakage damp the oil column), bucket stable
 with Ms 23.5 (phase margin 2 deg). In simulation Table 1 holds a pose with a growing boom
-oscillation until the port reliefs open; hence these are the default."""
+oscillation until the port reliefs open; hence these are the default.
+
+The valve feedforward (``feedforward.py``) is computed from the plan before the run, outside the
+loop, and the correction reaches the valve through the same slope ``du/dv`` of the steady valve
+inverse that ``tuning.linear_loop`` linearises, so the loops, their margins and these gains do
+not depend on it (``--search`` after it returns the same gains). The feedforward took the
+tracking goal instead: with feedback bounded by Ms <= 2 against a ~4 Hz, lightly damped boom oil
+column (the boom's ki is 1/s^2), what the feedforward leaves is what remains."""
 
 GAIN_SETS = MappingProxyType({PAPER_TABLE1.name: PAPER_TABLE1, TUNED.name: TUNED})
 """Named gain sets (read-only)."""

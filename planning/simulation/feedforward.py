@@ -49,13 +49,15 @@ from planning.simulation.hydraulics import CylinderHydraulics, HydraulicParamete
 
 
 def valve_feedforward(params: HydraulicParameters, cylinder: CylinderHydraulics,
-                      displacement, force, ts: float, start: tuple[float, float]
-                      ) -> tuple[np.ndarray, np.ndarray]:
+                      displacement, force, ts: float, start: tuple[float, float],
+                      leakage: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """One cylinder's feedforward: (u (K,), planned pressures (K + 1, 2) Pa).
 
     ``displacement`` (m) and ``force`` (N) at the K + 1 interval ends (the controller's samples
     and one more), ``ts`` the interval (s), ``start`` the model's (p_A, p_B) at the first sample.
     ``u`` is clipped to [-1, 1]; the pressures are the model's under the clipped command.
+    ``leakage`` puts the circuit's leaks (valve edges and piston seal, as ``hydraulics
+    .chamber_flow`` has them) into the model: a model identical to the plant, for the tests.
     """
     aa, ab, stroke = cylinder.piston_area, cylinder.annulus_area, cylinder.stroke
     va0, vb0, kv = cylinder.dead_volume_piston, cylinder.dead_volume_rod, cylinder.valve_gain
@@ -63,7 +65,11 @@ def valve_feedforward(params: HydraulicParameters, cylinder: CylinderHydraulics,
     lam = params.valve_laminar_pressure_pa
     inv_lam, lam_scale = 1.0 / lam, 0.25 / math.sqrt(lam)
     tsb, inv_ts = ts * params.bulk_modulus_pa, 1.0 / ts
-    aa2, ab2 = aa * aa, ab * ab
+    if leakage:
+        cl, ci = params.valve_leakage_m3pspa, params.cylinder_leakage_m3pspa
+    else:
+        cl = ci = 0.0
+    pspt, leak_slope = ps + pt, 2.0 * cl + ci
     sqrt = math.sqrt
     x = [float(v) for v in displacement]
     f = [float(v) for v in force]
@@ -74,7 +80,7 @@ def valve_feedforward(params: HydraulicParameters, cylinder: CylinderHydraulics,
     p_out[0] = (pa, pb)
 
     def orifice(dp):
-        # hydraulics.orifice, inlined (value and slope)
+        # hydraulics.orifice (value and slope), for the rare drops below the laminar one
         a = dp if dp >= 0.0 else -dp
         if a >= lam:
             root = sqrt(a)
@@ -88,21 +94,34 @@ def valve_feedforward(params: HydraulicParameters, cylinder: CylinderHydraulics,
         a1 = tsb / (va0 + aa * x1)
         a2 = tsb / (vb0 + ab * (stroke - x1))
         need = f[k + 1] - (aa * pa - ab * pb)
-        # force change with the valve shut: the rod's motion compresses the oil column
-        shut = -(aa2 * a1 + ab2 * a2) * v
+        # Each chamber's linearly implicit step is (alpha w + beta) / (e + delta w): w-independent
+        # parts from the rod's motion (and the leaks), the open edge's flow and slope in w.
+        ba = a1 * (cl * (pspt - 2.0 * pa) - ci * (pa - pb) - aa * v)
+        bb = a2 * (cl * (pspt - 2.0 * pb) - ci * (pb - pa) + ab * v)
+        ea, eb = 1.0 + a1 * leak_slope, 1.0 + a2 * leak_slope
+        # force change with the valve shut (the rod's motion compresses the oil column)
+        shut = aa * ba / ea - ab * bb / eb
         sign = 1.0 if need >= shut else -1.0
-        if sign > 0.0:
-            ga, da = orifice(ps - pa)   # A from supply
-            gb, db = orifice(pb - pt)   # B to tank
+        # the open edges' orifice law (value, slope): hydraulics.orifice, inlined
+        dp = ps - pa if sign > 0.0 else pa - pt      # A from supply, or A to tank
+        if dp >= lam:
+            ga = sqrt(dp)
+            da = 0.5 / ga
         else:
-            ga, da = orifice(pa - pt)   # A to tank
-            gb, db = orifice(ps - pb)   # B from supply
-        b1, b2 = a1 * da, a2 * db
-        # A_A a1 (s w g_A - A_A v) / (1 + b1 w) - A_B a2 (A_B v - s w g_B) / (1 + b2 w) = need
-        c2 = sign * (aa * a1 * ga * b2 + ab * a2 * gb * b1) - need * b1 * b2
-        c1 = sign * (aa * a1 * ga + ab * a2 * gb) - v * (aa2 * a1 * b2 + ab2 * a2 * b1) \
-            - need * (b1 + b2)
-        c0 = shut - need
+            ga, da = orifice(dp)
+        dp = pb - pt if sign > 0.0 else ps - pb      # B to tank, or B from supply
+        if dp >= lam:
+            gb = sqrt(dp)
+            db = 0.5 / gb
+        else:
+            gb, db = orifice(dp)
+        al, bl = sign * a1 * ga, -sign * a2 * gb     # alpha of A and B
+        dl, el = a1 * da, a2 * db                    # delta of A and B
+        # A_A (al w + ba) / (ea + dl w) - A_B (bl w + bb) / (eb + el w) = need, times both
+        # denominators: c2 w^2 + c1 w + c0 = 0, one root w >= 0 on the chosen side
+        c2 = aa * al * el - ab * bl * dl - need * dl * el
+        c1 = aa * (al * eb + ba * el) - ab * (bl * ea + bb * dl) - need * (ea * el + eb * dl)
+        c0 = ea * eb * (shut - need)
         if c0 > 0.0:
             c2, c1, c0 = -c2, -c1, -c0
         disc = c1 * c1 - 4.0 * c2 * c0
@@ -114,7 +133,6 @@ def valve_feedforward(params: HydraulicParameters, cylinder: CylinderHydraulics,
         elif u < -1.0:
             u, w = -1.0, kv
         u_out[k] = u
-        pa += a1 * (sign * w * ga - aa * v) / (1.0 + b1 * w)
-        pb += a2 * (ab * v - sign * w * gb) / (1.0 + b2 * w)
+        pa, pb = pa + (al * w + ba) / (ea + dl * w), pb + (bl * w + bb) / (eb + el * w)
         p_out[k + 1] = (pa, pb)
     return np.array(u_out), np.array(p_out)

@@ -28,7 +28,9 @@ extends the rod at ``valve_rated_speed_mps`` (0.5 m/s, the rod speed limit) agai
 load: the gravity force on that cylinder with every joint at the middle of its range and an empty
 bucket (nominal model). Steady extension at speed ``v`` against force ``F`` needs
 ``(K_v u)^2 = (A_A^3 + A_B^3) v^2 / (A_A p_S - A_B p_T - F)`` (both edges turbulent); retraction
-the same with ``A_B p_S - A_A p_T + F``. ``valve_command`` inverts this law.
+the same with ``A_B p_S - A_A p_T + F``. ``valve_command`` inverts this law; its slope
+``du/dv`` is what the PID's correction goes through (``reference.py``), while the feedforward
+comes from the chamber model of ``feedforward.py`` (which reduces to it in steady motion).
 
 All parameters come from the ``[hydraulics]`` table of the machine file (``machine.extras``); each
 key carries its unit (``_pa``, ``_m3``, ``_m3pspa`` = m^3/(s Pa), ``_mps``, ``_pa_s_per_m``).

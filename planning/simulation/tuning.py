@@ -12,7 +12,9 @@ velocity command v_c (m/s):
 with ``m = M_jj / (dL_j/dtheta_j)^2`` from the plant's Pinocchio mass matrix, the flow derivatives
 by central differences of ``hydraulics.chamber_flows`` at the steady state (``hold_pressures``),
 ``du/dv`` the slope of the controller's inverse flow gain (``steady_valve_opening``) at the
-nominal (empty bucket) load, and ``c = b + (F_c / v_s) sech^2(v0 / v_s)`` the slope of the
+planned force (nominal, empty bucket load plus the nominal friction at ``v0``), as the closed
+loop applies the PID's correction (the feedforward,
+``feedforward.py``, is a signal computed before the run and does not enter these loops), and ``c = b + (F_c / v_s) sech^2(v0 / v_s)`` the slope of the
 friction law as simulated. The loop is sampled with a zero-order hold at Ts and closed through
 equation (22) (``controller.py``).
 
@@ -113,8 +115,10 @@ def linear_loop(machine: Machine, plant: pin.Model, nominal: pin.Model,
     q_u = (flows(u0 + du, pa0, pb0) - flows(u0 - du, pa0, pb0)) / (2 * du)
     q_pa = (flows(u0, pa0 + dp, pb0) - flows(u0, pa0 - dp, pb0)) / (2 * dp)
     q_pb = (flows(u0, pa0, pb0 + dp) - flows(u0, pa0, pb0 - dp)) / (2 * dp)
-    du_dv = (steady_valve_opening(cylinder, params, speed + dv, nominal_load)
-             - steady_valve_opening(cylinder, params, speed - dv, nominal_load)) / (2 * dv)
+    # the closed loop's slope: at the planned force, nominal load plus nominal friction
+    du_dv = (steady_valve_opening(cylinder, params, speed + dv, nominal_load + friction)
+             - steady_valve_opening(cylinder, params, speed - dv, nominal_load + friction)) \
+        / (2 * dv)
     a = np.array([
         [0.0, 1.0, 0.0, 0.0],
         [0.0, -damping / mass, aa / mass, -ab / mass],

@@ -1,0 +1,151 @@
+"""The valve feedforward (``feedforward.py``): the steady flow gain in steady state, the planned
+force at every interval's end, a plan reproduced by a model equal to the plant, the closed loop's
+inlined PID against ``pid_update``, and the tracking goal on the presets."""
+
+import math
+
+import numpy as np
+import pytest
+
+from planning.simulation import feedforward, reference, simulate
+from planning.simulation.closed_loop import MAX_PLANT_STEP
+from planning.simulation.controller import TUNED, PidState, pid_update
+from planning.simulation.hydraulics import (HydraulicParameters, cylinder_hydraulics,
+                                            steady_valve_opening)
+from planning.simulation.linkage_table import linkage_table
+from planning.simulation.multibody import build_model
+from planning.simulation.reference import build_reference
+
+TS = 0.005
+
+
+@pytest.fixture(scope="module")
+def circuit(machine):
+    params = HydraulicParameters.from_machine(machine)
+    return params, cylinder_hydraulics(machine, params, build_model(machine))
+
+
+@pytest.mark.parametrize("j", [0, 1, 2])
+@pytest.mark.parametrize("speed", [0.2, -0.15])
+def test_steady_motion_needs_the_steady_flow_gain(circuit, j, speed):
+    """Constant rod speed against a constant force: after the pressures settle the feedforward
+    is the leak-free steady inverse (``steady_valve_opening``), the chambers at its pressures
+    (``p_S - p_A = A_A^2 m / (A_A^3 + A_B^3)`` extending, m the supply's force margin)."""
+    params, cylinders = circuit
+    cyl = cylinders[j]
+    force = 0.6 * cyl.sizing_force
+    count = 300       # 1.5 s, the rod within 0.5 stroke +- 0.15 m
+    x = 0.5 * cyl.stroke + speed * TS * (np.arange(count + 1) - count / 2)
+    mid = 0.5 * (params.relief_pressure_pa + params.tank_pressure_pa)
+    start = ((force + cyl.annulus_area * mid) / cyl.piston_area, mid)
+    u, p = feedforward.valve_feedforward(params, cyl, x, np.full(count + 1, force), TS, start)
+    assert u[-1] == pytest.approx(steady_valve_opening(cyl, params, speed, force), rel=1e-6)
+    aa, ab = cyl.piston_area, cyl.annulus_area
+    ps, pt = params.relief_pressure_pa, params.tank_pressure_pa
+    if speed > 0:
+        margin = aa * ps - ab * pt - force
+        expected = (ps - aa**2 * margin / (aa**3 + ab**3), pt + ab**2 * margin / (aa**3 + ab**3))
+    else:
+        margin = ab * ps - aa * pt + force
+        expected = (pt + aa**2 * margin / (aa**3 + ab**3), ps - ab**2 * margin / (aa**3 + ab**3))
+    assert p[-1] == pytest.approx(expected, rel=1e-6)
+
+
+@pytest.mark.parametrize("j", [0, 1, 2])
+def test_the_model_delivers_the_planned_force_at_every_interval_end(circuit, j):
+    """A force ramp at rest then a start, a reversal and a stop: unless clipped, the model's
+    A_A p_A - A_B p_B equals the planned force at each interval end; holding a rod still while
+    the load rises takes flow (oil compressed), which the steady gain would not give."""
+    params, cylinders = circuit
+    cyl = cylinders[j]
+    t = TS * np.arange(301)
+    x = 0.4 * cyl.stroke + 0.05 * np.where(t > 0.5, np.sin(2 * np.pi * (t - 0.5) / 1.0), 0.0)
+    force = cyl.sizing_force * (0.5 + 0.3 * np.minimum(t / 0.5, 1.0))
+    mid = 0.5 * (params.relief_pressure_pa + params.tank_pressure_pa)
+    start = ((force[0] + cyl.annulus_area * mid) / cyl.piston_area, mid)
+    u, p = feedforward.valve_feedforward(params, cyl, x, force, TS, start)
+    assert np.all(np.abs(u) < 1.0)
+    delivered = cyl.piston_area * p[:, 0] - cyl.annulus_area * p[:, 1]
+    assert delivered == pytest.approx(force, rel=1e-9, abs=1e-6)
+    rest = slice(0, 100)          # the rod still, the force rising
+    assert np.all(u[rest] > 0) and steady_valve_opening(cyl, params, 0.0, force[50]) == 0.0
+
+
+def _steady_inverse_only(monkeypatch):
+    """The feedforward before this one: the plan's mean rod velocity through the steady valve
+    inverse at the planned force (compressibility and pressure state left out)."""
+    build = reference.build_reference
+
+    def steady(*args, **kwargs):
+        ref = build(*args, **kwargs)
+        return reference.Reference(**{**ref.__dict__, "valve_velocity": ref.hold_velocity})
+
+    monkeypatch.setattr("planning.simulation.closed_loop.build_reference", steady)
+
+
+def test_a_model_equal_to_the_plant_reproduces_the_plan(machine, digging, monkeypatch):
+    """With the plant's leaks in the controller's model (nominal masses, no payload) the model is
+    the plant but for its one step per sample: feedforward alone tracks to a few hundredths of a
+    millimetre, against millimetres for the steady inverse and tenths for the (leak-free)
+    default."""
+    default = simulate(machine, digging.joints, controller="none", hold_time=0.5)
+    with monkeypatch.context() as patch:
+        _steady_inverse_only(patch)
+        steady = simulate(machine, digging.joints, controller="none", hold_time=0.5)
+    with monkeypatch.context() as patch:
+        patch.setattr(reference, "valve_feedforward",
+                      lambda *a, **k: feedforward.valve_feedforward(*a, **k, leakage=True))
+        exact = simulate(machine, digging.joints, controller="none", hold_time=0.5)
+    peak = {name: r.summary.max_abs_error.max() for name, r in
+            (("steady", steady), ("default", default), ("exact", exact))}
+    assert peak["exact"] < 5e-5
+    assert peak["exact"] < 0.05 * peak["default"] and peak["default"] < peak["steady"]
+    assert steady.summary.max_abs_error.max() > 1e-3
+
+
+def test_the_closed_loop_runs_equation_22(machine, short_move):
+    """The loop's inlined PID is ``pid_update``: replayed on the simulated errors with the
+    feedforward of ``build_reference`` and the same clipping, it gives the simulated commands."""
+    result = simulate(machine, short_move.joints, hold_time=0.3, payload_kg=300.0)
+    params = HydraulicParameters.from_machine(machine)
+    nominal = build_model(machine)
+    cylinders = cylinder_hydraulics(machine, params, nominal)
+    ref = build_reference(machine, nominal, short_move.joints, TS, 0.3, linkage_table(machine),
+                          with_mass=False, hydraulics=(params, cylinders))
+    error = result.cylinders.error
+    g = TUNED
+    for j in range(3):
+        state, blocked = PidState(), 0.0
+        for k in range(error.shape[0]):
+            c, state = pid_update(g.kp[j], g.ki[j], g.kd[j], g.n[j], TS, state, error[k, j],
+                                  blocked, machine.max_speeds[j], k == 0)
+            speed = ref.valve_velocity[k, j] + c
+            u = speed * ref.valve_slope[k, j, 0 if speed >= 0 else 1]
+            u = min(max(u, -1.0), 1.0)
+            blocked = math.copysign(1.0, u) if abs(u) == 1.0 else 0.0
+            assert u == pytest.approx(result.cylinders.command[k, j], abs=1e-9)
+    assert result.summary.plant_step_s == MAX_PLANT_STEP
+
+
+@pytest.fixture(scope="module")
+def presets(machine):
+    from planning.planners import plan as run_planner
+    from service.convert import plan_problem, with_scenario
+    from service.schemas.plan import PlanRequest
+    from service.settings import Settings
+
+    out = {}
+    for name in ("paper-digging", "paper-levelling"):
+        request = with_scenario(PlanRequest.model_validate({"scenario": name}))
+        out[name] = run_planner(plan_problem(request, machine, Settings.from_environment()), request.method).joints
+    return out
+
+
+@pytest.mark.parametrize("name", ["paper-digging", "paper-levelling"])
+def test_the_default_pid_tracks_the_presets_to_5_mm_at_the_tooth(machine, presets, name):
+    """The project's tracking goal on the two presets (a deterministic simulation, so a bound):
+    the tooth within 5 mm in x and y, every rod well under 1 mm, no valve saturated."""
+    s = simulate(machine, presets[name]).summary
+    assert s.tip_max_abs_error_x <= 5e-3 and s.tip_max_abs_error_y <= 5e-3
+    assert s.max_abs_error.max() < 0.6e-3
+    assert not s.saturated
