@@ -4,8 +4,9 @@
 
 Prints a table: case, duration mode, planned T, Ipopt iterations, the cold call and its build
 time, and the median / p90 / fastest of ``--calls`` warm calls (the same problem again, the built
-solver reused). Everything in one process; the first row also pays for the linkage's derivative
-stack, built once per machine.
+solver reused), for joint waypoints, a joint-space path and the presets' Cartesian paths (through
+the planner, as `/plan` runs them). Everything in one process; the first row also pays for the
+linkage's derivative stack, built once per machine.
 """
 
 from __future__ import annotations
@@ -50,14 +51,43 @@ def cases(machine):
     ]
 
 
+def preset_cases(machine):
+    """The presets' Cartesian paths through the planner (the time law s(t) along the exact
+    inverse kinematics of the path), as `/plan` runs them without HTTP."""
+    from service.convert import plan_problem
+    from service.scenarios import scenario_request, scenarios
+    from service.schemas.plan import PlanRequest
+    from service.settings import Settings
+
+    settings = Settings.from_environment()
+    rows = []
+    for name in scenarios():
+        request = scenario_request(name)
+        problem = plan_problem(PlanRequest.model_validate({**request, "method": "min_jerk"}),
+                               machine, settings)
+        rows.append((f"{name} (path)", "free", lambda problem=problem: _PlanRow(
+            plan(problem, "min_jerk"))))
+    return rows
+
+
+class _PlanRow:
+    """A planner result read like a ``MinJerkResult`` for the table."""
+
+    def __init__(self, result) -> None:
+        solver = result.diagnostics["solver"]
+        self.duration = result.duration
+        self.iterations = sum(entry["iterations"] for entry in solver)
+        self.build_time = sum(entry["build_time"] for entry in solver)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--calls", type=int, default=20)
     args = parser.parse_args()
     machine = MachineCatalog().get("boreks2201")
-    print(f"{'case':20s} {'duration':>9s} {'T (s)':>7s} {'iter':>5s} {'cold (ms)':>10s} "
+    print(f"{'case':24s} {'duration':>9s} {'T (s)':>7s} {'iter':>5s} {'cold (ms)':>10s} "
           f"{'build (ms)':>11s} {'warm p50 (ms)':>14s} {'p90 (ms)':>9s} {'min (ms)':>9s}")
-    for name, mode, call in cases(machine):
+    for name, mode, call in cases(machine) + preset_cases(machine):
         start = time.perf_counter()
         first = call()
         cold = time.perf_counter() - start
@@ -67,7 +97,7 @@ def main() -> None:
             result = call()
             warm.append(time.perf_counter() - start)
         warm.sort()
-        print(f"{name:20s} {mode:>9s} {result.duration:7.3f} {result.iterations:5d} "
+        print(f"{name:24s} {mode:>9s} {result.duration:7.3f} {result.iterations:5d} "
               f"{cold * 1e3:10.0f} {first.build_time * 1e3:11.0f} "
               f"{statistics.median(warm) * 1e3:14.1f} {warm[int(0.9 * len(warm))] * 1e3:9.1f} "
               f"{warm[0] * 1e3:9.1f}")

@@ -41,6 +41,11 @@ class NlpSpec:
     f: ca.SX
     g_smooth: ca.SX
     rods: RodLayout
+    residuals: ca.SX | None = None
+    """When given, ``f`` is ``residual_weight * sumsqr(residuals)`` plus terms linear in ``x``,
+    and the objective's Hessian is the Gauss-Newton one, ``2 residual_weight J' J``: see
+    ``derivative_functions``."""
+    residual_weight: ca.SX | float = 1.0
 
     @property
     def smooth_rows(self) -> int:
@@ -61,8 +66,20 @@ def derivative_functions(spec: NlpSpec) -> tuple[ca.SX, ca.Function, ca.Function
     rods = rod_rows(spec.rods, x, lam_g[spec.smooth_rows:])
     g = ca.vertcat(spec.g_smooth, rods.g)
     jacobian = ca.vertcat(ca.jacobian(spec.g_smooth, x), rods.jacobian)
-    lagrangian = lam_f * spec.f + ca.dot(lam_g[:spec.smooth_rows], spec.g_smooth)
-    hessian = ca.triu(ca.hessian(lagrangian, x)[0]) + rods.hessian
+    if spec.residuals is None:
+        lagrangian = lam_f * spec.f + ca.dot(lam_g[:spec.smooth_rows], spec.g_smooth)
+        hessian = ca.triu(ca.hessian(lagrangian, x)[0]) + rods.hessian
+    else:
+        # Gauss-Newton for the objective: the exact Hessian of a jerk integral along a path
+        # needs the path's fifth derivative through the inverse kinematics (~85 % of the
+        # Hessian's instructions); J' J needs only the fourth, as the gradient does. Ipopt
+        # still converges to the exact optimum (the gradient is exact), in about as many
+        # iterations on the presets.
+        residual_jacobian = ca.jacobian(spec.residuals, x)
+        constraints = ca.dot(lam_g[:spec.smooth_rows], spec.g_smooth)
+        hessian = (ca.triu(2.0 * lam_f * spec.residual_weight
+                           * ca.mtimes(residual_jacobian.T, residual_jacobian))
+                   + ca.triu(ca.hessian(constraints, x)[0]) + rods.hessian)
     jac_g = ca.Function("nlp_jac_g", [x, p], [g, jacobian], ["x", "p"], ["g", "jac_g_x"])
     hess_lag = ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hessian],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])

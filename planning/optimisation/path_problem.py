@@ -150,12 +150,12 @@ class PathFormulation:
             i = STATE * k
             return x[i], x[i + 1], x[i + 2]
 
-        def jerk_squared(stack, sd, sdd, sddd):
-            jerk = stack[:, 1] * sddd + 3 * stack[:, 2] * sd * sdd + stack[:, 3] * sd**3
-            return ca.sumsqr(jerk)
+        def jerk(stack, sd, sdd, sddd):
+            return stack[:, 1] * sddd + 3 * stack[:, 2] * sd * sdd + stack[:, 3] * sd**3
 
         stacks = [path_stack(state(k)[0], path_p) for k in range(steps + 1)]
-        g, cost = [], 0
+        g, residuals = [], []
+        weight = ca.sqrt(h / 6)      # Simpson's rule: h/6 (left^2 + 4 middle^2 + right^2)
         for k in range(steps):
             s, sd, sdd = state(k)
             u = x[self._u0 + k]
@@ -166,10 +166,10 @@ class PathFormulation:
             middle = (s + half * sd + half**2 / 2 * sdd + half**3 / 6 * u,
                       sd + half * sdd + half**2 / 2 * u, sdd + half * u)
             _s1, sd1, sdd1 = state(k + 1)
-            cost += h / 6 * (jerk_squared(stacks[k], sd, sdd, u)
-                             + 4 * jerk_squared(path_stack(middle[0], path_p), middle[1],
-                                                middle[2], u)
-                             + jerk_squared(stacks[k + 1], sd1, sdd1, u))
+            residuals += [weight * jerk(stacks[k], sd, sdd, u),
+                          2 * weight * jerk(path_stack(middle[0], path_p), middle[1], middle[2],
+                                            u),
+                          weight * jerk(stacks[k + 1], sd1, sdd1, u)]
         knots = []
         for k in range(steps + 1):
             i = STATE * k
@@ -177,7 +177,9 @@ class PathFormulation:
                                   rows=0 < k < steps))
         layout = rod_layout(knots, lambda k: (self.size - 1, 1.0 / steps),
                             machine_flow_coefficients(self.machine) if self.flow else None)
-        return NlpSpec(x, p, p[1] * cost + p[0] * duration, ca.vertcat(*g), layout)
+        residuals = ca.vertcat(*residuals)
+        return NlpSpec(x, p, p[1] * ca.sumsqr(residuals) + p[0] * duration, ca.vertcat(*g),
+                       layout, residuals=residuals, residual_weight=p[1])
 
     # -- numbers for one solve -----------------------------------------------------------------
 

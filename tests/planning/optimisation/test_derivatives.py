@@ -20,9 +20,19 @@ def check_against_ad(spec, x, p, rng):
     lam_f = ca.SX.sym("lam_f")
     lam_g = ca.SX.sym("lam_g", g.shape[0])
     reference_jacobian = ca.Function("j", [spec.x, spec.p], [ca.jacobian(g, spec.x)])
-    lagrangian = lam_f * spec.f + ca.dot(lam_g, g)
-    reference_hessian = ca.Function("h", [spec.x, spec.p, lam_f, lam_g],
-                                    [ca.triu(ca.hessian(lagrangian, spec.x)[0])])
+    if spec.residuals is None:
+        lagrangian = lam_f * spec.f + ca.dot(lam_g, g)
+        reference = ca.triu(ca.hessian(lagrangian, spec.x)[0])
+    else:
+        # Gauss-Newton objective: f is weight * |r|^2 plus terms linear in x, and its Hessian
+        # is taken as 2 weight J'J; the constraints' Hessian stays exact.
+        rest = spec.f - spec.residual_weight * ca.sumsqr(spec.residuals)
+        linear = ca.Function("rest", [spec.x, spec.p], [ca.hessian(rest, spec.x)[0]])
+        assert np.abs(np.array(linear(x, p))).max() <= 1e-12
+        r_jacobian = ca.jacobian(spec.residuals, spec.x)
+        reference = ca.triu(2 * lam_f * spec.residual_weight * ca.mtimes(r_jacobian.T, r_jacobian)
+                            + ca.hessian(ca.dot(lam_g, g), spec.x)[0])
+    reference_hessian = ca.Function("h", [spec.x, spec.p, lam_f, lam_g], [reference])
     lf, lg = rng.uniform(0.5, 2.0), rng.normal(size=g.shape[0])
     values, jacobian = jac_g(x, p)
     assert np.allclose(np.array(values).ravel(),
