@@ -101,6 +101,20 @@ def main() -> None:
         raw_ms = median_ms(raw, args.calls)
         print(f"{name:16s} {'toppra planner vs raw toppra, ms':44s} {ours_ms:9.2f} "
               f"{raw_ms:9.2f} {ours_ms / raw_ms:7.2f}")
+        # A path never planned before (its start moved by a micrometre per call) pays for the
+        # path check and the rod coefficients, which a repeated path finds cached.
+        fresh = iter(range(1, 10**6))
+
+        def new_path():
+            segment = problem.path.segments[0]
+            start = (segment.start[0] + 1e-6 * next(fresh), segment.start[1])
+            moved = dataclasses.replace(segment, start=start)
+            plan(dataclasses.replace(problem, path=dataclasses.replace(
+                problem.path, segments=(moved,))), "toppra")
+
+        new_ms = median_ms(new_path, args.calls)
+        print(f"{name:16s} {'  the same on a new path each call, ms':44s} {new_ms:9.2f} "
+              f"{raw_ms:9.2f} {new_ms / raw_ms:7.2f}")
         fastest = plan(problem, "toppra")
         q0, q1 = fastest.joints.q[0], fastest.joints.q[-1]
         try:
