@@ -5,7 +5,8 @@
 Through `/simulate` (in process): for `paper-digging` and `paper-levelling` (quintic plans at
 their shortest durations), the peak rod tracking error of each cylinder and the tip's peak error
 in x and y, for feedforward only, the tuned PID and the paper's Table 1 gains, then with a full
-bucket (450 kg), soil category II, and plant masses 30 % above the controller's. The paper's
+bucket (450 kg), soil category II, and plant masses 30 % above the controller's; last, the
+plant's valve and seal leaks three times the machine file's (the controller's model has none). The paper's
 figures (Sections 7-8, Table 1, its own plans on its Simscape model) are printed beside them.
 """
 
@@ -52,5 +53,28 @@ def main() -> None:
               f"{tip:>20s}")
 
 
+def leak_sensitivity() -> None:
+    """The plant's leaks three times the machine file's (the controller's model has none)."""
+    from planning.machine.catalog import MachineCatalog
+    from planning.planners import plan
+    from planning.simulation.closed_loop import simulate
+    from service.convert import plan_problem, with_scenario
+    from service.schemas.plan import PlanRequest
+
+    settings = Settings.from_environment()
+    machine = MachineCatalog(settings.models_dir).get(settings.default_machine)
+    leaks = {key: 3 * machine.extras[key] for key in ("valve_leakage_m3pspa",
+                                                  "cylinder_leakage_m3pspa")}
+    for scenario in ("paper-digging", "paper-levelling"):
+        request = with_scenario(PlanRequest.model_validate({"scenario": scenario}))
+        planned = plan(plan_problem(request, machine, settings), request.method)
+        s = simulate(machine, planned.joints, hydraulics=leaks).summary
+        rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)
+        tip = f"{s.tip_max_abs_error_x * 1e3:.1f} / {s.tip_max_abs_error_y * 1e3:.1f}"
+        print(f"{scenario:16s} {'PID, plant leaks x3':22s} {rods:>38s} {tip:>20s} "
+              f"{str(s.saturated):>9s}")
+
+
 if __name__ == "__main__":
     main()
+    leak_sensitivity()
