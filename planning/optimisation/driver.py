@@ -51,6 +51,10 @@ RANGE_TOLERANCE = 1e-9
 """rad: joint-range excursion on the dense grid that counts as inside."""
 WAYPOINT_TOLERANCE = 1e-6
 """Largest miss (rad, rad/s, rad/s^2) of a waypoint or end state by the integrated motion."""
+STRETCH_SLACK = 1e-9
+"""Relative extra on an exact stretch factor: scaled by it exactly, the peak lands on
+``ACCEPTED_RATIO`` and rounding puts it above about half the time (0.99999000000000002 on
+paper-levelling), which threw away a good plan for a re-solve at a needlessly tight margin."""
 MAX_TIGHTENINGS = 2
 SHORTEST_TIME_WEIGHT = 1e6
 """rad^2/s^6: time weight of the fastest-plan solve. From 1e6 to 1e7 the fastest plans of the test
@@ -153,8 +157,9 @@ class _Run:
             if rods_ok and range_ok:
                 return _Verified(motion, check, margin, 1.0, outcome.status), outcome
             if duration is None and self.f.rest_to_rest and range_ok:
-                factor = max(check.rate_ratio / ACCEPTED_RATIO,
-                             math.sqrt(check.acceleration_ratio / ACCEPTED_RATIO))
+                factor = (1.0 + STRETCH_SLACK) * max(
+                    check.rate_ratio / ACCEPTED_RATIO,
+                    math.sqrt(check.acceleration_ratio / ACCEPTED_RATIO))
                 stretched = motion.stretched(factor)
                 check = dense_check(self.machine, stretched, self.limits)
                 if check.ratio <= ACCEPTED_RATIO:
