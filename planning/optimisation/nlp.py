@@ -46,6 +46,13 @@ class NlpSpec:
     and the objective's Hessian is the Gauss-Newton one, ``2 residual_weight J' J``: see
     ``derivative_functions``."""
     residual_weight: ca.SX | float = 1.0
+    residual_jacobian: ca.SX | None = None
+    """d residuals / dx when written out by the formulation (else CasADi's AD of
+    ``residuals``)."""
+    linear_objective: ca.SX | None = None
+    """When given with ``residual_jacobian``: the terms of ``f`` linear in ``x`` (so that f =
+    residual_weight * sumsqr(residuals) + linear_objective), and the objective's gradient is
+    2 residual_weight J' r + its gradient, not CasADi's reverse sweep through the residuals."""
 
     @property
     def smooth_rows(self) -> int:
@@ -55,6 +62,17 @@ class NlpSpec:
     def rows(self) -> int:
         """All constraint rows."""
         return self.smooth_rows + self.rods.rows
+
+
+def gradient_function(spec: NlpSpec) -> ca.Function | None:
+    """``nlp_grad_f``: (x, p) -> (f, df/dx) from the residuals' Jacobian, or None when the spec
+    has no hand-written one (``nlpsol`` then differentiates ``f`` itself)."""
+    if spec.residual_jacobian is None or spec.linear_objective is None:
+        return None
+    gradient = (2.0 * spec.residual_weight * ca.mtimes(spec.residual_jacobian.T, spec.residuals)
+                + ca.gradient(spec.linear_objective, spec.x))
+    return ca.Function("nlp_grad_f", [spec.x, spec.p], [spec.f, gradient], ["x", "p"],
+                       ["f", "grad_f_x"])
 
 
 def derivative_functions(spec: NlpSpec) -> tuple[ca.SX, ca.Function, ca.Function]:
@@ -75,7 +93,8 @@ def derivative_functions(spec: NlpSpec) -> tuple[ca.SX, ca.Function, ca.Function
         # Hessian's instructions); J' J needs only the fourth, as the gradient does. Ipopt
         # still converges to the exact optimum (the gradient is exact), in about as many
         # iterations on the presets.
-        residual_jacobian = ca.jacobian(spec.residuals, x)
+        residual_jacobian = (spec.residual_jacobian if spec.residual_jacobian is not None
+                             else ca.jacobian(spec.residuals, x))
         constraints = ca.dot(lam_g[:spec.smooth_rows], spec.g_smooth)
         hessian = (ca.triu(2.0 * lam_f * spec.residual_weight
                            * ca.mtimes(residual_jacobian.T, residual_jacobian))
@@ -92,6 +111,9 @@ def ipopt_solver(name: str, spec: NlpSpec, iteration_callback: ca.Function | Non
     g, jac_g, hess_lag = derivative_functions(spec)
     options = {"ipopt": {**IPOPT_OPTIONS, **(ipopt_options or {})}, "print_time": False,
                "jac_g": jac_g, "hess_lag": hess_lag, "calc_lam_p": False}
+    grad_f = gradient_function(spec)
+    if grad_f is not None:
+        options["grad_f"] = grad_f
     if iteration_callback is not None:
         # A Python callback costs ~60 us a call; every few iterations is enough for a deadline.
         options["iteration_callback"] = iteration_callback

@@ -139,7 +139,7 @@ class PathFormulation:
     def spec(self) -> NlpSpec:
         steps = self.intervals
         functions = path_stacks(self.machine, self.q_of_s, self.path_parameters.size)
-        path_stack, rod_stack = functions.path_stack, functions.rod_stack
+        jerk_stack, rod_stack = functions.jerk_stack, functions.rod_stack
         x = ca.SX.sym("x", self.size)
         p = ca.SX.sym("p", 2 + self.path_parameters.size)
         path_p = p[2:]
@@ -150,11 +150,22 @@ class PathFormulation:
             i = STATE * k
             return x[i], x[i + 1], x[i + 2]
 
-        def jerk(stack, sd, sdd, sddd):
-            return stack[:, 1] * sddd + 3 * stack[:, 2] * sd * sdd + stack[:, 3] * sd**3
+        def jerk_rows(stack, z, u, factor):
+            """Residual rows factor * w * q''' at a point whose (s, s', s'') are the expressions
+            ``z`` of x, and their Jacobian by the chain rule: q''' = q_s u + 3 q_ss s' s'' +
+            q_sss s'^3 and its partials (with q_ssss), times d(z, u, T)/dx (polynomial, cheap)."""
+            s, sd, sdd = z
+            q1, q2, q3, q4 = stack[:, 1], stack[:, 2], stack[:, 3], stack[:, 4]
+            scaled = factor * weight
+            value = scaled * (q1 * u + 3 * q2 * sd * sdd + q3 * sd**3)
+            outer = ca.horzcat(scaled * (q2 * u + 3 * q3 * sd * sdd + q4 * sd**3),
+                               scaled * 3 * (q2 * sdd + q3 * sd**2), scaled * 3 * q2 * sd,
+                               scaled * q1, value / (2 * duration))     # d weight/dT = w / 2T
+            inner = ca.jacobian(ca.vertcat(s, sd, sdd, u, duration), x)
+            return value, ca.mtimes(outer, inner)
 
-        stacks = [path_stack(state(k)[0], path_p) for k in range(steps + 1)]
-        g, residuals = [], []
+        stacks = [jerk_stack(state(k)[0], path_p) for k in range(steps + 1)]
+        g, residuals, jacobians = [], [], []
         weight = ca.sqrt(h / 6)      # Simpson's rule: h/6 (left^2 + 4 middle^2 + right^2)
         for k in range(steps):
             s, sd, sdd = state(k)
@@ -165,11 +176,11 @@ class PathFormulation:
             half = h / 2
             middle = (s + half * sd + half**2 / 2 * sdd + half**3 / 6 * u,
                       sd + half * sdd + half**2 / 2 * u, sdd + half * u)
-            _s1, sd1, sdd1 = state(k + 1)
-            residuals += [weight * jerk(stacks[k], sd, sdd, u),
-                          2 * weight * jerk(path_stack(middle[0], path_p), middle[1], middle[2],
-                                            u),
-                          weight * jerk(stacks[k + 1], sd1, sdd1, u)]
+            for value, jacobian in (jerk_rows(stacks[k], state(k), u, 1.0),
+                                    jerk_rows(jerk_stack(middle[0], path_p), middle, u, 2.0),
+                                    jerk_rows(stacks[k + 1], state(k + 1), u, 1.0)):
+                residuals.append(value)
+                jacobians.append(jacobian)
         knots = []
         for k in range(steps + 1):
             i = STATE * k
@@ -179,7 +190,8 @@ class PathFormulation:
                             machine_flow_coefficients(self.machine) if self.flow else None)
         residuals = ca.vertcat(*residuals)
         return NlpSpec(x, p, p[1] * ca.sumsqr(residuals) + p[0] * duration, ca.vertcat(*g),
-                       layout, residuals=residuals, residual_weight=p[1])
+                       layout, residuals=residuals, residual_weight=p[1],
+                       residual_jacobian=ca.vertcat(*jacobians), linear_objective=p[0] * duration)
 
     # -- numbers for one solve -----------------------------------------------------------------
 

@@ -59,13 +59,16 @@ class PathFunctions:
     ``path_stack`` (3, 4) [q, dq/ds, d2q/ds2, d3q/ds3] (rad), for the chain rule and the jerk;
     ``rod_stack`` (3, 5) [L, dL/ds, ..., d4L/ds4] (m) of L_j(q_j(s)), for the rod rows;
     ``path_values`` (3, 1) q, ``rod_motion`` (3, 3) [L, dL/ds, d2L/ds2]: the cheap parts, for
-    checks on many points.
+    checks on many points; ``jerk_stack`` (3, 5) [q, ..., d4q/ds4], for the jerk residuals and
+    their hand-written Jacobian (one stack with the fourth derivative costs about 670
+    instructions on a preset's path, against 1,000 for AD through ``path_stack`` per point).
     """
 
     path_stack: ca.Function
     rod_stack: ca.Function
     path_values: ca.Function
     rod_motion: ca.Function
+    jerk_stack: ca.Function
 
 
 @lru_cache(maxsize=PATH_CACHE_SIZE)
@@ -77,11 +80,13 @@ def path_stacks(machine: Machine, q_of_s, parameter_count: int) -> PathFunctions
         p = ca.SX.sym("p", parameter_count)
         q = q_of_s(s, p) if parameter_count else q_of_s(s)
         q = ca.reshape(ca.vertcat(*[q[j] for j in range(3)]), 3, 1)
-        path = ca.horzcat(*_derivatives(q, s, False)[:4])
+        path_derivatives = _derivatives(q, s, False)
+        path = ca.horzcat(*path_derivatives[:4])
         rod = ca.horzcat(*_derivatives(casadi_cylinder_lengths(machine, q), s, False))
 
         def function(name, value):
             return ca.Function(name, [s, p], [ca.cse(value)], ["s", "p"], [name])
 
         return PathFunctions(function("path_stack", path), function("rod_stack", rod),
-                             function("path_values", q), function("rod_motion", rod[:, :3]))
+                             function("path_values", q), function("rod_motion", rod[:, :3]),
+                             function("jerk_stack", ca.horzcat(*path_derivatives)))
