@@ -48,6 +48,11 @@ MAX_DURATION = 3600.0    # s
 CHECK_POINTS = 2001
 """Points in s at which the path is checked (joint ranges, finite values) before solving."""
 TRAVEL_POINTS = 501
+EXACT_HESSIAN_INSTRUCTIONS = 200
+"""A path whose fourth-derivative stack costs at most this many instructions (a joint-space
+curve) gets the exact Hessian of the jerk integral: its fifth derivative is cheap, and Ipopt
+needs fewer iterations than with Gauss-Newton (curved test path: 12 against 16). A Cartesian
+path's stack (inverse kinematics, ~670) gets the Gauss-Newton one."""
 """Points in s on which the rods' travel is summed (for a lower bound on the duration)."""
 
 
@@ -189,6 +194,9 @@ class PathFormulation:
         layout = rod_layout(knots, lambda k: (self.size - 1, 1.0 / steps),
                             machine_flow_coefficients(self.machine) if self.flow else None)
         residuals = ca.vertcat(*residuals)
+        if jerk_stack.n_instructions() <= EXACT_HESSIAN_INSTRUCTIONS:
+            return NlpSpec(x, p, p[1] * ca.sumsqr(residuals) + p[0] * duration, ca.vertcat(*g),
+                           layout)
         return NlpSpec(x, p, p[1] * ca.sumsqr(residuals) + p[0] * duration, ca.vertcat(*g),
                        layout, residuals=residuals, residual_weight=p[1],
                        residual_jacobian=ca.vertcat(*jacobians), linear_objective=p[0] * duration)
