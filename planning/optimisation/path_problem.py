@@ -48,12 +48,12 @@ MAX_DURATION = 3600.0    # s
 CHECK_POINTS = 2001
 """Points in s at which the path is checked (joint ranges, finite values) before solving."""
 TRAVEL_POINTS = 501
+"""Points in s on which the rods' travel is summed (for a lower bound on the duration)."""
 EXACT_HESSIAN_INSTRUCTIONS = 200
 """A path whose fourth-derivative stack costs at most this many instructions (a joint-space
 curve) gets the exact Hessian of the jerk integral: its fifth derivative is cheap, and Ipopt
 needs fewer iterations than with Gauss-Newton (curved test path: 12 against 16). A Cartesian
 path's stack (inverse kinematics, ~670) gets the Gauss-Newton one."""
-"""Points in s on which the rods' travel is summed (for a lower bound on the duration)."""
 
 
 def _quintic_profile(tau: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -130,8 +130,9 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
     ``soil``: ``None``, a category "I" ... "IV" or a ``soil.Soil``. ``model_error``: plant mass
     scale factor(s) against the nominal model (one, or boom, stick, bucket). ``plant_step`` (s,
     <= 1 ms), ``sample_time`` (s, default the controller's Ts = 5 ms), ``hold_time`` (s simulated
-    past the plan's end holding its last pose), ``hydraulics``: overrides of the machine's
-    ``[hydraulics]`` parameters by key, ``friction`` False drops cylinder friction.
+    past the plan's end holding its last pose), ``hydraulics``: overrides of the plant's
+    ``[hydraulics]`` parameters by key (the controller's model keeps the machine file's),
+    ``friction`` False drops cylinder friction (from the plant and the controller's model).
 
     Raises ``InvalidProblem`` for bad parameters or a run that diverges (a joint more than
     ``linkage_table.MARGIN`` past its range), ``Unreachable`` for a plan outside the joint range,
@@ -154,8 +155,12 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
     bounds = joint_bounds(machine)
     nominal = build_model(machine, bounds=bounds)
     plant_model = build_model(machine, lumped_bodies(machine, float(payload_kg), scale), bounds)
-    params = HydraulicParameters.from_machine(machine, **(hydraulics or {}))
+    params = HydraulicParameters.from_machine(machine, **(hydraulics or {}))  # the plant's
     cylinders = cylinder_hydraulics(machine, params, nominal)
+    # The controller knows the machine file, not the overrides: they perturb the plant only, so
+    # a sensitivity study shows what a controller that does not know them would do.
+    known = HydraulicParameters.from_machine(machine) if hydraulics else params
+    known_cylinders = cylinder_hydraulics(machine, known, nominal) if hydraulics else cylinders
     width = machine.extras.get("bucket_width_m", 0.0)
     if soil is not None and not width > 0:
         raise InvalidProblem(f"machine '{machine.id}' has no hydraulics.bucket_width_m for the "
@@ -164,7 +169,7 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
                         width, friction)
     reference = build_reference(machine, nominal, plan_joints, ts, hold_time, plant.table,
                                 with_mass=not hydraulic,
-                                hydraulics=(params, cylinders) if hydraulic else None,
+                                hydraulics=(known, known_cylinders) if hydraulic else None,
                                 friction=friction)
     substeps = int(math.ceil(ts / plant_step - 1e-9))
     h = ts / substeps

@@ -65,3 +65,32 @@ def test_path_rows(machine, pump):
     x, _ = formulation.guess(1.5)
     x = x + rng.normal(scale=0.05, size=x.size)
     check_against_ad(spec, x, formulation.parameters(3.0, 7.0), rng)
+
+
+@pytest.mark.parametrize("kind", ["line", "parabola"])
+def test_cartesian_path_rows_and_the_written_out_jerk_derivatives(machine, kind):
+    """A Cartesian path takes the Gauss-Newton branch: its hand-written residual Jacobian (from
+    the d4q/ds4 stack) and objective gradient against CasADi's AD of the same expressions."""
+    from planning.paths.tip_paths import LinePath, ParabolaPath
+    from planning.planners.min_jerk import _path_family, _path_parameters
+    from planning.planners.problem import PlanProblem
+    from planning.optimisation.nlp import gradient_function
+
+    rng = np.random.default_rng(3)
+    limits = RodLimits.of(machine)
+    tip = (LinePath((3.5, -1.1), (1.0, -1.1), (-2.4435, -2.4435)) if kind == "line"
+           else ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5, (-1.92, -3.14)))
+    _, parameters = _path_parameters(PlanProblem(machine, None, limits), tip)
+    formulation = PathFormulation(machine, _path_family(machine, kind), parameters, limits, 5)
+    spec = formulation.spec()
+    assert spec.residuals is not None  # the Gauss-Newton branch
+    x, _ = formulation.guess(1.5)
+    x = x + rng.normal(scale=0.02, size=x.size)
+    p = formulation.parameters(3.0, 7.0)
+    check_against_ad(spec, x, p, rng)
+    f, gradient = gradient_function(spec)(x, p)
+    expected = ca.Function("g", [spec.x, spec.p], [spec.f, ca.gradient(spec.f, spec.x)])(x, p)
+    assert float(f) == pytest.approx(float(expected[0]), rel=1e-12)
+    reference = np.array(expected[1]).ravel()
+    assert np.abs(np.array(gradient).ravel() - reference).max() <= 1e-10 * (
+        np.abs(reference).max() + 1)

@@ -103,6 +103,30 @@ def test_a_model_equal_to_the_plant_reproduces_the_plan(machine, digging, monkey
     assert steady.summary.max_abs_error.max() > 1e-3
 
 
+def test_hydraulic_overrides_perturb_the_plant_not_the_controllers_model(machine, short_move,
+                                                                         monkeypatch):
+    """A sensitivity study changes the plant; the controller still plans with the machine file."""
+    from planning.simulation import closed_loop
+
+    seen = []
+    original = closed_loop.build_reference
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["hydraulics"][0])
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(closed_loop, "build_reference", spy)
+    softer = 0.5 * HydraulicParameters.from_machine(machine).bulk_modulus_pa
+    nominal = simulate(machine, short_move.joints, controller="none")
+    perturbed = simulate(machine, short_move.joints, controller="none",
+                         hydraulics={"bulk_modulus_pa": softer})
+    assert seen[0] == seen[1] == HydraulicParameters.from_machine(machine)
+    # feedforward only: the commands are the controller's model's alone, so they must not move
+    np.testing.assert_array_equal(nominal.cylinders.command, perturbed.cylinders.command)
+    # the plant did change: a softer oil column tracks the same commands differently
+    assert np.abs(nominal.cylinders.error - perturbed.cylinders.error).max() > 1e-6
+
+
 def test_the_closed_loop_runs_equation_22(machine, short_move):
     """The loop's inlined PID is ``pid_update``: replayed on the simulated errors with the
     feedforward of ``build_reference`` and the same clipping, it gives the simulated commands."""
@@ -120,7 +144,8 @@ def test_the_closed_loop_runs_equation_22(machine, short_move):
             c, state = pid_update(g.kp[j], g.ki[j], g.kd[j], g.n[j], TS, state, error[k, j],
                                   blocked, machine.max_speeds[j], k == 0)
             speed = ref.valve_velocity[k, j] + c
-            u = speed * ref.valve_slope[k, j, 0 if speed >= 0 else 1]
+            u = (speed * ref.valve_slope[k, j, 0] if speed > 0
+                 else speed * ref.valve_slope[k, j, 1] if speed < 0 else 0.0)  # as the loop
             u = min(max(u, -1.0), 1.0)
             blocked = math.copysign(1.0, u) if abs(u) == 1.0 else 0.0
             assert u == pytest.approx(result.cylinders.command[k, j], abs=1e-9)
