@@ -23,11 +23,13 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from planning.errors import Infeasible, SolverFailed
-from planning.kinematics.cylinders import cylinder_derivatives
+from planning.kinematics.cylinders import (cylinder_derivatives, cylinder_lengths,
+                                           rod_displacements)
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 from planning.planners.sampling import assemble_result, limit_ratio, rate_peaks, sample_times
+from planning.trajectory import CylinderTrajectory
 
 DENSE_POINTS = 1000
 """Grid points per segment for limit checks, in s or in normalised time; a law with switches is
@@ -95,14 +97,21 @@ def path_coefficients(problem: PlanProblem, path: JointPathOfS,
     return PathCoefficients(full.s[::stride], full.velocity[::stride], full.curvature[::stride])
 
 
-def joint_motion(path: JointPathOfS, law, duration: float, t) -> tuple[np.ndarray, ...]:
-    """(s, q, q', q'', q''') at times t in [0, duration] of one segment."""
+def _motion(path: JointPathOfS, law, duration: float, t):
+    """((s, s', s''), (q, q', q'', q''')) at times t in [0, duration] of one segment."""
     s, s1, s2, s3 = law.unit(np.clip(np.asarray(t) / duration, 0.0, 1.0))
     sd, sdd, sddd = s1 / duration, s2 / duration**2, s3 / duration**3
     q, qs, qss, qsss = path.derivatives(s)
+    rates = (s, sd, sdd)
     sd, sdd, sddd = sd[:, None], sdd[:, None], sddd[:, None]
-    return (s, q, qs * sd, qss * sd**2 + qs * sdd,
-            qsss * sd**3 + 3.0 * qss * sd * sdd + qs * sddd)
+    return rates, (q, qs * sd, qss * sd**2 + qs * sdd,
+                   qsss * sd**3 + 3.0 * qss * sd * sdd + qs * sddd)
+
+
+def joint_motion(path: JointPathOfS, law, duration: float, t) -> tuple[np.ndarray, ...]:
+    """(s, q, q', q'', q''') at times t in [0, duration] of one segment."""
+    (s, _, _), motion = _motion(path, law, duration, t)
+    return (s, *motion)
 
 
 def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
@@ -143,15 +152,21 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
 
     t = sample_times(problem, duration)
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
-    q, qd, qdd, qddd = (np.zeros((t.size, 3)) for _ in range(4))
+    q, qd, qdd, qddd, rod_velocity, rod_acceleration = (np.zeros((t.size, 3)) for _ in range(6))
     path_error = 0.0
     wanted = np.full((t.size, 2), np.nan)      # the tip path's (x, y) where one is followed
     switch_times = []
     for i, seg in enumerate(segments):
         mask = index == i
-        s, *motion = joint_motion(seg.path, seg.law, durations[i], t[mask] - starts[i])
+        (s, sd, sdd), motion = _motion(seg.path, seg.law, durations[i], t[mask] - starts[i])
         for target, values in zip((q, qd, qdd, qddd), motion):
             target[mask] = values
+        # Rod rates by the chain rule in s, from the path's rod coefficients (computed once per
+        # path, interpolated to ~1e-12): no second pass of the linkage jets over the samples.
+        velocity, curvature = _coefficients(problem.machine, seg.path).at(s)
+        sd, sdd = sd[:, None], sdd[:, None]
+        rod_velocity[mask] = velocity * sd
+        rod_acceleration[mask] = curvature * sd**2 + velocity * sdd
         if seg.tip_path is not None and mask.any():
             wanted[mask] = np.stack([np.broadcast_to(v, s.shape) for v in seg.tip_path.pose(s)],
                                     axis=-1)[:, :2]
@@ -165,5 +180,8 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     if any(seg.tip_path is not None for seg in segments):
         extra["max_path_error"] = path_error
     extra.update(diagnostics or {})
+    lengths = cylinder_lengths(problem.machine, q)
+    cylinders = CylinderTrajectory(t, lengths, rod_displacements(problem.machine, lengths),
+                                   rod_velocity, rod_acceleration)
     return assemble_result(method, problem, t, q, qd, qdd, qddd, shortest_duration=shortest,
-                           peaks=peaks, diagnostics=extra, tip=tip)
+                           peaks=peaks, diagnostics=extra, tip=tip, cylinders=cylinders)

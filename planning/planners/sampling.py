@@ -54,8 +54,15 @@ def rate_peaks(machine: Machine, velocity, acceleration) -> CylinderPeaks:
     pistons = np.array([c.piston_area for c in machine.cylinders])
     annuli = np.array([c.annulus_area for c in machine.cylinders])
     flow = extend @ pistons + retract @ annuli
-    return CylinderPeaks(np.abs(velocity).max(axis=0), np.abs(acceleration).max(axis=0),
-                         extend.max(axis=0), retract.max(axis=0), float(flow.max()))
+    return CylinderPeaks(column_max(np.abs(velocity)), column_max(np.abs(acceleration)),
+                         column_max(extend), column_max(retract), float(flow.max()))
+
+
+def column_max(values) -> np.ndarray:
+    """``values.max(axis=0)`` for (N, 3) arrays, the same numbers: numpy reduces a C-ordered
+    array's three columns several times slower than it copies it to column order and reduces
+    that."""
+    return np.asfortranarray(values).max(axis=0)
 
 
 def rate_ratios(peaks: CylinderPeaks, limits: RodLimits) -> tuple[float, float, str, str]:
@@ -100,13 +107,16 @@ def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
 
 def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
                     shortest_duration: float, peaks: CylinderPeaks,
-                    diagnostics: dict | None = None, tip=None) -> PlanResult:
+                    diagnostics: dict | None = None, tip=None,
+                    cylinders: CylinderTrajectory | None = None) -> PlanResult:
     """A ``PlanResult`` from sampled joint motion: cylinders by the chain rule, tip by FK
-    (``tip``: the caller's ``tip_pose(machine, q)`` when it already has it)."""
+    (``tip``, ``cylinders``: the caller's ``tip_pose(machine, q)`` and cylinder motion when it
+    already has them)."""
     machine = problem.machine
     joints = JointTrajectory(t, q, qd, qdd, qddd)
-    return PlanResult(method=method, joints=joints,
-                      cylinders=CylinderTrajectory.from_joints(machine, joints),
+    if cylinders is None:
+        cylinders = CylinderTrajectory.from_joints(machine, joints)
+    return PlanResult(method=method, joints=joints, cylinders=cylinders,
                       tip=tip_pose(machine, joints.q) if tip is None else tip,
                       shortest_duration=shortest_duration,
                       peaks=peaks, limits=problem.limits, diagnostics=diagnostics or {})

@@ -163,6 +163,32 @@ def _quintic_unit_peaks(machine, path):
     return unit_peaks(PlanProblem(machine, None, None), path, QuinticLaw())
 
 
+class _LimitsKey:
+    """``RodLimits`` (numpy arrays, so unhashable) as a cache key: equal when every limit is."""
+
+    __slots__ = ("limits", "_key")
+
+    def __init__(self, limits) -> None:
+        self.limits = limits
+        self._key = tuple(np.asarray(getattr(limits, name), dtype=float).tobytes()
+                          for name in ("max_speed", "max_acceleration", "max_extend_speed",
+                                       "max_retract_speed", "piston_area", "annulus_area")
+                          ) + (limits.max_pump_flow,)
+
+    def __hash__(self) -> int:
+        return hash(self._key)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, _LimitsKey) and self._key == other._key
+
+
+@lru_cache(maxsize=64)
+def _lspb_shortest(machine, path, limits: _LimitsKey) -> float:
+    """LSPB's shortest duration along ``path`` under ``limits``: kept per path object and limits
+    (a repeated request finds it), like the quintic's peaks."""
+    return fastest_trapezoid(PlanProblem(machine, None, limits.limits), path)[1]
+
+
 def plan(problem: PlanProblem) -> PlanResult:
     """The time-optimal plan along ``problem.path`` (rest to rest) under the rod limits.
 
@@ -186,7 +212,8 @@ def plan(problem: PlanProblem) -> PlanResult:
     baselines = {
         "quintic": sum(shortest_by_scaling(_quintic_unit_peaks(problem.machine, seg.path),
                                            problem.limits, MARGIN) for seg in segments),
-        "lspb": sum(fastest_trapezoid(problem, seg.path)[1] for seg in segments),
+        "lspb": sum(_lspb_shortest(problem.machine, seg.path, _LimitsKey(problem.limits))
+                    for seg in segments),
     }
     total = sum(seg.shortest for seg in segments)
     comparison = {f"{name}_duration": value for name, value in baselines.items()}
