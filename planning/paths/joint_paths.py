@@ -67,6 +67,14 @@ class JointSplinePath:
         return tuple(self._spline(s, k) for k in range(4))
 
 
+def _shaped(value, shape):
+    """``value`` broadcast to ``shape``: as it is when it has that shape already (most jet
+    parts), which spares ``np.broadcast_to``'s overhead."""
+    if isinstance(value, np.ndarray) and value.shape == shape:
+        return value
+    return np.broadcast_to(value, shape)
+
+
 @dataclass(frozen=True, eq=False)
 class TipFollowingPath:
     """q(s) = inverse kinematics of ``tip_path.pose(s)`` on ``machine``'s elbow branch."""
@@ -88,8 +96,9 @@ class TipFollowingPath:
     def derivatives(self, s, order: int = 3):
         jets = inverse_kinematics(self.machine, *self.tip_path.pose(Jet.variable(s, order)))
         names = ("v", "d1", "d2", "d3") if order >= 3 else ("v", "d1", "d2")
-        parts = [np.stack([np.broadcast_to(getattr(jet, name), np.shape(s)) for jet in jets],
-                          axis=-1) for name in names]
+        shape = np.shape(s)
+        parts = [np.stack([_shaped(getattr(jet, name), shape) for jet in jets], axis=-1)
+                 for name in names]
         parts[0] = parts[0] - self._turns
         return tuple(parts) + ((None,) if order < 3 else ())
 

@@ -157,7 +157,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     wanted = np.full((t.size, 2), np.nan)      # the tip path's (x, y) where one is followed
     switch_times = []
     for i, seg in enumerate(segments):
-        mask = index == i
+        mask = slice(None) if len(segments) == 1 else index == i     # one segment: every sample
         (s, sd, sdd), motion = _motion(seg.path, seg.law, durations[i], t[mask] - starts[i])
         for target, values in zip((q, qd, qdd, qddd), motion):
             target[mask] = values
@@ -167,10 +167,11 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
         sd, sdd = sd[:, None], sdd[:, None]
         rod_velocity[mask] = velocity * sd
         rod_acceleration[mask] = curvature * sd**2 + velocity * sdd
-        if seg.tip_path is not None and mask.any():
+        if seg.tip_path is not None and s.size:
             wanted[mask] = np.stack([np.broadcast_to(v, s.shape) for v in seg.tip_path.pose(s)],
                                     axis=-1)[:, :2]
-        switch_times += [starts[i] + durations[i] * tau for tau in seg.law.switch_times]
+        switch_times += list(starts[i] + durations[i]
+                             * np.asarray(seg.law.switch_times, dtype=float))
     tip = tip_pose(problem.machine, q)      # once: the path error and the result's tip
     followed = ~np.isnan(wanted[:, 0])
     if followed.any():
