@@ -33,6 +33,16 @@ SEARCH_POINTS = 1001
 checked on a denser grid."""
 
 
+def _row_min(values: np.ndarray) -> np.ndarray:
+    """``np.min(values, axis=1)`` of (N, 3) values, the same numbers, several times faster."""
+    return np.minimum(np.minimum(values[:, 0], values[:, 1]), values[:, 2])
+
+
+def _row_sum(values: np.ndarray) -> np.ndarray:
+    """``np.sum(values, axis=1)`` of (N, 3) values, added in the same order."""
+    return values[:, 0] + values[:, 1] + values[:, 2]
+
+
 class _Trapezoids:
     """The largest blend acceleration for a cruise rate, along one path under the rod limits.
 
@@ -58,11 +68,11 @@ class _Trapezoids:
             bounds = [np.min(speed_limit / rate), np.min(np.sqrt(acc_limit / np.abs(k.curvature)))]
             if limits.max_pump_flow is not None:
                 area = np.where(extending, limits.piston_area, limits.annulus_area)
-                flow_per_rate = np.sum(area * rate, axis=1)
+                flow_per_rate = _row_sum(area * rate)
                 bounds.append(np.min(limits.max_pump_flow * (1.0 - MARGIN) / flow_per_rate))
             self.top_rate = float(min(bounds))
-            rising = np.min(acc_limit / np.abs(2 * k.curvature * s + k.velocity), axis=1)
-            falling = np.min(acc_limit / np.abs(2 * k.curvature * (1 - s) - k.velocity), axis=1)
+            rising = _row_min(acc_limit / np.abs(2 * k.curvature * s + k.velocity))
+            falling = _row_min(acc_limit / np.abs(2 * k.curvature * (1 - s) - k.velocity))
         grid = k.s                                  # symmetric: 1 - grid[i] = grid[-1 - i]
         half = grid.size // 2                       # intervals starting below s = 1/2
         prefix = np.minimum.accumulate(rising)

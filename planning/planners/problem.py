@@ -149,6 +149,10 @@ class CylinderPeaks:
     @staticmethod
     def worst(peaks: list["CylinderPeaks"]) -> "CylinderPeaks":
         """The largest of each peak over several plans (segments)."""
+        if len(peaks) == 1:     # the same numbers as the general case, without its reductions
+            only = peaks[0]
+            return CylinderPeaks(only.speed, only.acceleration, only.extend_speed,
+                                 only.retract_speed, np.float64(only.pump_flow))
         return CylinderPeaks(*(np.max([getattr(p, name) for p in peaks], axis=0)
                                for name in ("speed", "acceleration", "extend_speed",
                                             "retract_speed", "pump_flow")))

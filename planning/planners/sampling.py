@@ -101,7 +101,15 @@ def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
                         margin: float) -> float:
     """The shortest duration (s) of a rest-to-rest plan whose peaks when it lasts 1 s are given:
     rates scale as 1/T and accelerations as 1/T^2, so T = max(rate ratio, sqrt(acc. ratio))."""
-    rate, acceleration, _, _ = rate_ratios(peaks_at_one_second, limits)
+    peaks, rates = peaks_at_one_second, []      # rate_ratios' numbers, without its phrases
+    for j in range(len(JOINTS)):
+        rates += [peaks.extend_speed[j] / limits.max_extend_speed[j],
+                  peaks.retract_speed[j] / limits.max_retract_speed[j]]
+    if limits.max_pump_flow is not None:
+        rates.append(peaks.pump_flow / limits.max_pump_flow)
+    rate = float(max(rates))
+    acceleration = float(max(peaks.acceleration[j] / limits.max_acceleration[j]
+                             for j in range(len(JOINTS))))
     return max(rate, math.sqrt(acceleration)) * (1.0 + margin)
 
 
