@@ -56,7 +56,8 @@ class PathCoefficients:
 
     Rod velocity = ``velocity`` s', rod acceleration = ``curvature`` s'^2 + ``velocity`` s''.
     Arrays (N, 3) over the (N,) grid ``s``; ``at(s)`` interpolates both between grid points
-    (cubic: both are smooth in s, and the grid is fine enough that this is exact to ~1e-12).
+    (cubic: both are smooth in s; on the presets the interpolation is within 2e-12 relative of
+    the linkage jets for rod rates on digging and within 5e-10 on levelling).
     """
 
     s: np.ndarray
@@ -162,7 +163,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
         for target, values in zip((q, qd, qdd, qddd), motion):
             target[mask] = values
         # Rod rates by the chain rule in s, from the path's rod coefficients (computed once per
-        # path, interpolated to ~1e-12): no second pass of the linkage jets over the samples.
+        # path, interpolated to within 5e-10 relative): no second linkage jet pass over the samples.
         velocity, curvature = _coefficients(problem.machine, seg.path).at(s)
         sd, sdd = sd[:, None], sdd[:, None]
         rod_velocity[mask] = velocity * sd
