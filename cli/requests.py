@@ -67,12 +67,17 @@ def plan_dict(args: argparse.Namespace, method: str | None) -> dict[str, Any]:
     return body
 
 
-def plan_request(body: dict[str, Any]) -> PlanRequest:
-    """A validated /plan body; a ``CliError`` naming the field, value and limit if invalid."""
+def _validated(schema, body: dict[str, Any]):
+    """``schema`` validating ``body``; a ``CliError`` naming the field, value and limit if not."""
     try:
-        return PlanRequest.model_validate(body)
+        return schema.model_validate(body)
     except pydantic.ValidationError as exc:
         raise CliError(describe(exc, body)) from None
+
+
+def plan_request(body: dict[str, Any]) -> PlanRequest:
+    """A validated /plan body."""
+    return _validated(PlanRequest, body)
 
 
 def effective_method(request: PlanRequest) -> str:
@@ -117,8 +122,5 @@ def simulate_dict(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def simulate_request(body: dict[str, Any]) -> SimulateRequest:
-    """A validated /simulate body; a ``CliError`` naming the field, value and limit if invalid."""
-    try:
-        return SimulateRequest.model_validate(body)
-    except pydantic.ValidationError as exc:
-        raise CliError(describe(exc, body)) from None
+    """A validated /simulate body."""
+    return _validated(SimulateRequest, body)

@@ -1,25 +1,13 @@
 """A Python client generated from the committed spec, against the real server on loopback."""
 
 import importlib
-import os
-import socket
 import subprocess
 import sys
-import time
-from pathlib import Path
 
-import httpx
 import pytest
 
 from openapi.generate import TARGET
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
+from tests.live_server import live_server
 
 
 @pytest.fixture(scope="module")
@@ -39,25 +27,8 @@ def generated(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def server():
-    port = free_port()
-    process = subprocess.Popen(
-        [sys.executable, "-m", "uvicorn", "service.app:app", "--host", "127.0.0.1", "--port",
-         str(port), "--log-level", "warning"], cwd=ROOT, env={**os.environ})
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.2)
-        else:
-            pytest.fail("the server did not become ready in 60 s")
+    with live_server("/readyz") as url:   # ready: worker processes up, solvers built
         yield url
-    finally:
-        process.terminate()
-        process.wait(timeout=10)
 
 
 def test_generated_client_plans_through_the_real_server(generated, server):
