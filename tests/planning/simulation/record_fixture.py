@@ -1,0 +1,85 @@
+"""Record the simulations ``test_recorded.py`` compares against (run once, before a change to the
+simulator's code that must keep its answers; commit the .npz).
+
+    python -m tests.planning.simulation.record_fixture
+
+Each case stores its plan (so planner changes do not move it) and, every ``STRIDE``-th controller
+sample, the plant state (q, qd, chamber pressures) and the held command. Recorded on the commit
+before the numba kernel (one valve model, one PID): the kernel must give the same numbers to 1e-9.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from planning.kinematics.tip import joints_for_tip
+from planning.machine.catalog import MachineCatalog
+from planning.planners import plan
+from planning.planners.problem import JointPath, PlanProblem, RodLimits
+from planning.simulation import simulate
+from planning.trajectory import JointTrajectory
+
+FIXTURE = Path(__file__).with_name("fixtures") / "recorded_simulations.npz"
+STRIDE = 20
+PLAN_STRIDE = 8
+"""The plans are kept at every 8th of their samples (the simulator interpolates between them)."""
+
+CASES = {
+    "digging_pid": ("digging", dict(controller="pid")),
+    "digging_none": ("digging", dict(controller="none")),
+    "digging_force": ("digging", dict(controller="pid", actuator="force")),
+    "digging_masses_leaks": ("digging", dict(controller="pid", model_error=(1.2, 0.9, 1.1),
+                                             hold_time=0.5,
+                                             hydraulics={"valve_leakage_m3pspa": 3e-12})),
+    "levelling_table1": ("levelling", dict(controller="paper_table1", plant_step=5e-4)),
+    "levelling_no_friction": ("levelling", dict(controller="pid", friction=False,
+                                                sample_time=0.004)),
+}
+"""name: (plan, simulate options). No payload or soil: the planned load changes their feedforward;
+no case where a make-up valve opens (its gain is changed)."""
+
+
+def plans(machine) -> dict[str, JointTrajectory]:
+    def through(poses, duration=None):
+        poses = np.array(poses, dtype=float)
+        poses[:, 2] = np.radians(poses[:, 2])
+        problem = PlanProblem(machine, JointPath(joints_for_tip(machine, poses)),
+                              RodLimits.of(machine), duration=duration)
+        return plan(problem, "quintic").joints
+
+    return {"digging": through([(4.3, -0.9, -60), (3.6, -1.55, -95), (2.8, -1.6, -140),
+                                (2.3, -1.0, -190)], duration=4.0),
+            "levelling": through([(x, -1.15, -80) for x in np.linspace(4.2, 2.2, 5)],
+                                 duration=3.2)}
+
+
+def main() -> None:
+    machine = MachineCatalog().get("boreks2201")
+    arrays = {}
+    for name, joints in plans(machine).items():
+        keep = np.unique(np.append(np.arange(0, joints.t.size, PLAN_STRIDE), joints.t.size - 1))
+        for field in ("t", "q", "qd", "qdd", "qddd"):
+            arrays[f"plan_{name}_{field}"] = getattr(joints, field)[keep]
+    for case, (plan_name, options) in CASES.items():
+        joints = JointTrajectory(*(arrays[f"plan_{plan_name}_{f}"]
+                                   for f in ("t", "q", "qd", "qdd", "qddd")))
+        result = simulate(machine, joints, **options)
+        c = result.cylinders
+        arrays[f"{case}_q"] = result.joints.actual[::STRIDE]
+        arrays[f"{case}_rod_speed"] = c.velocity_actual[::STRIDE]
+        arrays[f"{case}_pressure"] = np.concatenate([c.pressure_piston, c.pressure_rod],
+                                                    axis=1)[::STRIDE]
+        arrays[f"{case}_command"] = c.command[::STRIDE]
+        arrays[f"{case}_relief"] = result.summary.relief_opened
+        arrays[f"{case}_saturated"] = result.summary.valve_saturated_fraction
+        print(case, result.summary.tip_max_abs_error_x, result.summary.real_time_factor,
+              np.minimum(c.pressure_piston, c.pressure_rod).min())
+    FIXTURE.parent.mkdir(exist_ok=True)
+    np.savez_compressed(FIXTURE, **arrays)
+    print(FIXTURE, FIXTURE.stat().st_size, "bytes")
+
+
+if __name__ == "__main__":
+    main()
