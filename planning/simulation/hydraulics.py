@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -48,6 +49,7 @@ from scipy.optimize import brentq
 from planning.errors import InvalidModel, InvalidProblem
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.model import Machine
+from planning.simulation.multibody import build_model
 
 
 @dataclass(frozen=True)
@@ -174,19 +176,51 @@ def chamber_flows(params: HydraulicParameters, cyl: CylinderHydraulics, u: float
             chamber_flow(p_rod, p_piston, u < 0.0, opening, c)[0])
 
 
+def open_valve_speed_squared(cyl: CylinderHydraulics, params: HydraulicParameters, force,
+                             extending: bool, supply_pressure: float | None = None):
+    """Squared rod speed (m^2/s^2) that the fully open valve gives in steady motion against the
+    net hydraulic ``force`` (N, positive extending; scalar or array), by the turbulent orifice
+    law of both metering edges with no leakage:
+
+        extending:  v^2 = K_v^2 (A_A p_S - A_B p_T - F) / (A_A^3 + A_B^3)
+        retracting: v^2 = K_v^2 (A_B p_S - A_A p_T + F) / (A_A^3 + A_B^3)
+
+    Linear in ``F`` (so a bound ``v^2 <= this`` is linear in a path's (s_dot^2, s_ddot) when the
+    force is). Negative where the supply cannot move the rod that way at all. ``supply_pressure``
+    (Pa gauge) defaults to the main relief (the constant-pressure supply); a flow-limited pump
+    gives less. This is the valve model of ``chamber_flow`` in steady turbulent flow: the one
+    definition of the valve's capacity (planners' constraints use it)."""
+    aa, ab = cyl.piston_area, cyl.annulus_area
+    ps = params.relief_pressure_pa if supply_pressure is None else supply_pressure
+    pt = params.tank_pressure_pa
+    margin = (aa * ps - ab * pt - force) if extending else (ab * ps - aa * pt + force)
+    return cyl.valve_gain ** 2 * margin / (aa**3 + ab**3)
+
+
+def inlet_speed_squared(cyl: CylinderHydraulics, params: HydraulicParameters, extending: bool,
+                        supply_pressure: float | None = None) -> float:
+    """Squared rod speed (m^2/s^2) at which the fully open valve's supply edge drops the inlet
+    chamber to tank pressure: ``K_v^2 (p_S - p_T) / A_in^2``, ``A_in`` the piston area extending,
+    the annulus retracting. Above it (an overrunning load pulling the rod) the inlet chamber
+    would fall below the tank: the anti-cavitation valves feed it and the valve no longer
+    controls the speed; a plan stays below it."""
+    ps = params.relief_pressure_pa if supply_pressure is None else supply_pressure
+    area = cyl.piston_area if extending else cyl.annulus_area
+    return cyl.valve_gain ** 2 * (ps - params.tank_pressure_pa) / area**2
+
+
 def steady_valve_opening(cyl: CylinderHydraulics, params: HydraulicParameters, speed: float,
                          force: float) -> float:
     """Unsaturated spool command for steady rod ``speed`` (m/s) against ``force`` (N, the net
-    hydraulic force needed, positive extending), by the turbulent orifice law with no leakage.
-    ``inf`` (with the sign of ``speed``) if the supply cannot move the rod that way at all."""
+    hydraulic force needed, positive extending): ``speed / open_valve_speed``, the orifice law
+    being linear in the opening. ``inf`` (with the sign of ``speed``) if the supply cannot move
+    the rod that way at all."""
     if speed == 0.0:
         return 0.0
-    aa, ab = cyl.piston_area, cyl.annulus_area
-    ps, pt = params.relief_pressure_pa, params.tank_pressure_pa
-    margin = (aa * ps - ab * pt - force) if speed > 0 else (ab * ps - aa * pt + force)
-    if margin <= 0.0:
+    capacity = open_valve_speed_squared(cyl, params, force, speed > 0)
+    if capacity <= 0.0:
         return math.copysign(math.inf, speed)
-    return speed * math.sqrt((aa**3 + ab**3) / margin) / cyl.valve_gain
+    return speed / math.sqrt(capacity)
 
 
 def valve_command(cyl: CylinderHydraulics, params: HydraulicParameters, speed: float,
@@ -227,6 +261,15 @@ def cylinder_hydraulics(machine: Machine, params: HydraulicParameters,
             params.coulomb_friction_pa * aa, params.viscous_friction_pa_s_per_m * aa,
             float(load)))
     return tuple(out)
+
+
+@lru_cache(maxsize=8)
+def machine_cylinders(machine: Machine) -> tuple[CylinderHydraulics, ...]:
+    """The cylinders of the machine file's circuit, valves sized on the nominal model: what
+    ``simulate`` gives its plant and controller without ``hydraulics`` overrides (machines are
+    frozen and hashed by identity)."""
+    return cylinder_hydraulics(machine, HydraulicParameters.from_machine(machine),
+                               build_model(machine))
 
 
 def hydraulic_stiffness(params: HydraulicParameters, cyl: CylinderHydraulics,

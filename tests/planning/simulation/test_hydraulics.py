@@ -10,7 +10,9 @@ import pytest
 from planning.errors import InvalidModel, InvalidProblem
 from planning.simulation.hydraulics import (HydraulicParameters, chamber_flow, chamber_flows,
                                             circuit_constants, hold_pressures,
-                                            hydraulic_stiffness, oil_column, orifice,
+                                            hydraulic_stiffness, machine_cylinders,
+                                            inlet_speed_squared, oil_column,
+                                            open_valve_speed_squared, orifice,
                                             valve_command)
 from planning.simulation.plant import advance, levers
 from tests.planning.simulation.helpers import make_plant
@@ -54,6 +56,45 @@ def test_a_fully_open_valve_gives_the_rated_speed_at_the_sizing_load(machine):
         # and the rated speed itself is just out of reach with the leaks
         with pytest.raises(InvalidProblem, match="too little flow"):
             hold_pressures(params, cyl, 1.01 * rated, cyl.sizing_force)
+
+
+@pytest.mark.parametrize("extending", [True, False])
+def test_open_valve_speed_is_the_fully_open_steady_state_at_any_load(machine, extending):
+    """The valve capacity against the full chamber model (leaks, laminar core) in steady state,
+    solved by Newton and bracketing: 0.97 of the capacity needs the valve 95-100 % open (the
+    leaks take the rest), at loads from helping (inlet still above tank) to 90 % of what the
+    supply can hold; an overrunning load beyond the inlet bound drops the inlet below tank."""
+    params = HydraulicParameters.from_machine(machine)
+    ps, pt = params.relief_pressure_pa, params.tank_pressure_pa
+    for cyl in machine_cylinders(machine):
+        aa, ab = cyl.piston_area, cyl.annulus_area
+        stall = aa * ps - ab * pt if extending else -(ab * ps - aa * pt)
+        inlet = inlet_speed_squared(cyl, params, extending)
+        for fraction in (-0.2, 0.0, 0.5, 0.9):
+            force = fraction * stall
+            capacity = open_valve_speed_squared(cyl, params, force, extending)
+            assert capacity < inlet
+            speed = math.sqrt(capacity) * (0.97 if extending else -0.97)
+            u, pa, pb = hold_pressures(params, cyl, speed, force)
+            assert 0.95 < abs(u) < 1.0 and (u > 0) == extending
+            assert min(pa, pb) > pt
+        # a load pulling harder: extending, at the inlet bound's speed the inlet chamber is
+        # below tank; retracting, that load would need the piston side past its port relief
+        at_zero = open_valve_speed_squared(cyl, params, 0.0, extending)
+        slope = open_valve_speed_squared(cyl, params, 1.0, extending) - at_zero
+        pull = (1.1 * inlet - at_zero) / slope
+        if extending:
+            _u, pa, _pb = hold_pressures(params, cyl, 0.99 * math.sqrt(inlet), pull)
+            assert pa < pt
+        else:
+            assert pull / aa > params.port_relief_pressure_pa
+        # linear in the force; none left at the stall force
+        assert open_valve_speed_squared(cyl, params, stall, extending) == pytest.approx(
+            0.0, abs=1e-15)
+        forces = np.array([-0.3, 0.2, 0.7]) * stall
+        values = open_valve_speed_squared(cyl, params, forces, extending)
+        assert np.allclose(np.diff(values) / np.diff(forces),
+                           (values[1] - values[0]) / (forces[1] - forces[0]), rtol=1e-9)
 
 
 def test_feedforward_inverse_matches_the_steady_state_of_the_valve(machine):
