@@ -15,20 +15,22 @@ class PlanningError(Exception):
     """Base class: a request the library cannot fulfil, with a message for a person."""
 
     def __init__(self, message: str, *, field: str | None = None, value: Any = None,
-                 limit: Any = None) -> None:
+                 limit: Any = None, details: list | None = None) -> None:
         super().__init__(message)
         self.message = message
         self.field = field
         self.value = value
         self.limit = limit
+        self.details = details or []     # further facts, each a dict with at least "field"
 
     def __reduce__(self):
         # Keyword arguments survive pickling (errors cross from worker processes).
-        return _rebuild, (type(self), self.message, self.field, self.value, self.limit)
+        return _rebuild, (type(self), self.message, self.field, self.value, self.limit,
+                          self.details)
 
 
-def _rebuild(cls, message, field, value, limit) -> PlanningError:
-    return cls(message, field=field, value=value, limit=limit)
+def _rebuild(cls, message, field, value, limit, details=None) -> PlanningError:
+    return cls(message, field=field, value=value, limit=limit, details=details)
 
 
 class NotFound(PlanningError):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from planning.dynamics.load import Load
 from planning.errors import InvalidProblem
 from planning.machine.model import JOINTS, Machine
 from planning.paths.tip_paths import LinePath, ParabolaPath, SplinePath
@@ -75,9 +76,23 @@ def pump_flow_limit(request: PlanRequest, machine: Machine) -> float | None:
     return min(limits) if limits else None
 
 
-def plan_problem(request: PlanRequest, machine: Machine, settings: Settings) -> PlanProblem:
-    """A ``PlanProblem`` from a validated ``PlanRequest``."""
+def load_of(request: PlanRequest, machine: Machine, default: Load | None = None) -> Load:
+    """The load a request plans for: its own ``load``, else ``default`` (the simulation's),
+    else an empty bucket and no soil."""
+    from service.simulation import soil_of
+
+    if request.load is None:
+        return default if default is not None else Load()
+    return Load.of(machine, request.load.payload, soil_of(request.load.soil))
+
+
+def plan_problem(request: PlanRequest, machine: Machine, settings: Settings,
+                 load: Load | None = None) -> PlanProblem:
+    """A ``PlanProblem`` from a validated ``PlanRequest``; ``load``: the default load (a
+    simulation's) when the request states none."""
     return PlanProblem(
+        load=load_of(request, machine, load),
+        dynamic_limits=request.limits.dynamics,
         machine=machine,
         path=path_of(request.path, machine),
         limits=RodLimits.of(machine, request.limits.max_speed.as_list(),
@@ -102,7 +117,9 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
     peaks, limits = result.peaks, result.limits
     joint_columns = [columns(a) for a in (joints.q, joints.qd, joints.qdd, joints.qddd)]
     cylinder_columns = [columns(a) for a in (cylinders.length, cylinders.displacement,
-                                              cylinders.velocity, cylinders.acceleration)]
+                                              cylinders.velocity, cylinders.acceleration,
+                                              result.forces)]
+    force = result.force_peaks
     tip = columns(result.tip)
     return {
         "machine": machine.id,
@@ -110,7 +127,8 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
         "joints": {name: dict(zip(("angle", "velocity", "acceleration", "jerk"),
                                   (c[j] for c in joint_columns)))
                    for j, name in enumerate(JOINTS)},
-        "cylinders": {name: dict(zip(("length", "displacement", "velocity", "acceleration"),
+        "cylinders": {name: dict(zip(("length", "displacement", "velocity", "acceleration",
+                                      "force"),
                                      (c[j] for c in cylinder_columns)))
                       for j, name in enumerate(JOINTS)},
         "tip": {"x": tip[0], "y": tip[1], "bucket_angle": tip[2]},
@@ -127,7 +145,12 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
                 "peak_retract_speed": float(peaks.retract_speed[j]),
                 "max_retract_speed": float(limits.max_retract_speed[j]),
                 "peak_acceleration": float(peaks.acceleration[j]),
-                "max_acceleration": float(limits.max_acceleration[j])}
+                "max_acceleration": float(limits.max_acceleration[j]),
+                "peak_force": float(force.peak_force[j]),
+                "max_extend_force": float(force.max_extend_force[j]),
+                "max_retract_force": float(force.max_retract_force[j]),
+                "peak_force_ratio": float(force.peak_force_ratio[j]),
+                "peak_valve_ratio": float(force.peak_valve_ratio[j])}
                 for j, name in enumerate(JOINTS)},
             "peak_pump_flow": peaks.pump_flow,
             "max_pump_flow": limits.max_pump_flow,

@@ -66,7 +66,8 @@ def _status_of(exc: planning_errors.PlanningError) -> tuple[int, str]:
 
 async def _planning_error(_request: Request, exc: planning_errors.PlanningError) -> JSONResponse:
     status, code = _status_of(exc)
-    return JSONResponse(error_body(code, exc.message, exc.field, exc.value, exc.limit),
+    return JSONResponse(error_body(code, exc.message, exc.field, exc.value, exc.limit,
+                                   _json_safe(getattr(exc, "details", None))),
                         status_code=status)
 
 

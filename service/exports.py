@@ -17,7 +17,8 @@ PLAN_COLUMNS = (
     [("joints", name, key, unit) for name in JOINTS for key, unit in
      (("angle", "rad"), ("velocity", "rad/s"), ("acceleration", "rad/s^2"), ("jerk", "rad/s^3"))]
     + [("cylinders", name, key, unit) for name in JOINTS for key, unit in
-       (("length", "m"), ("displacement", "m"), ("velocity", "m/s"), ("acceleration", "m/s^2"))]
+       (("length", "m"), ("displacement", "m"), ("velocity", "m/s"), ("acceleration", "m/s^2"),
+        ("force", "N"))]
     + [("tip", None, key, unit) for key, unit in (("x", "m"), ("y", "m"), ("bucket_angle", "rad"))])
 """(group, joint or cylinder, quantity, unit) of each /plan CSV column after t."""
 

@@ -12,6 +12,7 @@ import math
 from functools import lru_cache
 from pathlib import Path
 
+from planning.dynamics.load import Load
 from planning.errors import InvalidProblem
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan as run_planner
@@ -39,11 +40,14 @@ def make_simulation(catalog: MachineCatalog, settings: Settings, body: SimulateR
 
     plan_request = with_scenario(body.plan)
     machine = catalog.get(body.machine or plan_request.machine or settings.default_machine)
-    planned = run_planner(plan_problem(plan_request, machine, settings), plan_request.method)
+    soil = soil_of(body.soil)
+    simulated_load = Load.of(machine, body.payload, soil, field="")
+    planned = run_planner(plan_problem(plan_request, machine, settings, simulated_load),
+                          plan_request.method)
     _check_simulation_samples(planned.duration + body.hold_time, body.controller.sample_time,
                               settings.max_samples)
     result = simulate(machine, planned.joints, controller=controller_of(body.controller),
-                      actuator=body.actuator, payload_kg=body.payload, soil=soil_of(body.soil),
+                      actuator=body.actuator, payload_kg=body.payload, soil=soil,
                       model_error=body.model_error, plant_step=body.plant_step,
                       hold_time=body.hold_time, time_budget_s=settings.simulation_budget_s)
     return simulation_payload(machine, result)

@@ -14,6 +14,7 @@ duration is reached by stretching every segment by the same factor.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -22,6 +23,7 @@ from typing import Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from planning.constraints import ForcePeaks, load_limits
 from planning.errors import Infeasible, SolverFailed
 from planning.kinematics.cylinders import (cylinder_derivatives, cylinder_lengths,
                                            rod_displacements)
@@ -115,14 +117,19 @@ def joint_motion(path: JointPathOfS, law, duration: float, t) -> tuple[np.ndarra
     return (s, *motion)
 
 
+def dense_times(law) -> np.ndarray:
+    """Normalised times of a law's dense check: ``DENSE_POINTS`` evenly spaced plus both sides
+    of its switch times, where a trapezoid's acceleration jumps."""
+    switches = np.asarray(law.switch_times, dtype=float)
+    return np.unique(np.concatenate([np.linspace(0.0, 1.0, DENSE_POINTS),
+                                     np.nextafter(switches, 0.0),
+                                     np.nextafter(switches, 1.0)]))
+
+
 def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
     """Rod peaks of a segment stretched to 1 s, on a dense grid of normalised time (plus both
     sides of the law's switch times, where a trapezoid's acceleration jumps)."""
-    switches = np.asarray(law.switch_times, dtype=float)
-    tau = np.unique(np.concatenate([np.linspace(0.0, 1.0, DENSE_POINTS),
-                                    np.nextafter(switches, 0.0),
-                                    np.nextafter(switches, 1.0)]))
-    s, s1, s2, _ = law.unit(tau)
+    s, s1, s2, _ = law.unit(dense_times(law))
     velocity, curvature = _coefficients(problem.machine, path).at(s)
     s1, s2 = s1[:, None], s2[:, None]
     return rate_peaks(problem.machine, velocity * s1, curvature * s1**2 + velocity * s2)
@@ -134,12 +141,17 @@ def _peaks(segments: Sequence[Segment], durations) -> CylinderPeaks:
 
 def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment],
                   diagnostics: dict | None = None) -> PlanResult:
-    """Sample a chain of rest-to-rest segments at the problem's duration (or the shortest)."""
+    """Sample a chain of rest-to-rest segments at the problem's duration (or the shortest).
+
+    With a load planned, each segment's shortest duration is also held to the dynamic limits
+    (``load_limits``: closed form for the law's shape, on its dense grid)."""
+    segments, load_reason = _load_limited(problem, segments)
     shortest = sum(seg.shortest for seg in segments)
     duration = problem.duration if problem.duration is not None else shortest
     durations = [seg.shortest * duration / shortest for seg in segments]
     peaks = _peaks(segments, durations)
     ratio, reason = limit_ratio(peaks, problem.limits)
+    reason = load_reason or reason
     if duration >= shortest and ratio > 1.0 + 1e-9:
         raise SolverFailed(f"{method} produced a plan over the limits ({reason}); please report it",
                            field="method", value=method)
@@ -185,5 +197,30 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     lengths = cylinder_lengths(problem.machine, q)
     cylinders = CylinderTrajectory(t, lengths, rod_displacements(problem.machine, lengths),
                                    rod_velocity, rod_acceleration)
+    force_peaks = None
+    if problem.load is not None:
+        from planning.planners.load_limits import segment_force_peaks
+        force_peaks = ForcePeaks.worst([
+            segment_force_peaks(problem, seg.path, seg.law, d,
+                                _coefficients(problem.machine, seg.path), dense_times(seg.law))
+            for seg, d in zip(segments, durations)])
     return assemble_result(method, problem, t, q, qd, qdd, qddd, shortest_duration=shortest,
-                           peaks=peaks, diagnostics=extra, tip=tip, cylinders=cylinders)
+                           peaks=peaks, diagnostics=extra, tip=tip, cylinders=cylinders,
+                           force_peaks=force_peaks)
+
+
+def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
+    """(segments with their shortest durations held to the dynamic limits too, the phrase naming
+    a dynamic limit that sets one of them, or None)."""
+    if not load_limits(problem):
+        return segments, None
+    from planning.planners.load_limits import load_stretch
+    out, reason = [], None
+    for seg in segments:
+        factor = load_stretch(problem, seg.path, seg.law, _coefficients(problem.machine, seg.path),
+                              dense_times(seg.law), seg.tip_path) * (1.0 + MARGIN)
+        if factor > seg.shortest:
+            seg = dataclasses.replace(seg, shortest=factor)
+            reason = "the cylinder force or valve capacity at this load"
+        out.append(seg)
+    return out, reason

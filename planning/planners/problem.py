@@ -114,7 +114,10 @@ class PlanProblem:
     ``duration`` (s) None asks for the shortest duration the limits allow (for ``min_jerk``: the
     best trade of ``time_weight`` (rad^2/s^6) x T against the jerk integral). Samples are taken
     every ``sample_time`` (s) from 0, with a last sample at the duration; at most
-    ``max_samples``. ``budget_s`` (s) bounds the wall time of an optimiser.
+    ``max_samples``. ``budget_s`` (s) bounds the wall time of an optimiser. ``load``
+    (``planning.dynamics.load.Load``, None: none) is the payload and soil the plan is made for:
+    with it the result carries the required rod forces, and with ``dynamic_limits`` the plan keeps
+    the cylinder force and valve capacity limits (``planning.constraints``) too.
     """
 
     machine: Machine
@@ -126,6 +129,8 @@ class PlanProblem:
     max_samples: int = DEFAULT_MAX_SAMPLES
     time_weight: float | None = None
     budget_s: float = 10.0
+    load: object = None
+    dynamic_limits: bool = True
 
 
 @dataclass(frozen=True)
@@ -174,6 +179,8 @@ class PlanResult:
     peaks: CylinderPeaks
     limits: RodLimits
     diagnostics: dict = field(default_factory=dict)
+    forces: np.ndarray | None = None   # (N, 3) required net rod force (N, + extends) per sample
+    force_peaks: object = None         # planning.constraints.ForcePeaks, with a load
 
     @property
     def duration(self) -> float:

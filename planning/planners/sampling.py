@@ -116,15 +116,27 @@ def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
 def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
                     shortest_duration: float, peaks: CylinderPeaks,
                     diagnostics: dict | None = None, tip=None,
-                    cylinders: CylinderTrajectory | None = None) -> PlanResult:
+                    cylinders: CylinderTrajectory | None = None,
+                    force_peaks=None) -> PlanResult:
     """A ``PlanResult`` from sampled joint motion: cylinders by the chain rule, tip by FK
     (``tip``, ``cylinders``: the caller's ``tip_pose(machine, q)`` and cylinder motion when it
-    already has them)."""
+    already has them). With a load, the required rod forces at the samples, and their peaks
+    (``force_peaks``: the caller's, from a denser grid, else the samples')."""
+    from planning.constraints import ForcePeaks, rod_motion
+
     machine = problem.machine
     joints = JointTrajectory(t, q, qd, qdd, qddd)
     if cylinders is None:
         cylinders = CylinderTrajectory.from_joints(machine, joints)
+    forces = None
+    if problem.load is not None:
+        motion = rod_motion(machine, problem.load, joints.q, joints.qd, joints.qdd)
+        forces = motion.force
+        sampled = ForcePeaks.of(machine, motion)
+        force_peaks = sampled if force_peaks is None else ForcePeaks.worst([force_peaks,
+                                                                            sampled])
     return PlanResult(method=method, joints=joints, cylinders=cylinders,
                       tip=tip_pose(machine, joints.q) if tip is None else tip,
                       shortest_duration=shortest_duration,
-                      peaks=peaks, limits=problem.limits, diagnostics=diagnostics or {})
+                      peaks=peaks, limits=problem.limits, diagnostics=diagnostics or {},
+                      forces=forces, force_peaks=force_peaks)

@@ -2,13 +2,9 @@
 
 The geometric path q(s), s in [0, 1], is exact: the inverse kinematics of a Cartesian path (with
 exact derivatives), the straight line between two joint waypoints, or a C4 spline through more.
-The constraints are in cylinder space, written for toppra as one linear constraint on
-(u, x) = (s'', s'^2) per grid point::
-
-    rod acceleration   |c2_j x + c1_j u| <= a_max_j       (c1 = dL/ds, c2 = d2L/ds2 terms)
-    rod speed          c1_j^2 x <= v_max_j(direction)^2   (extend or retract limit by sign(c1))
-    pump flow          (sum_j A_j |c1_j|)^2 x <= Q^2      (piston or annulus area by direction)
-
+The constraints are the rows of ``planning.constraints`` in (u, x) = (s'', s'^2) at every grid
+point (rod speed by direction, rod acceleration, pump flow; with a load, cylinder force and valve
+capacity), given to toppra as one linear constraint,
 discretised by interpolation (enforced at both ends of every interval). Between grid points
 toppra's answer can still exceed a limit slightly (toppra issues #41, #56, #150); ours cannot: the
 time law, constant s'' on each interval, is checked on a dense grid (both sides of every grid
@@ -23,10 +19,12 @@ from functools import lru_cache
 
 import numpy as np
 
+from planning.constraints import PathPoints, path_forces, planned_limits, rows_at
 from planning.errors import InvalidProblem, SolverFailed
 from planning.paths.joint_paths import (JointSplinePath, StraightJointPath,
                                         checked_tip_following_path)
-from planning.planners.path_following import (MARGIN, Segment, path_coefficients, plan_segments,
+from planning.planners.load_limits import check_feasible_at_some_speed
+from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment, path_coefficients, plan_segments,
                                               unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.interpolation.time_laws import QuinticLaw
@@ -60,13 +58,15 @@ def _toppra_path(path):
     return ToppraPath()
 
 
-def _rod_constraint(problem: PlanProblem, path):
-    """The cylinder-space limits of the module docstring as a toppra ``LinearConstraint``."""
+def _seam_constraint(problem: PlanProblem, path):
+    """Every limit of ``planning.constraints`` as one toppra ``LinearConstraint``: rows on x
+    alone (rod speeds, pump flow) as toppra's x bounds, the rest (rod acceleration, and with a
+    load cylinder force and valve capacity) as ``a u + b x - bound <= 0``."""
     from toppra.constraint import DiscretizationType, LinearConstraint
 
-    limits = problem.limits
+    constraints = planned_limits(problem)
 
-    class RodConstraint(LinearConstraint):
+    class SeamConstraint(LinearConstraint):
         def __init__(self):
             super().__init__()
             self.discretization_type = DiscretizationType.Interpolation
@@ -78,20 +78,19 @@ def _rod_constraint(problem: PlanProblem, path):
                 c1, c2 = grid.velocity, grid.curvature
             else:
                 c1, c2 = path_coefficients(problem, path).at(gridpoints)
-            extending = c1 >= 0
-            speed = np.where(extending, limits.max_extend_speed, limits.max_retract_speed)
-            with np.errstate(divide="ignore"):
-                x_max = np.min((speed / np.abs(c1)) ** 2, axis=1)
-                if limits.max_pump_flow is not None:
-                    area = np.where(extending, limits.piston_area, limits.annulus_area)
-                    flow = np.sum(area * np.abs(c1), axis=1)
-                    x_max = np.minimum(x_max, (limits.max_pump_flow / flow) ** 2)
+            forces = (path_forces(problem.machine, path, problem.load, gridpoints)
+                      if len(constraints) > 3 else None)
+            rows = rows_at(constraints, PathPoints(c1, c2, forces))
+            on_x = np.all(rows.a == 0, axis=0) & np.all(rows.b >= 0, axis=0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x_max = np.min(np.where(rows.b[:, on_x] > 0, rows.bound[:, on_x]
+                                        / rows.b[:, on_x], np.inf), axis=1, initial=np.inf)
             x_bound = np.column_stack([np.zeros_like(x_max), np.minimum(x_max, 1e12)])
-            F = np.vstack([np.eye(3), -np.eye(3)])
-            g = np.concatenate([limits.max_acceleration, limits.max_acceleration])
-            return c1, c2, np.zeros_like(c1), F, g, None, x_bound
+            a, b, bound = rows.a[:, ~on_x], rows.b[:, ~on_x], rows.bound[:, ~on_x]
+            m = a.shape[1]
+            return a, b, -bound, np.eye(m), np.zeros(m), None, x_bound
 
-    return RodConstraint()
+    return SeamConstraint()
 
 
 class ConstantAccelerationLaw:
@@ -142,7 +141,7 @@ def _solve(problem: PlanProblem, path) -> tuple[ConstantAccelerationLaw, dict]:
 
     started = time.perf_counter()
     grid = np.linspace(0.0, 1.0, GRID_POINTS)
-    solver = toppra.algorithm.TOPPRA([_rod_constraint(problem, path)], _toppra_path(path),
+    solver = toppra.algorithm.TOPPRA([_seam_constraint(problem, path)], _toppra_path(path),
                                      gridpoints=grid, solver_wrapper="seidel")
     solver.compute_parameterization(0.0, 0.0)
     data = solver.problem_data
@@ -203,6 +202,8 @@ def plan(problem: PlanProblem) -> PlanResult:
                              "accelerations must be zero", field="start_velocity")
     segments, reports = [], []
     for path, tip_path in _paths(problem):
+        check_feasible_at_some_speed(problem, path, path_coefficients(problem, path),
+                                     np.linspace(0.0, 1.0, COEFFICIENT_POINTS), tip_path)
         law, report = _solve(problem, path)
         peaks = unit_peaks(problem, path, law)
         shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)

@@ -90,3 +90,20 @@ def tooth_force(resistance_per_depth: float, normal_ratio: float, ground_y: floa
     if ny < 0.0:
         nx, ny = -nx, -ny
     return (scale * (-vx + normal_ratio * nx), scale * (-vy + normal_ratio * ny))
+
+
+def tooth_forces(resistance_per_depth: float, normal_ratio: float, ground_y: float, tip_y,
+                 velocity, smoothing_speed: float = SMOOTHING_SPEED):
+    """``tooth_force`` for arrays: tips at heights ``tip_y`` (N,) (m) moving at ``velocity``
+    (N, 2) (m/s); (N, 2) forces (N). ``smoothing_speed`` 0 gives the full resistance at any
+    tooth speed (the bound a planner plans for), its direction that of ``velocity``."""
+    import numpy as np
+
+    velocity = np.asarray(velocity, dtype=float)
+    depth = np.maximum(ground_y - np.asarray(tip_y, dtype=float), 0.0)
+    norm = np.sqrt(np.sum(velocity**2, axis=-1) + smoothing_speed**2)
+    scale = np.divide(resistance_per_depth * depth, norm, out=np.zeros_like(depth),
+                      where=norm > 0)
+    normal = np.stack([-velocity[..., 1], velocity[..., 0]], axis=-1)
+    normal *= np.where(normal[..., 1:] < 0.0, -1.0, 1.0)
+    return scale[..., None] * (-velocity + normal_ratio * normal)

@@ -70,6 +70,27 @@ PathSpec = Annotated[Union[JointPathSpec, LevellingPathSpec, DiggingPathSpec, Ca
                      Field(discriminator="kind")]
 
 
+class SoilSpec(Schema):
+    """Digging resistance at the teeth below the ground surface (y = -O1 height)."""
+
+    category: Optional[Literal["I", "II", "III", "IV"]] = Field(
+        None, description="Soil category; its specific cutting resistance (40, 95, 160, 240 kPa).")
+    specific_cutting_resistance: Optional[float] = Field(
+        None, ge=0, le=2e6, description="Specific cutting resistance, Pa (instead of a category).")
+    normal_ratio: float = Field(0.2, ge=0, le=1, description="Normal over tangential force, -.")
+
+
+class LoadSpec(Schema):
+    """The load a plan is made for: soil in the bucket and the soil the teeth cut."""
+
+    payload: float = Field(0.0, ge=0, le=1e4, description="Soil in the bucket, kg, a point mass "
+                                                         "at the bucket's centre of mass (at "
+                                                         "most twice the bucket's rated soil "
+                                                         "mass).")
+    soil: Optional[SoilSpec] = Field(None, description="Digging resistance at the teeth below "
+                                                       "the ground; none if omitted.")
+
+
 class LimitOverrides(Schema):
     """Tighter rod limits than the machine's, per cylinder; omitted entries keep the machine's."""
 
@@ -90,6 +111,14 @@ class LimitOverrides(Schema):
         False, description="Limit the total oil flow to the machine's pump delivery "
                            "(`pump_flow_m3ps` of its model, m^3/s); with max_pump_flow too, the "
                            "smaller applies.")
+    dynamics: bool = Field(
+        True, description="Plan within the dynamic limits for the `load`: each cylinder's "
+                          "required force (rigid-body inverse dynamics, payload, soil, seal "
+                          "friction) at most 0.9 x relief x piston area extending (annulus area "
+                          "retracting), and each rod speed at most 0.9 x what the fully open "
+                          "valve passes against that force. `false`: rod speed, acceleration and "
+                          "pump flow only (the paper's kinematic planning); forces are still "
+                          "reported.")
 
 
 class PlanRequest(Schema):
@@ -117,7 +146,11 @@ class PlanRequest(Schema):
     end_acceleration: JointVector = Field(default_factory=JointVector,
                                           description="Joint acceleration at the end, rad/s^2.")
     limits: LimitOverrides = Field(default_factory=LimitOverrides,
-                                   description="Optional tighter rod limits.")
+                                   description="Optional tighter rod limits, and the dynamic "
+                                               "limits' switch.")
+    load: Optional[LoadSpec] = Field(
+        None, description="Payload and soil the plan is made for (omitted: an empty bucket and "
+                          "no soil; inside /simulate: the simulation's payload and soil).")
     format: ResponseFormat = Field(
         "columns", description="Shape of a JSON answer: `columns`, this API's PlanResponse "
                                "(series per quantity); `joint_trajectory`, a ROS 2 "
@@ -159,6 +192,9 @@ class CylinderSeries(Schema):
     displacement: list[float] = Field(description="Length minus fully retracted length, m.")
     velocity: list[float] = Field(description="Rod velocity, m/s (positive extends).")
     acceleration: list[float] = Field(description="Rod acceleration, m/s^2.")
+    force: list[float] = Field(description="Net hydraulic force the motion needs, N (positive "
+                                           "pushes the rod out): inverse dynamics with the "
+                                           "planned payload, soil and seal friction.")
 
 
 class TipSeries(Schema):
@@ -183,6 +219,16 @@ class CylinderPeak(Schema):
     peak_acceleration: float = Field(description="Largest |rod acceleration| on a dense grid, "
                                                  "m/s^2.")
     max_acceleration: float = Field(description="Rod acceleration limit used, m/s^2.")
+    peak_force: float = Field(description="Largest |required rod force|, N.")
+    max_extend_force: float = Field(description="Force available extending: main relief x "
+                                                "piston area, N (plans use at most 0.9 of it).")
+    max_retract_force: float = Field(description="Force available retracting: main relief x "
+                                                 "annulus area, N (plans use at most 0.9 of it).")
+    peak_force_ratio: float = Field(description="Largest required over available force, in the "
+                                                "direction the force acts, -.")
+    peak_valve_ratio: float = Field(description="Largest rod speed over the speed the fully "
+                                                "open valve passes against that force, - "
+                                                "(plans keep it at most 0.9 with dynamics on).")
 
 
 CylinderPeaks = per_joint("CylinderPeaks", CylinderPeak, "peaks and limits (m/s, m/s^2).",

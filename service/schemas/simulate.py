@@ -7,7 +7,7 @@ from typing import Literal, Optional, Union
 from pydantic import Field
 
 from service.schemas.common import Schema, per_joint
-from service.schemas.plan import PlanRequest, ResponseFormat
+from service.schemas.plan import PlanRequest, ResponseFormat, SoilSpec
 
 
 class GainOverrides(Schema):
@@ -44,16 +44,6 @@ class NoControllerSpec(Schema):
 
 
 ControllerSpec = Union[PidControllerSpec, NoControllerSpec]
-
-
-class SoilSpec(Schema):
-    """Digging resistance at the teeth below the ground surface (y = -O1 height)."""
-
-    category: Optional[Literal["I", "II", "III", "IV"]] = Field(
-        None, description="Soil category; its specific cutting resistance (40, 95, 160, 240 kPa).")
-    specific_cutting_resistance: Optional[float] = Field(
-        None, ge=0, le=2e6, description="Specific cutting resistance, Pa (instead of a category).")
-    normal_ratio: float = Field(0.2, ge=0, le=1, description="Normal over tangential force, -.")
 
 
 class SimulatedPlan(PlanRequest):

@@ -45,11 +45,22 @@ def test_pid_at_least_halves_the_peak_rod_error_of_feedforward(client, scenario)
     assert pid <= 0.5 * feedforward
 
 
-def test_loads_make_tracking_worse(client):
-    pid = worst_rod_error(simulate(client))
-    loaded = worst_rod_error(simulate(client, payload=450))
-    digging = worst_rod_error(simulate(client, soil={"category": "II"}))
+def test_loads_the_plan_does_not_know_make_tracking_worse(client):
+    unaware = {"plan": {"scenario": "paper-digging", "load": {"payload": 0}}}
+    pid = worst_rod_error(simulate(client, **unaware))
+    loaded = worst_rod_error(simulate(client, **unaware, payload=450))
+    digging = worst_rod_error(simulate(client, **unaware, soil={"category": "II"}))
     assert loaded > pid and digging > pid
+
+
+def test_the_plan_plans_for_the_simulated_load_unless_it_states_its_own(client):
+    response = client.post("/simulate", json={**DIGGING, "soil": {"category": "II"}})
+    assert response.status_code == 422
+    error = response.json()["error"]
+    assert error["field"] == "load" and "boom cylinder" in error["message"]
+    assert error["value"] > error["limit"]
+    depth = next(d for d in error["details"] if d["field"] == "path.depth")["value"]
+    assert 0 < depth < 0.5
 
 
 def test_gain_sets_and_overrides_are_used(client):

@@ -1,0 +1,95 @@
+"""What every limit takes and gives.
+
+A limit is one object with two faces, like a toppra constraint that also checks:
+
+- ``rows(points)``: linear rows in TOPP-RA's variables (u, x) = (s'', s'^2) at M points of a path,
+  ``a u + b x <= bound`` with ``a``, ``b``, ``bound`` (M, R); R rows per point, fixed per limit.
+  Where a limit is not linear in (u, x) (seal friction, the soil's smoothed magnitude) its rows
+  bound the non-linear term from the safe side, so every motion that keeps the rows keeps the
+  limit.
+- ``ratios(motion)``: the limit evaluated exactly on a motion (rod velocity, acceleration and
+  required force per sample), (N, R') value over limit, <= 1 within it; ``describe(motion)``
+  names the worst sample in words.
+
+A rest-to-rest time law stretched from 1 s to T has (u, x) = (u1, x1) / T^2, so the rows of any
+limit give the shortest T of a law's shape in closed form (``shortest_stretch``): gravity and
+soil sit in ``bound`` and do not scale, which is why a plan cannot always be made feasible by
+slowing down (``bound < 0``: ``Infeasible`` at every speed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.dynamics.rod_forces import PathForces
+
+
+@dataclass(frozen=True)
+class PathPoints:
+    """A path at M points: rod velocity = ``c1`` s', rod acceleration = ``c2`` s'^2 + ``c1`` s''
+    ((M, 3), m and m per unit s), and the required force's terms (None: no load planned)."""
+
+    c1: np.ndarray
+    c2: np.ndarray
+    forces: PathForces | None = None
+
+
+@dataclass(frozen=True)
+class Rows:
+    """``a u + b x <= bound`` at M points, (M, R) each; ``labels`` (R,) name each row."""
+
+    a: np.ndarray
+    b: np.ndarray
+    bound: np.ndarray
+    labels: tuple[str, ...]
+
+    @staticmethod
+    def join(rows: list["Rows"]) -> "Rows":
+        """The rows of several limits side by side."""
+        return Rows(np.concatenate([r.a for r in rows], axis=1),
+                    np.concatenate([r.b for r in rows], axis=1),
+                    np.concatenate([r.bound for r in rows], axis=1),
+                    tuple(label for r in rows for label in r.labels))
+
+
+@dataclass(frozen=True)
+class RodMotion:
+    """A motion in cylinder space at N samples, (N, 3) each: rod velocity (m/s), acceleration
+    (m/s^2), required net force (N, + extends; None when no load is planned), and the tooth tip
+    (N, 2) (m, for naming where a limit breaks)."""
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    force: np.ndarray | None = None
+    tip: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Stretch:
+    """The least time stretch ``factor`` (>= 0; a law at 1 s lasts ``factor`` s at the limit)
+    of a law's shape under some rows, the row and point that set it, and ``impossible``: the
+    first (point, row) whose bound is negative (no speed satisfies it), or None."""
+
+    factor: float
+    point: int
+    row: int
+    impossible: tuple[int, int] | None
+
+
+def shortest_stretch(rows: Rows, u, x) -> Stretch:
+    """The shortest duration (s) of a rest-to-rest law whose (u, x) at 1 s are ``u``, ``x``
+    (M,) at the rows' points: T^2 >= (a u + b x) / bound wherever a u + b x > 0."""
+    value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
+    short = rows.bound < 0
+    impossible = None
+    if short.any():
+        point, row = np.unravel_index(int(np.argmax(short)), short.shape)
+        impossible = (int(point), int(row))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = np.where(value > 0, value / np.maximum(rows.bound, 0.0), 0.0)
+    need = np.nan_to_num(need, nan=np.inf)
+    index = int(np.argmax(need))
+    point, row = np.unravel_index(index, need.shape)
+    return Stretch(float(np.sqrt(need.flat[index])), int(point), int(row), impossible)

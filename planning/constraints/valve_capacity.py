@@ -1,0 +1,55 @@
+"""Valve capacity: the rod speed within what the fully open valve passes against the load.
+
+By the simulator's orifice law (``planning.simulation.hydraulics``, read through
+``rod_forces.circuit``) a fully open valve moves the rod at most at ``v_open(F)`` with
+``v_open^2 = k + m F`` linear in the net force F (m < 0 extending, m > 0 retracting). The plan
+keeps ``|v| <= VALVE_MARGIN v_open(F)``: ``c1^2 x <= VALVE_MARGIN^2 (k + m F)``, and F is linear
+in (u, x) (``cylinder_force.force_bounds``, whose bound on the side that tightens this row is
+used): one linear row per cylinder, planned exactly by TOPP-RA.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planning.constraints.base import PathPoints, RodMotion, Rows
+from planning.constraints.cylinder_force import force_bounds
+from planning.machine.model import JOINTS
+
+VALVE_MARGIN = 0.9
+"""Largest planned rod speed over the open valve's speed at that load, -: the rest is the
+controller's to correct with."""
+
+
+class ValveCapacity:
+    name = "valve capacity"
+
+    def __init__(self, circuit, limits, margin: float = VALVE_MARGIN) -> None:
+        self.circuit, self.limits, self.margin = circuit, limits, margin
+
+    def rows(self, points: PathPoints) -> Rows:
+        upper, lower = force_bounds(points, self.circuit, self.limits)
+        c, m2 = self.circuit, self.margin**2
+        extending = points.c1 >= 0
+        bound = np.where(extending, upper.c, lower.c)
+        force_b = np.where(extending, upper.b, lower.b)
+        k = np.where(extending, c.extend_open_speed2, c.retract_open_speed2)
+        slope = np.where(extending, c.extend_open_slope, c.retract_open_slope)
+        return Rows(-m2 * slope * upper.a, points.c1**2 - m2 * slope * force_b,
+                    m2 * (k + slope * bound), tuple(f"{name} valve capacity" for name in JOINTS))
+
+    def open_speed(self, motion: RodMotion) -> np.ndarray:
+        """(N, 3) rod speed (m/s) the open valve passes against the motion's forces."""
+        return np.sqrt(self.circuit.open_valve_speed2(motion.velocity, motion.force))
+
+    def ratios(self, motion: RodMotion) -> np.ndarray:
+        speed = np.abs(motion.velocity)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = speed / (self.margin * self.open_speed(motion))
+        return np.where(speed > 0, np.nan_to_num(ratio, nan=np.inf), 0.0)
+
+    def describe(self, motion: RodMotion, sample: int, column: int) -> str:
+        return (f"{JOINTS[column]} rod speed {abs(motion.velocity[sample, column]):.4f} m/s "
+                f"against {self.margin:g} x the "
+                f"{self.open_speed(motion)[sample, column]:.4f} m/s the open valve passes at "
+                f"{motion.force[sample, column]:.0f} N")

@@ -1,0 +1,133 @@
+"""The dynamic limits (cylinder force, valve capacity) for the planners along a path: the
+shortest stretch of a law's shape, the force peaks of a planned segment, and the answer when no
+speed makes a path feasible."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from planning.constraints import (ForcePeaks, PathPoints, load_limits, path_forces, rows_at,
+                                  shortest_stretch)
+from planning.constraints.base import RodMotion
+from planning.dynamics.rod_forces import RodForceModel
+from planning.errors import Infeasible
+from planning.kinematics.tip import tip_pose
+from planning.machine.model import JOINTS
+
+DEPTH_STEPS = 24
+"""Bisection steps for the deepest feasible cut (2.0 m / 2^24: well under a millimetre)."""
+
+
+def _points(problem, path, coefficients, s) -> PathPoints:
+    c1, c2 = coefficients.at(s)
+    return PathPoints(c1, c2, path_forces(problem.machine, path, problem.load, s))
+
+
+def load_stretch(problem, path, law, coefficients, dense_times, tip_path=None) -> float:
+    """The shortest duration (s) of ``law``'s shape along ``path`` under the dynamic limits (0
+    without them); ``Infeasible`` naming the cylinder, the point and the forces when gravity and
+    soil alone break a limit."""
+    limits = load_limits(problem)
+    if not limits:
+        return 0.0
+    s, s1, s2, _ = law.unit(dense_times)
+    rows = rows_at(limits, _points(problem, path, coefficients, s))
+    stretch = shortest_stretch(rows, s2, s1 * s1)
+    if stretch.impossible is not None:
+        raise _infeasible_at_any_speed(problem, path, s, rows, stretch.impossible, tip_path)
+    return stretch.factor
+
+
+def check_feasible_at_some_speed(problem, path, coefficients, s, tip_path=None) -> None:
+    """``Infeasible`` (as ``load_stretch``) when gravity and soil alone break a dynamic limit at
+    one of the (M,) points ``s`` of ``path``."""
+    limits = load_limits(problem)
+    if not limits:
+        return
+    rows = rows_at(limits, _points(problem, path, coefficients, s))
+    short = rows.bound < 0
+    if short.any():
+        point, row = np.unravel_index(int(np.argmax(short)), short.shape)
+        raise _infeasible_at_any_speed(problem, path, s, rows, (int(point), int(row)), tip_path)
+
+
+def _infeasible_at_any_speed(problem, path, s, rows, where, tip_path) -> Infeasible:
+    point, row = where
+    label = rows.labels[row]
+    cylinder = next(name for name in JOINTS if label.startswith(name))
+    q = path.derivatives(s[point:point + 1], order=2)[0]
+    x, y = (float(v) for v in tip_pose(problem.machine, q)[0, :2])
+    force_row = [i for i, name in enumerate(rows.labels) if name.startswith(cylinder)
+                 and "force" in name and rows.bound[point, i] < 0]
+    row = force_row[0] if force_row else row
+    label = rows.labels[row]
+    hydraulics = RodForceModel.of(problem.machine, problem.load).circuit
+    j = JOINTS.index(cylinder)
+    from planning.constraints import FORCE_MARGIN
+    available = float(FORCE_MARGIN * (hydraulics.extend_force[j] if "extending" in label
+                                      else hydraulics.retract_force[j]))
+    needed = available - float(rows.bound[point, row])
+    details = [{"field": "load", "message": f"{label} beyond the relief at rest",
+                "value": {"cylinder": cylinder, "x": x, "y": y, "force_needed": needed,
+                          "force_available": available, "force_margin": FORCE_MARGIN}}]
+    deepest = _deepest_feasible_depth(problem, tip_path)
+    if deepest is not None:
+        details.append({"field": "path.depth", "message": "the deepest cut feasible with this "
+                        "soil and payload (the same start, end and bucket angles)",
+                        "value": deepest})
+    load = problem.load
+    return Infeasible(
+        f"no speed makes this path feasible: at (x, y) = ({x:.3f}, {y:.3f}) m the {cylinder} "
+        f"cylinder needs {needed:.0f} N {'extending' if 'extending' in label else 'retracting'} "
+        f"(gravity, {load.payload_kg:g} kg payload"
+        f"{', soil ' + load.soil.name if load.soil else ''}, friction) against the "
+        f"{available:.0f} N it may use ({FORCE_MARGIN:g} x the relief force)"
+        + (f"; the deepest feasible cut is {deepest:.3f} m" if deepest is not None else ""),
+        field="load", value=needed, limit=available, details=details)
+
+
+def _deepest_feasible_depth(problem, tip_path) -> float | None:
+    """For a digging parabola: the largest depth (m) at which gravity, payload and soil leave
+    every dynamic limit satisfiable at some speed, by bisection; None for other paths."""
+    from planning.paths.joint_paths import TipFollowingPath
+    from planning.paths.tip_paths import ParabolaPath
+
+    if not isinstance(tip_path, ParabolaPath) or tip_path.depth <= 0:
+        return None
+    limits = load_limits(problem)
+    s = np.linspace(0.0, 1.0, 401)
+
+    def feasible(depth: float) -> bool:
+        path = TipFollowingPath(problem.machine, dataclasses.replace(tip_path, depth=depth))
+        q, qs, qss, _ = path.derivatives(s, order=2)
+        from planning.constraints import motion_points
+        points, _ = motion_points(problem.machine, problem.load, q, qs, qss)
+        return not np.any(rows_at(limits, points).bound < 0)
+
+    low, high = 0.0, float(tip_path.depth)
+    try:
+        if not feasible(low):
+            return 0.0
+        for _ in range(DEPTH_STEPS):
+            middle = 0.5 * (low + high)
+            low, high = (middle, high) if feasible(middle) else (low, middle)
+    except Exception:      # a shallower parabola can leave the workspace: keep what was found
+        pass
+    return low
+
+
+def segment_force_peaks(problem, path, law, duration: float, coefficients,
+                        dense_times) -> ForcePeaks:
+    """Peaks of the required force and valve ratios of one planned segment, on the law's dense
+    grid (exact friction, the soil at its smoothed magnitude)."""
+    model = RodForceModel.of(problem.machine, problem.load)
+    s, s1, s2, _ = law.unit(dense_times)
+    sd, sdd = s1 / duration, s2 / duration**2
+    c1, c2 = coefficients.at(s)
+    velocity = c1 * sd[:, None]
+    terms = path_forces(problem.machine, path, problem.load, s)
+    force = model.along_path(terms, velocity, sd, sdd)
+    return ForcePeaks.of(problem.machine, RodMotion(velocity, c2 * sd[:, None]**2
+                                                    + c1 * sdd[:, None], force))
