@@ -39,14 +39,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from planning.errors import Infeasible, InvalidProblem
-from planning.kinematics.cylinders import cylinder_motion
+from planning.errors import InvalidProblem
 from planning.kinematics.tip import check_joint_angles
-from planning.machine.model import JOINTS, Machine
+from planning.machine.model import Machine
 from planning.optimisation import driver
 from planning.optimisation.joint_problem import JointFormulation
 from planning.optimisation.path_problem import PathFormulation
 from planning.optimisation.result import MinJerkResult
+from planning.planners.boundary import check_boundary_state
 from planning.planners.problem import BoundaryState, RodLimits
 
 DEFAULT_TIME_WEIGHT = 1e4
@@ -90,42 +90,6 @@ def _waypoints(machine: Machine, waypoints) -> np.ndarray:
     return array
 
 
-def _check_boundary(machine: Machine, waypoints: np.ndarray, boundary: BoundaryState,
-                    limits: RodLimits) -> None:
-    """A boundary state that alone reaches a rod limit makes every duration infeasible."""
-    for name, q, qd, qdd in (("start", waypoints[0], boundary.start_velocity,
-                              boundary.start_acceleration),
-                             ("end", waypoints[-1], boundary.end_velocity,
-                              boundary.end_acceleration)):
-        for label, vector in (("velocity", qd), ("acceleration", qdd)):
-            vector = np.asarray(vector, dtype=float)
-            if vector.shape != (3,) or not np.all(np.isfinite(vector)):
-                raise InvalidProblem(f"{name}_{label} must be 3 finite numbers",
-                                     field=f"{name}_{label}")
-        _length, velocity, acceleration = cylinder_motion(
-            machine, q[None], np.asarray(qd, dtype=float)[None],
-            np.asarray(qdd, dtype=float)[None])
-        velocity, acceleration = velocity[0], acceleration[0]
-        speed_limit = np.where(velocity >= 0, limits.max_extend_speed, limits.max_retract_speed)
-        checks = [("velocity", j, abs(velocity[j]), speed_limit[j], "m/s") for j in range(3)]
-        checks += [("acceleration", j, abs(acceleration[j]), limits.max_acceleration[j], "m/s^2")
-                   for j in range(3)]
-        for label, j, value, limit, unit in checks:
-            if value > limit * driver.ACCEPTED_RATIO:
-                raise Infeasible(
-                    f"{name}_{label}.{JOINTS[j]} alone gives the {JOINTS[j]} rod a {label} of "
-                    f"{value:.4f} {unit}, at or over its limit {limit} {unit}: no duration helps",
-                    field=f"{name}_{label}.{JOINTS[j]}", value=float(value), limit=float(limit))
-        if limits.max_pump_flow is not None:
-            flow = (np.maximum(velocity, 0.0) @ limits.piston_area
-                    + np.maximum(-velocity, 0.0) @ limits.annulus_area)
-            if flow > limits.max_pump_flow * driver.ACCEPTED_RATIO:
-                raise Infeasible(
-                    f"{name}_velocity alone draws a pump flow of {flow:.6f} m^3/s, at or over the "
-                    f"limit {limits.max_pump_flow} m^3/s: no duration helps",
-                    field=f"{name}_velocity", value=float(flow), limit=limits.max_pump_flow)
-
-
 def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None = None,
                          boundary: BoundaryState | None = None, duration: float | None = None, *,
                          time_weight: float = DEFAULT_TIME_WEIGHT,
@@ -149,7 +113,7 @@ def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None =
     time_weight = _positive(time_weight, "time_weight")
     budget_s = _positive(budget_s, "budget_s")
     n = _count(intervals_per_segment, "intervals_per_segment", MIN_INTERVALS)
-    _check_boundary(machine, waypoints, boundary, limits)
+    check_boundary_state(machine, waypoints, boundary, limits, driver.ACCEPTED_RATIO)
     formulation = JointFormulation(machine, waypoints, boundary, limits, n)
     return driver.solve(formulation, machine, duration, time_weight, budget_s)
 

@@ -1,16 +1,29 @@
-"""Linear segments with parabolic blends (LSPB): a trapezoid in the path parameter.
+"""Linear segments with parabolic blends (LSPB): the shortest trapezoid in the path parameter.
 
 On a Cartesian path the trapezoid is in s along the exact path; on joint waypoints each segment is
 the straight joint-space line between two waypoints with a trapezoid in s, which is each joint's
 trapezoid synchronised to start and finish together; the motion stops at every waypoint.
 
-Cruise rate v (1/s) and blend acceleration a (1/s^2) are the largest the limits allow along the
-whole segment. With the rod coefficients of ``PathCoefficients`` (rod velocity c1 s', rod
-acceleration c2 s'^2 + c1 s''), the trapezoid has s'^2 = 2 a s and s'' = a while accelerating,
-s' = v cruising, s'^2 = 2 a (1 - s) and s'' = -a braking; every rod must keep |c1| s' <= v_max and
-|c2 s'^2 + c1 s''| <= a_max at every s of a dense grid. For each v the largest such a is found by
-bisection (the duration 1/v + v/a falls as a grows), and v is chosen to minimise the duration
-(a grid of rates evaluated at once, narrowed around its best point).
+With the rod coefficients of ``PathCoefficients`` (rod velocity c1 s', rod acceleration
+c2 s'^2 + c1 s''), a trapezoid of cruise rate v (1/s) and blend acceleration a (1/s^2) whose blends
+end at s = x = v^2 / (2 a) has three phases, and each limit counts only where it can bind:
+
+- accelerating, s in [0, x]: s'^2 = 2 a s, s'' = a; rod velocity c1 sqrt(2 a s), rod acceleration
+  a (2 c2 s + c1);
+- cruising, s in [x, 1 - x]: s' = v = sqrt(2 a x), s'' = 0; rod velocity c1 v, acceleration c2 v^2;
+- braking, s in [1 - x, 1]: s'^2 = 2 a (1 - s), s'' = -a; acceleration a (2 c2 (1 - s) - c1).
+
+For a given x every limit (rod speed by direction, pump flow, rod acceleration) is a bound a <= ...
+on the blend acceleration, and the duration 1/v + v/a = (1/sqrt(2 x) + sqrt(2 x)) / sqrt(a) falls
+as a grows, so the search is over x alone: the largest a for every x of a grid at once (prefix,
+suffix and middle-out minima of per-point bounds), the best x, then the same on a grid refined
+around it, twice. The trapezoid's shape is then fixed (blend fraction of the duration
+2 x / (1 + 2 x), whatever a), and its duration is set from its peaks in time at 1 s
+(``unit_peaks``; rates scale as 1/T, accelerations as 1/T^2), so no limit is crossed between grid
+points.
+
+The motion starts and ends at rest with the blend acceleration (a trapezoid's acceleration
+steps): boundary velocities or accelerations are refused, not ignored.
 """
 
 from __future__ import annotations
@@ -19,18 +32,23 @@ import math
 
 import numpy as np
 
-from planning.errors import Infeasible
+from planning.errors import Infeasible, InvalidProblem
 from planning.interpolation.time_laws import TrapezoidLaw
 from planning.paths.joint_paths import StraightJointPath, checked_tip_following_path
-from planning.planners.path_following import (MARGIN, Segment, path_coefficients, plan_segments,
-                                              unit_peaks)
+from planning.machine.model import JOINTS
+from planning.planners.path_following import (MARGIN, Segment, _coefficients, path_coefficients,
+                                              plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
+from planning.planners.sampling import shortest_by_scaling
 
 NAME = "lspb"
 SEARCH_POINTS = 1001
-"""Grid points in s for the (v, a) search (odd: symmetric about s = 1/2); the final plan is
-checked on a denser grid."""
+"""Grid points in s for the first round of the blend search (odd: symmetric about s = 1/2)."""
+REFINE_POINTS = 64
+"""Points added between the best blend end's neighbours (and at their mirror images) per round."""
+REFINE_ROUNDS = 2
+"""Rounds of refinement: the blend end is found to 1/1000 / 63^2 of s, about 2.5e-7."""
 
 
 def _row_min(values: np.ndarray) -> np.ndarray:
@@ -43,106 +61,118 @@ def _row_sum(values: np.ndarray) -> np.ndarray:
     return values[:, 0] + values[:, 1] + values[:, 2]
 
 
-class _Trapezoids:
-    """The largest blend acceleration for a cruise rate, along one path under the rod limits.
+def largest_accelerations(limits, s: np.ndarray, velocity: np.ndarray,
+                          curvature: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x, a): blend ends x (the grid points in (0, 1/2]) and the largest blend acceleration a
+    (1/s^2) a trapezoid ending its blends there may have, at every point of the grid.
 
-    With v no higher than ``top_rate`` every cruising point is within the limits (rod speeds by
-    direction, pump flow, and the rod acceleration c2 v^2 of the path's curvature), and while
-    accelerating s'^2 = 2 a s < v^2 keeps the rod speeds within theirs too; what remains is the rod
-    acceleration a |2 c2 s + c1| <= a_max for s below the blend end x = v^2 / (2 a), and
-    a |2 c2 (1 - s) - c1| <= a_max above 1 - x. For x in each grid interval [s_k, s_k+1) that is
-    one bound on a (prefix and suffix minima over the grid, with the interval's far end standing
-    in for x itself), so the largest a follows for all intervals at once.
+    ``s`` (N,) is a grid of [0, 1] symmetric about 1/2 (N odd; s[i] + s[N-1-i] = 1), ``velocity``
+    and ``curvature`` (N, 3) the rod coefficients c1, c2 on it. 0 where no acceleration is allowed.
     """
-
-    def __init__(self, problem: PlanProblem, path) -> None:
-        k = path_coefficients(problem, path, SEARCH_POINTS)
-        s = k.s[:, None]
-        limits = problem.limits
-        extending = k.velocity >= 0
-        speed_limit = np.where(extending, limits.max_extend_speed,
-                               limits.max_retract_speed) * (1.0 - MARGIN)
-        acc_limit = limits.max_acceleration * (1.0 - MARGIN)
-        rate = np.abs(k.velocity)
-        with np.errstate(divide="ignore"):
-            bounds = [np.min(speed_limit / rate), np.min(np.sqrt(acc_limit / np.abs(k.curvature)))]
-            if limits.max_pump_flow is not None:
-                area = np.where(extending, limits.piston_area, limits.annulus_area)
-                flow_per_rate = _row_sum(area * rate)
-                bounds.append(np.min(limits.max_pump_flow * (1.0 - MARGIN) / flow_per_rate))
-            self.top_rate = float(min(bounds))
-            rising = _row_min(acc_limit / np.abs(2 * k.curvature * s + k.velocity))
-            falling = _row_min(acc_limit / np.abs(2 * k.curvature * (1 - s) - k.velocity))
-        grid = k.s                                  # symmetric: 1 - grid[i] = grid[-1 - i]
-        half = grid.size // 2                       # intervals starting below s = 1/2
-        prefix = np.minimum.accumulate(rising)
-        suffix = np.minimum.accumulate(falling[::-1])[::-1]
-        i = np.arange(half)
-        # blend end in [grid[i], grid[i+1]): rising points 0..i+1, falling points n-2-i..n-1
-        self.interval_bound = np.minimum(prefix[i + 1], suffix[grid.size - 2 - i])
-        self.lower, self.upper = grid[i], grid[i + 1]
-        self.triangle_bound = min(prefix[half], suffix[grid.size - 1 - half])
-
-    def largest_accelerations(self, rates: np.ndarray) -> np.ndarray:
-        """Largest a (1/s^2) for each cruise rate of ``rates`` (R,) (1/s), all at once; a
-        triangle where it exceeds rate^2."""
-        v2 = (np.asarray(rates, dtype=float) ** 2)[:, None]
-        with np.errstate(divide="ignore"):
-            a_high = v2 / (2.0 * self.lower)        # blend end at the interval's start
-            a_low = v2 / (2.0 * self.upper)
-        candidate = np.minimum(a_high, self.interval_bound)
-        best = np.max(np.where(candidate >= a_low, candidate, 0.0), axis=1)
-        return np.maximum(best, np.minimum(v2[:, 0], self.triangle_bound))
-
-    def largest_acceleration(self, rate: float) -> float:
-        """Largest a (1/s^2) for cruise rate ``rate`` (1/s); a triangle if it exceeds rate^2."""
-        return float(self.largest_accelerations(np.array([rate]))[0])
-
-    def durations(self, rates: np.ndarray) -> np.ndarray:
-        """Trapezoid durations (s) for cruise rates (R,): inf where no acceleration is allowed."""
-        rates = np.asarray(rates, dtype=float)
-        a = self.largest_accelerations(rates)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            trapezoid = 1.0 / rates + rates / a
-            triangle = 2.0 / np.sqrt(a)
-        return np.where(a <= 0, np.inf, np.where(rates * rates >= a, triangle, trapezoid))
-
-    def duration(self, rate: float) -> float:
-        acceleration = self.largest_acceleration(rate)
-        return math.inf if acceleration <= 0 else TrapezoidLaw.from_rates(rate, acceleration)[1]
+    n = s.size
+    middle = n // 2
+    extending = velocity >= 0
+    speed_limit = np.where(extending, limits.max_extend_speed, limits.max_retract_speed)
+    rate = np.abs(velocity)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # the largest s' each point allows: rod speeds by direction and the pump flow
+        ceiling = _row_min(speed_limit / rate)
+        if limits.max_pump_flow is not None:
+            area = np.where(extending, limits.piston_area, limits.annulus_area)
+            ceiling = np.minimum(ceiling, limits.max_pump_flow / _row_sum(area * rate))
+        square = ceiling * ceiling
+        # accelerating at s (s'^2 = 2 a s, s'' = a), braking at s (s'^2 = 2 a (1 - s), s'' = -a)
+        rising = np.minimum(square / (2.0 * s),
+                            _row_min(limits.max_acceleration
+                                     / np.abs(2.0 * curvature * s[:, None] + velocity)))
+        falling = np.minimum(square / (2.0 * (1.0 - s)),
+                             _row_min(limits.max_acceleration
+                                      / np.abs(2.0 * curvature * (1.0 - s[:, None]) - velocity)))
+        # cruising at s with v^2 = 2 a x: x a <= cruise[s]
+        cruise = 0.5 * np.minimum(square, _row_min(limits.max_acceleration / np.abs(curvature)))
+    k = np.arange(1, middle + 1)
+    rise = np.minimum.accumulate(rising)[k]                       # s[0..k]
+    fall = np.minimum.accumulate(falling[::-1])[k]                # s[n-1-k..n-1]
+    pair = np.minimum(cruise[:middle + 1], cruise[::-1][:middle + 1])
+    between = np.minimum.accumulate(pair[::-1])[::-1][k]          # s[k..n-1-k]
+    x = s[k]
+    a = np.minimum(np.minimum(rise, fall), between / x)
+    return x, np.where(np.isfinite(a), a, 0.0)    # unbounded: the path moves no rod
 
 
-SEARCH_RATES = 17
-"""Cruise rates tried per round of the rate search: each round narrows the bracket 8 times."""
-SEARCH_TOLERANCE = 1e-6
-"""The rate search stops when its bracket is this fraction of the top rate."""
+def _trapezoid_durations(x: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Durations (s) of trapezoids with blend ends x and blend accelerations a; inf for a = 0."""
+    with np.errstate(divide="ignore"):
+        root = np.sqrt(2.0 * x)
+        return np.where(a > 0, (1.0 / root + root) / np.sqrt(a), np.inf)
+
+
+def _symmetric(points: np.ndarray) -> np.ndarray:
+    """Points of (0, 1/2) and their mirror images 1 - p."""
+    return np.concatenate([points, 1.0 - points])
+
+
+def best_blend_end(problem: PlanProblem, path) -> float:
+    """The blend end x in (0, 1/2] in s of the shortest trapezoid along ``path`` (1/2: a
+    triangle)."""
+    k = path_coefficients(problem, path, SEARCH_POINTS)
+    s, velocity, curvature = k.s, k.velocity, k.curvature
+    full = None
+    for round_ in range(REFINE_ROUNDS + 1):
+        x, a = largest_accelerations(problem.limits, s, velocity, curvature)
+        durations = _trapezoid_durations(x, a)
+        i = int(np.argmin(durations))
+        if not math.isfinite(durations[i]):
+            raise Infeasible("the path does not move any cylinder", field="path")
+        if round_ == REFINE_ROUNDS:
+            return float(x[i])
+        low, high = (x[i - 1] if i > 0 else s[0]), x[min(i + 1, x.size - 1)]
+        added = np.linspace(low, high, REFINE_POINTS + 2)[1:-1]
+        added = _symmetric(added[added < 0.5])
+        if full is None:
+            full = _coefficients(problem.machine, path)
+        extra_velocity, extra_curvature = full.at(added)
+        order = np.argsort(np.concatenate([s, added]), kind="stable")
+        s = np.concatenate([s, added])[order]
+        velocity = np.concatenate([velocity, extra_velocity])[order]
+        curvature = np.concatenate([curvature, extra_curvature])[order]
+
+
+def _fastest(problem: PlanProblem, path, tip_path=None) -> tuple[Segment, dict]:
+    """The shortest trapezoid along ``path`` as a segment, and its rates."""
+    x = best_blend_end(problem, path)
+    law = TrapezoidLaw(2.0 * x / (1.0 + 2.0 * x))
+    peaks = unit_peaks(problem, path, law)
+    shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)
+    cruise = 1.0 / (shortest * (1.0 - law.blend))           # ds/dt, 1/s
+    rates = {"cruise_rate": cruise, "blend_acceleration": cruise / (law.blend * shortest),
+             "blend_end": x, "blend_fraction": law.blend}
+    return Segment(path, law, shortest, peaks, tip_path), rates
 
 
 def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, dict]:
     """(law, shortest duration s, the trapezoid's rates) for one segment."""
-    trapezoids = _Trapezoids(problem, path)
-    top = trapezoids.top_rate
-    if not math.isfinite(top) or top <= 0:
-        raise Infeasible("the path does not move any cylinder", field="path")
-    # The duration as a function of the cruise rate, on a grid of rates evaluated at once, then
-    # on a grid between the best one's neighbours, until the bracket is SEARCH_TOLERANCE wide.
-    low, high = 1e-3 * top, top
-    rate = high
-    while True:
-        rates = np.linspace(low, high, SEARCH_RATES)
-        i = int(np.argmin(trapezoids.durations(rates)))
-        rate = float(rates[i])
-        if high - low <= SEARCH_TOLERANCE * top:
-            break
-        low, high = rates[max(i - 1, 0)], rates[min(i + 1, SEARCH_RATES - 1)]
-    acceleration = trapezoids.largest_acceleration(rate)
-    law, shortest = TrapezoidLaw.from_rates(rate, acceleration)
-    return law, shortest, {"cruise_rate": min(rate, math.sqrt(acceleration)),
-                           "blend_acceleration": acceleration, "blend_fraction": law.blend}
+    segment, rates = _fastest(problem, path)
+    return segment.law, segment.shortest, rates
+
+
+def _refuse_boundary_rates(problem: PlanProblem) -> None:
+    """LSPB starts and ends at rest, its acceleration stepping to the blend's: a boundary velocity
+    or acceleration other than zero cannot be honoured."""
+    b = problem.boundary
+    for name in ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration"):
+        value = np.asarray(getattr(b, name), dtype=float)
+        if np.any(value != 0):
+            j = int(np.argmax(value != 0))
+            raise InvalidProblem(
+                f"{name}.{JOINTS[j]} = {value[j]}: LSPB plans start and end at rest, with a step "
+                f"in acceleration; for boundary velocities or accelerations use quintic or "
+                f"min_jerk", field=f"{name}.{JOINTS[j]}", value=float(value[j]), limit=0.0)
 
 
 def plan(problem: PlanProblem) -> PlanResult:
     """LSPB plan along ``problem.path`` (joint waypoints or a Cartesian path)."""
+    _refuse_boundary_rates(problem)
     if isinstance(problem.path, JointPath):
         validate_joint_waypoints(problem)
         waypoints = problem.path.waypoints
@@ -155,7 +185,7 @@ def plan(problem: PlanProblem) -> PlanResult:
             paths.append((path, tip_path))
     segments, rates = [], []
     for path, tip_path in paths:
-        law, shortest, trapezoid = fastest_trapezoid(problem, path)
-        segments.append(Segment(path, law, shortest, unit_peaks(problem, path, law), tip_path))
+        segment, trapezoid = _fastest(problem, path, tip_path)
+        segments.append(segment)
         rates.append(trapezoid)
     return plan_segments(problem, NAME, segments, {"trapezoids": rates})

@@ -19,12 +19,13 @@ import numpy as np
 
 from planning.errors import Infeasible, InvalidProblem, Unreachable
 from planning.interpolation.quintic import QuinticSpline
-from planning.kinematics.cylinders import cylinder_lengths, cylinder_motion
+from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.bounds import first_outside
 from planning.kinematics.tip import ANGLE_ROUND_OFF, check_joint_angles
 from planning.machine.model import JOINTS
 from planning.interpolation.time_laws import QuinticLaw
 from planning.paths.joint_paths import checked_tip_following_path
+from planning.planners.boundary import check_boundary_state
 from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.path_following import Segment, plan_segments, unit_peaks
 from planning.planners.problem import CartesianPath, CylinderPeaks, PlanProblem, PlanResult
@@ -91,28 +92,6 @@ def _dense_check(problem: PlanProblem, spline: QuinticSpline):
     return peaks, ratio, reason, _range_violation(problem, t, q)
 
 
-def _check_boundary_speeds(problem: PlanProblem) -> None:
-    """A boundary velocity that alone breaks a rod limit makes every duration infeasible."""
-    b = problem.boundary
-    waypoints = problem.path.waypoints
-    for name, q, qd, qdd in (("start", waypoints[0], b.start_velocity, b.start_acceleration),
-                             ("end", waypoints[-1], b.end_velocity, b.end_acceleration)):
-        _length, speed, acceleration = cylinder_motion(problem.machine, q[None], qd[None],
-                                                       qdd[None])
-        for label, value, limit, unit in (
-                ("velocity", np.abs(speed[0]), problem.limits.max_speed, "m/s"),
-                ("acceleration", np.abs(acceleration[0]), problem.limits.max_acceleration,
-                 "m/s^2")):
-            over = value > limit
-            if over.any():
-                j = int(np.argmax(over))
-                raise Infeasible(
-                    f"{name}_{label}.{JOINTS[j]} alone gives the {JOINTS[j]} rod a {label} of "
-                    f"{value[j]:.4f} {unit}, over its limit {limit[j]} {unit}: no duration helps",
-                    field=f"{name}_{label}.{JOINTS[j]}", value=float(value[j]),
-                    limit=float(limit[j]))
-
-
 def _unit_time_peaks(problem: PlanProblem, fractions: np.ndarray) -> CylinderPeaks:
     """Rest-to-rest peaks of the plan stretched to 1 s; at duration T they are v/T and a/T^2."""
     peaks, _ratio, _reason, range_error = _dense_check(problem,
@@ -149,7 +128,8 @@ def plan(problem: PlanProblem) -> PlanResult:
     if isinstance(problem.path, CartesianPath):
         return _plan_cartesian(problem)
     validate_joint_waypoints(problem)
-    _check_boundary_speeds(problem)
+    check_boundary_state(problem.machine, problem.path.waypoints, problem.boundary,
+                         problem.limits, FEASIBLE_RATIO)
     fractions = _segment_fractions(problem)
     if problem.boundary.at_rest:
         unit = _unit_time_peaks(problem, fractions)

@@ -11,6 +11,7 @@ from planning.errors import Infeasible, InvalidProblem, Unreachable
 from planning.interpolation.quintic import QuinticSpline, quintic_coefficients
 from planning.planners import PLANNERS, plan
 from planning.planners.problem import BoundaryState, JointPath, PlanProblem, RodLimits
+from tests import oracles
 from tests.plan_checks import assert_valid_plan
 
 DIG = np.radians([[0.0, -90.0, -60.0], [20.0, -60.0, -20.0]])
@@ -117,6 +118,39 @@ def test_a_boundary_velocity_over_the_rod_limit_is_infeasible_at_any_duration(ma
     with pytest.raises(Infeasible) as info:
         plan(problem_for(machine, DIG, boundary=boundary), "quintic")
     assert info.value.field == "start_velocity.stick"
+
+
+def _oracle_rod_velocity(machine, q, qd, h=1e-6):
+    """Rod velocities (m/s) of joint velocity qd at q: central differences of the lengths from
+    independent vector geometry."""
+    return (oracles.cylinder_lengths(machine, (q + h * qd)[None])[0]
+            - oracles.cylinder_lengths(machine, (q - h * qd)[None])[0]) / (2 * h)
+
+
+@pytest.mark.parametrize("method", ["quintic", "min_jerk"])
+def test_boundary_velocities_meet_the_direction_and_pump_flow_limits_in_one_check(machine,
+                                                                                  method):
+    qd = np.array([0.1, 0.0, 0.0])
+    rod = _oracle_rod_velocity(machine, DIG[0], qd)[0]      # the boom rod alone moves
+    direction = "max_extend_speed" if rod > 0 else "max_retract_speed"
+    area = (machine.cylinders[0].piston_area if rod > 0 else machine.cylinders[0].annulus_area)
+    cases = [({direction: [0.9 * abs(rod), None, None]}, "start_velocity.boom"),
+             ({"max_pump_flow": 0.9 * area * abs(rod)}, "start_velocity")]
+    for limits, field in cases:
+        problem = dataclasses.replace(problem_for(machine, DIG,
+                                                  boundary=BoundaryState(start_velocity=qd)),
+                                      limits=RodLimits.of(machine, **limits))
+        with pytest.raises(Infeasible) as info:
+            plan(problem, method)
+        assert info.value.field == field
+        assert info.value.value == pytest.approx(abs(rod) * (area if field == "start_velocity"
+                                                             else 1.0), rel=1e-6)
+    # within the limits by 10 %, the same boundary state plans
+    relaxed = {direction: [1.1 * abs(rod), None, None], "max_pump_flow": 1.1 * area * abs(rod)}
+    problem = dataclasses.replace(problem_for(machine, DIG,
+                                              boundary=BoundaryState(start_velocity=qd)),
+                                  limits=RodLimits.of(machine, **relaxed))
+    assert plan(problem, method).joints.qd[0] == pytest.approx(qd, abs=1e-9)
 
 
 def test_through_waypoints(machine):
