@@ -6,8 +6,10 @@ import numpy as np
 
 from planning.dynamics.load import Load
 from planning.errors import InvalidProblem
+from planning.kinematics.cylinders import joint_angles
 from planning.machine.model import JOINTS, Machine
 from planning.paths.tip_paths import LinePath, ParabolaPath, SplinePath
+from planning.planners.boundary import end_poses, joint_rates_from_rods
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
                                        PlanResult, RodLimits)
 from service.responses import columns
@@ -28,6 +30,9 @@ def path_of(spec, machine: Machine):
     """The planning library's path for a path schema."""
     if spec.kind == "joint":
         return JointPath(np.array(spec.waypoints, dtype=float))
+    if spec.kind == "cylinders":
+        return JointPath(joint_angles(machine, np.array(spec.waypoints, dtype=float),
+                                      field="path.waypoints"))
     if spec.kind == "levelling":
         psi = spec.bucket_angle
         return CartesianPath((LinePath(tuple(spec.start), tuple(spec.end), (psi, psi)),),
@@ -54,7 +59,8 @@ def machine_detail(machine: Machine) -> dict:
         "joint_limits": {name: machine.joint_limits[j].tolist() for j, name in enumerate(JOINTS)},
         "cylinders": {c.name: {"min_length": c.min_length, "max_length": c.max_length,
                                "stroke": c.stroke, "max_speed": c.max_speed,
-                               "max_acceleration": c.max_acceleration, "bore": c.bore,
+                               "max_acceleration": c.max_acceleration, "max_jerk": c.max_jerk,
+                               "bore": c.bore,
                                "rod": c.rod, "mass": c.mass} for c in machine.cylinders},
         "masses": {b.name: {"mass": b.mass, "com": list(b.com), "inertia": b.inertia}
                    for b in machine.bodies},
@@ -86,23 +92,39 @@ def load_of(request: PlanRequest, machine: Machine, default: Load | None = None)
     return Load.of(machine, request.load.payload, soil_of(request.load.soil))
 
 
+def boundary_state(request: PlanRequest, machine: Machine, path) -> BoundaryState:
+    """The joint boundary state of a request: its joint rates, the rod rates it gives instead
+    converted at the path's first or last pose."""
+    rates = []
+    for end, pose in (("start", 0), ("end", 1)):
+        velocity, acceleration = (np.array(getattr(request, f"{end}_{rate}").as_list())
+                                  for rate in ("velocity", "acceleration"))
+        rods = [getattr(request, f"{end}_rod_{rate}") for rate in ("velocity", "acceleration")]
+        if any(rod is not None for rod in rods):
+            velocity, acceleration = joint_rates_from_rods(
+                machine, end_poses(machine, path)[pose], velocity, acceleration,
+                *(None if rod is None else rod.as_list() for rod in rods))
+        rates += [velocity, acceleration]
+    return BoundaryState(*rates, np.array(request.start_jerk.as_list()))
+
+
 def plan_problem(request: PlanRequest, machine: Machine, settings: Settings,
                  load: Load | None = None) -> PlanProblem:
     """A ``PlanProblem`` from a validated ``PlanRequest``; ``load``: the default load (a
     simulation's) when the request states none."""
+    path = path_of(request.path, machine)
     return PlanProblem(
         load=load_of(request, machine, load),
         dynamic_limits=request.limits.dynamics,
         machine=machine,
-        path=path_of(request.path, machine),
+        path=path,
         limits=RodLimits.of(machine, request.limits.max_speed.as_list(),
                             request.limits.max_acceleration.as_list(),
                             request.limits.max_extend_speed.as_list(),
                             request.limits.max_retract_speed.as_list(),
-                            pump_flow_limit(request, machine)),
-        boundary=BoundaryState(*(np.array(v.as_list()) for v in (
-            request.start_velocity, request.start_acceleration,
-            request.end_velocity, request.end_acceleration))),
+                            pump_flow_limit(request, machine),
+                            request.limits.max_jerk.as_list()),
+        boundary=boundary_state(request, machine, path),
         duration=request.duration,
         sample_time=request.sample_time,
         max_samples=settings.max_samples,
@@ -150,7 +172,9 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
                 "max_extend_force": float(force.max_extend_force[j]),
                 "max_retract_force": float(force.max_retract_force[j]),
                 "peak_force_ratio": float(force.peak_force_ratio[j]),
-                "peak_valve_ratio": float(force.peak_valve_ratio[j])}
+                "peak_valve_ratio": float(force.peak_valve_ratio[j]),
+                "peak_jerk": None if peaks.jerk is None else float(peaks.jerk[j]),
+                "max_jerk": float(limits.max_jerk[j])}
                 for j, name in enumerate(JOINTS)},
             "peak_pump_flow": peaks.pump_flow,
             "max_pump_flow": limits.max_pump_flow,

@@ -69,3 +69,29 @@ class TrapezoidLaw:
         ds = np.where(rising, acceleration * tau, np.where(falling, acceleration * late, rate))
         dds = np.where(rising, acceleration, np.where(falling, -acceleration, 0.0))
         return s, ds, dds, np.zeros_like(tau)
+
+
+class MovingQuinticLaw:
+    """The quintic (21) from s = 0 to 1 over ``duration`` (s) with path rates (s', s'') at its
+    ends (a plan that starts or ends moving), stated for 1 s like the others: in normalised time
+    the end rates are s' duration and s'' duration^2. Its shape changes with the duration: no
+    scaling law, and the shortest duration comes from a search."""
+
+    switch_times = ()
+
+    def __init__(self, duration: float, start: tuple[float, float] = (0.0, 0.0),
+                 end: tuple[float, float] = (0.0, 0.0)) -> None:
+        self.duration = float(duration)
+        v0, a0 = start[0] * duration, start[1] * duration**2
+        v1, a1 = end[0] * duration, end[1] * duration**2
+        # (21) on [0, 1] from (0, v0, a0) to (1, v1, a1), highest power first (np.polyval).
+        c = np.array([6.0 - 3.0 * (v0 + v1) - 0.5 * (a0 - a1),
+                      -15.0 + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1,
+                      10.0 - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1,
+                      0.5 * a0, v0, 0.0])
+        self._polynomials = [c] + [np.polyder(c, k) for k in (1, 2, 3)]
+
+    def unit(self, tau) -> tuple[np.ndarray, ...]:
+        """(s, ds/dtau, d2s/dtau2, d3s/dtau3) at normalised times tau in [0, 1]."""
+        tau = np.asarray(tau, dtype=float)
+        return tuple(np.polyval(c, tau) for c in self._polynomials)

@@ -157,14 +157,15 @@ def load_machine(path: str | Path) -> Machine:
         table = _get(_get(data, "cylinders", ""), name, "cylinders")
         values = {key: _number(table, key, where) for key in (
             "min_length_m", "max_length_m", "bore_m", "rod_m", "max_speed_mps",
-            "max_acceleration_mps2", "mass_kg")}
+            "max_acceleration_mps2", "mass_kg", "max_jerk_mps3")}
         if values["min_length_m"] >= values["max_length_m"]:
             raise InvalidModel(f"{where}: min_length_m must be below max_length_m", field=where)
         if values["rod_m"] >= values["bore_m"]:
             raise InvalidModel(f"{where}: rod_m must be below bore_m", field=where)
         cylinders.append(Cylinder(name, values["min_length_m"], values["max_length_m"],
                                   values["bore_m"], values["rod_m"], values["max_speed_mps"],
-                                  values["max_acceleration_mps2"], values["mass_kg"]))
+                                  values["max_acceleration_mps2"], values["mass_kg"],
+                                  values["max_jerk_mps3"]))
 
     bodies = []
     for name in JOINTS:

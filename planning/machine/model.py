@@ -32,6 +32,7 @@ class Cylinder:
     max_speed: float           # m/s, rod speed limit
     max_acceleration: float    # m/s^2, rod acceleration limit
     mass: float                # kg
+    max_jerk: float = float("inf")   # m/s^3, rod jerk limit (the jerk_limited method's)
 
     @property
     def stroke(self) -> float:
@@ -105,6 +106,11 @@ class Machine:
     def max_accelerations(self) -> np.ndarray:
         """(3,) rod acceleration limits (m/s^2)."""
         return np.array([c.max_acceleration for c in self.cylinders])
+
+    @property
+    def max_jerks(self) -> np.ndarray:
+        """(3,) rod jerk limits (m/s^3)."""
+        return np.array([c.max_jerk for c in self.cylinders])
 
 
 def frozen_pins(pins: Mapping[str, Mapping[str, Point]]) -> Mapping[str, Mapping[str, Point]]:

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from typing import Callable
 
+import numpy as np
+
 from planning.errors import InvalidProblem
 from planning.planners import lspb, min_jerk, quintic, time_optimal
 from planning.planners.problem import PlanProblem, PlanResult
@@ -21,11 +23,31 @@ PLANNERS: dict[str, Planner] = {
 }
 
 
+JERK_BOUNDING = frozenset({"jerk_limited"})
+"""Methods that bound rod jerk and take a start jerk; the others refuse both."""
+
+
 def plan(problem: PlanProblem, method: str) -> PlanResult:
-    """Plan ``problem`` with the named method; ``InvalidProblem`` for an unknown name."""
+    """Plan ``problem`` with the named method; ``InvalidProblem`` for an unknown name, and for a
+    jerk limit or start jerk given to a method that cannot honour them."""
     try:
         planner = PLANNERS[method]
     except KeyError:
         raise InvalidProblem(f"unknown method '{method}'; known: {sorted(PLANNERS)}",
                              field="method", value=method, limit=sorted(PLANNERS)) from None
+    if method not in JERK_BOUNDING:
+        _refuse_jerk_inputs(problem, method)
     return planner(problem)
+
+
+def _refuse_jerk_inputs(problem: PlanProblem, method: str) -> None:
+    limits = problem.limits.max_jerk
+    if limits is not None and np.any(limits != problem.machine.max_jerks):
+        raise InvalidProblem(f"method {method} does not bound rod jerk: limits.max_jerk needs "
+                             f"method jerk_limited", field="limits.max_jerk",
+                             value=limits.tolist(), limit=sorted(JERK_BOUNDING))
+    if np.any(problem.boundary.start_jerk):
+        raise InvalidProblem(f"method {method} cannot start at a given jerk: start_jerk needs "
+                             f"method jerk_limited", field="start_jerk",
+                             value=problem.boundary.start_jerk.tolist(),
+                             limit=sorted(JERK_BOUNDING))

@@ -4,6 +4,16 @@ A joint velocity qd at a waypoint q gives each rod the velocity dL/dtheta qd wha
 duration, and with the acceleration qdd the rod acceleration d2L/dtheta2 qd^2 + dL/dtheta qdd; if
 either alone reaches a rod limit (speed by direction, acceleration) or the pump flow, no plan
 exists.
+
+Moving boundary states (a replan from the state of a previous plan) may be given as joint rates
+or rod rates; along a geometric path q(s) the time law needs the path rates they imply. By the chain rule
+
+    q'   = q_s s'
+    q''  = q_ss s'^2 + q_s s''
+    q''' = q_sss s'^3 + 3 q_ss s' s'' + q_s s'''
+
+so s', s'', s''' follow one after the other by projecting on q_s, and what is left over is a
+rate that does not lie along the path: an ``InvalidProblem`` naming the field and the miss.
 """
 
 from __future__ import annotations
@@ -11,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from planning.errors import Infeasible, InvalidProblem
-from planning.kinematics.cylinders import cylinder_motion
+from planning.kinematics.cylinders import cylinder_derivatives, cylinder_motion
 from planning.machine.model import JOINTS, Machine
 from planning.planners.problem import BoundaryState, RodLimits
 
@@ -55,3 +65,108 @@ def check_boundary_state(machine: Machine, waypoints: np.ndarray, boundary: Boun
                     f"{name}_velocity alone draws a pump flow of {flow:.6f} m^3/s, at or over the "
                     f"limit {limits.max_pump_flow} m^3/s: no duration helps",
                     field=f"{name}_velocity", value=float(flow), limit=limits.max_pump_flow)
+
+
+ALONG_TOLERANCE = 1e-6
+"""Relative miss (of the given rate's size, plus 1e-9 absolute) allowed for a rate said to lie
+along the path: a previous plan's samples, printed in shortest round-trip form, miss by ~1e-15."""
+
+
+def joint_rates_from_rods(machine, q, velocity, acceleration, rod_velocity=None,
+                          rod_acceleration=None) -> tuple[np.ndarray, np.ndarray]:
+    """Joint velocity (rad/s) and acceleration (rad/s^2) at joint angles ``q`` (3,): the joint
+    ``velocity`` and ``acceleration``, each replaced by the one that gives the rod velocity (m/s)
+    or acceleration (m/s^2) when that is not None (L' = L_th th', L'' = L_thth th'^2 + L_th th'')."""
+    _length, first, second = (a[0] for a in cylinder_derivatives(machine, np.asarray(q)[None]))
+    velocity = np.asarray(velocity if rod_velocity is None else
+                          np.asarray(rod_velocity, dtype=float) / first, dtype=float)
+    if rod_acceleration is not None:
+        acceleration = (np.asarray(rod_acceleration, dtype=float) - second * velocity**2) / first
+    return velocity, np.asarray(acceleration, dtype=float)
+
+
+def end_poses(machine, path) -> tuple[np.ndarray, np.ndarray]:
+    """Joint angles (rad) where a ``JointPath`` or ``CartesianPath`` starts and ends."""
+    from planning.paths.joint_paths import TipFollowingPath
+
+    if path.kind == "joint":
+        return path.waypoints[0], path.waypoints[-1]
+    return (TipFollowingPath(machine, path.segments[0]).positions(np.array([0.0]))[0],
+            TipFollowingPath(machine, path.segments[-1]).positions(np.array([1.0]))[0])
+
+
+def _along(direction: np.ndarray, rate: np.ndarray, field: str, unit: str) -> float:
+    """The multiple of ``direction`` closest to ``rate``; ``InvalidProblem`` when it misses."""
+    value = float(direction @ rate / (direction @ direction))
+    miss = float(np.linalg.norm(rate - value * direction))
+    if miss > ALONG_TOLERANCE * np.linalg.norm(rate) + 1e-9:
+        j = int(np.argmax(np.abs(rate - value * direction)))
+        raise InvalidProblem(
+            f"{field} does not lie along the path: the closest rate along it misses by "
+            f"{miss:.3g} {unit} (the {JOINTS[j]} joint most); the path's tangent there is "
+            f"{np.round(direction / np.linalg.norm(direction), 6).tolist()}",
+            field=field, value=rate.tolist(), limit=(value * direction).tolist())
+    return value
+
+
+def path_rates(path, s: float, velocity, acceleration, jerk=None,
+               end: str = "start") -> tuple[float, float, float]:
+    """(s', s'', s''') at ``s`` of ``path`` (``derivatives(s)``) for the joint velocity (rad/s),
+    acceleration (rad/s^2) and jerk (rad/s^3, None: 0); ``end`` names the fields (``start`` or
+    ``end``). A path followed forwards: s' < 0 is refused too."""
+    q, q_s, q_ss, q_sss = (a[0] for a in path.derivatives(np.array([float(s)])))
+    qd, qdd = np.asarray(velocity, dtype=float), np.asarray(acceleration, dtype=float)
+    sd = _along(q_s, qd, f"{end}_velocity", "rad/s")
+    if sd < 0.0:
+        raise InvalidProblem(f"{end}_velocity points backwards along the path (s' = {sd:.6g} "
+                             "1/s): a path is followed from its start to its end",
+                             field=f"{end}_velocity", value=qd.tolist(), limit=0.0)
+    sdd = _along(q_s, qdd - q_ss * sd**2, f"{end}_acceleration", "rad/s^2")
+    if jerk is None:
+        return sd, sdd, 0.0
+    qddd = np.asarray(jerk, dtype=float)
+    sddd = _along(q_s, qddd - q_sss * sd**3 - 3.0 * q_ss * sd * sdd, f"{end}_jerk", "rad/s^3")
+    return sd, sdd, sddd
+
+
+def shortest_feasible(feasible, longest: float, what: str, value=None,
+                      guess: float | None = None) -> float:
+    """The shortest duration (s) up to ``longest`` for which ``feasible(duration)`` holds, to
+    1e-6 relative, for plans whose shape changes with the duration (no scaling law gives it).
+    From ``guess``, steps of 1.25 down (or up) bracket it, else a geometric scan of [1e-2,
+    ``longest``] does; then bisection. ``Infeasible`` naming ``what`` when none is found."""
+    low = high = None
+    if guess is not None:
+        step = 1.25
+        if feasible(guess):
+            high = guess
+            while high > 1e-3:
+                if not feasible(high / step):
+                    low = high / step
+                    break
+                high /= step
+            else:
+                return float(high)
+        else:
+            low = guess
+            while low * step <= longest:
+                if feasible(low * step):
+                    high = low * step
+                    break
+                low *= step
+    if high is None:
+        grid = np.geomspace(1e-2, longest, 80)
+        for i, duration in enumerate(grid):
+            if feasible(duration):
+                if i == 0:
+                    return float(duration)
+                low, high = grid[i - 1], duration
+                break
+    if high is None:
+        raise Infeasible(f"no duration up to {longest:.0f} s keeps the rods within their limits "
+                         f"and the joints within their ranges with {what}", field="duration",
+                         value=value)
+    while high - low > 1e-6 * high:
+        middle = 0.5 * (low + high)
+        low, high = (low, middle) if feasible(middle) else (middle, high)
+    return float(high)

@@ -28,7 +28,8 @@ class RodLimits:
     ``max_speed`` (m/s) bounds |rod velocity|; ``max_extend_speed`` and ``max_retract_speed``
     (m/s, at most ``max_speed``) bound it by direction; ``max_acceleration`` (m/s^2) bounds
     |rod acceleration|. ``max_pump_flow`` (m^3/s, None for no limit) bounds the oil the rods draw
-    together: sum of piston area x extend speed + annulus area x retract speed.
+    together: sum of piston area x extend speed + annulus area x retract speed. ``max_jerk``
+    (m/s^3) bounds |rod jerk| for the ``jerk_limited`` method (None: not bounded).
     """
 
     max_speed: np.ndarray
@@ -38,10 +39,12 @@ class RodLimits:
     piston_area: np.ndarray
     annulus_area: np.ndarray
     max_pump_flow: float | None = None
+    max_jerk: np.ndarray | None = None
 
     @classmethod
     def of(cls, machine: Machine, max_speed=None, max_acceleration=None, max_extend_speed=None,
-           max_retract_speed=None, max_pump_flow: float | None = None) -> "RodLimits":
+           max_retract_speed=None, max_pump_flow: float | None = None,
+           max_jerk=None) -> "RodLimits":
         """The machine's limits, optionally tightened per cylinder (``None`` entries keep them).
 
         Overrides may only tighten: a plan faster than the machine's rated rod speed is refused.
@@ -56,7 +59,8 @@ class RodLimits:
                                  field="limits.max_pump_flow", value=max_pump_flow, limit=0.0)
         return cls(speed, acceleration, extend, retract,
                    np.array([c.piston_area for c in machine.cylinders]),
-                   np.array([c.annulus_area for c in machine.cylinders]), max_pump_flow)
+                   np.array([c.annulus_area for c in machine.cylinders]), max_pump_flow,
+                   _tightened("max_jerk", machine.max_jerks, max_jerk))
 
 
 def _tightened(name: str, ceiling: np.ndarray, override) -> np.ndarray:
@@ -93,18 +97,21 @@ class CartesianPath:
 
 @dataclass(frozen=True)
 class BoundaryState:
-    """Joint velocity (rad/s) and acceleration (rad/s^2) at the path's start and end, (3,) each."""
+    """Joint velocity (rad/s) and acceleration (rad/s^2) at the path's start and end, and the
+    joint jerk (rad/s^3) at the start (``jerk_limited`` only), (3,) each."""
 
     start_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     start_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
     end_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     end_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    start_jerk: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def at_rest(self) -> bool:
-        """True when the motion starts and ends at rest."""
+        """True when the motion starts and ends at rest (jerk included)."""
         return not any(np.any(v) for v in (self.start_velocity, self.start_acceleration,
-                                            self.end_velocity, self.end_acceleration))
+                                            self.end_velocity, self.end_acceleration,
+                                            self.start_jerk))
 
 
 @dataclass(frozen=True)
@@ -136,31 +143,36 @@ class PlanProblem:
 @dataclass(frozen=True)
 class CylinderPeaks:
     """Largest |rod speed| (m/s), extend and retract speed (m/s) and |rod acceleration| (m/s^2)
-    per cylinder, (3,) each, and the largest total pump flow (m^3/s)."""
+    per cylinder, (3,) each, and the largest total pump flow (m^3/s); |rod jerk| (m/s^3) where
+    the method bounds it (else None)."""
 
     speed: np.ndarray
     acceleration: np.ndarray
     extend_speed: np.ndarray
     retract_speed: np.ndarray
     pump_flow: float
+    jerk: np.ndarray | None = None
 
     def scaled(self, stretch: float) -> "CylinderPeaks":
         """The peaks after stretching time by ``stretch``: rates / stretch, accelerations /
-        stretch^2."""
+        stretch^2, jerks / stretch^3."""
         return CylinderPeaks(self.speed / stretch, self.acceleration / stretch**2,
                              self.extend_speed / stretch, self.retract_speed / stretch,
-                             self.pump_flow / stretch)
+                             self.pump_flow / stretch,
+                             None if self.jerk is None else self.jerk / stretch**3)
 
     @staticmethod
     def worst(peaks: list["CylinderPeaks"]) -> "CylinderPeaks":
         """The largest of each peak over several plans (segments)."""
+        jerks = [p.jerk for p in peaks]
+        jerk = None if any(j is None for j in jerks) else np.max(jerks, axis=0)
         if len(peaks) == 1:     # the same numbers as the general case, without its reductions
             only = peaks[0]
             return CylinderPeaks(only.speed, only.acceleration, only.extend_speed,
-                                 only.retract_speed, np.float64(only.pump_flow))
+                                 only.retract_speed, np.float64(only.pump_flow), jerk)
         return CylinderPeaks(*(np.max([getattr(p, name) for p in peaks], axis=0)
                                for name in ("speed", "acceleration", "extend_speed",
-                                            "retract_speed", "pump_flow")))
+                                            "retract_speed", "pump_flow")), jerk)
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ found by a scan and bisection.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -23,9 +24,9 @@ from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.bounds import first_outside
 from planning.kinematics.tip import ANGLE_ROUND_OFF, check_joint_angles
 from planning.machine.model import JOINTS
-from planning.interpolation.time_laws import QuinticLaw
+from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.paths.joint_paths import checked_tip_following_path
-from planning.planners.boundary import check_boundary_state
+from planning.planners.boundary import check_boundary_state, path_rates, shortest_feasible
 from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.path_following import Segment, plan_segments, unit_peaks
 from planning.planners.problem import CartesianPath, CylinderPeaks, PlanProblem, PlanResult
@@ -107,20 +108,8 @@ def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray) -> float:
             problem, _spline(problem, fractions, duration))
         return range_error is None and ratio <= FEASIBLE_RATIO
 
-    grid = np.geomspace(1e-2, LONGEST_SEARCHED_DURATION, 80)
-    for i, duration in enumerate(grid):
-        if feasible(duration):
-            if i == 0:
-                return float(duration)
-            low, high = grid[i - 1], duration
-            while high - low > 1e-6 * high:
-                middle = 0.5 * (low + high)
-                low, high = (low, middle) if feasible(middle) else (middle, high)
-            return float(high)
-    raise Infeasible(
-        f"no duration up to {LONGEST_SEARCHED_DURATION:.0f} s keeps the rods within their limits "
-        f"and the joints within their ranges with these boundary velocities and accelerations",
-        field="duration", value=problem.duration)
+    return shortest_feasible(feasible, LONGEST_SEARCHED_DURATION,
+                             "these boundary velocities and accelerations", problem.duration)
 
 
 def plan(problem: PlanProblem) -> PlanResult:
@@ -159,14 +148,70 @@ def plan(problem: PlanProblem) -> PlanResult:
 
 
 def _plan_cartesian(problem: PlanProblem) -> PlanResult:
-    if not problem.boundary.at_rest:
-        raise InvalidProblem("Cartesian paths are planned from rest to rest: boundary velocities "
-                             "and accelerations must be zero", field="start_velocity")
-    law = QuinticLaw()
+    """s(t) the quintic (21) on each segment of a Cartesian path, stopping between segments. From
+    rest, every segment's shortest duration is exact by scaling; with a moving start or end, the
+    first or last segment's quintic takes the path rates the boundary state implies
+    (``boundary.path_rates``) and its shortest duration is searched for."""
+    paths = [(checked_tip_following_path(problem.machine, tip_path), tip_path)
+             for tip_path in problem.path.segments]
+    b = problem.boundary
+    if b.at_rest:
+        law = QuinticLaw()
+        segments = []
+        for path, tip_path in paths:
+            peaks = unit_peaks(problem, path, law)
+            segments.append(Segment(path, law, shortest_by_scaling(peaks, problem.limits,
+                                                                   PATH_MARGIN), peaks, tip_path))
+        return plan_segments(problem, NAME, segments)
+    start = path_rates(paths[0][0], 0.0, b.start_velocity, b.start_acceleration)[:2]
+    end = path_rates(paths[-1][0], 1.0, b.end_velocity, b.end_acceleration, end="end")[:2]
+    ends = [(start if i == 0 else (0.0, 0.0), end if i == len(paths) - 1 else (0.0, 0.0))
+            for i in range(len(paths))]
+    shortest = [_shortest_on_path(problem, path, *rates)
+                for (path, _tip), rates in zip(paths, ends)]
+    total = sum(shortest)
+    duration = problem.duration if problem.duration is not None else total
+    if duration < total * (1.0 - 1e-12):
+        raise Infeasible(f"duration {duration:.4f} s is too short for this path within the rod "
+                         f"limits; the shortest feasible duration is "
+                         f"{math.ceil(total * 1e4) / 1e4:.4f} s", field="duration",
+                         value=duration, limit=total)
     segments = []
-    for tip_path in problem.path.segments:
-        path = checked_tip_following_path(problem.machine, tip_path)
+    for (path, tip_path), rates, fastest in zip(paths, ends, shortest):
+        share = fastest * duration / total
+        law = QuinticLaw() if rates == ((0.0, 0.0), (0.0, 0.0)) else MovingQuinticLaw(share,
+                                                                                       *rates)
         peaks = unit_peaks(problem, path, law)
-        shortest = shortest_by_scaling(peaks, problem.limits, PATH_MARGIN)
-        segments.append(Segment(path, law, shortest, peaks, tip_path))
-    return plan_segments(problem, NAME, segments)
+        if isinstance(law, MovingQuinticLaw) and duration >= total and not _moves_forward(law):
+            raise Infeasible(f"over {duration:.4f} s the quintic from this boundary state would "
+                             f"move backwards along the path: give a shorter duration (the "
+                             f"shortest is {math.ceil(total * 1e4) / 1e4:.4f} s)",
+                             field="duration", value=duration, limit=total)
+        segments.append(Segment(path, law, share, peaks, tip_path))
+    result = plan_segments(replace(problem, duration=None), NAME, segments)
+    return replace(result, shortest_duration=total)
+
+
+def _moves_forward(law) -> bool:
+    """s' >= 0 and s within [0, 1] throughout (to round-off), on a dense grid."""
+    s, rate, _, _ = law.unit(np.linspace(0.0, 1.0, DENSE_POINTS_PER_SEGMENT + 1))
+    return bool(np.all(rate >= -1e-12) and s.min() >= -1e-12 and s.max() <= 1.0 + 1e-12)
+
+
+def _shortest_on_path(problem: PlanProblem, path, start, end) -> float:
+    """The shortest duration (s) of the quintic s(t) along ``path`` with path rates (s', s'')
+    ``start`` and ``end``: by scaling from rest, else by search."""
+    from_rest = shortest_by_scaling(unit_peaks(problem, path, QuinticLaw()), problem.limits,
+                                    PATH_MARGIN)
+    if start == (0.0, 0.0) and end == (0.0, 0.0):
+        return from_rest
+
+    def feasible(duration: float) -> bool:
+        law = MovingQuinticLaw(duration, start, end)
+        ratio, _reason = limit_ratio(unit_peaks(problem, path, law).scaled(duration),
+                                     problem.limits)
+        return ratio <= FEASIBLE_RATIO and _moves_forward(law)
+
+    return shortest_feasible(feasible, LONGEST_SEARCHED_DURATION,
+                             "this moving start or end along the path", problem.duration,
+                             guess=from_rest)

@@ -48,6 +48,20 @@ class JointVector(Schema):
         return [self.boom, self.stick, self.bucket]
 
 
+class CylinderVector(Schema):
+    """One number per cylinder; the unit is stated by the field that holds it."""
+
+    boom: float = Field(0.0, ge=-100, le=100,
+                        description="Boom cylinder, in the unit of the parent field.")
+    stick: float = Field(0.0, ge=-100, le=100,
+                         description="Stick cylinder, in the unit of the parent field.")
+    bucket: float = Field(0.0, ge=-100, le=100,
+                          description="Bucket cylinder, in the unit of the parent field.")
+
+    def as_list(self) -> list[float]:
+        return [self.boom, self.stick, self.bucket]
+
+
 class OptionalCylinderVector(Schema):
     """An optional number per cylinder; ``null`` keeps the machine's value."""
 

@@ -19,6 +19,7 @@ class CylinderSpec(Schema):
     stroke: float = Field(description="max_length - min_length, m.")
     max_speed: float = Field(description="Rod speed limit, m/s.")
     max_acceleration: float = Field(description="Rod acceleration limit, m/s^2.")
+    max_jerk: float = Field(description="Rod jerk limit, m/s^3 (the `jerk_limited` method's).")
     bore: float = Field(description="Piston diameter, m.")
     rod: float = Field(description="Rod diameter, m.")
     mass: float = Field(description="Cylinder mass, kg.")
@@ -32,7 +33,7 @@ class BodySpec(Schema):
 
 JointLimits = per_joint("JointLimits", Pair, "[min, max] joint angle, rad.",
                         "Joint ranges, rad: where each cylinder reaches its stroke ends.")
-Cylinders = per_joint("Cylinders", CylinderSpec, "cylinder data (m, m/s, m/s^2, kg).",
+Cylinders = per_joint("Cylinders", CylinderSpec, "cylinder data (m, m/s, m/s^2, m/s^3, kg).",
                       "The three cylinders.")
 Bodies = per_joint("Bodies", BodySpec, "rigid link (kg, m, kg m^2).", "The three links.")
 

@@ -7,8 +7,8 @@ from typing import Annotated, Literal, Optional, Union
 from pydantic import Field, model_validator
 
 from planning.planners import PLANNERS
-from service.schemas.common import (Bounded, JointVector, OptionalCylinderVector, Pair, Schema,
-                                    Triple, per_joint)
+from service.schemas.common import (Bounded, CylinderVector, JointVector,
+                                    OptionalCylinderVector, Pair, Schema, Triple, per_joint)
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
 
@@ -66,7 +66,19 @@ class CartesianPathSpec(Schema):
                               "stopping at each waypoint.")
 
 
-PathSpec = Annotated[Union[JointPathSpec, LevellingPathSpec, DiggingPathSpec, CartesianPathSpec],
+class CylinderPathSpec(Schema):
+    """Cylinder-space waypoints: rod lengths, planned as the joint path through the joint angles
+    they give (the linkage's inverse, one angle per length in each joint's range)."""
+
+    kind: Literal["cylinders"] = Field(description="Path kind: `cylinders` waypoints.")
+    waypoints: list[Triple] = Field(
+        min_length=2, max_length=1000,
+        description="[[L_boom, L_stick, L_bucket], ...] cylinder lengths pin to pin, m, each "
+                    "within its cylinder's [min_length, max_length] (`GET /machines`).")
+
+
+PathSpec = Annotated[Union[JointPathSpec, LevellingPathSpec, DiggingPathSpec, CartesianPathSpec,
+                           CylinderPathSpec],
                      Field(discriminator="kind")]
 
 
@@ -104,6 +116,10 @@ class LimitOverrides(Schema):
     max_retract_speed: OptionalCylinderVector = Field(
         default_factory=OptionalCylinderVector,
         description="Rod speed limit while retracting, m/s (at most max_speed).")
+    max_jerk: OptionalCylinderVector = Field(
+        default_factory=OptionalCylinderVector,
+        description="Rod jerk limit, m/s^3 (the `jerk_limited` method's; other methods refuse "
+                    "it).")
     max_pump_flow: Optional[float] = Field(
         None, ge=1e-6, le=10, description="Total oil flow the rods may draw, m^3/s: piston area x extend "
                                 "speed + annulus area x retract speed, summed. Omitted: no limit.")
@@ -127,7 +143,10 @@ class PlanRequest(Schema):
                                                       "`lspb`, linear segments with parabolic "
                                                       "blends; `toppra`, time-optimal along the "
                                                       "path (TOPP-RA); `min_jerk`, least "
-                                                      "integrated squared jerk (CasADi, Ipopt).")
+                                                      "integrated squared jerk (CasADi, Ipopt); "
+                                                      "`jerk_limited`, the shortest plan within "
+                                                      "the rod speed, acceleration and jerk "
+                                                      "limits (CasADi, Ipopt).")
     scenario: Optional[str] = Field(None, description="A preset from `GET /scenarios` used as the "
                                                       "request; fields given here override it.")
     path: Optional[PathSpec] = Field(None, description="The geometric path to follow (required "
@@ -145,6 +164,20 @@ class PlanRequest(Schema):
                                       description="Joint velocity at the end, rad/s.")
     end_acceleration: JointVector = Field(default_factory=JointVector,
                                           description="Joint acceleration at the end, rad/s^2.")
+    start_rod_velocity: Optional[CylinderVector] = Field(
+        None, description="Rod velocity at the start, m/s (positive extends): instead of "
+                          "start_velocity, converted at the path's first pose.")
+    start_rod_acceleration: Optional[CylinderVector] = Field(
+        None, description="Rod acceleration at the start, m/s^2: instead of start_acceleration.")
+    end_rod_velocity: Optional[CylinderVector] = Field(
+        None, description="Rod velocity at the end, m/s: instead of end_velocity.")
+    end_rod_acceleration: Optional[CylinderVector] = Field(
+        None, description="Rod acceleration at the end, m/s^2: instead of end_acceleration.")
+    start_jerk: JointVector = Field(
+        default_factory=JointVector,
+        description="Joint jerk at the start, rad/s^3: `jerk_limited` only (a replan from a "
+                    "previous plan's state is then continuous in jerk); other methods refuse "
+                    "a non-zero one.")
     limits: LimitOverrides = Field(default_factory=LimitOverrides,
                                    description="Optional tighter rod limits, and the dynamic "
                                                "limits' switch.")
@@ -177,6 +210,12 @@ class PlanRequest(Schema):
     def _path_or_scenario(self):
         if self.path is None and self.scenario is None:
             raise ValueError("give a path, or a scenario that has one")
+        for end in ("start", "end"):
+            for rate in ("velocity", "acceleration"):
+                if (f"{end}_{rate}" in self.model_fields_set
+                        and getattr(self, f"{end}_rod_{rate}") is not None):
+                    raise ValueError(f"give {end}_{rate} (joint, rad) or {end}_rod_{rate} "
+                                     f"(cylinders, m), not both")
         return self
 
 
@@ -229,6 +268,10 @@ class CylinderPeak(Schema):
     peak_valve_ratio: float = Field(description="Largest rod speed over the speed the fully "
                                                 "open valve passes against that force, - "
                                                 "(plans keep it at most 0.9 with dynamics on).")
+    peak_jerk: Optional[float] = Field(
+        None, description="Largest |rod jerk| on a dense grid, m/s^3: `jerk_limited` plans "
+                          "(null for methods that do not bound it).")
+    max_jerk: float = Field(description="Rod jerk limit, m/s^3 (bounded by `jerk_limited`).")
 
 
 CylinderPeaks = per_joint("CylinderPeaks", CylinderPeak, "peaks and limits (m/s, m/s^2).",

@@ -1,0 +1,150 @@
+"""Plans from a moving state: path rates of a boundary state, and replans that are continuous."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from planning.errors import Infeasible, InvalidProblem
+from planning.paths.joint_paths import TipFollowingPath
+from planning.paths.tip_paths import LinePath, ParabolaPath
+from planning.planners import plan
+from planning.planners.boundary import joint_rates_from_rods, path_rates
+from planning.planners.problem import BoundaryState, CartesianPath, PlanProblem, RodLimits
+from tests import oracles
+from tests.plan_checks import assert_valid_plan
+
+LEVEL = LinePath((3.5, -1.1), (1.0, -1.1), (-2.4435, -2.4435))
+DIG = ParabolaPath((3.2, -1.1), (1.2, -1.1), 0.5, (-1.9199, -3.1416))
+
+
+def _problem(machine, tip_path, **fields):
+    return PlanProblem(machine, CartesianPath((tip_path,), "cartesian"), RodLimits.of(machine),
+                       **fields)
+
+
+def _finite_difference_state(path, s_of_t, t, h=1e-2):
+    """(q', q'', q''') at t of q(s(t)) by fourth-order central differences of the path's
+    positions alone (inverse kinematics, no jets)."""
+    m3, m2, m1, q0, p1, p2, p3 = path.positions(s_of_t(t + h * np.arange(-3, 4)))
+    first = (-p2 + 8 * p1 - 8 * m1 + m2) / (12 * h)
+    second = (-p2 + 16 * p1 - 30 * q0 + 16 * m1 - m2) / (12 * h**2)
+    third = (-p3 + 8 * p2 - 13 * p1 + 13 * m1 - 8 * m2 + m3) / (8 * h**3)
+    return first, second, third
+
+
+def test_path_rates_recover_a_time_law_from_finite_differences(machine):
+    path = TipFollowingPath(machine, DIG)
+    rates = (0.7, -0.4, 2.0)                               # s', s'', s''' at t = 0, s(0) = 0.3
+
+    def s_of_t(t):
+        return 0.3 + rates[0] * t + rates[1] * t**2 / 2 + rates[2] * t**3 / 6
+
+    velocity, acceleration, jerk = _finite_difference_state(path, s_of_t, 0.0)
+    found = path_rates(path, 0.3, velocity, acceleration, jerk)
+    assert np.allclose(found, rates, rtol=2e-4, atol=2e-4)
+
+
+def test_rates_off_the_path_are_refused_naming_the_field(machine):
+    path = TipFollowingPath(machine, DIG)
+    _q, q_s, q_ss, _ = (a[0] for a in path.derivatives(np.array([0.0])))
+    sideways = np.cross(q_s, q_ss)                          # orthogonal to the tangent
+    with pytest.raises(InvalidProblem) as error:
+        path_rates(path, 0.0, q_s + 0.01 * sideways, np.zeros(3))
+    assert error.value.field == "start_velocity"
+    with pytest.raises(InvalidProblem) as error:
+        path_rates(path, 0.0, -q_s, np.zeros(3))
+    assert error.value.field == "start_velocity" and "backwards" in error.value.message
+    with pytest.raises(InvalidProblem) as error:
+        path_rates(path, 1.0, q_s * 0.0, sideways, end="end")
+    assert error.value.field == "end_acceleration"
+
+
+def test_rod_rates_become_joint_rates_that_give_them(machine):
+    q = np.array([0.2, -1.3, -0.9])
+    velocity, acceleration = joint_rates_from_rods(machine, q, np.zeros(3), np.zeros(3),
+                                                   [0.1, -0.2, 0.3], [0.5, 0.4, -0.6])
+    h = 1e-4      # the rods of q + v t + a t^2 / 2 by independent geometry, differenced
+    lengths = oracles.cylinder_lengths(machine, q + np.outer(h * np.arange(-1, 2), velocity)
+                                       + np.outer((h * np.arange(-1, 2)) ** 2 / 2, acceleration))
+    assert np.allclose((lengths[2] - lengths[0]) / (2 * h), [0.1, -0.2, 0.3], atol=1e-7)
+    assert np.allclose((lengths[2] - 2 * lengths[1] + lengths[0]) / h**2, [0.5, 0.4, -0.6],
+                       atol=1e-5)
+
+
+def _replan(machine, method, previous, k, new_path):
+    """A plan onto ``new_path`` from the state of ``previous`` at sample k."""
+    state = BoundaryState(previous.joints.qd[k], previous.joints.qdd[k], np.zeros(3), np.zeros(3))
+    problem = _problem(machine, new_path, boundary=state)
+    return problem, plan(problem, method)
+
+
+@pytest.mark.parametrize("method", ["quintic"])
+@pytest.mark.parametrize("fraction", [0.1, 0.5, 0.8])
+def test_a_replan_onto_a_new_line_is_continuous(machine, method, fraction):
+    first = plan(_problem(machine, LEVEL), method)
+    k = int(fraction * first.joints.t.size)
+    x, y, psi = first.tip[k]
+    problem, second = _replan(machine, method, first, k, LinePath((x, y), (0.8, -1.1),
+                                                                   (psi, psi)))
+    for before, after in ((first.joints.q, second.joints.q), (first.joints.qd, second.joints.qd),
+                          (first.joints.qdd, second.joints.qdd),
+                          (first.cylinders.velocity, second.cylinders.velocity),
+                          (first.cylinders.acceleration, second.cylinders.acceleration)):
+        assert np.abs(after[0] - before[k]).max() < 1e-9
+    assert np.abs(second.joints.qd[-1]).max() < 1e-12       # and it ends at rest
+    assert second.diagnostics["max_path_error"] < 1e-9
+    assert_valid_plan(problem, second, method)
+
+
+def test_a_replan_onto_the_rest_of_a_parabola_is_continuous(machine):
+    """The rest of a digging cut from a moving state: the same parabola from the tip's point on,
+    a new path object (its chord, sag and bucket angles recomputed)."""
+    first = plan(_problem(machine, DIG), "quintic")
+    k = first.joints.t.size // 3
+    x, y, psi = first.tip[k]
+    (x0, _y0), (x1, _y1) = DIG.start, DIG.end
+    u = (x - x0) / (x1 - x0)
+    rest = ParabolaPath((x, y), DIG.end, DIG.depth * (1 - u) ** 2, (psi, DIG.bucket_angle[1]))
+    problem, second = _replan(machine, "quintic", first, k, rest)
+    for before, after in ((first.joints.q, second.joints.q), (first.joints.qd, second.joints.qd),
+                          (first.joints.qdd, second.joints.qdd)):
+        assert np.abs(after[0] - before[k]).max() < 1e-9
+    assert_valid_plan(problem, second, "quintic")
+
+
+def test_a_moving_start_gives_its_shortest_duration_and_refuses_shorter(machine):
+    first = plan(_problem(machine, LEVEL), "quintic")
+    k = first.joints.t.size // 2
+    x, y, psi = first.tip[k]
+    new_path = LinePath((x, y), (0.8, -1.1), (psi, psi))
+    problem, fastest = _replan(machine, "quintic", first, k, new_path)
+    assert fastest.duration == pytest.approx(fastest.shortest_duration)
+    slower = plan(replace(problem, duration=fastest.duration * 1.1), "quintic")
+    assert slower.duration == pytest.approx(fastest.duration * 1.1)
+    assert_valid_plan(replace(problem, duration=slower.duration), slower, "quintic")
+    with pytest.raises(Infeasible) as error:
+        plan(replace(problem, duration=fastest.duration * 0.98), "quintic")
+    assert error.value.field == "duration"
+    assert error.value.limit == pytest.approx(fastest.shortest_duration)
+    # Independently: the quintic s(t) solved from its six end conditions, the rods by vector
+    # geometry of the inverse kinematics, differenced: within the limits at the shortest
+    # duration, over one of them 2 % faster.
+    path = TipFollowingPath(machine, new_path)
+    sd0, sdd0, _ = path_rates(path, 0.0, first.joints.qd[k], first.joints.qdd[k])
+
+    def worst_ratio(duration):
+        rows = [[duration**p for p in range(6)], [0, 1, 2 * duration, 3 * duration**2,
+                                                   4 * duration**3, 5 * duration**4],
+                [0, 0, 2, 6 * duration, 12 * duration**2, 20 * duration**3],
+                [1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 2, 0, 0, 0]]
+        c = np.linalg.solve(np.array(rows, dtype=float), [1, 0, 0, 0, sd0, sdd0])
+        t = np.linspace(0.0, duration, 20001)
+        lengths = oracles.cylinder_lengths(machine, path.positions(np.polyval(c[::-1], t)))
+        speed = np.abs(np.gradient(lengths, t, axis=0))[1:-1].max(axis=0)
+        acceleration = np.abs(np.gradient(np.gradient(lengths, t, axis=0), t, axis=0))[2:-2]
+        return max((speed / problem.limits.max_speed).max(),
+                   (acceleration.max(axis=0) / problem.limits.max_acceleration).max())
+
+    assert worst_ratio(fastest.duration) <= 1 + 1e-4
+    assert worst_ratio(0.98 * fastest.duration) > 1 + 1e-3

@@ -1,0 +1,89 @@
+"""/plan with cylinder-space waypoints, rod boundary rates, and the jerk fields."""
+
+import numpy as np
+import pytest
+
+from tests import oracles
+from tests.service.test_api import assert_error
+
+JOINTS = [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491], [0.1, -0.8, -0.2]]
+
+
+def _lengths(machine, q):
+    return oracles.cylinder_lengths(machine, np.array(q)).tolist()
+
+
+@pytest.mark.parametrize("method", ["quintic", "lspb", "toppra", "min_jerk"])
+def test_cylinder_waypoints_plan_as_the_joint_waypoints_they_give(client, machine, method):
+    lengths = _lengths(machine, JOINTS)
+    by_rods = client.post("/plan", json={"method": method, "sample_time": 0.01, "path": {
+        "kind": "cylinders", "waypoints": lengths}})
+    assert by_rods.status_code == 200, by_rods.text
+    by_joints = client.post("/plan", json={"method": method, "sample_time": 0.01, "path": {
+        "kind": "joint", "waypoints": JOINTS}}).json()
+    body = by_rods.json()
+    for name in ("boom", "stick", "bucket"):
+        rods = body["cylinders"][name]["length"]
+        j = ["boom", "stick", "bucket"].index(name)
+        assert rods[0] == pytest.approx(lengths[0][j], abs=1e-12)
+        assert rods[-1] == pytest.approx(lengths[-1][j], abs=1e-8)   # min_jerk: its own 1e-11
+        assert np.allclose(body["joints"][name]["angle"], by_joints["joints"][name]["angle"],
+                           atol=1e-9)
+
+
+def test_an_out_of_stroke_length_names_the_cylinder_and_its_stroke(client, machine):
+    lengths = _lengths(machine, JOINTS[:2])
+    lengths[1][1] = machine.cylinders[1].max_length + 0.01
+    error = assert_error(client.post("/plan", json={"path": {"kind": "cylinders",
+                                                             "waypoints": lengths}}),
+                         422, "unreachable")
+    assert "stick" in error["field"] and "stick" in error["message"]
+    assert error["limit"] == [machine.cylinders[1].min_length, machine.cylinders[1].max_length]
+
+
+def test_rod_boundary_rates_are_the_plans_rod_rates(client, machine):
+    start = {"boom": 0.05, "stick": 0.1, "bucket": -0.05}
+    end = {"boom": 0.0, "stick": -0.05, "bucket": 0.02}
+    body = client.post("/plan", json={
+        "path": {"kind": "joint", "waypoints": JOINTS[:2]}, "start_rod_velocity": start,
+        "start_rod_acceleration": {"stick": 0.2}, "end_rod_velocity": end}).json()
+    for name in ("boom", "stick", "bucket"):
+        rods = body["cylinders"][name]
+        assert rods["velocity"][0] == pytest.approx(start[name], abs=1e-12)
+        assert rods["velocity"][-1] == pytest.approx(end[name], abs=1e-12)
+        assert rods["acceleration"][0] == pytest.approx(0.2 if name == "stick" else 0.0,
+                                                        abs=1e-12)
+        # no end rod acceleration given: the joint one is the default zero (the rod's is then
+        # the linkage's d2L/dtheta2 theta'^2)
+        assert body["joints"][name]["acceleration"][-1] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_joint_and_rod_rates_for_the_same_end_are_refused(client):
+    assert_error(client.post("/plan", json={
+        "path": {"kind": "joint", "waypoints": JOINTS[:2]}, "start_velocity": {"boom": 0.1},
+        "start_rod_velocity": {"boom": 0.1}}), 422, "invalid_request")
+
+
+def test_rates_off_a_cartesian_path_are_a_422_naming_the_field(client):
+    error = assert_error(client.post("/plan", json={
+        "scenario": "paper-levelling", "method": "quintic",
+        "start_velocity": {"boom": 0.1, "stick": 0.0, "bucket": 0.0}}), 422, "invalid_request",
+        "start_velocity")
+    assert "along the path" in error["message"]
+
+
+@pytest.mark.parametrize("method", ["quintic", "lspb", "toppra", "min_jerk"])
+def test_jerk_fields_are_refused_by_methods_that_cannot_honour_them(client, method):
+    path = {"kind": "joint", "waypoints": JOINTS[:2]}
+    assert_error(client.post("/plan", json={"method": method, "path": path,
+                                            "limits": {"max_jerk": {"boom": 1.0}}}),
+                 422, "invalid_request", "limits.max_jerk")
+    assert_error(client.post("/plan", json={"method": method, "path": path,
+                                            "start_jerk": {"boom": 1.0}}),
+                 422, "invalid_request", "start_jerk")
+
+
+def test_machines_state_each_cylinders_jerk_limit(client, machine):
+    cylinders = client.get("/machines/boreks2201").json()["cylinders"]
+    assert [cylinders[name]["max_jerk"] for name in ("boom", "stick", "bucket")] == \
+        [c.max_jerk for c in machine.cylinders] == [5.0, 10.0, 25.0]
