@@ -28,7 +28,9 @@ from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.paths.joint_paths import checked_tip_following_path
 from planning.planners.boundary import check_boundary_state, path_rates, shortest_feasible
 from planning.planners.path_following import MARGIN as PATH_MARGIN
-from planning.planners.path_following import Segment, plan_segments, unit_peaks
+from planning.planners.load_limits import load_stretch
+from planning.planners.path_following import (Segment, dense_times, path_coefficients,
+                                              plan_segments, unit_peaks)
 from planning.planners.problem import CartesianPath, CylinderPeaks, PlanProblem, PlanResult
 from planning.planners.sampling import (assemble_result, limit_ratio, rod_peaks, sample_times,
                                        shortest_by_scaling)
@@ -167,8 +169,8 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
     end = path_rates(paths[-1][0], 1.0, b.end_velocity, b.end_acceleration, end="end")[:2]
     ends = [(start if i == 0 else (0.0, 0.0), end if i == len(paths) - 1 else (0.0, 0.0))
             for i in range(len(paths))]
-    shortest = [_shortest_on_path(problem, path, *rates)
-                for (path, _tip), rates in zip(paths, ends)]
+    shortest = [_shortest_on_path(problem, path, tip_path, *rates)
+                for (path, tip_path), rates in zip(paths, ends)]
     total = sum(shortest)
     duration = problem.duration if problem.duration is not None else total
     if duration < total * (1.0 - 1e-12):
@@ -198,9 +200,11 @@ def _moves_forward(law) -> bool:
     return bool(np.all(rate >= -1e-12) and s.min() >= -1e-12 and s.max() <= 1.0 + 1e-12)
 
 
-def _shortest_on_path(problem: PlanProblem, path, start, end) -> float:
+def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end) -> float:
     """The shortest duration (s) of the quintic s(t) along ``path`` with path rates (s', s'')
-    ``start`` and ``end``: by scaling from rest, else by search."""
+    ``start`` and ``end``: by scaling from rest, else by search (the dynamic limits of a planned
+    load included: ``plan_segments`` would stretch a segment that breaks them, and a moving
+    law cannot be stretched)."""
     from_rest = shortest_by_scaling(unit_peaks(problem, path, QuinticLaw()), problem.limits,
                                     PATH_MARGIN)
     if start == (0.0, 0.0) and end == (0.0, 0.0):
@@ -210,7 +214,9 @@ def _shortest_on_path(problem: PlanProblem, path, start, end) -> float:
         law = MovingQuinticLaw(duration, start, end)
         ratio, _reason = limit_ratio(unit_peaks(problem, path, law).scaled(duration),
                                      problem.limits)
-        return ratio <= FEASIBLE_RATIO and _moves_forward(law)
+        return (ratio <= FEASIBLE_RATIO and _moves_forward(law)
+                and load_stretch(problem, path, law, path_coefficients(problem, path),
+                                 dense_times(law), tip_path) * (1.0 + PATH_MARGIN) <= duration)
 
     return shortest_feasible(feasible, LONGEST_SEARCHED_DURATION,
                              "this moving start or end along the path", problem.duration,

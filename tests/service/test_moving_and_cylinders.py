@@ -87,3 +87,22 @@ def test_machines_state_each_cylinders_jerk_limit(client, machine):
     cylinders = client.get("/machines/boreks2201").json()["cylinders"]
     assert [cylinders[name]["max_jerk"] for name in ("boom", "stick", "bucket")] == \
         [c.max_jerk for c in machine.cylinders] == [5.0, 10.0, 25.0]
+
+
+def test_a_replan_through_the_api_is_continuous(client):
+    """The service plans with the default load (dynamic limits on): a replan from a sample of a
+    levelling plan onto a new, longer line along the ground starts in that sample's state."""
+    first = client.post("/plan", json={"scenario": "paper-levelling", "method": "quintic"}).json()
+    k = len(first["t"]) // 2
+    state = {f"start_{rate}": {name: first["joints"][name][rate][k]
+                               for name in ("boom", "stick", "bucket")}
+             for rate in ("velocity", "acceleration")}
+    x, y, psi = (first["tip"][key][k] for key in ("x", "y", "bucket_angle"))
+    response = client.post("/plan", json={"method": "quintic", **state, "path": {
+        "kind": "levelling", "start": [x, y], "end": [0.8, y], "bucket_angle": psi}})
+    assert response.status_code == 200, response.text
+    second = response.json()
+    for name in ("boom", "stick", "bucket"):
+        for rate in ("angle", "velocity", "acceleration"):
+            assert second["joints"][name][rate][0] == pytest.approx(
+                first["joints"][name][rate][k], abs=1e-9)
