@@ -10,7 +10,10 @@ shares time between segments). On every interval the jerk u (3,) is constant and
 
 so the plan is exactly a piecewise cubic with integral of jerk^2 = sum h |u|^2. Waypoint i is the
 knot i n. Rod rows (``rod_rows.py``) sit at every interior knot and at the middle of every
-interval; joint ranges are bounds on every knot.
+interval; joint ranges are bounds on every knot and rows at a quarter, half and three quarters
+of every interval (the cubic there by Hermite interpolation of the knot states, exact): with knots
+alone a plan through a waypoint 0.25 mrad inside a range overshot it between them by up to
+0.8 mrad, more than narrowing the other knots' ranges could repair.
 
 Decision vector: knot states [q(3), qd(3), qdd(3)] for knots 0..N, then jerks u(3) for intervals
 0..N-1, then the S segment durations. Parameters: [time weight / scale, 1 / scale]; the objective
@@ -48,6 +51,17 @@ STATE = 9
 MIN_SEGMENT_DURATION = 1e-3    # s
 MAX_SEGMENT_DURATION = 3600.0  # s
 GUESS_POINTS_PER_SEGMENT = 40
+RANGE_ROW_POINTS = (0.25, 0.5, 0.75)
+"""Where inside each interval (fraction of its length) the joint ranges are rows."""
+
+
+def _hermite_weights(tau: float) -> tuple[float, float, float, float]:
+    """Cubic Hermite weights at fraction tau: q(tau) = w0 q0 + w1 q1 + h (m0 qd0 + m1 qd1)."""
+    return (2 * tau**3 - 3 * tau**2 + 1, -2 * tau**3 + 3 * tau**2, tau**3 - 2 * tau**2 + tau,
+            tau**3 - tau**2)
+
+
+RANGE_ROW_WEIGHTS = tuple(_hermite_weights(tau) for tau in RANGE_ROW_POINTS)
 """Grid of the quintic initial guess when estimating the duration the limits allow."""
 
 
@@ -134,6 +148,13 @@ class JointFormulation:
                                       a + h * u))
             jerk += h * ca.sumsqr(u)
         g.append(ca.sum1(durations))
+        for k in range(self.intervals):     # the cubic inside each interval
+            h = durations[k // self.n] / self.n
+            i = STATE * k
+            q0, v0 = x[i:i + 3], x[i + 3:i + 6]
+            q1, v1 = x[i + STATE:i + STATE + 3], x[i + STATE + 3:i + STATE + 6]
+            for w0, w1, m0, m1 in RANGE_ROW_WEIGHTS:
+                g.append(w0 * q0 + w1 * q1 + h * (m0 * v0 + m1 * v1))
         knots = []
         for k in range(self.intervals + 1):
             i = STATE * k
@@ -165,8 +186,10 @@ class JointFormulation:
                                           self.intervals, self.flow)
         total = [duration, duration] if duration is not None else [-np.inf, np.inf]
         zeros = np.zeros(STATE * self.intervals)
-        return Bounds(lbx, ubx, np.concatenate([zeros, total[:1], rod_lower]),
-                      np.concatenate([zeros, total[1:], rod_upper]))
+        rows = self.intervals * len(RANGE_ROW_WEIGHTS)
+        return Bounds(lbx, ubx,
+                      np.concatenate([zeros, total[:1], np.tile(low, rows), rod_lower]),
+                      np.concatenate([zeros, total[1:], np.tile(high, rows), rod_upper]))
 
     @staticmethod
     def parameters(time_weight: float, scale: float) -> np.ndarray:

@@ -220,3 +220,22 @@ def test_bad_input_is_named(machine):
         solve_joint_min_jerk(machine, DIG, boundary=BoundaryState(
             start_velocity=np.array([0.0, 2.0, 0.0])))
     assert info.value.field == "start_velocity.stick"
+
+
+@pytest.mark.parametrize("joint, side, waypoints", [
+    (1, 1, [[0.547274917373207, -2.336761269524417, 0.5801246170596368],
+            [0.051650207151882066, np.nan, 0.6006847807574975],
+            [0.4079545265508795, -0.982083945370114, -2.437944824928262]]),
+    (2, 1, [[-0.5579601656441114, -0.9537751557107603, 0.5606342131119595],
+            [-1.1240568050666417, -2.5499528311052226, np.nan],
+            [-0.22758197672758906, -1.778194654579864, -0.5166488903924331]]),
+])
+def test_a_waypoint_a_quarter_milliradian_inside_a_range_plans(machine, joint, side, waypoints):
+    # found by random search: with ranges at the knots only, the plan through the middle
+    # waypoint (nan: 0.25 mrad inside the range's end) overshot the range between knots by up to
+    # 0.8 mrad and no tightening repaired it
+    waypoints = np.array(waypoints)
+    waypoints[1, joint] = machine.joint_limits[joint, side] + (2.5e-4 if side == 0 else -2.5e-4)
+    result = solve_joint_min_jerk(machine, waypoints)
+    assert_within_limits(machine, result)
+    assert result.sample(result.waypoint_times).q == pytest.approx(waypoints, abs=1e-8)
