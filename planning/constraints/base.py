@@ -70,7 +70,7 @@ class RodMotion:
 class Stretch:
     """The least time stretch ``factor`` (>= 0; a law at 1 s lasts ``factor`` s at the limit)
     of a law's shape under some rows, the row and point that set it, and ``impossible``: the
-    first (point, row) whose bound is negative (no speed satisfies it), or None."""
+    (point, row) with the most negative bound (no speed satisfies it), or None."""
 
     factor: float
     point: int
@@ -85,7 +85,7 @@ def shortest_stretch(rows: Rows, u, x) -> Stretch:
     short = rows.bound < 0
     impossible = None
     if short.any():
-        point, row = np.unravel_index(int(np.argmax(short)), short.shape)
+        point, row = np.unravel_index(int(np.argmin(rows.bound)), short.shape)
         impossible = (int(point), int(row))
     with np.errstate(divide="ignore", invalid="ignore"):
         need = np.where(value > 0, value / np.maximum(rows.bound, 0.0), 0.0)

@@ -8,8 +8,8 @@ import dataclasses
 
 import numpy as np
 
-from planning.constraints import (ForcePeaks, PathPoints, load_limits, path_forces, rows_at,
-                                  shortest_stretch)
+from planning.constraints import (ForcePeaks, PathPoints, load_limits, motion_points,
+                                  path_forces, rod_motion, rows_at, shortest_stretch)
 from planning.constraints.base import RodMotion
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible
@@ -36,8 +36,33 @@ def load_stretch(problem, path, law, coefficients, dense_times, tip_path=None) -
     rows = rows_at(limits, _points(problem, path, coefficients, s))
     stretch = shortest_stretch(rows, s2, s1 * s1)
     if stretch.impossible is not None:
-        raise _infeasible_at_any_speed(problem, path, s, rows, stretch.impossible, tip_path)
+        point = stretch.impossible[0]
+        q = path.derivatives(s[point:point + 1], order=2)[0]
+        raise _infeasible_at_any_speed(problem, q, rows, stretch.impossible, tip_path)
     return stretch.factor
+
+
+def motion_stretch(problem, q, qd, qdd) -> float:
+    """The least time stretch (-) that would bring a sampled motion (q, qd, qdd) (N, 3) within
+    the dynamic limits when stretched rest to rest: <= 1 means it keeps them as it is; 0 without
+    dynamic limits. ``Infeasible`` when gravity and soil alone break one at a sample."""
+    limits = load_limits(problem)
+    if not limits:
+        return 0.0
+    points, _ = motion_points(problem.machine, problem.load, q, qd, qdd)
+    rows = rows_at(limits, points)
+    stretch = shortest_stretch(rows, np.zeros(len(q)), np.ones(len(q)))
+    if stretch.impossible is not None:
+        point = stretch.impossible[0]
+        raise _infeasible_at_any_speed(problem, q[point:point + 1], rows, stretch.impossible)
+    return stretch.factor
+
+
+def motion_force_peaks(problem, q, qd, qdd) -> ForcePeaks | None:
+    """Force and valve peaks of a sampled motion (None without a load)."""
+    if problem.load is None:
+        return None
+    return ForcePeaks.of(problem.machine, rod_motion(problem.machine, problem.load, q, qd, qdd))
 
 
 def check_feasible_at_some_speed(problem, path, coefficients, s, tip_path=None) -> None:
@@ -47,21 +72,22 @@ def check_feasible_at_some_speed(problem, path, coefficients, s, tip_path=None) 
     if not limits:
         return
     rows = rows_at(limits, _points(problem, path, coefficients, s))
-    short = rows.bound < 0
-    if short.any():
-        point, row = np.unravel_index(int(np.argmax(short)), short.shape)
-        raise _infeasible_at_any_speed(problem, path, s, rows, (int(point), int(row)), tip_path)
+    if np.any(rows.bound < 0):
+        point, row = np.unravel_index(int(np.argmin(rows.bound)), rows.bound.shape)
+        q = path.derivatives(s[point:point + 1], order=2)[0]
+        raise _infeasible_at_any_speed(problem, q, rows, (int(point), int(row)), tip_path)
 
 
-def _infeasible_at_any_speed(problem, path, s, rows, where, tip_path) -> Infeasible:
+def _infeasible_at_any_speed(problem, q, rows, where, tip_path=None) -> Infeasible:
+    """The answer when no speed helps: at joint angles ``q`` (1, 3), the (point, row) ``where``
+    of ``rows`` has a negative bound."""
     point, row = where
     label = rows.labels[row]
     cylinder = next(name for name in JOINTS if label.startswith(name))
-    q = path.derivatives(s[point:point + 1], order=2)[0]
     x, y = (float(v) for v in tip_pose(problem.machine, q)[0, :2])
     force_row = [i for i, name in enumerate(rows.labels) if name.startswith(cylinder)
                  and "force" in name and rows.bound[point, i] < 0]
-    row = force_row[0] if force_row else row
+    row = force_row[0] if force_row else row     # the force row, not the valve's, names it
     label = rows.labels[row]
     hydraulics = RodForceModel.of(problem.machine, problem.load).circuit
     j = JOINTS.index(cylinder)
@@ -102,7 +128,6 @@ def _deepest_feasible_depth(problem, tip_path) -> float | None:
     def feasible(depth: float) -> bool:
         path = TipFollowingPath(problem.machine, dataclasses.replace(tip_path, depth=depth))
         q, qs, qss, _ = path.derivatives(s, order=2)
-        from planning.constraints import motion_points
         points, _ = motion_points(problem.machine, problem.load, q, qs, qss)
         return not np.any(rows_at(limits, points).bound < 0)
 

@@ -10,16 +10,19 @@ so a new path of a known kind reuses the built solver. Spline tip paths are not 
 
 from __future__ import annotations
 
+import dataclasses
 from functools import lru_cache
 
 import numpy as np
 
+from planning.constraints import ForcePeaks
 from planning.errors import Infeasible, InvalidProblem
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import inverse_kinematics, tip_pose
 from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
+from planning.planners.load_limits import motion_force_peaks, motion_stretch
 from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import MAX_DURATION, assemble_result, rod_peaks, sample_times
@@ -98,15 +101,53 @@ def _solve(problem: PlanProblem, duration: float | None):
     return solve_all([duration * d / sum(free) for d in free])
 
 
-def _dense_peaks(problem: PlanProblem, result) -> CylinderPeaks:
-    """Rod peaks of one optimised segment on a grid denser than the optimiser's own check:
+def _dense_motion(result):
+    """(q, qd, qdd) of one optimised segment on a grid denser than the optimiser's own check:
     ``DENSE_PER_INTERVAL`` points per interval and both sides of every knot."""
     knots = result.knots
     t = np.unique(np.concatenate([np.linspace(0.0, result.duration,
                                               DENSE_PER_INTERVAL * (knots.size - 1) + 1),
                                   np.nextafter(knots, 0.0), knots]))
-    q, qd, qdd, _ = result.sample(np.clip(t, 0.0, result.duration))
-    return rod_peaks(problem.machine, q, qd, qdd)
+    return result.sample(np.clip(t, 0.0, result.duration))[:3]
+
+
+def _dense_peaks(problem: PlanProblem, result) -> CylinderPeaks:
+    """Rod peaks of one optimised segment on its dense grid (``_dense_motion``)."""
+    return rod_peaks(problem.machine, *_dense_motion(result))
+
+
+LOAD_ATTEMPTS = 4
+"""Solves at a longer duration that min_jerk tries to bring a plan within the dynamic limits."""
+
+
+def _within_load_limits(problem: PlanProblem, results):
+    """The optimised segments brought within the dynamic limits, and the stretch that took.
+
+    The optimiser's rows are the kinematic limits only (cylinder force and valve capacity rows
+    in the NLP are not written yet). The dense motion is checked against the dynamic rows
+    (``planning.constraints``); a free-duration plan over them is stretched uniformly in time by
+    the exact factor the rows ask for (rest to rest, so the stretched plan keeps its boundary
+    states; its jerk and time costs are rescaled). A given ``duration``, or boundary rates, that
+    break them are ``Infeasible``."""
+    factor = max(motion_stretch(problem, *_dense_motion(r)) for r in results)
+    if factor <= 1.0:
+        return results, factor
+    total = sum(r.duration for r in results)
+    if problem.duration is not None or not problem.boundary.at_rest:
+        raise Infeasible(
+            f"min_jerk's {total:.4f} s plan breaks the cylinder force or valve capacity at this "
+            f"load: it would need about {total * factor:.4f} s"
+            + ("" if problem.duration is None else "; give a longer duration"),
+            field="duration", value=total, limit=total * factor)
+    factor *= 1.0 + LOAD_STRETCH_MARGIN
+    return [dataclasses.replace(r, motion=r.motion.stretched(factor),
+                                time_stretch=r.time_stretch * factor,
+                                jerk_cost=r.jerk_cost * factor**-5,
+                                time_cost=r.time_cost * factor) for r in results], factor
+
+
+LOAD_STRETCH_MARGIN = 1e-6
+"""Relative extra on the exact stretch, so the stretched peak lands inside its limit."""
 
 
 def _check_reasonable(problem: PlanProblem) -> None:
@@ -131,7 +172,7 @@ def _check_reasonable(problem: PlanProblem) -> None:
 def plan(problem: PlanProblem) -> PlanResult:
     """Minimum-jerk plan along ``problem.path``."""
     _check_reasonable(problem)
-    results = _solve(problem, problem.duration)
+    results, load_factor = _within_load_limits(problem, _solve(problem, problem.duration))
     durations = [result.duration for result in results]
     duration = sum(durations)
     starts = np.concatenate([[0.0], np.cumsum(durations)])
@@ -160,8 +201,14 @@ def plan(problem: PlanProblem) -> PlanResult:
                                     for x in start + r.knots[1:-1]]}
     if not isinstance(problem.path, JointPath):
         diagnostics["max_path_error"] = path_error
+    if load_factor:
+        diagnostics["load_stretch"] = load_factor
+    force_peaks = None
+    if problem.load is not None:
+        force_peaks = ForcePeaks.worst([motion_force_peaks(problem, *_dense_motion(r))
+                                        for r in results])
     return assemble_result(
         NAME, problem, t, q, qd, qdd, qddd,
         shortest_duration=sum(shortest) if all(s is not None for s in shortest) else None,
         peaks=CylinderPeaks.worst([_dense_peaks(problem, result) for result in results]),
-        diagnostics=diagnostics)
+        diagnostics=diagnostics, force_peaks=force_peaks)

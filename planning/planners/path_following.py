@@ -23,7 +23,8 @@ from typing import Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from planning.constraints import ForcePeaks, load_limits
+from planning.constraints import ForcePeaks, load_limits, path_forces
+from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
 from planning.kinematics.cylinders import (cylinder_derivatives, cylinder_lengths,
                                            rod_displacements)
@@ -166,6 +167,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     t = sample_times(problem, duration)
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
     q, qd, qdd, qddd, rod_velocity, rod_acceleration = (np.zeros((t.size, 3)) for _ in range(6))
+    forces = None if problem.load is None else np.zeros((t.size, 3))
     path_error = 0.0
     wanted = np.full((t.size, 2), np.nan)      # the tip path's (x, y) where one is followed
     switch_times = []
@@ -180,6 +182,10 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
         sd, sdd = sd[:, None], sdd[:, None]
         rod_velocity[mask] = velocity * sd
         rod_acceleration[mask] = curvature * sd**2 + velocity * sdd
+        if forces is not None:      # from the path's force terms, as the rod rates
+            forces[mask] = RodForceModel.of(problem.machine, problem.load).along_path(
+                path_forces(problem.machine, seg.path, problem.load, s), rod_velocity[mask],
+                sd[:, 0], sdd[:, 0])
         if seg.tip_path is not None and s.size:
             wanted[mask] = np.stack([np.broadcast_to(v, s.shape) for v in seg.tip_path.pose(s)],
                                     axis=-1)[:, :2]
@@ -206,7 +212,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
             for seg, d in zip(segments, durations)])
     return assemble_result(method, problem, t, q, qd, qdd, qddd, shortest_duration=shortest,
                            peaks=peaks, diagnostics=extra, tip=tip, cylinders=cylinders,
-                           force_peaks=force_peaks)
+                           force_peaks=force_peaks, forces=forces)
 
 
 def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):

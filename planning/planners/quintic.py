@@ -27,6 +27,7 @@ from planning.machine.model import JOINTS
 from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.paths.joint_paths import checked_tip_following_path
 from planning.planners.boundary import check_boundary_state, path_rates, shortest_feasible
+from planning.planners.load_limits import motion_force_peaks, motion_stretch
 from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
@@ -90,9 +91,24 @@ def _dense_check(problem: PlanProblem, spline: QuinticSpline):
     points = DENSE_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1
     t = np.linspace(0.0, spline.duration, points)
     q = spline(t)
-    peaks = rod_peaks(problem.machine, q, spline(t, 1), spline(t, 2))
+    qd, qdd = spline(t, 1), spline(t, 2)
+    peaks = rod_peaks(problem.machine, q, qd, qdd)
     ratio, reason = limit_ratio(peaks, problem.limits)
+    load_ratio = motion_stretch(problem, q, qd, qdd) ** 2     # value over bound of the rows
+    if load_ratio > ratio:
+        ratio, reason = load_ratio, LOAD_REASON
     return peaks, ratio, reason, _range_violation(problem, t, q)
+
+
+LOAD_REASON = "the cylinder force or valve capacity at this load"
+
+
+def _dense_force_peaks(problem: PlanProblem, spline: QuinticSpline):
+    """Force and valve peaks on the dense grid of ``_dense_check`` (None without a load)."""
+    if problem.load is None:
+        return None
+    t = np.linspace(0.0, spline.duration, DENSE_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
+    return motion_force_peaks(problem, spline(t), spline(t, 1), spline(t, 2))
 
 
 def _unit_time_peaks(problem: PlanProblem, fractions: np.ndarray) -> CylinderPeaks:
@@ -125,9 +141,14 @@ def plan(problem: PlanProblem) -> PlanResult:
     if problem.boundary.at_rest:
         unit = _unit_time_peaks(problem, fractions)
         shortest = shortest_by_scaling(unit, problem.limits, MARGIN)
+        load_shortest = _load_shortest(problem, fractions)
+        shortest = max(shortest, load_shortest)
         duration = problem.duration if problem.duration is not None else shortest
         peaks = unit.scaled(duration)
         ratio, reason = limit_ratio(peaks, problem.limits)
+        load_ratio = (load_shortest / (1.0 + MARGIN) / duration) ** 2
+        if load_ratio > ratio:
+            ratio, reason = load_ratio, LOAD_REASON
         spline = _spline(problem, fractions, duration)
     else:
         shortest = _shortest_by_search(problem, fractions)
@@ -146,7 +167,16 @@ def plan(problem: PlanProblem) -> PlanResult:
     return assemble_result(
         NAME, problem, t, spline(t), spline(t, 1), spline(t, 2), spline(t, 3),
         shortest_duration=shortest, peaks=peaks,
-        diagnostics={"segment_durations": np.diff(spline.knots).tolist()})
+        diagnostics={"segment_durations": np.diff(spline.knots).tolist()},
+        force_peaks=_dense_force_peaks(problem, spline))
+
+
+def _load_shortest(problem: PlanProblem, fractions: np.ndarray) -> float:
+    """The shortest rest-to-rest duration (s) under the dynamic limits, from the rows on the
+    dense grid of the plan stretched to 1 s (0 without them)."""
+    spline = _spline(problem, fractions, 1.0)
+    t = np.linspace(0.0, 1.0, DENSE_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
+    return motion_stretch(problem, spline(t), spline(t, 1), spline(t, 2)) * (1.0 + MARGIN)
 
 
 def _plan_cartesian(problem: PlanProblem) -> PlanResult:

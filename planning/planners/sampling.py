@@ -117,21 +117,23 @@ def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
                     shortest_duration: float, peaks: CylinderPeaks,
                     diagnostics: dict | None = None, tip=None,
                     cylinders: CylinderTrajectory | None = None,
-                    force_peaks=None) -> PlanResult:
+                    force_peaks=None, forces=None) -> PlanResult:
     """A ``PlanResult`` from sampled joint motion: cylinders by the chain rule, tip by FK
     (``tip``, ``cylinders``: the caller's ``tip_pose(machine, q)`` and cylinder motion when it
-    already has them). With a load, the required rod forces at the samples, and their peaks
-    (``force_peaks``: the caller's, from a denser grid, else the samples')."""
+    already has them). With a load, the required rod forces at the samples (``forces``: the
+    caller's, else from the joint motion), and their peaks (``force_peaks``: the caller's, from a
+    denser grid, else the samples')."""
     from planning.constraints import ForcePeaks, rod_motion
 
     machine = problem.machine
     joints = JointTrajectory(t, q, qd, qdd, qddd)
     if cylinders is None:
         cylinders = CylinderTrajectory.from_joints(machine, joints)
-    forces = None
-    if problem.load is not None:
+    if problem.load is None:
+        forces = None
+    elif forces is None or force_peaks is None:
         motion = rod_motion(machine, problem.load, joints.q, joints.qd, joints.qdd)
-        forces = motion.force
+        forces = motion.force if forces is None else forces
         sampled = ForcePeaks.of(machine, motion)
         force_peaks = sampled if force_peaks is None else ForcePeaks.worst([force_peaks,
                                                                             sampled])

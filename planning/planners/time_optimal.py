@@ -202,9 +202,13 @@ def plan(problem: PlanProblem) -> PlanResult:
                              "accelerations must be zero", field="start_velocity")
     segments, reports = [], []
     for path, tip_path in _paths(problem):
-        check_feasible_at_some_speed(problem, path, path_coefficients(problem, path),
-                                     np.linspace(0.0, 1.0, COEFFICIENT_POINTS), tip_path)
-        law, report = _solve(problem, path)
+        try:
+            law, report = _solve(problem, path)
+        except SolverFailed:
+            # no motion at all where gravity and soil alone break a limit: say where and why
+            check_feasible_at_some_speed(problem, path, path_coefficients(problem, path),
+                                         np.linspace(0.0, 1.0, COEFFICIENT_POINTS), tip_path)
+            raise
         peaks = unit_peaks(problem, path, law)
         shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)
         report["retimed_by"] = shortest / law.duration
