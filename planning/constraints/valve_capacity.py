@@ -5,7 +5,9 @@ By the simulator's orifice law (``planning.simulation.hydraulics``, read through
 ``v_open^2 = k + m F`` linear in the net force F (m < 0 extending, m > 0 retracting). The plan
 keeps ``|v| <= VALVE_MARGIN v_open(F)``: ``c1^2 x <= VALVE_MARGIN^2 (k + m F)``, and F is linear
 in (u, x) (``cylinder_force.force_bounds``, whose bound on the side that tightens this row is
-used): one linear row per cylinder, planned exactly by TOPP-RA.
+used): one linear row per cylinder, planned exactly by TOPP-RA. A second row keeps the speed
+below the inlet speed (``hydraulics.inlet_speed_squared``), where an overrunning load would pull
+the inlet chamber below the tank pressure.
 """
 
 from __future__ import annotations
@@ -35,12 +37,19 @@ class ValveCapacity:
         force_b = np.where(extending, upper.b, lower.b)
         k = np.where(extending, c.extend_open_speed2, c.retract_open_speed2)
         slope = np.where(extending, c.extend_open_slope, c.retract_open_slope)
-        return Rows(-m2 * slope * upper.a, points.c1**2 - m2 * slope * force_b,
-                    m2 * (k + slope * bound), tuple(f"{name} valve capacity" for name in JOINTS))
+        inlet = np.where(extending, c.extend_inlet_speed2, c.retract_inlet_speed2)
+        return Rows(np.concatenate([-m2 * slope * upper.a, 0.0 * upper.a], axis=1),
+                    np.concatenate([points.c1**2 - m2 * slope * force_b, points.c1**2], axis=1),
+                    np.concatenate([m2 * (k + slope * bound), m2 * inlet], axis=1),
+                    tuple(f"{name} valve capacity" for name in JOINTS)
+                    + tuple(f"{name} valve inlet speed" for name in JOINTS))
 
     def open_speed(self, motion: RodMotion) -> np.ndarray:
-        """(N, 3) rod speed (m/s) the open valve passes against the motion's forces."""
-        return np.sqrt(self.circuit.open_valve_speed2(motion.velocity, motion.force))
+        """(N, 3) rod speed (m/s) the open valve passes against the motion's forces, at most the
+        inlet speed (an overrunning load beyond it would cavitate the inlet chamber)."""
+        c = self.circuit
+        inlet = np.where(motion.velocity >= 0, c.extend_inlet_speed2, c.retract_inlet_speed2)
+        return np.sqrt(np.minimum(c.open_valve_speed2(motion.velocity, motion.force), inlet))
 
     def ratios(self, motion: RodMotion) -> np.ndarray:
         speed = np.abs(motion.velocity)

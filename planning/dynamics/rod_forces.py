@@ -38,7 +38,9 @@ class Circuit:
     """Each cylinder's hydraulic constants, (3,) each: areas (m^2), seal friction (``coulomb``
     N, ``viscous`` N s/m, smoothing speed m/s), the main relief pressure (Pa) and the open valve:
     the squared rod speed a fully open valve passes against net force F is
-    ``open_speed2 + open_slope * F`` (m^2/s^2, m^2/(s^2 N)), extending and retracting."""
+    ``open_speed2 + open_slope * F`` (m^2/s^2, m^2/(s^2 N)), extending and retracting; above
+    ``inlet_speed2`` (m^2/s^2) an overrunning load would pull the inlet chamber below the tank
+    (``hydraulics.inlet_speed_squared``)."""
 
     piston_area: np.ndarray
     annulus_area: np.ndarray
@@ -50,6 +52,8 @@ class Circuit:
     extend_open_slope: np.ndarray
     retract_open_speed2: np.ndarray
     retract_open_slope: np.ndarray
+    extend_inlet_speed2: np.ndarray
+    retract_inlet_speed2: np.ndarray
 
     @property
     def extend_force(self) -> np.ndarray:
@@ -72,34 +76,33 @@ class Circuit:
 
 @lru_cache(maxsize=8)
 def circuit(machine: Machine) -> Circuit:
-    """The simulator's cylinders (``hydraulics.cylinder_hydraulics`` on the nominal model).
+    """The simulator's cylinders (``hydraulics.machine_cylinders``) as the planners see them.
 
-    The open valve's speed is read off the simulator's valve model (``steady_valve_opening``):
-    by the orifice law the squared speed at a full opening is linear in the load force, so two
-    forces give it exactly."""
-    from planning.simulation.hydraulics import (HydraulicParameters, cylinder_hydraulics,
-                                                steady_valve_opening)
-    from planning.simulation.multibody import build_model
+    The open valve's squared speed is the simulator's one definition of it
+    (``hydraulics.open_valve_speed_squared``), linear in the load force: its two coefficients
+    are read off it at two forces."""
+    from planning.simulation.hydraulics import (HydraulicParameters, inlet_speed_squared,
+                                                machine_cylinders, open_valve_speed_squared)
 
     params = HydraulicParameters.from_machine(machine)
-    cylinders = cylinder_hydraulics(machine, params, build_model(machine))
+    cylinders = machine_cylinders(machine)
     ps = params.relief_pressure_pa
-
-    def open_speed2(cyl, direction, force):
-        return 1.0 / steady_valve_opening(cyl, params, direction, force) ** 2
-
     lines = []
-    for direction, far in ((1.0, lambda c: -c.piston_area * ps),
-                           (-1.0, lambda c: c.annulus_area * ps)):
-        at_zero = np.array([open_speed2(c, direction, 0.0) for c in cylinders])
-        forces = np.array([far(c) for c in cylinders])
-        at_far = np.array([open_speed2(c, direction, f) for c, f in zip(cylinders, forces)])
-        lines.append((at_zero, (at_far - at_zero) / forces))
+    for extending in (True, False):
+        far = np.array([(-c.piston_area if extending else c.annulus_area) * ps
+                        for c in cylinders])
+        at_zero = np.array([open_valve_speed_squared(c, params, 0.0, extending)
+                            for c in cylinders])
+        at_far = np.array([open_valve_speed_squared(c, params, f, extending)
+                           for c, f in zip(cylinders, far)])
+        lines.append((at_zero, (at_far - at_zero) / far))
+    inlet = [np.array([inlet_speed_squared(c, params, extending) for c in cylinders])
+             for extending in (True, False)]
     return Circuit(np.array([c.piston_area for c in cylinders]),
                    np.array([c.annulus_area for c in cylinders]),
                    np.array([c.coulomb for c in cylinders]),
                    np.array([c.viscous for c in cylinders]),
-                   params.friction_smoothing_speed_mps, ps, *lines[0], *lines[1])
+                   params.friction_smoothing_speed_mps, ps, *lines[0], *lines[1], *inlet)
 
 
 @dataclass(frozen=True)
