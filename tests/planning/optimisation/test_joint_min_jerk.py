@@ -125,6 +125,10 @@ LIMIT_CASES = {
 }
 
 
+LIMITS_BUDGET_S = 30.0
+"""s: limits, not speed, are under test here; a loaded machine must not turn it into a budget test."""
+
+
 @pytest.mark.parametrize("case", sorted(LIMIT_CASES))
 def test_no_returned_plan_exceeds_a_rod_limit(machine, case):
     waypoints = THREE
@@ -134,9 +138,11 @@ def test_no_returned_plan_exceeds_a_rod_limit(machine, case):
     for duration in (None, "shortest"):
         if duration == "shortest":
             with pytest.raises(Infeasible) as info:
-                solve_joint_min_jerk(machine, waypoints, limits, duration=0.5)
+                solve_joint_min_jerk(machine, waypoints, limits, duration=0.5,
+                                     budget_s=LIMITS_BUDGET_S)
             duration = info.value.limit
-        result = solve_joint_min_jerk(machine, waypoints, limits, duration=duration)
+        result = solve_joint_min_jerk(machine, waypoints, limits, duration=duration,
+                                      budget_s=LIMITS_BUDGET_S)
         assert result.peak_ratio <= 1 - 1e-5
         assert_within_limits(machine, result)
         # at its shortest a plan is held by a limit
