@@ -4,14 +4,17 @@
 
 For each case (a quintic plan of 3-5 s, controller, actuator, load) prints the median wall time
 of the full ``simulate`` call over ``--runs`` runs (after one warm-up), its real-time factor
-(simulated seconds per wall second), and the floor Pinocchio alone sets: the same number of
-``pin.aba`` calls, one per plant step, timed by themselves.
+(simulated seconds per wall second), the compiled closed loop's share of it (``loop``: plant
+steps, valves, PID; the rest is setting up the plant and the feedforward and assembling the
+result), and the bare Pinocchio loop beside it: the same number of ``pin.aba`` calls, one per
+plant step, in a Python loop (what a step calling Pinocchio from Python cannot beat).
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import time
 
 import numpy as np
 import pinocchio as pin
@@ -20,7 +23,7 @@ from planning.kinematics.tip import joints_for_tip
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan
 from planning.planners.problem import JointPath, PlanProblem, RodLimits
-from planning.simulation import simulate
+from planning.simulation import closed_loop, simulate
 from planning.simulation.multibody import build_model
 from benchmarks.timing import timed
 
@@ -44,6 +47,7 @@ CASES = [
     ("digging 4 s", dict(controller="pid")),
     ("digging 4 s", dict(controller="none")),
     ("digging 4 s", dict(controller="pid", soil="II", payload_kg=200.0)),
+    ("digging 4 s", dict(controller="pid", supply="pump")),
     ("digging 4 s", dict(controller="pid", actuator="force")),
     ("levelling 3 s", dict(controller="pid")),
     ("levelling 3 s", dict(controller="pid", plant_step=5e-4)),
@@ -68,6 +72,27 @@ def aba_floor(model: pin.Model, q: np.ndarray, steps: int, runs: int) -> float:
     return median_wall(call, runs)
 
 
+def loop_share(machine, joints, options, runs: int) -> float:
+    """Median wall time (s) of the compiled closed loop alone (``closed_loop._closed_loop``),
+    timed by wrapping it inside ``simulate`` calls."""
+    spent = []
+    inner = closed_loop._closed_loop
+
+    def timed_loop(*args):
+        start = time.perf_counter()
+        out = inner(*args)
+        spent.append(time.perf_counter() - start)
+        return out
+
+    closed_loop._closed_loop = timed_loop
+    try:
+        for _ in range(runs + 1):
+            simulate(machine, joints, **options)
+    finally:
+        closed_loop._closed_loop = inner
+    return statistics.median(spent[1:])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=int, default=7)
@@ -77,17 +102,20 @@ def main() -> None:
     trajectories = plans(machine)
     model = build_model(machine)
     print(f"{'case':15s} {'options':42s} {'sim (s)':>7s} {'steps':>6s} {'wall (ms)':>9s} "
-          f"{'x real time':>11s} {'aba only (ms)':>13s} {'aba x real time':>15s}")
+          f"{'x real time':>11s} {'loop (ms)':>9s} {'loop x rt':>9s} {'aba loop (ms)':>13s} "
+          f"{'aba x rt':>8s}")
     for name, options in CASES:
         joints = trajectories[name]
         result = simulate(machine, joints, **options)
         steps = result.summary.plant_steps
         simulated = result.summary.simulated_time_s
         wall = median_wall(lambda: simulate(machine, joints, **options), args.runs)
+        loop = loop_share(machine, joints, options, args.runs)
         floor = aba_floor(model, joints.q, steps, args.runs)
         label = ", ".join(f"{k}={v}" for k, v in options.items())
         print(f"{name:15s} {label:42s} {simulated:7.3f} {steps:6d} {wall * 1e3:9.1f} "
-              f"{simulated / wall:11.1f} {floor * 1e3:13.2f} {simulated / floor:15.0f}")
+              f"{simulated / wall:11.0f} {loop * 1e3:9.2f} {simulated / loop:9.0f} "
+              f"{floor * 1e3:13.2f} {simulated / floor:8.0f}")
 
 
 if __name__ == "__main__":

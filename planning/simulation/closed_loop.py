@@ -39,16 +39,16 @@ import numpy as np
 import pinocchio as pin
 
 from planning.errors import BudgetExceeded, InvalidProblem
-from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import check_joint_angles, tip_pose
 from planning.machine.model import JOINTS, Machine
-from planning.simulation.bodies import lumped_bodies
 from planning.simulation.controller import DEFAULT_SAMPLE_TIME, Controller, resolve_controller
-from planning.simulation.hydraulics import (HydraulicParameters, cylinder_hydraulics,
-                                            hold_pressures, oil_column)
+from planning.simulation.hydraulics import (HydraulicParameters, PumpSupply, cylinder_hydraulics,
+                                            hold_pressures, machine_cylinders, oil_column)
 from planning.simulation.linkage_table import MARGIN, linkage_table
-from planning.simulation.multibody import build_model, joint_bounds
-from planning.simulation.plant import advance, build_plant, levers
+from planning.simulation.multibody import loaded_model
+from planning.simulation.kernel import run_samples
+from planning.simulation.plant import (STATE_SIZE, TOTALS_SIZE, build_plant, initial_state,
+                                       levers, new_cache, soil_torques)
 from planning.simulation.reference import build_reference
 from planning.simulation.result import (CylinderSamples, JointSamples, SimulationResult,
                                         SimulationSummary, TipSamples)
@@ -63,6 +63,12 @@ FORCE_LOOP_BANDWIDTH = 40.0
 discrete pole sits at 1 - 40 * 0.005 = 0.8)."""
 
 ACTUATORS = ("hydraulic", "force")
+
+SAME = "same"
+"""``planned_soil``'s default: the controller plans for the simulated soil."""
+
+CHUNK_SAMPLES = 100
+"""Controller samples per call of the compiled loop (the budget is checked between calls)."""
 
 
 def _mass_scale(model_error) -> np.ndarray:
@@ -81,10 +87,7 @@ def _validate(plan, actuator, payload_kg, plant_step, sample_time, hold_time, bu
     if actuator not in ACTUATORS:
         raise InvalidProblem(f"unknown actuator {actuator!r}; known: {list(ACTUATORS)}",
                              field="actuator", value=str(actuator), limit=list(ACTUATORS))
-    if not (isinstance(payload_kg, (int, float)) and math.isfinite(payload_kg)
-            and payload_kg >= 0):
-        raise InvalidProblem(f"payload {payload_kg} kg must be finite and not negative",
-                             field="payload_kg", value=payload_kg, limit=0.0)
+    _validate_payload(payload_kg, "payload_kg")
     if not (math.isfinite(plant_step) and 0 < plant_step <= MAX_PLANT_STEP):
         raise InvalidProblem(f"plant step {plant_step} s must be in (0, {MAX_PLANT_STEP}] s",
                              field="plant_step", value=plant_step, limit=MAX_PLANT_STEP)
@@ -97,6 +100,13 @@ def _validate(plan, actuator, payload_kg, plant_step, sample_time, hold_time, bu
     if budget is not None and not budget > 0:
         raise InvalidProblem(f"time budget {budget} s must be positive", field="time_budget_s",
                              value=budget, limit=0.0)
+
+
+def _validate_payload(payload_kg, name: str) -> None:
+    if not (isinstance(payload_kg, (int, float)) and math.isfinite(payload_kg)
+            and payload_kg >= 0):
+        raise InvalidProblem(f"{name} {payload_kg} kg must be finite and not negative",
+                             field=name, value=payload_kg, limit=0.0)
 
 
 def _diverged(machine: Machine, t: float, state) -> InvalidProblem:
@@ -120,7 +130,8 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
              actuator: str = "hydraulic", payload_kg: float = 0.0, soil=None,
              model_error=None, plant_step: float = MAX_PLANT_STEP,
              sample_time: float | None = None, hold_time: float = 0.0,
-             hydraulics: dict | None = None, friction: bool = True,
+             hydraulics: dict | None = None, friction: bool = True, supply="constant",
+             planned_payload_kg: float | None = None, planned_soil=SAME,
              time_budget_s: float | None = None) -> SimulationResult:
     """Simulate ``plan_joints`` on ``machine``; see the module notes for the model.
 
@@ -133,6 +144,10 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
     past the plan's end holding its last pose), ``hydraulics``: overrides of the plant's
     ``[hydraulics]`` parameters by key (the controller's model keeps the machine file's),
     ``friction`` False drops cylinder friction (from the plant and the controller's model).
+    ``supply``: "constant" (the main relief's pressure, unlimited flow), "pump" (the machine
+    file's pump, ``PumpSupply.from_machine``) or a ``PumpSupply``. ``planned_payload_kg`` and
+    ``planned_soil``: the load the controller's feedforward plans for (default: the simulated
+    ``payload_kg`` and ``soil``; ``planned_soil=None`` plans for no soil).
 
     Raises ``InvalidProblem`` for bad parameters or a run that diverges (a joint more than
     ``linkage_table.MARGIN`` past its range), ``Unreachable`` for a plan outside the joint range,
@@ -145,163 +160,141 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
         raise InvalidProblem(f"sample_time {sample_time} s disagrees with the controller's "
                              f"{ctrl.sample_time} s: give one of them", field="sample_time",
                              value=sample_time, limit=ctrl.sample_time)
-    ts = ctrl.sample_time
-    _validate(plan_joints, actuator, payload_kg, plant_step, ts, hold_time, time_budget_s)
+    _validate(plan_joints, actuator, payload_kg, plant_step, ctrl.sample_time, hold_time,
+              time_budget_s)
+    if planned_payload_kg is not None:
+        _validate_payload(planned_payload_kg, "planned_payload_kg")
     soil = resolve_soil(soil)
+    planned = (float(payload_kg if planned_payload_kg is None else planned_payload_kg),
+               soil if planned_soil is SAME else resolve_soil(planned_soil))
     check_joint_angles(machine, plan_joints.q, field="plan.q")
-    scale = _mass_scale(model_error)
     hydraulic = actuator == "hydraulic"
+    plant, reference = _plant_and_reference(machine, plan_joints, ctrl, hydraulic,
+                                            float(payload_kg), soil, _mass_scale(model_error),
+                                            hydraulics, friction, _supply(machine, supply),
+                                            planned, hold_time)
+    substeps = int(math.ceil(ctrl.sample_time / plant_step - 1e-9))
+    run = _closed_loop(machine, plant, reference, ctrl, hydraulic,
+                       _start_state(plant, plan_joints, hydraulic, friction), substeps,
+                       ctrl.sample_time / substeps, started, time_budget_s)
+    column = oil_column(machine, plant.model, plant.params, plant.cylinders, plan_joints.q[0],
+                        plant.table)
+    return _result(machine, plant, reference, ctrl, actuator, float(payload_kg), soil,
+                   ctrl.sample_time / substeps, substeps, run, column, started)
 
-    bounds = joint_bounds(machine)
-    nominal = build_model(machine, bounds=bounds)
-    plant_model = build_model(machine, lumped_bodies(machine, float(payload_kg), scale), bounds)
+
+def _supply(machine: Machine, supply) -> PumpSupply | None:
+    if isinstance(supply, PumpSupply):
+        return supply
+    if supply == "constant":
+        return None
+    if supply == "pump":
+        return PumpSupply.from_machine(machine)
+    raise InvalidProblem(f"unknown supply {supply!r}; known: ['constant', 'pump'] or a "
+                         "PumpSupply", field="supply", value=str(supply),
+                         limit=["constant", "pump"])
+
+
+def _plant_and_reference(machine, plan_joints, ctrl, hydraulic, payload_kg, soil, scale,
+                         hydraulics, friction, supply, planned, hold_time):
+    """The plant (payload, soil, mass errors, parameter overrides, supply) and what the
+    controller follows, computed on its model (the machine file, the planned load)."""
+    plant_model = loaded_model(machine, payload_kg, tuple(float(v) for v in scale))
     params = HydraulicParameters.from_machine(machine, **(hydraulics or {}))  # the plant's
-    cylinders = cylinder_hydraulics(machine, params, nominal)
     # The controller knows the machine file, not the overrides: they perturb the plant only, so
     # a sensitivity study shows what a controller that does not know them would do.
     known = HydraulicParameters.from_machine(machine) if hydraulics else params
-    known_cylinders = cylinder_hydraulics(machine, known, nominal) if hydraulics else cylinders
+    known_cylinders = machine_cylinders(machine)
+    cylinders = (cylinder_hydraulics(machine, params, loaded_model(machine)) if hydraulics
+                 else known_cylinders)
     width = machine.extras.get("bucket_width_m", 0.0)
-    if soil is not None and not width > 0:
+    if (soil is not None or planned[1] is not None) and not width > 0:
         raise InvalidProblem(f"machine '{machine.id}' has no hydraulics.bucket_width_m for the "
                              "digging resistance", field="soil")
-    plant = build_plant(machine, plant_model, linkage_table(machine), params, cylinders, soil,
-                        width, friction)
-    reference = build_reference(machine, nominal, plan_joints, ts, hold_time, plant.table,
-                                with_mass=not hydraulic,
-                                hydraulics=(known, known_cylinders) if hydraulic else None,
-                                friction=friction)
-    substeps = int(math.ceil(ts / plant_step - 1e-9))
-    h = ts / substeps
+    table = linkage_table(machine)
+    plant = build_plant(machine, plant_model, table, params, cylinders, soil, width, friction,
+                        supply)
+    planned_payload, planned_soil = planned
+    known_model = loaded_model(machine, planned_payload)
+    known_plant = build_plant(machine, known_model, table, known, known_cylinders,
+                              planned_soil, width, friction)
+    reference = build_reference(machine, known_plant, plan_joints, ctrl.sample_time, hold_time,
+                                with_mass=not hydraulic, hydraulic=hydraulic)
+    return plant, reference
 
-    # Start: the plan's first state, each cylinder delivering the plant's own inverse dynamics.
+
+def _start_state(plant, plan_joints, hydraulic, friction) -> np.ndarray:
+    """The plan's first state, each cylinder delivering the plant's own inverse dynamics."""
     q0, qd0 = plan_joints.q[0], plan_joints.qd[0]
-    start_torque = pin.rnea(plant_model, plant_model.createData(), q0, qd0, plan_joints.qdd[0])
+    start_torque = pin.rnea(plant.model, plant.model.createData(), q0, qd0, plan_joints.qdd[0])
+    if plant.soil_resistance_per_depth > 0.0:
+        start_torque = start_torque - np.array(soil_torques(plant, q0, qd0))
     _lengths, lever0 = levers(plant, *q0)
-    pressures = []
-    for j, cyl in enumerate(cylinders):
+    params, pressures = plant.params, []
+    for j, cyl in enumerate(plant.cylinders):
         speed = lever0[j] * qd0[j]
         force = start_torque[j] / lever0[j]
         if friction:
             force += cyl.coulomb * math.tanh(speed / params.friction_smoothing_speed_mps) \
                 + cyl.viscous * speed
-        if hydraulic:
-            _u, pa, pb = hold_pressures(params, cyl, speed, force, JOINTS[j])
-        else:
-            pa, pb = 0.0, 0.0
-        pressures += [pa, pb]
-    state = tuple(float(v) for v in (*q0, *qd0, *pressures))   # plain floats: fast steps
+        pressures += (hold_pressures(params, cyl, speed, force, JOINTS[j])[1:] if hydraulic
+                      else [0.0, 0.0])
+    return initial_state(q0, qd0, pressures, params.relief_pressure_pa)
 
+
+def _closed_loop(machine, plant, reference, ctrl, hydraulic, state, substeps, h, started,
+                 budget):
+    """Run the compiled loop over the samples in chunks (checking the wall-time budget between
+    them); returns (states, rod speeds, commands, saturated, relief mask, totals)."""
     count = reference.t.size
-    rows = []          # per sample: q, rod velocities, net forces, pA, pB, command, saturated
-    relief = 0
-    integral, derivative, last_error = [0.0] * 3, [0.0] * 3, [0.0] * 3   # PidState, unpacked
-    blocked = [0.0, 0.0, 0.0]
+    out = (np.empty((count, STATE_SIZE)), np.empty((count, 3)), np.empty((count, 3)),
+           np.zeros((count, 3), dtype=np.bool_))
+    memory = np.zeros((4, 3))       # per cylinder: integral, derivative, last error, blocked
     gains = ctrl.gains
-    if gains is not None:
-        kp, kd = list(gains.kp), list(gains.kd)
-        ki_ts = [ki * ts for ki in gains.ki]
-        decay = [1.0 - n * ts for n in gains.n]
-    limits = machine.max_speeds.tolist()
-    push_limit = [c.piston_area * params.relief_pressure_pa for c in cylinders]
-    desired = reference.displacement.tolist()
-    desired_velocity = reference.velocity.tolist()
-    hold_force = reference.hold_force.tolist()
-    hold_mass = reference.hold_mass.tolist()
-    if hydraulic:
-        valve_velocity = reference.valve_velocity.tolist()
-        extend_slope = reference.valve_slope[..., 0].tolist()
-        retract_slope = reference.valve_slope[..., 1].tolist()
-    low0, low1, low2 = (machine.joint_limits[:, 0] - MARGIN).tolist()
-    high0, high1, high2 = (machine.joint_limits[:, 1] + MARGIN).tolist()
-    lengths, lever = levers(plant, state[0], state[1], state[2])
-    cache = (*lengths, *lever, None, None, None)
-    lm0, lm1, lm2 = plant.min_lengths
-    for k in range(count):
-        rods = (cache[0] - lm0, cache[1] - lm1, cache[2] - lm2, cache[3] * state[3],
-                cache[4] * state[4], cache[5] * state[5])
-        command = [0.0, 0.0, 0.0]
-        clipped = [False, False, False]
-        target = desired[k]
-        for j in range(3):
-            correction = 0.0
-            if gains is not None:
-                # controller.pid_update, inlined (a call and a named tuple per cylinder per
-                # sample cost ~5 % of the run); the tests replay pid_update on the errors
-                error = target[j] - rods[j]
-                last = error if k == 0 else last_error[j]
-                step = ki_ts[j] * last
-                if not (blocked[j] and step * blocked[j] > 0.0):
-                    value = integral[j] + step
-                    integral[j] = limits[j] if value > limits[j] else (
-                        -limits[j] if value < -limits[j] else value)
-                derivative[j] = decay[j] * derivative[j] + kd[j] * (error - last)
-                last_error[j] = error
-                correction = kp[j] * error + integral[j] + derivative[j]
-            if hydraulic:
-                # the valve feedforward plus the correction through the steady inverse's slope
-                # (reference.py); an infinite slope (no supply margin that way) saturates
-                speed = valve_velocity[k][j] + correction
-                if speed > 0.0:
-                    u = speed * extend_slope[k][j]
-                elif speed < 0.0:
-                    u = speed * retract_slope[k][j]
-                else:
-                    u = 0.0
-                if u > 1.0:
-                    command[j], clipped[j], blocked[j] = 1.0, True, 1.0
-                elif u < -1.0:
-                    command[j], clipped[j], blocked[j] = -1.0, True, -1.0
-                else:
-                    command[j], blocked[j] = u, 0.0
-            else:
-                command[j] = hold_force[k][j] + hold_mass[k][j] * FORCE_LOOP_BANDWIDTH * (
-                    desired_velocity[k][j] + correction - rods[3 + j])
-        rows.append((state, rods[3:], command, clipped))
-        if k == count - 1:
-            break
-        state, opened, cache = advance(plant, state, command, substeps, h, hydraulic, cache)
+    table = (np.zeros((4, 3)) if gains is None
+             else np.array([gains.kp, gains.ki, gains.kd, gains.n], dtype=float))
+    cache, totals = new_cache(), np.zeros(TOTALS_SIZE)
+    low = machine.joint_limits[:, 0] - MARGIN
+    high = machine.joint_limits[:, 1] + MARGIN
+    first, relief = 0, 0
+    while first < count:
+        last = min(count, first + CHUNK_SAMPLES)
+        reached, opened, diverged = run_samples(
+            first, last, state, cache, totals, memory, gains is not None, table,
+            ctrl.sample_time, machine.max_speeds.astype(float), hydraulic, reference.arrays,
+            FORCE_LOOP_BANDWIDTH, substeps, h, low, high, *out, *plant.kernel)
         relief |= opened
-        if not (low0 <= state[0] <= high0 and low1 <= state[1] <= high1
-                and low2 <= state[2] <= high2):
-            raise _diverged(machine, float(reference.t[k + 1]), state)
-        if time_budget_s is not None and time.perf_counter() - started > time_budget_s:
+        if diverged:
+            raise _diverged(machine, float(reference.t[reached]), tuple(state))
+        first = reached
+        if budget is not None and first < count and time.perf_counter() - started > budget:
             raise BudgetExceeded(
-                f"simulation stopped at t = {reference.t[k + 1]:.3f} s of "
-                f"{reference.t[-1]:.3f} s: past its wall-time budget of {time_budget_s} s",
-                field="time_budget_s", value=time.perf_counter() - started,
-                limit=time_budget_s)
-
-    states = np.array([r[0] for r in rows])
-    q_out = states[:, :3]
-    rod_speed_out = np.array([r[1] for r in rows])
-    command_out = np.array([r[2] for r in rows])
-    saturated_out = np.array([r[3] for r in rows], dtype=bool)
-    areas_a = np.array([c.piston_area for c in cylinders])
-    areas_b = np.array([c.annulus_area for c in cylinders])
-    if hydraulic:
-        pa_out, pb_out = states[:, 6::2], states[:, 7::2]
-        force_out = areas_a * pa_out - areas_b * pb_out
-    else:
-        force_out = command_out
-        pa_out = np.where(force_out > 0, force_out / areas_a, 0.0)
-        pb_out = np.where(force_out < 0, -force_out / areas_b, 0.0)
-        command_out = force_out / np.array(push_limit)
-        over = np.maximum(pa_out, pb_out).max(axis=0) > params.relief_pressure_pa
-        relief = sum(1 << j for j in range(3) if over[j])
-    if not np.all(np.isfinite(states)):
-        raise _diverged(machine, float(reference.t[-1]), tuple(states[-1]))
-
-    column = oil_column(machine, plant_model, params, cylinders, q0)
-    return _result(machine, reference, ctrl, actuator, float(payload_kg), soil, h, substeps,
-                   q_out, rod_speed_out, force_out, pa_out, pb_out, command_out, saturated_out,
-                   relief, column, started)
+                f"simulation stopped at t = {reference.t[first]:.3f} s of "
+                f"{reference.t[-1]:.3f} s: past its wall-time budget of {budget} s",
+                field="time_budget_s", value=time.perf_counter() - started, limit=budget)
+    if not np.all(np.isfinite(out[0])):
+        raise _diverged(machine, float(reference.t[-1]), tuple(out[0][-1]))
+    return (*out, relief, totals)
 
 
-def _result(machine, reference, ctrl, actuator, payload_kg, soil, h, substeps, q, rod_speed,
-            force, pa, pb, command, saturated, relief, column, started) -> SimulationResult:
+def _result(machine, plant, reference, ctrl, actuator, payload_kg, soil, h, substeps, run,
+            column, started) -> SimulationResult:
     """Assemble the result; the wall time runs from ``started`` to just before the summary."""
-    actual = cylinder_lengths(machine, q) - machine.min_lengths
+    states, rod_speed, command, saturated, relief, totals = run
+    q = states[:, :3]
+    areas_a = np.array([c.piston_area for c in plant.cylinders])
+    areas_b = np.array([c.annulus_area for c in plant.cylinders])
+    if actuator == "hydraulic":
+        pa, pb = states[:, 6:12:2], states[:, 7:12:2]
+        force = areas_a * pa - areas_b * pb
+    else:
+        force = command
+        pa = np.where(force > 0, force / areas_a, 0.0)
+        pb = np.where(force < 0, -force / areas_b, 0.0)
+        command = force / (areas_a * plant.params.relief_pressure_pa)
+        over = np.maximum(pa, pb).max(axis=0) > plant.params.relief_pressure_pa
+        relief = sum(1 << j for j in range(3) if over[j])
+    actual = plant.table.evaluate(q)[0] - machine.min_lengths
     error = reference.displacement - actual
     tip_desired = tip_pose(machine, reference.q)
     tip_actual = tip_pose(machine, q)
@@ -331,4 +324,5 @@ def _result(machine, reference, ctrl, actuator, payload_kg, soil, h, substeps, q
                                   rod_speed, force, pa, pb, command),
         tip=TipSamples(tip_desired[:, 0], tip_desired[:, 1], tip_actual[:, 0], tip_actual[:, 1],
                        tip_error[:, 0], tip_error[:, 1]),
-        summary=summary)
+        summary=summary, supply_pressure=states[:, 12],
+        supply_volumes=tuple(float(v) for v in totals))

@@ -31,10 +31,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import NamedTuple
 
 from planning.errors import InvalidProblem
 from planning.machine.model import JOINTS
+# the PID and the spool command the loop runs, compiled with it (kernel.py says why there)
+from planning.simulation.kernel import pid_update, spool_command  # noqa: F401
 
 DEFAULT_SAMPLE_TIME = 0.005
 """s: the paper's Ts."""
@@ -142,30 +143,3 @@ def resolve_controller(controller, sample_time: float = DEFAULT_SAMPLE_TIME) -> 
     known = ["none", "pid", *GAIN_SETS]
     raise InvalidProblem(f"unknown controller {controller!r}; known: {known}, or PidGains",
                          field="controller", value=str(controller), limit=known)
-
-
-class PidState(NamedTuple):
-    """One cylinder's controller memory: integrator ``integral`` (m/s), filtered derivative
-    ``derivative`` (m/s), last error ``error`` (m). (A named tuple: made once per sample.)"""
-
-    integral: float = 0.0
-    derivative: float = 0.0
-    error: float = 0.0
-
-
-def pid_update(kp: float, ki: float, kd: float, n: float, ts: float, state: PidState,
-               error: float, push_blocked: float, integral_limit: float,
-               first: bool = False) -> tuple[float, PidState]:
-    """One sample of (22): (velocity correction c_k (m/s), next state).
-
-    ``push_blocked`` is +1 (-1) when the last command was saturated at +1 (-1), else 0: an
-    integrator step of that sign is skipped (conditional anti-windup). ``first`` seeds the last
-    error with this one (no derivative kick at start).
-    """
-    last = error if first else state.error
-    step = ki * ts * last
-    integral = state.integral
-    if not (push_blocked and step * push_blocked > 0):
-        integral = min(max(integral + step, -integral_limit), integral_limit)
-    derivative = (1.0 - n * ts) * state.derivative + kd * (error - last)
-    return kp * error + integral + derivative, PidState(integral, derivative, error)

@@ -41,11 +41,11 @@ sample (``hydraulics.hold_pressures``).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
 from planning.simulation.hydraulics import CylinderHydraulics, HydraulicParameters
+from planning.simulation.kernel import feedforward_steps
 
 
 def valve_feedforward(params: HydraulicParameters, cylinder: CylinderHydraulics,
@@ -59,80 +59,12 @@ def valve_feedforward(params: HydraulicParameters, cylinder: CylinderHydraulics,
     ``leakage`` puts the circuit's leaks (valve edges and piston seal, as ``hydraulics
     .chamber_flow`` has them) into the model: a model identical to the plant, for the tests.
     """
-    aa, ab, stroke = cylinder.piston_area, cylinder.annulus_area, cylinder.stroke
-    va0, vb0, kv = cylinder.dead_volume_piston, cylinder.dead_volume_rod, cylinder.valve_gain
-    ps, pt = params.relief_pressure_pa, params.tank_pressure_pa
-    lam = params.valve_laminar_pressure_pa
-    inv_lam, lam_scale = 1.0 / lam, 0.25 / math.sqrt(lam)
-    tsb, inv_ts = ts * params.bulk_modulus_pa, 1.0 / ts
-    if leakage:
-        cl, ci = params.valve_leakage_m3pspa, params.cylinder_leakage_m3pspa
-    else:
-        cl = ci = 0.0
-    pspt, leak_slope = ps + pt, 2.0 * cl + ci
-    sqrt = math.sqrt
-    x = [float(v) for v in displacement]
-    f = [float(v) for v in force]
-    count = len(x) - 1
-    u_out = [0.0] * count
-    p_out = [(0.0, 0.0)] * (count + 1)
-    pa, pb = float(start[0]), float(start[1])
-    p_out[0] = (pa, pb)
-
-    def orifice(dp):
-        # hydraulics.orifice (value and slope), for the rare drops below the laminar one
-        a = dp if dp >= 0.0 else -dp
-        if a >= lam:
-            root = sqrt(a)
-            return (root if dp >= 0.0 else -root), 0.5 / root
-        r = dp * inv_lam
-        return dp * (5.0 - r * r) * lam_scale, (5.0 - 3.0 * r * r) * lam_scale
-
-    for k in range(count):
-        x1 = x[k + 1]
-        v = (x1 - x[k]) * inv_ts
-        a1 = tsb / (va0 + aa * x1)
-        a2 = tsb / (vb0 + ab * (stroke - x1))
-        need = f[k + 1] - (aa * pa - ab * pb)
-        # Each chamber's linearly implicit step is (alpha w + beta) / (e + delta w): w-independent
-        # parts from the rod's motion (and the leaks), the open edge's flow and slope in w.
-        ba = a1 * (cl * (pspt - 2.0 * pa) - ci * (pa - pb) - aa * v)
-        bb = a2 * (cl * (pspt - 2.0 * pb) - ci * (pb - pa) + ab * v)
-        ea, eb = 1.0 + a1 * leak_slope, 1.0 + a2 * leak_slope
-        # force change with the valve shut (the rod's motion compresses the oil column)
-        shut = aa * ba / ea - ab * bb / eb
-        sign = 1.0 if need >= shut else -1.0
-        # the open edges' orifice law (value, slope): hydraulics.orifice, inlined
-        dp = ps - pa if sign > 0.0 else pa - pt      # A from supply, or A to tank
-        if dp >= lam:
-            ga = sqrt(dp)
-            da = 0.5 / ga
-        else:
-            ga, da = orifice(dp)
-        dp = pb - pt if sign > 0.0 else ps - pb      # B to tank, or B from supply
-        if dp >= lam:
-            gb = sqrt(dp)
-            db = 0.5 / gb
-        else:
-            gb, db = orifice(dp)
-        al, bl = sign * a1 * ga, -sign * a2 * gb     # alpha of A and B
-        dl, el = a1 * da, a2 * db                    # delta of A and B
-        # A_A (al w + ba) / (ea + dl w) - A_B (bl w + bb) / (eb + el w) = need, times both
-        # denominators: c2 w^2 + c1 w + c0 = 0, one root w >= 0 on the chosen side
-        c2 = aa * al * el - ab * bl * dl - need * dl * el
-        c1 = aa * (al * eb + ba * el) - ab * (bl * ea + bb * dl) - need * (ea * el + eb * dl)
-        c0 = ea * eb * (shut - need)
-        if c0 > 0.0:
-            c2, c1, c0 = -c2, -c1, -c0
-        disc = c1 * c1 - 4.0 * c2 * c0
-        root = c1 + sqrt(disc) if disc > 0.0 else c1
-        w = -2.0 * c0 / root if root > 0.0 else kv
-        u = sign * w / kv
-        if u > 1.0:
-            u, w = 1.0, kv
-        elif u < -1.0:
-            u, w = -1.0, kv
-        u_out[k] = u
-        pa, pb = pa + (al * w + ba) / (ea + dl * w), pb + (bl * w + bb) / (eb + el * w)
-        p_out[k + 1] = (pa, pb)
-    return np.array(u_out), np.array(p_out)
+    c = cylinder
+    leaks = ((params.valve_leakage_m3pspa, params.cylinder_leakage_m3pspa) if leakage
+             else (0.0, 0.0))
+    return feedforward_steps(np.asarray(displacement, dtype=float), np.asarray(force, dtype=float),
+                        ts, float(start[0]), float(start[1]),
+                        (c.piston_area, c.annulus_area, c.stroke, c.dead_volume_piston,
+                         c.dead_volume_rod, c.valve_gain),
+                        (params.relief_pressure_pa, params.tank_pressure_pa,
+                         params.valve_laminar_pressure_pa, params.bulk_modulus_pa, *leaks))

@@ -49,7 +49,15 @@ from scipy.optimize import brentq
 from planning.errors import InvalidModel, InvalidProblem
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.model import Machine
-from planning.simulation.multibody import build_model
+# the valve and chamber model, compiled with the plant's step (kernel.py says why there)
+from planning.simulation.kernel import chamber_flow, chamber_step, orifice, supply_step  # noqa: F401
+from planning.simulation.linkage_table import LinkageTable
+from planning.simulation.multibody import loaded_model
+
+
+CAVITATION_FLOOR_PA = -101325.0
+"""Pa gauge: absolute zero pressure, which no chamber of the plant may go below (oil cavitates
+well before; the make-up valves must keep the chambers above it)."""
 
 
 @dataclass(frozen=True)
@@ -122,18 +130,6 @@ class CylinderHydraulics:
     sizing_force: float
 
 
-def orifice(dp: float, laminar: float) -> tuple[float, float]:
-    """(g, dg/d dp) of the rounded orifice law: ``sign(dp) sqrt(|dp|)`` above ``laminar`` (Pa),
-    ``dp (5 - (dp / laminar)^2) / (4 sqrt(laminar))`` below (same value and slope at the join)."""
-    a = abs(dp)
-    if a >= laminar:
-        root = math.sqrt(a)
-        return (root if dp >= 0 else -root), 0.5 / root
-    r = dp / laminar
-    scale = 0.25 / math.sqrt(laminar)
-    return dp * (5.0 - r * r) * scale, (5.0 - 3.0 * r * r) * scale
-
-
 def circuit_constants(params: HydraulicParameters) -> tuple[float, ...]:
     """(p_S, p_T, laminar drop, edge leakage, seal leakage, port relief crack, relief gain,
     make-up gain, bulk modulus): the scalars of ``chamber_flow``, in that order."""
@@ -143,27 +139,42 @@ def circuit_constants(params: HydraulicParameters) -> tuple[float, ...]:
             params.makeup_gain_m3pspa, params.bulk_modulus_pa)
 
 
-def chamber_flow(p: float, other: float, to_supply: bool, opening: float,
-                 constants: tuple[float, ...]) -> tuple[float, float]:
-    """Net flow into one chamber (m^3/s) at pressure ``p`` (Pa), and its slope dQ/dp.
+@dataclass(frozen=True)
+class PumpSupply:
+    """A flow-limited supply: a fixed-displacement pump delivering ``flow_m3ps`` (m^3/s) into a
+    supply line of ``volume_m3`` (m^3, pump to valve), its pressure a state, the main relief
+    opening above the circuit's ``relief_pressure_pa`` with ``relief_gain_m3pspa`` (m^3/(s Pa)).
+    The valves draw from it through their supply edges (and edge leaks) at its pressure; with
+    little demand it sits at the main relief, dumping the rest."""
 
-    ``other``: the other chamber's pressure (seal leak from this one to it); ``to_supply``:
-    whether the open valve edge connects this chamber to supply (else to tank); ``opening``:
-    ``K_v |u|``; ``constants``: ``circuit_constants``. Sums the open edge, both edges' laminar
-    leakage, the seal leak, the port relief and the make-up valve. The plant's stepping loop
-    (``plant.advance``) inlines this arithmetic; the tests compare the two.
-    """
-    ps, pt, lam, cl, ci, crack, kr, km, _beta = constants
-    g, dg = orifice(ps - p if to_supply else p - pt, lam)
-    q = (opening * g if to_supply else -opening * g) + cl * (ps + pt - 2.0 * p) - ci * (p - other)
-    dq = -opening * dg - 2.0 * cl - ci
-    if p > crack:
-        q -= kr * (p - crack)
-        dq -= kr
-    elif p < pt:
-        q += km * (pt - p)
-        dq -= km
-    return q, dq
+    flow_m3ps: float
+    volume_m3: float
+    relief_gain_m3pspa: float
+
+    def __post_init__(self) -> None:
+        for name in ("flow_m3ps", "volume_m3", "relief_gain_m3pspa"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InvalidProblem(f"supply {name} = {value} must be finite and positive",
+                                     field=f"supply.{name}", value=value, limit=0.0)
+
+    @classmethod
+    def from_machine(cls, machine: Machine) -> "PumpSupply":
+        """The machine file's pump: ``pump_flow_m3ps``, ``supply_volume_m3``,
+        ``main_relief_gain_m3pspa`` of its ``[hydraulics]`` table."""
+        values = []
+        for key in ("pump_flow_m3ps", "supply_volume_m3", "main_relief_gain_m3pspa"):
+            if key not in machine.extras:
+                raise InvalidModel(f"machine '{machine.id}': missing hydraulics.{key} for the "
+                                   "pump supply", field=f"hydraulics.{key}")
+            values.append(float(machine.extras[key]))
+        return cls(*values)
+
+    def constants(self, params: HydraulicParameters) -> tuple[float, float, float, float]:
+        """(pump flow m^3/s, beta / V_S Pa/m^3, main relief crack Pa, its gain m^3/(s Pa)): the
+        scalars of ``supply_step``."""
+        return (self.flow_m3ps, params.bulk_modulus_pa / self.volume_m3,
+                params.relief_pressure_pa, self.relief_gain_m3pspa)
 
 
 def chamber_flows(params: HydraulicParameters, cyl: CylinderHydraulics, u: float,
@@ -269,7 +280,7 @@ def machine_cylinders(machine: Machine) -> tuple[CylinderHydraulics, ...]:
     ``simulate`` gives its plant and controller without ``hydraulics`` overrides (machines are
     frozen and hashed by identity)."""
     return cylinder_hydraulics(machine, HydraulicParameters.from_machine(machine),
-                               build_model(machine))
+                               loaded_model(machine))
 
 
 def hydraulic_stiffness(params: HydraulicParameters, cyl: CylinderHydraulics,
@@ -299,10 +310,13 @@ class OilColumn:
 
 
 def oil_column(machine: Machine, model: pin.Model, params: HydraulicParameters,
-               cylinders: tuple[CylinderHydraulics, ...], q) -> OilColumn:
-    """Oil-column frequencies (Hz) and closed-valve damping ratios at joint angles ``q`` (rad)."""
+               cylinders: tuple[CylinderHydraulics, ...], q,
+               table: LinkageTable | None = None) -> OilColumn:
+    """Oil-column frequencies (Hz) and closed-valve damping ratios at joint angles ``q`` (rad);
+    the lengths and levers from the exact chain, or from the linkage ``table`` if given."""
     q = np.asarray(q, dtype=float)
-    length, lever, _second = cylinder_derivatives(machine, q)
+    length, lever, _second = (cylinder_derivatives(machine, q) if table is None
+                              else table.evaluate(q[None]))
     mass = pin.crba(model, model.createData(), q)
     mass = np.triu(mass) + np.triu(mass, 1).T
     x = length[0] - machine.min_lengths

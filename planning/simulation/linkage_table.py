@@ -23,7 +23,7 @@ operations with no numpy call.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -78,6 +78,13 @@ class LinkageTable:
     """Tables for boom, stick and bucket, in that order."""
 
     joints: tuple[JointTable, JointTable, JointTable]
+
+    @cached_property
+    def stacked(self) -> tuple[np.ndarray, np.ndarray]:
+        """(coefficients (3, intervals, 11), heads (3, 3): start, 1/step, step) for compiled
+        code (``kernel.table_lever``); all joints have the same number of intervals."""
+        return (np.stack([t.array for t in self.joints]),
+                np.array([(t.start, 1.0 / t.step, t.step) for t in self.joints]))
 
     def evaluate(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(L, dL/dtheta, d2L/dtheta2) for (..., 3) joint angles, each (..., 3)."""

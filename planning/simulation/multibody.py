@@ -15,6 +15,7 @@ controller's nominal model; the plant passes a payload and mass scale factors to
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -45,15 +46,20 @@ class JointBounds:
     velocity: np.ndarray
 
 
+@lru_cache(maxsize=8)
 def joint_bounds(machine: Machine) -> JointBounds:
-    """The bounds written into the Pinocchio model and the URDF (not used by the dynamics)."""
+    """The bounds written into the Pinocchio model and the URDF (not used by the dynamics);
+    once per machine (frozen, hashed by identity), the arrays read-only."""
     grid = np.linspace(machine.joint_limits[:, 0], machine.joint_limits[:, 1], 501)
     _length, lever, _second = cylinder_derivatives(machine, grid)
     relief = machine.extras["relief_pressure_pa"]
     force = np.array([c.piston_area for c in machine.cylinders]) * relief
-    return JointBounds(machine.joint_limits[:, 0].copy(), machine.joint_limits[:, 1].copy(),
-                       force * np.abs(lever).max(axis=0),
-                       machine.max_speeds / np.abs(lever).min(axis=0))
+    bounds = JointBounds(machine.joint_limits[:, 0].copy(), machine.joint_limits[:, 1].copy(),
+                         force * np.abs(lever).max(axis=0),
+                         machine.max_speeds / np.abs(lever).min(axis=0))
+    for array in (bounds.lower, bounds.upper, bounds.effort, bounds.velocity):
+        array.setflags(write=False)
+    return bounds
 
 
 def joint_placements(machine: Machine) -> tuple[tuple[float, float], ...]:
@@ -91,3 +97,12 @@ def build_model(machine: Machine, bodies: tuple[LumpedBody, ...] | None = None,
                              pin.SE3(np.eye(3), np.array([tip[0], tip[1], 0.0])),
                              pin.FrameType.OP_FRAME))
     return model
+
+
+@lru_cache(maxsize=32)
+def loaded_model(machine: Machine, payload_kg: float = 0.0,
+                 scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> pin.Model:
+    """``build_model`` of ``lumped_bodies(machine, payload_kg, scale)``, built once per machine,
+    payload (kg) and mass scale (its users only read a model: do not change the one returned)."""
+    return build_model(machine, lumped_bodies(machine, payload_kg, np.array(scale, dtype=float)),
+                       joint_bounds(machine))

@@ -35,12 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.model import Machine
 from planning.simulation.feedforward import valve_feedforward
-from planning.simulation.hydraulics import (CylinderHydraulics, HydraulicParameters,
-                                            hold_pressures)
-from planning.simulation.linkage_table import LinkageTable, hermite_coefficients
+from planning.simulation.hydraulics import hold_pressures, open_valve_speed_squared
+from planning.simulation.linkage_table import hermite_coefficients
+from planning.simulation.kernel import inverse_dynamics, tooth_torques_along
+from planning.simulation.plant import Plant
 from planning.trajectory import JointTrajectory
 
 
@@ -97,6 +97,18 @@ class Reference:
     valve_slope: np.ndarray | None = None
     planned_pressure: np.ndarray | None = None
 
+    @property
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """What the compiled loop reads per sample: desired displacement and velocity, hold
+        force and mass, valve velocity and slopes ((K, 3, 2); zeros for the force actuator)."""
+        valve_velocity = (np.zeros_like(self.hold_force) if self.valve_velocity is None
+                          else self.valve_velocity)
+        slope = (np.zeros(self.hold_force.shape + (2,)) if self.valve_slope is None
+                 else self.valve_slope)
+        return tuple(np.ascontiguousarray(a, dtype=float) for a in (
+            self.displacement, self.velocity, self.hold_force, self.hold_mass, valve_velocity,
+            slope))
+
 
 def controller_times(plan: JointTrajectory, sample_time: float, hold_time: float) -> np.ndarray:
     """(K,) sample times from the plan's start, every ``sample_time``, until at least the plan's
@@ -106,49 +118,44 @@ def controller_times(plan: JointTrajectory, sample_time: float, hold_time: float
     return plan.t[0] + sample_time * np.arange(count)
 
 
-def build_reference(machine: Machine, nominal: pin.Model, plan: JointTrajectory,
-                    sample_time: float, hold_time: float, table: LinkageTable,
-                    with_mass: bool = True,
-                    hydraulics: tuple[HydraulicParameters, tuple[CylinderHydraulics, ...]]
-                    | None = None, friction: bool = True) -> Reference:
-    """The reference and feedforward for ``plan`` on the controller's ``nominal`` model.
+def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sample_time: float,
+                    hold_time: float, with_mass: bool = True,
+                    hydraulic: bool = True) -> Reference:
+    """The reference and feedforward for ``plan`` on the controller's model ``known``: a plant
+    of the nominal machine with the planned payload and soil, the machine file's circuit.
 
     Desired rod displacements and rates at the samples come from the exact chain; the lengths
-    and levers of the feedforward from the machine's linkage ``table`` (agreeing to ~1e-13).
-    ``hydraulics`` (the circuit parameters and cylinders) asks for the valve feedforward, with
-    the nominal seal friction in its forces unless ``friction`` is False (the same switch as the
-    plant's); without it the force actuator's mid-interval forces and, with ``with_mass``, its
-    rod-space inertia.
+    and levers of the feedforward from the machine's linkage table (agreeing to ~1e-13); the
+    forces are the rigid-body inverse dynamics less the planned soil's torques (the plant's
+    soil law at the planned motion). ``hydraulic`` asks for the valve feedforward, with the
+    model's seal friction in its forces unless it has none; without it the force actuator's
+    mid-interval forces and, with ``with_mass``, its rod-space inertia.
     """
     t = controller_times(plan, sample_time, hold_time)
-    q, qd, _qdd = joint_state_at(plan, t)
-    length, lever, _second = cylinder_derivatives(machine, q)
-    displacement = length - machine.min_lengths
-    velocity = lever * qd
     knots = np.append(t, t[-1] + sample_time)
-    data = nominal.createData()
-    rnea = pin.rnea
-    if hydraulics is None:
-        hold_velocity = np.diff(table.evaluate(joint_state_at(plan, knots)[0])[0], axis=0) \
-            / sample_time
+    table = known.table
+    knot_q, knot_qd, knot_qdd = joint_state_at(plan, knots)
+    knot_length, knot_lever, _second = table.evaluate(knot_q)
+    q, qd = knot_q[:-1], knot_qd[:-1]
+    displacement = knot_length[:-1] - machine.min_lengths
+    velocity = knot_lever[:-1] * qd
+    if not hydraulic:
+        hold_velocity = np.diff(knot_length, axis=0) / sample_time
         mid_q, mid_qd, mid_qdd = joint_state_at(plan, t + 0.5 * sample_time)
         mid_lever = table.evaluate(mid_q)[1]
-        torque = np.array([rnea(nominal, data, a, b, c)
-                           for a, b, c in zip(mid_q, mid_qd, mid_qdd)])
+        torque = _joint_torques(known, mid_q, mid_qd, mid_qdd)
         if with_mass:
-            inertia = np.array([np.diag(pin.crba(nominal, data, a)) for a in mid_q])
+            data = known.model.createData()
+            inertia = np.array([np.diag(pin.crba(known.model, data, a)) for a in mid_q])
         else:
             inertia = np.zeros_like(mid_q)
         return Reference(t, q, qd, displacement, velocity, hold_velocity, torque / mid_lever,
                          inertia / mid_lever**2)
-    params, cylinders = hydraulics
-    knot_q, knot_qd, knot_qdd = joint_state_at(plan, knots)
-    knot_length, knot_lever, _second = table.evaluate(knot_q)
+    params, cylinders = known.params, known.cylinders
     hold_velocity = np.diff(knot_length, axis=0) / sample_time
-    force = np.array([rnea(nominal, data, a, b, c)
-                      for a, b, c in zip(knot_q, knot_qd, knot_qdd)]) / knot_lever
+    force = _joint_torques(known, knot_q, knot_qd, knot_qdd) / knot_lever
     speed = knot_lever * knot_qd
-    if friction:
+    if known.friction:
         force += np.array([c.coulomb for c in cylinders]) * np.tanh(
             speed / params.friction_smoothing_speed_mps) \
             + np.array([c.viscous for c in cylinders]) * speed
@@ -162,18 +169,24 @@ def build_reference(machine: Machine, nominal: pin.Model, plan: JointTrajectory,
                                                           force[:, j], sample_time, (pa, pb))
     # the steady inverse's slopes at the interval's mean planned force (its midpoint to O(Ts^2))
     hold_force = 0.5 * (force[1:] + force[:-1])
-    aa = np.array([c.piston_area for c in cylinders])
-    ab = np.array([c.annulus_area for c in cylinders])
-    gain = np.array([c.valve_gain for c in cylinders])
-    ps, pt = params.relief_pressure_pa, params.tank_pressure_pa
-    cube = aa**3 + ab**3
-    margin = np.stack([aa * ps - ab * pt - hold_force, ab * ps - aa * pt + hold_force], axis=-1)
+    capacity = np.stack([np.array([open_valve_speed_squared(c, params, hold_force[:, j], extend)
+                                   for j, c in enumerate(cylinders)]).T
+                         for extend in (True, False)], axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        slope = np.where(margin > 0, np.sqrt(cube[:, None] / np.maximum(margin, 1e-300))
-                         / gain[:, None], np.inf)
+        slope = np.where(capacity > 0, 1.0 / np.sqrt(np.maximum(capacity, 1e-300)), np.inf)
         branch = np.where(command >= 0, slope[..., 0], slope[..., 1])
         valve_velocity = np.where(command == 0, 0.0,
                                   np.where(np.isfinite(branch), command / branch,
                                            np.copysign(np.inf, command)))
     return Reference(t, q, qd, displacement, velocity, hold_velocity, hold_force,
                      np.zeros_like(hold_force), command, valve_velocity, slope, pressure)
+
+
+def _joint_torques(known: Plant, q, qd, qdd) -> np.ndarray:
+    """(M, 3) joint torques (N m) the actuators must give along a motion: the model's inverse
+    dynamics (gravity, inertia, payload) less the torques of its soil on the tooth."""
+    chain, *_rest, soil, _pump = known.kernel
+    torque = inverse_dynamics(chain, q, qd, qdd)
+    if known.soil_resistance_per_depth > 0.0:
+        torque -= tooth_torques_along(soil, q, qd)
+    return torque

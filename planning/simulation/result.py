@@ -132,13 +132,17 @@ class SimulationSummary:
 @dataclass(frozen=True)
 class SimulationResult:
     """A simulated run: sample times ``t`` (K,) (s, the controller's), joints, cylinders, tip and
-    the summary."""
+    the summary; the ``supply_pressure`` (K,) (Pa gauge) at the samples, and for the pump supply
+    ``supply_volumes`` (m^3 over the run): pumped, through the main relief, drawn by the
+    valves."""
 
     t: np.ndarray
     joints: JointSamples
     cylinders: CylinderSamples
     tip: TipSamples
     summary: SimulationSummary
+    supply_pressure: np.ndarray | None = None
+    supply_volumes: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         _freeze(self)

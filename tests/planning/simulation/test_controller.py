@@ -8,7 +8,7 @@ from scipy.signal import dimpulse
 from planning.errors import InvalidProblem
 from planning.simulation import tuning
 from planning.simulation.controller import (DEFAULT_GAINS, GAIN_SETS, PAPER_TABLE1, TUNED,
-                                            Controller, PidGains, PidState, pid_update,
+                                            Controller, PidGains, pid_update,
                                             resolve_controller)
 
 
@@ -26,25 +26,27 @@ def test_difference_equations_realise_equation_22(j):
     g, ts = PAPER_TABLE1, 0.005
     num, den = _transfer_function(g.kp[j], g.ki[j], g.kd[j], g.n[j], ts)
     _t, (expected,) = dimpulse((num, den, ts), n=40)
-    state, out = PidState(), []
+    integral = derivative = last = 0.0
+    out = []
     for k in range(40):
         error = 1.0 if k == 0 else 0.0
-        c, state = pid_update(g.kp[j], g.ki[j], g.kd[j], g.n[j], ts, state, error, 0.0, 1e9,
-                              first=False)
+        c, integral, derivative = pid_update(g.kp[j], g.ki[j], g.kd[j], g.n[j], ts, integral,
+                                             derivative, last, error, 0.0, 1e9, False)
+        last = error
         out.append(c)
     assert np.allclose(out, expected[:, 0], rtol=1e-12, atol=1e-12)
 
 
 def test_integrator_does_not_wind_up_into_a_saturated_valve():
-    state = PidState()
+    integral = derivative = 0.0
     for _ in range(50):
-        _c, state = pid_update(1.0, 10.0, 0.0, 100.0, 0.005, state, 0.01, push_blocked=1.0,
-                               integral_limit=1.0)
-    assert state.integral == 0.0
+        _c, integral, derivative = pid_update(1.0, 10.0, 0.0, 100.0, 0.005, integral,
+                                              derivative, 0.01, 0.01, 1.0, 1.0, False)
+    assert integral == 0.0
     for _ in range(50):   # the other way is allowed, and clamped at the rod speed limit
-        _c, state = pid_update(1.0, 1e4, 0.0, 100.0, 0.005, state, -0.01, push_blocked=1.0,
-                               integral_limit=0.5)
-    assert state.integral == -0.5
+        _c, integral, derivative = pid_update(1.0, 1e4, 0.0, 100.0, 0.005, integral,
+                                              derivative, -0.01, -0.01, 1.0, 0.5, False)
+    assert integral == -0.5
 
 
 def test_gain_sets_and_names():

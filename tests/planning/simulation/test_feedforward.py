@@ -1,20 +1,19 @@
 """The valve feedforward (``feedforward.py``): the steady flow gain in steady state, the planned
 force at every interval's end, a plan reproduced by a model equal to the plant, the closed loop's
-inlined PID against ``pid_update``, and the tracking goal on the presets."""
+PID against a replay of ``pid_update``, and the tracking goal on the presets."""
 
-import math
 
 import numpy as np
 import pytest
 
 from planning.simulation import feedforward, reference, simulate
 from planning.simulation.closed_loop import MAX_PLANT_STEP
-from planning.simulation.controller import TUNED, PidState, pid_update
+from planning.simulation.controller import TUNED, pid_update, spool_command
 from planning.simulation.hydraulics import (HydraulicParameters, cylinder_hydraulics,
                                             steady_valve_opening)
-from planning.simulation.linkage_table import linkage_table
 from planning.simulation.multibody import build_model
 from planning.simulation.reference import build_reference
+from tests.planning.simulation.helpers import make_plant
 
 TS = 0.005
 
@@ -111,9 +110,9 @@ def test_hydraulic_overrides_perturb_the_plant_not_the_controllers_model(machine
     seen = []
     original = closed_loop.build_reference
 
-    def spy(*args, **kwargs):
-        seen.append(kwargs["hydraulics"][0])
-        return original(*args, **kwargs)
+    def spy(machine, known, *args, **kwargs):
+        seen.append(known.params)
+        return original(machine, known, *args, **kwargs)
 
     monkeypatch.setattr(closed_loop, "build_reference", spy)
     softer = 0.5 * HydraulicParameters.from_machine(machine).bulk_modulus_pa
@@ -128,26 +127,24 @@ def test_hydraulic_overrides_perturb_the_plant_not_the_controllers_model(machine
 
 
 def test_the_closed_loop_runs_equation_22(machine, short_move):
-    """The loop's inlined PID is ``pid_update``: replayed on the simulated errors with the
-    feedforward of ``build_reference`` and the same clipping, it gives the simulated commands."""
-    result = simulate(machine, short_move.joints, hold_time=0.3, payload_kg=300.0)
-    params = HydraulicParameters.from_machine(machine)
-    nominal = build_model(machine)
-    cylinders = cylinder_hydraulics(machine, params, nominal)
-    ref = build_reference(machine, nominal, short_move.joints, TS, 0.3, linkage_table(machine),
-                          with_mass=False, hydraulics=(params, cylinders))
+    """The loop runs ``pid_update`` and ``spool_command``: replayed on the simulated errors with
+    the feedforward of ``build_reference`` (the controller planning for no payload), they give
+    the simulated commands."""
+    result = simulate(machine, short_move.joints, hold_time=0.3, payload_kg=300.0,
+                      planned_payload_kg=0.0)
+    plant, _nominal, _params, _cylinders = make_plant(machine)
+    ref = build_reference(machine, plant, short_move.joints, TS, 0.3, with_mass=False)
     error = result.cylinders.error
     g = TUNED
     for j in range(3):
-        state, blocked = PidState(), 0.0
+        integral = derivative = last = blocked = 0.0
         for k in range(error.shape[0]):
-            c, state = pid_update(g.kp[j], g.ki[j], g.kd[j], g.n[j], TS, state, error[k, j],
-                                  blocked, machine.max_speeds[j], k == 0)
-            speed = ref.valve_velocity[k, j] + c
-            u = (speed * ref.valve_slope[k, j, 0] if speed > 0
-                 else speed * ref.valve_slope[k, j, 1] if speed < 0 else 0.0)  # as the loop
-            u = min(max(u, -1.0), 1.0)
-            blocked = math.copysign(1.0, u) if abs(u) == 1.0 else 0.0
+            c, integral, derivative = pid_update(g.kp[j], g.ki[j], g.kd[j], g.n[j], TS, integral,
+                                                 derivative, last, error[k, j], blocked,
+                                                 machine.max_speeds[j], k == 0)
+            last = error[k, j]
+            u, blocked = spool_command(ref.valve_velocity[k, j] + c, ref.valve_slope[k, j, 0],
+                                       ref.valve_slope[k, j, 1])
             assert u == pytest.approx(result.cylinders.command[k, j], abs=1e-9)
     assert result.summary.plant_step_s == MAX_PLANT_STEP
 

@@ -14,8 +14,8 @@ from planning.simulation.hydraulics import (HydraulicParameters, chamber_flow, c
                                             inlet_speed_squared, oil_column,
                                             open_valve_speed_squared, orifice,
                                             valve_command)
-from planning.simulation.plant import advance, levers
-from tests.planning.simulation.helpers import make_plant
+from planning.simulation.plant import advance, levers, new_cache
+from tests.planning.simulation.helpers import make_plant, state_of
 
 
 def test_orifice_law_is_odd_and_c1_at_the_laminar_join():
@@ -130,13 +130,13 @@ def test_oil_column_frequencies_match_a_simulated_free_oscillation(machine):
     h, steps = 2.5e-4, 8000
     found = []
     for kicked in range(3):
-        state = [*q0, 0.0, 0.0, 0.0]
+        pressures = []
         for j, (_u, pa, pb) in enumerate(holds):
-            state += [pa + (2e5 if j == kicked else 0.0), pb]
-        state, cache, path = tuple(state), None, []
+            pressures += [pa + (2e5 if j == kicked else 0.0), pb]
+        state, cache, path = state_of(plant, q0, (0.0, 0.0, 0.0), pressures), new_cache(), []
+        command = [u for u, _a, _b in holds]
         for _ in range(steps):
-            state, _relief, cache = advance(plant, state, tuple(u for u, _a, _b in holds), 1, h,
-                                            True, cache)
+            advance(plant, state, command, 1, h, True, cache)
             path.append(state[kicked])
         y = np.array(path) - np.mean(path)
         spectrum = np.abs(np.fft.rfft(y * np.hanning(steps), n=2**18))

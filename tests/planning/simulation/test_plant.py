@@ -1,5 +1,6 @@
-"""The plant integrator: the written-out loop against its readable twin, energy conservation of
-the free chain, and convergence in the step."""
+"""The plant integrator: the compiled step against its readable twin on Pinocchio's ABA, the
+chain's compiled dynamics against Pinocchio, energy conservation of the free chain, and
+convergence in the step."""
 
 import numpy as np
 import pinocchio as pin
@@ -7,20 +8,23 @@ import pytest
 
 from planning.simulation.closed_loop import simulate
 from planning.simulation.hydraulics import hold_pressures
-from planning.simulation.plant import advance, levers, mechanical_energy, reference_step
+from planning.simulation.bodies import lumped_bodies
+from planning.simulation.chain import chain_parameters, forward_dynamics
+from planning.simulation.multibody import build_model
+from planning.simulation.plant import advance, levers, mechanical_energy, new_cache
 from planning.simulation.soil import SOILS
-from tests.planning.simulation.helpers import make_plant
+from tests.planning.simulation.helpers import make_plant, reference_step, state_of
 
 
 def _hold_state(plant, nominal, params, cylinders, q, bump=0.0):
     gravity = pin.computeGeneralizedGravity(nominal, nominal.createData(), q)
     _lengths, lever = levers(plant, *q)
-    state, command = [*q, 0.3, -0.2, 0.5], []
+    pressures, command = [], []
     for j, c in enumerate(cylinders):
         u, pa, pb = hold_pressures(params, c, 0.0, gravity[j] / lever[j])
-        state += [pa + bump, pb - bump]
+        pressures += [pa + bump, pb - bump]
         command.append(u)
-    return tuple(state), command
+    return state_of(plant, q, [0.3, -0.2, 0.5], pressures), command
 
 
 @pytest.mark.parametrize("case", ["hydraulic", "soil", "relief", "cavitation", "force"])
@@ -34,23 +38,36 @@ def test_written_out_step_equals_the_readable_step(machine, case):
                "cavitation": [-0.2, 0.3, 0.0], "force": [3e4, -1e4, 5e3]}[case]
     hydraulic = case != "force"
     for _ in range(3):
-        fast, relief_fast, _cache = advance(plant, state, tuple(command), 1, 1e-3, hydraulic)
-        slow, relief_slow = reference_step(plant, state, tuple(command), 1e-3, hydraulic)
+        fast = state.copy()
+        relief_fast = advance(plant, fast, command, 1, 1e-3, hydraulic)
+        slow, relief_slow = reference_step(plant, state, command, 1e-3, hydraulic)
         assert relief_fast == relief_slow
-        assert np.allclose(fast, slow, rtol=1e-12, atol=1e-9), (np.array(fast) - slow)
+        assert np.allclose(fast, slow, rtol=1e-12, atol=1e-9), (fast - slow)
         state = fast
     if case == "relief":
         assert relief_fast   # the kicked piston chambers went past the port reliefs
 
 
+def test_compiled_chain_dynamics_is_pinocchios(machine):
+    """forward_dynamics against pinocchio.aba on a loaded, mass-scaled chain at random states."""
+    model = build_model(machine, lumped_bodies(machine, 300.0, np.array([1.1, 0.9, 1.2])))
+    data, chain = model.createData(), chain_parameters(model)
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        q, v, tau = rng.uniform(-3, 3, 3), rng.uniform(-2, 2, 3), rng.uniform(-3e4, 3e4, 3)
+        expected = pin.aba(model, data, q, v, tau)
+        got = np.array(forward_dynamics(chain, *q, *v, *tau))
+        assert np.abs(got - expected).max() <= 1e-12 * max(1.0, np.abs(expected).max())
+
+
 def test_free_swing_conserves_mechanical_energy(machine):
     """No actuation, no friction: 2 s of free fall and swing through a large arc."""
     plant, *_ = make_plant(machine, friction=False)
-    state = (0.3, -1.2, -0.5, 0.0, 0.0, 0.0, *([0.0] * 6))
+    state = state_of(plant, (0.3, -1.2, -0.5), (0.0, 0.0, 0.0), [0.0] * 6)
     start = mechanical_energy(plant, state)
-    energies, kinetic, cache = [start], [], None
+    energies, kinetic, cache = [start], [], new_cache()
     for _ in range(200):
-        state, _relief, cache = advance(plant, state, (0.0, 0.0, 0.0), 10, 1e-3, False, cache)
+        advance(plant, state, (0.0, 0.0, 0.0), 10, 1e-3, False, cache)
         energies.append(mechanical_energy(plant, state))
         q, v = np.array(state[:3]), np.array(state[3:6])
         kinetic.append(pin.computeKineticEnergy(plant.model, plant.model.createData(), q, v))
@@ -61,8 +78,9 @@ def test_free_swing_conserves_mechanical_energy(machine):
 
 
 def test_halving_the_plant_step_changes_the_tip_path_by_under_one_percent(machine, digging):
-    coarse = simulate(machine, digging.joints, plant_step=1e-3, soil="II")
-    fine = simulate(machine, digging.joints, plant_step=5e-4, soil="II")
+    # (the feedforward planning for no soil, as when this bound was set: the test is the step's)
+    coarse = simulate(machine, digging.joints, plant_step=1e-3, soil="II", planned_soil=None)
+    fine = simulate(machine, digging.joints, plant_step=5e-4, soil="II", planned_soil=None)
     change = np.hypot(coarse.tip.actual_x - fine.tip.actual_x,
                       coarse.tip.actual_y - fine.tip.actual_y).max()
     error = np.hypot(fine.tip.error_x, fine.tip.error_y).max()

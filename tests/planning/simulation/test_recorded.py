@@ -8,9 +8,10 @@ from planning.simulation import simulate
 from planning.trajectory import JointTrajectory
 from tests.planning.simulation.record_fixture import CASES, FIXTURE, STRIDE
 
-RECORDED_MAKEUP_GAIN = 1.0e-9
-"""m^3/(s Pa): the make-up valves' gain in the machine file when the answers were recorded (the
-Table 1 case opens them; the stiffer valves since are a change of the plant, not of the code)."""
+RECORDED_VALVES = {"makeup_gain_m3pspa": 1.0e-9, "port_relief_gain_m3pspa": 1.0e-9}
+"""m^3/(s Pa): the make-up and port relief valves' gains in the machine file when the answers
+were recorded (the Table 1 case opens them; the stiffer valves since are a change of the plant,
+not of the code)."""
 
 
 @pytest.fixture(scope="module")
@@ -25,8 +26,7 @@ def test_same_simulation_as_recorded(machine, recorded, case):
     joints = JointTrajectory(*(recorded[f"plan_{plan_name}_{f}"]
                                for f in ("t", "q", "qd", "qdd", "qddd")))
     options = dict(options)
-    options["hydraulics"] = {**options.get("hydraulics", {}),
-                             "makeup_gain_m3pspa": RECORDED_MAKEUP_GAIN}
+    options["hydraulics"] = {**options.get("hydraulics", {}), **RECORDED_VALVES}
     result = simulate(machine, joints, **options)
     c = result.cylinders
     got = {"q": result.joints.actual, "rod_speed": c.velocity_actual,

@@ -9,7 +9,7 @@ from planning.errors import InvalidProblem
 from planning.kinematics.tip import tip_pose
 from planning.simulation.bodies import lumped_bodies
 from planning.simulation.multibody import TIP_FRAME, build_model
-from planning.simulation.plant import _soil_torques, build_plant
+from planning.simulation.plant import build_plant, soil_torques
 from planning.simulation.hydraulics import HydraulicParameters, cylinder_hydraulics
 from planning.simulation.linkage_table import linkage_table
 from planning.simulation.soil import SOILS, tooth_force
@@ -120,6 +120,6 @@ def test_soil_torques_are_the_transposed_tip_jacobian_of_the_tooth_force(machine
                             plant.ground_y, tip_pose(machine, q)[1], *velocity)
         assert np.dot(force, velocity) < 0   # it resists the motion
         expected = jacobian.T @ np.array(force)
-        assert _soil_torques(plant, *q, *w) == pytest.approx(expected, rel=1e-9, abs=1e-6)
+        assert soil_torques(plant, q, w) == pytest.approx(expected, rel=1e-9, abs=1e-6)
         checked += 1
     assert checked > 50
