@@ -46,7 +46,7 @@ def plans(machine):
 CASES = [
     ("digging 4 s", dict(controller="pid")),
     ("digging 4 s", dict(controller="none")),
-    ("digging 4 s", dict(controller="pid", soil="II", payload_kg=200.0)),
+    ("digging 4 s", dict(controller="pid", soil="I", payload_kg=200.0)),
     ("digging 4 s", dict(controller="pid", supply="pump")),
     ("digging 4 s", dict(controller="pid", actuator="force")),
     ("levelling 3 s", dict(controller="pid")),
