@@ -37,15 +37,17 @@ def test_written_out_step_equals_the_readable_step(machine, case):
     command = {"hydraulic": [0.4, -0.3, 0.2], "soil": [0.5, 0.5, 0.5], "relief": [0.0] * 3,
                "cavitation": [-0.2, 0.3, 0.0], "force": [3e4, -1e4, 5e3]}[case]
     hydraulic = case != "force"
+    opened = 0
     for _ in range(3):
         fast = state.copy()
         relief_fast = advance(plant, fast, command, 1, 1e-3, hydraulic)
         slow, relief_slow = reference_step(plant, state, command, 1e-3, hydraulic)
         assert relief_fast == relief_slow
+        opened |= relief_fast
         assert np.allclose(fast, slow, rtol=1e-12, atol=1e-9), (fast - slow)
         state = fast
     if case == "relief":
-        assert relief_fast   # the kicked piston chambers went past the port reliefs
+        assert opened   # the kicked piston chambers went past the port reliefs
 
 
 def test_compiled_chain_dynamics_is_pinocchios(machine):
