@@ -42,14 +42,18 @@ def make_simulation(catalog: MachineCatalog, settings: Settings, body: SimulateR
     machine = catalog.get(body.machine or plan_request.machine or settings.default_machine)
     soil = soil_of(body.soil)
     simulated_load = Load.of(machine, body.payload, soil, field="")
-    planned = run_planner(plan_problem(plan_request, machine, settings, simulated_load),
-                          plan_request.method)
+    problem = plan_problem(plan_request, machine, settings, simulated_load)
+    planned = run_planner(problem, plan_request.method)
+    planned_load = problem.load or simulated_load
     _check_simulation_samples(planned.duration + body.hold_time, body.controller.sample_time,
                               settings.max_samples)
     result = simulate(machine, planned.joints, controller=controller_of(body.controller),
                       actuator=body.actuator, payload_kg=body.payload, soil=soil,
                       model_error=body.model_error, plant_step=body.plant_step,
-                      hold_time=body.hold_time, time_budget_s=settings.simulation_budget_s)
+                      hold_time=body.hold_time, supply=body.supply,
+                      planned_payload_kg=planned_load.payload_kg,
+                      planned_soil=planned_load.soil,
+                      time_budget_s=settings.simulation_budget_s)
     return simulation_payload(machine, result)
 
 

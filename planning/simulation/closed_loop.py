@@ -215,11 +215,11 @@ def _plant_and_reference(machine, plan_joints, ctrl, hydraulic, payload_kg, soil
     plant = build_plant(machine, plant_model, table, params, cylinders, soil, width, friction,
                         supply)
     planned_payload, planned_soil = planned
-    known_model = loaded_model(machine, planned_payload)
-    known_plant = build_plant(machine, known_model, table, known, known_cylinders,
-                              planned_soil, width, friction)
+    known_plant = build_plant(machine, loaded_model(machine, planned_payload), table, known,
+                              known_cylinders, friction=friction)
     reference = build_reference(machine, known_plant, plan_joints, ctrl.sample_time, hold_time,
-                                with_mass=not hydraulic, hydraulic=hydraulic)
+                                with_mass=not hydraulic, hydraulic=hydraulic,
+                                load=(planned_payload, planned_soil))
     return plant, reference
 
 

@@ -297,21 +297,6 @@ def forward_dynamics(chain, q0, q1, q2, w0, w1, w2, t0, t1, t2):
 
 
 @njit(cache=True)
-def inverse_dynamics(chain, q, qd, qdd):
-    """(M, 3) joint torques (N m) ``M(q) qdd + b(q, qd)`` along (M, 3) angles, rates and
-    accelerations: what ``pinocchio.rnea`` returns at each row."""
-    out = np.empty(q.shape)
-    for i in range(q.shape[0]):
-        m00, m01, m02, m11, m12, m22, b0, b1, b2 = mass_and_bias(
-            chain, q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2])
-        a0, a1, a2 = qdd[i, 0], qdd[i, 1], qdd[i, 2]
-        out[i, 0] = m00 * a0 + m01 * a1 + m02 * a2 + b0
-        out[i, 1] = m01 * a0 + m11 * a1 + m12 * a2 + b1
-        out[i, 2] = m02 * a0 + m12 * a1 + m22 * a2 + b2
-    return out
-
-
-@njit(cache=True)
 def table_lever(tables, heads, j, theta):
     """(L m, dL/dtheta m/rad) of joint ``j`` at ``theta`` (rad) from the linkage table."""
     i = int((theta - heads[j, 0]) * heads[j, 1])
@@ -345,16 +330,6 @@ def tooth_torques(soil, q0, q1, q2, w0, w1, w2):
     fx, fy = scale * (-vx + ratio * nx), scale * (-vy + ratio * ny)
     return (-fx * ty + fy * tx, -fx * (ty - o2y) + fy * (tx - o2x),
             -fx * (ty - o3y) + fy * (tx - o3x))
-
-
-@njit(cache=True)
-def tooth_torques_along(soil, q, qd):
-    """(M, 3) ``tooth_torques`` along (M, 3) angles and rates."""
-    out = np.empty(q.shape)
-    for i in range(q.shape[0]):
-        out[i, 0], out[i, 1], out[i, 2] = tooth_torques(soil, q[i, 0], q[i, 1], q[i, 2],
-                                                        qd[i, 0], qd[i, 1], qd[i, 2])
-    return out
 
 
 @njit(cache=True)

@@ -39,7 +39,6 @@ from planning.machine.model import Machine
 from planning.simulation.feedforward import valve_feedforward
 from planning.simulation.hydraulics import hold_pressures, open_valve_speed_squared
 from planning.simulation.linkage_table import hermite_coefficients
-from planning.simulation.kernel import inverse_dynamics, tooth_torques_along
 from planning.simulation.plant import Plant
 from planning.trajectory import JointTrajectory
 
@@ -119,17 +118,19 @@ def controller_times(plan: JointTrajectory, sample_time: float, hold_time: float
 
 
 def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sample_time: float,
-                    hold_time: float, with_mass: bool = True,
-                    hydraulic: bool = True) -> Reference:
-    """The reference and feedforward for ``plan`` on the controller's model ``known``: a plant
-    of the nominal machine with the planned payload and soil, the machine file's circuit.
+                    hold_time: float, with_mass: bool = True, hydraulic: bool = True,
+                    load: tuple = (0.0, None)) -> Reference:
+    """The reference and feedforward for ``plan`` on the controller's model: ``known``, a plant
+    of the nominal machine with the machine file's circuit, planning for ``load`` (the planned
+    payload, kg, and soil, a ``Soil`` or None).
 
-    Desired rod displacements and rates at the samples come from the exact chain; the lengths
-    and levers of the feedforward from the machine's linkage table (agreeing to ~1e-13); the
-    forces are the rigid-body inverse dynamics less the planned soil's torques (the plant's
-    soil law at the planned motion). ``hydraulic`` asks for the valve feedforward, with the
-    model's seal friction in its forces unless it has none; without it the force actuator's
-    mid-interval forces and, with ``with_mass``, its rod-space inertia.
+    Desired rod displacements and rates at the samples, and the lengths and levers of the
+    feedforward, come from the machine's linkage table (agreeing with the exact chain to
+    ~1e-13). The forces are the planner's: ``dynamics.RodForceModel.required`` (rigid-body
+    inverse dynamics with the planned payload, the planned soil's force at the planned motion,
+    seal friction). ``hydraulic`` asks for the valve feedforward (the seal friction in its forces
+    unless ``known`` has none); without it the force actuator's mid-interval forces (no friction)
+    and, with ``with_mass``, its rod-space inertia.
     """
     t = controller_times(plan, sample_time, hold_time)
     knots = np.append(t, t[-1] + sample_time)
@@ -139,26 +140,28 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
     q, qd = knot_q[:-1], knot_qd[:-1]
     displacement = knot_length[:-1] - machine.min_lengths
     velocity = knot_lever[:-1] * qd
+    hold_velocity = np.diff(knot_length, axis=0) / sample_time
+    # (imported here: planning.dynamics imports planning.simulation's soil law)
+    from planning.dynamics.load import Load
+    from planning.dynamics.rod_forces import RodForceModel
+
+    forces = RodForceModel.of(machine, Load(*load))
     if not hydraulic:
-        hold_velocity = np.diff(knot_length, axis=0) / sample_time
         mid_q, mid_qd, mid_qdd = joint_state_at(plan, t + 0.5 * sample_time)
         mid_lever = table.evaluate(mid_q)[1]
-        torque = _joint_torques(known, mid_q, mid_qd, mid_qdd)
+        force = forces.required(mid_q, mid_qd, mid_qdd) - forces.friction(mid_lever * mid_qd)
         if with_mass:
             data = known.model.createData()
             inertia = np.array([np.diag(pin.crba(known.model, data, a)) for a in mid_q])
         else:
             inertia = np.zeros_like(mid_q)
-        return Reference(t, q, qd, displacement, velocity, hold_velocity, torque / mid_lever,
+        return Reference(t, q, qd, displacement, velocity, hold_velocity, force,
                          inertia / mid_lever**2)
     params, cylinders = known.params, known.cylinders
-    hold_velocity = np.diff(knot_length, axis=0) / sample_time
-    force = _joint_torques(known, knot_q, knot_qd, knot_qdd) / knot_lever
+    force = forces.required(knot_q, knot_qd, knot_qdd)
+    if not known.friction:
+        force -= forces.friction(knot_lever * knot_qd)
     speed = knot_lever * knot_qd
-    if known.friction:
-        force += np.array([c.coulomb for c in cylinders]) * np.tanh(
-            speed / params.friction_smoothing_speed_mps) \
-            + np.array([c.viscous for c in cylinders]) * speed
     knot_x = knot_length - machine.min_lengths
     command = np.empty((t.size, 3))
     pressure = np.empty((t.size + 1, 3, 2))
@@ -180,13 +183,3 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
                                            np.copysign(np.inf, command)))
     return Reference(t, q, qd, displacement, velocity, hold_velocity, hold_force,
                      np.zeros_like(hold_force), command, valve_velocity, slope, pressure)
-
-
-def _joint_torques(known: Plant, q, qd, qdd) -> np.ndarray:
-    """(M, 3) joint torques (N m) the actuators must give along a motion: the model's inverse
-    dynamics (gravity, inertia, payload) less the torques of its soil on the tooth."""
-    chain, *_rest, soil, _pump = known.kernel
-    torque = inverse_dynamics(chain, q, qd, qdd)
-    if known.soil_resistance_per_depth > 0.0:
-        torque -= tooth_torques_along(soil, q, qd)
-    return torque

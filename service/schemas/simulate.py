@@ -77,6 +77,14 @@ class SimulateRequest(Schema):
                                "a CSV table instead. The plan's own `format` must stay unset.")
     hold_time: float = Field(0.0, ge=0, le=30, description="Time simulated past the plan's end "
                                                            "holding its last pose, s.")
+    supply: Literal["constant", "pump"] = Field(
+        "constant", description="`constant`: the valves' supply at the main relief pressure, "
+                                "unlimited flow; `pump`: the machine file's fixed-displacement "
+                                "pump (pump_flow_m3ps, m^3/s) into a supply line "
+                                "(supply_volume_m3, m^3), its pressure a state (Pa), the main "
+                                "relief dumping what the valves do not take. The controller's "
+                                "feedforward plans for the planned load: the plan's `load` when "
+                                "stated, else this request's payload and soil.")
 
     model_config = {"json_schema_extra": {"examples": [
         {"plan": {"scenario": "paper-digging"}, "controller": {"kind": "pid"}},

@@ -63,6 +63,26 @@ def test_the_plan_plans_for_the_simulated_load_unless_it_states_its_own(client):
     assert 0 < depth < 0.5
 
 
+def test_the_feedforward_knows_the_planned_load(client):
+    """Soil I and 200 kg, planned for (the plan's load defaults to the simulation's): the tooth
+    within 10 mm, no valve saturated; the same simulation whose plan states an empty bucket and
+    no soil (the controller plans for that) misses by over five times as much."""
+    body = {"payload": 200, "soil": {"category": "I"}}
+    known = simulate(client, **body)["summary"]
+    unknown = simulate(client, **body, plan={"scenario": "paper-digging",
+                                             "load": {"payload": 0}})["summary"]
+    assert known["tip_max_abs_error_x"] <= 0.01 and known["tip_max_abs_error_y"] <= 0.01
+    assert not known["saturated"]
+    worst = max(known["tip_max_abs_error_x"], known["tip_max_abs_error_y"])
+    assert max(unknown["tip_max_abs_error_x"], unknown["tip_max_abs_error_y"]) > 5 * worst
+
+
+def test_the_pump_supply_is_used(client):
+    constant = simulate(client)["summary"]
+    pump = simulate(client, supply="pump")["summary"]
+    assert pump["tip_max_abs_error_x"] != constant["tip_max_abs_error_x"]
+
+
 def test_gain_sets_and_overrides_are_used(client):
     table1 = simulate(client, controller={"kind": "pid", "gains": "paper_table1"})
     assert table1["summary"]["controller"].endswith("paper_table1")
@@ -79,6 +99,7 @@ def test_gain_sets_and_overrides_are_used(client):
     ({"soil": {"category": "V"}}, 422, "soil.category"),
     ({"payload": -1}, 422, "payload"),
     ({"plant_step": 0.01}, 422, "plant_step"),
+    ({"supply": "accumulator"}, 422, "supply"),
     ({"controller": {"kind": "pid", "boom": {"n": 500.0}}}, 422, "controller.n.boom"),
     ({"plan": {"scenario": "paper-digging", "duration": 0.2}}, 422, "duration"),
     ({"plan": {"scenario": "nope"}}, 404, "scenario"),
