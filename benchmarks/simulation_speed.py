@@ -28,19 +28,24 @@ from planning.simulation.multibody import build_model
 from benchmarks.timing import timed
 
 
+DIGGING_POSES = [(4.3, -0.9, -60), (3.6, -1.55, -95), (2.8, -1.6, -140), (2.3, -1.0, -190)]
+LEVELLING_POSES = [(x, -1.15, -80) for x in np.linspace(4.2, 2.2, 5)]
+"""Tip poses (x m, y m, bucket angle deg) the digging-like and levelling-like plans pass."""
+
+
+def through(machine, poses, duration=None):
+    """The quintic plan's joints through tip ``poses`` (x, y m, angle deg), kinematic limits."""
+    poses = np.array(poses, dtype=float)
+    poses[:, 2] = np.radians(poses[:, 2])
+    problem = PlanProblem(machine, JointPath(joints_for_tip(machine, poses)),
+                          RodLimits.of(machine), duration=duration)
+    return plan(problem, "quintic").joints
+
+
 def plans(machine):
     """Digging-like (stretched to 4 s) and levelling-like (its shortest, ~3 s) quintic plans."""
-    def through(poses, duration=None):
-        poses = np.array(poses, dtype=float)
-        poses[:, 2] = np.radians(poses[:, 2])
-        problem = PlanProblem(machine, JointPath(joints_for_tip(machine, poses)),
-                              RodLimits.of(machine), duration=duration)
-        return plan(problem, "quintic").joints
-
-    digging = through([(4.3, -0.9, -60), (3.6, -1.55, -95), (2.8, -1.6, -140),
-                       (2.3, -1.0, -190)], duration=4.0)
-    levelling = through([(x, -1.15, -80) for x in np.linspace(4.2, 2.2, 5)])
-    return {"digging 4 s": digging, "levelling 3 s": levelling}
+    return {"digging 4 s": through(machine, DIGGING_POSES, duration=4.0),
+            "levelling 3 s": through(machine, LEVELLING_POSES)}
 
 
 CASES = [

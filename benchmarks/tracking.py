@@ -1,6 +1,14 @@
 """Tracking on the dynamic model: the paper's presets with and without PID, loads, model error.
 
-    python -m benchmarks.tracking
+    python -m benchmarks.tracking            # the presets' cases, then the load matrix
+    python -m benchmarks.tracking --loads    # the load matrix only
+
+The load matrix: `paper-digging` for soils none / I / II / III and payloads 0 / 200 / 450 kg,
+each planned for that load (the plan's load defaults to the simulation's, so the planner is
+load-aware and the controller's feedforward knows the load), and the same simulation whose plan
+states an empty bucket and no soil (what the controller plans for when it does not know the
+load): duration, tip peak error x / y, valves saturated, port relief opened; a 422 where no
+speed makes the path feasible for the load.
 
 Through `/simulate` (in process): for `paper-digging` and `paper-levelling` (quintic plans at
 their shortest durations), the peak rod tracking error of each cylinder and the tip's peak error
@@ -33,15 +41,53 @@ CASES = [
 ]
 
 
+def _client() -> TestClient:
+    return TestClient(create_app(dataclasses.replace(Settings.from_environment(),
+                                                     log_level="warning")))
+
+
+def load_matrix(client: TestClient) -> None:
+    """The load matrix of the module notes, as a markdown table."""
+    print("| soil | payload (kg) | controller plans for | duration (s) | tip peak x / y (mm) | "
+          "saturated boom/stick/bucket | relief opened |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for soil in (None, "I", "II", "III"):
+        for payload in (0, 200, 450):
+            for unaware in (False, True):
+                body = {"plan": {"scenario": "paper-digging"}, "payload": payload}
+                if soil:
+                    body["soil"] = {"category": soil}
+                if unaware:
+                    body["plan"]["load"] = {"payload": 0}
+                planned = "empty, no soil" if unaware else "the load"
+                response = client.post("/simulate", json=body)
+                if response.status_code != 200:
+                    message = response.json()["error"]["message"]
+                    print(f"| {soil or 'none'} | {payload} | {planned} | "
+                          f"{response.status_code}: {message[:70]} | | | |")
+                    break
+                answer = response.json()
+                s = answer["summary"]
+                saturated = "/".join("yes" if s["cylinders"][c]["valve_saturated"] else "no"
+                                     for c in ("boom", "stick", "bucket"))
+                relief = any(s["cylinders"][c]["relief_opened"] for c in s["cylinders"])
+                print(f"| {soil or 'none'} | {payload} | {planned} | {answer['t'][-1]:.2f} | "
+                      f"{s['tip_max_abs_error_x'] * 1e3:.1f} / "
+                      f"{s['tip_max_abs_error_y'] * 1e3:.1f} | {saturated} | "
+                      f"{'yes' if relief else 'no'} |", flush=True)
+
+
 def main() -> None:
-    client = TestClient(create_app(dataclasses.replace(Settings.from_environment(),
-                                                       log_level="warning")))
+    client = _client()
     print(f"{'scenario':16s} {'case':22s} {'rod peak error boom/stick/bucket (mm)':>38s} "
           f"{'tip peak x / y (mm)':>20s} {'saturated':>9s} {'x real time':>11s}")
     for scenario in ("paper-digging", "paper-levelling"):
         for name, extra in CASES:
             response = client.post("/simulate", json={"plan": {"scenario": scenario}, **extra})
-            response.raise_for_status()
+            if response.status_code != 200:
+                print(f"{scenario:16s} {name:22s} {response.status_code}: "
+                      f"{response.json()['error']['message'][:90]}")
+                continue
             s = response.json()["summary"]
             rods = " / ".join(f"{s['cylinders'][c]['max_abs_error'] * 1e3:.2f}"
                               for c in ("boom", "stick", "bucket"))
@@ -76,5 +122,9 @@ def leak_sensitivity() -> None:
 
 
 if __name__ == "__main__":
-    main()
-    leak_sensitivity()
+    import sys
+
+    if "--loads" not in sys.argv:
+        main()
+        leak_sensitivity()
+    load_matrix(_client())

@@ -120,7 +120,8 @@ def simulate_in_process(settings: Settings, body: dict, media: str = "json") -> 
 def warm_up(settings: Settings) -> bool:
     """Make a fresh worker process ready: import the solver libraries and build the min-jerk
     solvers of the commonest problem structures by planning the presets once (a new structure
-    costs 0.2-0.7 s to build; a built one is reused)."""
+    costs 0.2-0.7 s to build; a built one is reused), and load the simulator's compiled kernel
+    by simulating a short move (about 1 s from numba's cache, several without it)."""
     import planning.simulation  # noqa: F401
     from service.scenarios import scenarios
 
@@ -131,4 +132,7 @@ def warm_up(settings: Settings) -> bool:
     joint = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
     plan_response(catalog, settings, PlanRequest.model_validate(
         {"path": joint, "method": "min_jerk", "sample_time": 0.1}))
+    # the simulator's compiled kernel: loaded from numba's disk cache (or compiled) on first use
+    simulate_response(catalog, settings, SimulateRequest.model_validate(
+        {"plan": {"path": joint}}))
     return True

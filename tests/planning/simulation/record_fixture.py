@@ -14,10 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from planning.kinematics.tip import joints_for_tip
+from benchmarks.simulation_speed import DIGGING_POSES, LEVELLING_POSES, through
 from planning.machine.catalog import MachineCatalog
-from planning.planners import plan
-from planning.planners.problem import JointPath, PlanProblem, RodLimits
 from planning.simulation import simulate
 from planning.trajectory import JointTrajectory
 
@@ -42,17 +40,8 @@ no case where a make-up valve opens (its gain is changed)."""
 
 
 def plans(machine) -> dict[str, JointTrajectory]:
-    def through(poses, duration=None):
-        poses = np.array(poses, dtype=float)
-        poses[:, 2] = np.radians(poses[:, 2])
-        problem = PlanProblem(machine, JointPath(joints_for_tip(machine, poses)),
-                              RodLimits.of(machine), duration=duration)
-        return plan(problem, "quintic").joints
-
-    return {"digging": through([(4.3, -0.9, -60), (3.6, -1.55, -95), (2.8, -1.6, -140),
-                                (2.3, -1.0, -190)], duration=4.0),
-            "levelling": through([(x, -1.15, -80) for x in np.linspace(4.2, 2.2, 5)],
-                                 duration=3.2)}
+    return {"digging": through(machine, DIGGING_POSES, duration=4.0),
+            "levelling": through(machine, LEVELLING_POSES, duration=3.2)}
 
 
 def main() -> None:
