@@ -10,7 +10,10 @@ One module per concern:
 - ``bodies``: the links with cylinders, rocker and link lumped in;
 - ``multibody``: the Pinocchio model; ``urdf``: the same as URDF (``models/<id>.urdf``);
 - ``linkage_table``: cylinder lengths and levers as a dense table for per-step use;
-- ``hydraulics``: valve, chambers, friction, steady states, oil-column frequencies;
+- ``kernel``: everything compiled (numba): valve and chambers, supply, PID, the chain's forward
+  dynamics, the plant step, the closed loop's samples; ``chain``: the dynamics' numbers from the
+  Pinocchio model;
+- ``hydraulics``: valve, chambers, friction, pump supply, steady states, oil-column frequencies;
 - ``soil``: digging resistance at the tooth;
 - ``controller``: equation (22), anti-windup, gain sets; ``tuning``: linearised loops, margins
   and how the default gains were found;

@@ -20,9 +20,10 @@ correction of equation (22) on the rod displacement error (a rod velocity). Actu
   rod velocity at the sample, which the sampled ``v`` is compared with).
 
 The controller knows the nominal machine: its masses, gravity, the circuit of the machine file
-(supply and tank pressures, bulk modulus, chamber volumes, the valve's orifice law) and the
-nominal seal friction. It does not know the payload, the soil, the mass errors
-(``model_error``) or the leaks; those are the plant's. (``friction=False`` drops friction from
+(supply and tank pressures, bulk modulus, chamber volumes, the valve's orifice law), the
+nominal seal friction and the planned load (``planned_payload_kg``, ``planned_soil``; by default
+the simulated payload and soil). It does not know a load other than the planned one, the mass
+errors (``model_error``), the leaks or the pump's limited flow; those are the plant's. (``friction=False`` drops friction from
 both: it switches the machine's friction model off, not the controller's knowledge of it.)
 
 The start state is steady: the plan's first pose and rates, each cylinder at the valve opening

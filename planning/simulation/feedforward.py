@@ -3,8 +3,8 @@ deliver the planned cylinder forces, oil compressibility and pressure levels inc
 
 The plan fixes, at every controller sample ``t_k``, the rod displacement ``x_k`` (m) and the net
 hydraulic force ``F_k`` (N) each cylinder must deliver: the nominal rigid-body inverse dynamics
-(gravity and inertia, empty bucket, through ``dL/dtheta``) plus the nominal seal friction at the
-planned rod speed, ``F_c tanh(v / v_s) + b v``. A valve command moves the rod only through the
+with the planned payload, less the planned soil's force at the teeth (through ``dL/dtheta``),
+plus the nominal seal friction at the planned rod speed, ``F_c tanh(v / v_s) + b v``. A valve command moves the rod only through the
 chamber pressures, and those follow the flows with a lag (the oil column is a spring, ``beta /
 V`` per chamber), so the command that tracks is not the steady flow gain at the planned speed:
 
@@ -32,10 +32,10 @@ for a given spool direction, the force condition is a quadratic in ``w``, solved
 the direction is the one for which the force at ``u = 0`` falls on the wrong side of the target.
 
 What the model knows: the machine file's circuit (supply, tank, bulk modulus, dead volumes, valve
-coefficient and orifice law with its laminar rounding, seal friction) and the nominal masses. It
-leaves out the leaks (the valve edges' and the piston seal's, wear-dependent and not known to a
-controller) and of course the payload, the soil and any mass error (``model_error``); the PID
-corrects what they cause. Its pressures start at the nominal steady state of the plan's first
+coefficient and orifice law with its laminar rounding, seal friction), the nominal masses and
+the planned load. It leaves out the leaks (the valve edges' and the piston seal's,
+wear-dependent and not known to a controller), a load other than the planned one and any mass
+error (``model_error``); the PID corrects what they cause. Its pressures start at the nominal steady state of the plan's first
 sample (``hydraulics.hold_pressures``).
 """
 

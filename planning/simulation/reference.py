@@ -10,9 +10,10 @@ Per hold interval [t_k, t_k + Ts] the feedforward uses:
 - the mean rod velocity ``(x_d(t_k + Ts) - x_d(t_k)) / Ts`` (m/s): the plan's rod travel over the
   interval, so that holding it for one sample moves the rod exactly as planned (holding the
   instantaneous velocity would lag by half a sample);
-- the cylinder forces of the controller's nominal rigid-body model along the plan (N): inverse
-  dynamics ``tau = RNEA(q, qd, qdd)`` (gravity and inertia, empty bucket, no soil), mapped to the
-  rods by ``F_j = tau_j / (dL_j / dtheta_j)``;
+- the cylinder forces the plan needs (N), the planner's own (``dynamics.RodForceModel``):
+  rigid-body inverse dynamics of the nominal machine with the planned payload, less the planned
+  soil's force on the teeth along the planned motion, mapped to the rods by ``F_j = tau_j /
+  (dL_j / dtheta_j)``, plus the nominal seal friction;
 - for the ideal force actuator, those forces and the nominal rod-space inertia
   ``M_jj / (dL_j/dtheta_j)^2`` (kg) at mid-interval, for its velocity loop;
 - for the hydraulic actuator, the valve feedforward of ``feedforward.py``: the spool command

@@ -89,3 +89,21 @@ def test_halving_the_plant_step_changes_the_tip_path_by_under_one_percent(machin
     assert change < 0.01 * error
     assert np.abs(coarse.cylinders.pressure_piston - fine.cylinders.pressure_piston).max() \
         < 0.01 * np.abs(fine.cylinders.pressure_piston).max()
+
+
+def test_everything_compiled_lives_in_the_kernel():
+    """numba caches a compiled function keyed on its own file: a compiled caller elsewhere would
+    keep a stale copy of a callee after the callee's file changed. So no compiled function is
+    defined outside ``kernel.py`` (the modules re-export the kernel's)."""
+    import importlib
+    import pkgutil
+
+    from numba.core.registry import CPUDispatcher
+
+    import planning.simulation as package
+
+    for info in pkgutil.iter_modules(package.__path__):
+        module = importlib.import_module(f"planning.simulation.{info.name}")
+        for name, value in vars(module).items():
+            if isinstance(value, CPUDispatcher):
+                assert value.py_func.__module__ == "planning.simulation.kernel", (info.name, name)
