@@ -257,13 +257,19 @@ def _closed_loop(machine, plant, reference, ctrl, hydraulic, state, substeps, h,
     cache, totals = new_cache(), np.zeros(TOTALS_SIZE)
     low = machine.joint_limits[:, 0] - MARGIN
     high = machine.joint_limits[:, 1] + MARGIN
+    arrays, limits = reference.arrays, machine.max_speeds.astype(float)
+    # The budget bounds the simulation's work, not numba's one-time compile (or cache load) of
+    # the kernel in a fresh process: a first chunk that compiled restarts the clock.
+    compiling = not run_samples.signatures
     first, relief = 0, 0
     while first < count:
         last = min(count, first + CHUNK_SAMPLES)
         reached, opened, diverged = run_samples(
             first, last, state, cache, totals, memory, gains is not None, table,
-            ctrl.sample_time, machine.max_speeds.astype(float), hydraulic, reference.arrays,
-            FORCE_LOOP_BANDWIDTH, substeps, h, low, high, *out, *plant.kernel)
+            ctrl.sample_time, limits, hydraulic, arrays, FORCE_LOOP_BANDWIDTH, substeps, h, low,
+            high, *out, *plant.kernel)
+        if compiling:
+            started, compiling = time.perf_counter(), False
         relief |= opened
         if diverged:
             raise _diverged(machine, float(reference.t[reached]), tuple(state))
