@@ -162,10 +162,12 @@ class RodForceModel:
         c = self.circuit
         return c.coulomb * np.tanh(rod_velocity / c.smoothing_speed) + c.viscous * rod_velocity
 
-    def required(self, q, qd, qdd) -> np.ndarray:
-        """(N, 3) net hydraulic force (N, + extends) the motion (q, qd, qdd) needs."""
+    def required(self, q, qd, qdd, lever=None) -> np.ndarray:
+        """(N, 3) net hydraulic force (N, + extends) the motion (q, qd, qdd) needs; ``lever``
+        (N, 3) dL/dtheta (m/rad) if the caller has it (default: the exact chain at ``q``)."""
         q, qd, qdd = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd))
-        lever = cylinder_derivatives(self.machine, q)[1]
+        if lever is None:
+            lever = cylinder_derivatives(self.machine, q)[1]
         soil = self.soil_force(q, self.chain.tip_velocity(q, qd))
         tau = self.chain.torques(q, qd, qdd, soil)
         return tau / lever + self.friction(lever * qd)

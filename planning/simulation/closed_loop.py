@@ -301,7 +301,7 @@ def _result(machine, plant, reference, ctrl, actuator, payload_kg, soil, h, subs
         command = force / (areas_a * plant.params.relief_pressure_pa)
         over = np.maximum(pa, pb).max(axis=0) > plant.params.relief_pressure_pa
         relief = sum(1 << j for j in range(3) if over[j])
-    actual = plant.table.evaluate(q)[0] - machine.min_lengths
+    actual = plant.table.levers(q)[0] - machine.min_lengths
     error = reference.displacement - actual
     tip_desired = tip_pose(machine, reference.q)
     tip_actual = tip_pose(machine, q)

@@ -315,8 +315,8 @@ def oil_column(machine: Machine, model: pin.Model, params: HydraulicParameters,
     """Oil-column frequencies (Hz) and closed-valve damping ratios at joint angles ``q`` (rad);
     the lengths and levers from the exact chain, or from the linkage ``table`` if given."""
     q = np.asarray(q, dtype=float)
-    length, lever, _second = (cylinder_derivatives(machine, q) if table is None
-                              else table.evaluate(q[None]))
+    length, lever = (cylinder_derivatives(machine, q)[:2] if table is None
+                     else table.levers(q[None]))
     mass = pin.crba(model, model.createData(), q)
     mass = np.triu(mass) + np.triu(mass, 1).T
     x = length[0] - machine.min_lengths

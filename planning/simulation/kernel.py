@@ -309,6 +309,16 @@ def table_lever(tables, heads, j, theta):
 
 
 @njit(cache=True)
+def table_levers(tables, heads, q):
+    """(lengths (M, 3) m, levers (M, 3) m/rad) of ``table_lever`` at (M, 3) angles (rad)."""
+    length, lever = np.empty(q.shape), np.empty(q.shape)
+    for i in range(q.shape[0]):
+        for j in range(3):
+            length[i, j], lever[i, j] = table_lever(tables, heads, j, q[i, j])
+    return length, lever
+
+
+@njit(cache=True)
 def tooth_torques(soil, q0, q1, q2, w0, w1, w2):
     """Joint torques (N m) of the digging force on the tooth (``soil.tooth_force``), ``J^T F``
     with the planar Jacobian (column i: the tip's offset from joint i turned by +90 degrees)."""

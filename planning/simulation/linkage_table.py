@@ -29,6 +29,7 @@ import numpy as np
 
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.model import Machine
+from planning.simulation.kernel import table_levers
 
 MARGIN = 0.08
 """rad: the table reaches this far past each joint limit (the rods' stroke ends), so that a state
@@ -78,6 +79,12 @@ class LinkageTable:
     """Tables for boom, stick and bucket, in that order."""
 
     joints: tuple[JointTable, JointTable, JointTable]
+
+    def levers(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """(L m, dL/dtheta m/rad), each (M, 3), at (M, 3) joint angles (rad): ``evaluate``'s
+        first two, by the compiled lookup the plant's step uses (the same pieces)."""
+        tables, heads = self.stacked
+        return table_levers(tables, heads, np.ascontiguousarray(q, dtype=float))
 
     @cached_property
     def stacked(self) -> tuple[np.ndarray, np.ndarray]:

@@ -137,7 +137,7 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
     knots = np.append(t, t[-1] + sample_time)
     table = known.table
     knot_q, knot_qd, knot_qdd = joint_state_at(plan, knots)
-    knot_length, knot_lever, _second = table.evaluate(knot_q)
+    knot_length, knot_lever = table.levers(knot_q)
     q, qd = knot_q[:-1], knot_qd[:-1]
     displacement = knot_length[:-1] - machine.min_lengths
     velocity = knot_lever[:-1] * qd
@@ -149,8 +149,9 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
     forces = RodForceModel.of(machine, Load(*load))
     if not hydraulic:
         mid_q, mid_qd, mid_qdd = joint_state_at(plan, t + 0.5 * sample_time)
-        mid_lever = table.evaluate(mid_q)[1]
-        force = forces.required(mid_q, mid_qd, mid_qdd) - forces.friction(mid_lever * mid_qd)
+        mid_lever = table.levers(mid_q)[1]
+        force = (forces.required(mid_q, mid_qd, mid_qdd, mid_lever)
+                 - forces.friction(mid_lever * mid_qd))
         if with_mass:
             data = known.model.createData()
             inertia = np.array([np.diag(pin.crba(known.model, data, a)) for a in mid_q])
@@ -159,7 +160,7 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
         return Reference(t, q, qd, displacement, velocity, hold_velocity, force,
                          inertia / mid_lever**2)
     params, cylinders = known.params, known.cylinders
-    force = forces.required(knot_q, knot_qd, knot_qdd)
+    force = forces.required(knot_q, knot_qd, knot_qdd, knot_lever)
     if not known.friction:
         force -= forces.friction(knot_lever * knot_qd)
     speed = knot_lever * knot_qd
