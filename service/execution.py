@@ -29,7 +29,7 @@ from service.metrics import Metrics
 GRACE_S = 1.0
 """Seconds past the budget before the request is answered 503 regardless."""
 
-HEAVY_METHODS = frozenset({"toppra", "min_jerk", "simulate"})
+HEAVY_METHODS = frozenset({"toppra", "min_jerk", "jerk_limited", "simulate"})
 """Methods whose work runs in worker processes."""
 
 WORKER_NICENESS = 10

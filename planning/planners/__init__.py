@@ -10,7 +10,7 @@ from typing import Callable
 import numpy as np
 
 from planning.errors import InvalidProblem
-from planning.planners import lspb, min_jerk, quintic, time_optimal
+from planning.planners import jerk_limited, lspb, min_jerk, quintic, time_optimal
 from planning.planners.problem import PlanProblem, PlanResult
 
 Planner = Callable[[PlanProblem], PlanResult]
@@ -20,10 +20,11 @@ PLANNERS: dict[str, Planner] = {
     lspb.NAME: lspb.plan,
     time_optimal.NAME: time_optimal.plan,
     min_jerk.NAME: min_jerk.plan,
+    jerk_limited.NAME: jerk_limited.plan,
 }
 
 
-JERK_BOUNDING = frozenset({"jerk_limited"})
+JERK_BOUNDING = frozenset({jerk_limited.NAME})
 """Methods that bound rod jerk and take a start jerk; the others refuse both."""
 
 

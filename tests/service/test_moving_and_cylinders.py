@@ -106,3 +106,16 @@ def test_a_replan_through_the_api_is_continuous(client):
         for rate in ("angle", "velocity", "acceleration"):
             assert second["joints"][name][rate][0] == pytest.approx(
                 first["joints"][name][rate][k], abs=1e-9)
+
+
+@pytest.mark.parametrize("scenario", ["paper-digging", "paper-levelling"])
+def test_jerk_limited_presets_report_their_rod_jerk_within_its_limit(client, scenario):
+    response = client.post("/plan", json={"scenario": scenario, "method": "jerk_limited"})
+    assert response.status_code == 200, response.text
+    summary = response.json()["summary"]
+    assert summary["method"] == "jerk_limited"
+    for peak in summary["cylinders"].values():
+        assert 0 < peak["peak_jerk"] <= peak["max_jerk"] * (1 + 1e-9)
+        assert peak["peak_acceleration"] <= peak["max_acceleration"] * (1 + 1e-9)
+    toppra = client.post("/plan", json={"scenario": scenario, "method": "toppra"}).json()
+    assert summary["duration"] >= toppra["summary"]["duration"] * (1 - 1e-3)

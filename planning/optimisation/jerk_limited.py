@@ -1,0 +1,299 @@
+"""The shortest time law along a path within rod speed, acceleration and jerk limits: a CasADi NLP
+solved by Ipopt (a third-order time-optimal parameterisation, in time).
+
+The decision is the time law s(t) of one path segment: N equal intervals of h = T / N, constant
+s''' = u_k on each, the state (s, s', s'') at the knots linked by the exact triple-integrator step
+(as in the minimum-jerk path problem, ``path_problem.py``), and the duration T, minimised. Along
+the path each rod length L(s) gives, by the chain rule,
+
+    rod velocity      c1 s'
+    rod acceleration  c2 s'^2 + c1 s''
+    rod jerk          c3 s'^3 + 3 c2 s' s'' + c1 s'''          (c_k = d^k L / ds^k)
+
+bounded at every knot (the jerk on both sides) and at the middle of every interval. The rod
+coefficients enter as Chebyshev series in s whose coefficients are solver parameters, so one
+built solver serves every path of every kind (joint lines and splines, Cartesian lines,
+parabolas and splines, cylinder waypoints): only the interval count is structure. The series are
+interpolated from the exact linkage jets (``rod_path_derivatives``); the returned motion is
+re-checked on the exact path (``planning.planners.jerk_limited``), not on the series.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from planning.kinematics import linkage
+from planning.kinematics.jet import Jet
+from planning.optimisation.nlp import IPOPT_OPTIONS
+from planning.optimisation.solver import SOLVERS, BuiltSolver, DeadlineCallback, Bounds
+from planning.optimisation.timelaw import PiecewiseCubic
+
+STATE = 3
+DEGREE = 24
+"""Degree of the Chebyshev series of each rod coefficient: on the presets' paths c1, c2, c3 are
+interpolated to about 1e-9, 1e-8 and 1e-6 of their largest values (``benchmarks.jerk_limited``)."""
+INTERVALS = 32
+"""Constant-jerk intervals of a segment's time law."""
+MIN_DURATION, MAX_DURATION = 1e-3, 3600.0   # s
+HELD_JERK_TIME = 1e-4
+"""s: how long a moving start keeps its jerk (the first interval), so that a replan from a
+previous plan's state is continuous in jerk. Short, since the previous plan may have been about
+to change it: over 0.1 ms a rod acceleration at its limit's margin, rising at the jerk limit,
+stays within the limit."""
+
+
+def rod_path_derivatives(machine, path, s) -> tuple[np.ndarray, ...]:
+    """(L, dL/ds, d2L/ds2, d3L/ds3) of the three cylinders along ``path`` at (M,) values of s:
+    the linkage evaluated on third-order jets of the path's q(s). Each (M, 3), m per unit s^k."""
+    q, q_s, q_ss, q_sss = path.derivatives(np.asarray(s, dtype=float))
+    k = machine.linkage_constants
+    jets = [f(k, Jet(q[:, j], q_s[:, j], q_ss[:, j], q_sss[:, j]))
+            for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
+    return tuple(np.stack([np.broadcast_to(getattr(jet, part), np.shape(s)) for jet in jets],
+                          axis=-1) for part in ("v", "d1", "d2", "d3"))
+
+
+@dataclass(frozen=True, eq=False)
+class RodSeries:
+    """Chebyshev coefficients of c1, c2, c3 (rows: cylinder, then coefficient) on s in [0, 1]."""
+
+    c1: np.ndarray
+    c2: np.ndarray
+    c3: np.ndarray
+
+    @classmethod
+    def of(cls, machine, path, degree: int = DEGREE) -> "RodSeries":
+        x = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))   # Chebyshev nodes
+        _length, c1, c2, c3 = rod_path_derivatives(machine, path, (x + 1.0) / 2.0)
+        fit = [np.polynomial.chebyshev.chebfit(x, c, degree).T for c in (c1, c2, c3)]
+        return cls(*fit)
+
+    @property
+    def parameters(self) -> np.ndarray:
+        return np.concatenate([self.c1.ravel(), self.c2.ravel(), self.c3.ravel()])
+
+    def at(self, s) -> tuple[np.ndarray, ...]:
+        """(c1, c2, c3) at (M,) values of s, (M, 3) each."""
+        x = 2.0 * np.asarray(s, dtype=float) - 1.0
+        return tuple(np.polynomial.chebyshev.chebval(x, c.T).T for c in (self.c1, self.c2, self.c3))
+
+
+def _chebyshev_basis(s, degree: int) -> list:
+    """T_0 .. T_degree at x = 2 s - 1 (CasADi expressions)."""
+    x = 2 * s - 1
+    basis = [1, x]
+    for _ in range(degree - 1):
+        basis.append(2 * x * basis[-1] - basis[-2])
+    return basis
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where things are in the decision vector and the constraint rows of one structure."""
+
+    intervals: int
+    degree: int
+
+    @property
+    def controls(self) -> int:
+        """Index of u_0."""
+        return STATE * (self.intervals + 1)
+
+    @property
+    def size(self) -> int:
+        return self.controls + self.intervals + 1
+
+    @property
+    def parameter_count(self) -> int:
+        return 9 * (self.degree + 1) + 2
+
+
+def _build(layout: Layout):
+    """(x, p, f, g, row kinds): the symbolic NLP. p = (series, first step, 1 / duration scale):
+    a first step > 0 (s) makes the first interval that long (the start jerk is held over it),
+    the others share the rest of T; 0 makes all N equal. Each row kind is 'dynamics', 'speed',
+    'acceleration' or 'jerk' with its cylinder; the ends' speed and acceleration are the
+    boundary state's, so they have jerk rows only."""
+    n, d = layout.intervals, layout.degree
+    x = ca.SX.sym("x", layout.size)
+    p = ca.SX.sym("p", layout.parameter_count)
+    width = d + 1
+    series = [ca.reshape(p[i * 3 * width:(i + 1) * 3 * width], width, 3).T for i in range(3)]
+    duration = x[-1]
+    first = ca.if_else(p[-2] > 0, p[-2], duration / n)
+    rest = (duration - first) / (n - 1)
+
+    def state(k):
+        return x[STATE * k], x[STATE * k + 1], x[STATE * k + 2]
+
+    def coefficients(s):
+        basis = ca.vertcat(*_chebyshev_basis(s, d))
+        return [ca.mtimes(c, basis) for c in series]      # c1, c2, c3: (3, 1) each
+
+    g, kinds = [], []
+
+    def rows(point, jerks, kinematic=True, first_interval=False):
+        s, sd, sdd = point
+        c1, c2, c3 = coefficients(s)
+        if kinematic:
+            g.append(c1 * sd)
+            g.append(c2 * sd**2 + c1 * sdd)
+            kinds.extend([("speed", j, first_interval) for j in range(3)]
+                         + [("acceleration", j, first_interval) for j in range(3)])
+        for u in jerks:
+            g.append(c3 * sd**3 + 3 * c2 * sd * sdd + c1 * u)
+            kinds.extend(("jerk", j, first_interval) for j in range(3))
+
+    for k in range(n):
+        s, sd, sdd = state(k)
+        u = x[layout.controls + k]
+        h = first if k == 0 else rest
+        g.append(ca.vertcat(*state(k + 1)) - ca.vertcat(
+            s + h * sd + h * h / 2 * sdd + h**3 / 6 * u, sd + h * sdd + h * h / 2 * u,
+            sdd + h * u))
+        kinds.extend([("dynamics", -1, False)] * 3)
+    for k in range(n + 1):
+        around = [x[layout.controls + i] for i in (k - 1, k) if 0 <= i < n]
+        rows(state(k), around, kinematic=0 < k < n, first_interval=k <= 1)
+    for k in range(n):
+        s, sd, sdd = state(k)
+        u = x[layout.controls + k]
+        half = (first if k == 0 else rest) / 2
+        rows((s + half * sd + half**2 / 2 * sdd + half**3 / 6 * u,
+              sd + half * sdd + half**2 / 2 * u, sdd + half * u), [u], first_interval=k == 0)
+    return x, p, duration * p[-1], ca.vertcat(*g), kinds
+
+
+class JerkSolver(BuiltSolver):
+    """An Ipopt function for one ``Layout`` (exact Hessian by CasADi's AD), with the deadline
+    callback and ``solve`` of every built solver."""
+
+    def __init__(self, layout: Layout) -> None:
+        start = time.perf_counter()
+        x, p, f, g, kinds = _build(layout)
+        self.layout, self.kinds = layout, kinds
+        self._callback = DeadlineCallback(x.shape[0], g.shape[0], p.shape[0])
+        options = {"ipopt": {**IPOPT_OPTIONS, "mu_init": 1e-2}, "print_time": False,
+                   "calc_lam_p": False, "iteration_callback": self._callback,
+                   "iteration_callback_step": 3}
+        self._function = ca.nlpsol("jerk_limited", "ipopt", {"x": x, "p": p, "f": f, "g": g},
+                                   options)
+        self.build_time = time.perf_counter() - start
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """Path rates at the segment's ends: (s', s'') at s = 0 and s = 1, and s''' at s = 0 (used
+    for the first interval when the start moves, so that a replan is continuous in jerk)."""
+
+    start: tuple[float, float] = (0.0, 0.0)
+    end: tuple[float, float] = (0.0, 0.0)
+    start_jerk: float = 0.0
+    hold: bool = True
+    """False: the start jerk is not held (the jerk may jump at the start, as at any knot)."""
+
+    @property
+    def at_rest(self) -> bool:
+        return self.start == (0.0, 0.0) and self.end == (0.0, 0.0) and self.start_jerk == 0.0
+
+    @property
+    def holds_jerk(self) -> bool:
+        """A moving start continues its jerk for ``first_step``: no jump in jerk at the start."""
+        return self.hold and (self.start != (0.0, 0.0) or self.start_jerk != 0.0)
+
+    @property
+    def first_step(self) -> float:
+        """s: the first interval's length when the start jerk is held (0: all intervals equal)."""
+        return HELD_JERK_TIME if self.holds_jerk else 0.0
+
+
+@dataclass(frozen=True)
+class Solution:
+    law: PiecewiseCubic        # s(t), D = 1
+    status: str
+    iterations: int
+    solve_time: float          # s
+    build_time: float          # s
+
+
+def _bounds(layout: Layout, limits, boundary: Boundary, duration, margin: float,
+            kinds) -> Bounds:
+    lbx = np.full(layout.size, -np.inf)
+    ubx = np.full(layout.size, np.inf)
+    states_lb = lbx[:layout.controls].reshape(-1, STATE)
+    states_ub = ubx[:layout.controls].reshape(-1, STATE)
+    states_lb[:, 0], states_ub[:, 0] = 0.0, 1.0
+    states_lb[:, 1] = 0.0
+    states_lb[0] = states_ub[0] = (0.0, *boundary.start)
+    states_lb[-1] = states_ub[-1] = (1.0, *boundary.end)
+    if boundary.holds_jerk:
+        lbx[layout.controls] = ubx[layout.controls] = boundary.start_jerk
+    if duration is None:
+        lbx[-1], ubx[-1] = max(MIN_DURATION, 2.0 * boundary.first_step), MAX_DURATION
+    else:
+        lbx[-1] = ubx[-1] = duration
+    upper = {"speed": limits.max_extend_speed, "acceleration": limits.max_acceleration,
+             "jerk": limits.max_jerk}
+    lower = {"speed": -limits.max_retract_speed, "acceleration": -limits.max_acceleration,
+             "jerk": -limits.max_jerk}
+    # The held start (a previous plan's state, within its limits but perhaps above this plan's
+    # margin) is bounded by the limits themselves over its short first interval.
+    keep = [1.0 if first and boundary.holds_jerk else 1.0 - margin for _kind, _j, first in kinds]
+    lbg = np.array([0.0 if kind == "dynamics" else lower[kind][j] * f
+                    for (kind, j, _first), f in zip(kinds, keep)])
+    ubg = np.array([0.0 if kind == "dynamics" else upper[kind][j] * f
+                    for (kind, j, _first), f in zip(kinds, keep)])
+    return Bounds(lbx, ubx, lbg, ubg)
+
+
+def guess_law(duration: float, boundary: Boundary, layout: Layout):
+    """Initial decision: the quintic (21) with the boundary's path rates over ``duration``, at
+    the knots, its s''' at the interval middles."""
+    from planning.interpolation.time_laws import MovingQuinticLaw
+
+    law = MovingQuinticLaw(duration, boundary.start, boundary.end)
+    n = layout.intervals
+    first = boundary.first_step or duration / n
+    knots = np.concatenate([[0.0], first + (duration - first) * np.arange(n) / (n - 1)])
+    s, s1, s2, _ = law.unit(knots / duration)
+    u = law.unit((knots[:-1] + knots[1:]) / (2.0 * duration))[3] / duration**3
+    if boundary.holds_jerk:
+        u[0] = boundary.start_jerk
+    states = np.stack([s, s1 / duration, s2 / duration**2], axis=1)
+    return np.concatenate([states.ravel(), u, [duration]])
+
+
+def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
+          duration: float | None, margin: float, deadline: float,
+          layout: Layout = Layout(INTERVALS, DEGREE)) -> Solution:
+    """The shortest (or, with ``duration``, a feasible) time law; ``SolveOutcome`` status in the
+    solution. ``BudgetExceeded`` past ``deadline`` (perf_counter, s)."""
+    pool = SOLVERS.pool(("jerk_limited", layout), lambda: JerkSolver(layout))
+    with pool.checkout() as (solver, build_time):
+        x0 = guess_law(duration or guess_duration, boundary, layout)
+        p = np.concatenate([series.parameters, [boundary.first_step, 1.0 / guess_duration]])
+        outcome = solver.solve(x0, _bounds(layout, limits, boundary, duration, margin,
+                                           solver.kinds), p, deadline)
+    x = outcome.x
+    n = layout.intervals
+    first = boundary.first_step or x[-1] / n
+    steps = np.concatenate([[first], np.full(n - 1, (x[-1] - first) / (n - 1))])
+    law = PiecewiseCubic.integrate(steps, [0.0], [boundary.start[0]],
+                                   [boundary.start[1]], x[layout.controls:layout.controls + n,
+                                                          None])
+    return Solution(law, outcome.status, outcome.iterations, outcome.wall_time, build_time)
+
+
+def warm_up(layout: Layout = Layout(INTERVALS, DEGREE)) -> float:
+    """Build the solver of ``layout`` now (s spent); for a service's start-up."""
+    start = time.perf_counter()
+    pool = SOLVERS.pool(("jerk_limited", layout), lambda: JerkSolver(layout))
+    with pool.checkout():
+        pass
+    return time.perf_counter() - start
+
+

@@ -1,0 +1,243 @@
+"""The shortest plan along the path within rod speed (by direction), acceleration and jerk limits.
+
+TOPP-RA's plans switch the rod accelerations in steps (infinite jerk), which a valve-controlled
+cylinder cannot follow and which excites the oil column. Here each segment's time law s(t) has
+constant s''' on N intervals and least duration under |rod jerk| <= ``max_jerk`` as well
+(``planning.optimisation.jerk_limited``: CasADi and Ipopt, one solver built per interval count
+for every path). The law is then re-checked on the exact path, on a dense grid and both sides of
+every knot: from rest it is stretched uniformly by the exact factor that brings every peak within
+its limit (rates ~ 1/T, accelerations ~ 1/T^2, jerks ~ 1/T^3); from a moving state, where a
+stretch would change the boundary rates, it is solved again with a wider margin. Pump flow and
+the dynamic limits of a planned load are met the same way (not as rows of the NLP).
+
+A moving start or end (joint or rod rates, and a start jerk) becomes path rates
+(``boundary.path_rates``): the plan then starts in exactly that state, a replan from a previous
+plan's state is continuous in position, velocity, acceleration and jerk.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+from functools import lru_cache
+
+import numpy as np
+
+from planning.errors import Infeasible, SolverFailed
+from planning.interpolation.time_laws import QuinticLaw
+from planning.machine.model import JOINTS
+from planning.paths.joint_paths import (JointSplinePath, StraightJointPath,
+                                        checked_tip_following_path)
+from planning.planners.boundary import path_rates
+from planning.planners.load_limits import load_stretch
+from planning.planners.path_following import (Segment, dense_times, path_coefficients,
+                                              plan_segments, unit_peaks)
+from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
+from planning.planners.quintic import validate_joint_waypoints
+from planning.planners.sampling import rate_peaks, rate_ratios, shortest_by_scaling
+
+NAME = "jerk_limited"
+MARGIN = 5e-3
+"""Relative margin of the NLP's rows: they hold 99.5 % of each limit at knots and midpoints."""
+DENSE_PER_INTERVAL = 32
+"""Points per interval of the re-check on the exact path (plus both sides of every knot)."""
+ACCEPTED = 1.0 + 1e-9
+"""Largest peak / limit returned."""
+RESOLVES = 2
+
+
+class CubicTimeLaw:
+    """A ``PiecewiseCubic`` s(t) as a time law of ``path_following``: normalised to 1 s
+    (d^k s / dtau^k = T^k s^(k)), its knots the switch times."""
+
+    def __init__(self, law) -> None:
+        self.law = law
+        self.duration = law.duration
+        self.switch_times = tuple(law.knots[1:-1] / law.duration)
+
+    def unit(self, tau):
+        t = np.asarray(tau, dtype=float) * self.duration
+        return tuple(column[:, 0] * self.duration**k
+                     for k, column in enumerate(self.law.evaluate(t)))
+
+
+def _paths(problem: PlanProblem) -> list:
+    """(joint path q(s), tip path or None) per segment: the straight line or the C4 spline through
+    joint waypoints, or each Cartesian segment's checked inverse kinematics."""
+    if isinstance(problem.path, JointPath):
+        validate_joint_waypoints(problem)
+        waypoints = problem.path.waypoints
+        if len(waypoints) == 2:
+            return [(StraightJointPath(waypoints[0], waypoints[1]), None)]
+        return [(JointSplinePath(waypoints), None)]
+    return [(checked_tip_following_path(problem.machine, tip_path), tip_path)
+            for tip_path in problem.path.segments]
+
+
+@lru_cache(maxsize=64)
+def _series(machine, path):
+    """The path's rod coefficient series, kept per path object (presets and repeated paths)."""
+    from planning.optimisation.jerk_limited import RodSeries
+    return RodSeries.of(machine, path)
+
+
+def _rod_motion(problem: PlanProblem, path, law, t) -> tuple[np.ndarray, ...]:
+    """Rod velocity, acceleration, jerk (N, 3) at times t of ``law`` on the exact path."""
+    from planning.optimisation.jerk_limited import rod_path_derivatives
+
+    s, sd, sdd, sddd = (c[:, :1] for c in law.evaluate(t))
+    _length, c1, c2, c3 = rod_path_derivatives(problem.machine, path, s[:, 0])
+    return c1 * sd, c2 * sd**2 + c1 * sdd, c3 * sd**3 + 3.0 * c2 * sd * sdd + c1 * sddd
+
+
+def _check_times(law) -> np.ndarray:
+    knots = law.knots
+    return np.unique(np.concatenate([law.dense_times(DENSE_PER_INTERVAL),
+                                     np.nextafter(knots[1:], 0.0)]))
+
+
+REFINE_POINTS = 201
+"""Points between the neighbours of each grid maximum where a peak is looked for again: a
+smooth peak is then found to about (grid step / 200)^2 of its curvature."""
+
+
+def dense_peaks(problem: PlanProblem, path, law) -> CylinderPeaks:
+    """Rod peaks of a ``PiecewiseCubic`` time law on the exact path, jerk included: on a dense
+    grid and both sides of every knot (where the jerk jumps), then again finely between the
+    neighbours of every grid maximum."""
+    t = _check_times(law)
+    velocity, acceleration, jerk = _rod_motion(problem, path, law, t)
+    picks = {int(i) for values in (velocity, -velocity, np.abs(acceleration), np.abs(jerk))
+             for i in np.argmax(values, axis=0)}
+    fine = [np.linspace(t[max(i - 1, 0)], t[min(i + 1, t.size - 1)], REFINE_POINTS)
+            for i in sorted(picks)]
+    more = _rod_motion(problem, path, law, np.concatenate(fine))
+    velocity, acceleration, jerk = (np.concatenate(pair) for pair in
+                                    zip((velocity, acceleration, jerk), more))
+    return replace(rate_peaks(problem.machine, velocity, acceleration),
+                   jerk=np.abs(jerk).max(axis=0))
+
+
+def _ratios(peaks: CylinderPeaks, limits) -> tuple[float, float, float, str]:
+    """(rate, acceleration, jerk ratio to the limits, a phrase naming the worst)."""
+    rate, acceleration, rate_reason, acceleration_reason = rate_ratios(peaks, limits)
+    jerks = peaks.jerk / limits.max_jerk
+    j = int(np.argmax(jerks))
+    jerk_reason = (f"{JOINTS[j]} rod jerk {peaks.jerk[j]:.4f} m/s^3 against "
+                   f"{limits.max_jerk[j]} m/s^3")
+    reason = max([(rate, rate_reason), (acceleration, acceleration_reason),
+                  (float(jerks[j]), jerk_reason)])[1]
+    return rate, acceleration, float(jerks[j]), reason
+
+
+def _guess_duration(problem: PlanProblem, path) -> float:
+    """The rest-to-rest quintic's shortest duration (s) with the jerk limit too: the solver's
+    initial guess and the scale of its objective."""
+    from planning.optimisation.jerk_limited import rod_path_derivatives
+
+    law = QuinticLaw()
+    speed_and_acceleration = shortest_by_scaling(unit_peaks(problem, path, law), problem.limits,
+                                                 0.0)
+    tau = np.linspace(0.0, 1.0, 201)
+    s, s1, s2, s3 = (a[:, None] for a in law.unit(tau))
+    _length, c1, c2, c3 = rod_path_derivatives(problem.machine, path, s[:, 0])
+    jerk = np.abs(c3 * s1**3 + 3.0 * c2 * s1 * s2 + c1 * s3).max(axis=0)
+    return max(speed_and_acceleration, float(np.max(jerk / problem.limits.max_jerk)) ** (1 / 3))
+
+
+def _boundaries(problem: PlanProblem, paths) -> list:
+    from planning.optimisation.jerk_limited import Boundary
+
+    b = problem.boundary
+    start = path_rates(paths[0][0], 0.0, b.start_velocity, b.start_acceleration, b.start_jerk)
+    end = path_rates(paths[-1][0], 1.0, b.end_velocity, b.end_acceleration, end="end")
+    out = []
+    for i in range(len(paths)):
+        first, last = i == 0, i == len(paths) - 1
+        out.append(Boundary(start[:2] if first else (0.0, 0.0), end[:2] if last else (0.0, 0.0),
+                            start[2] if first else 0.0))
+    return out
+
+
+def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline) -> tuple:
+    """(time law, its dense peaks, report) of one segment: the shortest, or one lasting
+    ``duration`` (s, a moving segment with a given total duration)."""
+    from planning.optimisation.jerk_limited import solve
+
+    series = _series(problem.machine, path)
+    guess = _guess_duration(problem, path)
+    margin, report = MARGIN, {"iterations": 0, "solve_time": 0.0, "build_time": 0.0,
+                              "start_jerk_held": boundary.holds_jerk}
+    for attempt in range(RESOLVES + 1):
+        solution = solve(series, problem.limits, boundary, guess, duration, margin, deadline)
+        report["iterations"] += solution.iterations
+        report["solve_time"] += solution.solve_time
+        report["build_time"] += solution.build_time
+        report["status"] = solution.status
+        if solution.status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+            if boundary.holds_jerk:
+                # A start at a limit with the jerk pushing past it cannot hold that jerk: let it
+                # jump (by at most twice the limit, as at any knot) and say so.
+                boundary = replace(boundary, hold=False)
+                report["start_jerk_held"] = False
+                continue
+            if duration is not None:
+                raise Infeasible(f"no jerk-limited plan of {duration:.4f} s from this boundary "
+                                 f"state keeps the rods within their limits (Ipopt: "
+                                 f"{solution.status})", field="duration", value=duration)
+            raise SolverFailed(f"the jerk-limited optimiser stopped without a plan: Ipopt "
+                               f"status {solution.status} after {solution.iterations} "
+                               "iterations", field="method", value=NAME)
+        law = solution.law
+        peaks = dense_peaks(problem, path, law)
+        rate, acceleration, jerk, reason = _ratios(peaks, problem.limits)
+        law_shape = CubicTimeLaw(law)
+        dynamic = load_stretch(problem, path, law_shape, path_coefficients(problem, path),
+                               dense_times(law_shape), tip_path) / law.duration
+        factor = max(rate, math.sqrt(acceleration), jerk ** (1 / 3), dynamic)
+        if factor <= ACCEPTED:
+            report["stretch"] = 1.0
+            return law, peaks, report
+        if boundary.at_rest:
+            factor *= 1.0 + 1e-9
+            report["stretch"] = factor
+            law = law.stretched(factor)
+            return law, peaks.scaled(factor), report
+        margin += 1.5 * (max(rate, acceleration, jerk) - (1.0 - margin)) + 1e-4
+    raise SolverFailed(f"after {RESOLVES} re-solves at wider margins the jerk-limited plan from "
+                       f"this moving state still finds {reason}", field="method", value=NAME)
+
+
+def plan(problem: PlanProblem) -> PlanResult:
+    """The jerk-limited shortest plan along ``problem.path`` (or, with ``duration``, the same
+    stretched to it from rest, or solved for it from a moving state)."""
+    deadline = time.perf_counter() + problem.budget_s
+    paths = _paths(problem)
+    boundaries = _boundaries(problem, paths)
+    moving = not all(b.at_rest for b in boundaries)
+    shares = [None] * len(paths)
+    if moving and problem.duration is not None:
+        fastest = [_segment(problem, path, tip, b, None, deadline)[0].duration
+                   for (path, tip), b in zip(paths, boundaries)]
+        if problem.duration < sum(fastest) * (1.0 - 1e-12):
+            raise Infeasible(f"duration {problem.duration:.4f} s is too short: the shortest "
+                             f"jerk-limited plan from this state lasts {sum(fastest):.4f} s",
+                             field="duration", value=problem.duration, limit=sum(fastest))
+        shares = [problem.duration * d / sum(fastest) for d in fastest]
+    segments, jerk_peaks, reports = [], [], []
+    for (path, tip_path), boundary, share in zip(paths, boundaries, shares):
+        law, peaks, report = _segment(problem, path, tip_path, boundary, share, deadline)
+        shape = CubicTimeLaw(law)
+        segments.append(Segment(path, shape, law.duration, unit_peaks(problem, path, shape),
+                                tip_path))
+        jerk_peaks.append(peaks)
+        reports.append({**report, "duration": law.duration})
+    if moving:      # the segments last their final durations already: no stretch
+        problem = replace(problem, duration=None)
+    result = plan_segments(problem, NAME, segments, {"solver": reports})
+    stretch = result.duration / sum(seg.shortest for seg in segments)
+    shortest = sum(fastest) if shares[0] is not None else result.shortest_duration
+    return replace(result, peaks=CylinderPeaks.worst([p.scaled(stretch) for p in jerk_peaks]),
+                   shortest_duration=shortest)
+

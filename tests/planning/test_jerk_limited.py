@@ -1,0 +1,139 @@
+"""The jerk-limited method against independent references: the 7-phase S-curve of one rod, finite
+differences of its samples, and continuity of replans."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from planning.paths.tip_paths import LinePath, ParabolaPath
+from planning.planners import plan
+from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
+                                       RodLimits)
+from tests import oracles
+from tests.plan_checks import assert_valid_plan
+
+LEVEL = LinePath((3.5, -1.1), (1.0, -1.1), (-2.4435, -2.4435))
+DIG = ParabolaPath((3.2, -1.1), (1.2, -1.1), 0.5, (-1.9199, -3.1416))
+
+
+def s_curve_time(distance, v, a, j):
+    """Least time (s) of a rest-to-rest move over ``distance`` (m) with |velocity| <= v,
+    |acceleration| <= a, |jerk| <= j: the 7-phase S-curve, from its phase lengths."""
+
+    def ramp(peak):      # (time, distance) from rest to the speed ``peak`` and its acceleration
+        if peak * j >= a * a:
+            time = peak / a + a / j
+        else:
+            time = 2.0 * math.sqrt(peak / j)
+        return time, peak * time / 2.0        # symmetric ramp: average speed peak / 2
+
+    time, covered = ramp(v)
+    if 2.0 * covered <= distance:
+        return 2.0 * time + (distance - 2.0 * covered) / v
+    low, high = 0.0, v
+    for _ in range(200):
+        middle = (low + high) / 2
+        low, high = (middle, high) if 2.0 * ramp(middle)[1] < distance else (low, middle)
+    return 2.0 * ramp(high)[0]
+
+
+def _rod_jerk_by_differences(machine, result):
+    """Third differences of the cylinder lengths of the returned joints (vector geometry): each
+    is a weighted mean of the jerk over three samples, so bounded by its largest value."""
+    lengths = oracles.cylinder_lengths(machine, result.joints.q)[:-1]    # evenly spaced
+    dt = result.joints.t[1]
+    third = np.diff(lengths, 3, axis=0)
+    return np.abs(third).max(axis=0) / dt**3
+
+
+def _rod_jerk_by_chain_rule(machine, q, qd, qdd, qddd, h=1e-3):
+    """Rod jerk L_ttt q'^3 + 3 L_tt q' q'' + L_t q^(3) with the linkage's derivatives in each joint
+    from central differences of vector-geometry lengths (each length depends on its own joint)."""
+    m2, m1, l0, p1, p2 = oracles.cylinder_lengths(machine, q + h * np.arange(-2, 3)[:, None])
+    first = (p1 - m1) / (2 * h)
+    second = (p1 - 2 * l0 + m1) / h**2
+    third = (p2 - 2 * p1 + 2 * m1 - m2) / (2 * h**3)
+    return third * qd**3 + 3 * second * qd * qdd + first * qddd
+
+
+@pytest.mark.parametrize("joint, travel", [(1, 0.6), (1, 0.15), (0, 0.5), (2, 1.0)])
+def test_one_moving_joint_takes_the_s_curve_time_of_its_rod(machine, joint, travel):
+    start = np.array([0.0, -1.5, -1.0])
+    end = start.copy()
+    end[joint] += travel
+    problem = PlanProblem(machine, JointPath(np.stack([start, end])), RodLimits.of(machine),
+                          sample_time=0.002)
+    result = plan(problem, "jerk_limited")
+    distance = abs(oracles.cylinder_lengths(machine, end[None])[0, joint]
+                   - oracles.cylinder_lengths(machine, start[None])[0, joint])
+    cylinder = machine.cylinders[joint]
+    best = s_curve_time(distance, cylinder.max_speed, cylinder.max_acceleration,
+                        cylinder.max_jerk)
+    # no plan within the limits beats the S-curve; ours, 40 constant-jerk intervals at 99.5 %
+    # of the limits, is close to it
+    assert best * (1 - 1e-9) <= result.duration <= best * 1.04, (result.duration, best)
+    assert_valid_plan(problem, result, "jerk_limited")
+
+
+@pytest.mark.parametrize("tip_path", [DIG, LEVEL], ids=["digging", "levelling"])
+def test_rod_jerk_of_the_returned_samples_is_within_the_limit(machine, tip_path):
+    problem = PlanProblem(machine, CartesianPath((tip_path,), "cartesian"),
+                          RodLimits.of(machine), sample_time=1e-3)
+    result = plan(problem, "jerk_limited")
+    jerk = _rod_jerk_by_differences(machine, result)
+    assert np.all(jerk <= machine.max_jerks * (1 + 1e-9) + 1e-3), jerk
+    assert np.all(result.peaks.jerk <= machine.max_jerks * (1 + 1e-9))
+    # the summary's peaks are those of the motion: the differences see nearly as much
+    assert np.all(jerk >= result.peaks.jerk * 0.97)
+    assert result.diagnostics["max_path_error"] < 1e-9
+    assert_valid_plan(problem, result, "jerk_limited")
+
+
+def test_a_tighter_jerk_limit_is_honoured_and_slows_the_plan(machine):
+    path = CartesianPath((LEVEL,), "levelling")
+    default = plan(PlanProblem(machine, path, RodLimits.of(machine)), "jerk_limited")
+    limits = RodLimits.of(machine, max_jerk=[2.0, 3.0, 5.0])
+    problem = PlanProblem(machine, path, limits, sample_time=1e-3)
+    tight = plan(problem, "jerk_limited")
+    assert tight.duration > default.duration
+    jerk = _rod_jerk_by_differences(machine, tight)
+    assert np.all(jerk <= np.array([2.0, 3.0, 5.0]) * (1 + 1e-9) + 1e-3), jerk
+
+
+def test_a_longer_duration_from_rest_is_the_shortest_plan_slowed_down(machine):
+    problem = PlanProblem(machine, CartesianPath((DIG,), "digging"), RodLimits.of(machine))
+    fastest = plan(problem, "jerk_limited")
+    slower = plan(replace(problem, duration=1.5 * fastest.duration), "jerk_limited")
+    assert slower.duration == pytest.approx(1.5 * fastest.duration)
+    assert np.allclose(slower.peaks.jerk, fastest.peaks.jerk / 1.5**3)
+    assert slower.shortest_duration == pytest.approx(fastest.duration)
+
+
+@pytest.mark.parametrize("fraction", [0.3, 0.6])
+def test_a_replan_is_continuous_in_jerk_too(machine, fraction):
+    first = plan(PlanProblem(machine, CartesianPath((LEVEL,), "levelling"),
+                             RodLimits.of(machine)), "jerk_limited")
+    k = int(fraction * first.joints.t.size)
+    x, y, psi = first.tip[k]
+    state = BoundaryState(first.joints.qd[k], first.joints.qdd[k], np.zeros(3), np.zeros(3),
+                          first.joints.qddd[k])
+    problem = PlanProblem(machine, CartesianPath((LinePath((x, y), (0.8, -1.1), (psi, psi)),),
+                                                 "levelling"), RodLimits.of(machine),
+                          boundary=state)
+    second = plan(problem, "jerk_limited")
+    for before, after in ((first.joints.q, second.joints.q), (first.joints.qd, second.joints.qd),
+                          (first.joints.qdd, second.joints.qdd),
+                          (first.joints.qddd, second.joints.qddd),
+                          (first.cylinders.acceleration, second.cylinders.acceleration)):
+        assert np.abs(after[0] - before[k]).max() < 1e-9
+    # the rod jerk just after the switch: the previous plan's, by the chain rule on independent
+    # geometry, against a difference of the new plan's rod accelerations over its first 0.1 ms
+    dense = plan(replace(problem, sample_time=1e-4), "jerk_limited")
+    after = (dense.cylinders.acceleration[1] - dense.cylinders.acceleration[0]) / 1e-4
+    before = _rod_jerk_by_chain_rule(machine, first.joints.q[k], first.joints.qd[k],
+                                     first.joints.qdd[k], first.joints.qddd[k])
+    assert np.allclose(after, before, atol=2e-3 * machine.max_jerks.max()), (after, before)
+    assert np.all(second.peaks.jerk <= machine.max_jerks * (1 + 1e-9))
+    assert_valid_plan(problem, second, "jerk_limited")
