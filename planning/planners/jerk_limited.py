@@ -29,13 +29,14 @@ from planning.interpolation.time_laws import QuinticLaw
 from planning.machine.model import JOINTS
 from planning.paths.joint_paths import (JointSplinePath, StraightJointPath,
                                         checked_tip_following_path)
-from planning.planners.boundary import path_rates
+from planning.planners.boundary import check_boundary_state, end_poses, path_rates
 from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
                                               plan_segments, unit_peaks)
 from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
-from planning.planners.sampling import rate_peaks, rate_ratios, shortest_by_scaling
+from planning.planners.sampling import (MAX_DURATION, rate_peaks, rate_ratios,
+                                       shortest_by_scaling)
 
 NAME = "jerk_limited"
 MARGIN = 5e-3
@@ -209,6 +210,23 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
                        f"this moving state still finds {reason}", field="method", value=NAME)
 
 
+def _lower_bound(problem: PlanProblem, paths) -> float:
+    """A duration (s) no plan from rest can beat: every rod covers its net travel along each
+    segment at best as a free S-curve would, within each of its limits alone (v t >= d,
+    a t^2 / 4 >= d, j t^3 / 32 >= d)."""
+    from planning.optimisation.jerk_limited import rod_path_derivatives
+
+    limits, total = problem.limits, 0.0
+    for path, _tip in paths:
+        lengths = rod_path_derivatives(problem.machine, path, np.array([0.0, 1.0]))[0]
+        travel = np.abs(lengths[1] - lengths[0])
+        total += float(np.max(np.maximum.reduce([
+            travel / np.maximum(limits.max_extend_speed, limits.max_retract_speed),
+            2.0 * np.sqrt(travel / limits.max_acceleration),
+            np.cbrt(32.0 * travel / limits.max_jerk)])))
+    return total
+
+
 def plan(problem: PlanProblem) -> PlanResult:
     """The jerk-limited shortest plan along ``problem.path`` (or, with ``duration``, the same
     stretched to it from rest, or solved for it from a moving state)."""
@@ -216,6 +234,19 @@ def plan(problem: PlanProblem) -> PlanResult:
     paths = _paths(problem)
     boundaries = _boundaries(problem, paths)
     moving = not all(b.at_rest for b in boundaries)
+    check_boundary_state(problem.machine, np.stack(end_poses(problem.machine, problem.path)),
+                         problem.boundary, problem.limits, 1.0)
+    if not moving:      # refuse before any optimisation what no plan can do (Ipopt would wander)
+        bound = _lower_bound(problem, paths)
+        if bound > MAX_DURATION:
+            raise Infeasible(f"the rod limits make any plan last at least {bound:.4g} s, longer "
+                             f"than the {MAX_DURATION:.0f} s a plan may", field="limits",
+                             value=bound, limit=MAX_DURATION)
+        if problem.duration is not None and problem.duration < bound:
+            raise Infeasible(f"duration {problem.duration:.4f} s is too short: the rods' travel "
+                             f"within their speed, acceleration and jerk limits needs at least "
+                             f"{bound:.4f} s (plan without a duration for the shortest)",
+                             field="duration", value=problem.duration, limit=bound)
     shares = [None] * len(paths)
     if moving and problem.duration is not None:
         fastest = [_segment(problem, path, tip, b, None, deadline)[0].duration
