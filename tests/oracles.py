@@ -54,3 +54,120 @@ def cylinder_lengths(machine, q):
     return np.stack([np.linalg.norm(p["A2"] - p["A1"], axis=1),
                      np.linalg.norm(p["B2"] - p["B1"], axis=1),
                      np.linalg.norm(p["C2"] - p["C1"], axis=1)], axis=1)
+
+
+def tip_inverse(machine, x, y, psi):
+    """(N, 3) joint angles putting the tooth tip at (x, y) (m) with bucket angle psi (rad), by
+    plane geometry of the pins: the wrist O3 back from the tip along the bucket, then the elbow O2
+    where the boom circle about O1 meets the stick circle about O3, on the side whose stick angle
+    lies in the stick's range. Angles are wrapped into the joint ranges by whole turns."""
+    pins = machine.pins
+    x, y, psi = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, psi)))
+    boom, stick, tip = (np.asarray(pins[b][p], dtype=float)
+                        for b, p in (("boom", "O2"), ("stick", "O3"), ("bucket", "tip")))
+    wrist = np.stack([x, y], axis=-1) - rotate(psi, tip)
+    r1, r2 = np.hypot(*boom), np.hypot(*stick)
+    dist = np.linalg.norm(wrist, axis=-1)
+    along = (r1**2 - r2**2 + dist**2) / (2 * dist)
+    height = np.sqrt(r1**2 - along**2)
+    unit = wrist / dist[..., None]
+    normal = np.stack([-unit[..., 1], unit[..., 0]], axis=-1)
+    low, high = machine.joint_limits[:, 0], machine.joint_limits[:, 1]
+
+    def wrapped(angle, j):
+        return angle - 2 * np.pi * np.floor((angle - low[j]) / (2 * np.pi))
+
+    for side in (1.0, -1.0):
+        elbow = along[..., None] * unit + side * height[..., None] * normal
+        a2 = np.arctan2(elbow[..., 1], elbow[..., 0]) - np.arctan2(boom[1], boom[0])
+        arm = wrist - elbow
+        a3 = np.arctan2(arm[..., 1], arm[..., 0]) - np.arctan2(stick[1], stick[0])
+        q = np.stack([wrapped(a2, 0), wrapped(a3 - a2, 1), wrapped(psi - a3, 2)], axis=-1)
+        if np.all((q[..., 1] >= low[1] - 1e-9) & (q[..., 1] <= high[1] + 1e-9)):
+            return q
+    raise ValueError("no elbow side keeps the stick in its range")
+
+
+def rod_coefficients_by_differences(lengths_of_s, s, step=1e-4):
+    """(c1, c2) = (dL/ds, d2L/ds2), (N, 3) each, at (N,) values of s by fourth-order central
+    differences of ``lengths_of_s`` ((M,) s -> (M, 3) cylinder lengths, m)."""
+    s = np.asarray(s, dtype=float)
+    at = [lengths_of_s(s + k * step) for k in (-2, -1, 0, 1, 2)]
+    c1 = (at[0] - 8 * at[1] + 8 * at[3] - at[4]) / (12 * step)
+    c2 = (-at[0] + 16 * at[1] - 30 * at[2] + 16 * at[3] - at[4]) / (12 * step**2)
+    return c1, c2
+
+
+def time_optimal_duration(s, c1, c2, max_acceleration, max_extend_speed, max_retract_speed,
+                          pistons=None, annuli=None, max_pump_flow=None, sd_start=0.0,
+                          sd_end=0.0, profile=False):
+    """The shortest time (s) to follow a path s in [0, 1] under rod limits, by phase-plane
+    integration in x = (ds/dt)^2 on the grid ``s`` (N,): the velocity limit curve from the speed,
+    pump-flow and acceleration limits at each point, a backward pass of the largest x from which
+    the end is still reachable braking as hard as the limits allow (min s''), and a forward pass
+    accelerating as hard as they allow (max s'') under it. Rod velocity c1 s', rod acceleration
+    c2 s'^2 + c1 s''; limits per cylinder (3,), pump flow sum(area by direction x |rod speed|).
+
+    Explicit Euler along s with the limits held at the grid points: its error falls as 1/N (about
+    1e-4 at 20,000 points on the test paths). With ``profile``: (duration, x (N,), the velocity
+    limit curve (N,)).
+    """
+    s = np.asarray(s, dtype=float)
+    delta = np.diff(s)
+    a_max = np.asarray(max_acceleration, dtype=float)
+    moving = np.abs(c1) > 1e-12
+    safe = np.where(moving, c1, 1.0)
+    # u bounds per cylinder from -a_max <= c1 u + c2 x <= a_max, linear in x:
+    # lo = alpha + beta x <= u <= gamma + beta x = hi
+    beta = -c2 / safe
+    alpha = np.where(moving, -a_max / np.abs(safe), -np.inf)
+    gamma = np.where(moving, a_max / np.abs(safe), np.inf)
+    # velocity limit curve: speeds, pump flow, cylinders that do not move, and lo <= hi
+    speed = np.where(c1 >= 0, max_extend_speed, max_retract_speed)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        limit = np.min(np.where(moving, speed**2 / c1**2, np.inf), axis=1)
+        still = np.where(~moving & (np.abs(c2) > 0), a_max / np.abs(c2), np.inf)
+        limit = np.minimum(limit, np.min(still, axis=1))
+        if max_pump_flow is not None:
+            area = np.where(c1 >= 0, pistons, annuli)
+            limit = np.minimum(limit, (max_pump_flow / np.sum(area * np.abs(c1), axis=1))**2)
+        for j in range(3):
+            for k in range(3):
+                if j == k:
+                    continue       # lo_j <= hi_j always: their gap is 2 a_max / |c1|
+                # alpha_j + beta_j x <= gamma_k + beta_k x
+                slope = beta[:, j] - beta[:, k]
+                bound = (gamma[:, k] - alpha[:, j]) / slope
+                ok = moving[:, j] & moving[:, k] & (slope > 0)
+                limit = np.minimum(limit, np.where(ok, bound, np.inf))
+    n = s.size
+    # backward pass: the largest controllable x at each point
+    reach = np.empty(n)
+    reach[-1] = sd_end**2
+    al, be, ga = alpha.tolist(), beta.tolist(), gamma.tolist()
+    lim, dl = limit.tolist(), delta.tolist()
+    for k in range(n - 2, -1, -1):
+        best, h2, nxt = lim[k], 2.0 * dl[k], reach[k + 1]
+        for j in range(3):
+            if al[k][j] == -np.inf:
+                continue
+            factor = 1.0 + h2 * be[k][j]
+            if factor > 0:
+                best = min(best, (nxt - h2 * al[k][j]) / factor)
+        reach[k] = max(best, 0.0)
+    if sd_start**2 > reach[0] * (1 + 1e-9):
+        raise ValueError("the start rate cannot be followed within the limits")
+    x = np.empty(n)
+    x[0] = sd_start**2
+    rch = reach.tolist()
+    for k in range(n - 1):
+        h2, xk = 2.0 * dl[k], x[k]
+        best = rch[k + 1]
+        for j in range(3):
+            if ga[k][j] == np.inf:
+                continue
+            best = min(best, xk + h2 * (ga[k][j] + be[k][j] * xk))
+        x[k + 1] = max(best, 0.0)
+    root = np.sqrt(x)
+    duration = float(np.sum(2.0 * delta / (root[:-1] + root[1:])))
+    return (duration, x, limit) if profile else duration

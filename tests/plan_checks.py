@@ -15,7 +15,31 @@ def _agrees(derivative, samples, t, keep, relative=2e-3):
     """Sampled derivative against a second-order finite difference of the samples."""
     numeric = np.gradient(samples, t, axis=0, edge_order=2)
     scale = np.abs(derivative).max() + 1e-12
-    return np.abs(numeric - derivative)[keep].max() <= relative * scale
+    error = np.abs(numeric - derivative)[keep].max()
+    assert error <= relative * scale, (error, scale)
+    return True
+
+
+def _assert_derivatives(problem, result) -> bool:
+    """Sampled derivatives against finite differences of the samples, away from the ends and
+    from the instants where a time law's acceleration jumps (switches) or a segment ends (where
+    jerk may jump); False when no sample lies that far from them."""
+    joints, cylinders, t = result.joints, result.cylinders, result.joints.t
+    switches = list(result.diagnostics.get("switch_times", []))
+    ends = list(np.cumsum(result.diagnostics.get("segment_durations", [])))
+    keep = np.ones(t.size, dtype=bool)
+    keep[[0, -1]] = False
+    for instant in switches + ends:
+        keep &= np.abs(t - instant) > 1.5 * problem.sample_time
+    if not keep.any():
+        return False
+    pairs = [(joints.qd, joints.q), (joints.qdd, joints.qd),
+             (cylinders.velocity, cylinders.length), (cylinders.acceleration, cylinders.velocity)]
+    if not switches:
+        pairs.append((joints.qddd, joints.qdd))
+    for derivative, samples in pairs:
+        assert _agrees(derivative, samples, t, keep)
+    return True
 
 
 def assert_valid_plan(problem, result, method, dense_factor=20):
@@ -25,20 +49,9 @@ def assert_valid_plan(problem, result, method, dense_factor=20):
     assert t[0] == 0.0 and np.isclose(t[-1], result.duration)
     assert np.allclose(np.diff(t)[:-1], problem.sample_time)
     assert 0 < t[-1] - t[-2] <= problem.sample_time + 1e-12
-    # derivatives are derivatives, away from the ends and from the instants where a time law's
-    # acceleration jumps (LSPB switches) or a segment ends (where jerk may jump)
-    switches = list(result.diagnostics.get("switch_times", []))
-    ends = list(np.cumsum(result.diagnostics.get("segment_durations", [])))
-    keep = np.ones(t.size, dtype=bool)
-    keep[[0, -1]] = False
-    for instant in switches + ends:
-        keep &= np.abs(t - instant) > 1.5 * problem.sample_time
-    pairs = [(joints.qd, joints.q), (joints.qdd, joints.qd),
-             (cylinders.velocity, cylinders.length), (cylinders.acceleration, cylinders.velocity)]
-    if not switches:
-        pairs.append((joints.qddd, joints.qdd))
-    for derivative, samples in pairs:
-        assert _agrees(derivative, samples, t, keep)
+    # derivatives are derivatives (on the samples, and on the dense re-plan below, whose samples
+    # also fall between a TOPP-RA law's switches, often closer than the sample time)
+    checked = _assert_derivatives(problem, result)
     # cylinders and tip are what independent geometry says of the joints
     assert np.abs(cylinders.length - oracles.cylinder_lengths(machine, joints.q)).max() < 1e-9
     assert np.allclose(cylinders.displacement, cylinders.length - machine.min_lengths)
@@ -51,6 +64,7 @@ def assert_valid_plan(problem, result, method, dense_factor=20):
                                         sample_time=problem.sample_time / dense_factor,
                                         max_samples=10**7)
     dense = plan(dense_problem, method)
+    assert _assert_derivatives(dense_problem, dense) or checked, "no sample away from switches"
     peaks = rod_peaks(machine, dense.joints.q, dense.joints.qd, dense.joints.qdd)
     assert np.all(peaks.speed <= problem.limits.max_speed * (1 + 1e-9)), peaks.speed
     assert np.all(peaks.acceleration <= problem.limits.max_acceleration * (1 + 1e-9))

@@ -2,7 +2,7 @@
 and the integrated squared jerk (numpy only).
 
 The optimiser enforces the rod limits at its knots only; these checks look between them, on the
-exact piecewise-polynomial motion, with the library's own chain rule (``rod_peaks``).
+exact piecewise-polynomial motion, and find its peaks exactly (``planning.planners.peaks``).
 """
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ import numpy as np
 from planning.machine.model import JOINTS, Machine
 from planning.optimisation.motion import JointMotion, PathMotion
 from planning.planners.problem import CylinderPeaks, RodLimits
-from planning.planners.sampling import rate_ratios, rod_peaks
+from planning.planners.peaks import joint_motion_peaks
+from planning.planners.sampling import rate_ratios
 
 DENSE_POINTS_PER_INTERVAL = 16
 """Grid points per optimiser interval for the dense re-check (the motion is smooth inside one)."""
@@ -39,22 +40,22 @@ class DenseCheck:
 
 def dense_check(machine: Machine, motion: JointMotion | PathMotion, limits: RodLimits,
                 per_interval: int = DENSE_POINTS_PER_INTERVAL) -> DenseCheck:
-    """Rod peaks and joint-range excursion of ``motion`` at every knot and between them."""
-    t = motion.joints.dense_times(per_interval) if isinstance(motion, JointMotion) else \
-        motion.time_law.dense_times(per_interval)
-    q, qd, qdd, _jerk = motion.sample(t)
-    peaks = rod_peaks(machine, q, qd, qdd)
+    """Rod peaks and joint-range excursion of ``motion``, found exactly: a grid of
+    ``per_interval`` points per interval refined around every maximum
+    (``planning.planners.peaks``)."""
+    peaks, highest, lowest, _t_high, _t_low = joint_motion_peaks(
+        machine, lambda t: tuple(motion.sample(t)), motion.knots, per_interval)
     rate, acceleration, rate_reason, acceleration_reason = rate_ratios(peaks, limits)
     ratio, reason = (rate, rate_reason) if rate >= acceleration else \
         (acceleration, acceleration_reason)
     low, high = machine.joint_limits[:, 0], machine.joint_limits[:, 1]
-    excess = np.maximum(low - q, q - high).max(axis=0)
+    excess = np.maximum(low - lowest, highest - high)
     j = int(np.argmax(excess))
     range_excess = max(float(excess[j]), 0.0)
     range_reason = (f"{JOINTS[j]} angle leaves [{low[j]:.6f}, {high[j]:.6f}] rad by "
                     f"{range_excess:.3g} rad") if range_excess > 0 else ""
     return DenseCheck(peaks, ratio, reason, rate, acceleration, range_excess, range_reason,
-                      t.size)
+                      per_interval * (motion.knots.size - 1))
 
 
 def squared_jerk_integral(motion: JointMotion | PathMotion) -> float:

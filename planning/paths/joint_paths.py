@@ -22,7 +22,11 @@ from planning.kinematics.tip import (ANGLE_ROUND_OFF, inverse_kinematics, whole_
 from planning.machine.model import JOINTS, Machine
 
 VALIDATION_POINTS = 2001
-"""Points of s at which a path is checked for reach, joint ranges and strokes."""
+"""Points of s at which a path is checked for reach."""
+RANGE_POINTS_PER_INTERVAL = 64
+"""Grid points of s per smooth interval of a path (at least ``RANGE_POINTS``) that bracket each
+joint's extrema before they are refined (``planning.planners.peaks``)."""
+RANGE_POINTS = 257
 
 
 class JointPathOfS(Protocol):
@@ -39,6 +43,8 @@ class StraightJointPath:
 
     start: np.ndarray
     end: np.ndarray
+
+    intervals = 1
 
     def derivatives(self, s, order: int = 3):
         s = np.asarray(s, dtype=float)[:, None]
@@ -59,8 +65,14 @@ class JointSplinePath:
         chords = np.linalg.norm(np.diff(points, axis=0), axis=1)
         knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
         natural = [(3, np.zeros(3)), (4, np.zeros(3))]
+        object.__setattr__(self, "knots", knots)
         object.__setattr__(self, "_spline", make_interp_spline(knots, points, k=5,
                                                                bc_type=(natural, natural)))
+
+    @property
+    def intervals(self) -> int:
+        """Smooth pieces of the path: one per waypoint interval."""
+        return len(self.waypoints) - 1
 
     def derivatives(self, s, order: int = 3):
         s = np.asarray(s, dtype=float)
@@ -87,6 +99,11 @@ class TipFollowingPath:
         q = np.stack(inverse_kinematics(self.machine, *self.tip_path.pose(s)), axis=-1)
         object.__setattr__(self, "_turns", whole_turns(self.machine, q)[1])
 
+    @property
+    def intervals(self) -> int:
+        """Smooth pieces of the path: those of its tip path (one for a line or a parabola)."""
+        return getattr(self.tip_path, "intervals", 1)
+
     def positions(self, s) -> np.ndarray:
         """q(s) alone, (N, 3) rad: cheaper than ``derivatives`` when no derivative is needed."""
         s = np.asarray(s, dtype=float)
@@ -112,19 +129,78 @@ class TipFollowingPath:
             i = int(reach.field.rsplit(".", 1)[1])
             raise Unreachable(f"the path leaves the workspace at s = {s[i]:.4f}: {reach.message}",
                               field=field, value=pose[i, :2].tolist(), limit=reach.limit)
-        q = self.positions(s)
-        low, high = self.machine.joint_limits[:, 0], self.machine.joint_limits[:, 1]
-        outside = first_outside(q, low, high, ANGLE_ROUND_OFF)
-        if outside is not None:
-            i, j = outside
-            length = float(cylinder_lengths(self.machine, q[i][None])[0, j])
-            cylinder = self.machine.cylinders[j]
+        exit = range_exit(self.machine, self)
+        if exit is not None:
+            where, j, q = exit
+            x, y = (float(np.ravel(v)[0]) for v in self.tip_path.pose(np.array([where]))[:2])
             raise Unreachable(
-                f"the path point ({pose[i, 0]:.4f}, {pose[i, 1]:.4f}) m at s = {s[i]:.4f} needs "
-                f"the {JOINTS[j]} at {q[i, j]:.4f} rad, outside its range [{low[j]:.4f}, "
-                f"{high[j]:.4f}] rad: the {JOINTS[j]} cylinder would be {length:.4f} m, outside "
-                f"its stroke [{cylinder.min_length}, {cylinder.max_length}] m",
-                field=field, value=pose[i, :2].tolist(), limit=[float(low[j]), float(high[j])])
+                f"the path point ({x:.4f}, {y:.4f}) m at s = {where:.4f} needs the "
+                f"{_outside(self.machine, j, q)}", field=field, value=[x, y],
+                limit=self.machine.joint_limits[j].tolist())
+
+
+def path_intervals(path) -> int:
+    """Smooth pieces of a path (spline waypoint intervals; 1 for a line, a parabola)."""
+    return getattr(path, "intervals", 1)
+
+
+def range_exit(machine: Machine, path: JointPathOfS) -> tuple[float, int, np.ndarray] | None:
+    """(s, joint, q there) of the first point of ``path`` outside a joint range (beyond the
+    round-off ``ANGLE_ROUND_OFF``), or None. Exact: each joint's extrema along s are refined from
+    a grid by root-finding on dq/ds (``planning.planners.peaks.peaks_of``), not only sampled."""
+    from planning.planners.peaks import peaks_of     # planners build on paths
+
+    low, high = machine.joint_limits[:, 0], machine.joint_limits[:, 1]
+    points = max(RANGE_POINTS, RANGE_POINTS_PER_INTERVAL * path_intervals(path) + 1)
+
+    def evaluate(s):
+        q, qs = path.derivatives(s, order=2)[:2]
+        return np.concatenate([q, -q], axis=1), np.concatenate([qs, -qs], axis=1)
+
+    found = peaks_of(evaluate, [0.0, 1.0], points, floor=np.concatenate([high, -low]))
+    over = found.value - np.concatenate([high, -low]) > ANGLE_ROUND_OFF
+    if not over.any():
+        return None
+    # The first grid point outside, or (between grid points) the earliest refined extremum.
+    s = np.linspace(0.0, 1.0, points)
+    outside = first_outside(path.derivatives(s, order=2)[0], low, high, ANGLE_ROUND_OFF)
+    where = s[outside[0]] if outside is not None else float(np.min(found.at[over]))
+    q = path.derivatives(np.array([where]), order=2)[0][0]
+    bad = np.nonzero((q < low - ANGLE_ROUND_OFF) | (q > high + ANGLE_ROUND_OFF))[0]
+    j = int(bad[0]) if bad.size else int(np.nonzero(over)[0][0] % 3)
+    return float(where), j, q
+
+
+def _outside(machine: Machine, j: int, q: np.ndarray) -> str:
+    """'boom at 1.2 rad, outside its range [...]: the boom cylinder would be ... m, outside its
+    stroke [...] m' for joint j at the joint angles q (3,)."""
+    low, high = machine.joint_limits[j]
+    length = float(cylinder_lengths(machine, q[None])[0, j])
+    cylinder = machine.cylinders[j]
+    return (f"{JOINTS[j]} at {q[j]:.4f} rad, outside its range [{low:.4f}, {high:.4f}] rad: the "
+            f"{JOINTS[j]} cylinder would be {length:.4f} m, outside its stroke "
+            f"[{cylinder.min_length}, {cylinder.max_length}] m")
+
+
+def checked_joint_path(machine: Machine, waypoints, field: str = "path.waypoints"):
+    """The joint path through ``waypoints`` (M, 3) rad (in range, validated by the caller): the
+    straight line for two, the C4 spline (``JointSplinePath``) for more, which may swing outside
+    a joint range between waypoints: ``Unreachable`` names the first point outside."""
+    waypoints = np.asarray(waypoints, dtype=float)
+    if len(waypoints) == 2:
+        return StraightJointPath(waypoints[0], waypoints[1])   # a box is convex: inside
+    path = JointSplinePath(waypoints)
+    exit = range_exit(machine, path)
+    if exit is not None:
+        where, j, q = exit
+        after = int(np.clip(np.searchsorted(path.knots, where, side="right") - 1, 0,
+                            len(waypoints) - 2))
+        raise Unreachable(
+            f"the spline through the waypoints leaves a joint range between waypoints {after} "
+            f"and {after + 1} (s = {where:.4f}): it needs the {_outside(machine, j, q)}; move "
+            "those waypoints inward or add one where it overshoots", field=field,
+            value=[float(v) for v in q], limit=machine.joint_limits[j].tolist())
+    return path
 
 
 CHECKED_PATHS = 64

@@ -86,6 +86,11 @@ class SplinePath:
             spline = make_interp_spline(knots, points, k=5, bc_type=(natural, natural))
         object.__setattr__(self, "_spline", spline)
 
+    @property
+    def intervals(self) -> int:
+        """Smooth pieces of the path: one per waypoint interval."""
+        return len(self.waypoints) - 1
+
     def pose(self, s):
         spline = self._spline
         if isinstance(s, Jet):

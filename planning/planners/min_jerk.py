@@ -23,12 +23,16 @@ from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
 from planning.planners.load_limits import motion_force_peaks, motion_stretch
+from planning.planners.peaks import joint_motion_peaks
 from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
-from planning.planners.sampling import MAX_DURATION, assemble_result, rod_peaks, sample_times
+from planning.planners.sampling import MAX_DURATION, assemble_result, sample_times
 
 NAME = "min_jerk"
 DENSE_PER_INTERVAL = 64
+"""Grid points per interval for the dynamic limits and the forces (checked on a grid)."""
+EXACT_POINTS_PER_INTERVAL = 16
+"""Grid points per interval that bracket the rod peaks before they are refined exactly."""
 PATH_INTERVALS = 32
 """Constant-jerk intervals of a path's time law s(t): plans as good as with 48 here (durations
 within 0.05 %) at 60 % of the solve time."""
@@ -111,9 +115,11 @@ def _dense_motion(result):
     return result.sample(np.clip(t, 0.0, result.duration))[:3]
 
 
-def _dense_peaks(problem: PlanProblem, result) -> CylinderPeaks:
-    """Rod peaks of one optimised segment on its dense grid (``_dense_motion``)."""
-    return rod_peaks(problem.machine, *_dense_motion(result))
+def _exact_peaks(problem: PlanProblem, result) -> CylinderPeaks:
+    """Rod peaks of one optimised segment as returned (after any stretch), found exactly
+    (``peaks.joint_motion_peaks``, the optimiser's dense-check grid refined)."""
+    return joint_motion_peaks(problem.machine, lambda t: tuple(result.sample(t)), result.knots,
+                              EXACT_POINTS_PER_INTERVAL)[0]
 
 
 LOAD_ATTEMPTS = 4
@@ -210,5 +216,5 @@ def plan(problem: PlanProblem) -> PlanResult:
     return assemble_result(
         NAME, problem, t, q, qd, qdd, qddd,
         shortest_duration=sum(shortest) if all(s is not None for s in shortest) else None,
-        peaks=CylinderPeaks.worst([_dense_peaks(problem, result) for result in results]),
+        peaks=CylinderPeaks.worst([_exact_peaks(problem, result) for result in results]),
         diagnostics=diagnostics, force_peaks=force_peaks)

@@ -27,18 +27,26 @@ from planning.constraints import ForcePeaks, load_limits, path_forces
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
 from planning.kinematics.cylinders import (cylinder_derivatives, cylinder_lengths,
-                                           rod_displacements)
+                                           cylinder_motion, rod_displacements)
 from planning.kinematics.tip import tip_pose
-from planning.paths.joint_paths import JointPathOfS
+from planning.paths.joint_paths import JointPathOfS, path_intervals
+from planning.planners.peaks import (Peaks, cylinder_peaks, peaks_of, rod_coefficients,
+                                     rod_motion, rod_signals)
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 from planning.planners.sampling import assemble_result, limit_ratio, rate_peaks, sample_times
 from planning.trajectory import CylinderTrajectory
 
 DENSE_POINTS = 1000
-"""Grid points per segment for limit checks, in s or in normalised time; a law with switches is
-checked on both sides of each switch as well."""
-MARGIN = 1e-5
-"""Relative margin on the limits for peaks that fall between grid points."""
+"""Grid points per segment in normalised time that bracket every peak before it is refined
+(``peaks.peaks_of``); more where the path has many intervals or the law many pieces."""
+PATH_POINTS_PER_INTERVAL = 16
+"""Grid points per smooth interval of the path (a spline's waypoint interval)."""
+MIN_POINTS_PER_PIECE = 4
+"""Grid points per piece of a time law at least (TOPP-RA's constant-s'' intervals are short)."""
+MARGIN = 1e-9
+"""Relative margin on the limits: peaks are exact (``peaks.peaks_of``), so only round-off."""
+GRID_MARGIN = 1e-5
+"""Relative margin on the limits still checked on a grid (``dense_times``): the dynamic ones."""
 
 
 @dataclass(frozen=True)
@@ -127,13 +135,26 @@ def dense_times(law) -> np.ndarray:
                                      np.nextafter(switches, 1.0)]))
 
 
+def law_peaks(problem: PlanProblem, path: JointPathOfS, law, floor=None) -> Peaks:
+    """The exact maxima of the 13 rod signals (``peaks.rod_signals``) of a segment stretched to
+    1 s, over normalised time, with the law's switch times as piece edges. ``floor`` (13,): also
+    refine every local maximum that could reach it (``peaks.peaks_of``)."""
+    machine = problem.machine
+    edges = np.concatenate([[0.0], np.asarray(law.switch_times, dtype=float), [1.0]])
+    wanted = max(DENSE_POINTS, PATH_POINTS_PER_INTERVAL * path_intervals(path))
+    points = max(MIN_POINTS_PER_PIECE, -(-wanted // (edges.size - 1)))
+
+    def evaluate(tau):
+        s, s1, s2, s3 = law.unit(tau)
+        coefficients = rod_coefficients(machine, *path.derivatives(s))
+        return rod_signals(machine, *rod_motion(*coefficients, s1, s2, s3))
+
+    return peaks_of(evaluate, edges, points, floor)
+
+
 def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
-    """Rod peaks of a segment stretched to 1 s, on a dense grid of normalised time (plus both
-    sides of the law's switch times, where a trapezoid's acceleration jumps)."""
-    s, s1, s2, _ = law.unit(dense_times(law))
-    velocity, curvature = _coefficients(problem.machine, path).at(s)
-    s1, s2 = s1[:, None], s2[:, None]
-    return rate_peaks(problem.machine, velocity * s1, curvature * s1**2 + velocity * s2)
+    """Rod peaks of a segment stretched to 1 s, found exactly (``law_peaks``)."""
+    return cylinder_peaks(law_peaks(problem, path, law).value)
 
 
 def _peaks(segments: Sequence[Segment], durations) -> CylinderPeaks:
@@ -176,16 +197,12 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
         (s, sd, sdd), motion = _motion(seg.path, seg.law, durations[i], t[mask] - starts[i])
         for target, values in zip((q, qd, qdd, qddd), motion):
             target[mask] = values
-        # Rod rates by the chain rule in s, from the path's rod coefficients (computed once per
-        # path, interpolated to within 5e-10 relative): no second linkage jet pass over the samples.
-        velocity, curvature = _coefficients(problem.machine, seg.path).at(s)
-        sd, sdd = sd[:, None], sdd[:, None]
-        rod_velocity[mask] = velocity * sd
-        rod_acceleration[mask] = curvature * sd**2 + velocity * sdd
+        _lengths, rod_velocity[mask], rod_acceleration[mask] = cylinder_motion(
+            problem.machine, *motion[:3])
         if forces is not None:      # from the path's force terms, as the rod rates
             forces[mask] = RodForceModel.of(problem.machine, problem.load).along_path(
                 path_forces(problem.machine, seg.path, problem.load, s), rod_velocity[mask],
-                sd[:, 0], sdd[:, 0])
+                sd, sdd)
         if seg.tip_path is not None and s.size:
             wanted[mask] = np.stack([np.broadcast_to(v, s.shape) for v in seg.tip_path.pose(s)],
                                     axis=-1)[:, :2]
@@ -224,7 +241,7 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
     out, reason = [], None
     for seg in segments:
         factor = load_stretch(problem, seg.path, seg.law, _coefficients(problem.machine, seg.path),
-                              dense_times(seg.law), seg.tip_path) * (1.0 + MARGIN)
+                              dense_times(seg.law), seg.tip_path) * (1.0 + GRID_MARGIN)
         if factor > seg.shortest:
             seg = dataclasses.replace(seg, shortest=factor)
             reason = "the cylinder force or valve capacity at this load"

@@ -21,26 +21,29 @@ import numpy as np
 from planning.errors import Infeasible, InvalidProblem, Unreachable
 from planning.interpolation.quintic import QuinticSpline
 from planning.kinematics.cylinders import cylinder_lengths
-from planning.kinematics.bounds import first_outside
 from planning.kinematics.tip import ANGLE_ROUND_OFF, check_joint_angles
 from planning.machine.model import JOINTS
 from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.paths.joint_paths import checked_tip_following_path
 from planning.planners.boundary import check_boundary_state, path_rates, shortest_feasible
 from planning.planners.load_limits import motion_force_peaks, motion_stretch
+from planning.planners.path_following import GRID_MARGIN
 from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
                                               plan_segments, unit_peaks)
+from planning.planners.peaks import joint_motion_peaks
 from planning.planners.problem import CartesianPath, CylinderPeaks, PlanProblem, PlanResult
-from planning.planners.sampling import (assemble_result, limit_ratio, rod_peaks, sample_times,
+from planning.planners.sampling import (assemble_result, limit_ratio, sample_times,
                                        shortest_by_scaling)
 
 NAME = "quintic"
-DENSE_POINTS_PER_SEGMENT = 1000
-MARGIN = 1e-5
-"""Relative margin on the rod limits, for peaks that fall between dense grid points (the dense grid
-misses a peak by about 1e-6 of its value)."""
+DENSE_POINTS_PER_SEGMENT = 200
+"""Grid points per segment that bracket the peaks before they are refined exactly."""
+LOAD_POINTS_PER_SEGMENT = 1000
+"""Grid points per segment for the dynamic limits, still checked on a grid (``GRID_MARGIN``)."""
+MARGIN = 1e-9
+"""Relative margin on the rod limits: the peaks are exact, so only round-off."""
 FEASIBLE_RATIO = 1.0 - MARGIN / 2
 """Largest peak/limit ratio on the dense grid that counts as within the limits."""
 LONGEST_SEARCHED_DURATION = 3600.0
@@ -72,32 +75,37 @@ def _spline(problem: PlanProblem, fractions: np.ndarray, duration: float) -> Qui
                          b.end_velocity, b.end_acceleration)
 
 
-def _range_violation(problem: PlanProblem, t: np.ndarray, q: np.ndarray) -> Unreachable | None:
-    """An error naming the first time the motion leaves a joint range, or None."""
+def _range_violation(problem: PlanProblem, highest, lowest, t_highest,
+                     t_lowest) -> Unreachable | None:
+    """An error naming the earliest exact extremum of the motion outside a joint range, or None
+    (``highest``, ``lowest``: each joint's largest and smallest angle, rad, at those times, s)."""
     low, high = problem.machine.joint_limits[:, 0], problem.machine.joint_limits[:, 1]
-    outside = first_outside(q, low, high, ANGLE_ROUND_OFF)
-    if outside is None:
+    outside = [(t_highest[j], j, highest[j]) for j in range(3)
+               if highest[j] > high[j] + ANGLE_ROUND_OFF]
+    outside += [(t_lowest[j], j, lowest[j]) for j in range(3)
+                if lowest[j] < low[j] - ANGLE_ROUND_OFF]
+    if not outside:
         return None
-    i, j = outside
+    t, j, value = min(outside)
     return Unreachable(
         f"the quintic through these waypoints leaves the {JOINTS[j]} joint range "
-        f"[{low[j]:.6f}, {high[j]:.6f}] rad at t = {t[i]:.4f} s ({q[i, j]:.6f} rad): "
+        f"[{low[j]:.6f}, {high[j]:.6f}] rad at t = {t:.4f} s ({value:.6f} rad): "
         f"move the waypoints inward or add one where it overshoots",
-        field="path.waypoints", value=float(q[i, j]), limit=[float(low[j]), float(high[j])])
+        field="path.waypoints", value=float(value), limit=[float(low[j]), float(high[j])])
 
 
 def _dense_check(problem: PlanProblem, spline: QuinticSpline):
-    """(peaks, ratio, reason, joint-range error or None) on a dense grid of the spline."""
-    points = DENSE_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1
-    t = np.linspace(0.0, spline.duration, points)
-    q = spline(t)
-    qd, qdd = spline(t, 1), spline(t, 2)
-    peaks = rod_peaks(problem.machine, q, qd, qdd)
+    """(peaks, ratio, reason, joint-range error or None), the peaks of the spline found exactly
+    (``peaks.joint_motion_peaks``: a grid per segment refined around each maximum)."""
+    peaks, highest, lowest, t_highest, t_lowest = joint_motion_peaks(
+        problem.machine, lambda t: tuple(spline(t, k) for k in range(4)), spline.knots,
+        DENSE_POINTS_PER_SEGMENT)
     ratio, reason = limit_ratio(peaks, problem.limits)
-    load_ratio = motion_stretch(problem, q, qd, qdd) ** 2     # value over bound of the rows
-    if load_ratio > ratio:
+    t = np.linspace(0.0, spline.duration, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
+    load_ratio = motion_stretch(problem, spline(t), spline(t, 1), spline(t, 2)) ** 2
+    if load_ratio > ratio:     # the dynamic limits' rows, on the grid (value over bound)
         ratio, reason = load_ratio, LOAD_REASON
-    return peaks, ratio, reason, _range_violation(problem, t, q)
+    return peaks, ratio, reason, _range_violation(problem, highest, lowest, t_highest, t_lowest)
 
 
 LOAD_REASON = "the cylinder force or valve capacity at this load"
@@ -107,7 +115,7 @@ def _dense_force_peaks(problem: PlanProblem, spline: QuinticSpline):
     """Force and valve peaks on the dense grid of ``_dense_check`` (None without a load)."""
     if problem.load is None:
         return None
-    t = np.linspace(0.0, spline.duration, DENSE_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
+    t = np.linspace(0.0, spline.duration, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
     return motion_force_peaks(problem, spline(t), spline(t, 1), spline(t, 2))
 
 
@@ -146,7 +154,7 @@ def plan(problem: PlanProblem) -> PlanResult:
         duration = problem.duration if problem.duration is not None else shortest
         peaks = unit.scaled(duration)
         ratio, reason = limit_ratio(peaks, problem.limits)
-        load_ratio = (load_shortest / (1.0 + MARGIN) / duration) ** 2
+        load_ratio = (load_shortest / (1.0 + GRID_MARGIN) / duration) ** 2
         if load_ratio > ratio:
             ratio, reason = load_ratio, LOAD_REASON
         spline = _spline(problem, fractions, duration)
@@ -175,8 +183,8 @@ def _load_shortest(problem: PlanProblem, fractions: np.ndarray) -> float:
     """The shortest rest-to-rest duration (s) under the dynamic limits, from the rows on the
     dense grid of the plan stretched to 1 s (0 without them)."""
     spline = _spline(problem, fractions, 1.0)
-    t = np.linspace(0.0, 1.0, DENSE_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
-    return motion_stretch(problem, spline(t), spline(t, 1), spline(t, 2)) * (1.0 + MARGIN)
+    t = np.linspace(0.0, 1.0, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
+    return motion_stretch(problem, spline(t), spline(t, 1), spline(t, 2)) * (1.0 + GRID_MARGIN)
 
 
 def _plan_cartesian(problem: PlanProblem) -> PlanResult:
@@ -226,7 +234,7 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
 
 def _moves_forward(law) -> bool:
     """s' >= 0 and s within [0, 1] throughout (to round-off), on a dense grid."""
-    s, rate, _, _ = law.unit(np.linspace(0.0, 1.0, DENSE_POINTS_PER_SEGMENT + 1))
+    s, rate, _, _ = law.unit(np.linspace(0.0, 1.0, LOAD_POINTS_PER_SEGMENT + 1))
     return bool(np.all(rate >= -1e-12) and s.min() >= -1e-12 and s.max() <= 1.0 + 1e-12)
 
 
@@ -246,7 +254,7 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end) -> float
                                      problem.limits)
         return (ratio <= FEASIBLE_RATIO and _moves_forward(law)
                 and load_stretch(problem, path, law, path_coefficients(problem, path),
-                                 dense_times(law), tip_path) * (1.0 + PATH_MARGIN) <= duration)
+                                 dense_times(law), tip_path) * (1.0 + GRID_MARGIN) <= duration)
 
     return shortest_feasible(feasible, LONGEST_SEARCHED_DURATION,
                              "this moving start or end along the path", problem.duration,

@@ -2,9 +2,13 @@
 
 The geometric path q(s), s in [0, 1], is exact: the inverse kinematics of a Cartesian path (with
 exact derivatives), the straight line between two joint waypoints, or a C4 spline through more.
-The constraints are the rows of ``planning.constraints`` in (u, x) = (s'', s'^2) at every grid
-point (rod speed by direction, rod acceleration, pump flow; with a load, cylinder force and valve
-capacity), given to toppra as one linear constraint,
+The constraints are in cylinder space, written for toppra as one linear constraint on
+(u, x) = (s'', s'^2) per grid point::
+
+    rod acceleration   |c2_j x + c1_j u| <= a_max_j       (c1 = dL/ds, c2 = d2L/ds2 terms)
+    rod speed          c1_j^2 x <= v_max_j(direction)^2   (extend or retract limit by sign(c1))
+    pump flow          (sum_j A_j |c1_j|)^2 x <= Q^2      (piston or annulus area by direction)
+
 discretised by interpolation (enforced at both ends of every interval). Between grid points
 toppra's answer can still exceed a limit slightly (toppra issues #41, #56, #150); ours cannot: the
 time law, constant s'' on each interval, is checked on a dense grid (both sides of every grid
@@ -14,18 +18,22 @@ within its limit.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from functools import lru_cache
 
 import numpy as np
 
 from planning.constraints import PathPoints, path_forces, planned_limits, rows_at
-from planning.errors import InvalidProblem, SolverFailed
-from planning.paths.joint_paths import (JointSplinePath, StraightJointPath,
-                                        checked_tip_following_path)
+from planning.errors import Infeasible, InvalidProblem, SolverFailed
+from planning.paths.joint_paths import (checked_joint_path, checked_tip_following_path,
+                                        path_intervals)
+from planning.planners.boundary import _along as along_path
 from planning.planners.load_limits import check_feasible_at_some_speed
-from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment, path_coefficients, plan_segments,
-                                              unit_peaks)
+from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
+                                              path_coefficients, plan_segments, unit_peaks)
+from planning.planners.peaks import (cylinder_peaks, peaks_of, rod_coefficients, rod_motion,
+                                     rod_signals)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.interpolation.time_laws import QuinticLaw
 from planning.planners.lspb import fastest_trapezoid
@@ -34,7 +42,18 @@ from planning.planners.sampling import shortest_by_scaling
 
 NAME = "toppra"
 GRID_POINTS = 201
-"""toppra grid points along s."""
+"""toppra grid points along s, at least."""
+GRID_POINTS_PER_INTERVAL = 8
+"""toppra grid points per smooth interval of the path (a spline's waypoint interval)."""
+TOPPRA_MARGIN = 1e-4
+"""Relative margin toppra's rows keep below every limit, for what happens between the three
+points of each interval where they are held (it costs at most about 1e-4 of the duration)."""
+END_GRADING = 0.9
+"""Grid spacing at the path's ends, where the motion starts or stops and a small error in s'
+costs most time, is (1 - END_GRADING) of the mean; (1 + END_GRADING) in the middle."""
+REFINEMENTS = 4
+"""Rounds of local grid refinement where the exact peak search finds an overshoot."""
+
 
 
 def _toppra_path(path):
@@ -58,39 +77,57 @@ def _toppra_path(path):
     return ToppraPath()
 
 
-def _seam_constraint(problem: PlanProblem, path):
-    """Every limit of ``planning.constraints`` as one toppra ``LinearConstraint``: rows on x
-    alone (rod speeds, pump flow) as toppra's x bounds, the rest (rod acceleration, and with a
-    load cylinder force and valve capacity) as ``a u + b x - bound <= 0``."""
-    from toppra.constraint import DiscretizationType, LinearConstraint
-
+def seam_rows(problem: PlanProblem, path, s, c1, c2) -> tuple[np.ndarray, ...]:
+    """Every limit of ``planning.constraints`` (rod speed by direction, rod acceleration, pump
+    flow; with a load, cylinder force and valve capacity) as rows ``a u + b x <= bound`` in
+    (u, x) = (s'', s'^2) at (M,) points ``s`` with rod coefficients c1, c2 (M, 3): (M, R) each."""
     constraints = planned_limits(problem)
+    forces = (path_forces(problem.machine, path, problem.load, s)
+              if len(constraints) > 3 else None)
+    rows = rows_at(constraints, PathPoints(c1, c2, forces))
+    return rows.a, rows.b, rows.bound
 
-    class SeamConstraint(LinearConstraint):
+
+def interval_rows(grid, rows_at_points, rows_at_middles):
+    """Rows in (u_i, x_i) of every grid interval [s_i, s_i+1] held at its start, its middle and
+    its end: along an interval u is constant and x(s) = x_i + 2 (s - s_i) u, so a row a u + b x
+    <= c at s becomes (a + 2 (s - s_i) b) u + b x_i <= c. (N, 3 m) each; the last grid point
+    keeps its own rows. This is toppra's interpolation discretisation
+    (``canlinear_colloc_to_interpolate``) with the middle of each interval added."""
+    (a, b, c), (am, bm, cm) = rows_at_points, rows_at_middles
+    delta = np.diff(grid)[:, None]
+    a_end = a[1:] + 2.0 * delta * b[1:]
+    a_mid = am + delta * bm
+    last = lambda x, y: np.vstack([x, y[-1:]])     # the last point: its own rows again
+    return (np.hstack([a, last(a_mid, a), last(a_end, a)]),
+            np.hstack([b, last(bm, b), last(b[1:], b)]),
+            np.hstack([c, last(cm, c), last(c[1:], c)]))
+
+
+def _rod_constraint(rows):
+    """Rows ``a u + b x <= c`` (N, m) at toppra's grid as a toppra ``LinearConstraint``."""
+    from toppra.constraint import LinearConstraint
+
+    a, b, c = rows
+    with np.errstate(divide="ignore"):     # rows scaled to a u + b x <= +-1 (or 0): toppra's
+        scale = np.where(c != 0, 1.0 / np.abs(c), 1.0)   # tolerances are absolute
+    a, b, c = a * scale, b * scale, np.sign(c)
+
+    class RodConstraint(LinearConstraint):
         def __init__(self):
             super().__init__()
-            self.discretization_type = DiscretizationType.Interpolation
-            self.identical = True
+            self.identical = True      # F and g: the same at every grid point
 
         def compute_constraint_params(self, _path, gridpoints, *args, **kwargs):
-            grid = path_coefficients(problem, path, len(gridpoints))
-            if np.array_equal(grid.s, gridpoints):     # toppra's grid: the values themselves
-                c1, c2 = grid.velocity, grid.curvature
-            else:
-                c1, c2 = path_coefficients(problem, path).at(gridpoints)
-            forces = (path_forces(problem.machine, path, problem.load, gridpoints)
-                      if len(constraints) > 3 else None)
-            rows = rows_at(constraints, PathPoints(c1, c2, forces))
-            on_x = np.all(rows.a == 0, axis=0) & np.all(rows.b >= 0, axis=0)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                x_max = np.min(np.where(rows.b[:, on_x] > 0, rows.bound[:, on_x]
-                                        / rows.b[:, on_x], np.inf), axis=1, initial=np.inf)
-            x_bound = np.column_stack([np.zeros_like(x_max), np.minimum(x_max, 1e12)])
-            a, b, bound = rows.a[:, ~on_x], rows.b[:, ~on_x], rows.bound[:, ~on_x]
             m = a.shape[1]
-            return a, b, -bound, np.eye(m), np.zeros(m), None, x_bound
+            x_bound = np.column_stack([np.zeros(a.shape[0]), np.full(a.shape[0], X_CAP)])
+            return a, b, -c, np.eye(m), np.zeros(m), None, x_bound
 
-    return SeamConstraint()
+    return RodConstraint()
+
+
+X_CAP = 1e12
+"""Largest (ds/dt)^2 toppra may choose, 1/s^2: where no limit binds (a joint that does not move)."""
 
 
 class ConstantAccelerationLaw:
@@ -124,36 +161,174 @@ class ConstantAccelerationLaw:
 def _paths(problem: PlanProblem):
     if isinstance(problem.path, JointPath):
         validate_joint_waypoints(problem)
-        waypoints = problem.path.waypoints
-        if len(waypoints) == 2:
-            return [(StraightJointPath(waypoints[0], waypoints[1]), None)]
-        return [(JointSplinePath(waypoints), None)]
-    result = []
-    for tip_path in problem.path.segments:
-        path = checked_tip_following_path(problem.machine, tip_path)
-        result.append((path, tip_path))
-    return result
+        return [(checked_joint_path(problem.machine, problem.path.waypoints), None)]
+    return [(checked_tip_following_path(problem.machine, tip_path), tip_path)
+            for tip_path in problem.path.segments]
 
 
-def _solve(problem: PlanProblem, path) -> tuple[ConstantAccelerationLaw, dict]:
-    """toppra's time law along one segment, and what it reports."""
+class _Coefficients:
+    """Rod coefficients c1, c2, c3 (``peaks.rod_coefficients``) at the points of a grid in s and
+    at the middles of its intervals, from one jet evaluation of the path."""
+
+    def __init__(self, machine, path, grid: np.ndarray) -> None:
+        self.machine, self.path, self.grid = machine, path, grid
+        middles = 0.5 * (grid[:-1] + grid[1:])
+        both = self.at(np.concatenate([grid, middles]))
+        self.points = tuple(c[:grid.size] for c in both)
+        self.middles = tuple(c[grid.size:] for c in both)
+
+    def at(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return rod_coefficients(self.machine, *self.path.derivatives(s))
+
+    def refined(self, grid: np.ndarray) -> "_Coefficients":
+        """The same at a finer grid that contains this one: only new points are evaluated."""
+        new = object.__new__(_Coefficients)
+        new.machine, new.path, new.grid = self.machine, self.path, grid
+        middles = 0.5 * (grid[:-1] + grid[1:])
+        old = np.concatenate([self.grid, 0.5 * (self.grid[:-1] + self.grid[1:])])
+        old_values = [np.concatenate([p, m]) for p, m in zip(self.points, self.middles)]
+        wanted = np.concatenate([grid, middles])
+        order = np.argsort(old)
+        position = np.clip(np.searchsorted(old[order], wanted), 0, old.size - 1)
+        known = old[order][position] == wanted
+        values = [np.empty((wanted.size, 3)) for _ in range(3)]
+        fresh = self.at(wanted[~known])
+        for value, old_value, fresh_value in zip(values, old_values, fresh):
+            value[known] = old_value[order][position[known]]
+            value[~known] = fresh_value
+        new.points = tuple(v[:grid.size] for v in values)
+        new.middles = tuple(v[grid.size:] for v in values)
+        return new
+
+
+def _tightened(limits, factor: float):
+    """``limits`` with every limit times ``factor`` (areas unchanged)."""
+    return dataclasses.replace(
+        limits, max_speed=limits.max_speed * factor,
+        max_acceleration=limits.max_acceleration * factor,
+        max_extend_speed=limits.max_extend_speed * factor,
+        max_retract_speed=limits.max_retract_speed * factor,
+        max_pump_flow=None if limits.max_pump_flow is None else limits.max_pump_flow * factor)
+
+
+def _signal_limits(limits) -> np.ndarray:
+    """The limit of each of the 13 rod signals (``peaks.rod_signals``)."""
+    flow = np.inf if limits.max_pump_flow is None else limits.max_pump_flow
+    return np.concatenate([limits.max_extend_speed, limits.max_retract_speed,
+                           limits.max_acceleration, limits.max_acceleration, [flow]])
+
+
+def _law_signals(machine, c1, c2, c3, x, u):
+    """Rod signals and their time derivatives at points with (ds/dt)^2 = x, d2s/dt2 = u (and
+    d3s/dt3 = 0: u is constant along an interval)."""
+    sd = np.sqrt(np.maximum(x, 0.0))
+    return rod_signals(machine, *rod_motion(c1, c2, c3, sd, u, np.zeros_like(sd)))
+
+
+def _exact_peaks(problem, coefficients: _Coefficients, rates: np.ndarray):
+    """Exact maxima of the 13 rod signals of toppra's law (constant s'' per grid interval), per
+    interval too (``peaks.Peaks``), in the law's own time."""
+    grid, machine = coefficients.grid, problem.machine
+    x = rates**2
+    u = np.diff(x) / (2.0 * np.diff(grid))
+    middle_x = 0.5 * (x[:-1] + x[1:])
+    pieces = grid.size - 1
+    c_start = coefficients.points
+    grid_r = np.column_stack([grid[:-1], 0.5 * (grid[:-1] + grid[1:]), grid[1:]])
+    parts = [_law_signals(machine, *(c[:-1] for c in c_start), x[:-1], u),
+             _law_signals(machine, *coefficients.middles, middle_x, u),
+             _law_signals(machine, *(c[1:] for c in c_start), x[1:], u)]
+    values = np.stack([p[0] for p in parts], axis=1)
+    slopes = np.stack([p[1] for p in parts], axis=1)
+
+    def evaluate(s):
+        i = np.clip(np.searchsorted(grid, s, side="right") - 1, 0, pieces - 1)
+        return _law_signals(machine, *coefficients.at(s), x[i] + 2.0 * (s - grid[i]) * u[i], u[i])
+
+    limits = _signal_limits(problem.limits)
+    return peaks_of(evaluate, None, 3, floor=limits, grid=(grid_r, values, slopes)), limits
+
+
+def _toppra_rates(path, grid, rows, sd_start: float, sd_end: float) -> np.ndarray:
+    """The time-optimal s' (1/s) at the grid points from sd_start to sd_end: toppra's
+    controllable sets (its backward pass), then the greedy forward pass of TOPP-RA written out
+    (the largest u each step that the rows and the next controllable set allow, a closed-form
+    1-D LP). toppra's own forward pass lowers every x by 1e-4 after choosing u, which makes the
+    law's real u on that interval break a braking limit on fine grids."""
     import toppra
 
-    started = time.perf_counter()
-    grid = np.linspace(0.0, 1.0, GRID_POINTS)
-    solver = toppra.algorithm.TOPPRA([_seam_constraint(problem, path)], _toppra_path(path),
+    a, b, c = rows
+    solver = toppra.algorithm.TOPPRA([_rod_constraint(rows)], _toppra_path(path),
                                      gridpoints=grid, solver_wrapper="seidel")
-    solver.compute_parameterization(0.0, 0.0)
-    data = solver.problem_data
-    if data.return_code != toppra.algorithm.ParameterizationReturnCode.Ok or data.sd_vec is None:
-        raise SolverFailed(f"toppra found no parameterisation ({data.return_code})", field="path")
-    rates = np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0)
-    if not np.all(rates[:-1] + rates[1:] > 0):
-        raise SolverFailed("toppra's answer stops on the path: a limit allows no motion there",
-                           field="path")
+    controllable = solver.compute_controllable_sets(sd_end, sd_end)
+    if np.isnan(controllable).any():
+        raise Infeasible("no motion along the path keeps the rod limits"
+                         + (" and reaches the end velocity" if sd_end > 0 else ""),
+                         field="end_velocity" if sd_end > 0 else "path")
+    fastest = float(np.sqrt(max(controllable[0, 1], 0.0)))
+    if sd_start > fastest * (1.0 + 1e-9) + 1e-12:
+        raise Infeasible(f"start_velocity is too fast for the rod limits: the path rate "
+                         f"{sd_start:.4g} 1/s at the start against at most {fastest:.4g} 1/s "
+                         "from which the rest of the path can be followed within them",
+                         field="start_velocity", value=sd_start, limit=fastest)
+    return np.sqrt(_forward_pass(grid, rows, controllable, sd_start**2))
+
+
+def _forward_pass(grid, rows, controllable, x_start: float) -> np.ndarray:
+    """x = s'^2 at the grid points: from ``x_start``, the largest u at each step with
+    a u + b x_i <= c and x_i + 2 delta u in the next controllable set."""
+    a, b, c = rows
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ceiling = np.where(a > 0, c / a, np.inf)        # u <= ceiling - slope x on a > 0 rows
+        slope = np.where(a > 0, b / a, 0.0)
+    steps = 2.0 * np.diff(grid)
+    x = np.empty(grid.size)
+    x[0] = min(x_start, controllable[0, 1])
+    top, bottom = controllable[:, 1], controllable[:, 0]
+    for i in range(grid.size - 1):
+        u = min(float(np.min(ceiling[i] - slope[i] * x[i])), (top[i + 1] - x[i]) / steps[i])
+        x[i + 1] = min(max(x[i] + steps[i] * u, bottom[i + 1], 0.0), top[i + 1])
+    return x
+
+
+def _refine(grid: np.ndarray, over: np.ndarray) -> np.ndarray:
+    """``grid`` with the intervals ``over`` (bool, (N-1,)) and their neighbours cut in four."""
+    near = over.copy()
+    near[1:] |= over[:-1]
+    near[:-1] |= over[1:]
+    i = np.nonzero(near)[0]
+    extra = grid[i, None] + np.diff(grid)[i, None] * np.array([0.25, 0.5, 0.75])
+    return np.union1d(grid, extra.ravel())
+
+
+def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.0):
+    """toppra's time law along one segment (held within every limit between grid points, by local
+    refinement where the exact peak search finds an overshoot), its exact peaks at its own
+    duration, and what it reports."""
+    started = time.perf_counter()
+    points = max(GRID_POINTS, GRID_POINTS_PER_INTERVAL * path_intervals(path) + 1)
+    sigma = np.linspace(0.0, 1.0, points)
+    grid = sigma - END_GRADING * np.sin(2.0 * np.pi * sigma) / (2.0 * np.pi)
+    coefficients = _Coefficients(problem.machine, path, grid)
+    held = dataclasses.replace(problem, limits=_tightened(problem.limits, 1.0 - TOPPRA_MARGIN))
+    refinements = 0
+    while True:
+        middles = 0.5 * (grid[:-1] + grid[1:])
+        rows = interval_rows(grid, seam_rows(held, path, grid, *coefficients.points[:2]),
+                             seam_rows(held, path, middles, *coefficients.middles[:2]))
+        rates = _toppra_rates(path, grid, rows, sd_start, sd_end)
+        found, limits = _exact_peaks(problem, coefficients, rates)
+        ratio = np.max(found.per_piece / limits, axis=1)
+        if ratio.max() <= 1.0 or refinements == REFINEMENTS:
+            break
+        grid = _refine(grid, ratio > 1.0 - 0.5 * TOPPRA_MARGIN)
+        coefficients = coefficients.refined(grid)
+        refinements += 1
     law = ConstantAccelerationLaw(grid, rates)
-    return law, {"toppra_duration": law.duration, "grid_points": GRID_POINTS,
-                 "solve_time": time.perf_counter() - started}
+    peaks = cylinder_peaks(found.value)
+    return law, peaks, {"toppra_duration": law.duration, "grid_points": int(grid.size),
+                        "refinements": refinements, "worst_ratio": float(ratio.max()),
+                        "solve_time": time.perf_counter() - started}
 
 
 @lru_cache(maxsize=64)
@@ -188,31 +363,71 @@ def _lspb_shortest(machine, path, limits: _LimitsKey) -> float:
     return fastest_trapezoid(PlanProblem(machine, None, limits.limits), path)[1]
 
 
-def plan(problem: PlanProblem) -> PlanResult:
-    """The time-optimal plan along ``problem.path`` (rest to rest) under the rod limits.
+def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float]:
+    """The path rates (1/s) at the start and the end that give the boundary joint velocities, or
+    an ``InvalidProblem`` naming a velocity that does not lie along the path (or points
+    backwards), or a boundary acceleration (toppra's law is bang-bang: its s'' is chosen by the
+    limits, so a boundary joint acceleration cannot be held)."""
+    b = problem.boundary
+    for name in ("start_acceleration", "end_acceleration"):
+        value = getattr(b, name)
+        if np.any(value):
+            raise InvalidProblem(
+                f"{name} {np.round(value, 6).tolist()} rad/s^2 cannot be honoured by toppra: its "
+                "time-optimal law chooses s'' at every point from the limits (bang-bang), so the "
+                "joint acceleration at the ends is whatever the limits allow; use quintic or "
+                "min_jerk for a given boundary acceleration", field=name,
+                value=np.asarray(value).tolist(), limit=[0.0, 0.0, 0.0])
+    rates = []
+    for name, path, s in (("start_velocity", paths[0][0], 0.0),
+                          ("end_velocity", paths[-1][0], 1.0)):
+        velocity = np.asarray(getattr(b, name), dtype=float)
+        if not np.any(velocity):
+            rates.append(0.0)
+            continue
+        tangent = path.derivatives(np.array([s]), order=2)[1][0]
+        rate = along_path(tangent, velocity, name, "rad/s")
+        if rate < 0:
+            raise InvalidProblem(f"{name} points backwards along the path (s' = {rate:.6g} "
+                                 "1/s): a path is followed from its start to its end",
+                                 field=name, value=velocity.tolist(), limit=0.0)
+        rates.append(rate)
+    return rates[0], rates[1]
 
-    toppra gives the shape of the time law; its duration is then set exactly from the law's
-    dense peaks (rates ~ 1/T, accelerations ~ 1/T^2), which is toppra's own duration when its
-    answer holds between grid points and a slightly longer one when it does not. The diagnostics
-    give the quintic's and LSPB's shortest durations on the same path and how much shorter this
-    plan is.
+
+def plan(problem: PlanProblem) -> PlanResult:
+    """The time-optimal plan along ``problem.path`` under the rod limits.
+
+    toppra gives the law; the exact peak search of the law between grid points refines the grid
+    locally where it finds an overshoot and solves again (``_solve``). Boundary velocities along
+    the path are honoured (toppra's sd_start, sd_end; then only the shortest duration, which
+    stretching would break); with ``duration`` given at rest, the law is stretched to it. The
+    diagnostics give the quintic's and LSPB's shortest durations on the same path and how much
+    shorter this plan is.
     """
-    if not problem.boundary.at_rest:
-        raise InvalidProblem("toppra plans are rest to rest: boundary velocities and "
-                             "accelerations must be zero", field="start_velocity")
+    paths = _paths(problem)
+    sd_start, sd_end = _boundary_rates(problem, paths)
+    if (sd_start or sd_end) and problem.duration is not None:
+        raise InvalidProblem("toppra plans with boundary velocities are the shortest only: "
+                             "omit duration (stretching the plan in time would change the "
+                             "boundary velocities)", field="duration", value=problem.duration)
     segments, reports = [], []
-    for path, tip_path in _paths(problem):
+    for k, (path, tip_path) in enumerate(paths):
         try:
-            law, report = _solve(problem, path)
-        except SolverFailed:
+            law, peaks, report = _solve(problem, path, sd_start if k == 0 else 0.0,
+                                        sd_end if k == len(paths) - 1 else 0.0)
+        except (Infeasible, SolverFailed):
             # no motion at all where gravity and soil alone break a limit: say where and why
             check_feasible_at_some_speed(problem, path, path_coefficients(problem, path),
                                          np.linspace(0.0, 1.0, COEFFICIENT_POINTS), tip_path)
             raise
-        peaks = unit_peaks(problem, path, law)
-        shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)
+        shortest = law.duration
+        if report["worst_ratio"] > 1.0:   # refinement did not clear it: stretch (never seen)
+            shortest = shortest_by_scaling(peaks.scaled(1.0 / law.duration), problem.limits,
+                                           MARGIN)
         report["retimed_by"] = shortest / law.duration
-        segments.append(Segment(path, law, shortest, peaks, tip_path))
+        segments.append(Segment(path, law, shortest, peaks.scaled(1.0 / law.duration),
+                                tip_path))
         reports.append(report)
     baselines = {
         "quintic": sum(shortest_by_scaling(_quintic_unit_peaks(problem.machine, seg.path),

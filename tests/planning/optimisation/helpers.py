@@ -41,7 +41,7 @@ def rod_motion(machine, result, t):
 
 def assert_within_limits(machine, result):
     """No rod limit crossed and no joint range left on a grid of 192 points per interval; the
-    reported peaks are the real ones (a coarser grid can only miss a little of a sharp peak);
+    reported peaks are the real ones (exact: at or above the grid's, and close to them);
     the samples' derivatives are derivatives."""
     t = recheck_times(result)
     speed, acceleration = rod_motion(machine, result, t)
@@ -63,9 +63,10 @@ def assert_within_limits(machine, result):
                             (result.peaks.extend_speed, extend.max(axis=0)),
                             (result.peaks.retract_speed, retract.max(axis=0)),
                             (result.peaks.pump_flow, flow)):
-        # the oracle differentiates numerically: 1e-7
-        assert np.all(reported <= found * (1 + 1e-7) + 1e-12)
-        assert np.all(found <= reported * (1 + 1e-3) + 1e-12)
+        # reported peaks are exact, so at or above any grid's (the oracle's second differences
+        # of lengths are good to about 2e-7), and above it by no more than the grid can miss
+        assert np.all(found <= reported * (1 + 5e-7) + 1e-12), (reported, found)
+        assert np.all(reported <= found * (1 + 1e-5) + 1e-12), (reported, found)
     q = result.sample(t).q
     assert np.all(q >= machine.joint_limits[:, 0] - 1e-9)
     assert np.all(q <= machine.joint_limits[:, 1] + 1e-9)

@@ -1,0 +1,166 @@
+"""Exact peaks of a piecewise-smooth motion: what a plan's summary reports and its limits are
+checked against.
+
+A motion is split into pieces at the instants where a derivative may jump (a time law's switches,
+spline knots); inside a piece every signal is smooth. Each signal comes with its derivative, so
+a maximum inside a piece is a root of that derivative: the grid brackets it (a sign change from
++ to -), and two secant steps on the derivative locate it to about h^4 of the grid step h, which
+puts the value within about h^8 of the true peak (far below 1e-12 relative on the grids used).
+Both ends of every piece are evaluated from inside it (one-sided values at a switch).
+
+Rod signals (``rod_signals``): rod velocity and acceleration of each cylinder in both directions
+and the pump flow, with their time derivatives, from the rod coefficients along a curve q(r)
+(``rod_coefficients``: dL/dr, d2L/dr2, d3L/dr3 by exact jets) and the rate r(t).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from planning.kinematics import linkage
+from planning.kinematics.jet import Jet
+from planning.machine.model import Machine
+from planning.planners.problem import CylinderPeaks
+
+Evaluate = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+"""r (N,) -> (signals (N, K), their derivatives with respect to r (N, K), or any positive
+multiple of them: only their sign and zero are used)."""
+
+
+@dataclass(frozen=True)
+class Peaks:
+    """The largest value of each of K signals (``value`` (K,)) and where it is (``at`` (K,)), and
+    the largest per piece (``per_piece`` (P, K))."""
+
+    value: np.ndarray
+    at: np.ndarray
+    per_piece: np.ndarray
+
+
+def piece_grid(edges, points: int) -> np.ndarray:
+    """(P, points) values of r: ``points`` evenly spaced in each piece [edges[i], edges[i+1]], its
+    ends moved one float inside it (so that a law evaluates the piece's own side of a switch)."""
+    edges = np.asarray(edges, dtype=float)
+    low, high = edges[:-1], edges[1:]
+    grid = low[:, None] + (high - low)[:, None] * np.linspace(0.0, 1.0, points)
+    grid[:, 0] = np.minimum(np.nextafter(low, high), high)
+    grid[:, -1] = np.maximum(np.nextafter(high, low), low)
+    return grid
+
+
+def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None) -> Peaks:
+    """Exact maxima of ``evaluate``'s signals over [edges[0], edges[-1]].
+
+    ``points`` (>= 2) grid points per piece. Every local maximum inside a piece that could reach
+    the signal's largest grid value, or ``floor`` (K,) when given (e.g. a limit, to find every
+    place that exceeds it), is refined by two secant steps on the derivative. ``grid``: the
+    caller's own (r (P, n), values (P, n, K), slopes (P, n, K)) instead of ``edges`` and
+    ``points`` (one-sided values at the pieces' ends); ``evaluate`` then only refines.
+    """
+    if grid is None:
+        edges = np.asarray(edges, dtype=float)
+        keep = np.diff(edges) > 0
+        edges = np.concatenate([edges[:-1][keep], edges[-1:]])
+        grid = piece_grid(edges, points)
+        pieces = grid.shape[0]
+        values, slopes = evaluate(grid.ravel())
+        k = values.shape[1]
+        values = values.reshape(pieces, points, k)
+        slopes = slopes.reshape(pieces, points, k)
+    else:
+        grid, values, slopes = grid
+        k = values.shape[2]
+    flat = values.reshape(-1, k)
+    best = flat.max(axis=0)
+    at = grid.ravel()[flat.argmax(axis=0)]
+    per_piece = values.max(axis=1)
+
+    # Brackets [grid i, grid i+1] inside a piece where the derivative goes from + to -.
+    left, right = slopes[:, :-1], slopes[:, 1:]
+    rising = (left > 0) & (right <= 0)
+    step = np.diff(grid, axis=1)[:, :, None]
+    bound = np.maximum(values[:, :-1], values[:, 1:]) + 0.5 * step * np.maximum(left, -right)
+    target = best if floor is None else np.minimum(best, np.asarray(floor, dtype=float))
+    rising &= bound >= target - 1e-12 * np.abs(target)
+    p, i, signal = np.nonzero(rising)
+    if p.size == 0:
+        return Peaks(best, at, per_piece)
+    low, high = grid[p, i], grid[p, i + 1]
+    d_low, d_high = left[p, i, signal], right[p, i, signal]
+    candidates = np.arange(p.size)
+    for _ in range(2):
+        r = low + d_low * (high - low) / (d_low - d_high)
+        r = np.clip(r, low, high)
+        found, slope = evaluate(r)
+        value, slope = found[candidates, signal], slope[candidates, signal]
+        np.maximum.at(per_piece, (p, signal), value)
+        better = value > best[signal]
+        if better.any():
+            for c in np.nonzero(better)[0]:      # few: only where a refined peak beats the grid
+                if value[c] > best[signal[c]]:
+                    best[signal[c]], at[signal[c]] = value[c], r[c]
+        ahead = slope > 0                        # the root lies above r
+        low, d_low = np.where(ahead, r, low), np.where(ahead, slope, d_low)
+        high, d_high = np.where(ahead, high, r), np.where(ahead, d_high, slope)
+    return Peaks(best, at, per_piece)
+
+
+def rod_coefficients(machine: Machine, q, q1, q2, q3):
+    """(c1, c2, c3): dL/dr, d2L/dr2, d3L/dr3 of every cylinder along a curve q(r), (N, 3) each,
+    from the curve's (q, dq/dr, d2q/dr2, d3q/dr3) (N, 3) each, by exact jets of the linkage."""
+    k = machine.linkage_constants
+    jets = [f(k, Jet.variable(q[:, j], order=3)) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
+    first = np.stack([jet.d1 for jet in jets], axis=-1)
+    second = np.stack([jet.d2 for jet in jets], axis=-1)
+    third = np.stack([jet.d3 for jet in jets], axis=-1)
+    return (first * q1, second * q1**2 + first * q2,
+            third * q1**3 + 3.0 * second * q1 * q2 + first * q3)
+
+
+def rod_motion(c1, c2, c3, rd, rdd, rddd):
+    """Rod velocity, acceleration and jerk (N, 3) each from rod coefficients along r and the rate
+    r' (N,), r'' and r''' (N,)."""
+    rd, rdd, rddd = (np.asarray(x, dtype=float)[:, None] for x in (rd, rdd, rddd))
+    return (c1 * rd, c2 * rd**2 + c1 * rdd,
+            c3 * rd**3 + 3.0 * c2 * rd * rdd + c1 * rddd)
+
+
+def rod_signals(machine: Machine, velocity, acceleration, jerk):
+    """(signals (N, 13), time derivatives (N, 13)): rod velocity (3), -velocity (3), acceleration
+    (3), -acceleration (3) and pump flow (piston area x extend speed + annulus area x retract
+    speed, summed)."""
+    pistons = np.array([c.piston_area for c in machine.cylinders])
+    annuli = np.array([c.annulus_area for c in machine.cylinders])
+    area = np.where(velocity >= 0, pistons, -annuli)
+    flow = np.sum(area * velocity, axis=1, keepdims=True)
+    flow_rate = np.sum(area * acceleration, axis=1, keepdims=True)
+    signals = np.concatenate([velocity, -velocity, acceleration, -acceleration, flow], axis=1)
+    slopes = np.concatenate([acceleration, -acceleration, jerk, -jerk, flow_rate], axis=1)
+    return signals, slopes
+
+
+def cylinder_peaks(signal_peaks: np.ndarray) -> CylinderPeaks:
+    """``CylinderPeaks`` from the 13 maxima of ``rod_signals``."""
+    v = signal_peaks
+    extend, retract = np.maximum(v[0:3], 0.0), np.maximum(v[3:6], 0.0)
+    return CylinderPeaks(np.maximum(extend, retract), np.maximum(v[6:9], v[9:12]), extend,
+                         retract, float(max(v[12], 0.0)))
+
+
+def joint_motion_peaks(machine: Machine, motion, edges, points: int):
+    """(CylinderPeaks, joint maxima (3,), joint minima (3,), their times (3,), (3,)) of a joint
+    motion t -> (q, q', q'', q''') (N, 3) each, smooth between ``edges`` (s)."""
+
+    def evaluate(t):
+        q, qd, qdd, qddd = motion(t)
+        signals, slopes = rod_signals(machine, *rod_motion(*rod_coefficients(
+            machine, q, qd, qdd, qddd), np.ones(t.size), np.zeros(t.size), np.zeros(t.size)))
+        return (np.concatenate([signals, q, -q], axis=1),
+                np.concatenate([slopes, qd, -qd], axis=1))
+
+    found = peaks_of(evaluate, edges, points)
+    return (cylinder_peaks(found.value[:13]), found.value[13:16], -found.value[16:19],
+            found.at[13:16], found.at[16:19])
