@@ -23,7 +23,8 @@ from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.catalog import MachineCatalog
 from planning.planners import PLANNERS, plan
 from planning.planners.problem import JointPath, PlanProblem, RodLimits
-from planning.planners.time_optimal import GRID_POINTS, _rod_constraint, _toppra_path
+from planning.planners.time_optimal import (_Coefficients, _rod_constraint, _toppra_path,
+                                            held_problem, initial_grid, toppra_rows)
 from service.app import create_app
 from service.settings import Settings
 from service.convert import plan_problem
@@ -89,10 +90,11 @@ def main() -> None:
         from planning.paths.joint_paths import TipFollowingPath
 
         path = TipFollowingPath(machine, problem.path.segments[0])
-        grid = np.linspace(0.0, 1.0, GRID_POINTS)
+        grid, held = initial_grid(path), held_problem(problem)
 
-        def raw():
-            solver = toppra.algorithm.TOPPRA([_rod_constraint(problem, path)],
+        def raw():      # toppra alone with our rows on our first grid (the rows built too)
+            rows = toppra_rows(held, path, _Coefficients(machine, path, grid))
+            solver = toppra.algorithm.TOPPRA([_rod_constraint(rows)],
                                              _toppra_path(path), gridpoints=grid,
                                              solver_wrapper="seidel")
             solver.compute_parameterization(0.0, 0.0)

@@ -90,25 +90,37 @@ def seam_rows(problem: PlanProblem, path, s, c1, c2) -> tuple[np.ndarray, ...]:
 
 def interval_rows(grid, rows_at_points, rows_at_middles):
     """Rows in (u_i, x_i) of every grid interval [s_i, s_i+1] held at its start, its middle and
-    its end: along an interval u is constant and x(s) = x_i + 2 (s - s_i) u, so a row a u + b x
-    <= c at s becomes (a + 2 (s - s_i) b) u + b x_i <= c. (N, 3 m) each; the last grid point
-    keeps its own rows. This is toppra's interpolation discretisation
-    (``canlinear_colloc_to_interpolate``) with the middle of each interval added."""
+    its end, and the bound on x at each grid point: (a, b, c) (N, R) and x_max (N,).
+
+    Along an interval u is constant and x(s) = x_i + 2 (s - s_i) u, so a row a u + b x <= c at s
+    becomes (a + 2 (s - s_i) b) u + b x_i <= c: toppra's interpolation discretisation
+    (``canlinear_colloc_to_interpolate``) with the middle of each interval added. Rows on x alone
+    (rod speeds, pump flow) are toppra's x bounds at the grid points, which also hold them at
+    every interval's end; at its middle they are rows in u too. The last point keeps its own rows.
+    """
     (a, b, c), (am, bm, cm) = rows_at_points, rows_at_middles
+    on_x = np.all(a == 0, axis=0) & np.all(b >= 0, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_max = np.min(np.where(b[:, on_x] > 0, c[:, on_x] / b[:, on_x], np.inf), axis=1,
+                       initial=X_CAP)
     delta = np.diff(grid)[:, None]
+    a, b, c = a[:, ~on_x], b[:, ~on_x], c[:, ~on_x]
     a_end = a[1:] + 2.0 * delta * b[1:]
     a_mid = am + delta * bm
     last = lambda x, y: np.vstack([x, y[-1:]])     # the last point: its own rows again
-    return (np.hstack([a, last(a_mid, a), last(a_end, a)]),
-            np.hstack([b, last(bm, b), last(b[1:], b)]),
-            np.hstack([c, last(cm, c), last(c[1:], c)]))
+    mid_last = lambda x, y: np.vstack([x, y[-1:]])
+    own_a, own_b, own_c = (np.pad(v, ((0, 0), (0, am.shape[1] - v.shape[1]))) for v in (a, b, c))
+    return (np.hstack([a, mid_last(a_mid, own_a), last(a_end, a)]),
+            np.hstack([b, mid_last(bm, own_b), last(b[1:], b)]),
+            np.hstack([c, mid_last(cm, own_c), last(c[1:], c)]), x_max)
 
 
 def _rod_constraint(rows):
-    """Rows ``a u + b x <= c`` (N, m) at toppra's grid as a toppra ``LinearConstraint``."""
+    """Rows ``a u + b x <= c`` (N, m) and x bounds (N,) at toppra's grid as a toppra
+    ``LinearConstraint``."""
     from toppra.constraint import LinearConstraint
 
-    a, b, c = rows
+    a, b, c, x_max = rows
     with np.errstate(divide="ignore"):     # rows scaled to a u + b x <= +-1 (or 0): toppra's
         scale = np.where(c != 0, 1.0 / np.abs(c), 1.0)   # tolerances are absolute
     a, b, c = a * scale, b * scale, np.sign(c)
@@ -120,7 +132,7 @@ def _rod_constraint(rows):
 
         def compute_constraint_params(self, _path, gridpoints, *args, **kwargs):
             m = a.shape[1]
-            x_bound = np.column_stack([np.zeros(a.shape[0]), np.full(a.shape[0], X_CAP)])
+            x_bound = np.column_stack([np.zeros(a.shape[0]), x_max])
             return a, b, -c, np.eye(m), np.zeros(m), None, x_bound
 
     return RodConstraint()
@@ -257,7 +269,6 @@ def _toppra_rates(path, grid, rows, sd_start: float, sd_end: float) -> np.ndarra
     law's real u on that interval break a braking limit on fine grids."""
     import toppra
 
-    a, b, c = rows
     solver = toppra.algorithm.TOPPRA([_rod_constraint(rows)], _toppra_path(path),
                                      gridpoints=grid, solver_wrapper="seidel")
     controllable = solver.compute_controllable_sets(sd_end, sd_end)
@@ -276,8 +287,8 @@ def _toppra_rates(path, grid, rows, sd_start: float, sd_end: float) -> np.ndarra
 
 def _forward_pass(grid, rows, controllable, x_start: float) -> np.ndarray:
     """x = s'^2 at the grid points: from ``x_start``, the largest u at each step with
-    a u + b x_i <= c and x_i + 2 delta u in the next controllable set."""
-    a, b, c = rows
+    a u + b x_i <= c and x_i + 2 delta u in the next controllable set (within the x bounds)."""
+    a, b, c, _x_max = rows
     with np.errstate(divide="ignore", invalid="ignore"):
         ceiling = np.where(a > 0, c / a, np.inf)        # u <= ceiling - slope x on a > 0 rows
         slope = np.where(a > 0, b / a, 0.0)
@@ -301,21 +312,38 @@ def _refine(grid: np.ndarray, over: np.ndarray) -> np.ndarray:
     return np.union1d(grid, extra.ravel())
 
 
+def initial_grid(path) -> np.ndarray:
+    """toppra's first grid along ``path``: ``GRID_POINTS`` or ``GRID_POINTS_PER_INTERVAL`` per
+    smooth interval, graded to the ends (``END_GRADING``)."""
+    points = max(GRID_POINTS, GRID_POINTS_PER_INTERVAL * path_intervals(path) + 1)
+    sigma = np.linspace(0.0, 1.0, points)
+    return sigma - END_GRADING * np.sin(2.0 * np.pi * sigma) / (2.0 * np.pi)
+
+
+def held_problem(problem: PlanProblem) -> PlanProblem:
+    """``problem`` with every kinematic limit ``TOPPRA_MARGIN`` tighter, as toppra holds them."""
+    return dataclasses.replace(problem, limits=_tightened(problem.limits, 1.0 - TOPPRA_MARGIN))
+
+
+def toppra_rows(problem: PlanProblem, path, coefficients: "_Coefficients"):
+    """The seam's rows of every grid interval (``interval_rows``) at ``coefficients.grid``."""
+    grid = coefficients.grid
+    middles = 0.5 * (grid[:-1] + grid[1:])
+    return interval_rows(grid, seam_rows(problem, path, grid, *coefficients.points[:2]),
+                         seam_rows(problem, path, middles, *coefficients.middles[:2]))
+
+
 def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.0):
     """toppra's time law along one segment (held within every limit between grid points, by local
     refinement where the exact peak search finds an overshoot), its exact peaks at its own
     duration, and what it reports."""
     started = time.perf_counter()
-    points = max(GRID_POINTS, GRID_POINTS_PER_INTERVAL * path_intervals(path) + 1)
-    sigma = np.linspace(0.0, 1.0, points)
-    grid = sigma - END_GRADING * np.sin(2.0 * np.pi * sigma) / (2.0 * np.pi)
+    grid = initial_grid(path)
     coefficients = _Coefficients(problem.machine, path, grid)
-    held = dataclasses.replace(problem, limits=_tightened(problem.limits, 1.0 - TOPPRA_MARGIN))
+    held = held_problem(problem)
     refinements = 0
     while True:
-        middles = 0.5 * (grid[:-1] + grid[1:])
-        rows = interval_rows(grid, seam_rows(held, path, grid, *coefficients.points[:2]),
-                             seam_rows(held, path, middles, *coefficients.middles[:2]))
+        rows = toppra_rows(held, path, coefficients)
         rates = _toppra_rates(path, grid, rows, sd_start, sd_end)
         found, limits = _exact_peaks(problem, coefficients, rates)
         ratio = np.max(found.per_piece / limits, axis=1)

@@ -1,0 +1,34 @@
+"""TOPP-RA against the tests' independent phase-plane optimum, per path kind and limits.
+
+    python -m benchmarks.toppra_optimality
+
+One row per case of ``tests/planning/test_time_optimal_oracle.py``: our TOPP-RA duration, the
+phase-plane integration's on 20,001 points (``tests/oracles.time_optimal_duration``, from the
+oracles' own geometry), how much longer ours is, and toppra's final grid and refinement rounds.
+"""
+
+from __future__ import annotations
+
+from planning.machine.catalog import MachineCatalog
+from planning.planners import plan
+from planning.planners.problem import PlanProblem, RodLimits
+from tests.planning.test_time_optimal_oracle import LIMITS, oracle_duration, paths
+
+
+def main() -> None:
+    machine = MachineCatalog().get("boreks2201")
+    print(f"{'limits':13s} {'path':13s} {'TOPP-RA (s)':>11s} {'optimum (s)':>11s} "
+          f"{'longer':>8s} {'grid':>5s} {'refined':>7s}")
+    for case in sorted(LIMITS):
+        limits = RodLimits.of(machine, **LIMITS[case])
+        for kind, path in paths(machine).items():
+            result = plan(PlanProblem(machine, path, limits), "toppra")
+            optimum = oracle_duration(machine, path, limits)
+            report = result.diagnostics["toppra"][0]
+            print(f"{case:13s} {kind:13s} {result.duration:11.4f} {optimum:11.4f} "
+                  f"{100 * (result.duration / optimum - 1):+7.3f}% {report['grid_points']:5d} "
+                  f"{report['refinements']:7d}")
+
+
+if __name__ == "__main__":
+    main()
