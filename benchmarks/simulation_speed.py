@@ -4,10 +4,12 @@
 
 For each case (a quintic plan of 3-5 s, controller, actuator, load) prints the median wall time
 of the full ``simulate`` call over ``--runs`` runs (after one warm-up), its real-time factor
-(simulated seconds per wall second), the compiled closed loop's share of it (``loop``: plant
-steps, valves, PID; the rest is setting up the plant and the feedforward and assembling the
-result), and the bare Pinocchio loop beside it: the same number of ``pin.aba`` calls, one per
-plant step, in a Python loop (what a step calling Pinocchio from Python cannot beat).
+(simulated seconds per wall second; median and best), the compiled closed loop's share of it
+(``loop``: plant steps, valves, PID; the rest is setting up the plant and the feedforward and
+assembling the result), and the bare Pinocchio loop beside it: the same number of ``pin.aba``
+calls, one per plant step, in a Python loop (what a step calling Pinocchio from Python cannot
+beat), timed alternately with ``simulate`` so that both see the same load; ``sim/aba speed`` is
+the median over the runs of the simulation's speed over that loop's.
 """
 
 from __future__ import annotations
@@ -59,13 +61,8 @@ CASES = [
 ]
 
 
-def median_wall(call, runs: int) -> float:
-    """Median wall time (s) of ``runs`` calls after a warm-up."""
-    return statistics.median(timed(call, runs))
-
-
-def aba_floor(model: pin.Model, q: np.ndarray, steps: int, runs: int) -> float:
-    """Median wall time (s) of ``steps`` ABA calls on configurations along a plan."""
+def aba_loop(model: pin.Model, q: np.ndarray, steps: int):
+    """A call making ``steps`` ABA calls on configurations along a plan, in a Python loop."""
     data = model.createData()
     rows = q[np.linspace(0, len(q) - 1, steps).astype(int)]
     v, tau = np.zeros(3), np.zeros(3)
@@ -74,7 +71,18 @@ def aba_floor(model: pin.Model, q: np.ndarray, steps: int, runs: int) -> float:
         for row in rows:
             pin.aba(model, data, row, v, tau)
 
-    return median_wall(call, runs)
+    return call
+
+
+def side_by_side(first, second, runs: int) -> tuple[list[float], list[float]]:
+    """Wall times (s) of ``first`` and ``second`` called alternately ``runs`` times each after a
+    warm-up of both, so that both see the same load of a shared machine."""
+    first(), second()
+    a, b = [], []
+    for _ in range(runs):
+        a += timed(first, 1)
+        b += timed(second, 1)
+    return a, b
 
 
 def loop_share(machine, joints, options, runs: int) -> float:
@@ -107,20 +115,23 @@ def main() -> None:
     trajectories = plans(machine)
     model = build_model(machine)
     print(f"{'case':15s} {'options':42s} {'sim (s)':>7s} {'steps':>6s} {'wall (ms)':>9s} "
-          f"{'x real time':>11s} {'loop (ms)':>9s} {'loop x rt':>9s} {'aba loop (ms)':>13s} "
-          f"{'aba x rt':>8s}")
+          f"{'x real time':>11s} {'best x rt':>9s} {'loop (ms)':>9s} {'loop x rt':>9s} "
+          f"{'aba loop (ms)':>13s} {'aba x rt':>8s} {'sim/aba speed':>13s}")
     for name, options in CASES:
         joints = trajectories[name]
         result = simulate(machine, joints, **options)
         steps = result.summary.plant_steps
         simulated = result.summary.simulated_time_s
-        wall = median_wall(lambda: simulate(machine, joints, **options), args.runs)
+        walls, floors = side_by_side(lambda: simulate(machine, joints, **options),
+                                     aba_loop(model, joints.q, steps), args.runs)
+        wall, floor = statistics.median(walls), statistics.median(floors)
+        ratio = statistics.median(f / w for w, f in zip(walls, floors))
         loop = loop_share(machine, joints, options, args.runs)
-        floor = aba_floor(model, joints.q, steps, args.runs)
         label = ", ".join(f"{k}={v}" for k, v in options.items())
         print(f"{name:15s} {label:42s} {simulated:7.3f} {steps:6d} {wall * 1e3:9.1f} "
-              f"{simulated / wall:11.0f} {loop * 1e3:9.2f} {simulated / loop:9.0f} "
-              f"{floor * 1e3:13.2f} {simulated / floor:8.0f}")
+              f"{simulated / wall:11.0f} {simulated / min(walls):9.0f} {loop * 1e3:9.2f} "
+              f"{simulated / loop:9.0f} {floor * 1e3:13.2f} {simulated / floor:8.0f} "
+              f"{ratio:13.2f}")
 
 
 if __name__ == "__main__":
