@@ -57,7 +57,7 @@ class Plant:
     (m), the ground height (m, world y), the digging resistance per metre of depth ``k b`` (N/m;
     0 without soil) and its normal ratio, whether cylinder friction acts, and the ``supply``
     (``None``: constant pressure at the main relief). ``kernel`` holds the same as the arrays and
-    tuples of the compiled step (``step_arguments``)."""
+    tuples ``kernel.plant_steps`` takes after its ``totals``, in its order."""
 
     model: pin.Model
     table: LinkageTable
@@ -107,11 +107,6 @@ def initial_state(q, qd, pressures, supply_pressure: float) -> np.ndarray:
 def new_cache() -> np.ndarray:
     """An empty step cache (the first step computes the accelerations)."""
     return np.zeros(CACHE_SIZE)
-
-
-def step_arguments(plant: Plant) -> tuple:
-    """The constants ``plant_steps`` takes after ``totals``, in its order."""
-    return plant.kernel
 
 
 def advance(plant: Plant, state: np.ndarray, command, steps: int, h: float,
