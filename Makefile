@@ -1,4 +1,5 @@
-# Quick start: `make serve` runs the service, `make test` runs the tests. Each creates .venv if missing.
+# Quick start: `make serve` runs the service (HOST=127.0.0.1 PORT=8000 by default: `make serve PORT=8080`),
+# `make test` runs the tests. Each creates .venv if missing.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -20,7 +21,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $(VENV)/.installed $@
 
 serve: $(VENV)/.installed
-	$(BIN)/uvicorn service.app:app --host $(HOST) --port $(PORT)
+	$(BIN)/uvicorn service.app:app --host $(HOST) --port $(PORT) --no-access-log
 
 # Debian's Chromium for the browser test (tests/browser), installed with apt-get when missing.
 browser:

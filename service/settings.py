@@ -2,7 +2,7 @@
 
 | variable | default | meaning |
 | --- | --- | --- |
-| ``BACKHOE_MODELS_DIR`` | the repository's ``models/`` | folder of machine data files |
+| ``BACKHOE_MODELS_DIR`` | unset | folder of machine data files added to the embedded ``planning/models/`` (same id: replaces it) |
 | ``BACKHOE_DEFAULT_MACHINE`` | ``boreks2201`` | machine used when a request names none |
 | ``BACKHOE_MAX_SAMPLES`` | ``100000`` | most samples a response may hold |
 | ``BACKHOE_MAX_BODY_BYTES`` | ``2000000`` | largest request body accepted, bytes |

@@ -1,6 +1,6 @@
-"""The machine model: one frozen description of a backhoe, loaded once from ``models/``.
+"""The machine model: one frozen description of a backhoe, loaded once from ``planning/models/``.
 
-Pins are 2-D points (m) in the frame of the body that carries them; see ``models/*.toml`` for the
+Pins are 2-D points (m) in the frame of the body that carries them; see ``planning/models/*.toml`` for the
 frame conventions. Joint quantities are ordered boom, stick, bucket everywhere (``JOINTS``).
 """
 

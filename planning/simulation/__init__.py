@@ -8,7 +8,7 @@ payload, soil resistance at the teeth and plant mass errors.
 One module per concern:
 
 - ``bodies``: the links with cylinders, rocker and link lumped in;
-- ``multibody``: the Pinocchio model; ``urdf``: the same as URDF (``models/<id>.urdf``);
+- ``multibody``: the Pinocchio model; ``urdf``: the same as URDF (``planning/models/<id>.urdf``);
 - ``linkage_table``: cylinder lengths and levers as a dense table for per-step use;
 - ``kernel``: everything compiled (numba): valve and chambers, supply, PID, the chain's forward
   dynamics, the plant step, the closed loop's samples; ``chain``: the dynamics' numbers from the

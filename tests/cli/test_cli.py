@@ -11,7 +11,7 @@ import numpy as np
 import orjson
 import pytest
 
-from cli.main import main
+from backhoe_cli.main import main
 from service.convert import with_scenario
 from service.schemas.plan import PlanRequest
 from service.schemas.simulate import SimulateRequest
@@ -279,7 +279,7 @@ def test_animate_writes_a_gif_with_a_frame_per_step_of_plan_time(capsys, catalog
 def test_animation_draws_the_cylinders_at_the_plans_lengths(catalog, settings):
     import matplotlib.pyplot as plt
 
-    from cli.animation import arm_frames, frame_indices
+    from backhoe_cli.animation import arm_frames, frame_indices
 
     plan = planned(catalog, settings, {"scenario": "paper-levelling", "sample_time": 0.01})
     machine = catalog.get(plan["machine"])
@@ -341,7 +341,7 @@ def test_the_request_files_format_and_direction_limits_are_honoured(capsys, cata
 
 
 def test_unparsable_settings_are_one_line_errors(capsys, monkeypatch):
-    from cli import engine
+    from backhoe_cli import engine
 
     engine.context.cache_clear()
     monkeypatch.setenv("BACKHOE_MAX_SAMPLES", "many")

@@ -9,10 +9,10 @@ import pytest
 
 from planning.errors import InvalidModel, UnknownMachine
 from planning.kinematics.cylinders import cylinder_lengths
-from planning.machine.catalog import DEFAULT_MODELS_DIR, MachineCatalog
+from planning.machine.catalog import EMBEDDED_MODELS_DIR, MachineCatalog
 from planning.machine.loading import load_machine
 
-SOURCE = (DEFAULT_MODELS_DIR / "boreks2201.toml").read_text()
+SOURCE = (EMBEDDED_MODELS_DIR / "boreks2201.toml").read_text()
 
 
 def write_variant(tmp_path: Path, pattern: str, replacement: str) -> Path:
@@ -78,9 +78,13 @@ def test_invalid_files_are_refused_with_the_fault_named(tmp_path, pattern, repla
     assert words in info.value.message
 
 
-def test_models_dir_can_be_moved_by_environment(tmp_path, monkeypatch):
+def test_models_dir_from_environment_adds_and_replaces_machines(tmp_path, monkeypatch):
     (tmp_path / "other.toml").write_text(SOURCE.replace('id = "boreks2201"', 'id = "other"'))
     monkeypatch.setenv("BACKHOE_MODELS_DIR", str(tmp_path))
-    catalog = MachineCatalog()
-    assert catalog.ids() == ["other"]
-    assert catalog.get("other").id == "other"
+    assert MachineCatalog().ids() == ["boreks2201", "other"]
+    assert MachineCatalog().get("other").id == "other"
+    embedded = MachineCatalog().get("boreks2201")
+    (tmp_path / "boreks2201.toml").write_text(SOURCE.replace('name = "', 'name = "Replaced ', 1))
+    replaced = MachineCatalog().get("boreks2201")
+    assert replaced.name == "Replaced " + embedded.name
+    assert MachineCatalog().files()["boreks2201"] == tmp_path / "boreks2201.toml"

@@ -82,7 +82,7 @@ def test_gravity_torque_matches_the_weight_of_the_bodies(machine):
 def test_committed_urdf_loads_and_matches_the_programmatic_model(machine):
     path = urdf_path(machine)
     assert path.read_text() == urdf_text(machine), \
-        "models/boreks2201.urdf is stale: run python -m planning.simulation.urdf"
+        "planning/models/boreks2201.urdf is stale: run python -m planning.simulation.urdf"
     assert main(["--check"]) == 0
     from_file = pin.buildModelFromUrdf(str(path))
     from_file.gravity = pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3))

@@ -19,9 +19,9 @@ from pathlib import Path
 
 import pydantic
 
-from cli.errors import USAGE_ERROR, CliError, describe
-from cli.output import FORMATS
-from cli.progress import Progress
+from backhoe_cli.errors import USAGE_ERROR, CliError, describe
+from backhoe_cli.output import FORMATS
+from backhoe_cli.progress import Progress
 from planning.errors import PlanningError
 
 
@@ -98,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from cli import engine, output, requests, tables
+    from backhoe_cli import engine, output, requests, tables
 
     methods = requests.methods_of(args.method)
     fmt = output.format_of(args.format, requests.load_json(args.request))
@@ -132,7 +132,7 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from cli import engine, output, requests, tables
+    from backhoe_cli import engine, output, requests, tables
 
     fmt = output.format_of(args.format, requests.load_json(args.request))
     target = output.check_target(args.out, fmt)
@@ -152,8 +152,8 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _animate(args: argparse.Namespace) -> int:
-    from cli import engine, requests
-    from cli.animation import write_gif
+    from backhoe_cli import engine, requests
+    from backhoe_cli.animation import write_gif
 
     target = Path(args.out)
     if target.suffix.lower() != ".gif":
@@ -182,7 +182,7 @@ def _animate(args: argparse.Namespace) -> int:
 
 
 def _figures(args: argparse.Namespace) -> int:
-    from cli import paper, requests
+    from backhoe_cli import paper, requests
 
     methods = [m for m in requests.methods_of(args.methods) if m]
     names = paper.selected(args.only)

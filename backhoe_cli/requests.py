@@ -13,7 +13,7 @@ from typing import Any
 import orjson
 import pydantic
 
-from cli.errors import CliError, describe
+from backhoe_cli.errors import CliError, describe
 from planning.planners import PLANNERS
 from service.convert import with_scenario
 from service.schemas.plan import PlanRequest

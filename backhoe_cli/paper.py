@@ -12,8 +12,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from cli.errors import CliError, describe
-from cli.progress import Progress
+from backhoe_cli.errors import CliError, describe
+from backhoe_cli.progress import Progress
 from planning.errors import PlanningError
 
 PATHS = {"digging": "paper-digging", "levelling": "paper-levelling"}
@@ -96,7 +96,7 @@ class Data:
 
     def method(self, path: str) -> str:
         """The method the path's scenario sets (what the paper figures use)."""
-        from cli.requests import effective_method
+        from backhoe_cli.requests import effective_method
         from service.schemas.plan import PlanRequest
 
         return effective_method(PlanRequest.model_validate(self._plan_body(path)))
@@ -106,14 +106,14 @@ class Data:
         return {**body, "method": method} if method else body
 
     def _plan(self, path: str) -> dict:
-        from cli import engine
+        from backhoe_cli import engine
         from service.schemas.plan import PlanRequest
 
         self.progress.step(f"planning {PATHS[path]} (the scenario's method)")
         return engine.plan(PlanRequest.model_validate(self._plan_body(path)))
 
     def _simulation(self, path: str) -> dict:
-        from cli import engine
+        from backhoe_cli import engine
         from service.schemas.simulate import SimulateRequest
 
         self.progress.step(f"simulating {PATHS[path]} (tuned PID)")
@@ -121,7 +121,7 @@ class Data:
             {"plan": self._plan_body(path), "controller": {"kind": "pid"}}))
 
     def _methods(self, path: str) -> dict[str, dict]:
-        from cli import engine
+        from backhoe_cli import engine
         from service.schemas.plan import PlanRequest
 
         plans = {}
@@ -144,7 +144,7 @@ def _controller(name: str) -> str:
 
 
 def _draw(spec: Spec, data: Data):
-    from cli import engine, figures
+    from backhoe_cli import engine, figures
 
     if spec.kind == "paths":
         plans = {f"({'ab'[i]}) {path}": data.get(("plan", path)) for i, path in enumerate(PATHS)}
@@ -182,7 +182,7 @@ def run(out: str, names: list[str], methods: list[str], sample_time: float,
     needs = list(dict.fromkeys(need for name in names for need in FIGURES[name].needs()))
     progress = Progress(sum(Data.steps(need, methods) for need in needs) + len(names))
     data = Data(methods, sample_time, progress)
-    from cli.figures import save
+    from backhoe_cli.figures import save
 
     written = []
     for name in names:

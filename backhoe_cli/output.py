@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cli.errors import CliError
+from backhoe_cli.errors import CliError
 
 FORMATS = ("columns", "joint_trajectory")
 

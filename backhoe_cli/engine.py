@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from cli.errors import CliError
+from backhoe_cli.errors import CliError
 from planning.machine.catalog import MachineCatalog
 from planning.machine.model import Machine
 from service.convert import with_scenario
