@@ -38,24 +38,28 @@ def _limit_of(item: dict) -> Any:
     return None
 
 
+def _problem(item: dict, body: Any) -> str:
+    """One pydantic error item: the field as written, the message, the value and the limit."""
+    field = field_of(item, body) or "request"
+    text = f"{field}: {str(item.get('msg', 'invalid')).removeprefix('Value error, ')}"
+    if item.get("type") != "missing" and "input" in item and item["loc"]:
+        limit = _limit_of(item)
+        text += f" (value {_short(item['input'])}"
+        text += f", limit {_short(limit)})" if limit is not None else ")"
+    return text
+
+
 def describe(exc: BaseException, body: Any = None) -> str:
-    """One line naming the field, the value and the limit of a validation or planning error.
+    """The field, the value and the limit of a validation or planning error: one line, or a line
+    per problem when a request has several.
 
     ``body`` is the request as given (to name fields as written).
     """
     if isinstance(exc, pydantic.ValidationError):
-        items = exc.errors(include_url=False)
-        first = items[0]
-        field = field_of(first, body) or "request"
-        message = str(first.get("msg", "invalid")).removeprefix("Value error, ")
-        text = f"invalid request: {field}: {message}"
-        if first.get("type") != "missing" and "input" in first and first["loc"]:
-            text += f" (value {_short(first['input'])}"
-            limit = _limit_of(first)
-            text += f", limit {_short(limit)})" if limit is not None else ")"
-        if len(items) > 1:
-            text += f"; and {len(items) - 1} more"
-        return text
+        lines = [_problem(item, body) for item in exc.errors(include_url=False)]
+        if len(lines) == 1:
+            return f"invalid request: {lines[0]}"
+        return f"invalid request, {len(lines)} problems:\n" + "\n".join(f"  {line}" for line in lines)
     if isinstance(exc, PlanningError):
         kind = re.sub(r"(?<!^)(?=[A-Z])", " ", type(exc).__name__).lower()
         text = f"{kind}: {exc.field}: {exc.message}" if exc.field else f"{kind}: {exc.message}"

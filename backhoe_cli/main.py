@@ -66,6 +66,13 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--payload", type=float, metavar="KG", help="soil in the bucket, kg")
     simulate.add_argument("--soil", choices=("I", "II", "III", "IV"),
                           help="soil category digging resistance")
+    simulate.add_argument("--actuator", choices=("hydraulic", "force"),
+                          help="hydraulic (valves, chambers, oil; default) or force (ideal)")
+    simulate.add_argument("--model-error", type=float, metavar="RATIO", dest="model_error",
+                          help="plant masses over the controller's nominal ones (default 1)")
+    simulate.add_argument("--hold-time", type=float, metavar="S", dest="hold_time",
+                          help="time simulated past the plan's end holding its last pose, s "
+                               "(default 0)")
     simulate.set_defaults(run=_simulate)
 
     animate = commands.add_parser("animate", help="a GIF of the arm moving along a plan",

@@ -89,9 +89,14 @@ def simulate_dict(args: argparse.Namespace) -> dict[str, Any]:
     """The /simulate body as a dict: ``--request`` file, then the flags.
 
     Plan flags (scenario, method, duration, sample time, machine) go into ``plan``;
-    ``--controller``, ``--gains``, ``--payload`` (kg) and ``--soil`` (category) into the body.
+    ``--controller``, ``--gains``, ``--payload`` (kg), ``--soil`` (category), ``--actuator``,
+    ``--model-error`` (-) and ``--hold-time`` (s) into the body.
     """
     body = load_json(args.request)
+    if "plan" not in body and set(body) & set(PlanRequest.model_fields) - {"machine", "format"}:
+        raise CliError(f"invalid request: --request {args.request} holds a /plan body; "
+                       'simulate takes it as its plan: wrap it as {"plan": {...}} (the /simulate '
+                       'body, e.g. {"plan": {"scenario": "paper-digging"}, "payload": 200})')
     plan = body.get("plan", {})
     if not isinstance(plan, dict):
         raise CliError("invalid request: plan: must be a JSON object")
@@ -117,7 +122,11 @@ def simulate_dict(args: argparse.Namespace) -> dict[str, Any]:
     if args.payload is not None:
         body["payload"] = args.payload
     if args.soil is not None:
-        body["soil"] = {**(body.get("soil") or {}), "category": args.soil}
+        soil = body.get("soil")
+        body["soil"] = {**soil, "category": args.soil} if isinstance(soil, dict) else args.soil
+    for flag in ("actuator", "model_error", "hold_time"):
+        if getattr(args, flag) is not None:
+            body[flag] = getattr(args, flag)
     return body
 
 

@@ -29,6 +29,14 @@ def tip_pose(machine: Machine, q) -> np.ndarray:
     return np.stack([x, y, psi], axis=-1)
 
 
+def degrees_hint(angle: float) -> str:
+    """A hint for an angle (rad) beyond a full turn, most likely given in degrees; else ""."""
+    if abs(angle) <= 2 * np.pi:
+        return ""
+    return (f" ({angle:g} looks like degrees: angles are in radians, {angle:g} deg = "
+            f"{np.radians(angle):.4f} rad)")
+
+
 def check_joint_angles(machine: Machine, q, field: str = "joints", rows: bool = False) -> None:
     """Raise ``Unreachable`` naming the first joint angle outside its range.
 
@@ -43,7 +51,8 @@ def check_joint_angles(machine: Machine, q, field: str = "joints", rows: bool = 
         value = float(q[i, j])
         raise Unreachable(
             f"{JOINTS[j]} angle {value:.6f} rad at sample {i} is outside the joint range "
-            f"[{low[j]:.6f}, {high[j]:.6f}] rad (where the {JOINTS[j]} cylinder reaches its ends)",
+            f"[{low[j]:.6f}, {high[j]:.6f}] rad (where the {JOINTS[j]} cylinder reaches its ends)"
+            + degrees_hint(value),
             field=f"{field}.{i}.{j}" if rows else f"{field}.{JOINTS[j]}.{i}", value=value,
             limit=[float(low[j]), float(high[j])])
 
@@ -83,7 +92,8 @@ def wrist_reach_error(machine: Machine, pose, field: str = "tip") -> Unreachable
     i = int(np.argmax(out))
     return Unreachable(
         f"tip ({x[i]:.4f}, {y[i]:.4f}) m with bucket angle {psi[i]:.4f} rad puts the bucket pin "
-        f"O3 {radius[i]:.4f} m from O1; reachable is [{abs(l1 - l2):.4f}, {l1 + l2:.4f}] m",
+        f"O3 {radius[i]:.4f} m from O1; reachable is [{abs(l1 - l2):.4f}, {l1 + l2:.4f}] m"
+        + degrees_hint(float(psi[i])),
         field=f"{field}.{i}", value=[float(x[i]), float(y[i]), float(psi[i])],
         limit=[abs(l1 - l2), l1 + l2])
 

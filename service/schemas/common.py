@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Optional
+from typing import Annotated, Any, ClassVar, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, create_model
+from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
 
 from planning.machine.model import JOINTS
 
@@ -13,9 +13,55 @@ MAX_BATCH = 100_000
 
 
 class Schema(BaseModel):
-    """Strict base: unknown fields are errors, NaN and infinities are refused."""
+    """Strict base: unknown fields are errors, NaN and infinities are refused, and a value that is
+    not an object is refused with the shape expected and an example."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    example: ClassVar[Optional[str]] = None
+    """A JSON example of the object, quoted when a value of another shape is given."""
+    alternatives: ClassVar[tuple[dict, ...]] = ()
+    """JSON schemas of other shapes ``accept`` turns into the object, for the OpenAPI spec."""
+
+    @classmethod
+    def accept(cls, data: Any) -> Any:
+        """``data`` in another accepted shape (see ``alternatives``) as the object; else as is."""
+        return data
+
+    @classmethod
+    def shape(cls) -> str:
+        """The shape expected, in words, with the example."""
+        text = "an object with the fields " + ", ".join(cls.model_fields)
+        return text + (f", e.g. {cls.example}" if cls.example else "")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _expected_shape(cls, data: Any) -> Any:
+        data = cls.accept(data)
+        if not isinstance(data, (dict, BaseModel)):
+            raise ValueError(f"expected {cls.shape()}; got {describe(data)}")
+        return data
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core_schema, handler):
+        schema = handler(core_schema)
+        if cls.alternatives:
+            definition = handler.resolve_ref_schema(schema)
+            title, description = definition.pop("title", None), definition.pop("description", None)
+            shapes = [*cls.alternatives, dict(definition)]
+            definition.clear()
+            definition.update({key: value for key, value in
+                               (("title", title), ("description", description)) if value})
+            definition["anyOf"] = shapes
+        return schema
+
+
+def describe(value: Any, width: int = 60) -> str:
+    """A short description of a JSON value for an error message: its kind and its text."""
+    kind = {str: "a string", bool: "a boolean", int: "a number", float: "a number",
+            list: "a list", type(None): "null"}.get(type(value), type(value).__name__)
+    text = repr(value)
+    return f"{kind} {text if len(text) <= width else text[:width - 3] + '...'}"
 
 
 BOUND = 1e4
@@ -36,6 +82,8 @@ def per_joint(name: str, item: Any, what: str, doc: str) -> type[Schema]:
 
 class JointVector(Schema):
     """One number per joint; the unit is stated by the field that holds it."""
+
+    example: ClassVar[str] = '{"boom": 0.0, "stick": 0.1, "bucket": 0.0}'
 
     boom: float = Field(0.0, ge=-100, le=100,
                         description="Boom joint (theta2), in the unit of the parent field.")
@@ -63,7 +111,22 @@ class CylinderVector(Schema):
 
 
 class OptionalCylinderVector(Schema):
-    """An optional number per cylinder; ``null`` keeps the machine's value."""
+    """An optional number per cylinder; ``null`` keeps the machine's value. One number applies to
+    all three cylinders."""
+
+    example: ClassVar[str] = '{"boom": 0.3, "stick": null, "bucket": 0.2}, or 0.3 for all three'
+    alternatives: ClassVar[tuple[dict, ...]] = (
+        {"type": "number", "minimum": 1e-6, "maximum": 1e3,
+         "description": "One value for all three cylinders."},)
+
+    @classmethod
+    def accept(cls, data: Any) -> Any:
+        if isinstance(data, (int, float)) and not isinstance(data, bool):
+            if not 1e-6 <= data <= 1e3:
+                raise ValueError(f"one number for all three cylinders must lie in [1e-06, 1000]; "
+                                 f"got {data!r}")
+            return {"boom": data, "stick": data, "bucket": data}
+        return data
 
     boom: Optional[float] = Field(None, ge=1e-6, le=1e3, description="Boom cylinder, in the unit of the "
                                                           "parent field; null: the machine's.")

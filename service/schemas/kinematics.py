@@ -2,31 +2,70 @@
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Any, ClassVar, Optional
 
 from pydantic import Field, model_validator
 
-from service.schemas.common import Batch, Schema, per_joint
+from service.schemas.common import MAX_BATCH, BOUND, Batch, Schema, describe, per_joint
 
 
-class JointBatch(Schema):
+class ColumnBatch(Schema):
+    """A batch of samples: one list per quantity (columns), or one ``[a, b, c]`` row per sample
+    in the order of the fields (as ``/plan``'s waypoints)."""
+
+    @classmethod
+    def accept(cls, data: Any) -> Any:
+        if not isinstance(data, list):
+            return data
+        names = list(cls.model_fields)
+        for index, row in enumerate(data):
+            if not (isinstance(row, list) and len(row) == len(names)):
+                raise ValueError(f"row {index}: expected [{', '.join(names)}] "
+                                 f"({len(names)} numbers); got {describe(row)}")
+        return {name: [row[k] for row in data] for k, name in enumerate(names)}
+
+    @classmethod
+    def rows_schema(cls, units: str) -> dict:
+        """The JSON schema of the row form."""
+        names = ", ".join(cls.model_fields)
+        return {"type": "array", "minItems": 1, "maxItems": MAX_BATCH,
+                "description": f"One row [{names}] per sample, {units}.",
+                "items": {"type": "array", "minItems": 3, "maxItems": 3,
+                          "items": {"type": "number", "minimum": -BOUND, "maximum": BOUND}}}
+
+
+class JointBatch(ColumnBatch):
     boom: Batch = Field(description="theta2, boom angle from world x, rad.")
     stick: Batch = Field(description="theta3, stick angle from boom x, rad.")
     bucket: Batch = Field(description="theta4, bucket angle from stick x, rad.")
 
+    example: ClassVar[str] = ('{"boom": [0.0, 0.35], "stick": [-1.57, -1.05], "bucket": [-1.05, '
+                              '-0.35]}, or rows [[0.0, -1.57, -1.05], [0.35, -1.05, -0.35]]')
 
-class CylinderBatch(Schema):
+
+class CylinderBatch(ColumnBatch):
     boom: Batch = Field(description="Boom cylinder length A1A2 pin to pin, m.")
     stick: Batch = Field(description="Stick cylinder length B1B2 pin to pin, m.")
     bucket: Batch = Field(description="Bucket cylinder length C1C2 pin to pin, m.")
 
+    example: ClassVar[str] = ('{"boom": [1.46], "stick": [1.40], "bucket": [1.25]}, or rows '
+                              '[[1.46, 1.40, 1.25]]')
 
-class TipBatch(Schema):
+
+class TipBatch(ColumnBatch):
     x: Batch = Field(description="Tooth tip x in the world frame (from O1, away from the "
                                  "machine), m.")
     y: Batch = Field(description="Tooth tip y in the world frame (up), m.")
     bucket_angle: Batch = Field(description="psi = theta2 + theta3 + theta4, bucket frame angle "
                                             "in the world, rad.")
+
+    example: ClassVar[str] = ('{"x": [3.0], "y": [-1.1], "bucket_angle": [-2.44]}, or rows '
+                              '[[3.0, -1.1, -2.44]]')
+
+
+JointBatch.alternatives = (JointBatch.rows_schema("[theta2, theta3, theta4] rad"),)
+CylinderBatch.alternatives = (CylinderBatch.rows_schema("cylinder lengths pin to pin, m"),)
+TipBatch.alternatives = (TipBatch.rows_schema("[x m, y m, bucket_angle rad]"),)
 
 
 class KinematicsRequest(Schema):

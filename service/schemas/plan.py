@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Optional, Union
+from typing import Annotated, Any, ClassVar, Literal, Optional, Union
 
 from pydantic import Field, model_validator
 
@@ -82,10 +82,23 @@ PathSpec = Annotated[Union[JointPathSpec, LevellingPathSpec, DiggingPathSpec, Ca
                      Field(discriminator="kind")]
 
 
-class SoilSpec(Schema):
-    """Digging resistance at the teeth below the ground surface (y = -O1 height)."""
+SOIL_CATEGORIES = ("I", "II", "III", "IV")
 
-    category: Optional[Literal["I", "II", "III", "IV"]] = Field(
+
+class SoilSpec(Schema):
+    """Digging resistance at the teeth below the ground surface (y = -O1 height). A category
+    alone may be given as a string: `"II"` is `{"category": "II"}`."""
+
+    example: ClassVar[str] = '"II", or {"category": "II", "normal_ratio": 0.2}'
+    alternatives: ClassVar[tuple[dict, ...]] = (
+        {"type": "string", "enum": list(SOIL_CATEGORIES),
+         "description": "A soil category alone, the same as `{\"category\": ...}`."},)
+
+    @classmethod
+    def accept(cls, data: Any) -> Any:
+        return {"category": data} if isinstance(data, str) else data
+
+    category: Optional[Literal[SOIL_CATEGORIES]] = Field(  # type: ignore[valid-type]
         None, description="Soil category; its specific cutting resistance (40, 95, 160, 240 kPa).")
     specific_cutting_resistance: Optional[float] = Field(
         None, ge=0, le=2e6, description="Specific cutting resistance, Pa (instead of a category).")

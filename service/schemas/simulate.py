@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal, Optional, Union
+from typing import Any, ClassVar, Literal, Optional, Union
 
 from pydantic import Field
 
@@ -86,10 +86,19 @@ class SimulateRequest(Schema):
                                 "feedforward plans for the planned load: the plan's `load` when "
                                 "stated, else this request's payload and soil.")
 
+    example: ClassVar[str] = '{"plan": {"scenario": "paper-digging"}, "soil": "II"}'
+
+    @classmethod
+    def accept(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "plan" not in data and {"path", "scenario"} & set(data):
+            raise ValueError('this looks like a /plan body: /simulate takes it as its "plan", '
+                             'e.g. {"plan": {"scenario": "paper-digging"}, "payload": 200}')
+        return data
+
     model_config = {"json_schema_extra": {"examples": [
         {"plan": {"scenario": "paper-digging"}, "controller": {"kind": "pid"}},
         {"plan": {"scenario": "paper-levelling"}, "controller": {"kind": "none"},
-         "payload": 200, "soil": {"category": "II"}},
+         "payload": 200, "soil": "II"},
     ]}}
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import orjson
+import pydantic
 import pytest
 
 from backhoe_cli.main import main
@@ -202,6 +203,49 @@ def test_simulate_joint_trajectory_and_controller_flags(capsys, tmp_path):
     trajectory = orjson.loads(out_file.read_bytes())
     assert trajectory["joint_names"] == ["boom", "stick", "bucket"]
     assert all(len(p["effort"]) == 3 for p in trajectory["points"])
+
+
+def test_simulate_flags_for_actuator_model_error_and_hold_time(capsys, tmp_path, catalog,
+                                                              settings):
+    out_file = tmp_path / "sim.json"
+    code, _, _ = run(capsys, "simulate", "--scenario", "paper-digging", "--sample-time", "0.02",
+                     "--actuator", "force", "--model-error", "1.3", "--hold-time", "0.5",
+                     "--out", str(out_file))
+    assert code == 0
+    written = orjson.loads(out_file.read_bytes())
+    body = {"plan": {"scenario": "paper-digging", "sample_time": 0.02}, "actuator": "force",
+            "model_error": 1.3, "hold_time": 0.5}
+    payload = make_simulation(catalog, settings, SimulateRequest.model_validate(body))
+    np.testing.assert_array_equal(written["t"], payload["t"])
+    np.testing.assert_array_equal(written["cylinders"]["stick"]["actual"],
+                                  payload["cylinders"]["stick"]["actual"])
+    duration = planned(catalog, settings, body["plan"])["summary"]["duration"]
+    assert written["t"][-1] == pytest.approx(duration + 0.5, abs=0.01)
+    nominal = make_simulation(catalog, settings, SimulateRequest.model_validate(
+        {"plan": body["plan"], "hold_time": 0.5}))
+    assert written["cylinders"]["stick"]["actual"] != nominal["cylinders"]["stick"]["actual"].tolist()
+
+
+def test_every_problem_of_a_request_file_is_listed(capsys, tmp_path):
+    request = tmp_path / "bad.json"
+    request.write_bytes(orjson.dumps({"path": {"kind": "joint", "waypoints": [[0, -1.5, -1]]},
+                                      "sample_time": 5, "duration": -1, "colour": "red"}))
+    code, _, err = run(capsys, "plan", "--request", str(request))
+    assert code == 2 and "more" not in err
+    with pytest.raises(pydantic.ValidationError) as info:  # pydantic's own list of problems
+        PlanRequest.model_validate(orjson.loads(request.read_bytes()))
+    assert len(info.value.errors()) == 4
+    assert err.splitlines()[0].endswith("4 problems:")
+    for field in ("path.waypoints", "sample_time", "duration", "colour"):
+        assert any(line.strip().startswith(field + ":") for line in err.splitlines()[1:]), err
+
+
+def test_a_plan_body_given_to_simulate_gets_a_hint_to_wrap_it(capsys, tmp_path):
+    request = tmp_path / "plan.json"
+    request.write_bytes(orjson.dumps({"scenario": "paper-digging", "method": "lspb"}))
+    code, _, err = run(capsys, "simulate", "--request", str(request))
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert 'wrap it as {"plan": {...}}' in err
 
 
 def test_the_installed_executable(tmp_path, catalog, settings):
