@@ -56,12 +56,17 @@ class Schema(BaseModel):
         return schema
 
 
-def describe(value: Any, width: int = 60) -> str:
+def brief(value: Any, width: int = 60) -> str:
+    """The text of a value for an error message, cut to ``width`` characters."""
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def describe(value: Any) -> str:
     """A short description of a JSON value for an error message: its kind and its text."""
     kind = {str: "a string", bool: "a boolean", int: "a number", float: "a number",
             list: "a list", type(None): "null"}.get(type(value), type(value).__name__)
-    text = repr(value)
-    return f"{kind} {text if len(text) <= width else text[:width - 3] + '...'}"
+    return f"{kind} {brief(value)}"
 
 
 BOUND = 1e4

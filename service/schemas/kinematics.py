@@ -6,7 +6,7 @@ from typing import Any, ClassVar, Optional
 
 from pydantic import Field, model_validator
 
-from service.schemas.common import MAX_BATCH, BOUND, Batch, Schema, describe, per_joint
+from service.schemas.common import BOUND, MAX_BATCH, Batch, Schema, brief, describe, per_joint
 
 
 class ColumnBatch(Schema):
@@ -18,6 +18,9 @@ class ColumnBatch(Schema):
         if not isinstance(data, list):
             return data
         names = list(cls.model_fields)
+        if data and not any(isinstance(row, list) for row in data):
+            raise ValueError(f"expected a list of rows [{', '.join(names)}] (one sample is "
+                             f"[{brief(data)}]), or {cls.shape()}")
         for index, row in enumerate(data):
             if not (isinstance(row, list) and len(row) == len(names)):
                 raise ValueError(f"row {index}: expected [{', '.join(names)}] "
