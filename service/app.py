@@ -15,7 +15,7 @@ from service.errors import install_error_handlers
 from service.execution import Executor
 from service.metrics import Metrics
 from service.middleware import ServiceMiddleware
-from service.routes import kinematics, machines, page, plan, simulate
+from service.routes import docs, kinematics, machines, page, plan, simulate
 from service.settings import Settings
 from service.work import warm_up
 
@@ -72,6 +72,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                     "machine, y up; angles counter-clockwise positive. Errors share one format: "
                     '`{"error": {"code", "message", "field", "value", "limit", "details"}}`.',
         lifespan=lifespan,
+        docs_url=None, redoc_url=None,  # served from packaged files instead: service/routes/docs.py
     )
     app.state.settings = settings
     app.state.catalog = MachineCatalog(settings.models_dir)
@@ -82,7 +83,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.executor = Executor(settings.concurrency, app.state.metrics)
     app.state.ready = None
     install_error_handlers(app)
-    for module in (machines, kinematics, plan, simulate, page):
+    for module in (machines, kinematics, plan, simulate, page, docs):
         app.include_router(module.router)
 
     @app.get("/healthz", operation_id="health", tags=["operations"], summary="Liveness")

@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import multiprocessing
 import os
+import signal
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -37,7 +38,8 @@ WORKER_NICENESS = 10
 
 
 def _start_worker() -> None:
-    """Lower the worker's priority."""
+    """Lower the worker's priority; leave Ctrl-C to the web process, which stops the workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         os.nice(WORKER_NICENESS)
     except OSError:  # not permitted here: run at normal priority
@@ -74,6 +76,8 @@ class Executor:
             self._processes.shutdown(wait=False, cancel_futures=True)
             for worker in workers:
                 worker.terminate()
+            for worker in workers:  # reaped, so their queues and semaphores are released
+                worker.join(timeout=5)
             self._processes = None
 
     async def run(self, operation: str, method: str, budget_s: float,
