@@ -50,7 +50,7 @@ def arm_frames(machine: Machine, plan: dict, fps: float = 25.0, title: str = "")
     speeds = np.stack([np.asarray(plan["cylinders"][name]["velocity"]) for name in JOINTS],
                       axis=1)[index]
 
-    figure, ax = plt.subplots(figsize=(6.4, 4.2), dpi=100)
+    figure, ax = plt.subplots(figsize=(6.4, 4.6), dpi=100, layout="constrained")
     every = np.concatenate([p for p in pins.values()])
     low, high = every.min(axis=0), every.max(axis=0)
     ground = -machine.o1_height
@@ -70,11 +70,10 @@ def arm_frames(machine: Machine, plan: dict, fps: float = 25.0, title: str = "")
                           gid=name)[0]
             for name, (_, _, colour, width) in LINKS.items()}
     joints, = ax.plot([], [], "o", ms=3.5, mfc="white", mec="0.2", zorder=6)
-    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=9,
-                    family="monospace")
+    # The clock is the axes' title, above the plot, so it never covers the arm.
+    clock = ax.set_title("t\nrod", loc="left", fontsize=9, family="monospace")
     ax.legend(loc="lower left", fontsize=8)
-    ax.set_title(title, fontsize=10)
-    figure.tight_layout()
+    figure.suptitle(title, fontsize=10)
 
     def draw(k: int):
         for name, (outline, _) in BODIES.items():

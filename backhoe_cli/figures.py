@@ -65,7 +65,8 @@ def rod_figure(plan: dict, simulation: dict | None, quantity: str, title: str) -
         if quantity == "displacement" and simulation is not None:
             ax.plot(simulation["t"], simulation["cylinders"][name]["actual"], color=SIM_COLOUR,
                     lw=1.2, ls="--", label="simulated")
-            ax.set_title(f"{panel}: {values.min():.3f} → {values.max():.3f} m")
+            ax.set_title(f"{panel}: {values[0]:.3f} m at the start → {values[-1]:.3f} m at the "
+                         "end")
         else:
             limit = limits[name]["max_speed" if quantity == "velocity" else "max_acceleration"]
             unit = "m/s" if quantity == "velocity" else "m/s²"
@@ -82,36 +83,49 @@ def rod_figure(plan: dict, simulation: dict | None, quantity: str, title: str) -
     return figure
 
 
+def _error_panel(ax, t: np.ndarray, error: np.ndarray, plan_end: float | None, panel: str,
+                 symbol: str, label: str) -> None:
+    """One tracking-error panel (mm): the error, zero, and past ``plan_end`` (s) the hold, where
+    the title also gives the error left at the end."""
+    ax.plot(t, error, color=PLAN_COLOUR, lw=1.4)
+    ax.axhline(0.0, color="0.4", lw=0.8)
+    title = f"{panel}: max |{symbol}| = {np.abs(error).max():.2f} mm"
+    if plan_end is not None and t[-1] > plan_end:
+        ax.axvspan(plan_end, t[-1], color="0.92", zorder=0, label="holding the last pose")
+        ax.axvline(plan_end, color="0.4", ls=":", lw=1.0)
+        title += f"\n|{symbol}| = {abs(error[-1]):.2f} mm after {t[-1] - plan_end:.1f} s held"
+    ax.set_title(title)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel(label)
+    ax.set_xlim(t[0], t[-1])
+
+
 @_styled
-def rod_error_figure(simulation: dict, title: str) -> Figure:
-    """Rod tracking errors (desired minus simulated displacement, mm) of the three cylinders."""
+def rod_error_figure(simulation: dict, title: str, plan_end: float | None = None) -> Figure:
+    """Rod tracking errors (desired minus simulated displacement, mm) of the three cylinders;
+    past ``plan_end`` (s), the settling while the last pose is held (shaded)."""
     figure, axes = _figure(3)
     t = np.asarray(simulation["t"])
     for ax, name, panel in zip(axes[0], JOINTS, PANELS):
         error = np.asarray(simulation["cylinders"][name]["error"]) * 1e3
-        ax.plot(t, error, color=PLAN_COLOUR, lw=1.4)
-        ax.axhline(0.0, color="0.4", lw=0.8)
-        ax.set_title(f"{panel}: max |e| = {np.abs(error).max():.2f} mm")
-        ax.set_xlabel("time t (s)")
-        ax.set_ylabel("rod tracking error e (mm)")
-        ax.set_xlim(t[0], t[-1])
+        _error_panel(ax, t, error, plan_end, panel, "e", "rod tracking error e (mm)")
+    if plan_end is not None and t[-1] > plan_end:
+        axes[0][0].legend(loc="best")
     _title(figure, title)
     return figure
 
 
 @_styled
-def tip_error_figure(simulation: dict, title: str) -> Figure:
-    """The tooth tip's error (desired minus simulated, mm) in x (a) and y (b)."""
+def tip_error_figure(simulation: dict, title: str, plan_end: float | None = None) -> Figure:
+    """The tooth tip's error (desired minus simulated, mm) in x (a) and y (b); past
+    ``plan_end`` (s), the settling while the last pose is held (shaded)."""
     figure, axes = _figure(2, width=5.0)
     t = np.asarray(simulation["t"])
     for ax, axis, panel in zip(axes[0], ("x", "y"), ("(a) x-direction", "(b) y-direction")):
         error = np.asarray(simulation["tip"][f"error_{axis}"]) * 1e3
-        ax.plot(t, error, color=PLAN_COLOUR, lw=1.4)
-        ax.axhline(0.0, color="0.4", lw=0.8)
-        ax.set_title(f"{panel}: max |Δ{axis}| = {np.abs(error).max():.2f} mm")
-        ax.set_xlabel("time t (s)")
-        ax.set_ylabel(f"tip error Δ{axis} (mm)")
-        ax.set_xlim(t[0], t[-1])
+        _error_panel(ax, t, error, plan_end, panel, f"Δ{axis}", f"tip error Δ{axis} (mm)")
+    if plan_end is not None and t[-1] > plan_end:
+        axes[0][0].legend(loc="best")
     _title(figure, title)
     return figure
 

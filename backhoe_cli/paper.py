@@ -17,6 +17,8 @@ from backhoe_cli.progress import Progress
 from planning.errors import PlanningError
 
 PATHS = {"digging": "paper-digging", "levelling": "paper-levelling"}
+SETTLE_S = 1.0
+"""s simulated past each plan's end, holding its last pose, so the error figures show settling."""
 """Figure path name -> scenario."""
 
 ROD_FIGURES = (("displacement", "rod_displacement", "rod displacements"),
@@ -42,8 +44,8 @@ class Spec:
         if self.kind == "methods":
             return [("methods", self.path)]
         needs = {"displacement": ["plan", "simulation"], "velocity": ["plan"],
-                 "acceleration": ["plan"], "rod_error": ["simulation"],
-                 "tip_error": ["simulation"]}[self.kind]
+                 "acceleration": ["plan"], "rod_error": ["plan", "simulation"],
+                 "tip_error": ["plan", "simulation"]}[self.kind]
         return [(need, self.path) for need in needs]
 
 
@@ -116,9 +118,10 @@ class Data:
         from backhoe_cli import engine
         from service.schemas.simulate import SimulateRequest
 
-        self.progress.step(f"simulating {PATHS[path]} (tuned PID)")
+        self.progress.step(f"simulating {PATHS[path]} (tuned PID, {SETTLE_S:g} s held after)")
         return engine.simulate(SimulateRequest.model_validate(
-            {"plan": self._plan_body(path), "controller": {"kind": "pid"}}))
+            {"plan": self._plan_body(path), "controller": {"kind": "pid"},
+             "hold_time": SETTLE_S}))
 
     def _methods(self, path: str) -> dict[str, dict]:
         from backhoe_cli import engine
@@ -161,7 +164,7 @@ def _draw(spec: Spec, data: Data):
         title = (f"{spec.paper} (our model): {spec.words}, {spec.path} ({data.method(spec.path)}"
                  f", {_controller(s['controller'])}, {s['actuator']})")
         draw = figures.rod_error_figure if spec.kind == "rod_error" else figures.tip_error_figure
-        return draw(simulation, title)
+        return draw(simulation, title, data.get(("plan", spec.path))["summary"]["duration"])
     plan = data.get(("plan", spec.path))
     simulation = data.get(("simulation", spec.path)) if spec.kind == "displacement" else None
     s = plan["summary"]

@@ -172,10 +172,11 @@ def server():
 
 
 def test_the_readme_has_a_curl_for_every_endpoint():
-    paths = {re.sub(r"^http://[^/]+", "", request_of(c, BASE)[0].full_url).split("?")[0]
-             for c, _, _ in EXAMPLES}
-    assert {"/machines", "/machines/boreks2201", "/kinematics", "/plan", "/simulate",
-            "/scenarios", "/healthz", "/readyz", "/metrics"} <= paths, paths
+    spec = json.loads((README.parent / "openapi" / "openapi.json").read_text())
+    endpoints = {path.replace("{machine_id}", "boreks2201") for path in spec["paths"]}
+    curled = {re.sub(r"^http://[^/]+", "", request_of(c, BASE)[0].full_url).split("?")[0]
+              for c, _, _ in EXAMPLES}
+    assert endpoints - curled == set()
 
 
 @pytest.mark.parametrize("command, language, answer", EXAMPLES,

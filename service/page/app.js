@@ -27,7 +27,9 @@ const state = {
   simPlots: [],
   view: null,           // world -> arm view pixels
   generation: 0,
+  workspaces: new Map(), // "machine bucket angle" -> GET /machines/{id}/workspace answer (promise)
 };
+const WORKSPACE_STEP = 0.02;  // rad: bucket angles are rounded to this for the workspace requests
 
 const $ = (id) => document.getElementById(id);
 
@@ -506,6 +508,11 @@ async function planAll() {
   const plans = outcomes.filter((o) => !o.failure);
   const failures = outcomes.filter((o) => o.failure).map((o) => o.failure);
   showErrors(failures);
+  if (!plans.length && state.plans.length) {
+    // Nothing planned: keep what is on screen (the previous plans and their simulation).
+    setBusy(false, `Plan failed; still showing ${state.plans.map((p) => p.method).join(", ")}`);
+    return;
+  }
   state.plans = plans;
   state.simulation = null;
   $("sim-section").hidden = true;
@@ -628,8 +635,9 @@ function buildArmView() {
   svg.replaceChildren();
   const plan = activePlan();
   if (!plan || !state.machine) {
-    el("text", {x: 480, y: 280, "text-anchor": "middle", fill: "#999", "font-size": 16}, svg)
-      .textContent = state.generation ? "No plan: see the message on the left."
+    el("text", {x: 480, y: 280, "text-anchor": "middle", fill: "#999", "font-size": 16,
+                id: "arm-hint"}, svg)
+      .textContent = state.generation ? `No plan: see the message ${whereIs($("error"), svg)}.`
                                       : "Choose a path and press Plan.";
     state.view = null;
     $("pose-readout").textContent = "";
@@ -653,7 +661,7 @@ function buildArmView() {
   const wx0 = cx - W / 2 / scale, wx1 = cx + W / 2 / scale;
   const wy0 = cy - H / 2 / scale, wy1 = cy + H / 2 / scale;
 
-  // Metre grid; its labels go on top of the machine, below the arm.
+  // Metre grid; its labels go on top of everything (drawn last).
   const grid = el("g", {stroke: "#e9edf1", "stroke-width": 1}, svg);
   const gx = niceTicks(wx0, wx1, 10), gy = niceTicks(wy0, wy1, 6);
   for (const v of gx) el("line", {x1: X(v), x2: X(v), y1: 0, y2: H}, grid);
@@ -670,16 +678,15 @@ function buildArmView() {
         [-3.0, ground + 0.64], [-3.3, ground + 0.34]], {}, base);
   poly([[-3.1, ground + 0.72], [0.2, ground + 0.72], [0.2, -0.25], [-0.3, 0.2], [-3.1, 0.2]], {}, base);
   poly([[-1.7, 0.2], [-0.45, 0.2], [-0.65, 1.3], [-1.7, 1.3]], {fill: "#e4e9ee"}, base);
-  const labels = el("g", {"font-size": 11, fill: "#7d8790"}, svg);
-  for (const v of gx) {
-    el("text", {x: X(v) + 3, y: H - 5}, labels).textContent = `${tickLabel(v, gx)} m`;
-  }
-  for (const v of gy) {
-    el("text", {x: 4, y: Y(v) - 3}, labels).textContent = `${tickLabel(v, gy)} m`;
-  }
   el("text", {x: W - 8, y: Y(ground) + 16, "text-anchor": "end", "font-size": 12, fill: "#8d6e4a"},
      svg).textContent = `ground, y = ${fmt(ground, 2)} m`;
 
+  // Where the tooth can be at the shown bucket angle (the service's region; set by drawArm()).
+  const workspace = el("path", {id: "workspace", d: "", fill: "#2e7d32", "fill-opacity": 0.08,
+                                stroke: "#2e7d32", "stroke-opacity": 0.45, "stroke-width": 1.2,
+                                "stroke-dasharray": "4 3", "fill-rule": "nonzero"}, svg);
+  el("text", {x: W / 2, y: 18, "text-anchor": "middle", "font-size": 12, fill: "#2e7d32"}, svg)
+    .textContent = "green: where the tooth can reach at this bucket angle";
   // Requested path, tooth paths (full, faint) and the traced part of the shown plan.
   if (state.reference) {
     el("path", {d: pathData(state.reference.x, state.reference.y, X, Y), fill: "none",
@@ -749,7 +756,58 @@ function buildArmView() {
   el("line", {x1: W - 30 - scale, x2: W - 30, y1: 24, y2: 24, stroke: "#333", "stroke-width": 3,
               class: "scale-line"}, bar);
   el("text", {x: W - 30 - scale / 2, y: 17, "text-anchor": "middle", "font-size": 12}, bar).textContent = "1 m";
+  // Axis labels last, so nothing (the bucket at the bottom edge) hides them; a white halo keeps
+  // them legible over the arm.
+  const labels = el("g", {id: "axis-labels", "font-size": 11, fill: "#5d6770", stroke: "#fff",
+                          "stroke-width": 3, "paint-order": "stroke"}, svg);
+  for (const v of gx) {
+    el("text", {x: X(v) + 3, y: H - 5}, labels).textContent = `${tickLabel(v, gx)} m`;
+  }
+  for (const v of gy) {
+    el("text", {x: 4, y: Y(v) - 3}, labels).textContent = `${tickLabel(v, gy)} m`;
+  }
+  nodes.workspace = workspace;
   state.armNodes = nodes;
+}
+
+function whereIs(node, from) {
+  // Where node is seen from the element "from": on the left in the wide layout, above in the
+  // narrow one (one column).
+  const a = node.getBoundingClientRect(), b = from.getBoundingClientRect();
+  if (a.right <= b.left) return "on the left";
+  if (a.bottom <= b.top) return "above";
+  if (a.top >= b.bottom) return "below";
+  return "on the right";
+}
+
+function workspaceFor(machine, bucketAngle) {
+  // The reachable tip region at this bucket angle, computed by the service (the library's
+  // planning.kinematics.workspace); one request per rounded angle.
+  const psi = Math.round(bucketAngle / WORKSPACE_STEP) * WORKSPACE_STEP;
+  const key = `${machine} ${psi.toFixed(2)}`;
+  if (!state.workspaces.has(key)) {
+    const query = `/machines/${encodeURIComponent(machine)}/workspace?bucket_angle=${psi.toFixed(2)}`;
+    state.workspaces.set(key, api("GET", query, undefined, "Workspace").catch((exc) => {
+      state.workspaces.delete(key);
+      throw exc;
+    }));
+  }
+  return state.workspaces.get(key);
+}
+
+function drawWorkspace(plan, k) {
+  const node = state.armNodes && state.armNodes.workspace;
+  if (!node) return;
+  const bucketAngle = plan.frames.bucketAngle[k];
+  const wanted = workspaceFor(plan.machine || state.machine.id, bucketAngle);
+  node.wanted = wanted;
+  wanted.then((answer) => {
+    if (node.wanted !== wanted || !state.view) return;
+    const {X, Y} = state.view;
+    node.setAttribute("d", answer.outlines.map((o) => pathData(o.x, o.y, X, Y) + " Z").join(" "));
+    node.dataset.bucketAngle = String(answer.bucket_angle);
+    node.dataset.points = String(answer.outlines.reduce((n, o) => n + o.x.length, 0));
+  }).catch((exc) => showErrors([exc]));
 }
 
 function frameIndex(frames, t) {
@@ -805,6 +863,7 @@ function drawArm(t) {
     const dot = state.tipDots[p.method];
     if (dot) { dot.setAttribute("cx", X(tipP.x[kp]).toFixed(1)); dot.setAttribute("cy", Y(tipP.y[kp]).toFixed(1)); }
   }
+  drawWorkspace(plan, k);
   const psi = plan.frames.bucketAngle[k] / DEG;
   $("pose-readout").textContent =
     `${plan.method}: tooth tip (${fmt(P.tip.x[k])}, ${fmt(P.tip.y[k])}) m, bucket angle ψ ${fmt(psi, 1)}°` +

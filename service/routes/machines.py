@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Depends, Request
+import math
 
+import numpy as np
+from fastapi import APIRouter, Depends, Query, Request
+
+from planning.kinematics.workspace import tip_workspace
 from planning.machine.catalog import MachineCatalog
 from service.convert import machine_detail
 from service.dependencies import get_catalog
+from service.responses import NumpyJSONResponse
 from service.routes import ERRORS
-from service.schemas.machines import MachineDetail, MachineSummary
+from service.schemas.machines import MachineDetail, MachineSummary, Workspace
 
 router = APIRouter(tags=["machines"])
 
@@ -25,3 +30,20 @@ def list_machines(catalog: MachineCatalog = Depends(get_catalog)) -> list[dict]:
 def get_machine(machine_id: str, request: Request,
                 catalog: MachineCatalog = Depends(get_catalog)) -> dict:
     return machine_detail(catalog.get(machine_id))
+
+
+@router.get("/machines/{machine_id}/workspace", operation_id="get_workspace",
+            response_model=Workspace, responses=ERRORS,
+            summary="The tooth tip's reachable region at one bucket angle")
+def get_workspace(machine_id: str,
+                  bucket_angle: float = Query(ge=-4 * math.pi, le=4 * math.pi,
+                                              description="psi, the bucket frame's world angle, "
+                                                          "rad."),
+                  catalog: MachineCatalog = Depends(get_catalog)) -> NumpyJSONResponse:
+    """Computed by ``planning.kinematics.workspace.tip_workspace`` (the page draws it)."""
+    machine = catalog.get(machine_id)
+    outlines = tip_workspace(machine, bucket_angle)
+    return NumpyJSONResponse({"machine": machine.id, "bucket_angle": bucket_angle,
+                              "outlines": [{"x": np.ascontiguousarray(o[:, 0]),
+                                            "y": np.ascontiguousarray(o[:, 1])}
+                                           for o in outlines]})

@@ -69,3 +69,21 @@ class MachineDetail(Schema):
     paper_constants: dict[str, float] = Field(
         description="The paper's constants derived from the pins: lengths in m (O1A1, O1A2, "
                     "O2B1, ...), angles in rad (phi1..phi7, theta_b).")
+
+
+class Outline(Schema):
+    x: list[float] = Field(description="Outline x, world frame, m.")
+    y: list[float] = Field(description="Outline y, world frame, m (the first point repeated "
+                                       "last).")
+
+
+class Workspace(Schema):
+    """Where the tooth tip can be with the bucket held at one world angle."""
+
+    machine: str = Field(description="Machine id.")
+    bucket_angle: float = Field(description="psi = theta2 + theta3 + theta4, the bucket frame's "
+                                            "world angle, rad.")
+    outlines: list[Outline] = Field(
+        description="Closed outlines of the reachable tip region with every joint in its range "
+                    "(every cylinder within its stroke), m: usually one, two when two whole "
+                    "turns of the bucket joint fit, none when the angle cannot be held.")

@@ -95,6 +95,42 @@ def _distance(a, b) -> float:
     return math.hypot(a[0] - b[0], a[1] - b[1])
 
 
+def _check_workspace(page, server: str, bucket_angle: float) -> None:
+    """The green region is the service's workspace at the shown bucket angle, and the tooth
+    tip drawn lies inside it."""
+    psi = round(bucket_angle / 0.02) * 0.02
+    page.wait_for_function(f"Math.abs(Number(document.querySelector('#workspace').dataset"
+                           f".bucketAngle) - {psi}) < 1e-9")
+    answer = json.loads(_get(f"{server}/machines/boreks2201/workspace?bucket_angle={psi:.2f}",
+                             API_KEY)[2])
+    drawn = page.evaluate("""() => {
+        const node = document.querySelector('#workspace');
+        const tip = document.querySelector('#arm-tip');
+        const point = new DOMPoint(Number(tip.getAttribute('cx')), Number(tip.getAttribute('cy')));
+        return {vertices: (node.getAttribute('d').match(/[ML]/g) || []).length,
+                pieces: (node.getAttribute('d').match(/M/g) || []).length,
+                inside: node.isPointInFill(point)};
+    }""")
+    assert drawn["vertices"] == sum(len(o["x"]) for o in answer["outlines"]) > 100
+    assert drawn["pieces"] == len(answer["outlines"]) >= 1
+    assert drawn["inside"]
+
+
+def _check_axis_labels_on_top(page) -> None:
+    """Every metre label of the arm view is the topmost thing at its centre."""
+    hidden = page.evaluate("""() => {
+        const out = [];
+        for (const label of document.querySelectorAll('#axis-labels text')) {
+            label.style.pointerEvents = 'bounding-box';
+            const box = label.getBoundingClientRect();
+            const top = document.elementFromPoint(box.x + box.width / 2, box.y + box.height / 2);
+            if (top !== label) out.push(label.textContent);
+        }
+        return out;
+    }""")
+    assert hidden == []
+
+
 def test_page_files_are_open_and_out_of_the_spec():
     """Without a browser: the page and its files need no key, the API still does, only the
     page's own files are served, and none of it is in the OpenAPI spec."""
@@ -204,9 +240,15 @@ def test_page_plans_draws_compares_simulates_and_shows_errors(server, page):
     assert abs(-(tooth[1] - o1[1]) / metre - expected["tip"]["y"][0]) < 0.01
     assert page.locator(".reference-path").count() == 1
     assert len(re.findall("[ML]", page.get_attribute(".reference-path", "d"))) > 50
+    _check_workspace(page, server, expected["tip"]["bucket_angle"][0])
+    _check_axis_labels_on_top(page)
 
     _set_time(page, 0.6 * duration)
     later = _arm(page)
+    shown = page.evaluate("state.plans[0].frames.bucketAngle[frameIndex(state.plans[0].frames, "
+                          "state.t)]")
+    _check_workspace(page, server, shown)
+    _check_axis_labels_on_top(page)
     assert later["stick"] != start["stick"] and later["bucket"] != start["bucket"]
     assert later["cylinders"] != start["cylinders"] and later["link"] != start["link"]
     assert later["pins"]["O1"] == start["pins"]["O1"]  # the boom foot stays put
@@ -299,6 +341,11 @@ def test_page_plans_draws_compares_simulates_and_shows_errors(server, page):
     error = page.inner_text("#error")
     assert "422" in error and "infeasible" in error and "too short" in error, error
     assert "duration" in error and f"{duration:.6g}" in error, error
+    # ... and what was on screen stays: both plans, the simulation.
+    cards_after = page.eval_on_selector_all(".plan-card", "cs => cs.map(c => c.dataset.method)")
+    assert sorted(cards_after) == ["quintic", "toppra"]
+    assert page.is_visible("#sim-section") and page.locator(".simulated-tip-path").count() == 1
+    assert "Plan failed; still showing" in page.inner_text("#status")
     page.screenshot(path=str(ARTIFACTS / "page-error.png"))
     print(f"\nscreenshots: {ARTIFACTS / 'page.png'}, {ARTIFACTS / 'page-error.png'}")
 
@@ -307,3 +354,23 @@ def test_page_plans_draws_compares_simulates_and_shows_errors(server, page):
     unexpected = [p for p in page.problems if not re.search(
         r"Failed to load resource: the server responded with a status of (401|422)", p)]
     assert unexpected == []
+
+
+def test_a_failed_first_plan_points_to_the_message_where_it_is(server, browser):
+    """With nothing planned yet, a refused plan says where its message is: on the left in the
+    wide layout, above in the narrow one."""
+    for width, where in ((1600, "on the left"), (900, "above")):
+        context = browser.new_context(viewport={"width": width, "height": 1000})
+        try:
+            page = context.new_page()
+            page.goto(server + "/")
+            page.fill("#api-key", API_KEY)
+            page.press("#api-key", "Enter")
+            page.wait_for_function("document.querySelectorAll('#scenario option').length >= 2")
+            page.select_option("#scenario", "paper-digging")
+            page.fill("#duration", "0.2")
+            _act(page, "#plan-button")
+            assert page.is_visible("#error")
+            assert page.text_content("#arm-hint") == f"No plan: see the message {where}."
+        finally:
+            context.close()

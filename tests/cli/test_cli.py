@@ -290,6 +290,29 @@ def test_figures_writes_every_paper_figure_as_a_png(capsys, tmp_path):
     assert len(steps) == int(steps[0].split("/")[1].split("]")[0])
 
 
+def test_figure_titles_give_start_and_end_and_errors_show_the_settling(catalog, settings):
+    from backhoe_cli import figures
+
+    body = {"scenario": "paper-digging", "sample_time": 0.01}
+    plan = planned(catalog, settings, body)
+    simulation = make_simulation(catalog, settings, SimulateRequest.model_validate(
+        {"plan": body, "hold_time": 0.5}))
+    duration = plan["summary"]["duration"]
+    rods = figures.rod_figure(plan, simulation, "displacement", "title")
+    for ax, name in zip(rods.axes, ("boom", "stick", "bucket")):
+        d = plan["cylinders"][name]["displacement"]
+        assert f"{d[0]:.3f} m at the start → {d[-1]:.3f} m at the end" in ax.get_title()
+    errors = figures.rod_error_figure(simulation, "title", plan_end=duration)
+    t = simulation["t"]
+    assert t[-1] == pytest.approx(duration + 0.5, abs=0.01)
+    for ax, name in zip(errors.axes, ("boom", "stick", "bucket")):
+        assert ax.get_xlim()[1] == pytest.approx(t[-1])
+        final = abs(simulation["cylinders"][name]["error"][-1]) * 1e3
+        assert f"|e| = {final:.2f} mm after 0.5 s held" in ax.get_title()
+    tip = figures.tip_error_figure(simulation, "title", plan_end=duration)
+    assert all(ax.get_xlim()[1] == pytest.approx(t[-1]) for ax in tip.axes)
+
+
 def test_figures_only_a_subset(capsys, tmp_path):
     code, _, _ = run(capsys, "figures", "--out", str(tmp_path), "--only", "fig06,fig14",
                        "--methods", "quintic")
@@ -344,6 +367,32 @@ def test_animation_draws_the_cylinders_at_the_plans_lengths(catalog, settings):
             for name, length in (("rocker", machine.rocker), ("link", machine.link)):
                 x, y = bars[name].get_data()
                 assert np.hypot(x[1] - x[0], y[1] - y[0]) == pytest.approx(length, abs=1e-9)
+    finally:
+        plt.close(figure)
+
+
+def test_the_animations_text_stays_clear_of_the_arm(catalog, settings):
+    import matplotlib.pyplot as plt
+    from matplotlib.text import Text
+
+    from backhoe_cli.animation import arm_frames
+
+    plan = planned(catalog, settings, {"scenario": "paper-digging", "sample_time": 0.01})
+    figure, draw, frames = arm_frames(catalog.get(plan["machine"]), plan, 10.0, "a title")
+    try:
+        ax = figure.axes[0]
+        for k in (0, frames // 2, frames - 1):
+            draw(k)
+            figure.canvas.draw()
+            renderer = figure.canvas.get_renderer()
+            texts = [t for t in figure.findobj(Text) if t.get_text().startswith(("a title", "t ="))]
+            assert len(texts) == 2  # the title and the clock
+            drawn = [a for a in (*ax.lines, *ax.patches) if a.get_gid() or a in ax.patches]
+            for text in texts:
+                box = text.get_window_extent(renderer)
+                for artist in drawn:  # cylinders, rocker, link and the three bodies
+                    assert not box.overlaps(artist.get_window_extent(renderer)), (
+                        k, text.get_text(), artist)
     finally:
         plt.close(figure)
 
