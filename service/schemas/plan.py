@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from typing import Annotated, Any, ClassVar, Literal, Optional, Union
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from planning.planners import PLANNERS
 from service.schemas.common import (Bounded, CylinderVector, JointVector,
-                                    OptionalCylinderVector, Pair, Schema, Triple, per_joint)
+                                    OptionalCylinderVector, Pair, Schema, Triple, describe,
+                                    per_joint)
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
 
@@ -80,6 +81,10 @@ class CylinderPathSpec(Schema):
 PathSpec = Annotated[Union[JointPathSpec, LevellingPathSpec, DiggingPathSpec, CartesianPathSpec,
                            CylinderPathSpec],
                      Field(discriminator="kind")]
+PATH_KINDS = [spec.model_fields["kind"].annotation.__args__[0] for spec in
+              (JointPathSpec, LevellingPathSpec, DiggingPathSpec, CartesianPathSpec,
+               CylinderPathSpec)]
+PATH_EXAMPLE = '{"kind": "joint", "waypoints": [[0.0, -1.57, -1.05], [0.35, -1.05, -0.35]]}'
 
 
 SOIL_CATEGORIES = ("I", "II", "III", "IV")
@@ -218,6 +223,17 @@ class PlanRequest(Schema):
             {"scenario": "paper-digging", "method": "lspb"},
         ]},
     }
+
+    @field_validator("path", mode="before")
+    @classmethod
+    def _path_shape(cls, path: Any) -> Any:
+        if path is not None and not isinstance(path, dict):
+            raise ValueError(f"expected an object with a \"kind\" ({', '.join(PATH_KINDS)}) and "
+                             f"its fields, e.g. {PATH_EXAMPLE}; got {describe(path)}")
+        if isinstance(path, dict) and "kind" not in path:
+            raise ValueError(f"give the path's \"kind\": one of {', '.join(PATH_KINDS)}, e.g. "
+                             f"{PATH_EXAMPLE}")
+        return path
 
     @model_validator(mode="after")
     def _path_or_scenario(self):

@@ -96,3 +96,15 @@ def test_angles_that_look_like_degrees_get_a_hint(client):
     assert "looks like degrees" in error["message"] and "-1.5708 rad" in error["message"]
     error = client.post("/kinematics", json={"joints": [[0.5, -1.5, -1.0]]}).json()
     assert "error" not in error  # angles within a turn get no hint
+
+
+@pytest.mark.parametrize("path, words", [
+    ([[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]],
+     ['expected an object with a "kind" (joint, levelling', 'e.g. {"kind": "joint"']),
+    ({"waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]},
+     ['give the path\'s "kind"', "joint, levelling, digging, cartesian", "e.g."]),
+])
+def test_a_path_of_the_wrong_shape_states_the_shape_expected(client, path, words):
+    error = client.post("/plan", json={"path": path}).json()["error"]
+    assert error["field"] == "path"
+    assert all(word in error["message"] for word in words), error["message"]
