@@ -40,6 +40,8 @@ def _configure_logging(level: str) -> None:
         logger.addHandler(handler)
         logger.propagate = False
     logger.setLevel(level.upper())
+    # That JSON line is the access log; uvicorn's own would log every request a second time.
+    logging.getLogger("uvicorn.access").disabled = True
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -1,5 +1,6 @@
-"""Ctrl-C on a serving uvicorn (SIGINT to its whole process group, as a terminal sends it) stops
-the web process and its worker processes cleanly: no traceback, no leaked semaphores."""
+"""A plain ``uvicorn service.app:app`` logs each request once (the app's JSON line), and Ctrl-C
+(SIGINT to its whole process group, as a terminal sends it) stops the web process and its worker
+processes cleanly: no traceback, no leaked semaphores."""
 
 from __future__ import annotations
 
@@ -14,13 +15,12 @@ import urllib.request
 from tests.live_server import ROOT, free_port
 
 
-def test_ctrl_c_stops_the_server_and_its_workers_quietly():
+def test_one_log_line_per_request_and_ctrl_c_stops_the_server_and_its_workers_quietly():
     port = free_port()
     server = subprocess.Popen(
-        [sys.executable, "-m", "uvicorn", "service.app:app", "--port", str(port),
-         "--no-access-log"], cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
+        [sys.executable, "-m", "uvicorn", "service.app:app", "--port", str(port)], cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True,
-        env={**os.environ, "BACKHOE_LOG_LEVEL": "warning", "BACKHOE_WARM_UP": "0"})
+        env={**os.environ, "BACKHOE_LOG_LEVEL": "info", "BACKHOE_WARM_UP": "0"})
     try:
         url = f"http://127.0.0.1:{port}"
         deadline = time.monotonic() + 60
@@ -46,3 +46,5 @@ def test_ctrl_c_stops_the_server_and_its_workers_quietly():
     assert server.returncode == 0, output
     assert "Traceback" not in output and "leaked" not in output, output
     assert "Finished server process" in output
+    simulate_lines = [line for line in output.splitlines() if "/simulate" in line]
+    assert len(simulate_lines) == 1 and json.loads(simulate_lines[0])["status"] == 200, output
