@@ -4,7 +4,7 @@ A ``sh`` block's ``curl`` is sent as written (method, headers, body; the host an
 live server's); its status must be 200 or the ``# → NNN`` written after it. The next ``json``
 block, if any comes before the next ``sh`` block, is the answer shortened: ``...`` stands for
 elided list items, object members or a value, objects may hold fewer members than the answer,
-strings ending in ``...`` are prefixes, and numbers agree to the digits shown. A ``text`` block
+``...`` in a string stands for any text, and numbers agree to the digits shown. A ``text`` block
 is lines, each a prefix (up to ``...``) of an answer line, in order.
 """
 
@@ -148,8 +148,10 @@ def matches(shown, actual, where: str = "answer") -> None:
         for k, (a, b) in enumerate(pairs):
             matches(a, b, f"{where}[{k}]")
     elif isinstance(shown, str):
-        if shown.endswith("..."):
-            assert isinstance(actual, str) and actual.startswith(shown[:-3]), f"{where}: {actual!r}"
+        if "..." in shown:
+            pattern = ".*".join(map(re.escape, shown.split("...")))
+            assert isinstance(actual, str) and re.fullmatch(pattern, actual, re.S), (
+                f"{where}: {actual!r} is not {shown!r}")
         else:
             assert shown == actual, f"{where}: {actual!r} != {shown!r}"
     elif isinstance(shown, bool) or shown is None:
@@ -200,11 +202,12 @@ def test_every_curl_example_answers_as_shown(server, command, language, answer):
 
 def test_the_shortened_answer_format_is_strict():
     # The matcher itself: a wrong number, key or length is caught.
-    shown = shortened('{"t": [0.0, 0.3, ..., 1.1648], "summary": {"method": "quintic", ...}}')
+    shown = shortened('{"t": [0.0, 0.3, ..., 1.1648], "summary": {"method": "quin...c", ...}}')
     matches(shown, {"t": [0.0, 0.3, 0.6, 1.16482], "summary": {"method": "quintic", "x": 1}})
     for wrong in ({"t": [0.0, 0.3, 0.6, 1.1660], "summary": {"method": "quintic"}},
                   {"t": [0.0, 0.3, 1.1648], "summary": {"method": "lspb"}},
                   {"t": [0.0, 1.1648], "summary": {"method": "quintic"}},
+                  {"t": [0.0, 0.3, 1.1648], "summary": {"method": "quintics"}},
                   {"t": [0.0, 0.3, 1.1648]}):
         with pytest.raises(AssertionError):
             matches(shown, wrong)
