@@ -115,30 +115,38 @@ class CylinderVector(Schema):
         return [self.boom, self.stick, self.bucket]
 
 
+OVERRIDE_RANGE = (1e-6, 1e3)
+"""Smallest and largest value of a per-cylinder override (a limit, in its field's unit)."""
+
+
 class OptionalCylinderVector(Schema):
     """An optional number per cylinder; ``null`` keeps the machine's value. One number applies to
     all three cylinders."""
 
     example: ClassVar[str] = '{"boom": 0.3, "stick": null, "bucket": 0.2}, or 0.3 for all three'
     alternatives: ClassVar[tuple[dict, ...]] = (
-        {"type": "number", "minimum": 1e-6, "maximum": 1e3,
+        {"type": "number", "minimum": OVERRIDE_RANGE[0], "maximum": OVERRIDE_RANGE[1],
          "description": "One value for all three cylinders."},)
 
     @classmethod
     def accept(cls, data: Any) -> Any:
         if isinstance(data, (int, float)) and not isinstance(data, bool):
-            if not 1e-6 <= data <= 1e3:
-                raise ValueError(f"one number for all three cylinders must lie in [1e-06, 1000]; "
-                                 f"got {data!r}")
+            low, high = OVERRIDE_RANGE
+            if not low <= data <= high:
+                raise ValueError(f"one number for all three cylinders must lie in [{low:g}, "
+                                 f"{high:g}]; got {data!r}")
             return {"boom": data, "stick": data, "bucket": data}
         return data
 
-    boom: Optional[float] = Field(None, ge=1e-6, le=1e3, description="Boom cylinder, in the unit of the "
-                                                          "parent field; null: the machine's.")
-    stick: Optional[float] = Field(None, ge=1e-6, le=1e3, description="Stick cylinder, in the unit of the "
-                                                           "parent field; null: the machine's.")
-    bucket: Optional[float] = Field(None, ge=1e-6, le=1e3, description="Bucket cylinder, in the unit of the "
-                                                            "parent field; null: the machine's.")
+    boom: Optional[float] = Field(None, ge=OVERRIDE_RANGE[0], le=OVERRIDE_RANGE[1],
+                                  description="Boom cylinder, in the unit of the parent field; "
+                                              "null: the machine's.")
+    stick: Optional[float] = Field(None, ge=OVERRIDE_RANGE[0], le=OVERRIDE_RANGE[1],
+                                   description="Stick cylinder, in the unit of the parent field; "
+                                               "null: the machine's.")
+    bucket: Optional[float] = Field(None, ge=OVERRIDE_RANGE[0], le=OVERRIDE_RANGE[1],
+                                    description="Bucket cylinder, in the unit of the parent "
+                                                "field; null: the machine's.")
 
     def as_list(self) -> list[Optional[float]]:
         return [self.boom, self.stick, self.bucket]
