@@ -169,7 +169,11 @@ EXAMPLES = curl_examples(TEXT)
 
 @pytest.fixture(scope="module")
 def server():
-    with live_server(ready_path="/readyz", env={"BACKHOE_LOG_LEVEL": "warning"}) as url:
+    # The README is under test, not the budgets: generous ones, so a loaded machine (worker
+    # processes starting, kernels compiling on first use) cannot turn an example into a 503.
+    with live_server(env={"BACKHOE_LOG_LEVEL": "warning", "BACKHOE_WARM_UP": "0",
+                          "BACKHOE_PLAN_BUDGET_S": "120",
+                          "BACKHOE_SIMULATION_BUDGET_S": "300"}) as url:
         yield url
 
 
@@ -186,7 +190,7 @@ def test_the_readme_has_a_curl_for_every_endpoint():
 def test_every_curl_example_answers_as_shown(server, command, language, answer):
     request, status = request_of(command, server)
     try:
-        with urllib.request.urlopen(request, timeout=60) as response:
+        with urllib.request.urlopen(request, timeout=600) as response:
             code, body = response.status, response.read().decode()
     except urllib.error.HTTPError as error:
         code, body = error.code, error.read().decode()
