@@ -19,9 +19,12 @@ API_KEY = "browser-test-key"
 
 @pytest.fixture(scope="session")
 def server():
-    """The app under uvicorn in a subprocess, with an API key; yields its base URL."""
+    """The app under uvicorn in a subprocess, with an API key; yields its base URL. The page is
+    under test, not the budgets: generous ones, so a loaded machine (worker processes starting on
+    the first heavy plan) cannot turn a plan into a 503."""
     with live_server("/healthz", {"BACKHOE_WARM_UP": "0", "BACKHOE_LOG_LEVEL": "warning",
-                                  "BACKHOE_API_KEY": API_KEY}) as url:
+                                  "BACKHOE_API_KEY": API_KEY, "BACKHOE_PLAN_BUDGET_S": "120",
+                                  "BACKHOE_SIMULATION_BUDGET_S": "300"}) as url:
         yield url
 
 

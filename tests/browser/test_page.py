@@ -35,7 +35,7 @@ def _post(url: str, body: dict) -> dict:
         return json.loads(response.read())
 
 
-def _act(page, selector: str, timeout: float = 30_000) -> None:
+def _act(page, selector: str, timeout: float = 120_000) -> None:
     """Click and wait until the page reports the action finished (``body[data-done]``)."""
     done = page.evaluate("document.body.dataset.done")
     page.click(selector)
