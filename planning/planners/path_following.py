@@ -26,7 +26,7 @@ from scipy.interpolate import CubicSpline
 from planning.constraints import ForcePeaks, load_limits, path_forces
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
-from planning.kinematics.cylinders import (cylinder_derivatives, cylinder_lengths,
+from planning.kinematics.cylinders import (cylinder_derivatives,
                                            cylinder_motion, rod_displacements)
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS, path_intervals
@@ -187,7 +187,8 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
 
     t = sample_times(problem, duration)
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
-    q, qd, qdd, qddd, rod_velocity, rod_acceleration = (np.zeros((t.size, 3)) for _ in range(6))
+    q, qd, qdd, qddd, lengths, rod_velocity, rod_acceleration = (np.zeros((t.size, 3))
+                                                                   for _ in range(7))
     forces = None if problem.load is None else np.zeros((t.size, 3))
     path_error = 0.0
     wanted = np.full((t.size, 2), np.nan)      # the tip path's (x, y) where one is followed
@@ -197,7 +198,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
         (s, sd, sdd), motion = _motion(seg.path, seg.law, durations[i], t[mask] - starts[i])
         for target, values in zip((q, qd, qdd, qddd), motion):
             target[mask] = values
-        _lengths, rod_velocity[mask], rod_acceleration[mask] = cylinder_motion(
+        lengths[mask], rod_velocity[mask], rod_acceleration[mask] = cylinder_motion(
             problem.machine, *motion[:3])
         if forces is not None:      # from the path's force terms, as the rod rates
             forces[mask] = RodForceModel.of(problem.machine, problem.load).along_path(
@@ -217,7 +218,6 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     if any(seg.tip_path is not None for seg in segments):
         extra["max_path_error"] = path_error
     extra.update(diagnostics or {})
-    lengths = cylinder_lengths(problem.machine, q)
     cylinders = CylinderTrajectory(t, lengths, rod_displacements(problem.machine, lengths),
                                    rod_velocity, rod_acceleration)
     force_peaks = None

@@ -51,12 +51,14 @@ def piece_grid(edges, points: int) -> np.ndarray:
     return grid
 
 
-def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None) -> Peaks:
+def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
+             steps: int = 2) -> Peaks:
     """Exact maxima of ``evaluate``'s signals over [edges[0], edges[-1]].
 
     ``points`` (>= 2) grid points per piece. Every local maximum inside a piece that could reach
     the signal's largest grid value, or ``floor`` (K,) when given (e.g. a limit, to find every
-    place that exceeds it), is refined by two secant steps on the derivative. ``grid``: the
+    place that exceeds it), is refined by ``steps`` secant steps on the derivative (one puts
+    the value within about h^4 of the peak for a grid step h, two within h^8). ``grid``: the
     caller's own (r (P, n), values (P, n, K), slopes (P, n, K)) instead of ``edges`` and
     ``points`` (one-sided values at the pieces' ends); ``evaluate`` then only refines.
     """
@@ -91,7 +93,7 @@ def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None) -> P
     low, high = grid[p, i], grid[p, i + 1]
     d_low, d_high = left[p, i, signal], right[p, i, signal]
     candidates = np.arange(p.size)
-    for _ in range(2):
+    for _ in range(steps):
         r = low + d_low * (high - low) / (d_low - d_high)
         r = np.clip(r, low, high)
         found, slope = evaluate(r)

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from functools import lru_cache
 
 import numpy as np
 
@@ -31,12 +30,10 @@ from planning.paths.joint_paths import (checked_joint_path, checked_tip_followin
 from planning.planners.boundary import _along as along_path
 from planning.planners.load_limits import check_feasible_at_some_speed
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
-                                              path_coefficients, plan_segments, unit_peaks)
+                                              path_coefficients, plan_segments)
 from planning.planners.peaks import (cylinder_peaks, peaks_of, rod_coefficients, rod_motion,
                                      rod_signals)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
-from planning.interpolation.time_laws import QuinticLaw
-from planning.planners.lspb import fastest_trapezoid
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import shortest_by_scaling
 
@@ -258,7 +255,9 @@ def _exact_peaks(problem, coefficients: _Coefficients, rates: np.ndarray):
         return _law_signals(machine, *coefficients.at(s), x[i] + 2.0 * (s - grid[i]) * u[i], u[i])
 
     limits = _signal_limits(problem.limits)
-    return peaks_of(evaluate, None, 3, floor=limits, grid=(grid_r, values, slopes)), limits
+    # Pieces of half an interval between grid points: one secant step is within ~1e-11.
+    return peaks_of(evaluate, None, 3, floor=limits, grid=(grid_r, values, slopes),
+                    steps=1), limits
 
 
 def _toppra_rates(path, grid, rows, sd_start: float, sd_end: float) -> np.ndarray:
@@ -359,38 +358,6 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
                         "solve_time": time.perf_counter() - started}
 
 
-@lru_cache(maxsize=64)
-def _quintic_unit_peaks(machine, path):
-    """The quintic's rod peaks at 1 s along ``path``: geometry only, so kept per path object."""
-    return unit_peaks(PlanProblem(machine, None, None), path, QuinticLaw())
-
-
-class _LimitsKey:
-    """``RodLimits`` (numpy arrays, so unhashable) as a cache key: equal when every limit is."""
-
-    __slots__ = ("limits", "_key")
-
-    def __init__(self, limits) -> None:
-        self.limits = limits
-        self._key = tuple(np.asarray(getattr(limits, name), dtype=float).tobytes()
-                          for name in ("max_speed", "max_acceleration", "max_extend_speed",
-                                       "max_retract_speed", "piston_area", "annulus_area")
-                          ) + (limits.max_pump_flow,)
-
-    def __hash__(self) -> int:
-        return hash(self._key)
-
-    def __eq__(self, other) -> bool:
-        return isinstance(other, _LimitsKey) and self._key == other._key
-
-
-@lru_cache(maxsize=64)
-def _lspb_shortest(machine, path, limits: _LimitsKey) -> float:
-    """LSPB's shortest duration along ``path`` under ``limits``: kept per path object and limits
-    (a repeated request finds it), like the quintic's peaks."""
-    return fastest_trapezoid(PlanProblem(machine, None, limits.limits), path)[1]
-
-
 def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float]:
     """The path rates (1/s) at the start and the end that give the boundary joint velocities, or
     an ``InvalidProblem`` naming a velocity that does not lie along the path (or points
@@ -429,9 +396,8 @@ def plan(problem: PlanProblem) -> PlanResult:
     toppra gives the law; the exact peak search of the law between grid points refines the grid
     locally where it finds an overshoot and solves again (``_solve``). Boundary velocities along
     the path are honoured (toppra's sd_start, sd_end; then only the shortest duration, which
-    stretching would break); with ``duration`` given at rest, the law is stretched to it. The
-    diagnostics give the quintic's and LSPB's shortest durations on the same path and how much
-    shorter this plan is.
+    stretching would break); with ``duration`` given at rest, the law is stretched to it.
+    (The other methods' durations on the same path: ``benchmarks/planner_comparison.py``.)
     """
     paths = _paths(problem)
     sd_start, sd_end = _boundary_rates(problem, paths)
@@ -457,15 +423,4 @@ def plan(problem: PlanProblem) -> PlanResult:
         segments.append(Segment(path, law, shortest, peaks.scaled(1.0 / law.duration),
                                 tip_path))
         reports.append(report)
-    baselines = {
-        "quintic": sum(shortest_by_scaling(_quintic_unit_peaks(problem.machine, seg.path),
-                                           problem.limits, MARGIN) for seg in segments),
-        "lspb": sum(_lspb_shortest(problem.machine, seg.path, _LimitsKey(problem.limits))
-                    for seg in segments),
-    }
-    total = sum(seg.shortest for seg in segments)
-    comparison = {f"{name}_duration": value for name, value in baselines.items()}
-    comparison.update({f"shorter_than_{name}": 1.0 - total / value
-                       for name, value in baselines.items()})
-    return plan_segments(problem, NAME, segments, {"toppra": reports,
-                                                    "same_path": comparison})
+    return plan_segments(problem, NAME, segments, {"toppra": reports})

@@ -84,12 +84,8 @@ def test_direction_limits_and_pump_flow_hold_for_every_method(machine, method):
 
 
 @pytest.mark.parametrize("path", [CartesianPath((LEVELLING,)), CartesianPath((DIGGING,))])
-def test_toppra_reports_how_much_shorter_it_is_than_the_other_laws(machine, path):
+def test_toppra_is_much_shorter_than_the_other_laws_on_the_presets(machine, path):
     problem = problem_for(machine, path)
     result = plan(problem, "toppra")
-    same_path = result.diagnostics["same_path"]
     for method in ("quintic", "lspb"):
-        other = plan(problem, method).duration
-        assert same_path[f"{method}_duration"] == pytest.approx(other, rel=1e-9)
-        assert same_path[f"shorter_than_{method}"] == pytest.approx(1 - result.duration / other)
-        assert same_path[f"shorter_than_{method}"] > 0.05
+        assert result.duration < 0.95 * plan(problem, method).duration

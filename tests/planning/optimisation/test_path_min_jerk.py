@@ -70,13 +70,18 @@ def test_a_curved_path_is_followed_forward_within_the_limits(machine, duration):
     assert result.waypoint_error < 1e-8
 
 
+LIMITS_BUDGET_S = 30.0
+"""s: limits, not speed, are under test here; a loaded machine must not turn it into a budget test."""
+
+
 def test_a_path_too_short_names_a_shortest_that_is_then_feasible(machine):
     limits = RodLimits.of(machine, max_speed=[0.3, 0.3, 0.3])
     with pytest.raises(Infeasible) as info:
-        solve_path_min_jerk(machine, curve, limits, duration=0.3)
+        solve_path_min_jerk(machine, curve, limits, duration=0.3, budget_s=LIMITS_BUDGET_S)
     shortest = info.value.limit
     assert info.value.field == "duration" and f"{shortest:.4f} s" in info.value.message
-    result = solve_path_min_jerk(machine, curve, limits, duration=shortest)
+    result = solve_path_min_jerk(machine, curve, limits, duration=shortest,
+                                 budget_s=LIMITS_BUDGET_S)
     assert result.duration == pytest.approx(shortest, abs=1e-12)
     assert result.peak_ratio > 0.99
     assert_within_limits(machine, result)
