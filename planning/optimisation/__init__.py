@@ -11,7 +11,7 @@ Both return a ``MinJerkResult`` (``result.py``): ``sample(t)`` -> (q, qd, qdd, q
 ``duration``, ``jerk_cost``, ``time_cost``, dense rod ``peaks``, ``status``, ``iterations``,
 ``solve_time``, ``build_time``. Modules, one job each:
 
-- ``timelaw``      piecewise-constant jerk, exact piecewise cubics (numpy)
+- ``timelaw``      piecewise-constant jerk or snap: exact piecewise cubics and quartics (numpy)
 - ``motion``       joint motion of a plan: joint-space, or a path and its time law (numpy)
 - ``checks``       dense re-check of rod limits and joint ranges; the jerk integral (numpy)
 - ``result``       the result dataclass (numpy)

@@ -15,8 +15,10 @@
    (slowed down to the duration when the motion is rest to rest). Above the estimate the solve
    starts from the quintic, and falls back to the same diagnosis if it fails. Rest to rest, every
    duration from the fastest plan's up is feasible by construction, since slowing a plan down
-   uniformly only lowers its rod peaks; if the solve from it still fails, that slowed-down
-   fastest plan is returned, with a status that says so. Otherwise ``SolverFailed``.
+   uniformly only lowers its rod peaks; if the solve from it still fails, or its plan crosses a
+   limit between rows (a re-solve at a tighter margin so close to the shortest duration was
+   mostly infeasible, after a hundred Ipopt iterations), that slowed-down fastest plan is
+   returned, with a status that says so. Otherwise ``SolverFailed``.
 
 The formulation (``joint_problem.JointFormulation``, ``path_problem.PathFormulation``) supplies the
 symbolic problem, bounds, guesses and the motion of a solution; nothing here knows which it is.
@@ -40,10 +42,8 @@ from planning.optimisation.solver import SOLVERS, Bounds, BuiltSolver, SolveOutc
 from planning.planners.problem import RodLimits
 
 CONSTRAINT_MARGIN = 5e-3
-"""Relative margin of the rod rows at the knots: they hold 99.5 % of each limit. Between knots
-the rod acceleration of a plan at its limits rises above the knot values by up to 0.3 % at 24
-intervals per segment (0.6 % at 16) on the test problems, so the dense re-check rarely needs a
-tightening; the cost is a fastest plan about 0.25 % slower than with exact limits."""
+"""Relative margin of the rod rows of a formulation that states none (``constraint_margin``):
+they hold 99.5 % of each limit."""
 ACCEPTED_RATIO = 1.0 - 1e-5
 """Largest dense peak / limit accepted (room for a peak between dense points, as the quintic
 planner leaves)."""
@@ -78,6 +78,7 @@ class Formulation(Protocol):
     rest_to_rest: bool
 
     limits: RodLimits
+    constraint_margin: float     # relative margin of the rod rows (optional: CONSTRAINT_MARGIN)
 
     def spec(self) -> NlpSpec: ...
     def bounds(self, duration: float | None, margin: float, range_shrink: float) -> Bounds: ...
@@ -117,6 +118,7 @@ class _Run:
         self.solve_time = 0.0
         self.shortest: float | None = None
         self.unverified = ""        # what the last failed dense re-check found
+        self.margin = getattr(formulation, "constraint_margin", CONSTRAINT_MARGIN)
 
     def _solve(self, x0, duration, weight, scale, margin, shrink) -> SolveOutcome:
         try:
@@ -139,8 +141,8 @@ class _Run:
                  ) -> tuple[_Verified | None, SolveOutcome]:
         """Solve, re-check densely, stretch or tighten; (None, outcome) if Ipopt fails or the
         re-check still fails after ``tightenings`` re-solves. ``margin`` defaults to
-        ``CONSTRAINT_MARGIN``."""
-        margin = CONSTRAINT_MARGIN if margin is None else margin
+        the formulation's ``constraint_margin``."""
+        margin = self.margin if margin is None else margin
         shrink = 0.0
         for attempt in range(tightenings + 1):
             outcome = self._solve(x0, duration, weight, scale, margin, shrink)
@@ -194,7 +196,7 @@ class _Run:
     def fastest(self) -> tuple[float, _Verified]:
         """(shortest duration to report, s, rounded up to 0.1 ms; the fastest verified plan)."""
         plan = self.free(SHORTEST_TIME_WEIGHT, "plan of any duration")
-        if plan.stretch > 1.0 + CONSTRAINT_MARGIN:
+        if plan.stretch > 1.0 + self.margin:
             other = self.free(SHORTEST_RETRY_WEIGHT, "plan of any duration")
             if other.motion.duration < plan.motion.duration:
                 plan = other
@@ -229,7 +231,7 @@ class _Run:
         if self.f.rest_to_rest:
             start = start.stretched(duration / start.duration)
         plan, outcome = self.verified(self.f.decision(start), duration, 0.0, scale,
-                                      margin=fastest.margin, tightenings=1)
+                                      margin=fastest.margin, tightenings=0)
         if plan is not None:
             return plan
         if self.f.rest_to_rest:

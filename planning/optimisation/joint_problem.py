@@ -120,6 +120,12 @@ class JointFormulation:
         self._d0 = self._u0 + 3 * self.intervals
         self.size = self._d0 + self.segments
 
+    constraint_margin = 5e-3
+    """Relative margin of the rod rows: they hold 99.5 % of each limit. Between knots the rod
+    acceleration of a plan at its limits rises above the knot values by up to 0.3 % at 24
+    intervals per segment (0.6 % at 16) on the test problems, so the dense re-check rarely needs a
+    tightening; the cost is a fastest plan about 0.25 % slower than with exact limits."""
+
     @property
     def key(self) -> tuple:
         """What the built solver depends on."""

@@ -19,11 +19,15 @@ adds (-10, -100, -90) deg, SMALL = (0, -90, -60) -> (2, -88, -58) deg):
   (DIG: 788 against 954 rad^2/s^5). SMALL takes 0.332 s (fastest 0.261 s, quintic 0.299 s): for
   small moves the jerk term, not the rods, sets the pace. At 1e3 DIG is slower than the quintic
   planner (1.214 s); at 1e5 plans are practically the fastest, at 1.2 to 3.8 times the jerk.
-- ``intervals_per_segment`` 24 (joint) and ``intervals`` 48 (path): the plan is piecewise cubic,
-  constant jerk on each interval. With 24 the rest-to-rest plan is within 3.3e-4 rad of the exact
-  quintic (16: 7.4e-4, 32: 1.8e-4) at 0.9 % more jerk than the continuous optimum; a warm solve
-  takes 14-19 ms for two waypoints and 23-32 ms for three on this 2-core machine
-  (``python -m benchmarks.min_jerk_speed``).
+- ``intervals_per_segment`` 24 (joint): the plan is piecewise cubic, constant jerk on each
+  interval, and rest to rest its jerk integral is 0.87 % above the exact quintic's (32: 0.49 %,
+  36: 0.39 %, 48: 0.22 %: about 5 / n^2). 36 would cost 1.2-1.4 times the solve time and its
+  integrated waypoints drift by 2e-9 rad from the solver's; a C3 joint formulation like the
+  path's is the better way to the 0.5 % goal, not done yet.
+  ``intervals`` 48 (path): the time law is a C3 piecewise quartic, constant s'''' on each interval
+  (``path_problem``), which converges much faster: the presets' objectives at 32 intervals are
+  within 0.13-0.24 % of a 200-interval reference (``tests/planning/optimisation/
+  test_min_jerk_accuracy.py``).
 - ``budget_s`` 1 s: the Ipopt iterations of the call (retries and a shortest-duration search
   included) must finish within it, else ``BudgetExceeded``. The one-time solver build for a new
   problem structure (0.2-0.5 s, reported as ``build_time``) is not counted.

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from planning.optimisation.timelaw import PiecewiseCubic
+from planning.optimisation.timelaw import PiecewiseCubic, PiecewiseQuartic
 
 
 class JointSamples(NamedTuple):
@@ -66,7 +66,7 @@ class PathMotion:
     q''' = q_sss s'^3 + 3 q_ss s' s'' + q_s s'''. Exact for the piecewise-cubic s(t).
     """
 
-    time_law: PiecewiseCubic           # D = 1: s (1), s' (1/s), s'' (1/s^2), s''' (1/s^3)
+    time_law: PiecewiseCubic | PiecewiseQuartic   # D = 1: s (1), s' (1/s), s'' (1/s^2), ...
     derivatives: PathDerivatives
 
     @property

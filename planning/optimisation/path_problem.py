@@ -2,18 +2,21 @@
 is in ``driver.py``).
 
 The decision is the time law s(t), rest to rest: N equal intervals of length h = T / N, constant
-s''' on each, the state (s, s', s'') at the knots linked by the exact triple-integrator step (as in
-the joint problem). Joint jerk follows by the chain rule,
+s'''' on each, the state (s, s', s'', s''') at the knots linked by the exact fourfold-integrator
+step, so s(t) is a C3 piecewise quartic (``PiecewiseQuartic``) whose s''' is continuous: where no
+limit binds, the joint jerk of the optimum is smooth and a continuous, piecewise-linear s''' follows
+it far better than a piecewise-constant one (constant s''' on 32 intervals left the presets'
+objective 0.5-0.6 % above a converged one). Joint jerk follows by the chain rule,
 
     q''' = q_s s''' + 3 q_ss s' s'' + q_sss s'^3,
 
 and its squared norm is integrated by Simpson's rule on each interval (left end, middle, right end
-of the exact cubic s(t)). The result's ``jerk_cost`` is recomputed on the exact motion by
+of the exact quartic s(t)). The result's ``jerk_cost`` is recomputed on the exact motion by
 Gauss-Legendre quadrature. The rod rows (``rod_rows.py``, at the interior knots and the middle of
 every interval) use L_j(q_j(s)) as a function of s (``stacks.path_stacks``); s' >= 0 at the knots
 keeps the motion moving forward along the path.
 
-Decision vector: (s, s', s'') for knots 0..N, s''' for intervals 0..N-1, then T. Parameters:
+Decision vector: (s, s', s'', s''') for knots 0..N, s'''' for intervals 0..N-1, then T. Parameters:
 [time weight / scale, 1 / scale, path parameters...]. The path's own joint ranges are checked
 before solving (``check_path``): the time law cannot leave the path.
 """
@@ -31,18 +34,20 @@ from planning.optimisation.joint_problem import (
     machine_flow_coefficients,
     pump_limited,
     rest_to_rest_time,
-    rod_layout,
 )
 from planning.optimisation.motion import PathMotion
 from planning.optimisation.nlp import NlpSpec
-from planning.optimisation.rod_rows import RodPoint, rod_bounds
+from planning.optimisation.rod_rows import RodLayout, RodPoint, rod_bounds
 from planning.optimisation.solver import Bounds
 from planning.optimisation.stacks import path_stacks
-from planning.optimisation.timelaw import PiecewiseCubic
+from planning.optimisation.timelaw import PiecewiseQuartic
 from planning.planners.problem import CylinderPeaks, RodLimits
 from planning.planners.sampling import shortest_by_scaling
 
-STATE = 3
+STATE = 4
+MIDDLE = 3
+"""(s, s', s'') at the middle of each interval: decision variables tied to the quartic, so
+that the middle gets full rod rows (speed, acceleration, flow) like a knot."""
 MIN_DURATION = 1e-3      # s
 MAX_DURATION = 3600.0    # s
 CHECK_POINTS = 2001
@@ -94,12 +99,18 @@ class PathFormulation:
         self.path_parameters = np.asarray(parameters, dtype=float).ravel()
         self.intervals = intervals
         self._u0 = STATE * (intervals + 1)
-        self.size = self._u0 + intervals + 1
+        self._m0 = self._u0 + intervals
+        self.size = self._m0 + MIDDLE * intervals + 1
         functions = path_stacks(machine, q_of_s, self.path_parameters.size)
         self.path = PathEvaluator(functions.path_stack, self.path_parameters)
         self._path_values = PathEvaluator(functions.path_values, self.path_parameters)
         self._rod_motion = PathEvaluator(functions.rod_motion, self.path_parameters)
         self._travel_cache: np.ndarray | None = None
+
+    constraint_margin = 1e-3
+    """Relative margin of the rod rows: they hold 99.9 % of each limit. With full rows at the
+    middle of every interval the plans rarely cross a limit between them; the margin of 0.5 % the
+    joint problem keeps cost 1.2 % more jerk on a speed-limited levelling plan."""
 
     @property
     def key(self) -> tuple:
@@ -155,6 +166,9 @@ class PathFormulation:
             i = STATE * k
             return x[i], x[i + 1], x[i + 2]
 
+        def jerk(k):
+            return x[STATE * k + 3]
+
         def jerk_rows(stack, z, u, factor):
             """Residual rows factor * w * q''' at a point whose (s, s', s'') are the expressions
             ``z`` of x, and their Jacobian by the chain rule: q''' = q_s u + 3 q_ss s' s'' +
@@ -172,27 +186,33 @@ class PathFormulation:
         stacks = [jerk_stack(state(k)[0], path_p) for k in range(steps + 1)]
         g, residuals, jacobians = [], [], []
         weight = ca.sqrt(h / 6)      # Simpson's rule: h/6 (left^2 + 4 middle^2 + right^2)
+        def advance(s, sd, sdd, sddd, u, dt):
+            """(s, s', s'', s''') a time dt after a knot: the exact quartic."""
+            return (s + dt * (sd + dt * (sdd / 2 + dt * (sddd / 6 + dt * u / 24))),
+                    sd + dt * (sdd + dt * (sddd / 2 + dt * u / 6)),
+                    sdd + dt * (sddd + dt * u / 2), sddd + dt * u)
+
+        points = []
         for k in range(steps):
-            s, sd, sdd = state(k)
             u = x[self._u0 + k]
-            step = ca.vertcat(s + h * sd + h * h / 2 * sdd + h**3 / 6 * u,
-                              sd + h * sdd + h * h / 2 * u, sdd + h * u)
-            g.append(ca.vertcat(*state(k + 1)) - step)
-            half = h / 2
-            middle = (s + half * sd + half**2 / 2 * sdd + half**3 / 6 * u,
-                      sd + half * sdd + half**2 / 2 * u, sdd + half * u)
-            for value, jacobian in (jerk_rows(stacks[k], state(k), u, 1.0),
-                                    jerk_rows(jerk_stack(middle[0], path_p), middle, u, 2.0),
-                                    jerk_rows(stacks[k + 1], state(k + 1), u, 1.0)):
+            step = advance(*state(k), jerk(k), u, h)
+            g.append(ca.vertcat(*state(k + 1), jerk(k + 1)) - ca.vertcat(*step))
+            m = self._m0 + MIDDLE * k
+            middle = advance(*state(k), jerk(k), u, h / 2)
+            g.append(x[m:m + MIDDLE] - ca.vertcat(*middle[:3]))
+            middle_state = (x[m], x[m + 1], x[m + 2])
+            for value, jacobian in (jerk_rows(stacks[k], state(k), jerk(k), 1.0),
+                                    jerk_rows(jerk_stack(x[m], path_p), middle_state, middle[3],
+                                              2.0),
+                                    jerk_rows(stacks[k + 1], state(k + 1), jerk(k + 1), 1.0)):
                 residuals.append(value)
                 jacobians.append(jacobian)
-        knots = []
-        for k in range(steps + 1):
+            points.append(RodPoint(rod_stack(x[m], path_p), (m,) * 3, (m + 1,) * 3, (m + 2,) * 3))
+        for k in range(1, steps):
             i = STATE * k
-            knots.append(RodPoint(rod_stack(x[i], path_p), (i,) * 3, (i + 1,) * 3, (i + 2,) * 3,
-                                  rows=0 < k < steps))
-        layout = rod_layout(knots, lambda k: (self.size - 1, 1.0 / steps),
-                            machine_flow_coefficients(self.machine) if self.flow else None)
+            points.append(RodPoint(rod_stack(x[i], path_p), (i,) * 3, (i + 1,) * 3, (i + 2,) * 3))
+        layout = RodLayout(points, [], machine_flow_coefficients(self.machine) if self.flow
+                           else None)
         residuals = ca.vertcat(*residuals)
         if jerk_stack.n_instructions() <= EXACT_HESSIAN_INSTRUCTIONS:
             return NlpSpec(x, p, p[1] * ca.sumsqr(residuals) + p[0] * duration, ca.vertcat(*g),
@@ -212,15 +232,15 @@ class PathFormulation:
         states_ub = ubx[:self._u0].reshape(-1, STATE)
         states_lb[:, 0], states_ub[:, 0] = 0.0, 1.0
         states_lb[:, 1] = 0.0
-        states_lb[0] = states_ub[0] = (0.0, 0.0, 0.0)
-        states_lb[-1] = states_ub[-1] = (1.0, 0.0, 0.0)
+        states_lb[0, :3] = states_ub[0, :3] = (0.0, 0.0, 0.0)
+        states_lb[-1, :3] = states_ub[-1, :3] = (1.0, 0.0, 0.0)
         if duration is None:
             lbx[-1], ubx[-1] = MIN_DURATION, MAX_DURATION
         else:
             lbx[-1] = ubx[-1] = duration
-        rod_lower, rod_upper = rod_bounds(self.limits, margin, self.intervals - 1,
-                                          self.intervals, self.flow)
-        zeros = np.zeros(STATE * self.intervals)
+        rod_lower, rod_upper = rod_bounds(self.limits, margin, 2 * self.intervals - 1, 0,
+                                          self.flow)
+        zeros = np.zeros((STATE + MIDDLE) * self.intervals)
         return Bounds(lbx, ubx, np.concatenate([zeros, rod_lower]),
                       np.concatenate([zeros, rod_upper]))
 
@@ -246,11 +266,18 @@ class PathFormulation:
         duration = duration if duration is not None else self.quintic_duration()
         n = self.intervals
         tau = np.arange(n + 1) / n
-        s, s1, s2, _s3 = _quintic_profile(tau)
-        middle = (np.arange(n) + 0.5) / n
-        states = np.stack([s, s1 / duration, s2 / duration**2], axis=1)
-        return np.concatenate([states.ravel(), _quintic_profile(middle)[3] / duration**3,
-                               [duration]]), duration
+        s, s1, s2, s3 = _quintic_profile(tau)
+        states = np.stack([s, s1 / duration, s2 / duration**2, s3 / duration**3], axis=1)
+        snap = np.diff(s3) * n / duration**4          # the quintic's s'''' is linear: exact
+        law = PiecewiseQuartic.integrate(np.full(n, duration / n), [0.0], [0.0], [0.0],
+                                         states[0, 3:], snap[:, None])
+        return np.concatenate([states.ravel(), snap, self._middles(law), [duration]]), duration
+
+    @staticmethod
+    def _middles(law: PiecewiseQuartic) -> np.ndarray:
+        """(s, s', s'') at the middle of every interval, flattened as in the decision vector."""
+        middle = law.knots[:-1] + law.steps / 2
+        return np.hstack([column for column in law.evaluate(middle)[:3]]).ravel()
 
     def duration_lower_bound(self) -> float:
         """A duration (s) no time law can beat: each rod covers its travel along the path from rest
@@ -264,15 +291,16 @@ class PathFormulation:
     def motion(self, x: np.ndarray) -> PathMotion:
         """The exact motion of a decision vector: the time law integrated from rest at s = 0."""
         steps = np.full(self.intervals, x[-1] / self.intervals)
-        law = PiecewiseCubic.integrate(steps, [0.0], [0.0], [0.0],
-                                       x[self._u0:self._u0 + self.intervals, None])
+        law = PiecewiseQuartic.integrate(steps, [0.0], [0.0], [0.0], [x[3]],
+                                         x[self._u0:self._u0 + self.intervals, None])
         return PathMotion(law, self.path)
 
     def decision(self, motion: PathMotion) -> np.ndarray:
         """The decision vector of a motion with this structure (to warm-start from it)."""
         law = motion.time_law
-        states = np.hstack([law.position, law.velocity, law.acceleration])
-        return np.concatenate([states.ravel(), law.jerk[:, 0], [law.duration]])
+        states = np.hstack([law.position, law.velocity, law.acceleration, law.jerk])
+        return np.concatenate([states.ravel(), law.snap[:, 0], self._middles(law),
+                               [law.duration]])
 
     @staticmethod
     def waypoint_times(motion: PathMotion) -> np.ndarray:

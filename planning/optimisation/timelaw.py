@@ -101,3 +101,77 @@ class PiecewiseCubic:
         fractions = np.arange(per_interval) / per_interval
         inner = (self.knots[:-1, None] + self.steps[:, None] * fractions).ravel()
         return np.concatenate([inner, self.knots[-1:]])
+
+
+@dataclass(frozen=True)
+class PiecewiseQuartic:
+    """C3 motion with constant snap (fourth derivative) on each interval: the jerk is continuous
+    and linear inside each interval, so a minimum-jerk optimum (a quadratic jerk where no limit
+    binds) is followed to O(h^4) in the jerk integral rather than the O(h^2) of constant jerk.
+
+    ``knots`` (N+1,) s; ``position``, ``velocity``, ``acceleration``, ``jerk`` (N+1, D) the state
+    at the knots; ``snap`` (N, D), constant on interval i. Build it with ``integrate``.
+    """
+
+    knots: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    snap: np.ndarray
+
+    @classmethod
+    def integrate(cls, steps, position, velocity, acceleration, jerk, snap) -> PiecewiseQuartic:
+        """Exact fourfold integration of ``snap`` (N, D) over interval lengths ``steps`` (N,) s
+        from the (D,) initial ``position``, ``velocity``, ``acceleration`` and ``jerk``."""
+        steps = np.asarray(steps, dtype=float)
+        snap = np.atleast_2d(np.asarray(snap, dtype=float))
+        if steps.ndim != 1 or steps.size != snap.shape[0] or not np.all(steps > 0):
+            raise ValueError("steps must be (N,) positive interval lengths, one per snap row")
+        state = np.empty((4, snap.shape[0] + 1, snap.shape[1]))
+        state[:, 0] = position, velocity, acceleration, jerk
+        for i, (h, u) in enumerate(zip(steps, snap)):
+            p, v, a, j = state[:, i]
+            state[:, i + 1] = (p + h * (v + h * (a / 2 + h * (j / 6 + h * u / 24))),
+                               v + h * (a + h * (j / 2 + h * u / 6)),
+                               a + h * (j + h * u / 2),
+                               j + h * u)
+        knots = np.concatenate([[0.0], np.cumsum(steps)])
+        return cls(_read_only(knots), *(_read_only(part) for part in state), _read_only(snap))
+
+    @property
+    def duration(self) -> float:
+        """Last knot (s)."""
+        return float(self.knots[-1])
+
+    @property
+    def steps(self) -> np.ndarray:
+        """(N,) interval lengths (s)."""
+        return np.diff(self.knots)
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(value, 1st, 2nd, 3rd derivative) at times ``t`` (M,) s, each (M, D), exact; times
+        outside [0, duration] are clipped to it."""
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
+        i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, self.snap.shape[0] - 1)
+        tau = (t - self.knots[i])[:, None]
+        p, v, a, j, u = (self.position[i], self.velocity[i], self.acceleration[i], self.jerk[i],
+                         self.snap[i])
+        return (p + tau * (v + tau * (a / 2 + tau * (j / 6 + tau * u / 24))),
+                v + tau * (a + tau * (j / 2 + tau * u / 6)),
+                a + tau * (j + tau * u / 2),
+                j + tau * u)
+
+    def squared_jerk_integral(self) -> np.ndarray:
+        """(D,) integral of jerk^2 over [0, duration], exact (the jerk is linear per interval)."""
+        left, right = self.jerk[:-1], self.jerk[1:]
+        return self.steps @ ((left * left + left * right + right * right) / 3.0)
+
+    def stretched(self, factor: float) -> PiecewiseQuartic:
+        """The same curve ``factor`` times slower: t -> factor t, so x^(k) scales by factor^-k."""
+        return PiecewiseQuartic.integrate(self.steps * factor, self.position[0],
+                                          self.velocity[0] / factor,
+                                          self.acceleration[0] / factor**2,
+                                          self.jerk[0] / factor**3, self.snap / factor**4)
+
+    dense_times = PiecewiseCubic.dense_times

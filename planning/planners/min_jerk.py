@@ -34,8 +34,8 @@ DENSE_PER_INTERVAL = 64
 EXACT_POINTS_PER_INTERVAL = 16
 """Grid points per interval that bracket the rod peaks before they are refined exactly."""
 PATH_INTERVALS = 32
-"""Constant-jerk intervals of a path's time law s(t): plans as good as with 48 here (durations
-within 0.05 %) at 60 % of the solve time."""
+"""Constant-snap intervals of a path's time law s(t) (a C3 piecewise quartic): the presets'
+objectives within 0.13-0.24 % of a 200-interval reference."""
 
 
 @lru_cache(maxsize=None)

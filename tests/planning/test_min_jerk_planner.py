@@ -27,7 +27,9 @@ def test_min_jerk_plans_are_valid_and_no_faster_than_toppra(machine, path):
     free = plan(problem, "min_jerk")
     assert free.diagnostics["solver"][0]["status"] == "Solve_Succeeded"
     assert free.diagnostics["time_cost"] > 0 and free.diagnostics["jerk_cost"] > 0
-    fixed = dataclasses.replace(problem, duration=free.duration)
+    # sampled every 2 ms for the finite-difference checks: a C3 time law's snap is largest in its
+    # first and last intervals, where 10 ms samples differentiate qd to only 0.4 %
+    fixed = dataclasses.replace(problem, duration=free.duration, sample_time=0.002)
     assert_valid_plan(fixed, plan(fixed, "min_jerk"), "min_jerk")
     assert plan(problem, "toppra").duration <= free.duration * (1 + 1e-9)
     if isinstance(path, CartesianPath):

@@ -1,0 +1,118 @@
+"""min_jerk is the least jerk to within 0.5 %: against the exact quintic (no limit binding) and a
+fine CasADi reference written here (200 intervals of the time law along the presets' paths, rod
+limits at every knot without margin), not the optimisation package's formulation."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planning.kinematics.cylinders import casadi_cylinder_lengths
+from planning.kinematics.tip import inverse_kinematics
+from planning.paths.joint_paths import checked_tip_following_path
+from planning.optimisation import solve_joint_min_jerk, solve_path_min_jerk
+from planning.planners import min_jerk as planner
+from planning.planners.problem import CartesianPath, PlanProblem, RodLimits
+from tests.planning.optimisation.helpers import DIG, THREE, assert_within_limits
+from tests.planning.test_paths import DIGGING, LEVELLING
+
+REFERENCE_INTERVALS = 200
+
+
+@pytest.mark.parametrize("waypoints", [DIG, THREE[1:]], ids=["dig", "other"])
+@pytest.mark.parametrize("intervals, excess", [(24, 0.009), (36, 0.005)])
+def test_rest_to_rest_jerk_against_the_exact_quintic(machine, waypoints, intervals, excess):
+    # constant jerk converges as about 5 / n^2: the default 24 intervals per segment are 0.87 %
+    # above the exact optimum, 36 are within 0.5 % (not the default: see the README)
+    duration = 4.0                      # slow enough that no rod limit binds
+    result = solve_joint_min_jerk(machine, waypoints, duration=duration,
+                                  intervals_per_segment=intervals)
+    exact = 720.0 * np.sum((waypoints[1] - waypoints[0]) ** 2) / duration**5
+    assert result.peak_ratio < 0.9
+    assert exact * (1 - 1e-9) <= result.jerk_cost <= exact * (1 + excess), result.jerk_cost / exact
+
+
+def _reference(machine, tip_path, limits, duration, time_weight):
+    """(objective, T) of minimum jerk along ``tip_path``: s(t) with constant s''' on
+    REFERENCE_INTERVALS intervals (exact triple-integrator steps), the squared joint jerk by
+    Simpson's rule on each interval, rod speeds by direction and accelerations within their limits
+    at every knot and interval middle. ``duration`` None: time_weight T + jerk integral."""
+    s = ca.SX.sym("s")
+    pose = tip_path.pose(s)
+    q = ca.vertcat(*inverse_kinematics(machine, *pose))
+    turns = (checked_tip_following_path(machine, tip_path).positions(np.array([0.5]))[0]
+             - np.array(ca.Function("q", [s], [q])(0.5)).ravel())
+    q = q + turns
+    q1 = ca.jacobian(q, s)
+    q2 = ca.jacobian(q1, s)
+    q3 = ca.jacobian(q2, s)
+    lengths = casadi_cylinder_lengths(machine, q)
+    f1 = ca.jacobian(lengths, s)
+    f2 = ca.jacobian(f1, s)
+    path = ca.Function("path", [s], [q1, q2, q3, f1, f2])
+    n = REFERENCE_INTERVALS
+    opti = ca.Opti()
+    x = opti.variable(3, n + 1)             # s, s', s''
+    u = opti.variable(1, n)                 # s'''
+    T = opti.variable() if duration is None else duration
+    h = T / n
+    jerk = 0
+    points = []
+    for k in range(n):
+        sk, vk, ak = x[0, k], x[1, k], x[2, k]
+        opti.subject_to(x[:, k + 1] == ca.vertcat(sk + h * vk + h**2 / 2 * ak + h**3 / 6 * u[k],
+                                                   vk + h * ak + h**2 / 2 * u[k], ak + h * u[k]))
+        half = h / 2
+        middle = (sk + half * vk + half**2 / 2 * ak + half**3 / 6 * u[k],
+                  vk + half * ak + half**2 / 2 * u[k], ak + half * u[k])
+        values = []
+        for z in ((sk, vk, ak), middle, (x[0, k + 1], x[1, k + 1], x[2, k + 1])):
+            a1, a2, a3, _, _ = path(z[0])
+            values.append(ca.sumsqr(a1 * u[k] + 3 * a2 * z[1] * z[2] + a3 * z[1] ** 3))
+        jerk += h / 6 * (values[0] + 4 * values[1] + values[2])
+        points += [(sk, vk, ak), middle]
+    for z in points[1:]:
+        _, _, _, d1, d2 = path(z[0])
+        speed = d1 * z[1]
+        opti.subject_to(opti.bounded(-limits.max_retract_speed, speed, limits.max_extend_speed))
+        opti.subject_to(opti.bounded(-limits.max_acceleration, d2 * z[1] ** 2 + d1 * z[2],
+                                     limits.max_acceleration))
+    opti.subject_to(x[:, 0] == 0)
+    opti.subject_to(x[:, n] == ca.vertcat(1, 0, 0))
+    opti.subject_to(opti.bounded(0, x[0, :], 1))
+    opti.subject_to(x[1, :] >= 0)
+    objective = jerk
+    if duration is None:
+        objective = jerk + time_weight * T
+        opti.subject_to(opti.bounded(0.05, T, 100))
+    opti.minimize(objective)
+    # start from the quintic time law
+    guess_T = 2.0 if duration is None else duration
+    tau = np.linspace(0, 1, n + 1)
+    opti.set_initial(x, np.stack([10 * tau**3 - 15 * tau**4 + 6 * tau**5,
+                                  30 * tau**2 * (1 - tau) ** 2 / guess_T,
+                                  60 * tau * (1 - tau) * (1 - 2 * tau) / guess_T**2]))
+    if duration is None:
+        opti.set_initial(T, guess_T)
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "tol": 1e-10})
+    solution = opti.solve()
+    return float(solution.value(objective)), float(solution.value(T))
+
+
+@pytest.mark.parametrize("tip_path, duration", [(DIGGING, None), (LEVELLING, None),
+                                                (LEVELLING, 2.5)],
+                         ids=["digging free", "levelling free", "levelling 2.5 s"])
+def test_path_min_jerk_within_half_a_percent_of_a_fine_reference(machine, tip_path, duration):
+    limits = RodLimits.of(machine)
+    weight = 1e4
+    problem = PlanProblem(machine, CartesianPath((tip_path,)), limits)
+    kind, parameters = planner._path_parameters(problem, tip_path)
+    result = solve_path_min_jerk(machine, planner._path_family(machine, kind), limits, duration,
+                                 parameters=parameters, time_weight=weight,
+                                 intervals=planner.PATH_INTERVALS, budget_s=30.0)
+    assert_within_limits(machine, result)
+    objective = result.jerk_cost + result.time_cost
+    reference, _T = _reference(machine, tip_path, limits, duration, weight)
+    # the reference holds its limits only at its 401 points, so it may be a hair below the true
+    # optimum; the plan may not be more than 0.5 % above it
+    print(f"objective {objective:.6g} reference {reference:.6g} ratio {objective / reference:.6f}")
+    assert reference * (1 - 1e-3) <= objective <= reference * 1.005, objective / reference
