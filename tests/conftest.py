@@ -1,3 +1,5 @@
+import time
+
 import pytest
 
 from planning.machine.catalog import MachineCatalog
@@ -21,3 +23,13 @@ def client():
 
     with TestClient(create_app()) as test_client:
         yield test_client
+
+
+@pytest.fixture(scope="session")
+def ready_client(client):
+    """``client`` once its worker processes have warmed up (solvers, the simulator's kernel), so
+    that a first heavy plan is not queued behind the warm-up past its budget."""
+    deadline = time.monotonic() + 300
+    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
+        time.sleep(0.5)
+    return client

@@ -253,7 +253,8 @@ def test_unreachable_path_names_the_point(client):
         422, "invalid_request", "path.depth")
 
 
-def test_min_jerk_through_the_api(client):
+def test_min_jerk_through_the_api(ready_client):
+    client = ready_client
     body = client.post("/plan", json={"scenario": "paper-digging", "method": "min_jerk",
                                       "sample_time": 0.01}).json()
     PlanResponse.model_validate(body)

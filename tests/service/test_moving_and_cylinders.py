@@ -1,6 +1,5 @@
 """/plan with cylinder-space waypoints, rod boundary rates, and the jerk fields."""
 
-import time
 
 import numpy as np
 import pytest
@@ -12,12 +11,8 @@ JOINTS = [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491], [0.1, -0.8, -0.2]
 
 
 @pytest.fixture(autouse=True, scope="module")
-def _workers_ready(client):
-    """The worker processes warm up at start (solvers, the simulator's kernel): wait for them,
-    so that the first heavy plan here is not queued behind the warm-up past its budget."""
-    deadline = time.monotonic() + 300
-    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
-        time.sleep(0.5)
+def _workers_ready(ready_client):
+    """Wait for the workers' warm-up (``ready_client``) before the first heavy plan here."""
 
 
 def _lengths(machine, q):
