@@ -168,14 +168,12 @@ def test_the_five_waypoint_splines_that_failed_now_plan(machine):
     for method in ("quintic", "toppra"):
         plan(problem, method)
     result = plan(problem, "lspb")
-    assert _dense_limit_ratio(problem, result) <= 1 + 1e-9
+    assert_valid_plan(problem, result, "lspb")
     reference = BruteForce(machine, _oracle_path(machine, problem), problem.limits).shortest()
     assert reference * (1 - 1e-3) <= result.duration <= reference * (1 + 1e-3)
 
 
 def test_random_five_waypoint_splines_plan_whenever_the_quintic_does(machine):
-    # within 1e-5 (the margin of the fixed peak grid, which can miss a sharp peak by a few 1e-6)
-    # until the exact peak search lands; then within 1e-9 like every other plan
     planned = 0
     for seed in range(40):
         problem = _cartesian(machine, _spline_through(machine, seed))
@@ -183,7 +181,7 @@ def test_random_five_waypoint_splines_plan_whenever_the_quintic_does(machine):
             plan(problem, "quintic")
         except PlanningError:
             continue
-        assert _dense_limit_ratio(problem, plan(problem, "lspb"), dense_factor=4) <= 1 + 1e-5
+        assert _dense_limit_ratio(problem, plan(problem, "lspb"), dense_factor=4) <= 1 + 1e-9
         planned += 1
     assert planned >= 5
 
