@@ -137,5 +137,8 @@ def test_bad_inputs_are_refused(machine, short_move):
                               plan.qddd)
     with pytest.raises(Unreachable):
         simulate(machine, outside)
-    with pytest.raises(BudgetExceeded):
-        simulate(machine, plan, hold_time=30.0, time_budget_s=0.05)
+    # the compiled loop runs 34 s of machine time in tens of ms: a budget of 0.1 ms is
+    # certainly spent before the last of its 100-sample chunks
+    with pytest.raises(BudgetExceeded) as info:
+        simulate(machine, plan, hold_time=30.0, time_budget_s=1e-4)
+    assert info.value.field == "time_budget_s" and info.value.value > 1e-4
