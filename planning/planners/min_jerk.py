@@ -131,25 +131,37 @@ def _within_load_limits(problem: PlanProblem, results):
 
     The optimiser's rows are the kinematic limits only (cylinder force and valve capacity rows
     in the NLP are not written yet). The dense motion is checked against the dynamic rows
-    (``planning.constraints``); a free-duration plan over them is stretched uniformly in time by
-    the exact factor the rows ask for (rest to rest, so the stretched plan keeps its boundary
-    states; its jerk and time costs are rescaled). A given ``duration``, or boundary rates, that
-    break them are ``Infeasible``."""
+    (``planning.constraints``); a plan over them is replaced by the free-duration plan stretched
+    uniformly in time by the exact factor the rows ask for (rest to rest, so the stretched plan
+    keeps its boundary states; its jerk and time costs are rescaled), and with a ``duration``
+    given, stretched on to it. Boundary rates, or a duration shorter than that stretched plan,
+    are ``Infeasible``."""
     factor = max(motion_stretch(problem, *_dense_motion(r)) for r in results)
     if factor <= 1.0:
         return results, factor
     total = sum(r.duration for r in results)
-    if problem.duration is not None or not problem.boundary.at_rest:
+    if not problem.boundary.at_rest:
         raise Infeasible(
             f"min_jerk's {total:.4f} s plan breaks the cylinder force or valve capacity at this "
-            f"load: it would need about {total * factor:.4f} s"
-            + ("" if problem.duration is None else "; give a longer duration"),
-            field="duration", value=total, limit=total * factor)
-    factor *= 1.0 + LOAD_STRETCH_MARGIN
+            "load, and with boundary rates it cannot be slowed down uniformly",
+            field="start_velocity", value=total, limit=total * factor)
+    if problem.duration is not None:
+        results = _solve(problem, None)
+        factor = max(motion_stretch(problem, *_dense_motion(r)) for r in results)
+        total = sum(r.duration for r in results)
+    shortest = total * max(factor, 1.0) * (1.0 + LOAD_STRETCH_MARGIN)
+    if problem.duration is not None and problem.duration < shortest * (1.0 - 1e-9):
+        raise Infeasible(
+            f"duration {problem.duration:.4f} s is too short for min_jerk at this load: the "
+            f"cylinder force or valve capacity needs at least {shortest:.4f} s",
+            field="duration", value=problem.duration, limit=shortest)
+    factor = (problem.duration if problem.duration is not None else shortest) / total
     return [dataclasses.replace(r, motion=r.motion.stretched(factor),
                                 time_stretch=r.time_stretch * factor,
                                 jerk_cost=r.jerk_cost * factor**-5,
-                                time_cost=r.time_cost * factor) for r in results], factor
+                                time_cost=r.time_cost * factor,
+                                shortest_duration=(r.shortest_duration or r.duration) * shortest
+                                / total) for r in results], factor
 
 
 LOAD_STRETCH_MARGIN = 1e-6

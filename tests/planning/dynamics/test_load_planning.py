@@ -1,0 +1,159 @@
+"""Plans made for a load: the forces they report against independent oracles (the simulator's
+hydraulic plant holding still, Pinocchio's energies on the URDF, the simulator's soil law), and
+every plan's forces and valve ratios within their limits on a grid denser than its samples."""
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from planning.constraints import FORCE_MARGIN, VALVE_MARGIN, ForcePeaks, rod_motion
+from planning.dynamics.load import Load
+from planning.errors import Infeasible, InvalidProblem
+from planning.kinematics.tip import joints_for_tip
+from planning.paths.tip_paths import ParabolaPath
+from planning.planners import plan
+from planning.planners.problem import CartesianPath, JointPath, PlanProblem, RodLimits
+from planning.simulation.closed_loop import simulate
+from planning.simulation.hydraulics import machine_cylinders
+from planning.simulation.soil import SOILS, tooth_force
+from planning.simulation.urdf import urdf_path
+from planning.trajectory import JointTrajectory
+
+DIGGING = ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5, (-1.9198621771937625, -np.pi))
+SHALLOW = ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.25, (-1.9198621771937625, -np.pi))
+
+
+def _urdf_model(machine, payload_kg=0.0):
+    model = pin.buildModelFromUrdf(str(urdf_path(machine)))
+    model.gravity = pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3))
+    if payload_kg:
+        com = machine.bodies[2].com
+        bucket = model.getJointId("bucket")
+        model.inertias[bucket] = model.inertias[bucket] + pin.Inertia(
+            payload_kg, np.array([com[0], com[1], 0.0]), np.zeros((3, 3)))
+    return model
+
+
+@pytest.mark.parametrize("payload", [0.0, 450.0])
+def test_required_hold_force_matches_the_simulated_hydraulic_hold(machine, payload):
+    q = joints_for_tip(machine, np.array([[3.0, -0.8, np.radians(-120)]]))[0]
+    t = np.array([0.0, 0.5])
+    still = JointTrajectory(t, np.tile(q, (2, 1)), np.zeros((2, 3)), np.zeros((2, 3)),
+                            np.zeros((2, 3)))
+    result = simulate(machine, still, payload_kg=payload, hold_time=4.0)
+    held = result.cylinders.force[-1]      # net hydraulic force A_A p_A - A_B p_B, settled
+    ours = rod_motion(machine, Load(payload), q[None], np.zeros((1, 3)),
+                      np.zeros((1, 3))).force[0]
+    assert np.allclose(ours, held, rtol=5e-3, atol=50.0), (ours, held)
+
+
+def test_rod_work_is_the_change_of_energy_plus_soil_and_friction_work(machine):
+    payload, soil = 200.0, SOILS["I"]
+    problem = PlanProblem(machine, CartesianPath((SHALLOW,), "digging"), RodLimits.of(machine),
+                          sample_time=2e-4, load=Load(payload, soil))
+    result = plan(problem, "quintic")
+    j, c = result.joints, result.cylinders
+    power = np.sum(result.forces * c.velocity, axis=1)
+    model = _urdf_model(machine, payload)
+    data = model.createData()
+    frame = model.getFrameId("tip")
+    width = machine.extras["bucket_width_m"]
+    energy, soil_power, friction_power = [], [], []
+    cylinders = machine_cylinders(machine)
+    for q, qd in zip(j.q, j.qd):
+        energy.append(pin.computePotentialEnergy(model, data, q)
+                      + pin.computeKineticEnergy(model, data, q, qd))
+        pin.forwardKinematics(model, data, q, qd)
+        pin.updateFramePlacements(model, data)
+        tip = data.oMf[frame].translation
+        v = pin.getFrameVelocity(model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
+        fx, fy = tooth_force(soil.specific_cutting_resistance_pa * width, soil.normal_ratio,
+                             -machine.o1_height, tip[1], v[0], v[1])
+        soil_power.append(-(fx * v[0] + fy * v[1]))
+    for k, cyl in enumerate(cylinders):
+        v = c.velocity[:, k]
+        friction_power.append((cyl.coulomb * np.tanh(v / 0.01) + cyl.viscous * v) * v)
+    integral = lambda y: float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(j.t)))  # noqa: E731
+    work = integral(power)
+    other = energy[-1] - energy[0] + integral(np.array(soil_power)) + integral(
+        np.sum(friction_power, axis=0))
+    assert integral(np.array(soil_power)) > 1e3          # the cut does work on the soil
+    assert abs(work - other) <= 1e-3 * integral(np.abs(power)), (work, other)
+
+
+LOADS = [Load(), Load(450.0), Load(200.0, SOILS["I"])]
+PATHS = {"digging": CartesianPath((SHALLOW,), "digging"),
+         "joint": JointPath(np.array([[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]))}
+
+
+@pytest.mark.parametrize("method", ["quintic", "lspb", "toppra", "min_jerk"])
+@pytest.mark.parametrize("path", sorted(PATHS))
+@pytest.mark.parametrize("load", range(len(LOADS)))
+def test_every_plan_keeps_its_forces_and_valves_within_limits_on_a_dense_grid(
+        machine, method, path, load):
+    problem = PlanProblem(machine, PATHS[path], RodLimits.of(machine), load=LOADS[load])
+    try:
+        result = plan(problem, method)
+    except Infeasible as error:        # soil below the ground on the joint move: said so
+        assert path == "joint" and LOADS[load].soil is not None, error
+        assert error.field == "load" and error.value > error.limit
+        return
+    dense = plan(dataclasses.replace(problem, duration=result.duration,
+                                     sample_time=problem.sample_time / 20, max_samples=10**7),
+                 method)
+    motion = rod_motion(machine, problem.load, dense.joints.q, dense.joints.qd, dense.joints.qdd)
+    peaks = ForcePeaks.of(machine, motion)
+    assert np.all(peaks.peak_force_ratio <= FORCE_MARGIN * (1 + 1e-4)), peaks.peak_force_ratio
+    assert np.all(peaks.peak_valve_ratio <= VALVE_MARGIN * (1 + 1e-4)), peaks.peak_valve_ratio
+    # the reported forces are the required ones, and the reported peaks are the dense ones
+    sampled = rod_motion(machine, problem.load, result.joints.q, result.joints.qd,
+                         result.joints.qdd)
+    assert np.allclose(result.forces, sampled.force, rtol=1e-6, atol=1.0)
+    reported = result.force_peaks
+    assert np.all(peaks.peak_force <= reported.peak_force * (1 + 2e-3) + 1.0)
+    assert np.all(reported.peak_valve_ratio <= VALVE_MARGIN * (1 + 1e-4))
+
+
+def test_dynamics_off_plans_kinematically_and_still_reports_forces(machine):
+    path = CartesianPath((DIGGING,), "digging")
+    kinematic = plan(PlanProblem(machine, path, RodLimits.of(machine)), "toppra")
+    off = plan(PlanProblem(machine, path, RodLimits.of(machine), load=Load(450.0),
+                           dynamic_limits=False), "toppra")
+    on = plan(PlanProblem(machine, path, RodLimits.of(machine), load=Load(450.0)), "toppra")
+    assert off.duration == kinematic.duration and off.forces is not None
+    assert off.force_peaks.peak_valve_ratio.max() > VALVE_MARGIN     # what planning avoids
+    assert on.duration > off.duration
+    assert on.force_peaks.peak_valve_ratio.max() <= VALVE_MARGIN * (1 + 1e-4)
+
+
+def test_a_cut_too_deep_for_the_soil_is_infeasible_at_any_speed_with_the_deepest_cut(machine):
+    path = CartesianPath((DIGGING,), "digging")
+    problem = PlanProblem(machine, path, RodLimits.of(machine), load=Load(200.0, SOILS["II"]))
+    for method in ("quintic", "lspb", "toppra"):
+        with pytest.raises(Infeasible) as caught:
+            plan(problem, method)
+        error = caught.value
+        assert error.field == "load" and error.value > error.limit
+        facts = {d["field"]: d["value"] for d in error.details}
+        assert facts["load"]["cylinder"] in ("boom", "stick", "bucket")
+        assert facts["load"]["force_needed"] == pytest.approx(error.value)
+        deepest = facts["path.depth"]
+        assert 0.0 < deepest < DIGGING.depth
+        # the deepest cut plans; a centimetre deeper does not
+        feasible = dataclasses.replace(problem, path=CartesianPath(
+            (dataclasses.replace(DIGGING, depth=deepest - 1e-3),), "digging"))
+        assert plan(feasible, method).duration > 0
+        deeper = dataclasses.replace(problem, path=CartesianPath(
+            (dataclasses.replace(DIGGING, depth=deepest + 1e-2),), "digging"))
+        with pytest.raises(Infeasible):
+            plan(deeper, method)
+
+
+@pytest.mark.parametrize("payload, soil, field", [
+    (901.0, None, "load.payload"), (-1.0, None, "load.payload"), (0.0, "V", "load.soil")])
+def test_bad_loads_are_refused_naming_the_field(machine, payload, soil, field):
+    with pytest.raises(InvalidProblem) as caught:
+        Load.of(machine, payload, soil)
+    assert caught.value.field == field
