@@ -104,7 +104,9 @@ class Data:
         return effective_method(PlanRequest.model_validate(self._plan_body(path)))
 
     def _plan_body(self, path: str, method: str | None = None) -> dict:
-        body = {"scenario": PATHS[path], "sample_time": self.sample_time}
+        # planned as the paper plans, under the rod limits alone (kinematic)
+        body = {"scenario": PATHS[path], "sample_time": self.sample_time,
+                "limits": {"dynamics": False}}
         return {**body, "method": method} if method else body
 
     def _plan(self, path: str) -> dict:

@@ -70,7 +70,8 @@ def main() -> None:
     durations = {}
     for name in scenarios:
         for method in PLANNERS:
-            body = {"scenario": name, "method": method}
+            body = {"scenario": name, "method": method,
+                    "limits": {"dynamics": False}}     # the rod limits, as raw toppra below
             response = client.post("/plan", json=body)
             if response.status_code != 200:
                 print(f"{name:16s} {method:9s} failed: {response.json()['error']['message']}")
@@ -85,7 +86,8 @@ def main() -> None:
 
     for name in scenarios:
         request = PlanRequest.model_validate(
-            {**client.get("/scenarios").json()[scenarios.index(name)]["request"]})
+            {**client.get("/scenarios").json()[scenarios.index(name)]["request"],
+             "limits": {"dynamics": False}})
         problem = plan_problem(request, machine, app.state.settings)
         from planning.paths.joint_paths import TipFollowingPath
 

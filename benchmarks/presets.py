@@ -2,8 +2,9 @@
 
     python -m benchmarks.presets
 
-For each preset of `GET /scenarios` and each time law, through `/plan` (in process): the planned
-(shortest) duration, the peak rod speed of each cylinder and the peak rod acceleration, next to
+For each preset of `GET /scenarios` and each time law, through `/plan` (in process), under the rod
+limits alone as the paper plans (`limits.dynamics: false`; `benchmarks.load_planning` plans for
+the load): the planned (shortest) duration, the peak rod speed of each cylinder and the peak rod acceleration, next to
 the paper's peak rod speeds (Section 7: 0.32 m/s digging, 0.33 m/s levelling, 0.5 m/s allowed).
 """
 
@@ -26,7 +27,8 @@ def main() -> None:
           f" {'peak rod acc. (m/s^2)':>22s} {'paper peak (m/s)':>17s}")
     for name in scenarios:
         for method in METHODS:
-            response = client.post("/plan", json={"scenario": name, "method": method})
+            response = client.post("/plan", json={"scenario": name, "method": method,
+                                                  "limits": {"dynamics": False}})
             response.raise_for_status()
             summary = response.json()["summary"]
             peaks = summary["cylinders"]

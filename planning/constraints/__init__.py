@@ -98,18 +98,22 @@ def rod_motion(machine, load: Load | None, q, qd, qdd, tip=None) -> RodMotion:
 
 
 def worst(constraints, motion: RodMotion) -> tuple[float, str]:
-    """The largest value-over-limit of ``constraints`` on ``motion`` and a phrase naming it."""
-    best, phrase = -np.inf, ""
+    """The largest value-over-limit of ``constraints`` on ``motion`` and a phrase naming it. A
+    force beyond its limit is named before the valve capacity it exhausts (against a force
+    beyond the supply the open valve passes nothing, an infinite ratio that says less)."""
+    found = []
     for constraint in constraints:
         ratios = constraint.ratios(motion)
         if ratios.size == 0:
             continue
         index = int(np.argmax(ratios))
         sample, column = np.unravel_index(index, ratios.shape)
-        if ratios.flat[index] > best:
-            best = float(ratios.flat[index])
-            phrase = constraint.describe(motion, int(sample), int(column))
-    return best, phrase
+        found.append((float(ratios.flat[index]), constraint, int(sample), int(column)))
+    if not found:
+        return -np.inf, ""
+    forces = [item for item in found if isinstance(item[1], CylinderForce) and item[0] > 1.0]
+    ratio, constraint, sample, column = max(forces or found, key=lambda item: item[0])
+    return ratio, constraint.describe(motion, sample, column)
 
 
 def planned_limits(problem) -> tuple:

@@ -9,15 +9,17 @@ import dataclasses
 import numpy as np
 
 from planning.constraints import (ForcePeaks, PathPoints, load_limits, motion_points,
-                                  path_forces, rod_motion, rows_at, shortest_stretch)
+                                  path_forces, rod_motion, rows_at, shortest_stretch, worst)
 from planning.constraints.base import RodMotion
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible
 from planning.kinematics.tip import tip_pose
 from planning.machine.model import JOINTS
 
-DEPTH_STEPS = 24
-"""Bisection steps for the deepest feasible cut (2.0 m / 2^24: well under a millimetre)."""
+DEPTH_STEPS = 16
+"""Bisection steps for the deepest feasible cut (a 0.5 m cut to 8 micrometres)."""
+DEPTH_POINTS = 1001
+"""Points in s at which each trial cut is checked (as many as a path's force terms)."""
 
 
 def _points(problem, path, coefficients, s) -> PathPoints:
@@ -42,10 +44,11 @@ def load_stretch(problem, path, law, coefficients, dense_times, tip_path=None) -
     return stretch.factor
 
 
-def motion_stretch(problem, q, qd, qdd) -> float:
+def motion_stretch(problem, q, qd, qdd, tip_path=None) -> float:
     """The least time stretch (-) that would bring a sampled motion (q, qd, qdd) (N, 3) within
     the dynamic limits when stretched rest to rest: <= 1 means it keeps them as it is; 0 without
-    dynamic limits. ``Infeasible`` when gravity and soil alone break one at a sample."""
+    dynamic limits. ``Infeasible`` when gravity and soil alone break one at a sample (with the
+    deepest feasible cut when ``tip_path``, the tip path the motion follows, is a dig)."""
     limits = load_limits(problem)
     if not limits:
         return 0.0
@@ -54,7 +57,8 @@ def motion_stretch(problem, q, qd, qdd) -> float:
     stretch = shortest_stretch(rows, np.zeros(len(q)), np.ones(len(q)))
     if stretch.impossible is not None:
         point = stretch.impossible[0]
-        raise _infeasible_at_any_speed(problem, q[point:point + 1], rows, stretch.impossible)
+        raise _infeasible_at_any_speed(problem, q[point:point + 1], rows, stretch.impossible,
+                                       tip_path)
     return stretch.factor
 
 
@@ -123,7 +127,7 @@ def _deepest_feasible_depth(problem, tip_path) -> float | None:
     if not isinstance(tip_path, ParabolaPath) or tip_path.depth <= 0:
         return None
     limits = load_limits(problem)
-    s = np.linspace(0.0, 1.0, 401)
+    s = np.linspace(0.0, 1.0, DEPTH_POINTS)
 
     def feasible(depth: float) -> bool:
         path = TipFollowingPath(problem.machine, dataclasses.replace(tip_path, depth=depth))
@@ -143,10 +147,9 @@ def _deepest_feasible_depth(problem, tip_path) -> float | None:
     return low
 
 
-def segment_force_peaks(problem, path, law, duration: float, coefficients,
-                        dense_times) -> ForcePeaks:
-    """Peaks of the required force and valve ratios of one planned segment, on the law's dense
-    grid (exact friction, the soil at its smoothed magnitude)."""
+def _segment_motion(problem, path, law, duration: float, coefficients, dense_times):
+    """The rod motion of one planned segment on the law's dense grid (exact friction, the soil
+    at its smoothed magnitude)."""
     model = RodForceModel.of(problem.machine, problem.load)
     s, s1, s2, _ = law.unit(dense_times)
     sd, sdd = s1 / duration, s2 / duration**2
@@ -154,5 +157,23 @@ def segment_force_peaks(problem, path, law, duration: float, coefficients,
     velocity = c1 * sd[:, None]
     terms = path_forces(problem.machine, path, problem.load, s)
     force = model.along_path(terms, velocity, sd, sdd)
-    return ForcePeaks.of(problem.machine, RodMotion(velocity, c2 * sd[:, None]**2
-                                                    + c1 * sdd[:, None], force))
+    return RodMotion(velocity, c2 * sd[:, None]**2 + c1 * sdd[:, None], force)
+
+
+def segment_force_peaks(problem, path, law, duration: float, coefficients,
+                        dense_times) -> ForcePeaks:
+    """Peaks of the required force and valve ratios of one planned segment, on the law's dense
+    grid."""
+    return ForcePeaks.of(problem.machine, _segment_motion(problem, path, law, duration,
+                                                          coefficients, dense_times))
+
+
+def segment_reason(problem, path, law, duration: float, coefficients, dense_times) -> str:
+    """A phrase naming the dynamic limit one segment breaks most at ``duration`` (s)."""
+    return worst(load_limits(problem), _segment_motion(problem, path, law, duration,
+                                                       coefficients, dense_times))[1]
+
+
+def motion_reason(problem, q, qd, qdd) -> str:
+    """A phrase naming the dynamic limit a sampled motion breaks most."""
+    return worst(load_limits(problem), rod_motion(problem.machine, problem.load, q, qd, qdd))[1]

@@ -136,7 +136,9 @@ def _within_load_limits(problem: PlanProblem, results):
     keeps its boundary states; its jerk and time costs are rescaled), and with a ``duration``
     given, stretched on to it. Boundary rates, or a duration shorter than that stretched plan,
     are ``Infeasible``."""
-    factor = max(motion_stretch(problem, *_dense_motion(r)) for r in results)
+    tips = ([None] * len(results) if isinstance(problem.path, JointPath)
+            else list(problem.path.segments))
+    factor = max(motion_stretch(problem, *_dense_motion(r), tip) for r, tip in zip(results, tips))
     if factor <= 1.0:
         return results, factor
     total = sum(r.duration for r in results)

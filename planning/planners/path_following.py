@@ -173,7 +173,12 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     durations = [seg.shortest * duration / shortest for seg in segments]
     peaks = _peaks(segments, durations)
     ratio, reason = limit_ratio(peaks, problem.limits)
-    reason = load_reason or reason
+    if load_reason is not None and duration < shortest * (1.0 - 1e-12):
+        from planning.planners.load_limits import segment_reason
+        i = load_reason
+        reason = segment_reason(problem, segments[i].path, segments[i].law, durations[i],
+                                _coefficients(problem.machine, segments[i].path),
+                                dense_times(segments[i].law))
     if duration >= shortest and ratio > 1.0 + 1e-9:
         raise SolverFailed(f"{method} produced a plan over the limits ({reason}); please report it",
                            field="method", value=method)
@@ -233,17 +238,17 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
 
 
 def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
-    """(segments with their shortest durations held to the dynamic limits too, the phrase naming
-    a dynamic limit that sets one of them, or None)."""
+    """(segments with their shortest durations held to the dynamic limits too, the index of the
+    last segment whose shortest a dynamic limit sets, or None)."""
     if not load_limits(problem):
         return segments, None
     from planning.planners.load_limits import load_stretch
     out, reason = [], None
-    for seg in segments:
+    for i, seg in enumerate(segments):
         factor = load_stretch(problem, seg.path, seg.law, _coefficients(problem.machine, seg.path),
                               dense_times(seg.law), seg.tip_path) * (1.0 + GRID_MARGIN)
         if factor > seg.shortest:
             seg = dataclasses.replace(seg, shortest=factor)
-            reason = "the cylinder force or valve capacity at this load"
+            reason = i
         out.append(seg)
     return out, reason

@@ -26,7 +26,7 @@ from planning.machine.model import JOINTS
 from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.paths.joint_paths import checked_tip_following_path
 from planning.planners.boundary import check_boundary_state, path_rates, shortest_feasible
-from planning.planners.load_limits import motion_force_peaks, motion_stretch
+from planning.planners.load_limits import motion_force_peaks, motion_reason, motion_stretch
 from planning.planners.path_following import GRID_MARGIN
 from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.load_limits import load_stretch
@@ -102,13 +102,11 @@ def _dense_check(problem: PlanProblem, spline: QuinticSpline):
         DENSE_POINTS_PER_SEGMENT)
     ratio, reason = limit_ratio(peaks, problem.limits)
     t = np.linspace(0.0, spline.duration, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
-    load_ratio = motion_stretch(problem, spline(t), spline(t, 1), spline(t, 2)) ** 2
+    q, qd, qdd = spline(t), spline(t, 1), spline(t, 2)
+    load_ratio = motion_stretch(problem, q, qd, qdd) ** 2
     if load_ratio > ratio:     # the dynamic limits' rows, on the grid (value over bound)
-        ratio, reason = load_ratio, LOAD_REASON
+        ratio, reason = load_ratio, motion_reason(problem, q, qd, qdd)
     return peaks, ratio, reason, _range_violation(problem, highest, lowest, t_highest, t_lowest)
-
-
-LOAD_REASON = "the cylinder force or valve capacity at this load"
 
 
 def _dense_force_peaks(problem: PlanProblem, spline: QuinticSpline):
@@ -155,9 +153,11 @@ def plan(problem: PlanProblem) -> PlanResult:
         peaks = unit.scaled(duration)
         ratio, reason = limit_ratio(peaks, problem.limits)
         load_ratio = (load_shortest / (1.0 + GRID_MARGIN) / duration) ** 2
-        if load_ratio > ratio:
-            ratio, reason = load_ratio, LOAD_REASON
         spline = _spline(problem, fractions, duration)
+        if load_ratio > ratio:
+            t = np.linspace(0.0, duration, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
+            ratio, reason = load_ratio, motion_reason(problem, spline(t), spline(t, 1),
+                                                      spline(t, 2))
     else:
         shortest = _shortest_by_search(problem, fractions)
         duration = problem.duration if problem.duration is not None else shortest

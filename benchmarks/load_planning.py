@@ -1,0 +1,139 @@
+"""Plans made for a load: durations of every method and the simulated result, and the cost of the
+dynamic limits in TOPP-RA.
+
+    python -m benchmarks.load_planning            # both tables
+    python -m benchmarks.load_planning --speed    # only the planner timing
+
+Table 1, for `paper-digging` and a shallower cut (0.25 m deep, 2 m long, from x = 3.8 m), soils
+none / I / II / III and payloads 0 / 200 / 450 kg: each method's shortest duration with the
+dynamic limits on (through `/plan`, in process), then that plan run through `/simulate` with the
+load it was planned for (tuned PID, hydraulic plant): valve saturation, a port relief opening, and
+the tip's peak error in x and y. An infeasible row names the deepest cut that is feasible.
+
+Table 2: the TOPP-RA planner alone (no HTTP) on the presets without a load (the kinematic
+planner), with a load but the dynamic limits off (forces reported only), and on (empty bucket;
+450 kg): medians of interleaved calls on paths planned before (warm caches).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+
+import numpy as np
+from fastapi.testclient import TestClient
+
+from service.app import create_app
+from service.settings import Settings
+
+METHODS = ("quintic", "lspb", "toppra", "min_jerk")
+PATHS = {
+    "paper-digging": {"scenario": "paper-digging"},
+    "shallow cut 0.25 m": {"path": {"kind": "digging", "start": [3.8, -1.1], "end": [1.8, -1.1],
+                                    "depth": 0.25,
+                                    "bucket_angle": [-1.9198621771937625, -3.141592653589793]}},
+}
+SOILS = (None, "I", "II", "III")
+PAYLOADS = (0, 200, 450)
+
+
+def _load(soil, payload) -> dict:
+    load = {"payload": payload}
+    if soil is not None:
+        load["soil"] = {"category": soil}
+    return load
+
+
+def table(client) -> None:
+    print("| path | soil | payload (kg) | method | T (s) | valve saturated | relief opened "
+          "| tip peak error x / y (mm) | <= 10 mm |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for label, path in PATHS.items():
+        for soil in SOILS:
+            for payload in PAYLOADS:
+                for method in METHODS:
+                    request = {**path, "method": method, "load": _load(soil, payload)}
+                    answer = client.post("/plan", json=request)
+                    row = f"| {label} | {soil or 'none'} | {payload} | {method} |"
+                    if answer.status_code != 200:
+                        error = answer.json()["error"]
+                        if error["field"] != "load":
+                            print(f"{row} {error['code']}: {error['message'][:60]} | | | | |")
+                            continue
+                        # no speed helps: the same answer for every method (a test checks it)
+                        deepest = next((d["value"] for d in error["details"]
+                                        if d["field"] == "path.depth"), None)
+                        print(f"| {label} | {soil or 'none'} | {payload} | all | infeasible: "
+                              f"{error['value']:.0f} N needed, {error['limit']:.0f} N available"
+                              + (f"; deepest cut {deepest:.3f} m" if deepest is not None
+                                 else "") + " | | | | |")
+                        break
+                    duration = answer.json()["summary"]["duration"]
+                    simulated = {"plan": request, "payload": payload}
+                    if soil is not None:
+                        simulated["soil"] = {"category": soil}
+                    run = client.post("/simulate", json=simulated)
+                    run.raise_for_status()
+                    s = run.json()["summary"]
+                    saturated = any(c["valve_saturated"] for c in s["cylinders"].values())
+                    relief = any(c["relief_opened"] for c in s["cylinders"].values())
+                    x, y = s["tip_max_abs_error_x"] * 1e3, s["tip_max_abs_error_y"] * 1e3
+                    ok = "yes" if max(x, y) <= 10 and not saturated and not relief else "no"
+                    print(f"{row} {duration:.3f} | {'yes' if saturated else 'no'} | "
+                          f"{'yes' if relief else 'no'} | {x:.1f} / {y:.1f} | {ok} |")
+
+
+def speed(calls: int) -> None:
+    from planning.dynamics.load import Load
+    from planning.machine.catalog import MachineCatalog
+    from planning.planners import plan
+    from planning.planners.problem import PlanProblem, RodLimits
+    from service.convert import path_of
+    from service.scenarios import scenario_request
+    from service.schemas.plan import PlanRequest
+
+    machine = MachineCatalog().get("boreks2201")
+    print("| scenario | TOPP-RA | T (s) | planner alone p50 (ms) | ratio to no load |")
+    print("| --- | --- | --- | --- | --- |")
+    for scenario in ("paper-digging", "paper-levelling"):
+        request = PlanRequest.model_validate(scenario_request(scenario))
+        path = path_of(request.path, machine)
+        cases = {"no load (kinematic, no forces)": PlanProblem(machine, path,
+                                                               RodLimits.of(machine)),
+                 "dynamics off": PlanProblem(machine, path, RodLimits.of(machine), load=Load(),
+                                             dynamic_limits=False),
+                 "dynamics on, empty bucket": PlanProblem(machine, path, RodLimits.of(machine),
+                                                          load=Load()),
+                 "dynamics on, 450 kg": PlanProblem(machine, path, RodLimits.of(machine),
+                                                    load=Load(450.0))}
+        times = {name: [] for name in cases}
+        durations = {name: plan(problem, "toppra").duration for name, problem in cases.items()}
+        for _ in range(calls):          # interleaved, so a busy machine slows every case alike
+            for name, problem in cases.items():
+                started = time.perf_counter()
+                plan(problem, "toppra")
+                times[name].append(time.perf_counter() - started)
+        base = statistics.median(times["no load (kinematic, no forces)"])
+        for name in cases:
+            median = statistics.median(times[name])
+            print(f"| {scenario} | {name} | {durations[name]:.3f} | {median * 1e3:.2f} | "
+                  f"{median / base:.2f} |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--speed", action="store_true", help="only the planner timing")
+    parser.add_argument("--calls", type=int, default=40, help="timed calls per case")
+    args = parser.parse_args()
+    speed(args.calls)
+    if not args.speed:
+        client = TestClient(create_app(dataclasses.replace(Settings.from_environment(),
+                                                           log_level="warning")))
+        with client:
+            table(client)
+
+
+if __name__ == "__main__":
+    main()

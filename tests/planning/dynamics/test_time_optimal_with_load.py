@@ -1,0 +1,166 @@
+"""Load-aware TOPP-RA against an independent phase-plane optimum under the same limits.
+
+The oracle builds every limit itself along the path, as the README and ``planning/constraints``
+state them: inverse dynamics from Pinocchio's RNEA on ``models/boreks2201.urdf`` (payload added
+as Pinocchio's point inertia), the tooth's Jacobian from Pinocchio, the soil by the simulator's
+scalar law, the open valve by the simulator's valve function, seal friction bounded by the
+documented tangent. It then integrates the phase plane (u, x) = (s'', s'^2) on a grid 20 times
+finer than TOPP-RA's: the largest x each point allows, a forward pass at the largest u and a
+backward pass at the smallest, and the time 2 ds / (sqrt(x_k) + sqrt(x_k+1)).
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from planning.constraints import FORCE_MARGIN, VALVE_MARGIN
+from planning.constraints.cylinder_force import TANGENT_FRACTION
+from planning.dynamics.load import Load
+from planning.kinematics.cylinders import cylinder_derivatives
+from planning.paths.joint_paths import TipFollowingPath
+from planning.paths.tip_paths import LinePath, ParabolaPath
+from planning.planners import plan
+from planning.planners.problem import CartesianPath, PlanProblem, RodLimits
+from planning.simulation.hydraulics import (HydraulicParameters, inlet_speed_squared,
+                                            machine_cylinders, open_valve_speed_squared)
+from planning.simulation.soil import SOILS, tooth_force
+from planning.simulation.urdf import urdf_path
+
+POINTS = 2001
+
+
+def _model(machine, payload):
+    model = pin.buildModelFromUrdf(str(urdf_path(machine)))
+    model.gravity = pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3))
+    com = machine.bodies[2].com
+    bucket = model.getJointId("bucket")
+    model.inertias[bucket] = model.inertias[bucket] + pin.Inertia(
+        payload, np.array([com[0], com[1], 0.0]), np.zeros((3, 3)))
+    return model
+
+
+def _rows(machine, tip_path, payload, soil):
+    """a u + b x <= bound at POINTS points, (M, R) each."""
+    s = np.linspace(0.0, 1.0, POINTS)
+    q, qs, qss, _ = TipFollowingPath(machine, tip_path).derivatives(s, order=2)
+    _, lever, second = cylinder_derivatives(machine, q)
+    c1, c2 = lever * qs, second * qs**2 + lever * qss
+    model = _model(machine, payload)
+    data = model.createData()
+    frame = model.getFrameId("tip")
+    zero = np.zeros(3)
+    inertia, quadratic, static, soil_force = (np.zeros_like(q) for _ in range(4))
+    for k in range(POINTS):
+        g = pin.rnea(model, data, q[k], zero, zero)
+        inertia[k] = (pin.rnea(model, data, q[k], zero, qs[k]) - g) / lever[k]
+        quadratic[k] = (pin.rnea(model, data, q[k], qs[k], qss[k]) - g) / lever[k]
+        static[k] = g / lever[k]
+        if soil is not None:
+            jacobian = pin.computeFrameJacobian(model, data, q[k], frame,
+                                                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:2]
+            tip = data.oMf[frame].translation
+            v = jacobian @ qs[k] * 1e9          # the full resistance: far above smoothing speed
+            f = np.array(tooth_force(soil.specific_cutting_resistance_pa
+                                     * machine.extras["bucket_width_m"], soil.normal_ratio,
+                                     -machine.o1_height, tip[1], v[0], v[1]))
+            soil_force[k] = -(jacobian.T @ f) / lever[k]
+    params = HydraulicParameters.from_machine(machine)
+    cylinders = machine_cylinders(machine)
+    limits = RodLimits.of(machine)
+    rows = []
+    for j, cyl in enumerate(cylinders):
+        ext = c1[:, j] >= 0
+        w = TANGENT_FRACTION * np.where(ext, limits.max_extend_speed[j],
+                                        limits.max_retract_speed[j])
+        moving_up, moving_down = c1[:, j] > 0, c1[:, j] < 0
+        fric_b = cyl.viscous * c1[:, j]**2 / (2 * w)
+        fric_c = cyl.coulomb + cyl.viscous * w / 2
+        up = (inertia[:, j], quadratic[:, j] + moving_up * fric_b,
+              static[:, j] + np.maximum(soil_force[:, j], 0) + moving_up * fric_c)
+        down = (inertia[:, j], quadratic[:, j] - moving_down * fric_b,
+                static[:, j] + np.minimum(soil_force[:, j], 0) - moving_down * fric_c)
+        speed = np.where(ext, limits.max_extend_speed[j], limits.max_retract_speed[j])
+        rows.append((0 * s, c1[:, j]**2, speed**2))                           # rod speed
+        amax = limits.max_acceleration[j]
+        rows += [(c1[:, j], c2[:, j], amax + 0 * s), (-c1[:, j], -c2[:, j], amax + 0 * s)]
+        rows.append((up[0], up[1], FORCE_MARGIN * cyl.piston_area * params.relief_pressure_pa
+                     - up[2]))
+        rows.append((-down[0], -down[1], FORCE_MARGIN * cyl.annulus_area
+                     * params.relief_pressure_pa + down[2]))
+        # valve: c1^2 x <= m^2 (k + slope F), F the bound that tightens it
+        k_ext = open_valve_speed_squared(cyl, params, 0.0, True)
+        k_ret = open_valve_speed_squared(cyl, params, 0.0, False)
+        sl_ext = open_valve_speed_squared(cyl, params, 1e5, True) - k_ext
+        sl_ret = open_valve_speed_squared(cyl, params, 1e5, False) - k_ret
+        k, slope = np.where(ext, k_ext, k_ret), np.where(ext, sl_ext, sl_ret) / 1e5
+        fb, fc = np.where(ext, up[1], down[1]), np.where(ext, up[2], down[2])
+        m2 = VALVE_MARGIN**2
+        rows.append((-m2 * slope * inertia[:, j], c1[:, j]**2 - m2 * slope * fb,
+                     m2 * (k + slope * fc)))
+        inlet = np.where(ext, inlet_speed_squared(cyl, params, True),
+                         inlet_speed_squared(cyl, params, False))
+        rows.append((0 * s, c1[:, j]**2, m2 * inlet))
+    a, b, bound = (np.stack([r[i] for r in rows], axis=1) for i in range(3))
+    return s, a, b, bound
+
+
+def _u_range(a, b, bound, x):
+    """(lowest, highest) s'' allowed at each point with s'^2 = x; +-inf where unbounded."""
+    rest = bound - b * x[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        limit = rest / a
+    high = np.min(np.where(a > 0, limit, np.inf), axis=1)
+    low = np.max(np.where(a < 0, limit, -np.inf), axis=1)
+    ok = np.all(np.where(a == 0, rest >= 0, True), axis=1) & (low <= high)
+    return low, high, ok
+
+
+def phase_plane_duration(s, a, b, bound) -> float:
+    """Reachability in the phase plane: backwards, the largest x_k from which some allowed u
+    reaches x_k+1 = x_k + 2 ds u within the set controllable from k+1 (bisection on x); then
+    forwards from rest, the largest allowed u that stays in it."""
+    ds = np.diff(s)
+    control = np.zeros(s.size)          # the end is reached at rest
+    for k in range(s.size - 2, -1, -1):
+        rows = (a[k:k + 1], b[k:k + 1], bound[k:k + 1])
+
+        def reaches(x):
+            low, high, ok = _u_range(*rows, np.array([x]))
+            return ok[0] and x + 2 * ds[k] * low[0] <= control[k + 1] and \
+                x + 2 * ds[k] * high[0] >= 0.0
+
+        assert reaches(0.0)
+        lo, hi = 0.0, 100.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if reaches(mid) else (lo, mid)
+        control[k] = lo
+    x = np.zeros(s.size)
+    for k in range(s.size - 1):
+        low, high, _ = _u_range(a[k:k + 1], b[k:k + 1], bound[k:k + 1], x[k:k + 1])
+        x[k + 1] = max(min(control[k + 1], x[k] + 2 * ds[k] * high[0]), 0.0)
+        assert x[k + 1] >= x[k] + 2 * ds[k] * low[0] - 1e-9     # an allowed u got there
+    return float(np.sum(2 * ds / (np.sqrt(x[:-1]) + np.sqrt(x[1:]))))
+
+
+CASES = {
+    "digging, 200 kg, soil I": (ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.25,
+                                             (-1.9198621771937625, -np.pi)), 200.0, "I"),
+    "digging, 450 kg": (ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5,
+                                     (-1.9198621771937625, -np.pi)), 450.0, None),
+    "levelling, 0 kg": (LinePath((3.5, -1.1), (1.0, -1.1), (-2.4435, -2.4435)), 0.0, None),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_load_aware_toppra_is_near_the_phase_plane_optimum(machine, case):
+    tip_path, payload, soil = CASES[case]
+    soil = SOILS[soil] if soil else None
+    oracle = phase_plane_duration(*_rows(machine, tip_path, payload, soil))
+    problem = PlanProblem(machine, CartesianPath((tip_path,), "digging"), RodLimits.of(machine),
+                          load=Load(payload, soil))
+    result = plan(problem, "toppra")
+    grid_law = result.diagnostics["toppra"][0]["toppra_duration"]   # TOPP-RA on its grid
+    assert abs(grid_law - oracle) <= 0.01 * oracle, (grid_law, oracle)
+    # the returned plan, after the repair of limits crossed between grid points (README)
+    assert oracle * (1 - 0.01) <= result.duration <= oracle * 1.025, (result.duration, oracle)
