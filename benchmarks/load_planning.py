@@ -4,7 +4,7 @@ dynamic limits in TOPP-RA.
     python -m benchmarks.load_planning            # both tables
     python -m benchmarks.load_planning --speed    # only the planner timing
 
-Table 1, for `paper-digging` and a shallower cut (0.25 m deep, 2 m long, from x = 3.8 m), soils
+Table 1, for `paper-digging` and a shallower cut (0.3 m deep, 2 m long, from x = 3.8 m), soils
 none / I / II / III and payloads 0 / 200 / 450 kg: each method's shortest duration with the
 dynamic limits on (through `/plan`, in process), then that plan run through `/simulate` with the
 load it was planned for (tuned PID, hydraulic plant): valve saturation, a port relief opening, and
@@ -31,8 +31,8 @@ from service.settings import Settings
 METHODS = ("quintic", "lspb", "toppra", "min_jerk")
 PATHS = {
     "paper-digging": {"scenario": "paper-digging"},
-    "shallow cut 0.25 m": {"path": {"kind": "digging", "start": [3.8, -1.1], "end": [1.8, -1.1],
-                                    "depth": 0.25,
+    "shallower cut 0.3 m": {"path": {"kind": "digging", "start": [3.8, -1.1], "end": [1.8, -1.1],
+                                     "depth": 0.3,
                                     "bucket_angle": [-1.9198621771937625, -3.141592653589793]}},
 }
 SOILS = (None, "I", "II", "III")

@@ -22,7 +22,7 @@ from planning.simulation.urdf import urdf_path
 from planning.trajectory import JointTrajectory
 
 DIGGING = ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5, (-1.9198621771937625, -np.pi))
-SHALLOW = ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.25, (-1.9198621771937625, -np.pi))
+SHALLOW = ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3, (-1.9198621771937625, -np.pi))
 
 
 def _urdf_model(machine, payload_kg=0.0):

@@ -144,7 +144,7 @@ def phase_plane_duration(s, a, b, bound) -> float:
 
 
 CASES = {
-    "digging, 200 kg, soil I": (ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.25,
+    "digging, 200 kg, soil I": (ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3,
                                              (-1.9198621771937625, -np.pi)), 200.0, "I"),
     "digging, 450 kg": (ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5,
                                      (-1.9198621771937625, -np.pi)), 450.0, None),
@@ -153,14 +153,11 @@ CASES = {
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_load_aware_toppra_is_near_the_phase_plane_optimum(machine, case):
+def test_load_aware_toppra_is_within_one_percent_of_the_phase_plane_optimum(machine, case):
     tip_path, payload, soil = CASES[case]
     soil = SOILS[soil] if soil else None
     oracle = phase_plane_duration(*_rows(machine, tip_path, payload, soil))
     problem = PlanProblem(machine, CartesianPath((tip_path,), "digging"), RodLimits.of(machine),
                           load=Load(payload, soil))
-    result = plan(problem, "toppra")
-    grid_law = result.diagnostics["toppra"][0]["toppra_duration"]   # TOPP-RA on its grid
-    assert abs(grid_law - oracle) <= 0.01 * oracle, (grid_law, oracle)
-    # the returned plan, after the repair of limits crossed between grid points (README)
-    assert oracle * (1 - 0.01) <= result.duration <= oracle * 1.025, (result.duration, oracle)
+    ours = plan(problem, "toppra").duration
+    assert abs(ours - oracle) <= 0.01 * oracle, (ours, oracle)
