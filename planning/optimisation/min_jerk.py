@@ -25,8 +25,8 @@ adds (-10, -100, -90) deg, SMALL = (0, -90, -60) -> (2, -88, -58) deg):
   integrated waypoints drift by 2e-9 rad from the solver's; a C3 joint formulation like the
   path's is the better way to the 0.5 % goal, not done yet.
   ``intervals`` 48 (path): the time law is a C3 piecewise quartic, constant s'''' on each interval
-  (``path_problem``), which converges much faster: the presets' objectives at 32 intervals are
-  within 0.13-0.24 % of a 200-interval reference (``tests/planning/optimisation/
+  (``path_problem``), which converges much faster: the presets' objectives at 24 intervals (the
+  planner's) are within 0.04-0.30 % of a 200-interval reference (``tests/planning/optimisation/
   test_min_jerk_accuracy.py``).
 - ``budget_s`` 1 s: the Ipopt iterations of the call (retries and a shortest-duration search
   included) must finish within it, else ``BudgetExceeded``. The one-time solver build for a new

@@ -33,9 +33,10 @@ DENSE_PER_INTERVAL = 64
 """Grid points per interval for the dynamic limits and the forces (checked on a grid)."""
 EXACT_POINTS_PER_INTERVAL = 16
 """Grid points per interval that bracket the rod peaks before they are refined exactly."""
-PATH_INTERVALS = 32
+PATH_INTERVALS = 24
 """Constant-snap intervals of a path's time law s(t) (a C3 piecewise quartic): the presets'
-objectives within 0.13-0.24 % of a 200-interval reference."""
+objectives within 0.04-0.30 % of a 200-interval reference at 24 (32: 0.13-0.24 %, at about 4/3
+the solve time)."""
 
 
 @lru_cache(maxsize=None)
