@@ -8,7 +8,6 @@ Prints a table: case, samples, planned duration, median / p90 latency of the who
 
 from __future__ import annotations
 
-import dataclasses
 import argparse
 import statistics
 
@@ -40,7 +39,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--calls", type=int, default=50)
     args = parser.parse_args()
-    app = create_app(dataclasses.replace(Settings.from_environment(), log_level="warning"))
+    app = create_app(Settings.from_environment(log_level="warning"))
     client = TestClient(app)
     print(f"{'case':38s} {'samples':>8s} {'T (s)':>7s} {'/plan p50 (ms)':>15s} "
           f"{'p90 (ms)':>9s} {'planner p50 (ms)':>17s}")

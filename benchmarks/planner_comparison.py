@@ -61,7 +61,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--calls", type=int, default=30)
     args = parser.parse_args()
-    app = create_app(dataclasses.replace(Settings.from_environment(), log_level="warning"))
+    app = create_app(Settings.from_environment(log_level="warning"))
     client = TestClient(app)
     machine = MachineCatalog().get("boreks2201")
     scenarios = [entry["name"] for entry in client.get("/scenarios").json()]

@@ -10,7 +10,6 @@ the paper's peak rod speeds (Section 7: 0.32 m/s digging, 0.33 m/s levelling, 0.
 
 from __future__ import annotations
 
-import dataclasses
 from fastapi.testclient import TestClient
 
 from service.app import create_app
@@ -21,7 +20,7 @@ METHODS = ("quintic", "lspb")
 
 
 def main() -> None:
-    client = TestClient(create_app(dataclasses.replace(Settings.from_environment(), log_level="warning")))
+    client = TestClient(create_app(Settings.from_environment(log_level="warning")))
     scenarios = [entry["name"] for entry in client.get("/scenarios").json()]
     print(f"{'scenario':16s} {'method':8s} {'T (s)':>7s} {'peak rod speed boom/stick/bucket (m/s)':>40s}"
           f" {'peak rod acc. (m/s^2)':>22s} {'paper peak (m/s)':>17s}")

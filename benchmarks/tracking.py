@@ -20,7 +20,6 @@ figures (Sections 7-8, Table 1, its own plans on its Simscape model) are printed
 
 from __future__ import annotations
 
-import dataclasses
 
 from fastapi.testclient import TestClient
 
@@ -42,8 +41,7 @@ CASES = [
 
 
 def _client() -> TestClient:
-    return TestClient(create_app(dataclasses.replace(Settings.from_environment(),
-                                                     log_level="warning")))
+    return TestClient(create_app(Settings.from_environment(log_level="warning")))
 
 
 def load_matrix(client: TestClient) -> None:

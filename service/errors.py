@@ -12,6 +12,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from planning import errors as planning_errors
+from service.body import UnsupportedMediaType
 from service.execution import WorkerLost
 from service.responses import NotAcceptable
 from service.scenarios import UnknownScenario
@@ -30,30 +31,104 @@ STATUS = {
     planning_errors.BudgetExceeded: (503, "budget_exceeded"),
     WorkerLost: (503, "worker_lost"),
     NotAcceptable: (406, "not_acceptable"),
+    UnsupportedMediaType: (415, "unsupported_media_type"),
 }
 """Planning error class -> (HTTP status, error code)."""
 
 
 
+ECHO_CHARS = 200
+"""Longest echo of a request value in an error, characters of its JSON text (longer ones are cut
+to a string ending in ``...``): an error never grows with the body that caused it."""
+MESSAGE_CHARS = 1000
+"""Longest error message, characters."""
+MOST_DETAILS = 20
+"""Most entries of ``details`` (the message counts the rest)."""
+
+
+def safe_text(text: str, limit: int = MESSAGE_CHARS) -> str:
+    """``text`` cut to ``limit`` characters, encodable as UTF-8: a lone surrogate (which JSON
+    cannot carry in UTF-8) becomes its ``\\udXXX`` escape."""
+    if len(text) > limit:
+        text = text[:limit - 3] + "..."
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        text = text.encode("utf-8", "backslashreplace").decode("utf-8")
+    return text
+
+
+def _pieces(value: Any):
+    """The JSON text of ``value`` piece by piece (lazily, so a long value costs only the pieces
+    read); what JSON cannot hold (NaN, arrays, other objects) as JSON-safe stand-ins."""
+    if isinstance(value, str):
+        yield '"' + value + '"'
+    elif value is None or isinstance(value, bool):
+        yield {None: "null", True: "true", False: "false"}[value]
+    elif isinstance(value, int):
+        yield str(value) if abs(value) < 10 ** 30 else "1e30+"
+    elif isinstance(value, float):
+        yield repr(value) if math.isfinite(value) else f'"{value}"'
+    elif isinstance(value, dict):
+        yield "{"
+        for i, (key, item) in enumerate(value.items()):
+            yield (", " if i else "") + f'"{key}": '
+            yield from _pieces(item)
+        yield "}"
+    elif isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
+        yield "["
+        for i, item in enumerate(value):
+            if i:
+                yield ", "
+            yield from _pieces(item.item() if hasattr(item, "item") else item)
+        yield "]"
+    elif isinstance(value, (bytes, bytearray)):
+        yield '"' + bytes(value[:ECHO_CHARS]).decode("utf-8", "replace") + '"'
+    else:
+        yield '"' + str(value)[:ECHO_CHARS] + '"'
+
+
+def echo(value: Any, limit: int = ECHO_CHARS) -> Any:
+    """A request value as an error may carry it: itself when its JSON text fits in ``limit``
+    characters (NaN and infinities as strings, arrays as lists), else the first ``limit``
+    characters of that text, ending in ``...``. Cost bounded by ``limit``, not by the value."""
+    if isinstance(value, str):
+        return safe_text(value, limit)
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if value is None or isinstance(value, (bool, int, float)) and abs(value) < 10 ** 30:
+        return value
+    text, size = [], 0
+    for piece in _pieces(value):
+        text.append(piece)
+        size += len(piece)
+        if size > limit:
+            return safe_text("".join(text)[:limit - 3] + "...", limit)
+    return _json_safe(value)
+
+
 def _json_safe(value: Any) -> Any:
-    """Values as JSON can carry them: NaN and infinities become strings, arrays lists."""
+    """A small value as JSON can carry it: NaN and infinities become strings, arrays lists."""
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     if isinstance(value, (list, tuple)):
         return [_json_safe(v) for v in value]
     if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
+        return {safe_text(str(k), ECHO_CHARS): _json_safe(v) for k, v in value.items()}
     if hasattr(value, "tolist"):
         return _json_safe(value.tolist())
-    if isinstance(value, (str, int, float, bool)) or value is None:
+    if isinstance(value, str):
+        return safe_text(value, ECHO_CHARS)
+    if isinstance(value, (int, float, bool)) or value is None:
         return value
-    return str(value)
+    return safe_text(str(value), ECHO_CHARS)
 
 
 def error_body(code: str, message: str, field: str | None = None, value: Any = None,
                limit: Any = None, details: list | None = None) -> dict:
-    return {"error": {"code": code, "message": message, "field": field,
-                      "value": _json_safe(value), "limit": _json_safe(limit),
+    return {"error": {"code": code, "message": safe_text(message),
+                      "field": None if field is None else safe_text(field, ECHO_CHARS),
+                      "value": echo(value), "limit": echo(limit),
                       "details": details or []}}
 
 
@@ -97,17 +172,21 @@ def field_of(item: dict, body: Any) -> str:
     return ".".join(parts)
 
 
-async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
-    details = []
-    for item in exc.errors():
-        details.append({"field": field_of(item, exc.body), "message": item.get("msg", ""),
-                        "value": _json_safe(item.get("input"))})
+def validation_error_body(errors: list[dict], body: Any) -> dict:
+    """The error format of pydantic's ``errors`` (FastAPI's, locations under ``body``)."""
+    details = [{"field": safe_text(field_of(item, body), ECHO_CHARS),
+                "message": safe_text(item.get("msg", "")), "value": echo(item.get("input"))}
+               for item in errors[:MOST_DETAILS]]
     first = details[0] if details else {"field": None, "message": "invalid request", "value": None}
     message = f"{first['field'] or 'request'}: {first['message']}"
-    if len(details) > 1:
-        message += f" (and {len(details) - 1} more)"
-    return JSONResponse(error_body("invalid_request", message, first["field"], first["value"],
-                                   details=details), status_code=422)
+    if len(errors) > 1:
+        message += f" (and {len(errors) - 1} more)"
+    return error_body("invalid_request", message, first["field"], first["value"],
+                      details=details)
+
+
+async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
+    return JSONResponse(validation_error_body(list(exc.errors()), exc.body), status_code=422)
 
 
 async def _http_error(_request: Request, exc: StarletteHTTPException) -> JSONResponse:

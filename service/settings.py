@@ -1,14 +1,18 @@
-"""Service settings, read once from environment variables and injected as a dependency.
+"""Service settings, read once from environment variables (pydantic-settings) and injected as a
+dependency.
 
 | variable | default | meaning |
 | --- | --- | --- |
 | ``BACKHOE_MODELS_DIR`` | unset | folder of machine data files added to the embedded ``planning/models/`` (same id: replaces it) |
 | ``BACKHOE_DEFAULT_MACHINE`` | ``boreks2201`` | machine used when a request names none |
-| ``BACKHOE_MAX_SAMPLES`` | ``100000`` | most samples a response may hold |
-| ``BACKHOE_MAX_BODY_BYTES`` | ``2000000`` | largest request body accepted, bytes |
-| ``BACKHOE_PLAN_BUDGET_S`` | ``10`` | wall-time budget of one optimisation, s |
-| ``BACKHOE_SIMULATION_BUDGET_S`` | ``30`` | wall-time budget of one simulation, s |
-| ``BACKHOE_CONCURRENCY`` | ``2`` | fast plans computed at once per process (optimisers and simulations: half as many); more wait |
+| ``BACKHOE_MAX_SAMPLES`` | ``100000`` | most samples a response may hold (at least 2) |
+| ``BACKHOE_MAX_BODY_BYTES`` | ``2000000`` | largest request body accepted, bytes (at least 1,000) |
+| ``BACKHOE_PLAN_BUDGET_S`` | ``10`` | wall-time budget of one plan, s (1 to 3,600) |
+| ``BACKHOE_SIMULATION_BUDGET_S`` | ``30`` | wall-time budget of one simulation, s (1 to 3,600) |
+| ``BACKHOE_CONCURRENCY`` | ``2`` | fast plans computed at once per process (optimisers and simulations: half as many worker processes, at least 1); 1 to 64 |
+| ``BACKHOE_QUEUE_LIMIT`` | ``8`` | requests that may wait per lane; past it a 503 with ``Retry-After`` at once (0 to 10,000) |
+| ``BACKHOE_WORKER_MAX_RSS_MB`` | ``1500`` | a worker process whose resident memory passes this after a request is replaced, MB (at least 200) |
+| ``BACKHOE_READ_TIMEOUT_S`` | ``10`` | a client that leaves a request body unfinished this long is answered 408, s (0.1 to 600) |
 | ``BACKHOE_API_KEY`` | unset | when set, every endpoint but ``/healthz`` needs it in ``X-API-Key`` |
 | ``BACKHOE_CORS_ORIGINS`` | unset | comma-separated origins allowed by CORS (closed when unset) |
 | ``BACKHOE_LOG_LEVEL`` | ``info`` | level of the JSON request log (``warning`` silences it) |
@@ -17,74 +21,69 @@
 
 from __future__ import annotations
 
-import os
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Literal, Optional
+
+from pydantic import Field, ValidationError, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from planning.machine.catalog import default_models_dir
 
+PREFIX = "BACKHOE_"
 
-@dataclass(frozen=True)
-class Settings:
-    """Everything the service can be configured with."""
 
-    models_dir: Path
+class Settings(BaseSettings):
+    """Everything the service can be configured with (``BACKHOE_`` + the field name, upper case)."""
+
+    model_config = SettingsConfigDict(env_prefix=PREFIX, frozen=True, extra="forbid")
+
+    models_dir: Path = Field(default_factory=default_models_dir)
     default_machine: str = "boreks2201"
-    max_samples: int = 100_000
-    max_body_bytes: int = 2_000_000
-    plan_budget_s: float = 10.0
-    simulation_budget_s: float = 30.0
-    concurrency: int = 2
-    api_key: str | None = None
-    cors_origins: tuple[str, ...] = ()
-    log_level: str = "info"
+    max_samples: int = Field(100_000, ge=2)
+    max_body_bytes: int = Field(2_000_000, ge=1_000)
+    plan_budget_s: float = Field(10.0, ge=1.0, le=3600.0)
+    simulation_budget_s: float = Field(30.0, ge=1.0, le=3600.0)
+    concurrency: int = Field(2, ge=1, le=64)
+    queue_limit: int = Field(8, ge=0, le=10_000)
+    worker_max_rss_mb: float = Field(1500.0, ge=200.0)
+    read_timeout_s: float = Field(10.0, ge=0.1, le=600.0)
+    api_key: Optional[str] = None
+    cors_origins: Annotated[tuple[str, ...], NoDecode] = ()
+    log_level: Literal["debug", "info", "warning", "error", "critical"] = "info"
     warm_up: bool = True
 
+    @field_validator("cors_origins", mode="before")
     @classmethod
-    def from_environment(cls) -> "Settings":
-        """Settings from ``BACKHOE_*`` environment variables (see the module docstring)."""
-        env = os.environ.get
-        return cls(
-            models_dir=default_models_dir(),
-            default_machine=env("BACKHOE_DEFAULT_MACHINE", "boreks2201"),
-            max_samples=_at_least("BACKHOE_MAX_SAMPLES", env("BACKHOE_MAX_SAMPLES", "100000"),
-                                  low=2),
-            max_body_bytes=int(env("BACKHOE_MAX_BODY_BYTES", "2000000")),
-            plan_budget_s=float(env("BACKHOE_PLAN_BUDGET_S", "10")),
-            simulation_budget_s=float(env("BACKHOE_SIMULATION_BUDGET_S", "30")),
-            concurrency=int(env("BACKHOE_CONCURRENCY", "2")),
-            api_key=env("BACKHOE_API_KEY") or None,
-            cors_origins=tuple(o.strip() for o in env("BACKHOE_CORS_ORIGINS", "").split(",")
-                               if o.strip()),
-            log_level=_log_level(env("BACKHOE_LOG_LEVEL", "info")),
-            warm_up=_flag("BACKHOE_WARM_UP", env("BACKHOE_WARM_UP", "1")),
-        )
+    def _comma_separated(cls, value):
+        if isinstance(value, str):
+            return tuple(origin.strip() for origin in value.split(",") if origin.strip())
+        return value
+
+    @field_validator("log_level", mode="before")
+    @classmethod
+    def _lower(cls, value):
+        return value.strip().lower() if isinstance(value, str) else value
+
+    @field_validator("api_key", mode="before")
+    @classmethod
+    def _unset_when_empty(cls, value):
+        return value or None
+
+    @classmethod
+    def from_environment(cls, **overrides) -> "Settings":
+        """Settings from ``BACKHOE_*`` environment variables; ``overrides`` (field values) win.
+
+        Raises ``ValueError`` naming each variable that does not parse or is out of range."""
+        try:
+            return cls(**overrides)
+        except ValidationError as error:
+            raise ValueError("; ".join(_named(item) for item in error.errors())) from None
+
+    def replace(self, **changes) -> "Settings":
+        """A copy with ``changes`` (validated like the environment)."""
+        return Settings.from_environment(**{**self.model_dump(), **changes})
 
 
-def _flag(name: str, text: str) -> bool:
-    """A yes/no environment variable: 1/true/yes/on or 0/false/no/off, any case."""
-    value = text.strip().lower()
-    if value in ("1", "true", "yes", "on"):
-        return True
-    if value in ("0", "false", "no", "off"):
-        return False
-    raise ValueError(f"{name}={text!r}: expected 1/true/yes/on or 0/false/no/off")
-
-
-def _log_level(text: str) -> str:
-    """A logging level name (debug, info, warning, error, critical), any case."""
-    if text.strip().lower() not in ("debug", "info", "warning", "error", "critical"):
-        raise ValueError(f"BACKHOE_LOG_LEVEL={text!r}: expected debug, info, warning, error or "
-                         "critical")
-    return text.strip().lower()
-
-
-def _at_least(name: str, text: str, low: int) -> int:
-    """An integer environment variable of at least ``low``."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise ValueError(f"{name}={text!r}: expected an integer >= {low}") from None
-    if value < low:
-        raise ValueError(f"{name}={value}: expected an integer >= {low}")
-    return value
+def _named(item: dict) -> str:
+    name = PREFIX + ".".join(str(part) for part in item["loc"][:1]).upper()
+    return f"{name}={str(item.get('input'))[:100]!r}: {item['msg']}"

@@ -11,11 +11,12 @@ from planning.kinematics.pins import world_pins
 from planning.kinematics.tip import check_joint_angles, joints_for_tip, tip_pose
 from planning.machine.model import JOINTS
 from service.dependencies import resolve_machine
+from service.body import BodyRoute
 from service.responses import NumpyJSONResponse, columns
 from service.routes import ERRORS
 from service.schemas.kinematics import KinematicsRequest, KinematicsResponse
 
-router = APIRouter(tags=["kinematics"])
+router = APIRouter(tags=["kinematics"], route_class=BodyRoute)
 
 
 @router.post("/kinematics", operation_id="convert_kinematics", response_model=KinematicsResponse,

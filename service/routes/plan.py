@@ -10,6 +10,7 @@ from fastapi.responses import Response
 from service.convert import with_scenario
 from service.dependencies import get_settings
 from service.execution import HEAVY_METHODS
+from service.body import BodyRoute
 from service.responses import MEDIA_TYPES, negotiate
 from service.routes import media_responses
 from service.scenarios import scenarios
@@ -18,7 +19,7 @@ from service.schemas.plan import CSV_DESCRIPTION, JointTrajectory, PlanRequest, 
 from service.settings import Settings
 from service.work import plan_in_process, plan_response
 
-router = APIRouter(tags=["planning"])
+router = APIRouter(tags=["planning"], route_class=BodyRoute)
 
 
 @router.post("/plan", operation_id="plan_trajectory",

@@ -7,13 +7,14 @@ from typing import Union
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
+from service.body import BodyRoute
 from service.responses import MEDIA_TYPES, negotiate
 from service.routes import media_responses
 from service.schemas.plan import CSV_DESCRIPTION, JointTrajectory
 from service.schemas.simulate import SimulateRequest, SimulateResponse
 from service.work import simulate_in_process
 
-router = APIRouter(tags=["simulation"])
+router = APIRouter(tags=["simulation"], route_class=BodyRoute)
 
 
 @router.post("/simulate", operation_id="simulate_plan",

@@ -13,10 +13,11 @@ MAX_BATCH = 100_000
 
 
 class Schema(BaseModel):
-    """Strict base: unknown fields are errors, NaN and infinities are refused, and a value that is
-    not an object is refused with the shape expected and an example."""
+    """Strict base: unknown fields are errors, NaN and infinities are refused, so are strings and
+    booleans where a number is expected (and numbers where a string or a boolean is), and a value
+    that is not an object is refused with the shape expected and an example."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
     example: ClassVar[Optional[str]] = None
     """A JSON example of the object, quoted when a value of another shape is given."""

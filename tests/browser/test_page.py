@@ -134,14 +134,13 @@ def _check_axis_labels_on_top(page) -> None:
 def test_page_files_are_open_and_out_of_the_spec():
     """Without a browser: the page and its files need no key, the API still does, only the
     page's own files are served, and none of it is in the OpenAPI spec."""
-    import dataclasses
 
     from fastapi.testclient import TestClient
 
     from service.app import create_app
     from service.settings import Settings
 
-    settings = dataclasses.replace(Settings.from_environment(), warm_up=False, api_key="k")
+    settings = Settings.from_environment(warm_up=False, api_key="k")
     with TestClient(create_app(settings)) as client:
         index = client.get("/")
         assert index.status_code == 200 and index.headers["content-type"].startswith("text/html")

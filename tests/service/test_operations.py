@@ -1,6 +1,5 @@
 """Operations: request ids, metrics, readiness, API keys, CORS, body size, time budgets."""
 
-import dataclasses
 import re
 import time
 
@@ -9,7 +8,6 @@ import pytest
 from fastapi.testclient import TestClient
 
 from planning.errors import BudgetExceeded
-from planning.machine.catalog import default_models_dir
 from service import execution
 from service.app import create_app
 from service.execution import Executor
@@ -20,7 +18,7 @@ JOINT = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.047
 
 
 def app_with(**changes):
-    return create_app(dataclasses.replace(Settings.from_environment(), warm_up=False, **changes))
+    return create_app(Settings.from_environment(warm_up=False, **changes))
 
 
 def test_request_id_is_echoed_or_made(client):
@@ -137,16 +135,10 @@ def test_settings_read_every_documented_variable(monkeypatch):
     monkeypatch.setenv("BACKHOE_WARM_UP", "maybe")
     with pytest.raises(ValueError, match="BACKHOE_WARM_UP"):
         Settings.from_environment()
-    # Every variable the module documents is read by from_environment.
-    import inspect
-
+    # Every variable the module documents is a setting, and every setting is documented.
     import service.settings as module
     documented = set(re.findall(r"``(BACKHOE_[A-Z_]+)``", module.__doc__))
-    source = inspect.getsource(module)
-    read = set(re.findall(r'"(BACKHOE_[A-Z_]+)"', source))
-    read |= {"BACKHOE_MODELS_DIR"} & set(re.findall(r"BACKHOE_MODELS_DIR",
-                                                   inspect.getsource(default_models_dir)))
-    assert documented == read
+    assert documented == {f"BACKHOE_{name.upper()}" for name in Settings.model_fields}
 
 
 def test_simulations_answer_at_most_max_samples():
