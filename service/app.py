@@ -56,10 +56,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # /healthz and short plans answering promptly while long ones compute.
         sys.setswitchinterval(0.001)
         executor = app.state.executor
-        warm = [executor.processes.submit(warm_up, app.state.settings)
-                for _ in range(executor.process_count)] if settings.warm_up else []
+        executor.start((warm_up, (app.state.settings,)) if settings.warm_up else None)
         app.state.ready = {"models": app.state.catalog.ids(), "methods": _warm_up()}
-        app.state.warming = warm
         try:
             yield
         finally:
@@ -82,7 +80,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.catalog.get(machine_id)  # fail at start-up, not on a request
     app.state.catalog.get(settings.default_machine)
     app.state.metrics = Metrics()
-    app.state.executor = Executor(settings.concurrency, app.state.metrics)
+    app.state.executor = Executor(settings.concurrency, app.state.metrics,
+                                  queue_limit=settings.queue_limit,
+                                  max_rss_mb=settings.worker_max_rss_mb)
     app.state.ready = None
     install_error_handlers(app)
     for module in (machines, kinematics, plan, simulate, page, docs):
@@ -93,13 +93,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"status": "ok"}
 
     @app.get("/readyz", operation_id="ready", tags=["operations"],
-             summary="Readiness: models loaded, worker processes up, min-jerk solvers built")
+             summary="Readiness: models loaded, every worker process alive and warmed up")
     async def readyz(request: Request):
         ready = request.app.state.ready
-        warming = getattr(request.app.state, "warming", [])
-        if ready is None or not all(future.done() for future in warming):
-            return JSONResponse({"status": "starting"}, status_code=503)
-        return {"status": "ready", **ready, "worker_processes": len(warming)}
+        workers = request.app.state.executor.pool.status()
+        if ready is None or not workers["ready"]:
+            return JSONResponse({"status": "starting", "workers": workers}, status_code=503)
+        return {"status": "ready", **ready, "worker_processes": workers["alive"],
+                "workers": workers}
 
     @app.get("/metrics", operation_id="metrics", tags=["operations"],
              summary="Prometheus metrics", response_class=Response)
@@ -107,11 +108,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return Response(request.app.state.metrics.render(),
                         media_type="text/plain; version=0.0.4")
 
-    if settings.cors_origins:
-        app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins),
-                           allow_methods=["GET", "POST"], allow_headers=["*"])
     app.add_middleware(ServiceMiddleware, metrics=app.state.metrics, api_key=settings.api_key,
-                       max_body_bytes=settings.max_body_bytes)
+                       max_body_bytes=settings.max_body_bytes,
+                       read_timeout_s=settings.read_timeout_s, routes=app.router.routes)
+    if settings.cors_origins:
+        # Outermost (added last): a preflight never carries X-API-Key, so it is answered before
+        # the key check, and the key check's 401s carry the CORS headers too.
+        app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins),
+                           allow_methods=["GET", "HEAD", "POST"], allow_headers=["*"])
     return app
 
 

@@ -26,8 +26,28 @@ def with_scenario(request: PlanRequest) -> PlanRequest:
     return PlanRequest.model_validate({**scenario_request(request.scenario), **given})
 
 
+def _check_moves(spec) -> None:
+    """``InvalidProblem`` for a Cartesian path, or a segment of one, along which the tip pose
+    (x, y, bucket angle) does not change at all: no time law can traverse a path of zero length."""
+    if spec.kind in ("levelling", "digging"):
+        turns = spec.kind == "digging" and spec.bucket_angle[0] != spec.bucket_angle[1]
+        sags = spec.kind == "digging" and spec.depth != 0.0
+        if list(spec.start) == list(spec.end) and not (turns or sags):
+            raise InvalidProblem(
+                f"the {spec.kind} path has zero length: start and end are the same point "
+                f"{list(spec.start)} and the bucket angle does not change", field="path.end",
+                value=list(spec.end))
+    elif spec.kind == "cartesian":
+        for i, (a, b) in enumerate(zip(spec.waypoints[:-1], spec.waypoints[1:])):
+            if list(a) == list(b):
+                raise InvalidProblem(f"tip waypoints {i} and {i + 1} are equal: every segment "
+                                     "must move", field=f"path.waypoints.{i + 1}", value=list(b))
+
+
 def path_of(spec, machine: Machine):
-    """The planning library's path for a path schema."""
+    """The planning library's path for a path schema (``InvalidProblem`` for one that does not
+    move)."""
+    _check_moves(spec)
     if spec.kind == "joint":
         return JointPath(np.array(spec.waypoints, dtype=float))
     if spec.kind == "cylinders":

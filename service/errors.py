@@ -13,7 +13,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from planning import errors as planning_errors
 from service.body import UnsupportedMediaType
-from service.execution import WorkerLost
+from service.execution import Overloaded, WorkerLost
 from service.responses import NotAcceptable
 from service.scenarios import UnknownScenario
 
@@ -30,6 +30,7 @@ STATUS = {
     planning_errors.SolverFailed: (422, "solver_failed"),
     planning_errors.BudgetExceeded: (503, "budget_exceeded"),
     WorkerLost: (503, "worker_lost"),
+    Overloaded: (503, "overloaded"),
     NotAcceptable: (406, "not_acceptable"),
     UnsupportedMediaType: (415, "unsupported_media_type"),
 }
@@ -141,9 +142,11 @@ def _status_of(exc: planning_errors.PlanningError) -> tuple[int, str]:
 
 async def _planning_error(_request: Request, exc: planning_errors.PlanningError) -> JSONResponse:
     status, code = _status_of(exc)
+    retry = getattr(exc, "retry_after_s", None)
     return JSONResponse(error_body(code, exc.message, exc.field, exc.value, exc.limit,
                                    _json_safe(getattr(exc, "details", None))),
-                        status_code=status)
+                        status_code=status,
+                        headers=None if retry is None else {"Retry-After": str(retry)})
 
 
 def field_of(item: dict, body: Any) -> str:

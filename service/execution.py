@@ -1,24 +1,35 @@
-"""Running CPU-bound work off the event loop, bounded in concurrency and in time.
+"""Running CPU-bound work off the event loop, bounded in concurrency, in queue length and in time.
 
-Two lanes. Fast work (closed-form plans, kinematics: milliseconds) runs in threads of the web
-process, at most ``concurrency`` at once. Heavy work (optimisers and simulations: tens of
-milliseconds to seconds) runs in worker processes at a lower OS priority, at most
-``concurrency // 2`` (at least 1) at once: their long stretches of C code holding the GIL then
-never stall the event loop, and the OS serves /healthz and the fast lane first when the cores
-are busy. Each operation has a wall-time budget: the optimisers and the simulator check it
-themselves and stop (freeing their worker), and the request is answered with a 503 as soon as
-the budget plus a grace period has passed, whatever the worker is doing.
+Two lanes.
+
+- Fast work (closed-form plans through at most ``FAST_LANE_WAYPOINTS`` waypoints, kinematics:
+  milliseconds to a few hundred) runs in threads of the web process, at most ``concurrency`` at
+  once. Its size is capped so that it cannot outlast its budget: a thread is never abandoned
+  with work still running in it.
+- Heavy work (optimisers, simulations, and closed-form plans through more waypoints) runs in
+  worker processes (``service/worker.py``) at a lower OS priority, at most ``concurrency // 2``
+  (at least 1) at once: their long stretches of C code holding the GIL then never stall the
+  event loop. The budget bounds the work itself: the optimisers and the simulator check it and
+  stop, and a worker still busy ``GRACE_S`` past its request's deadline is killed and replaced.
+  A heavy request therefore ends, and frees its worker, within budget + ``GRACE_S`` (time spent
+  waiting for a worker counts against the budget).
+
+Each lane lets at most ``queue_limit`` requests wait; one more is answered 503 ``overloaded`` at
+once, with ``Retry-After``. A worker that dies while idle is replaced in the background (warmed
+like the first ones), so the next request does not see it; a worker lost mid-request is a 503
+``worker_lost`` and replaced likewise.
 """
 
 from __future__ import annotations
 
-import asyncio
-import multiprocessing
+import atexit
+import logging
 import os
-import signal
+import queue
+import subprocess
+import sys
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable
 
 import anyio
@@ -26,80 +37,288 @@ from anyio.to_thread import run_sync
 
 from planning.errors import BudgetExceeded, PlanningError
 from service.metrics import Metrics
+from service.worker import read_frame, write_frame
 
-GRACE_S = 1.0
-"""Seconds past the budget before the request is answered 503 regardless."""
+log = logging.getLogger("backhoe.service")
+
+GRACE_S = 0.5
+"""Seconds past a request's budget before it is answered 503 and its worker process killed."""
 
 HEAVY_METHODS = frozenset({"toppra", "min_jerk", "jerk_limited", "simulate"})
-"""Methods whose work runs in worker processes."""
+"""Methods whose work always runs in worker processes."""
 
-WORKER_NICENESS = 10
-"""How much lower the worker processes' OS priority is than the web process's."""
+FAST_LANE_WAYPOINTS = 32
+"""Most waypoints of a closed-form plan computed in the web process; more go to a worker process.
+At this size the slowest closed-form plan takes about 0.2 s on a loaded 2-core machine
+(``python -m benchmarks.hostile``), well inside the smallest budget the settings allow (1 s)."""
 
+RETRY_AFTER_S = 1
+"""Seconds a shed request is told to wait before retrying."""
 
-def _start_worker() -> None:
-    """Lower the worker's priority; leave Ctrl-C to the web process, which stops the workers."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        os.nice(WORKER_NICENESS)
-    except OSError:  # not permitted here: run at normal priority
-        pass
+POLL_S = 0.01
+"""Seconds between looks for an idle worker while a request waits for one."""
 
 
 class WorkerLost(PlanningError):
-    """A worker process died mid-request (killed, out of memory); the pool is restarted."""
+    """A worker process died mid-request (killed, out of memory); it has been replaced."""
+
+
+class Overloaded(PlanningError):
+    """Too many requests are already waiting in this lane (503 with ``Retry-After``)."""
+
+    retry_after_s = RETRY_AFTER_S
+
+
+class _Worker:
+    """One ``python -m service.worker`` process and its pipes."""
+
+    def __init__(self) -> None:
+        # The worker must import this very package (a worktree, an editable install...).
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        environment = {**os.environ, "PYTHONPATH": os.pathsep.join(
+            [root] + [p for p in sys.path if p])}
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "service.worker"], stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE, env=environment)
+
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+    def call(self, function: Callable, args: tuple, max_rss_mb: float) -> tuple[bool, Any, bool]:
+        """Run ``function(*args)`` there: (ok, result or exception, retiring). ``EOFError`` if the
+        process dies first."""
+        try:
+            write_frame(self.process.stdin, (function, args, max_rss_mb))
+            return read_frame(self.process.stdout)
+        except (OSError, ValueError):     # pipes closed by ``kill`` from another thread
+            raise EOFError("the worker process is gone") from None
+
+    def kill(self) -> None:
+        if self.alive():
+            self.process.kill()
+        self.process.wait()
+        for stream in (self.process.stdin, self.process.stdout):
+            try:
+                stream.close()
+            except OSError:
+                pass
+
+
+class WorkerPool:
+    """``size`` worker processes, one task each at a time; dead, killed or retiring workers are
+    replaced by fresh ones, which run ``warm`` before taking requests. Thread-safe and free of
+    event-loop state, so one pool serves any loop (uvicorn's, or a TestClient's per request)."""
+
+    RESTART_PAUSE_S = 1.0
+    """Pause before replacing a worker that died while warming up (a broken environment would
+    otherwise respawn it in a tight loop)."""
+
+    def __init__(self, size: int, queue_limit: int, max_rss_mb: float,
+                 warm: tuple[Callable, tuple] | None = None) -> None:
+        self.size = size
+        self.queue_limit = queue_limit
+        self.max_rss_mb = max_rss_mb
+        self.warm = warm
+        self._lock = threading.Lock()
+        self._idle: queue.Queue[_Worker] = queue.Queue()
+        self._workers: set[_Worker] = set()
+        self._renewing = 0
+        self._admitted = 0
+        self._generation = 0
+        self._started = False
+        atexit.register(self.close)
+
+    # -- life ------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the workers (warming in the background) and the monitor that replaces dead
+        idle ones. Idempotent; a closed pool starts afresh."""
+        with self._lock:
+            if self._started:
+                return
+            self._started = True
+            generation = self._generation
+        for _ in range(self.size):
+            self._replace(None)
+        threading.Thread(target=self._watch, args=(generation,), daemon=True,
+                         name="worker-monitor").start()
+
+    def close(self) -> None:
+        """Kill every worker (running work is abandoned)."""
+        with self._lock:
+            self._generation += 1
+            self._started = False
+            workers = list(self._workers)
+            self._workers.clear()
+            self._idle = queue.Queue()
+        for worker in workers:
+            worker.kill()
+
+    def status(self) -> dict:
+        """Worker processes wanted, alive, being replaced or warmed, idle; ``ready`` when all
+        are up and warm."""
+        with self._lock:
+            alive = sum(worker.alive() for worker in self._workers)
+            renewing, started, idle = self._renewing, self._started, self._idle.qsize()
+        return {"ready": started and alive == self.size and renewing == 0, "wanted": self.size,
+                "alive": alive, "starting": renewing, "idle": idle}
+
+    def _replace(self, worker: _Worker | None) -> None:
+        """Retire ``worker`` (if any) and start a warmed replacement, off the calling thread."""
+        with self._lock:
+            if worker is not None:
+                if worker not in self._workers:
+                    return                  # already being replaced
+                self._workers.discard(worker)
+            self._renewing += 1
+            generation = self._generation
+        threading.Thread(target=self._renew, args=(worker, generation), daemon=True,
+                         name="worker-renew").start()
+
+    def _renew(self, old: _Worker | None, generation: int) -> None:
+        fresh = None
+        try:
+            if old is not None:
+                old.kill()
+            if generation != self._generation:
+                return
+            fresh = _Worker()
+            with self._lock:
+                if generation != self._generation:
+                    fresh.kill()
+                    return
+                self._workers.add(fresh)
+            if self.warm is not None:
+                function, args = self.warm
+                ok, value, _ = fresh.call(function, args, float("inf"))
+                if not ok:
+                    log.error("worker warm-up failed: %r", value)
+        except EOFError:
+            pass
+        finally:
+            with self._lock:
+                self._renewing -= 1
+        if fresh is None or generation != self._generation:
+            return
+        if fresh.alive():
+            self._idle.put(fresh)
+        else:
+            log.error("a worker process died while starting; starting another")
+            time.sleep(self.RESTART_PAUSE_S)
+            self._replace(fresh)
+
+    def _watch(self, generation: int) -> None:
+        """Replace workers that die while idle, before a request meets them."""
+        while generation == self._generation:
+            time.sleep(0.2)
+            idle = self._idle
+            for _ in range(idle.qsize()):
+                try:
+                    worker = idle.get_nowait()
+                except queue.Empty:
+                    break
+                if worker.alive():
+                    idle.put(worker)
+                else:
+                    self._replace(worker)
+
+    # -- work ------------------------------------------------------------------------------
+    async def _take(self, idle: queue.Queue, deadline: float) -> _Worker | None:
+        """An idle live worker, waiting until ``deadline`` at most (None past it). Polled, so
+        that a cancelled wait never holds a worker."""
+        while True:
+            try:
+                worker = idle.get_nowait()
+            except queue.Empty:
+                if time.perf_counter() >= deadline:
+                    return None
+                await anyio.sleep(POLL_S)
+                continue
+            if worker.alive():
+                return worker
+            self._replace(worker)
+
+    async def run(self, function: Callable, args: tuple, deadline: float) -> Any:
+        """``function(*args, seconds left to the deadline)`` in a worker, answered by ``deadline``
+        (perf_counter, s) +
+        ``GRACE_S``: ``BudgetExceeded`` past it (the worker killed and replaced), ``Overloaded``
+        when ``queue_limit`` requests already wait, ``WorkerLost`` if the worker dies."""
+        self.start()
+        idle = self._idle
+        with self._lock:
+            if self._admitted >= self.size + self.queue_limit:
+                raise Overloaded(f"{self._admitted} requests are already running or waiting for "
+                                 f"the {self.size} worker process(es); retry in "
+                                 f"{RETRY_AFTER_S} s", field="method",
+                                 limit=self.size + self.queue_limit)
+            self._admitted += 1
+        try:
+            worker = await self._take(idle, deadline)
+            if worker is None:
+                raise TimeoutError
+            finished = False
+            try:
+                with anyio.fail_after(max(0.0, deadline + GRACE_S - time.perf_counter())):
+                    remaining = (max(0.0, deadline - time.perf_counter()),)
+                    ok, value, retiring = await run_sync(worker.call, function, args + remaining,
+                                                         self.max_rss_mb, abandon_on_cancel=True)
+                finished = True
+            except EOFError:
+                self._replace(worker)
+                raise WorkerLost("the worker process running this request stopped (killed or "
+                                 "out of memory); it has been replaced: retry the request",
+                                 field="method") from None
+            finally:
+                if not finished and worker.alive():   # overran: kill it, the thread then ends
+                    self._replace(worker)
+            if retiring:
+                self._replace(worker)
+            else:
+                idle.put(worker)
+            if not ok:
+                raise value
+            return value
+        finally:
+            with self._lock:
+                self._admitted -= 1
 
 
 class Executor:
-    """Runs blocking work in a bounded thread pool or a worker-process pool, timing it and
+    """Runs blocking work in the bounded thread lane or the worker-process lane, timing it and
     counting its failures."""
 
-    def __init__(self, concurrency: int, metrics: Metrics) -> None:
+    def __init__(self, concurrency: int, metrics: Metrics, *, queue_limit: int = 8,
+                 max_rss_mb: float = 1500.0) -> None:
         self.threads = anyio.CapacityLimiter(max(1, concurrency))
+        self.queue_limit = queue_limit
         self.process_count = max(1, concurrency // 2)
         self.metrics = metrics
-        self._processes: ProcessPoolExecutor | None = None
+        self.pool = WorkerPool(self.process_count, queue_limit, max_rss_mb)
 
-    @property
-    def processes(self) -> ProcessPoolExecutor:
-        """The worker processes, started on first use."""
-        if self._processes is None:
-            self._processes = ProcessPoolExecutor(
-                max_workers=self.process_count, initializer=_start_worker,
-                mp_context=multiprocessing.get_context("spawn"))
-        return self._processes
+    def start(self, warm: tuple[Callable, tuple] | None) -> None:
+        """Start the worker processes, each running ``warm`` (function, args) first."""
+        self.pool.warm = warm
+        self.pool.start()
 
     def close(self) -> None:
-        """Stop the worker processes (running work is abandoned)."""
-        if self._processes is not None:
-            workers = list(getattr(self._processes, "_processes", {}).values())
-            self._processes.shutdown(wait=False, cancel_futures=True)
-            for worker in workers:
-                worker.terminate()
-            for worker in workers:  # reaped, so their queues and semaphores are released
-                worker.join(timeout=5)
-            self._processes = None
+        self.pool.close()
 
     async def run(self, operation: str, method: str, budget_s: float,
                   work: Callable[[], Any]) -> Any:
-        """``work()`` in a thread of this process."""
+        """``work()`` in a thread of this process (bounded work only: it is never abandoned)."""
+        if self.threads.statistics().tasks_waiting >= self.queue_limit:
+            self.metrics.failures.labels(operation, method, "Overloaded").inc()
+            raise Overloaded(f"{self.queue_limit} requests already wait for a thread; retry in "
+                             f"{RETRY_AFTER_S} s", field="method", limit=self.queue_limit)
         return await self._timed(operation, method, budget_s,
-                                 lambda: run_sync(work, limiter=self.threads,
-                                                  abandon_on_cancel=True))
+                                 lambda: run_sync(work, limiter=self.threads))
 
     async def run_in_process(self, operation: str, method: str, budget_s: float,
                              function: Callable, *args) -> Any:
-        """``function(*args)`` in a worker process (function and arguments must pickle)."""
-        try:
-            future = self.processes.submit(function, *args)
-            return await self._timed(operation, method, budget_s,
-                                     lambda: asyncio.wrap_future(future))
-        except BrokenProcessPool:
-            self.close()
-            self.metrics.failures.labels(operation, method, "WorkerLost").inc()
-            raise WorkerLost(f"the worker process running this {operation} stopped; the pool "
-                             "has been restarted: retry the request", field="method",
-                             value=method) from None
+        """``function(*args, seconds left of the budget)`` in a worker process (function and
+        arguments must pickle); the time spent waiting for a worker counts against the budget."""
+        deadline = time.perf_counter() + budget_s
+        return await self._timed(operation, method, budget_s,
+                                 lambda: self.pool.run(function, args, deadline))
 
     async def _timed(self, operation: str, method: str, budget_s: float, start) -> Any:
         started = time.perf_counter()
@@ -108,7 +327,7 @@ class Executor:
                 return await start()
         except TimeoutError:
             self.metrics.failures.labels(operation, method, "BudgetExceeded").inc()
-            raise BudgetExceeded(f"{operation} with {method} ran past its {budget_s} s budget",
+            raise BudgetExceeded(f"{operation} with {method} ran past its {budget_s:g} s budget",
                                  field="method", value=method, limit=budget_s) from None
         except PlanningError as exc:
             self.metrics.failures.labels(operation, method, type(exc).__name__).inc()

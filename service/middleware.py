@@ -1,7 +1,11 @@
-"""Cross-cutting request handling: request ids, structured logs, metrics, auth, body size.
+"""Cross-cutting request handling: request ids, structured logs, metrics, auth, body size, HEAD,
+security headers.
 
 One pure-ASGI middleware so that it also sees requests that fail before routing (bad bodies,
-unknown paths) and never buffers a response.
+unknown paths) and never buffers a response. A request body is read here, whatever its framing
+(Content-Length, chunked, or both), counted in bytes as they arrive and refused with a 413 as
+soon as it passes the limit, or with a 408 when the client leaves it unfinished past the read
+timeout; the application then reads it from memory.
 """
 
 from __future__ import annotations
@@ -9,8 +13,12 @@ from __future__ import annotations
 import hmac
 import json
 import logging
+import re
 import time
 import uuid
+
+import anyio
+from starlette.routing import Match
 
 from service.errors import error_body
 from service.metrics import Metrics
@@ -23,81 +31,132 @@ OPEN_PATHS = frozenset({"/healthz", "/"})
 OPEN_PREFIXES = ("/page/",)
 """Path prefixes that need no API key: the web page's static files."""
 
+REQUEST_ID = re.compile(r"^[A-Za-z0-9._:-]{1,128}$")
+"""A client's ``X-Request-ID`` is echoed when it matches this; otherwise a new id is made."""
+
+METHODS = frozenset({"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"})
+"""Methods counted by name in the metrics; any other is counted as ``other``."""
+
+PAGE_HEADERS = [
+    (b"content-security-policy",
+     b"default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+     b"img-src 'self' data:; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; "
+     b"form-action 'self'"),
+    (b"x-frame-options", b"DENY"),
+    (b"referrer-policy", b"no-referrer"),
+]
+"""Extra headers of the web page's answers: nothing but its own files, never in a frame."""
+
+LOGGED_PATH_CHARS = 200
+
+
+def _is_page(path: str) -> bool:
+    return path == "/" or path.startswith(OPEN_PREFIXES)
+
 
 class ServiceMiddleware:
-    """Request id (``X-Request-ID``, echoed or made), JSON access log, Prometheus metrics, the
-    optional API key (``X-API-Key``) and the request body limit."""
+    """Request id (``X-Request-ID``, echoed when valid or made), JSON access log, Prometheus
+    metrics labelled by route template, the optional API key (``X-API-Key``), the request body
+    limit and read timeout, HEAD wherever GET is, and security headers."""
 
-    def __init__(self, app, *, metrics: Metrics, api_key: str | None, max_body_bytes: int) -> None:
+    def __init__(self, app, *, metrics: Metrics, api_key: str | None, max_body_bytes: int,
+                 read_timeout_s: float, routes: list) -> None:
         self.app = app
         self.metrics = metrics
         self.api_key = api_key
         self.max_body_bytes = max_body_bytes
+        self.read_timeout_s = read_timeout_s
+        self.routes = routes
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
         headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
-        request_id = headers.get("x-request-id") or uuid.uuid4().hex
+        given_id = headers.get("x-request-id", "")
+        request_id = given_id if REQUEST_ID.match(given_id) else uuid.uuid4().hex
         path = scope["path"]
+        head = scope["method"] == "HEAD"
+        if head:       # answered as GET without the body
+            scope = {**scope, "method": "GET"}
+        extra = [(b"x-request-id", request_id.encode()), (b"x-content-type-options", b"nosniff")]
+        if _is_page(path):
+            extra += PAGE_HEADERS
         started = time.perf_counter()
         status = {"code": 500}
 
-        async def send_with_id(message):
+        async def send_with_headers(message):
             if message["type"] == "http.response.start":
                 status["code"] = message["status"]
-                message["headers"] = list(message.get("headers", [])) + [
-                    (b"x-request-id", request_id.encode("latin-1"))]
+                message = {**message, "headers": list(message.get("headers", [])) + extra}
+            elif head and message["type"] == "http.response.body":
+                message = {**message, "body": b""}
             await send(message)
 
         try:
             refusal = self._refusal(path, headers)
-            if refusal is None and "content-length" not in headers:
+            if refusal is None:
                 receive, refusal = await self._buffered(receive)
             if refusal is not None:
-                await self._respond(send_with_id, *refusal)
+                await self._respond(send_with_headers, *refusal)
             else:
-                await self.app(scope, receive, send_with_id)
+                await self.app(scope, receive, send_with_headers)
         finally:
             elapsed = time.perf_counter() - started
-            route = scope.get("route")
-            endpoint = getattr(route, "path", None) or ("unmatched" if status["code"] == 404
-                                                        else path)
-            self.metrics.observe_request(scope["method"], endpoint, status["code"], elapsed)
+            method = scope["method"] if scope["method"] in METHODS else "other"
+            self.metrics.observe_request("HEAD" if head else method, self._endpoint(scope),
+                                         status["code"], elapsed)
             if log.isEnabledFor(logging.INFO):
-                log.info(json.dumps({"request_id": request_id, "method": scope["method"],
-                                     "path": path, "status": status["code"],
+                log.info(json.dumps({"request_id": request_id, "method": method,
+                                     "path": path[:LOGGED_PATH_CHARS], "status": status["code"],
                                      "duration_ms": round(elapsed * 1e3, 3)}))
+
+    def _endpoint(self, scope) -> str:
+        """The route template of the request (``/machines/{machine_id}``), ``unmatched`` when no
+        route matches its path: a label set bounded by the routes, not by what clients send."""
+        route = scope.get("route")
+        if route is None:
+            probe = {**scope, "method": "GET"} if scope["method"] not in METHODS else scope
+            route = next((r for r in self.routes if r.matches(probe)[0] != Match.NONE), None)
+        return getattr(route, "path", None) or "unmatched"
 
     def _refusal(self, path: str, headers: dict) -> tuple[int, dict] | None:
         if self.api_key and path not in OPEN_PATHS and not path.startswith(OPEN_PREFIXES):
             given = headers.get("x-api-key", "")
-            if not hmac.compare_digest(given.encode(), self.api_key.encode()):
+            if not hmac.compare_digest(given.encode("latin-1"), self.api_key.encode()):
                 return 401, error_body("unauthorized", "missing or wrong X-API-Key header",
                                        field="X-API-Key")
-        length = headers.get("content-length")
-        if length is not None and length.isdigit() and int(length) > self.max_body_bytes:
-            return 413, error_body("body_too_large",
-                                   f"request body of {length} bytes is over the limit",
-                                   field="body", value=int(length), limit=self.max_body_bytes)
+        length = headers.get("content-length", "")
+        if length.isdigit() and int(length) > self.max_body_bytes:
+            return 413, self._too_large(int(length))
         return None
 
+    def _too_large(self, size: int | None) -> dict:
+        said = f"of {size} bytes " if size is not None else ""
+        return error_body("body_too_large", f"request body {said}is over the limit of "
+                          f"{self.max_body_bytes} bytes", field="body", value=size,
+                          limit=self.max_body_bytes)
+
     async def _buffered(self, receive):
-        """A streamed body (no Content-Length to trust), read up to the limit and replayed."""
+        """The body read to its end (at most the limit, within the read timeout) and replayed."""
         chunks, size = [], 0
-        while True:
-            message = await receive()
-            if message["type"] != "http.request":
-                return receive, None
-            size += len(message.get("body", b""))
-            if size > self.max_body_bytes:
-                return receive, (413, error_body(
-                    "body_too_large", f"request body is over the limit of "
-                    f"{self.max_body_bytes} bytes", field="body", limit=self.max_body_bytes))
-            chunks.append(message.get("body", b""))
-            if not message.get("more_body", False):
-                break
+        try:
+            with anyio.fail_after(self.read_timeout_s):
+                while True:
+                    message = await receive()
+                    if message["type"] != "http.request":
+                        return receive, None       # the client went away
+                    chunk = message.get("body", b"")
+                    size += len(chunk)
+                    if size > self.max_body_bytes:
+                        return receive, (413, self._too_large(None))
+                    chunks.append(chunk)
+                    if not message.get("more_body", False):
+                        break
+        except TimeoutError:
+            return receive, (408, error_body(
+                "request_timeout", f"the request body did not arrive within "
+                f"{self.read_timeout_s:g} s", field="body", limit=self.read_timeout_s))
         body = b"".join(chunks)
         sent = {"done": False}
 
@@ -114,5 +173,6 @@ class ServiceMiddleware:
         payload = json.dumps(body).encode()
         await send({"type": "http.response.start", "status": status,
                     "headers": [(b"content-type", b"application/json"),
-                                (b"content-length", str(len(payload)).encode())]})
+                                (b"content-length", str(len(payload)).encode()),
+                                (b"connection", b"close")]})
         await send({"type": "http.response.body", "body": payload})

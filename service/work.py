@@ -105,14 +105,18 @@ def _process_catalog(models_dir: Path) -> MachineCatalog:
     return MachineCatalog(models_dir)
 
 
-def plan_in_process(settings: Settings, body: dict, media: str = "json") -> bytes:
-    """``plan_response`` in a worker process, from the request as a dict."""
+def plan_in_process(settings: Settings, body: dict, media: str, budget_s: float) -> bytes:
+    """``plan_response`` in a worker process, from the request as a dict, within what is left of
+    the budget (s)."""
+    settings = settings.model_copy(update={"plan_budget_s": budget_s})
     return plan_response(_process_catalog(settings.models_dir), settings,
                          PlanRequest.model_validate(body), media)
 
 
-def simulate_in_process(settings: Settings, body: dict, media: str = "json") -> bytes:
-    """``simulate_response`` in a worker process, from the request as a dict."""
+def simulate_in_process(settings: Settings, body: dict, media: str, budget_s: float) -> bytes:
+    """``simulate_response`` in a worker process, from the request as a dict, within what is
+    left of the budget (s)."""
+    settings = settings.model_copy(update={"simulation_budget_s": budget_s})
     return simulate_response(_process_catalog(settings.models_dir), settings,
                              SimulateRequest.model_validate(body), media)
 

@@ -107,13 +107,13 @@ class _Run:
     """One call: a checked-out solver, the deadline, and the effort spent so far."""
 
     def __init__(self, formulation: Formulation, solver: BuiltSolver, machine,
-                 budget_s: float) -> None:
+                 budget_s: float, deadline: float) -> None:
         self.f = formulation
         self.solver = solver
         self.machine = machine
         self.limits = formulation.limits
         self.budget_s = budget_s
-        self.deadline = time.perf_counter() + budget_s
+        self.deadline = deadline
         self.iterations = 0
         self.solve_time = 0.0
         self.shortest: float | None = None
@@ -245,10 +245,12 @@ class _Run:
 
 def solve(formulation: Formulation, machine, duration: float | None, time_weight: float,
           budget_s: float) -> MinJerkResult:
-    """Minimum jerk for ``formulation``: in ``duration`` (s), or trading time at ``time_weight``."""
+    """Minimum jerk for ``formulation``: in ``duration`` (s), or trading time at ``time_weight``,
+    within ``budget_s`` (s) counted from now: a solver build for a new structure included."""
+    deadline = time.perf_counter() + budget_s
     pool = SOLVERS.pool(formulation.key, lambda: BuiltSolver("min_jerk", formulation.spec()))
     with pool.checkout() as (solver, build_time):
-        run = _Run(formulation, solver, machine, budget_s)
+        run = _Run(formulation, solver, machine, budget_s, deadline)
         plan = run.free(time_weight) if duration is None else run.fixed(duration)
     weight = time_weight if duration is None else 0.0
     return MinJerkResult(

@@ -28,9 +28,11 @@ adds (-10, -100, -90) deg, SMALL = (0, -90, -60) -> (2, -88, -58) deg):
   (``path_problem``), which converges much faster: the presets' objectives at 24 intervals (the
   planner's) are within 0.04-0.30 % of a 200-interval reference (``tests/planning/optimisation/
   test_min_jerk_accuracy.py``).
-- ``budget_s`` 1 s: the Ipopt iterations of the call (retries and a shortest-duration search
-  included) must finish within it, else ``BudgetExceeded``. The one-time solver build for a new
-  problem structure (0.2-0.5 s, reported as ``build_time``) is not counted.
+- ``budget_s`` 10 s (the service's default plan budget): the call (the one-time solver build for
+  a new problem structure, reported as ``build_time``, retries and a shortest-duration search
+  included) must finish within it, else ``BudgetExceeded``. A build cannot be interrupted: a
+  build that overruns is found out when it ends (the service kills a worker process that
+  overruns its budget).
 
 Solvers are built once per structure (machine, number of waypoints, intervals; for a path, the path
 function object and its number of parameters) and reused across calls and threads.
@@ -57,8 +59,12 @@ DEFAULT_TIME_WEIGHT = 1e4
 """rad^2/s^6: weight of the duration against the integrated squared jerk (see the module doc)."""
 DEFAULT_INTERVALS_PER_SEGMENT = 24
 DEFAULT_PATH_INTERVALS = 48
-DEFAULT_BUDGET_S = 1.0
+DEFAULT_BUDGET_S = 10.0
 MIN_INTERVALS = 4
+MAX_WAYPOINTS = 8
+"""Most joint waypoints of one problem: its solver's build time and memory grow with them (8:
+about 2,000 variables and 3,000 rows, 1.5-4 s to build and 70 MB on this 2-core machine; 16: 3.4 s
+unloaded and 145 MB), and the build must fit in a request's budget."""
 
 
 def _positive(value, name: str, allow_none: bool = False):
@@ -85,6 +91,10 @@ def _waypoints(machine: Machine, waypoints) -> np.ndarray:
                              field="path.waypoints")
     if not np.all(np.isfinite(array)):
         raise InvalidProblem("waypoints must be finite", field="path.waypoints")
+    if array.shape[0] > MAX_WAYPOINTS:
+        raise InvalidProblem(f"min_jerk plans through at most {MAX_WAYPOINTS} joint waypoints, "
+                             f"got {array.shape[0]}: split the motion, or use another method",
+                             field="path.waypoints", value=array.shape[0], limit=MAX_WAYPOINTS)
     check_joint_angles(machine, array, field="path.waypoints", rows=True)
     still = np.all(np.abs(np.diff(array, axis=0)) < 1e-12, axis=1)
     if still.any():
@@ -108,7 +118,7 @@ def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None =
 
     Raises ``InvalidProblem`` (malformed input), ``Unreachable`` (a waypoint outside a joint range),
     ``Infeasible`` (``limit`` = the shortest feasible duration, s), ``BudgetExceeded`` (past
-    ``budget_s`` s of solving), ``SolverFailed``.
+    ``budget_s`` s of solving), ``SolverFailed``. At most ``MAX_WAYPOINTS`` waypoints.
     """
     waypoints = _waypoints(machine, waypoints)
     limits = limits if limits is not None else RodLimits.of(machine)

@@ -31,7 +31,13 @@ SUCCESS = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 OUT_OF_TIME = frozenset({"User_Requested_Stop", "Maximum_WallTime_Exceeded",
                          "Maximum_CpuTime_Exceeded"})
 CACHE_SIZE = 32
-"""Problem structures kept built (least recently used dropped first)."""
+"""Most problem structures kept built (least recently used dropped first)."""
+CACHE_UNITS = 40_000
+"""Most size units (decision variables + constraint rows, summed over every built instance) the
+cache keeps built; least recently used structures are dropped past it. A unit costs about 14 kB
+of resident memory once built (joint problems of 2 to 12 waypoints, 24 intervals per segment), so
+the cache holds about 0.55 GB at most. (Dropped solvers' memory is not always returned to the OS:
+the service also replaces a worker process whose memory passes a limit, see its settings.)"""
 
 
 class DeadlineCallback(ca.Callback):
@@ -95,6 +101,8 @@ class BuiltSolver:
         self._callback = DeadlineCallback(spec.x.shape[0], spec.rows, spec.p.shape[0])
         self._function = ipopt_solver(name, spec, self._callback)
         self.build_time = time.perf_counter() - start
+        self.size = spec.x.shape[0] + spec.rows
+        """Size units (decision variables + constraint rows): what the cache bounds."""
 
     def solve(self, x0, bounds: Bounds, p, deadline: float) -> SolveOutcome:
         """Run Ipopt from ``x0``; ``BudgetExceeded`` if ``deadline`` passes first."""
@@ -120,10 +128,14 @@ class BuiltSolver:
 class SolverPool:
     """Instances of one structure's solver; ``checkout`` lends one to the calling thread."""
 
-    def __init__(self, build: Callable[[], BuiltSolver]) -> None:
+    def __init__(self, build: Callable[[], BuiltSolver],
+                 on_built: Callable[[], None] = lambda: None) -> None:
         self._build = build
+        self._on_built = on_built
         self._free: list[BuiltSolver] = []
         self._lock = threading.Lock()
+        self.size = 0
+        """Size units of every instance built for this pool."""
 
     @contextmanager
     def checkout(self) -> Iterator[tuple[BuiltSolver, float]]:
@@ -135,6 +147,9 @@ class SolverPool:
             with BUILD_LOCK:
                 solver = self._build()
             built = solver.build_time
+            with self._lock:
+                self.size += solver.size
+            self._on_built()
         try:
             yield solver, built
         finally:
@@ -145,8 +160,9 @@ class SolverPool:
 class SolverCache:
     """Least-recently-used pools keyed by problem structure. Safe to use from several threads."""
 
-    def __init__(self, size: int = CACHE_SIZE) -> None:
+    def __init__(self, size: int = CACHE_SIZE, units: int = CACHE_UNITS) -> None:
         self._size = size
+        self._units = units
         self._pools: OrderedDict[Hashable, SolverPool] = OrderedDict()
         self._lock = threading.Lock()
 
@@ -155,11 +171,26 @@ class SolverCache:
         with self._lock:
             pool = self._pools.get(key)
             if pool is None:
-                pool = self._pools[key] = SolverPool(build)
+                pool = self._pools[key] = SolverPool(build, self._trim)
             self._pools.move_to_end(key)
-            while len(self._pools) > self._size:
-                self._pools.popitem(last=False)
-            return pool
+        self._trim()
+        return pool
+
+    @property
+    def units(self) -> int:
+        """Size units built and kept (see ``CACHE_UNITS``)."""
+        with self._lock:
+            return sum(pool.size for pool in self._pools.values())
+
+    def _trim(self) -> None:
+        """Drop least recently used structures past ``size`` structures or ``units`` units (the
+        most recent one stays, whatever its size: a checked-out solver is in use)."""
+        with self._lock:
+            total = sum(pool.size for pool in self._pools.values())
+            while len(self._pools) > 1 and (len(self._pools) > self._size
+                                            or total > self._units):
+                _key, dropped = self._pools.popitem(last=False)
+                total -= dropped.size
 
     def clear(self) -> None:
         with self._lock:

@@ -6,10 +6,14 @@ ERRORS = {status: {"model": ErrorResponse, "description": description}
           for status, description in (
               (401, "Missing or wrong X-API-Key (when the service has a key)"),
               (404, "Unknown machine, scenario or resource"),
+              (408, "Request body not received within the read timeout"),
               (413, "Request body over the size limit"),
-              (422, "Invalid, unreachable or infeasible request, or no plan the optimiser "
-                    "could find"),
-              (503, "Time budget exceeded"))}
+              (415, "Body not sent as `Content-Type: application/json`, or compressed "
+                    "(`Content-Encoding`)"),
+              (422, "Invalid, unreachable or infeasible request, no plan the optimiser "
+                    "could find, or a body that is not readable JSON (field `body`)"),
+              (503, "Time budget exceeded (`budget_exceeded`), too many requests waiting "
+                    "(`overloaded`, with `Retry-After`), or a worker process lost"))}
 """The error responses every route documents (one format across the API)."""
 
 

@@ -6,6 +6,7 @@ import numpy as np
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
+from planning.errors import InvalidProblem
 from planning.kinematics.cylinders import cylinder_lengths, joint_angles, rod_displacements
 from planning.kinematics.pins import world_pins
 from planning.kinematics.tip import check_joint_angles, joints_for_tip, tip_pose
@@ -17,6 +18,10 @@ from service.routes import ERRORS
 from service.schemas.kinematics import KinematicsRequest, KinematicsResponse
 
 router = APIRouter(tags=["kinematics"], route_class=BodyRoute)
+
+MAX_POINT_SAMPLES = 10_000
+"""Most samples a request with ``points: true`` may convert: each sample answers the positions of
+13 pins (a 10,000-sample answer is about 6 MB of JSON)."""
 
 
 @router.post("/kinematics", operation_id="convert_kinematics", response_model=KinematicsResponse,
@@ -30,6 +35,13 @@ async def convert(body: KinematicsRequest, request: Request) -> Response:
 
 
 def _convert(machine, body: KinematicsRequest) -> bytes:
+    given = body.joints or body.cylinders or body.tip
+    samples = len(next(iter(dict(given).values())))
+    if body.points and samples > MAX_POINT_SAMPLES:
+        raise InvalidProblem(f"points: true answers the pins of at most {MAX_POINT_SAMPLES} "
+                             f"samples, got {samples}: convert fewer samples per request, or "
+                             "leave points out", field="points", value=samples,
+                             limit=MAX_POINT_SAMPLES)
     if body.joints is not None:
         q = np.column_stack([getattr(body.joints, name) for name in JOINTS])
         check_joint_angles(machine, q, field="joints")

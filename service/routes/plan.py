@@ -9,7 +9,7 @@ from fastapi.responses import Response
 
 from service.convert import with_scenario
 from service.dependencies import get_settings
-from service.execution import HEAVY_METHODS
+from service.execution import FAST_LANE_WAYPOINTS, HEAVY_METHODS
 from service.body import BodyRoute
 from service.responses import MEDIA_TYPES, negotiate
 from service.routes import media_responses
@@ -33,7 +33,7 @@ async def plan(body: PlanRequest, request: Request,
     executor = request.app.state.executor
     body = with_scenario(body)
     method = body.method
-    if method in HEAVY_METHODS:
+    if method in HEAVY_METHODS or _waypoint_count(body) > FAST_LANE_WAYPOINTS:
         content = await executor.run_in_process("plan", method, settings.plan_budget_s,
                                                 plan_in_process, settings,
                                                 body.model_dump(exclude_unset=True), media)
@@ -42,6 +42,11 @@ async def plan(body: PlanRequest, request: Request,
         content = await executor.run("plan", method, settings.plan_budget_s,
                                      lambda: plan_response(catalog, settings, body, media))
     return Response(content, media_type=MEDIA_TYPES[media])
+
+
+def _waypoint_count(body: PlanRequest) -> int:
+    """Waypoints of the request's path (2 for a levelling or digging path)."""
+    return len(getattr(body.path, "waypoints", ())) or 2
 
 
 @router.get("/scenarios", operation_id="list_scenarios", response_model=list[Scenario],

@@ -80,6 +80,15 @@ Pair = Annotated[list[Bounded], Field(min_length=2, max_length=2)]
 Triple = Annotated[list[Bounded], Field(min_length=3, max_length=3)]
 
 
+def one_of_given(*names: str, exactly_one: bool) -> dict:
+    """JSON-schema fragment stating that one (``exactly_one``) or at least one of the fields
+    ``names`` is given and not null: the rule a model validator enforces, written into the
+    spec so that clients generated from it know it too."""
+    given = [{"required": [name], "properties": {name: {"not": {"type": "null"}}}}
+             for name in names]
+    return {"oneOf" if exactly_one else "anyOf": given}
+
+
 def per_joint(name: str, item: Any, what: str, doc: str) -> type[Schema]:
     """A schema with one required ``item`` per joint (boom, stick, bucket)."""
     fields = {joint: (item, Field(description=f"{joint.capitalize()}: {what}")) for joint in JOINTS}

@@ -6,7 +6,8 @@ from typing import Any, ClassVar, Optional
 
 from pydantic import Field, model_validator
 
-from service.schemas.common import BOUND, MAX_BATCH, Batch, Schema, brief, describe, per_joint
+from service.schemas.common import (BOUND, MAX_BATCH, Batch, Schema, brief, describe,
+                                    one_of_given, per_joint)
 
 
 class ColumnBatch(Schema):
@@ -73,6 +74,9 @@ TipBatch.alternatives = (TipBatch.rows_schema("[x m, y m, bucket_angle rad]"),)
 
 class KinematicsRequest(Schema):
     """Exactly one of ``joints``, ``cylinders`` or ``tip``; lists of equal length."""
+
+    model_config = {"json_schema_extra": one_of_given("joints", "cylinders", "tip",
+                                                      exactly_one=True)}
 
     machine: Optional[str] = Field(None, description="Machine id; the default machine if omitted.")
     joints: Optional[JointBatch] = Field(None, description="Joint angles to convert, rad.")

@@ -9,6 +9,7 @@ from pydantic import Field, field_validator, model_validator
 from planning.planners import PLANNERS
 from service.schemas.common import (Bounded, CylinderVector, JointVector,
                                     OptionalCylinderVector, Pair, Schema, Triple, describe,
+                                    one_of_given,
                                     per_joint)
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
@@ -213,7 +214,7 @@ class PlanRequest(Schema):
                     "of squared jerk, rad^2/s^6 (default 1e4: near the fastest plan, smooth).")
 
     model_config = {
-        "json_schema_extra": {"examples": [
+        "json_schema_extra": {**one_of_given("path", "scenario", exactly_one=False), "examples": [
             {"method": "quintic",
              "path": {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472],
                                                      [0.3491, -1.0472, -0.3491]]}},

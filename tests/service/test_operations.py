@@ -8,7 +8,6 @@ import pytest
 from fastapi.testclient import TestClient
 
 from planning.errors import BudgetExceeded
-from service import execution
 from service.app import create_app
 from service.execution import Executor
 from service.metrics import Metrics
@@ -86,17 +85,20 @@ def test_bodies_over_the_limit_are_refused():
         assert streamed.status_code == 413
 
 
-def test_work_past_its_budget_ends_the_request(monkeypatch):
-    monkeypatch.setattr(execution, "GRACE_S", 0.0)
+def test_fast_lane_work_is_never_abandoned():
+    """The thread lane waits for its (size-capped) work rather than leaving it running."""
     executor = Executor(1, Metrics())
+    finished = []
+
+    def work():
+        time.sleep(0.3)
+        finished.append(True)
 
     async def main():
-        started = time.perf_counter()
-        with pytest.raises(BudgetExceeded):
-            await executor.run("plan", "slow", 0.05, lambda: time.sleep(1.0))
-        return time.perf_counter() - started
+        await executor.run("plan", "slow", 1.0, work)
+        return bool(finished)
 
-    assert anyio.run(main) < 0.5
+    assert anyio.run(main)
 
 
 def test_budget_exceeded_is_a_503(client, monkeypatch):
@@ -112,16 +114,16 @@ def test_budget_exceeded_is_a_503(client, monkeypatch):
     assert response.json()["error"]["code"] == "budget_exceeded"
 
 
-def test_a_lost_worker_process_is_a_503_and_the_pool_restarts():
+def test_a_worker_that_died_idle_is_replaced_without_a_503():
     body = {"scenario": "paper-digging", "method": "toppra", "sample_time": 0.05}
     with TestClient(app_with()) as client:
         assert client.post("/plan", json=body).status_code == 200
-        for worker in list(client.app.state.executor.processes._processes.values()):
-            worker.kill()
+        pool = client.app.state.executor.pool
+        for worker in list(pool._workers):
+            worker.process.kill()
         time.sleep(0.5)
-        lost = client.post("/plan", json=body)
-        assert lost.status_code == 503 and lost.json()["error"]["code"] == "worker_lost"
         assert client.post("/plan", json=body).status_code == 200
+        assert pool.status()["alive"] == pool.size
 
 
 def test_settings_read_every_documented_variable(monkeypatch):

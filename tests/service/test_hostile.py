@@ -1,0 +1,394 @@
+"""Hostile and heavy traffic (issue 11): budgets that bound the work, bodies counted in bytes,
+no 500s, bounded metrics, CORS with a key, worker life, load shedding, strict input."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import anyio
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from planning.optimisation import solver
+from service.app import create_app
+from service.settings import Settings
+
+ROOT = Path(__file__).resolve().parents[2]
+JOINT = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
+JSON = {"content-type": "application/json"}
+
+
+def app_with(**changes):
+    return create_app(Settings.from_environment(warm_up=False, log_level="warning", **changes))
+
+
+def random_waypoints(count: int, seed: int = 0) -> list:
+    """Joint waypoints inside the ranges of the Boreks 2201 (rad)."""
+    rng = np.random.default_rng(seed)
+    low, high = np.array([-0.3, -2.2, -1.8]), np.array([0.6, -1.0, 0.0])
+    return (low + (high - low) * rng.random((count, 3))).round(4).tolist()
+
+
+def wait_ready(client, seconds: float = 120.0) -> None:
+    deadline = time.monotonic() + seconds
+    while client.get("/readyz").status_code != 200:
+        assert time.monotonic() < deadline, client.get("/readyz").json()
+        time.sleep(0.2)
+
+
+# -- budgets bound the work ----------------------------------------------------------------------
+
+def test_an_overrunning_plan_ends_and_stops_computing_within_budget_plus_one_second():
+    """LSPB through 1,000 waypoints takes seconds; with a 1 s budget the answer is a 503 by
+    budget + 1 s, and no thread of this process keeps computing it afterwards."""
+    body = {"path": {"kind": "joint", "waypoints": random_waypoints(1000)}, "method": "lspb",
+            "sample_time": 0.1}
+    with TestClient(app_with(plan_budget_s=1.0)) as client:
+        wait_ready(client)
+        started = time.perf_counter()
+        answer = client.post("/plan", json=body)
+        elapsed = time.perf_counter() - started
+        assert answer.status_code == 503 and answer.json()["error"]["code"] == "budget_exceeded"
+        assert elapsed < 1.0 + 1.0, elapsed
+        cpu = time.process_time()
+        time.sleep(1.5)
+        assert time.process_time() - cpu < 0.3     # the work is not going on in this process
+
+
+def test_an_overrunning_min_jerk_frees_its_worker_within_budget_plus_one_second():
+    """A new min_jerk structure (8 waypoints: a build of seconds) with a 1 s budget: the answer
+    comes by budget + 1 s and the worker that ran it is gone, replaced by a live one."""
+    body = {"path": {"kind": "joint", "waypoints": random_waypoints(8, seed=3)},
+            "method": "min_jerk"}
+    with TestClient(app_with(plan_budget_s=1.0)) as client:
+        wait_ready(client)
+        pool = client.app.state.executor.pool
+        before = {worker.process.pid: worker for worker in pool._workers}
+        started = time.perf_counter()
+        answer = client.post("/plan", json=body)
+        assert time.perf_counter() - started < 2.0
+        if answer.status_code == 503:   # it did overrun (a fast machine may build in time)
+            assert answer.json()["error"]["code"] == "budget_exceeded"
+            time.sleep(0.2)
+            assert all(worker.process.poll() is not None for worker in before.values())
+            wait_ready(client)
+            assert set(w.process.pid for w in pool._workers).isdisjoint(before)
+        else:
+            assert answer.status_code in (200, 422), answer.text
+
+
+def test_min_jerk_structures_are_capped_by_waypoint_count(client):
+    wait_ready(client)
+    answer = client.post("/plan", json={"path": {"kind": "joint",
+                                                 "waypoints": random_waypoints(9)},
+                                        "method": "min_jerk"})
+    error = answer.json()["error"]
+    assert answer.status_code == 422 and error["field"] == "path.waypoints"
+    assert error["limit"] == 8 and error["value"] == 9
+
+
+class _Sized:
+    def __init__(self, size: int) -> None:
+        self.size, self.build_time = size, 0.0
+
+
+def test_the_solver_cache_is_bounded_in_size_units():
+    cache = solver.SolverCache(size=100, units=1000)
+    for key in range(20):
+        with cache.pool(key, lambda: _Sized(300)).checkout():
+            pass
+        assert cache.units <= 1000
+    assert cache.units == 900        # three structures of 300 units fit
+
+
+# -- bodies --------------------------------------------------------------------------------------
+
+async def _asgi(app, method: str, path: str, headers: list, chunks: list,
+                complete: bool = True):
+    """Drive ``app`` directly with a body sent in ``chunks`` (as a server would pass it)."""
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1",
+             "method": method, "path": path, "raw_path": path.encode(), "query_string": b"",
+             "root_path": "", "scheme": "http", "server": ("test", 80),
+             "client": ("test", 1), "headers": [(k.encode(), v.encode()) for k, v in headers]}
+    queue = list(chunks)
+    answer = {"status": None, "body": b""}
+
+    async def receive():
+        if not queue:
+            await anyio.sleep(3600)       # a client that never sends the rest
+        chunk = queue.pop(0)
+        return {"type": "http.request", "body": chunk, "more_body": bool(queue) or not complete}
+
+    async def send(message):
+        if message["type"] == "http.response.start":
+            answer["status"] = message["status"]
+        elif message["type"] == "http.response.body":
+            answer["body"] += message.get("body", b"")
+
+    await app(scope, receive, send)
+    return answer
+
+
+def test_the_body_limit_counts_bytes_received_whatever_content_length_says():
+    """Content-Length: 5 with a chunked body of 20 kB on a 1,000-byte limit: a 413."""
+    app = app_with(max_body_bytes=1000)
+    body = json.dumps({"path": {"kind": "joint", "waypoints": [[0.0, -1.5, -1.0]] * 1000}})
+    chunks = [body[i:i + 500].encode() for i in range(0, len(body), 500)]
+    headers = [("content-type", "application/json"), ("content-length", "5"),
+               ("transfer-encoding", "chunked")]
+
+    async def main():
+        with anyio.fail_after(10):
+            return await _asgi(app, "POST", "/plan", headers, chunks)
+
+    answer = anyio.run(main)
+    assert answer["status"] == 413, answer
+    assert json.loads(answer["body"])["error"]["code"] == "body_too_large"
+
+
+def test_a_body_left_unfinished_is_answered_408_after_the_read_timeout():
+    app = app_with(read_timeout_s=0.5)
+
+    async def main():
+        with anyio.fail_after(10):
+            return await _asgi(app, "POST", "/plan", [("content-type", "application/json")],
+                               [b'{"path": '], complete=False)
+
+    started = time.perf_counter()
+    answer = anyio.run(main)
+    assert answer["status"] == 408 and time.perf_counter() - started < 2.0
+
+
+def test_large_bodies_are_parsed_and_validated_off_the_event_loop(client, monkeypatch):
+    import asyncio
+
+    from service import body as module
+
+    loops = []
+    original = module.validated
+
+    def spy(model, data):
+        try:
+            loops.append(asyncio.get_running_loop())
+        except RuntimeError:          # no event loop runs in this thread
+            loops.append(None)
+        return original(model, data)
+
+    monkeypatch.setattr(module, "validated", spy)
+    answer = client.post("/plan", json={"path": JOINT, "unknown": [0.0] * 100_000})
+    assert answer.status_code == 422 and loops == [None]
+
+
+def test_echoes_are_capped(client):
+    answer = client.post("/plan", json={"path": {"kind": "joint",
+                                                 "waypoints": [[0.0, -1.0, -1.0]] * 100_000}})
+    assert answer.status_code == 422 and len(answer.content) < 5_000
+    error = answer.json()["error"]
+    assert error["field"] == "path.waypoints" and len(json.dumps(error["value"])) <= 210
+    unknown = client.post("/plan", json={"path": JOINT, "x" * 10_000: [1.0] * 100_000})
+    assert unknown.status_code == 422 and len(unknown.content) < 5_000
+
+
+@pytest.mark.parametrize("text", [r'{"scenario": "\ud800"}', r'{"machine": "\udfff", "path": 1}',
+                                  r'{"\ud800": 1}', r'{"method": "\ud83d"}'])
+def test_lone_surrogates_are_a_422_not_a_500(client, text):
+    answer = client.post("/plan", content=text.encode(), headers=JSON)
+    assert answer.status_code == 422, answer.text
+    assert answer.json()["error"]["field"] == "body"
+
+
+def test_error_echoes_survive_lone_surrogates():
+    from service.errors import error_body
+
+    body = error_body("x", "bad \ud800", field="a.\udfff", value="\ud800" * 3)
+    json.dumps(body).encode("utf-8")
+    json.dumps(body, ensure_ascii=False).encode("utf-8")
+
+
+@pytest.mark.parametrize("headers, content, status, field", [
+    ({}, b'{"scenario": "paper-digging"}', 415, "Content-Type"),
+    ({"content-type": "text/plain"}, b'{"scenario": "paper-digging"}', 415, "Content-Type"),
+    ({**JSON, "content-encoding": "gzip"}, b"\x1f\x8b\x08\x00", 415, "Content-Encoding"),
+    (JSON, b'{"scenario": "\xff\xfe"}', 422, "body"),
+    (JSON, b"[" * 1000 + b"]" * 1000, 422, "body"),
+    (JSON, b'{"scenario": "paper-digging",}', 422, "body"),
+])
+def test_unreadable_bodies_are_a_documented_4xx_naming_the_header_or_body(client, headers,
+                                                                          content, status, field):
+    answer = client.post("/plan", content=content, headers=headers)
+    assert answer.status_code == status, answer.text
+    error = answer.json()["error"]
+    assert error["field"] == field
+    if status == 415:
+        assert error["code"] == "unsupported_media_type"
+        assert "Content-Type: application/json" in error["message"] \
+            or "Content-Encoding" in error["message"]
+    else:
+        assert "line 1 column" in error["message"]
+
+
+# -- 500s ---------------------------------------------------------------------------------------
+
+ZERO_PATHS = [
+    ({"kind": "levelling", "start": [3.0, -1.1], "end": [3.0, -1.1], "bucket_angle": -2.44},
+     "path.end"),
+    ({"kind": "digging", "start": [3.0, -1.1], "end": [3.0, -1.1], "depth": 0.0,
+      "bucket_angle": [-2.44, -2.44]}, "path.end"),
+    ({"kind": "cartesian", "interpolation": "segments",
+      "waypoints": [[3.0, -1.1, -2.44], [3.0, -1.1, -2.44], [2.5, -1.1, -2.44]]},
+     "path.waypoints.1"),
+]
+
+
+@pytest.mark.parametrize("path, field", ZERO_PATHS)
+@pytest.mark.parametrize("method", ["quintic", "lspb", "toppra", "min_jerk"])
+def test_zero_length_cartesian_paths_are_a_422(client, path, field, method):
+    answer = client.post("/plan", json={"path": path, "method": method})
+    assert answer.status_code == 422 and answer.json()["error"]["field"] == field
+
+
+@pytest.mark.parametrize("path, field", ZERO_PATHS)
+def test_zero_length_cartesian_paths_are_a_422_in_simulate(client, path, field):
+    answer = client.post("/simulate", json={"plan": {"path": path}})
+    assert answer.status_code == 422 and answer.json()["error"]["field"] == "plan." + field \
+        or answer.json()["error"]["field"] == field
+
+
+# -- metrics, CORS, ids, headers ------------------------------------------------------------------
+
+def test_metrics_labels_are_route_templates():
+    with TestClient(app_with(api_key="k")) as client:
+        for i in range(50):
+            client.get(f"/random/{i}")
+            client.post(f"/plan/{i}x")
+            client.request("FROB", "/plan")
+        client.get("/machines/nope", headers={"X-API-Key": "k"})
+        text = client.get("/metrics", headers={"X-API-Key": "k"}).text
+    assert "/random/" not in text and "FROB" not in text
+    assert 'endpoint="unmatched"' in text and 'method="other"' in text
+    assert 'endpoint="/machines/{machine_id}"' in text
+
+
+def test_cors_preflight_needs_no_key_and_401s_carry_cors_headers():
+    origin = {"Origin": "https://example.org"}
+    with TestClient(app_with(api_key="k", cors_origins=("https://example.org",))) as client:
+        preflight = client.options("/plan", headers={**origin,
+                                                     "Access-Control-Request-Method": "POST",
+                                                     "Access-Control-Request-Headers":
+                                                         "x-api-key, content-type"})
+        assert preflight.status_code == 200
+        assert preflight.headers["access-control-allow-origin"] == "https://example.org"
+        refused = client.post("/plan", json={"path": JOINT}, headers=origin)
+        assert refused.status_code == 401
+        assert refused.headers["access-control-allow-origin"] == "https://example.org"
+
+
+def test_request_ids_are_capped_and_validated(client):
+    assert client.get("/healthz", headers={"X-Request-ID": "ok-1.2:3_4"}).headers[
+        "x-request-id"] == "ok-1.2:3_4"
+    for bad in ("x" * 20_000, "a b", "<script>", "\xe9"):
+        made = client.get("/healthz", headers={"X-Request-ID": bad.encode("latin-1")}).headers[
+            "x-request-id"]
+        assert made != bad and len(made) == 32
+
+
+def test_head_is_answered_where_get_is(client):
+    for url in ("/healthz", "/"):
+        answer = client.head(url)
+        assert answer.status_code == 200 and answer.content == b""
+
+
+def test_the_page_carries_security_headers(client):
+    headers = client.get("/").headers
+    assert "frame-ancestors 'none'" in headers["content-security-policy"]
+    assert "default-src 'self'" in headers["content-security-policy"]
+    assert headers["x-content-type-options"] == "nosniff"
+
+
+# -- worker life and load shedding -----------------------------------------------------------------
+
+def test_readiness_reflects_the_workers():
+    with TestClient(app_with()) as client:
+        wait_ready(client)
+        for worker in list(client.app.state.executor.pool._workers):
+            worker.process.kill()
+        deadline = time.monotonic() + 2.0
+        while client.get("/readyz").status_code == 200:
+            assert time.monotonic() < deadline, "readiness missed a dead worker"
+            time.sleep(0.05)
+        wait_ready(client)       # replaced and warmed
+
+
+def test_a_full_queue_sheds_load_at_once_with_retry_after():
+    slow = {"path": {"kind": "joint", "waypoints": random_waypoints(800)}, "method": "lspb",
+            "sample_time": 0.1}
+    with TestClient(app_with(queue_limit=0, plan_budget_s=3.0)) as client:
+        wait_ready(client)
+        first = threading.Thread(target=client.post, args=("/plan",), kwargs={"json": slow})
+        first.start()
+        time.sleep(0.5)                      # the one worker is busy with it
+        started = time.perf_counter()
+        shed = client.post("/plan", json={"scenario": "paper-digging", "method": "toppra"})
+        elapsed = time.perf_counter() - started
+        first.join()
+    assert shed.status_code == 503 and shed.json()["error"]["code"] == "overloaded"
+    assert shed.headers["retry-after"] == "1" and elapsed < 0.5
+
+
+def test_a_plain_script_can_use_the_app_without_a_lifespan(tmp_path):
+    script = tmp_path / "script.py"
+    script.write_text(textwrap.dedent("""
+        from fastapi.testclient import TestClient
+        from service.app import app
+        answer = TestClient(app).post("/plan", json={"scenario": "paper-digging",
+                                                     "method": "toppra", "sample_time": 0.05})
+        print(answer.status_code)
+    """))
+    environment = {**os.environ, "PYTHONPATH": str(ROOT), "BACKHOE_LOG_LEVEL": "warning"}
+    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=environment,
+                          capture_output=True, text=True, timeout=300)
+    assert done.stdout.strip().splitlines()[-1] == "200", done.stdout + done.stderr
+
+
+# -- strict input and settings ------------------------------------------------------------------
+
+@pytest.mark.parametrize("url, body, field", [
+    ("/plan", {"path": JOINT, "duration": "2"}, "duration"),
+    ("/plan", {"path": JOINT, "duration": True}, "duration"),
+    ("/plan", {"path": {**JOINT, "waypoints": [["0", -1.5, -1.0], [0.3, -1.0, -0.3]]}},
+     "path.waypoints.0.0"),
+    ("/plan", {"path": {**JOINT, "waypoints": [[False, -1.5, -1.0], [0.3, -1.0, -0.3]]}},
+     "path.waypoints.0.0"),
+    ("/simulate", {"plan": {"scenario": "paper-digging"}, "hold_time": False}, "hold_time"),
+    ("/kinematics", {"joints": {"boom": ["0.1"], "stick": [-1.5], "bucket": [-1.0]}},
+     "joints.boom.0"),
+])
+def test_numbers_are_strict(client, url, body, field):
+    answer = client.post(url, json=body)
+    assert answer.status_code == 422 and answer.json()["error"]["field"] == field, answer.text
+
+
+def test_points_answers_are_capped(client):
+    n = 10_001
+    answer = client.post("/kinematics", json={"joints": {"boom": [0.1] * n, "stick": [-1.5] * n,
+                                                         "bucket": [-1.0] * n}, "points": True})
+    assert answer.status_code == 422 and answer.json()["error"]["field"] == "points"
+
+
+@pytest.mark.parametrize("variable, value", [("BACKHOE_PLAN_BUDGET_S", "abc"),
+                                             ("BACKHOE_PLAN_BUDGET_S", "-1"),
+                                             ("BACKHOE_SIMULATION_BUDGET_S", "0"),
+                                             ("BACKHOE_CONCURRENCY", "0"),
+                                             ("BACKHOE_CONCURRENCY", "-2"),
+                                             ("BACKHOE_QUEUE_LIMIT", "-1"),
+                                             ("BACKHOE_MAX_BODY_BYTES", "x")])
+def test_bad_or_out_of_range_settings_name_the_variable(monkeypatch, variable, value):
+    monkeypatch.setenv(variable, value)
+    with pytest.raises(ValueError, match=variable):
+        Settings.from_environment()
