@@ -47,7 +47,9 @@ def browser():
 
 @pytest.fixture()
 def page(browser):
-    context = browser.new_context(viewport={"width": 1600, "height": 1000})
+    # Playwright's wait_for_function evaluates its predicate with eval, which the page's CSP
+    # forbids; test_csp.py checks the page under its CSP.
+    context = browser.new_context(viewport={"width": 1600, "height": 1000}, bypass_csp=True)
     page = context.new_page()
     problems: list[str] = []
     page.on("pageerror", lambda exc: problems.append(f"page error: {exc}"))
