@@ -1,11 +1,12 @@
 """Load test on loopback: uvicorn with N workers, C concurrent clients, for S seconds.
 
-    python -m benchmarks.load_test [--workers 2] [--clients 16] [--seconds 30]
+    python -m benchmarks.load_test [--workers 2] [--clients 32] [--seconds 60]
 
 Starts the real server on a free 127.0.0.1 port, drives `/plan` with a mix of methods and paths
 (and `/simulate` when the service has it) from C concurrent clients until the time is up, probes
 `/healthz` every 100 ms meanwhile, then stops the server. Prints per request kind: count,
-throughput, p50/p99 latency and errors (any status other than 200), and the /healthz latency.
+throughput, p50/p99 latency, errors (any status other than 200) and among them the 503s the
+service sheds load with (``overloaded``), and the /healthz latency (p50, p99, max).
 Traffic goes to loopback only; the run is bounded in time.
 """
 
@@ -50,6 +51,7 @@ def free_port() -> int:
 async def drive(url: str, clients: int, seconds: float, mix: dict) -> tuple[dict, list[float]]:
     latencies: dict[str, list[float]] = defaultdict(list)
     errors: dict[str, int] = defaultdict(int)
+    shed: dict[str, int] = defaultdict(int)
     health: list[float] = []
     deadline = time.monotonic() + seconds
     kinds = itertools.cycle(mix)
@@ -62,6 +64,9 @@ async def drive(url: str, clients: int, seconds: float, mix: dict) -> tuple[dict
             try:
                 response = await http.post(url + path, json=body)
                 ok = response.status_code == 200
+                if response.status_code == 503 and \
+                        response.json()["error"]["code"] == "overloaded":
+                    shed[kind] += 1
             except httpx.HTTPError:
                 ok = False
             latencies[kind].append(time.perf_counter() - started)
@@ -80,14 +85,14 @@ async def drive(url: str, clients: int, seconds: float, mix: dict) -> tuple[dict
     limits = httpx.Limits(max_connections=clients + 2)
     async with httpx.AsyncClient(timeout=60, limits=limits) as http:
         await asyncio.gather(health_loop(http), *(client_loop(http) for _ in range(clients)))
-    return {kind: (latencies[kind], errors[kind]) for kind in mix}, health
+    return {kind: (latencies[kind], errors[kind], shed[kind]) for kind in mix}, health
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--clients", type=int, default=16)
-    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--clients", type=int, default=32)
+    parser.add_argument("--seconds", type=float, default=60.0)
     args = parser.parse_args()
     port = free_port()
     url = f"http://127.0.0.1:{port}"
@@ -115,13 +120,13 @@ def main() -> None:
     print(f"uvicorn --workers {args.workers}, {args.clients} concurrent clients, "
           f"{args.seconds:.0f} s, loopback")
     print(f"{'request':24s} {'count':>6s} {'req/s':>7s} {'p50 (ms)':>9s} {'p99 (ms)':>9s} "
-          f"{'errors':>6s}")
+          f"{'errors':>6s} {'of which shed':>13s}")
     total = 0
-    for kind, (latencies, errors) in results.items():
+    for kind, (latencies, errors, shed) in results.items():
         total += len(latencies)
         print(f"{kind:24s} {len(latencies):6d} {len(latencies) / args.seconds:7.1f} "
               f"{statistics.median(latencies) * 1e3:9.1f} {percentile(latencies, 0.99) * 1e3:9.1f} "
-              f"{errors:6d}")
+              f"{errors:6d} {shed:13d}")
     print(f"{'all':24s} {total:6d} {total / args.seconds:7.1f}")
     print(f"{'GET /healthz probe':24s} {len(health):6d} {'':7s} "
           f"{statistics.median(health) * 1e3:9.1f} {percentile(health, 0.99) * 1e3:9.1f} "

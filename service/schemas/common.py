@@ -81,12 +81,20 @@ Triple = Annotated[list[Bounded], Field(min_length=3, max_length=3)]
 
 
 def one_of_given(*names: str, exactly_one: bool) -> dict:
-    """JSON-schema fragment stating that one (``exactly_one``) or at least one of the fields
-    ``names`` is given and not null: the rule a model validator enforces, written into the
-    spec so that clients generated from it know it too."""
-    given = [{"required": [name], "properties": {name: {"not": {"type": "null"}}}}
-             for name in names]
-    return {"oneOf" if exactly_one else "anyOf": given}
+    """JSON-schema fragment stating that exactly one (``exactly_one``) or at least one of the
+    fields ``names`` is given and not null: the rule a model validator enforces, written into the
+    spec so that clients and spec-driven tests know it too. Stated with ``not`` (none given; two
+    given) rather than ``oneOf``/``anyOf`` of partial schemas, so that code generators still see
+    one plain object type."""
+    def given(*fields):
+        return {"required": list(fields),
+                "properties": {name: {"not": {"type": "null"}} for name in fields}}
+
+    absent = {"properties": {name: {"type": "null"} for name in names}}
+    rules = [absent]
+    if exactly_one:
+        rules += [given(a, b) for i, a in enumerate(names) for b in names[i + 1:]]
+    return {"not": {"anyOf": rules}}
 
 
 def per_joint(name: str, item: Any, what: str, doc: str) -> type[Schema]:

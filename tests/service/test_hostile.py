@@ -392,3 +392,27 @@ def test_bad_or_out_of_range_settings_name_the_variable(monkeypatch, variable, v
     monkeypatch.setenv(variable, value)
     with pytest.raises(ValueError, match=variable):
         Settings.from_environment()
+
+
+def test_the_spec_states_the_structural_rules():
+    """The committed spec refuses what the validators refuse: no path and no scenario, not
+    exactly one of joints/cylinders/tip, a boolean for a number."""
+    jsonschema_rs = pytest.importorskip("jsonschema_rs")
+    spec = json.loads((ROOT / "openapi" / "openapi.json").read_text())
+
+    def valid(name: str, body: dict) -> bool:
+        schema = {"$ref": f"#/components/schemas/{name}", "components": spec["components"]}
+        return jsonschema_rs.validator_for(schema).is_valid(body)
+
+    batch = {"boom": [0.1], "stick": [-1.5], "bucket": [-1.0]}
+    assert valid("PlanRequest", {"scenario": "paper-digging"})
+    assert valid("PlanRequest", {"path": JOINT})
+    assert not valid("PlanRequest", {})
+    assert not valid("PlanRequest", {"path": None, "scenario": None})
+    assert not valid("SimulateRequest", {"plan": {}})
+    assert not valid("SimulateRequest", {"plan": {"scenario": "paper-digging"},
+                                         "hold_time": False})
+    assert valid("KinematicsRequest", {"joints": batch})
+    assert valid("KinematicsRequest", {"joints": batch, "tip": None})
+    assert not valid("KinematicsRequest", {"points": True})
+    assert not valid("KinematicsRequest", {"joints": batch, "cylinders": batch})
