@@ -1,6 +1,6 @@
 """Hostile and heavy traffic against the real server on loopback (issue 11).
 
-    python -m benchmarks.hostile [--only fuzz,heavy,memory,bodies,burst]
+    python -m benchmarks.hostile [--only fuzz,schemathesis,heavy,memory,bodies,burst]
 
 Starts uvicorn (one web worker, so one worker process) on a free 127.0.0.1 port for each part and
 prints a table per part:
@@ -10,6 +10,8 @@ prints a table per part:
   Transfer-Encoding: chunked on raw sockets, random paths and methods, bad request ids). Counts the
   answers by status; a 5xx other than a documented 503 (``budget_exceeded``, ``overloaded``,
   ``worker_lost``) is a failure.
+- ``schemathesis``: ``schemathesis run --checks all`` from the committed spec (40 examples per
+  operation, /readyz excluded: it is 503 by design while a worker warms up).
 - ``heavy``: requests that overrun a 2 s plan budget (closed-form plans through 1,000 waypoints,
   new min_jerk structures, simulations of long plans): when each is answered, and when the worker
   process that ran it is gone, against budget + 1 s.
@@ -495,7 +497,24 @@ def burst() -> bool:
             and max(health) < 0.1)
 
 
-PARTS = {"fuzz": fuzz, "heavy": heavy, "memory": memory, "bodies": bodies, "burst": burst}
+def spec_fuzz() -> bool:
+    """``schemathesis run --checks all`` from the committed spec against the live server."""
+    with server(BACKHOE_PLAN_BUDGET_S=str(BUDGET_S)) as (url, _process):
+        done = subprocess.run(
+            [str(Path(sys.executable).with_name("schemathesis")), "run",
+             str(ROOT / "openapi" / "openapi.json"), "--url", url, "--checks", "all",
+             "--max-examples", "40", "--exclude-path", "/readyz", "--request-timeout", "30",
+             "--max-time", "900", "--suppress-health-check", "all"],
+            capture_output=True, text=True, cwd=ROOT)
+    lines = done.stdout.strip().splitlines()
+    start = next((i for i, line in enumerate(lines) if "SUMMARY" in line or "FAILURES" in line),
+                 max(0, len(lines) - 40))
+    print(f"schemathesis run --checks all on the live server (exit {done.returncode}):")
+    print("\n".join(lines[start:]))
+    return done.returncode == 0
+
+
+PARTS = {"fuzz": fuzz, "schemathesis": spec_fuzz, "heavy": heavy, "memory": memory, "bodies": bodies, "burst": burst}
 
 
 def main() -> None:

@@ -26,9 +26,11 @@ def with_scenario(request: PlanRequest) -> PlanRequest:
     return PlanRequest.model_validate({**scenario_request(request.scenario), **given})
 
 
-def _check_moves(spec) -> None:
+def check_moves(spec) -> None:
     """``InvalidProblem`` for a Cartesian path, or a segment of one, along which the tip pose
     (x, y, bucket angle) does not change at all: no time law can traverse a path of zero length."""
+    if spec is None:
+        return
     if spec.kind in ("levelling", "digging"):
         turns = spec.kind == "digging" and spec.bucket_angle[0] != spec.bucket_angle[1]
         sags = spec.kind == "digging" and spec.depth != 0.0
@@ -47,7 +49,7 @@ def _check_moves(spec) -> None:
 def path_of(spec, machine: Machine):
     """The planning library's path for a path schema (``InvalidProblem`` for one that does not
     move)."""
-    _check_moves(spec)
+    check_moves(spec)
     if spec.kind == "joint":
         return JointPath(np.array(spec.waypoints, dtype=float))
     if spec.kind == "cylinders":

@@ -7,7 +7,7 @@ from typing import Union
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import Response
 
-from service.convert import with_scenario
+from service.convert import check_moves, with_scenario
 from service.dependencies import get_settings
 from service.execution import FAST_LANE_WAYPOINTS, HEAVY_METHODS
 from service.body import BodyRoute
@@ -32,6 +32,7 @@ async def plan(body: PlanRequest, request: Request,
     media = negotiate(request.headers.get("accept"))
     executor = request.app.state.executor
     body = with_scenario(body)
+    check_moves(body.path)          # cheap, and before a worker is kept waiting for it
     method = body.method
     if method in HEAVY_METHODS or _waypoint_count(body) > FAST_LANE_WAYPOINTS:
         content = await executor.run_in_process("plan", method, settings.plan_budget_s,

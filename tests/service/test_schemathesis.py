@@ -18,7 +18,8 @@ schema.app = create_app()
 
 @pytest.fixture(scope="module", autouse=True)
 def _stop_workers():
-    yield
+    schema.app.state.executor.start(None)   # no lifespan here: start the workers now, not on
+    yield                                   # the first heavy example
     schema.app.state.executor.close()
 
 
@@ -26,4 +27,5 @@ def _stop_workers():
 @settings(max_examples=25, deadline=None, derandomize=True,
           suppress_health_check=list(HealthCheck))
 def test_no_server_errors_and_answers_match_the_spec(case):
-    case.call_and_validate(checks=[not_a_server_error, response_schema_conformance])
+    # A heavy request may take its budget (10 s) and the grace past it to answer.
+    case.call_and_validate(checks=[not_a_server_error, response_schema_conformance], timeout=60)
