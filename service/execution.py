@@ -37,7 +37,7 @@ from anyio.to_thread import run_sync
 
 from planning.errors import BudgetExceeded, PlanningError
 from service.metrics import Metrics
-from service.worker import read_frame, write_frame
+from service.worker import load_libraries, read_frame, write_frame
 
 log = logging.getLogger("backhoe.service")
 
@@ -106,7 +106,8 @@ class _Worker:
 
 class WorkerPool:
     """``size`` worker processes, one task each at a time; dead, killed or retiring workers are
-    replaced by fresh ones, which run ``warm`` before taking requests. Thread-safe and free of
+    replaced by fresh ones, which run ``warm`` (at least ``load_libraries``) before taking
+    requests. Thread-safe and free of
     event-loop state, so one pool serves any loop (uvicorn's, or a TestClient's per request)."""
 
     RESTART_PAUSE_S = 1.0
@@ -187,11 +188,10 @@ class WorkerPool:
                     fresh.kill()
                     return
                 self._workers.add(fresh)
-            if self.warm is not None:
-                function, args = self.warm
-                ok, value, _ = fresh.call(function, args, float("inf"))
-                if not ok:
-                    log.error("worker warm-up failed: %r", value)
+            function, args = self.warm or (load_libraries, ())
+            ok, value, _ = fresh.call(function, args, float("inf"))
+            if not ok:
+                log.error("worker warm-up failed: %r", value)
         except EOFError:
             pass
         finally:

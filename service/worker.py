@@ -51,6 +51,16 @@ def resident_mb() -> float:
         return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
+def load_libraries() -> bool:
+    """Import what the work needs (planning, the solvers' libraries): the least warm-up a fresh
+    worker gets, so that its first request does not pay for it."""
+    import service.work  # noqa: F401
+    import toppra  # noqa: F401
+    import casadi  # noqa: F401
+
+    return True
+
+
 def _picklable(error: BaseException) -> BaseException:
     try:
         pickle.loads(pickle.dumps(error))

@@ -1,6 +1,8 @@
 """Property-based tests from the committed OpenAPI spec: no input makes the service answer 5xx,
 and every answer matches its documented schema."""
 
+import time
+
 import pytest
 
 schemathesis = pytest.importorskip("schemathesis")
@@ -18,8 +20,12 @@ schema.app = create_app()
 
 @pytest.fixture(scope="module", autouse=True)
 def _stop_workers():
-    schema.app.state.executor.start(None)   # no lifespan here: start the workers now, not on
-    yield                                   # the first heavy example
+    # No lifespan here: start the workers now, not on the first heavy example, and wait for them.
+    schema.app.state.executor.start(None)
+    deadline = time.monotonic() + 300
+    while not schema.app.state.executor.pool.status()["ready"] and time.monotonic() < deadline:
+        time.sleep(0.2)
+    yield
     schema.app.state.executor.close()
 
 
