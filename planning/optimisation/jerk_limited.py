@@ -183,6 +183,7 @@ class JerkSolver(BuiltSolver):
         self._function = ca.nlpsol("jerk_limited", "ipopt", {"x": x, "p": p, "f": f, "g": g},
                                    options)
         self.build_time = time.perf_counter() - start
+        self.size = x.shape[0] + g.shape[0]      # what the solver cache bounds (solver.py)
 
 
 @dataclass(frozen=True)
