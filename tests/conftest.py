@@ -22,6 +22,11 @@ def client():
     from service.app import create_app
 
     with TestClient(create_app()) as test_client:
+        # The worker processes warm up first (solver builds): a heavy request sent before they
+        # are ready waits for them, against its budget.
+        deadline = time.monotonic() + 300
+        while test_client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
+            time.sleep(0.2)
         yield test_client
 
 

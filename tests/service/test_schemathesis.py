@@ -12,10 +12,13 @@ from schemathesis.specs.openapi.checks import response_schema_conformance  # noq
 
 from openapi.generate import TARGET  # noqa: E402
 from service.app import create_app  # noqa: E402
+from service.settings import Settings  # noqa: E402
 
 # /readyz answers 503 by design until the app's start-up has run, which this app skips.
 schema = schemathesis.openapi.from_path(str(TARGET)).exclude(path="/readyz")
-schema.app = create_app()
+# Budgets far above any example's work: this test is about answers, not speed, and on a loaded
+# machine a worker replaced mid-run takes seconds to start.
+schema.app = create_app(Settings.from_environment(plan_budget_s=60, simulation_budget_s=60))
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -33,5 +36,5 @@ def _stop_workers():
 @settings(max_examples=25, deadline=None, derandomize=True,
           suppress_health_check=list(HealthCheck))
 def test_no_server_errors_and_answers_match_the_spec(case):
-    # A heavy request may take its budget (10 s) and the grace past it to answer.
-    case.call_and_validate(checks=[not_a_server_error, response_schema_conformance], timeout=60)
+    # A heavy request may take its budget and the grace past it to answer.
+    case.call_and_validate(checks=[not_a_server_error, response_schema_conformance], timeout=120)
