@@ -262,6 +262,7 @@ def framing_cases(port: int) -> list[tuple[str, int | None, float]]:
 async def _send(http: httpx.AsyncClient, url: str, case) -> tuple[int, str, int, float]:
     _category, method, path, headers, body = case
     started = time.perf_counter()
+    headers = {name: value.encode("latin-1") for name, value in headers.items()}
     response = await http.request(method, url + path, headers=headers, content=body or None)
     code = ""
     if response.status_code >= 500:

@@ -121,6 +121,10 @@ def simulate_in_process(settings: Settings, body: dict, media: str, budget_s: fl
                              SimulateRequest.model_validate(body), media)
 
 
+WARM_UP_BUDGET_S = 600.0
+"""s: budget of each warm-up plan and simulation (builds on a loaded machine take seconds)."""
+
+
 def warm_up(settings: Settings) -> bool:
     """Make a fresh worker process ready: import the solver libraries and build the min-jerk
     solvers of the commonest problem structures by planning the presets once (a new structure
@@ -130,6 +134,9 @@ def warm_up(settings: Settings) -> bool:
     import planning.simulation  # noqa: F401
     from service.scenarios import scenarios
 
+    # Not a request: the builds must finish whatever the request budgets are.
+    settings = settings.model_copy(update={"plan_budget_s": WARM_UP_BUDGET_S,
+                                           "simulation_budget_s": WARM_UP_BUDGET_S})
     catalog = _process_catalog(settings.models_dir)
     for name in scenarios():
         plan_response(catalog, settings, with_scenario(PlanRequest.model_validate(
