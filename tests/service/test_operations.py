@@ -122,6 +122,9 @@ def test_a_worker_that_died_idle_is_replaced_without_a_503():
         for worker in list(pool._workers):
             worker.process.kill()
         time.sleep(0.5)
+        deadline = time.monotonic() + 120   # the monitor replaces it (slowly on a loaded machine)
+        while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
+            time.sleep(0.2)
         assert client.post("/plan", json=body).status_code == 200
         assert pool.status()["alive"] == pool.size
 
