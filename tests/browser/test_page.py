@@ -359,7 +359,8 @@ def test_a_failed_first_plan_points_to_the_message_where_it_is(server, browser):
     """With nothing planned yet, a refused plan says where its message is: on the left in the
     wide layout, above in the narrow one."""
     for width, where in ((1600, "on the left"), (900, "above")):
-        context = browser.new_context(viewport={"width": width, "height": 1000})
+        context = browser.new_context(viewport={"width": width, "height": 1000},
+                                      bypass_csp=True)  # see conftest.page
         try:
             page = context.new_page()
             page.goto(server + "/")

@@ -75,8 +75,10 @@ def test_an_overrunning_min_jerk_frees_its_worker_within_budget_plus_one_second(
         assert time.perf_counter() - started < 2.0
         if answer.status_code == 503:   # it did overrun (a fast machine may build in time)
             assert answer.json()["error"]["code"] == "budget_exceeded"
-            time.sleep(0.2)
-            assert all(worker.process.poll() is not None for worker in before.values())
+            deadline = time.monotonic() + 1.0   # killed by the pool's renewal thread
+            while not all(w.process.poll() is not None for w in before.values()):
+                assert time.monotonic() < deadline, "the overrunning worker is still alive"
+                time.sleep(0.02)
             wait_ready(client)
             assert set(w.process.pid for w in pool._workers).isdisjoint(before)
         else:
