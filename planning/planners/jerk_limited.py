@@ -45,7 +45,7 @@ DENSE_PER_INTERVAL = 32
 """Points per interval of the re-check on the exact path (plus both sides of every knot)."""
 ACCEPTED = 1.0 + 1e-9
 """Largest peak / limit returned."""
-RESOLVES = 2
+RESOLVES = 4
 
 
 class CubicTimeLaw:
@@ -198,14 +198,22 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
                                dense_times(law_shape), tip_path) / law.duration
         factor = max(rate, math.sqrt(acceleration), jerk ** (1 / 3), dynamic)
         if factor <= ACCEPTED:
-            report["stretch"] = 1.0
+            report["stretch"], report["margin"] = 1.0, margin
             return law, peaks, report
         if boundary.at_rest:
             factor *= 1.0 + 1e-9
             report["stretch"] = factor
             law = law.stretched(factor)
             return law, peaks.scaled(factor), report
-        margin += 1.5 * (max(rate, acceleration, jerk) - (1.0 - margin)) + 1e-4
+        if boundary.holds_jerk and jerk > ACCEPTED and jerk >= max(rate, acceleration):
+            # the held start jerk was at its limit already (a previous plan's, within 1e-9)
+            boundary = replace(boundary, hold=False)
+            report["start_jerk_held"] = False
+            continue
+        # Ratios over 1 between the rows, or a planned load's dynamic limits (not rows of the
+        # NLP): widen the margin of every row by what was seen.
+        worst = max(rate, acceleration, jerk, dynamic)
+        margin = 1.0 - (1.0 - margin) / (worst * (1.0 + 1e-3)) + 1e-4
     raise SolverFailed(f"after {RESOLVES} re-solves at wider margins the jerk-limited plan from "
                        f"this moving state still finds {reason}", field="method", value=NAME)
 

@@ -248,14 +248,21 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end) -> float
     if start == (0.0, 0.0) and end == (0.0, 0.0):
         return from_rest
 
-    def feasible(duration: float) -> bool:
+    def kinematic(duration: float) -> bool:
         law = MovingQuinticLaw(duration, start, end)
         ratio, _reason = limit_ratio(unit_peaks(problem, path, law).scaled(duration),
                                      problem.limits)
-        return (ratio <= FEASIBLE_RATIO and _moves_forward(law)
-                and load_stretch(problem, path, law, path_coefficients(problem, path),
-                                 dense_times(law), tip_path) * (1.0 + GRID_MARGIN) <= duration)
+        return ratio <= FEASIBLE_RATIO and _moves_forward(law)
 
-    return shortest_feasible(feasible, LONGEST_SEARCHED_DURATION,
-                             "this moving start or end along the path", problem.duration,
-                             guess=from_rest)
+    def dynamic(duration: float) -> bool:
+        law = MovingQuinticLaw(duration, start, end)
+        return load_stretch(problem, path, law, path_coefficients(problem, path),
+                            dense_times(law), tip_path) * (1.0 + GRID_MARGIN) <= duration
+
+    what = "this moving start or end along the path"
+    shortest = shortest_feasible(kinematic, LONGEST_SEARCHED_DURATION, what, problem.duration,
+                                 guess=from_rest)
+    if dynamic(shortest):       # the planned load's limits (costlier) only where they may bind
+        return shortest
+    return shortest_feasible(lambda duration: kinematic(duration) and dynamic(duration),
+                             LONGEST_SEARCHED_DURATION, what, problem.duration, guess=shortest)

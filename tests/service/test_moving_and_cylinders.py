@@ -125,3 +125,23 @@ def test_jerk_limited_presets_report_their_rod_jerk_within_its_limit(client, sce
         assert peak["peak_acceleration"] <= peak["max_acceleration"] * (1 + 1e-9)
     toppra = client.post("/plan", json={"scenario": scenario, "method": "toppra"}).json()
     assert summary["duration"] >= toppra["summary"]["duration"] * (1 - 1e-3)
+
+
+def test_a_jerk_limited_replan_through_the_api_is_continuous_in_jerk(client):
+    first = client.post("/plan", json={"scenario": "paper-levelling",
+                                       "method": "jerk_limited"}).json()
+    k = len(first["t"]) // 3
+    state = {f"start_{rate}": {name: first["joints"][name][rate][k]
+                               for name in ("boom", "stick", "bucket")}
+             for rate in ("velocity", "acceleration", "jerk")}
+    x, y, psi = (first["tip"][key][k] for key in ("x", "y", "bucket_angle"))
+    response = client.post("/plan", json={"method": "jerk_limited", **state, "path": {
+        "kind": "levelling", "start": [x, y], "end": [0.8, y], "bucket_angle": psi}})
+    assert response.status_code == 200, response.text
+    second = response.json()
+    for name in ("boom", "stick", "bucket"):
+        for rate in ("angle", "velocity", "acceleration", "jerk"):
+            assert second["joints"][name][rate][0] == pytest.approx(
+                first["joints"][name][rate][k], abs=1e-9)
+        peak = second["summary"]["cylinders"][name]
+        assert peak["peak_jerk"] <= peak["max_jerk"] * (1 + 1e-9)

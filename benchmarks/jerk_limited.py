@@ -1,0 +1,165 @@
+"""The jerk-limited method side by side with TOPP-RA, in one run (three tables).
+
+    python -m benchmarks.jerk_limited [--calls 10] [--replans 30]
+
+1. Plans: the presets and two paths of ours (a joint move, a Cartesian spline through three tip
+   waypoints): TOPP-RA's and the jerk-limited durations at the machine file's limits, the
+   jerk-limited plan's peak rod jerk over its limit from third differences of the cylinder
+   lengths of its own samples at 0.2 ms (vector geometry, ``tests/oracles.py``), and its warm
+   planner and Ipopt times (median of ``--calls``).
+2. Simulated, same controller (tuned PID with the valve feedforward), same duration: the
+   jerk-limited plan and the TOPP-RA plan stretched to the jerk-limited duration; peak rod and
+   tip errors.
+3. Replans on a real uvicorn (one worker, loopback, one client): a levelling plan's state at
+   ``--replans`` different samples sent as the start of a new line to the end of the ground,
+   request to answer, for each method (a new path every request, as a replan is).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+import urllib.error
+import urllib.request
+
+import numpy as np
+
+from planning.machine.catalog import MachineCatalog
+from planning.planners import plan
+from planning.simulation.closed_loop import simulate
+from service.convert import plan_problem, with_scenario
+from service.schemas.plan import PlanRequest
+from service.settings import Settings
+from tests import oracles
+
+PATHS = {
+    "paper-digging": {"scenario": "paper-digging"},
+    "paper-levelling": {"scenario": "paper-levelling"},
+    "joint, 2 waypoints": {"path": {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472],
+                                                                   [0.3491, -1.0472, -0.3491]]}},
+    "cartesian spline, 3 waypoints": {"path": {"kind": "cartesian", "waypoints": [
+        [3.2, -1.0, -2.0], [2.5, -1.6, -2.5], [1.6, -1.3, -2.9]]}},
+}
+
+
+def _problem(body: dict, settings, machine, **extra):
+    request = with_scenario(PlanRequest.model_validate({**body, **extra}))
+    return plan_problem(request, machine, settings)
+
+
+def _jerk_by_differences(machine, result) -> np.ndarray:
+    lengths = oracles.cylinder_lengths(machine, result.joints.q)[:-1]
+    return np.abs(np.diff(lengths, 3, axis=0)).max(axis=0) / result.joints.t[1] ** 3
+
+
+def plans_table(settings, machine, calls: int) -> dict:
+    print("| path | TOPP-RA T (s) | jerk-limited T (s) | longer by | peak rod jerk / limit, "
+          "boom / stick / bucket | warm planner p50 (ms) | Ipopt p50 (ms) | iterations |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    durations = {}
+    for name, body in PATHS.items():
+        problem = _problem(body, settings, machine, method="jerk_limited")
+        toppra = plan(problem, "toppra")
+        result = plan(problem, "jerk_limited")
+        dense = plan(_problem(body, settings, machine, method="jerk_limited",
+                              sample_time=2e-4), "jerk_limited")
+        ratio = _jerk_by_differences(machine, dense) / problem.limits.max_jerk
+        walls, solves = [], []
+        for _ in range(calls):
+            started = time.perf_counter()
+            again = plan(problem, "jerk_limited")
+            walls.append(time.perf_counter() - started)
+            solves.append(sum(r["solve_time"] for r in again.diagnostics["solver"]))
+        iterations = sum(r["iterations"] for r in result.diagnostics["solver"])
+        durations[name] = result.duration
+        print(f"| {name} | {toppra.duration:.3f} | {result.duration:.3f} | "
+              f"{result.duration / toppra.duration - 1:.1%} | "
+              f"{' / '.join(f'{r:.4f}' for r in ratio)} | {statistics.median(walls) * 1e3:.0f} | "
+              f"{statistics.median(solves) * 1e3:.0f} | {iterations} |")
+    return durations
+
+
+def simulation_table(settings, machine, durations: dict) -> None:
+    print("\n| path | plan (same duration) | T (s) | rod peak error boom / stick / bucket (mm) "
+          "| tip peak error x / y (mm) |")
+    print("| --- | --- | --- | --- | --- |")
+    for name, body in PATHS.items():
+        duration = durations[name]
+        for label, method in (("TOPP-RA stretched", "toppra"), ("jerk-limited", "jerk_limited")):
+            result = plan(_problem(body, settings, machine, method=method, duration=duration),
+                          method)
+            s = simulate(machine, result.joints).summary
+            rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)
+            print(f"| {name} | {label} | {result.duration:.3f} | {rods} | "
+                  f"{s.tip_max_abs_error_x * 1e3:.2f} / {s.tip_max_abs_error_y * 1e3:.2f} |")
+
+
+def _post(url: str, body: dict) -> tuple[int, dict, float]:
+    data = json.dumps(body).encode()
+    request = urllib.request.Request(url + "/plan", data=data,
+                                     headers={"content-type": "application/json"})
+    started = time.perf_counter()
+    try:
+        with urllib.request.urlopen(request, timeout=30) as response:
+            answer = json.loads(response.read())
+            status = response.status
+    except urllib.error.HTTPError as error:
+        answer, status = json.loads(error.read()), error.code
+    return status, answer, time.perf_counter() - started
+
+
+def replan_table(replans: int) -> None:
+    from tests.live_server import live_server
+
+    print("\n| method | replans | answered | p50 request to answer (ms) | p90 (ms) | "
+          "largest start mismatch q / q' / q'' |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    with live_server("/readyz", env={"BACKHOE_LOG_LEVEL": "warning"}, timeout_s=300) as url:
+        for method in ("quintic", "lspb", "toppra", "jerk_limited"):
+            status, first, _ = _post(url, {"scenario": "paper-levelling", "method": method})
+            if status != 200:
+                print(f"| {method} | - | preset refused: {first['error']['message'][:60]} |")
+                continue
+            n = len(first["t"])
+            samples = np.linspace(0.15 * n, 0.85 * n, replans).astype(int)
+            times, answered, mismatch, refusal = [], 0, np.zeros(3), ""
+            for k in samples:
+                x, y, psi = (first["tip"][key][k] for key in ("x", "y", "bucket_angle"))
+                state = {f"start_{rate}": {j: first["joints"][j][rate][k]
+                                           for j in ("boom", "stick", "bucket")}
+                         for rate in ("velocity", "acceleration")}
+                if method == "jerk_limited":
+                    state["start_jerk"] = {j: first["joints"][j]["jerk"][k]
+                                           for j in ("boom", "stick", "bucket")}
+                status, answer, wall = _post(url, {"method": method, **state, "path": {
+                    "kind": "levelling", "start": [x, y], "end": [0.8, y], "bucket_angle": psi}})
+                times.append(wall)
+                if status != 200:
+                    refusal = f"{status}: {answer['error']['message'][:70]}"
+                    continue
+                answered += 1
+                for i, rate in enumerate(("angle", "velocity", "acceleration")):
+                    mismatch[i] = max(mismatch[i], max(
+                        abs(answer["joints"][j][rate][0] - first["joints"][j][rate][k])
+                        for j in ("boom", "stick", "bucket")))
+            p50, p90 = statistics.median(times) * 1e3, sorted(times)[int(0.9 * len(times))] * 1e3
+            shown = " / ".join(f"{m:.1e}" for m in mismatch) if answered else refusal
+            print(f"| {method} | {len(samples)} | {answered} | {p50:.1f} | {p90:.1f} | {shown} |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=10)
+    parser.add_argument("--replans", type=int, default=30)
+    arguments = parser.parse_args()
+    settings = Settings.from_environment()
+    machine = MachineCatalog(settings.models_dir).get(settings.default_machine)
+    durations = plans_table(settings, machine, arguments.calls)
+    simulation_table(settings, machine, durations)
+    replan_table(arguments.replans)
+
+
+if __name__ == "__main__":
+    main()
