@@ -27,14 +27,14 @@ import numpy as np
 from planning.errors import Infeasible, SolverFailed
 from planning.interpolation.time_laws import QuinticLaw
 from planning.machine.model import JOINTS
-from planning.paths.joint_paths import (JointSplinePath, StraightJointPath,
-                                        checked_tip_following_path)
 from planning.planners.boundary import check_boundary_state, end_poses, path_rates
 from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
                                               plan_segments, unit_peaks)
-from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
-from planning.planners.quintic import validate_joint_waypoints
+from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
+# TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
+# waypoints, each Cartesian segment's checked inverse kinematics)
+from planning.planners.time_optimal import _paths
 from planning.planners.sampling import (MAX_DURATION, rate_peaks, rate_ratios,
                                        shortest_by_scaling)
 
@@ -61,19 +61,6 @@ class CubicTimeLaw:
         t = np.asarray(tau, dtype=float) * self.duration
         return tuple(column[:, 0] * self.duration**k
                      for k, column in enumerate(self.law.evaluate(t)))
-
-
-def _paths(problem: PlanProblem) -> list:
-    """(joint path q(s), tip path or None) per segment: the straight line or the C4 spline through
-    joint waypoints, or each Cartesian segment's checked inverse kinematics."""
-    if isinstance(problem.path, JointPath):
-        validate_joint_waypoints(problem)
-        waypoints = problem.path.waypoints
-        if len(waypoints) == 2:
-            return [(StraightJointPath(waypoints[0], waypoints[1]), None)]
-        return [(JointSplinePath(waypoints), None)]
-    return [(checked_tip_following_path(problem.machine, tip_path), tip_path)
-            for tip_path in problem.path.segments]
 
 
 @lru_cache(maxsize=64)
