@@ -275,6 +275,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
     solution. ``BudgetExceeded`` past ``deadline`` (perf_counter, s)."""
     pool = SOLVERS.pool(("jerk_limited", layout), lambda: JerkSolver(layout))
     with pool.checkout() as (solver, build_time):
+        deadline += build_time      # a one-time build does not count against the plan's budget
         x0 = guess_law(duration or guess_duration, boundary, layout)
         p = np.concatenate([series.parameters, [boundary.first_step, 1.0 / guess_duration]])
         outcome = solver.solve(x0, _bounds(layout, limits, boundary, duration, margin,

@@ -34,7 +34,7 @@ from planning.planners.path_following import (Segment, dense_times, path_coeffic
                                               plan_segments, unit_peaks)
 from planning.planners.peaks import joint_motion_peaks
 from planning.planners.problem import CartesianPath, CylinderPeaks, PlanProblem, PlanResult
-from planning.planners.sampling import (assemble_result, limit_ratio, sample_times,
+from planning.planners.sampling import (assemble_result, limit_ratio, rate_peaks, sample_times,
                                        shortest_by_scaling)
 
 NAME = "quintic"
@@ -248,21 +248,34 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end) -> float
     if start == (0.0, 0.0) and end == (0.0, 0.0):
         return from_rest
 
-    def kinematic(duration: float) -> bool:
+    def kinematic(duration: float, exact: bool = False) -> bool:
         law = MovingQuinticLaw(duration, start, end)
-        ratio, _reason = limit_ratio(unit_peaks(problem, path, law).scaled(duration),
-                                     problem.limits)
-        return ratio <= FEASIBLE_RATIO and _moves_forward(law)
+        peaks = unit_peaks(problem, path, law) if exact else _grid_peaks(problem, path, law)
+        ratio, _reason = limit_ratio(peaks.scaled(duration), problem.limits)
+        return ratio <= (FEASIBLE_RATIO if exact else 1.0 - GRID_MARGIN) and _moves_forward(law)
 
     def dynamic(duration: float) -> bool:
         law = MovingQuinticLaw(duration, start, end)
         return load_stretch(problem, path, law, path_coefficients(problem, path),
                             dense_times(law), tip_path) * (1.0 + GRID_MARGIN) <= duration
 
+    # The search on the path's cached rod coefficients at a grid margin; the exact peaks (dearer)
+    # and the planned load's limits (dearer still) once at its answer, and on from there when
+    # they bind.
     what = "this moving start or end along the path"
     shortest = shortest_feasible(kinematic, LONGEST_SEARCHED_DURATION, what, problem.duration,
                                  guess=from_rest)
-    if dynamic(shortest):       # the planned load's limits (costlier) only where they may bind
+    if kinematic(shortest, exact=True) and dynamic(shortest):
         return shortest
-    return shortest_feasible(lambda duration: kinematic(duration) and dynamic(duration),
-                             LONGEST_SEARCHED_DURATION, what, problem.duration, guess=shortest)
+    return shortest_feasible(lambda duration: kinematic(duration, exact=True)
+                             and dynamic(duration), LONGEST_SEARCHED_DURATION, what,
+                             problem.duration, guess=shortest)
+
+
+def _grid_peaks(problem: PlanProblem, path, law) -> CylinderPeaks:
+    """Rod peaks of ``law`` stretched to 1 s on its dense grid, from the path's cached rod
+    coefficients: cheap, for a search (the grid may miss a peak by ~1e-6 of it)."""
+    s, s1, s2, _ = law.unit(dense_times(law))
+    velocity, curvature = path_coefficients(problem, path).at(s)
+    s1, s2 = s1[:, None], s2[:, None]
+    return rate_peaks(problem.machine, velocity * s1, curvature * s1**2 + velocity * s2)
