@@ -128,12 +128,11 @@ WARM_UP_BUDGET_S = 600.0
 def warm_up(settings: Settings) -> bool:
     """Make a fresh worker process ready: import the solver libraries and build the min-jerk
     solvers of the commonest problem structures by planning the presets once (a new structure
-    costs 0.2-0.7 s to build; a built one is reused), build the one jerk-limited solver (about
-    1.4 s; in a loaded worker a first request building it could run past its budget), and load
-    the simulator's compiled kernel by simulating a short move (about 1 s from numba's cache,
-    several without it)."""
+    costs 0.2-0.7 s to build; a built one is reused), and load the simulator's compiled kernel
+    by simulating a short move (about 1 s from numba's cache, several without it). The one
+    jerk-limited solver is built on its first use (about 1.4 s, not counted in the planner's
+    budget): built here it queued the first heavy requests behind the warm-up."""
     import planning.simulation  # noqa: F401
-    from planning.optimisation import jerk_limited
     from service.scenarios import scenarios
 
     # Not a request: the builds must finish whatever the request budgets are.
@@ -143,7 +142,6 @@ def warm_up(settings: Settings) -> bool:
     for name in scenarios():
         plan_response(catalog, settings, with_scenario(PlanRequest.model_validate(
             {"scenario": name, "method": "min_jerk", "sample_time": 0.1})))
-    jerk_limited.warm_up()
     joint = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
     plan_response(catalog, settings, PlanRequest.model_validate(
         {"path": joint, "method": "min_jerk", "sample_time": 0.1}))
