@@ -21,8 +21,22 @@ def _read_only(array) -> np.ndarray:
     return array
 
 
+class _Knotted:
+    """What both piecewise laws read off their ``knots`` (N+1,) s, from 0."""
+
+    @property
+    def duration(self) -> float:
+        """Last knot (s)."""
+        return float(self.knots[-1])
+
+    @property
+    def steps(self) -> np.ndarray:
+        """(N,) interval lengths (s)."""
+        return np.diff(self.knots)
+
+
 @dataclass(frozen=True)
-class PiecewiseCubic:
+class PiecewiseCubic(_Knotted):
     """C2 motion with constant jerk on each interval.
 
     ``knots`` (N+1,) s, from 0, strictly increasing; ``position``, ``velocity``, ``acceleration``
@@ -59,16 +73,6 @@ class PiecewiseCubic:
         return cls(_read_only(knots), _read_only(p), _read_only(v), _read_only(a),
                    _read_only(jerk))
 
-    @property
-    def duration(self) -> float:
-        """Last knot (s)."""
-        return float(self.knots[-1])
-
-    @property
-    def steps(self) -> np.ndarray:
-        """(N,) interval lengths (s)."""
-        return np.diff(self.knots)
-
     def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(value, 1st, 2nd, 3rd derivative) at times ``t`` (M,) s, each (M, D), exact.
 
@@ -104,7 +108,7 @@ class PiecewiseCubic:
 
 
 @dataclass(frozen=True)
-class PiecewiseQuartic:
+class PiecewiseQuartic(_Knotted):
     """C3 motion with constant snap (fourth derivative) on each interval: the jerk is continuous
     and linear inside each interval, so a minimum-jerk optimum (a quadratic jerk where no limit
     binds) is followed to O(h^4) in the jerk integral rather than the O(h^2) of constant jerk.
@@ -138,16 +142,6 @@ class PiecewiseQuartic:
                                j + h * u)
         knots = np.concatenate([[0.0], np.cumsum(steps)])
         return cls(_read_only(knots), *(_read_only(part) for part in state), _read_only(snap))
-
-    @property
-    def duration(self) -> float:
-        """Last knot (s)."""
-        return float(self.knots[-1])
-
-    @property
-    def steps(self) -> np.ndarray:
-        """(N,) interval lengths (s)."""
-        return np.diff(self.knots)
 
     def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(value, 1st, 2nd, 3rd derivative) at times ``t`` (M,) s, each (M, D), exact; times

@@ -4,19 +4,8 @@ import numpy as np
 import pinocchio as pin
 
 from planning.dynamics.inverse import ChainDynamics
-from planning.simulation.urdf import urdf_path
+from tests.planning.dynamics.urdf_model import urdf_model
 
-
-def _urdf_model(machine, payload_kg=0.0):
-    model = pin.buildModelFromUrdf(str(urdf_path(machine)))
-    model.gravity = pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3))
-    if payload_kg:
-        # the payload as Pinocchio's own point inertia at the bucket's centre of mass (data file)
-        com = machine.bodies[2].com
-        bucket = model.getJointId("bucket")
-        model.inertias[bucket] = model.inertias[bucket] + pin.Inertia(
-            payload_kg, np.array([com[0], com[1], 0.0]), np.zeros((3, 3)))
-    return model
 
 
 def _random_states(machine, count, seed):
@@ -28,7 +17,7 @@ def _random_states(machine, count, seed):
 
 def test_torques_match_rnea_at_random_poses_and_rates(machine):
     for payload in (0.0, 450.0):
-        model = _urdf_model(machine, payload)
+        model = urdf_model(machine, payload)
         data = model.createData()
         q, qd, qdd = _random_states(machine, 200, seed=int(payload))
         ours = ChainDynamics.of(machine, payload).torques(q, qd, qdd)
@@ -37,7 +26,7 @@ def test_torques_match_rnea_at_random_poses_and_rates(machine):
 
 
 def test_tip_force_enters_as_jacobian_transpose(machine):
-    model = _urdf_model(machine)
+    model = urdf_model(machine)
     data = model.createData()
     frame = model.getFrameId("tip")
     q, qd, qdd = _random_states(machine, 50, seed=7)

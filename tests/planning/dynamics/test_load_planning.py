@@ -18,22 +18,12 @@ from planning.planners.problem import CartesianPath, JointPath, PlanProblem, Rod
 from planning.simulation.closed_loop import simulate
 from planning.simulation.hydraulics import machine_cylinders
 from planning.simulation.soil import SOILS, tooth_force
-from planning.simulation.urdf import urdf_path
 from planning.trajectory import JointTrajectory
+from tests.planning.dynamics.urdf_model import urdf_model
 
 DIGGING = ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5, (-1.9198621771937625, -np.pi))
 SHALLOW = ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3, (-1.9198621771937625, -np.pi))
 
-
-def _urdf_model(machine, payload_kg=0.0):
-    model = pin.buildModelFromUrdf(str(urdf_path(machine)))
-    model.gravity = pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3))
-    if payload_kg:
-        com = machine.bodies[2].com
-        bucket = model.getJointId("bucket")
-        model.inertias[bucket] = model.inertias[bucket] + pin.Inertia(
-            payload_kg, np.array([com[0], com[1], 0.0]), np.zeros((3, 3)))
-    return model
 
 
 @pytest.mark.parametrize("payload", [0.0, 450.0])
@@ -56,7 +46,7 @@ def test_rod_work_is_the_change_of_energy_plus_soil_and_friction_work(machine):
     result = plan(problem, "quintic")
     j, c = result.joints, result.cylinders
     power = np.sum(result.forces * c.velocity, axis=1)
-    model = _urdf_model(machine, payload)
+    model = urdf_model(machine, payload)
     data = model.createData()
     frame = model.getFrameId("tip")
     width = machine.extras["bucket_width_m"]
