@@ -60,12 +60,14 @@ def free_port() -> int:
 
 
 @contextmanager
-def server(**env: str):
-    """uvicorn on a free port with ``BACKHOE_*`` settings ``env``; yields (url, process)."""
+def server(*uvicorn_args: str, **env: str):
+    """uvicorn on a free port with more ``uvicorn_args`` and ``BACKHOE_*`` settings ``env``,
+    once ready; yields (url, process)."""
     port = free_port()
     process = subprocess.Popen(
         [sys.executable, "-m", "uvicorn", "service.app:app", "--host", "127.0.0.1", "--port",
-         str(port), "--log-level", "warning", "--timeout-keep-alive", "5"], cwd=ROOT,
+         str(port), "--log-level", "warning", "--timeout-keep-alive", "5", *uvicorn_args],
+        cwd=ROOT,
         env={**os.environ, "BACKHOE_LOG_LEVEL": "warning", **env}, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{port}"
     try:

@@ -15,19 +15,15 @@ from __future__ import annotations
 import argparse
 import asyncio
 import itertools
-import os
-import socket
 import statistics
-import subprocess
-import sys
 import time
 from collections import defaultdict
-from pathlib import Path
 
 import httpx
+
+from benchmarks.hostile import server
 from benchmarks.timing import percentile
 
-ROOT = Path(__file__).resolve().parents[1]
 
 JOINT = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
 MIX = {
@@ -40,12 +36,6 @@ OPTIONAL = {
     "plan min_jerk digging": ("/plan", {"scenario": "paper-digging", "method": "min_jerk"}),
     "simulate digging": ("/simulate", {"plan": {"scenario": "paper-digging"}}),
 }
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 async def drive(url: str, clients: int, seconds: float, mix: dict) -> tuple[dict, list[float]]:
@@ -94,29 +84,12 @@ def main() -> None:
     parser.add_argument("--clients", type=int, default=32)
     parser.add_argument("--seconds", type=float, default=60.0)
     args = parser.parse_args()
-    port = free_port()
-    url = f"http://127.0.0.1:{port}"
-    server = subprocess.Popen([sys.executable, "-m", "uvicorn", "service.app:app", "--host",
-                               "127.0.0.1", "--port", str(port), "--workers", str(args.workers),
-                               "--log-level", "warning"], cwd=ROOT,
-                              env={**os.environ, "BACKHOE_LOG_LEVEL": "warning"},
-                              stderr=subprocess.DEVNULL)
-    try:
-        for _ in range(300):
-            try:
-                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.2)
+    with server("--workers", str(args.workers)) as (url, _process):
         mix = dict(MIX)
         for kind, (path, body) in OPTIONAL.items():
             if httpx.post(url + path, json=body, timeout=60).status_code == 200:
                 mix[kind] = (path, body)
         results, health = asyncio.run(drive(url, args.clients, args.seconds, mix))
-    finally:
-        server.terminate()
-        server.wait(timeout=30)
     print(f"uvicorn --workers {args.workers}, {args.clients} concurrent clients, "
           f"{args.seconds:.0f} s, loopback")
     print(f"{'request':24s} {'count':>6s} {'req/s':>7s} {'p50 (ms)':>9s} {'p99 (ms)':>9s} "
