@@ -95,7 +95,7 @@ def end_poses(machine, path) -> tuple[np.ndarray, np.ndarray]:
             TipFollowingPath(machine, path.segments[-1]).positions(np.array([1.0]))[0])
 
 
-def _along(direction: np.ndarray, rate: np.ndarray, field: str, unit: str) -> float:
+def rate_along(direction: np.ndarray, rate: np.ndarray, field: str, unit: str) -> float:
     """The multiple of ``direction`` closest to ``rate``; ``InvalidProblem`` when it misses."""
     value = float(direction @ rate / (direction @ direction))
     miss = float(np.linalg.norm(rate - value * direction))
@@ -116,16 +116,16 @@ def path_rates(path, s: float, velocity, acceleration, jerk=None,
     ``end``). A path followed forwards: s' < 0 is refused too."""
     q, q_s, q_ss, q_sss = (a[0] for a in path.derivatives(np.array([float(s)])))
     qd, qdd = np.asarray(velocity, dtype=float), np.asarray(acceleration, dtype=float)
-    sd = _along(q_s, qd, f"{end}_velocity", "rad/s")
+    sd = rate_along(q_s, qd, f"{end}_velocity", "rad/s")
     if sd < 0.0:
         raise InvalidProblem(f"{end}_velocity points backwards along the path (s' = {sd:.6g} "
                              "1/s): a path is followed from its start to its end",
                              field=f"{end}_velocity", value=qd.tolist(), limit=0.0)
-    sdd = _along(q_s, qdd - q_ss * sd**2, f"{end}_acceleration", "rad/s^2")
+    sdd = rate_along(q_s, qdd - q_ss * sd**2, f"{end}_acceleration", "rad/s^2")
     if jerk is None:
         return sd, sdd, 0.0
     qddd = np.asarray(jerk, dtype=float)
-    sddd = _along(q_s, qddd - q_sss * sd**3 - 3.0 * q_ss * sd * sdd, f"{end}_jerk", "rad/s^3")
+    sddd = rate_along(q_s, qddd - q_sss * sd**3 - 3.0 * q_ss * sd * sdd, f"{end}_jerk", "rad/s^3")
     return sd, sdd, sddd
 
 

@@ -34,7 +34,7 @@ from planning.planners.path_following import (Segment, dense_times, path_coeffic
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 # TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
 # waypoints, each Cartesian segment's checked inverse kinematics)
-from planning.planners.time_optimal import _paths
+from planning.planners.time_optimal import checked_paths
 from planning.planners.sampling import (MAX_DURATION, rate_peaks, rate_ratios,
                                        shortest_by_scaling)
 
@@ -226,7 +226,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     """The jerk-limited shortest plan along ``problem.path`` (or, with ``duration``, the same
     stretched to it from rest, or solved for it from a moving state)."""
     deadline = time.perf_counter() + problem.budget_s
-    paths = _paths(problem)
+    paths = checked_paths(problem)
     boundaries = _boundaries(problem, paths)
     moving = not all(b.at_rest for b in boundaries)
     check_boundary_state(problem.machine, np.stack(end_poses(problem.machine, problem.path)),

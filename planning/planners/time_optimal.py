@@ -27,7 +27,7 @@ from planning.constraints import PathPoints, path_forces, planned_limits, rows_a
 from planning.errors import Infeasible, InvalidProblem, SolverFailed
 from planning.paths.joint_paths import (checked_joint_path, checked_tip_following_path,
                                         path_intervals)
-from planning.planners.boundary import _along as along_path
+from planning.planners.boundary import rate_along
 from planning.planners.load_limits import check_feasible_at_some_speed
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
                                               path_coefficients, plan_segments)
@@ -167,7 +167,9 @@ class ConstantAccelerationLaw:
         return s, self.rates[i] + u * dt, u, np.zeros_like(s)
 
 
-def _paths(problem: PlanProblem):
+def checked_paths(problem: PlanProblem):
+    """The problem's path as checked joint paths, one per segment, each paired with its tip path
+    (``None`` for a joint-space path, whose waypoints are validated first)."""
     if isinstance(problem.path, JointPath):
         validate_joint_waypoints(problem)
         return [(checked_joint_path(problem.machine, problem.path.waypoints), None)]
@@ -381,7 +383,7 @@ def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float]:
             rates.append(0.0)
             continue
         tangent = path.derivatives(np.array([s]), order=2)[1][0]
-        rate = along_path(tangent, velocity, name, "rad/s")
+        rate = rate_along(tangent, velocity, name, "rad/s")
         if rate < 0:
             raise InvalidProblem(f"{name} points backwards along the path (s' = {rate:.6g} "
                                  "1/s): a path is followed from its start to its end",
@@ -399,7 +401,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     stretching would break); with ``duration`` given at rest, the law is stretched to it.
     (The other methods' durations on the same path: ``benchmarks/planner_comparison.py``.)
     """
-    paths = _paths(problem)
+    paths = checked_paths(problem)
     sd_start, sd_end = _boundary_rates(problem, paths)
     if (sd_start or sd_end) and problem.duration is not None:
         raise InvalidProblem("toppra plans with boundary velocities are the shortest only: "
