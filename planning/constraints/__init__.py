@@ -75,25 +75,20 @@ def path_forces(machine, path, load: Load, s) -> PathForces:
     return PathForces.from_stacked(_force_spline(machine, path, load)(np.clip(s, 0.0, 1.0)))
 
 
-def motion_points(machine, load: Load | None, q, qd, qdd) -> tuple[PathPoints, RodMotion]:
+def motion_points(machine, load: Load | None, q, qd, qdd) -> PathPoints:
     """A sampled motion as path points with (u, x) = (0, 1) (q_s = qd, q_ss = qdd: stretching
-    it in time by k gives (0, 1/k^2)), and as a ``RodMotion`` with its exact required forces."""
+    it in time by k gives (0, 1/k^2))."""
     q, qd, qdd = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd))
     _, first, second = cylinder_derivatives(machine, q)
-    velocity, acceleration = first * qd, second * qd**2 + first * qdd
-    forces = force = None
-    if load is not None:
-        model = RodForceModel.of(machine, load)
-        forces = model.path_terms(q, qd, qdd)
-        force = model.required(q, qd, qdd)
-    return (PathPoints(velocity, acceleration, forces),
-            RodMotion(velocity, acceleration, force))
+    forces = None if load is None else RodForceModel.of(machine, load).path_terms(q, qd, qdd)
+    return PathPoints(first * qd, second * qd**2 + first * qdd, forces)
 
 
 def rod_motion(machine, load: Load | None, q, qd, qdd, tip=None) -> RodMotion:
     """Rod velocity, acceleration and (with a load) the required force of a sampled motion."""
     _, first, second = cylinder_derivatives(machine, q)
-    force = None if load is None else RodForceModel.of(machine, load).required(q, qd, qdd)
+    force = (None if load is None
+             else RodForceModel.of(machine, load).required(q, qd, qdd, lever=first))
     return RodMotion(first * qd, second * qd**2 + first * qdd, force, tip)
 
 
@@ -147,8 +142,7 @@ class ForcePeaks:
     def of(cls, machine, motion: RodMotion) -> "ForcePeaks":
         hydraulics = circuit(machine)
         force = motion.force
-        ratio = np.where(force >= 0, force / hydraulics.extend_force,
-                         -force / hydraulics.retract_force)
+        ratio = CylinderForce(hydraulics, None, margin=1.0).ratios(motion)
         valve = ValveCapacity(hydraulics, None, margin=1.0).ratios(motion)
         return cls(np.abs(force).max(axis=0), hydraulics.extend_force,
                    hydraulics.retract_force, ratio.max(axis=0), valve.max(axis=0))

@@ -52,7 +52,7 @@ def motion_stretch(problem, q, qd, qdd, tip_path=None) -> float:
     limits = load_limits(problem)
     if not limits:
         return 0.0
-    points, _ = motion_points(problem.machine, problem.load, q, qd, qdd)
+    points = motion_points(problem.machine, problem.load, q, qd, qdd)
     rows = rows_at(limits, points)
     stretch = shortest_stretch(rows, np.zeros(len(q)), np.ones(len(q)))
     if stretch.impossible is not None:
@@ -132,7 +132,7 @@ def _deepest_feasible_depth(problem, tip_path) -> float | None:
     def feasible(depth: float) -> bool:
         path = TipFollowingPath(problem.machine, dataclasses.replace(tip_path, depth=depth))
         q, qs, qss, _ = path.derivatives(s, order=2)
-        points, _ = motion_points(problem.machine, problem.load, q, qs, qss)
+        points = motion_points(problem.machine, problem.load, q, qs, qss)
         return not np.any(rows_at(limits, points).bound < 0)
 
     low, high = 0.0, float(tip_path.depth)
