@@ -39,7 +39,7 @@ class Load:
         try:
             soil = resolve_soil(soil)
         except InvalidProblem as error:
-            raise InvalidProblem(error.message.replace("unknown soil", f"unknown {field}.soil"),
+            raise InvalidProblem(error.message.replace("unknown soil", f"unknown {field}soil"),
                                  field=f"{field}soil", value=error.value,
                                  limit=error.limit) from None
         if soil is not None and not machine.extras.get("bucket_width_m", 0.0) > 0:
