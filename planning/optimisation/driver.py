@@ -35,6 +35,7 @@ import numpy as np
 
 from planning.errors import BudgetExceeded, Infeasible, SolverFailed
 from planning.optimisation.checks import DenseCheck, dense_check, squared_jerk_integral
+from planning.optimisation.frozen_rows import PASSES
 from planning.optimisation.motion import JointMotion, PathMotion
 from planning.optimisation.nlp import NlpSpec
 from planning.optimisation.result import MinJerkResult
@@ -116,20 +117,33 @@ class _Run:
         self.deadline = deadline
         self.iterations = 0
         self.solve_time = 0.0
+        self.passes = 0
         self.shortest: float | None = None
         self.unverified = ""        # what the last failed dense re-check found
         self.margin = getattr(formulation, "constraint_margin", CONSTRAINT_MARGIN)
 
     def _solve(self, x0, duration, weight, scale, margin, shrink) -> SolveOutcome:
-        try:
-            outcome = self.solver.solve(x0, self.f.bounds(duration, margin, shrink),
-                                        self.f.parameters(weight, scale), self.deadline)
-        except BudgetExceeded as error:
-            raise BudgetExceeded(f"minimum jerk exceeded its {self.budget_s:g} s time budget: "
-                                 f"{error.message}", field="budget_s",
-                                 value=self.budget_s) from None
-        self.iterations += outcome.iterations
-        self.solve_time += outcome.wall_time
+        """One solve from ``x0``; with a planned load's dynamic limits (the formulation's
+        ``frozen`` rows), solved again from the solution, with the rows taken at its own points,
+        until they hold there (``frozen_rows``)."""
+        frozen = getattr(self.f, "frozen", None)
+        for _ in range(PASSES + 1):
+            if frozen is not None:
+                frozen.freeze(*self.f.row_points(x0))
+            try:
+                outcome = self.solver.solve(x0, self.f.bounds(duration, margin, shrink),
+                                            self.f.parameters(weight, scale), self.deadline)
+            except BudgetExceeded as error:
+                raise BudgetExceeded(f"minimum jerk exceeded its {self.budget_s:g} s time "
+                                     f"budget: {error.message}", field="budget_s",
+                                     value=self.budget_s) from None
+            self.iterations += outcome.iterations
+            self.solve_time += outcome.wall_time
+            self.passes += 1
+            if (frozen is None or not outcome.success
+                    or frozen.holds(*self.f.row_points(outcome.x), margin)):
+                break
+            x0 = outcome.x
         return outcome
 
     def scale(self, x0: np.ndarray, weight: float, duration: float) -> float:

@@ -27,6 +27,8 @@ import casadi as ca
 import numpy as np
 
 from planning.kinematics import linkage
+from planning.optimisation.frozen_rows import (PASSES, ROWS_PER_POINT, FrozenRows,
+                                               symbolic_rows)
 from planning.kinematics.jet import Jet
 from planning.optimisation.nlp import IPOPT_OPTIONS
 from planning.optimisation.solver import SOLVERS, BuiltSolver, DeadlineCallback, Bounds
@@ -97,6 +99,17 @@ class Layout:
 
     intervals: int
     degree: int
+    load_rows: int = 0
+    """Rows per point of a planned load's dynamic limits (``frozen_rows``; 0: none)."""
+
+    @property
+    def load_points(self) -> int:
+        """Points with dynamic-limit rows: the interior knots, then the interval middles."""
+        return 2 * self.intervals - 1 if self.load_rows else 0
+
+    @property
+    def load_parameters(self) -> int:
+        return FrozenRows.parameter_count(self.load_points, self.load_rows) if self.load_rows else 0
 
     @property
     def controls(self) -> int:
@@ -109,7 +122,22 @@ class Layout:
 
     @property
     def parameter_count(self) -> int:
-        return 9 * (self.degree + 1) + 2
+        return 9 * (self.degree + 1) + self.load_parameters + 2
+
+
+def _middle(state, u, half):
+    """(s, s', s'') ``half`` (s) into an interval from its left knot's ``state`` under jerk
+    ``u`` (CasADi expressions or numbers)."""
+    s, sd, sdd = state
+    return (s + half * sd + half**2 / 2 * sdd + half**3 / 6 * u,
+            sd + half * sdd + half**2 / 2 * u, sdd + half * u)
+
+
+def _load_points(layout: Layout, state, control, first, rest) -> list:
+    """(s, s', s'') of the points with dynamic-limit rows, in ``Layout.load_points`` order."""
+    n = layout.intervals
+    return ([state(k) for k in range(1, n)]
+            + [_middle(state(k), control(k), (first if k == 0 else rest) / 2) for k in range(n)])
 
 
 def _build(layout: Layout):
@@ -129,6 +157,9 @@ def _build(layout: Layout):
 
     def state(k):
         return x[STATE * k], x[STATE * k + 1], x[STATE * k + 2]
+
+    def control(k):
+        return x[layout.controls + k]
 
     def coefficients(s):
         basis = ca.vertcat(*_chebyshev_basis(s, d))
@@ -160,11 +191,14 @@ def _build(layout: Layout):
         around = [x[layout.controls + i] for i in (k - 1, k) if 0 <= i < n]
         rows(state(k), around, kinematic=0 < k < n, first_interval=k <= 1)
     for k in range(n):
-        s, sd, sdd = state(k)
-        u = x[layout.controls + k]
-        half = (first if k == 0 else rest) / 2
-        rows((s + half * sd + half**2 / 2 * sdd + half**3 / 6 * u,
-              sd + half * sdd + half**2 / 2 * u, sdd + half * u), [u], first_interval=k == 0)
+        rows(_middle(state(k), control(k), (first if k == 0 else rest) / 2), [control(k)],
+             first_interval=k == 0)
+    if layout.load_rows:
+        start = 9 * width
+        points = _load_points(layout, state, control, first, rest)
+        g.append(symbolic_rows(p[start:start + layout.load_parameters],
+                               points, layout.load_rows))
+        kinds.extend([("load", r, False) for _ in points for r in range(layout.load_rows)])
     return x, p, duration * p[-1], ca.vertcat(*g), kinds
 
 
@@ -219,10 +253,12 @@ class Solution:
     iterations: int
     solve_time: float          # s
     build_time: float          # s
+    passes: int = 1
+    """Solves run (more than one: the dynamic limits' rows were taken again at the solution)."""
 
 
 def _bounds(layout: Layout, limits, boundary: Boundary, duration, margin: float,
-            kinds) -> Bounds:
+            kinds, load: FrozenRows | None = None) -> Bounds:
     lbx = np.full(layout.size, -np.inf)
     ubx = np.full(layout.size, np.inf)
     states_lb = lbx[:layout.controls].reshape(-1, STATE)
@@ -243,11 +279,16 @@ def _bounds(layout: Layout, limits, boundary: Boundary, duration, margin: float,
              "jerk": -limits.max_jerk}
     # The held start (a previous plan's state, within its limits but perhaps above this plan's
     # margin) is bounded by the limits themselves over its short first interval.
+    kinds = [item for item in kinds if item[0] != "load"]   # the last rows: bounds from ``load``
     keep = [1.0 if first and boundary.holds_jerk else 1.0 - margin for _kind, _j, first in kinds]
     lbg = np.array([0.0 if kind == "dynamics" else lower[kind][j] * f
                     for (kind, j, _first), f in zip(kinds, keep)])
     ubg = np.array([0.0 if kind == "dynamics" else upper[kind][j] * f
                     for (kind, j, _first), f in zip(kinds, keep)])
+    if load is not None:
+        upper_load = load.upper(1.0 - margin)
+        lbg = np.concatenate([lbg, np.full(upper_load.size, -np.inf)])
+        ubg = np.concatenate([ubg, upper_load])
     return Bounds(lbx, ubx, lbg, ubg)
 
 
@@ -268,18 +309,49 @@ def guess_law(duration: float, boundary: Boundary, layout: Layout):
     return np.concatenate([states.ravel(), u, [duration]])
 
 
+def _points_of(x: np.ndarray, layout: Layout, boundary: Boundary) -> tuple[np.ndarray, ...]:
+    """(s, u, x) = (s, s'', s'^2) (P,) each at the dynamic-limit points of a decision vector."""
+    n = layout.intervals
+    first = boundary.first_step or x[-1] / n
+    points = _load_points(layout, lambda k: tuple(x[STATE * k:STATE * k + 3]),
+                          lambda k: x[layout.controls + k], first, (x[-1] - first) / (n - 1))
+    s, sd, sdd = (np.array(column) for column in zip(*points))
+    return s, sdd, sd * sd
+
+
 def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
           duration: float | None, margin: float, deadline: float,
-          layout: Layout = Layout(INTERVALS, DEGREE)) -> Solution:
+          layout: Layout = Layout(INTERVALS, DEGREE), load=None,
+          rows: int = ROWS_PER_POINT) -> Solution:
     """The shortest (or, with ``duration``, a feasible) time law; ``SolveOutcome`` status in the
-    solution. ``BudgetExceeded`` past ``deadline`` (perf_counter, s)."""
+    solution. ``BudgetExceeded`` past ``deadline`` (perf_counter, s). ``load``: s (M,) -> the
+    rows of a planned load's dynamic limits (``planning.constraints``), planned as frozen rows
+    (``frozen_rows``: re-solved from the solution while they do not hold at its own points)."""
+    if load is not None:
+        frozen = FrozenRows.of(load, 2 * layout.intervals - 1, rows)
+        layout = Layout(layout.intervals, layout.degree, frozen.count)
     pool = SOLVERS.pool(("jerk_limited", layout), lambda: JerkSolver(layout))
+    iterations, wall, passes = 0, 0.0, 0
     with pool.checkout() as (solver, build_time):
         deadline += build_time      # a one-time build does not count against the plan's budget
         x0 = guess_law(duration or guess_duration, boundary, layout)
-        p = np.concatenate([series.parameters, [boundary.first_step, 1.0 / guess_duration]])
-        outcome = solver.solve(x0, _bounds(layout, limits, boundary, duration, margin,
-                                           solver.kinds), p, deadline)
+        for passes in range(1, PASSES + 2):
+            extra = np.zeros(0)
+            if load is not None:
+                frozen.freeze(*_points_of(x0, layout, boundary))
+                extra = frozen.parameters()
+            p = np.concatenate([series.parameters, extra,
+                                [boundary.first_step, 1.0 / guess_duration]])
+            outcome = solver.solve(x0, _bounds(layout, limits, boundary, duration, margin,
+                                               solver.kinds, frozen if load else None),
+                                   p, deadline)
+            iterations += outcome.iterations
+            wall += outcome.wall_time
+            if load is None or not outcome.success:
+                break
+            if frozen.holds(*_points_of(outcome.x, layout, boundary), margin):
+                break
+            x0 = outcome.x
     x = outcome.x
     n = layout.intervals
     first = boundary.first_step or x[-1] / n
@@ -287,7 +359,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
     law = PiecewiseCubic.integrate(steps, [0.0], [boundary.start[0]],
                                    [boundary.start[1]], x[layout.controls:layout.controls + n,
                                                           None])
-    return Solution(law, outcome.status, outcome.iterations, outcome.wall_time, build_time)
+    return Solution(law, outcome.status, iterations, wall, build_time, passes)
 
 
 def warm_up(layout: Layout = Layout(INTERVALS, DEGREE)) -> float:

@@ -136,7 +136,7 @@ def solve_path_min_jerk(machine: Machine, q_of_s: Callable, limits: RodLimits | 
                         duration: float | None = None, *, parameters=None,
                         time_weight: float = DEFAULT_TIME_WEIGHT,
                         intervals: int = DEFAULT_PATH_INTERVALS,
-                        budget_s: float = DEFAULT_BUDGET_S) -> MinJerkResult:
+                        budget_s: float = DEFAULT_BUDGET_S, load=None) -> MinJerkResult:
     """Minimum joint jerk along the path ``q_of_s``, rest to rest, s from 0 to 1.
 
     ``q_of_s(s)`` takes a CasADi SX scalar and returns the 3 joint angles (rad) as a CasADi
@@ -146,7 +146,8 @@ def solve_path_min_jerk(machine: Machine, q_of_s: Callable, limits: RodLimits | 
     with new parameters to plan a new path of the same family without a rebuild (a new function
     object is a new structure). The time law s(t) has ``intervals`` constant-s''' intervals.
     Other arguments and errors as ``solve_joint_min_jerk``; ``Unreachable`` if the path leaves a
-    joint range.
+    joint range. ``load``: s (M,) -> the rows of a planned load's dynamic limits along the path
+    (``planning.constraints``), held at the knots and interval middles (``frozen_rows``).
     """
     if not callable(q_of_s):
         raise InvalidProblem("q_of_s must be callable", field="path")
@@ -158,6 +159,6 @@ def solve_path_min_jerk(machine: Machine, q_of_s: Callable, limits: RodLimits | 
     time_weight = _positive(time_weight, "time_weight")
     budget_s = _positive(budget_s, "budget_s")
     n = _count(intervals, "intervals", MIN_INTERVALS)
-    formulation = PathFormulation(machine, q_of_s, parameters, limits, n)
+    formulation = PathFormulation(machine, q_of_s, parameters, limits, n, load)
     formulation.check_path()
     return driver.solve(formulation, machine, duration, time_weight, budget_s)

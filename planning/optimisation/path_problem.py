@@ -35,6 +35,7 @@ from planning.optimisation.joint_problem import (
     pump_limited,
     rest_to_rest_time,
 )
+from planning.optimisation.frozen_rows import FrozenRows, symbolic_rows
 from planning.optimisation.motion import PathMotion
 from planning.optimisation.nlp import NlpSpec
 from planning.optimisation.rod_rows import RodLayout, RodPoint, rod_bounds
@@ -91,7 +92,7 @@ class PathFormulation:
     intervals."""
 
     def __init__(self, machine: Machine, q_of_s, parameters: np.ndarray, limits: RodLimits,
-                 intervals: int) -> None:
+                 intervals: int, load=None) -> None:
         self.machine = machine
         self.limits = limits
         self.flow = pump_limited(machine, limits)
@@ -106,6 +107,9 @@ class PathFormulation:
         self._path_values = PathEvaluator(functions.path_values, self.path_parameters)
         self._rod_motion = PathEvaluator(functions.rod_motion, self.path_parameters)
         self._travel_cache: np.ndarray | None = None
+        self.frozen = None if load is None else FrozenRows.of(load, 2 * intervals - 1)
+        """A planned load's dynamic limits (``frozen_rows``) at the interior knots and the
+        interval middles: ``load`` is s (M,) -> their rows (``planning.constraints``)."""
 
     constraint_margin = 1e-3
     """Relative margin of the rod rows: they hold 99.9 % of each limit. With full rows at the
@@ -116,7 +120,7 @@ class PathFormulation:
     def key(self) -> tuple:
         """What the built solver depends on (the path function object itself, not its values)."""
         return ("path", self.machine, self.q_of_s, self.path_parameters.size, self.intervals,
-                self.flow)
+                self.flow, self.frozen.count if self.frozen else 0)
 
     rest_to_rest = True
 
@@ -157,8 +161,10 @@ class PathFormulation:
         functions = path_stacks(self.machine, self.q_of_s, self.path_parameters.size)
         jerk_stack, rod_stack = functions.jerk_stack, functions.rod_stack
         x = ca.SX.sym("x", self.size)
-        p = ca.SX.sym("p", 2 + self.path_parameters.size)
-        path_p = p[2:]
+        load_parameters = (FrozenRows.parameter_count(2 * steps - 1, self.frozen.count)
+                           if self.frozen else 0)
+        p = ca.SX.sym("p", 2 + self.path_parameters.size + load_parameters)
+        path_p = p[2:2 + self.path_parameters.size]
         duration = x[-1]
         h = duration / steps
 
@@ -213,6 +219,9 @@ class PathFormulation:
             points.append(RodPoint(rod_stack(x[i], path_p), (i,) * 3, (i + 1,) * 3, (i + 2,) * 3))
         layout = RodLayout(points, [], machine_flow_coefficients(self.machine) if self.flow
                            else None)
+        if self.frozen:
+            g.append(symbolic_rows(p[2 + self.path_parameters.size:],
+                                   self._load_points(lambda i: x[i]), self.frozen.count))
         residuals = ca.vertcat(*residuals)
         if jerk_stack.n_instructions() <= EXACT_HESSIAN_INSTRUCTIONS:
             return NlpSpec(x, p, p[1] * ca.sumsqr(residuals) + p[0] * duration, ca.vertcat(*g),
@@ -241,11 +250,26 @@ class PathFormulation:
         rod_lower, rod_upper = rod_bounds(self.limits, margin, 2 * self.intervals - 1, 0,
                                           self.flow)
         zeros = np.zeros((STATE + MIDDLE) * self.intervals)
-        return Bounds(lbx, ubx, np.concatenate([zeros, rod_lower]),
-                      np.concatenate([zeros, rod_upper]))
+        load_upper = self.frozen.upper(1.0 - margin) if self.frozen else np.zeros(0)
+        return Bounds(lbx, ubx, np.concatenate([zeros, np.full(load_upper.size, -np.inf),
+                                                rod_lower]),
+                      np.concatenate([zeros, load_upper, rod_upper]))
 
     def parameters(self, time_weight: float, scale: float) -> np.ndarray:
-        return np.concatenate([[time_weight / scale, 1.0 / scale], self.path_parameters])
+        return np.concatenate([[time_weight / scale, 1.0 / scale], self.path_parameters,
+                               self.frozen.parameters() if self.frozen else []])
+
+    def _load_points(self, value) -> list:
+        """(s, s', s'') of the dynamic-limit points, the interior knots then the interval
+        middles, from ``value(i)``: entry i of the decision vector."""
+        knots = [STATE * k for k in range(1, self.intervals)]
+        middles = [self._m0 + MIDDLE * k for k in range(self.intervals)]
+        return [(value(i), value(i + 1), value(i + 2)) for i in knots + middles]
+
+    def row_points(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(s, u, x) = (s, s'', s'^2) (P,) each at the dynamic-limit points of ``x``."""
+        s, sd, sdd = (np.array(column) for column in zip(*self._load_points(lambda i: x[i])))
+        return s, sdd, sd * sd
 
     def quintic_duration(self) -> float:
         """Shortest duration (s) of the quintic time law on a grid: the free-time guess."""

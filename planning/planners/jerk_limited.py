@@ -7,8 +7,10 @@ constant s''' on N intervals and least duration under |rod jerk| <= ``max_jerk``
 for every path). The law is then re-checked on the exact path, on a dense grid and both sides of
 every knot: from rest it is stretched uniformly by the exact factor that brings every peak within
 its limit (rates ~ 1/T, accelerations ~ 1/T^2, jerks ~ 1/T^3); from a moving state, where a
-stretch would change the boundary rates, it is solved again with a wider margin. Pump flow and
-the dynamic limits of a planned load are met the same way (not as rows of the NLP).
+stretch would change the boundary rates, it is solved again with a wider margin. Pump flow is
+met the same way (not a row of the NLP). A planned load's dynamic limits (cylinder force, valve
+capacity) are rows of the NLP, from ``planning.constraints`` (``frozen_rows``), and re-checked
+exactly on the dense grid like the others.
 
 A moving start or end (joint or rod rates, and a start jerk) becomes path rates
 (``boundary.path_rates``): the plan then starts in exactly that state, a replan from a previous
@@ -28,7 +30,7 @@ from planning.errors import Infeasible, SolverFailed
 from planning.interpolation.time_laws import QuinticLaw
 from planning.machine.model import JOINTS
 from planning.planners.boundary import check_boundary_state, end_poses, path_rates
-from planning.planners.load_limits import load_stretch
+from planning.planners.load_limits import load_stretch, path_rows
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
                                               plan_segments, unit_peaks)
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
@@ -155,10 +157,14 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
 
     series = _series(problem.machine, path)
     guess = _guess_duration(problem, path)
+    coefficients = path_coefficients(problem, path)
+    load = path_rows(problem, path, coefficients, tip_path)
     margin, report = MARGIN, {"iterations": 0, "solve_time": 0.0, "build_time": 0.0,
-                              "start_jerk_held": boundary.holds_jerk}
+                              "start_jerk_held": boundary.holds_jerk, "passes": 0}
     for attempt in range(RESOLVES + 1):
-        solution = solve(series, problem.limits, boundary, guess, duration, margin, deadline)
+        solution = solve(series, problem.limits, boundary, guess, duration, margin, deadline,
+                         load=load)
+        report["passes"] += solution.passes
         report["iterations"] += solution.iterations
         report["solve_time"] += solution.solve_time
         report["build_time"] += solution.build_time
@@ -181,7 +187,7 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
         peaks = dense_peaks(problem, path, law)
         rate, acceleration, jerk, reason = _ratios(peaks, problem.limits)
         law_shape = CubicTimeLaw(law)
-        dynamic = load_stretch(problem, path, law_shape, path_coefficients(problem, path),
+        dynamic = load_stretch(problem, path, law_shape, coefficients,
                                dense_times(law_shape), tip_path) / law.duration
         factor = max(rate, math.sqrt(acceleration), jerk ** (1 / 3), dynamic)
         if factor <= ACCEPTED:
@@ -197,8 +203,8 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
             boundary = replace(boundary, hold=False)
             report["start_jerk_held"] = False
             continue
-        # Ratios over 1 between the rows, or a planned load's dynamic limits (not rows of the
-        # NLP): widen the margin of every row by what was seen.
+        # Ratios over 1 between the rows (or a planned load's dynamic limits where their rows'
+        # points did not settle): widen the margin of every row by what was seen.
         worst = max(rate, acceleration, jerk, dynamic)
         margin = 1.0 - (1.0 - margin) / (worst * (1.0 + 1e-3)) + 1e-4
     raise SolverFailed(f"after {RESOLVES} re-solves at wider margins the jerk-limited plan from "

@@ -82,6 +82,22 @@ def check_feasible_at_some_speed(problem, path, coefficients, s, tip_path=None) 
         raise _infeasible_at_any_speed(problem, q, rows, (int(point), int(row)), tip_path)
 
 
+FEASIBLE_POINTS = 201
+"""Points in s at which a path is checked feasible at some speed before an optimiser plans it."""
+
+
+def path_rows(problem, path, coefficients, tip_path=None):
+    """For an optimiser's NLP (``planning.optimisation.frozen_rows``): s (M,) -> the dynamic
+    limits' rows at those points of ``path``, or None without dynamic limits. ``Infeasible``
+    first (as ``load_stretch``) when gravity and soil alone break a limit on the path."""
+    limits = load_limits(problem)
+    if not limits:
+        return None
+    check_feasible_at_some_speed(problem, path, coefficients,
+                                 np.linspace(0.0, 1.0, FEASIBLE_POINTS), tip_path)
+    return lambda s: rows_at(limits, _points(problem, path, coefficients, s))
+
+
 def _infeasible_at_any_speed(problem, q, rows, where, tip_path=None) -> Infeasible:
     """The answer when no speed helps: at joint angles ``q`` (1, 3), the (point, row) ``where``
     of ``rows`` has a negative bound."""

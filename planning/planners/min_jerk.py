@@ -22,7 +22,8 @@ from planning.kinematics.tip import inverse_kinematics, tip_pose
 from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
-from planning.planners.load_limits import motion_force_peaks, motion_stretch
+from planning.planners.load_limits import motion_force_peaks, motion_stretch, path_rows
+from planning.planners.path_following import path_coefficients
 from planning.planners.peaks import joint_motion_peaks
 from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
@@ -75,6 +76,12 @@ def _path_parameters(problem: PlanProblem, tip_path) -> tuple[str, np.ndarray]:
     return kind, parameters
 
 
+def _load_rows(problem: PlanProblem, tip_path):
+    """s -> the dynamic limits' rows along ``tip_path`` (None without them), for the NLP."""
+    path = checked_tip_following_path(problem.machine, tip_path)
+    return path_rows(problem, path, path_coefficients(problem, path), tip_path)
+
+
 def _solve(problem: PlanProblem, duration: float | None):
     """One optimiser result per rest-to-rest segment."""
     # Imported here: planning.optimisation builds on planning.planners.problem, and casadi loads
@@ -92,13 +99,15 @@ def _solve(problem: PlanProblem, duration: float | None):
         raise InvalidProblem("Cartesian paths are planned from rest to rest: boundary velocities "
                              "and accelerations must be zero", field="start_velocity")
     families = [_path_parameters(problem, tip_path) for tip_path in problem.path.segments]
+    loads = [_load_rows(problem, tip_path) for tip_path in problem.path.segments]
 
     def solve_all(durations):
         return [solve_path_min_jerk(problem.machine, _path_family(problem.machine, kind),
                                     problem.limits, segment_duration, parameters=parameters,
                                     time_weight=weight, intervals=PATH_INTERVALS,
-                                    budget_s=problem.budget_s)
-                for (kind, parameters), segment_duration in zip(families, durations)]
+                                    budget_s=problem.budget_s, load=load)
+                for (kind, parameters), segment_duration, load
+                in zip(families, durations, loads)]
 
     if duration is None or len(families) == 1:
         return solve_all([duration] * len(families))

@@ -1,0 +1,139 @@
+"""The dynamic limits of ``planning.constraints`` as rows of an NLP whose path points move.
+
+Each dynamic limit (cylinder force, valve capacity) is given by ``planning.constraints`` as rows
+``a u + b x <= bound`` at points of a path, (u, x) = (s'', s'^2), with ``a``, ``b``, ``bound``
+depending on s. In the optimisers' NLPs the points are the knots and interval middles of a time
+law, and their s is itself a decision. The rows are therefore *frozen*: their coefficients and
+their slopes in s are taken at the s of each point of the iterate the solve starts from, s0
+(solver parameters and row bounds), and the NLP holds the first-order rows
+
+    (a + a_s d) u + (b + b_s d) x <= bound + bound_s d,      d = s - s0,
+
+exact to O(d^2). When the rows taken again at the solution's own s do not hold there, the
+problem is solved again from the solution with the rows taken there (``PASSES`` at most). The
+slopes are one-sided differences limited to the smaller of the two (zero where they disagree in
+sign), so that a row that jumps (where a rod reverses, the friction and the valve's side change)
+does not get a huge slope from the jump. The
+limits are never written here: ``rows_at`` is the one definition, evaluated numerically; each
+row is scaled by its own bound so that Ipopt sees values near 1. What the rows cannot see
+(between points, or a last pass that did not settle) is the planners' exact dense re-check's,
+as before.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from planning.constraints.base import Rows
+
+PASSES = 4
+"""Most re-solves with the rows taken at the last solution's points."""
+SETTLED = 0.0
+"""The rows hold at the solution's own points when every value / bound is within 1 - SETTLED x
+the rows' margin: half the margin is room for the points' s to move once more."""
+SCALE_FLOOR = 1e-3
+"""Smallest row scale, as a fraction of the largest bound of the same row over the points."""
+ROWS_PER_POINT = 3
+"""Rows per point the NLP holds (of 12: force extending and retracting, valve capacity and
+inlet speed, per cylinder): the nearest to their bounds at the iterate. Each row costs Ipopt's
+linear algebra more than its evaluation (all 12 at every knot and middle: 4x the solve time); a
+row left out that binds is seen by the next pass, or by the dense re-check."""
+SLOPE_STEP = 1e-4
+"""Step in s of the one-sided differences that give the rows' slopes."""
+
+
+@dataclass
+class FrozenRows:
+    """The rows of ``rows_at`` (s (P,) -> ``Rows`` (P, R)) frozen at P points of an NLP."""
+
+    rows_at: Callable[[np.ndarray], Rows]
+    points: int
+    count: int
+    """R: rows per point (fixed per set of limits: it is part of the solver's structure)."""
+    s0: np.ndarray = field(init=False)
+    values: np.ndarray = field(init=False)
+    """(6, P, R): a, b, bound and their slopes in s, each row scaled by its bound."""
+
+    def __post_init__(self) -> None:
+        self.s0 = np.zeros(self.points)
+        self.values = np.zeros((6, self.points, self.count))
+
+    @classmethod
+    def of(cls, rows_at: Callable[[np.ndarray], Rows], points: int,
+           rows: int = ROWS_PER_POINT) -> "FrozenRows":
+        """``rows`` per point at most: the NLP holds, at each point, the rows nearest to their
+        bounds at the iterate the rows are frozen at (``freeze``)."""
+        return cls(rows_at, points, min(rows, rows_at(np.array([0.5])).a.shape[1]))
+
+    @staticmethod
+    def parameter_count(points: int, count: int) -> int:
+        """Solver parameters of ``points`` points with ``count`` rows each."""
+        return points + 5 * points * count
+
+    def freeze(self, s: np.ndarray, u: np.ndarray, x: np.ndarray) -> None:
+        """Take the rows and their slopes at the points' ``s`` (P,), each scaled by its bound:
+        at each point the ``count`` rows nearest to their bounds at (u, x) (P,) = (s'', s'^2)."""
+        s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+        stacked = self.rows_at(np.concatenate([s, np.minimum(s + SLOPE_STEP, 1.0),
+                                               np.maximum(s - SLOPE_STEP, 0.0)]))
+        a, b, bound = (np.split(part, 3) for part in (stacked.a, stacked.b, stacked.bound))
+        largest = np.max(np.abs(bound[0]), axis=0, keepdims=True)
+        scale = np.maximum(np.abs(bound[0]), np.maximum(SCALE_FLOOR * largest, 1e-12))
+        up = (np.minimum(s + SLOPE_STEP, 1.0) - s)[:, None]
+        down = (s - np.maximum(s - SLOPE_STEP, 0.0))[:, None]
+
+        def slope(values):
+            ahead = np.where(up > 0, (values[1] - values[0]) / np.where(up > 0, up, 1.0), np.nan)
+            behind = np.where(down > 0, (values[0] - values[2]) / np.where(down > 0, down, 1.0),
+                              np.nan)
+            ahead, behind = np.where(np.isnan(ahead), behind, ahead), np.where(
+                np.isnan(behind), ahead, behind)
+            limited = np.where(np.abs(ahead) < np.abs(behind), ahead, behind)
+            return np.where(ahead * behind > 0, limited, 0.0)
+
+        values = np.stack([a[0], b[0], bound[0], slope(a), slope(b), slope(bound)]) / scale
+        nearness = (values[0] * np.asarray(u)[:, None] + values[1] * np.asarray(x)[:, None]
+                    - values[2])
+        chosen = np.argsort(-nearness, axis=1, kind="stable")[:, :self.count]
+        self.s0 = s
+        self.values = np.take_along_axis(values, chosen[None], axis=2)
+
+    def parameters(self) -> np.ndarray:
+        """The solver parameters of the frozen rows: s0, then a, b, a_s, b_s, bound_s point by
+        point (the bounds themselves are the rows' upper bounds, ``upper``)."""
+        return np.concatenate([self.s0, *(self.values[i].ravel() for i in (0, 1, 3, 4, 5))])
+
+    def upper(self, keep: float) -> np.ndarray:
+        """(P R,) upper bounds of the rows: each bound times ``keep`` (1 - margin)."""
+        bound = self.values[2]
+        return (np.where(bound > 0, keep, 1.0) * bound).ravel()
+
+    def holds(self, s, u, x, margin: float) -> bool:
+        """Whether the rows taken at ``s`` hold at (u, x) (P,) each to within
+        1 - ``SETTLED`` x ``margin`` of their bounds."""
+        rows = self.rows_at(np.clip(np.asarray(s, dtype=float), 0.0, 1.0))
+        value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
+        keep = 1.0 - SETTLED * margin
+        return bool(np.all(value <= np.where(rows.bound > 0, keep, 1.0) * rows.bound))
+
+
+def symbolic_rows(parameters: ca.SX, points: list, count: int) -> ca.SX:
+    """The frozen rows less their bounds as CasADi expressions: ``points`` [(s, s', s''), ...]
+    (P) of the decision vector, ``parameters`` the slice ``FrozenRows.parameters`` fills;
+    (P R,) rows, point by point."""
+    p = len(points)
+    size = p * count
+    s0 = parameters[:p]
+    a, b, a_s, b_s, bound_s = (parameters[p + i * size:p + (i + 1) * size] for i in range(5))
+    rows = []
+    for i, (s, sd, sdd) in enumerate(points):
+        d = s - s0[i]
+        x = sd * sd
+        for r in range(count):
+            k = i * count + r
+            rows.append(a[k] * sdd + b[k] * x + d * (a_s[k] * sdd + b_s[k] * x - bound_s[k]))
+    return ca.vertcat(*rows) if rows else ca.SX(0, 1)
