@@ -13,6 +13,9 @@
 3. Replans on a real uvicorn (one worker, loopback, one client): a levelling plan's state at
    ``--replans`` different samples sent as the start of a new line to the end of the ground,
    request to answer, for each method (a new path every request, as a replan is).
+4. With ``--gap`` only: where the jerk-limited plan's extra time over TOPP-RA comes from, on our
+   two paths: the same NLP at 32 and 128 intervals (discretisation) with the machine file's jerk
+   limits times 1, 2, 4, 16 and 100 (the jerk limit itself).
 """
 
 from __future__ import annotations
@@ -149,13 +152,41 @@ def replan_table(replans: int) -> None:
             print(f"| {method} | {len(samples)} | {answered} | {p50:.1f} | {p90:.1f} | {shown} |")
 
 
+def gap_table(settings, machine) -> None:
+    import dataclasses
+    from unittest import mock
+
+    import planning.optimisation.jerk_limited as nlp
+
+    print("| path | TOPP-RA T (s) | jerk limit | jerk-limited T, 32 intervals (s) | "
+          "128 intervals (s) |")
+    print("| --- | --- | --- | --- | --- |")
+    for name in ("joint, 2 waypoints", "cartesian spline, 3 waypoints"):
+        problem = _problem(PATHS[name], settings, machine, method="jerk_limited")
+        toppra = plan(problem, "toppra").duration
+        for factor in (1, 2, 4, 16, 100):
+            limits = dataclasses.replace(problem.limits, max_jerk=problem.limits.max_jerk * factor)
+            cells = []
+            for intervals in (32, 128):
+                defaults = (nlp.Layout(intervals, nlp.DEGREE), *nlp.solve.__defaults__[1:])
+                with mock.patch.object(nlp.solve, "__defaults__", defaults):
+                    duration = plan(dataclasses.replace(problem, limits=limits, budget_s=120.0),
+                                    "jerk_limited").duration
+                cells.append(f"{duration:.4f} (+{duration / toppra - 1:.1%})")
+            print(f"| {name} | {toppra:.4f} | x{factor} | {' | '.join(cells)} |", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=10)
     parser.add_argument("--replans", type=int, default=30)
+    parser.add_argument("--gap", action="store_true", help="only the duration-gap table")
     arguments = parser.parse_args()
     settings = Settings.from_environment()
     machine = MachineCatalog(settings.models_dir).get(settings.default_machine)
+    if arguments.gap:
+        gap_table(settings, machine)
+        return
     durations = plans_table(settings, machine, arguments.calls)
     simulation_table(settings, machine, durations)
     replan_table(arguments.replans)

@@ -18,7 +18,6 @@ planner), with a load but the dynamic limits off (forces reported only), and on 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import statistics
 import time
 
@@ -28,7 +27,7 @@ from fastapi.testclient import TestClient
 from service.app import create_app
 from service.settings import Settings
 
-METHODS = ("quintic", "lspb", "toppra", "min_jerk")
+METHODS = ("quintic", "lspb", "toppra", "min_jerk", "jerk_limited")
 PATHS = {
     "paper-digging": {"scenario": "paper-digging"},
     "shallower cut 0.3 m": {"path": {"kind": "digging", "start": [3.8, -1.1], "end": [1.8, -1.1],
@@ -129,8 +128,8 @@ def main() -> None:
     args = parser.parse_args()
     speed(args.calls)
     if not args.speed:
-        client = TestClient(create_app(dataclasses.replace(Settings.from_environment(),
-                                                           log_level="warning")))
+        client = TestClient(create_app(Settings.from_environment().model_copy(
+            update={"log_level": "warning"})))
         with client:
             table(client)
 

@@ -98,9 +98,8 @@ class FrozenRows:
         values = np.stack([a[0], b[0], bound[0], slope(a), slope(b), slope(bound)]) / scale
         nearness = (values[0] * np.asarray(u)[:, None] + values[1] * np.asarray(x)[:, None]
                     - values[2])
-        chosen = np.argsort(-nearness, axis=1, kind="stable")[:, :self.count]
         self.s0 = s
-        self.values = np.take_along_axis(values, chosen[None], axis=2)
+        self.values = nearest(values, nearness, self.count)
 
     def parameters(self) -> np.ndarray:
         """The solver parameters of the frozen rows: s0, then a, b, a_s, b_s, bound_s point by
@@ -136,4 +135,94 @@ def symbolic_rows(parameters: ca.SX, points: list, count: int) -> ca.SX:
         for r in range(count):
             k = i * count + r
             rows.append(a[k] * sdd + b[k] * x + d * (a_s[k] * sdd + b_s[k] * x - bound_s[k]))
+    return ca.vertcat(*rows) if rows else ca.SX(0, 1)
+
+
+def nearest(values: np.ndarray, nearness: np.ndarray, count: int) -> np.ndarray:
+    """``values`` (K, P, R) reduced to the ``count`` rows per point of largest ``nearness``
+    (P, R): (K, P, count)."""
+    chosen = np.argsort(-nearness, axis=1, kind="stable")[:, :count]
+    return np.take_along_axis(values, chosen[None], axis=2)
+
+
+STATE_STEP = 1e-6
+"""Relative step of the forward differences of the joint-space rows in the state."""
+
+
+@dataclass
+class FrozenJointRows:
+    """The rows of ``rows_at`` ((q, qd, qdd) (P, 3) each -> ``Rows`` (P, R) at (u, x) = (0, 1),
+    ``planning.constraints.motion_points``) frozen at P points of a joint-space NLP.
+
+    In joint space the rod force is linear in qdd and quadratic in qd, with coefficients that
+    depend on q: each row r(z) = b(z) - bound(z) <= 0, z = (q, qd, qdd) (9,), is held to first
+    order about the frozen state, ``r(z0) + dr/dz (z - z0) <= 0`` (forward differences of the
+    one definition), and re-frozen at the solution while it does not hold there exactly."""
+
+    rows_at: Callable[[np.ndarray, np.ndarray, np.ndarray], Rows]
+    points: int
+    count: int
+    gradient: np.ndarray = field(init=False)
+    """(P, count, 9) dr/dz, scaled."""
+    offset: np.ndarray = field(init=False)
+    """(P, count): dr/dz z0 - r(z0), scaled: the rows' upper bounds."""
+    scale: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.gradient = np.zeros((self.points, self.count, 9))
+        self.offset = np.zeros((self.points, self.count))
+
+    @classmethod
+    def of(cls, rows_at, points: int, rows: int = ROWS_PER_POINT) -> "FrozenJointRows":
+        z = np.zeros((1, 3))
+        return cls(rows_at, points, min(rows, rows_at(z + 0.1, z, z).a.shape[1]))
+
+    @staticmethod
+    def parameter_count(points: int, count: int) -> int:
+        return 9 * points * count
+
+    def _residuals(self, q, qd, qdd) -> tuple[np.ndarray, np.ndarray]:
+        rows = self.rows_at(q, qd, qdd)
+        return rows.b - rows.bound, rows.bound
+
+    def freeze(self, q, qd, qdd) -> None:
+        z = np.concatenate([q, qd, qdd], axis=1)          # (P, 9)
+        p = z.shape[0]
+        steps = STATE_STEP * np.maximum(np.abs(z), 1.0)
+        w = np.repeat(z[None], 10, axis=0)                # z, then z + step e_i, i = 0..8
+        w[1:, :, :] += np.eye(9)[:, None, :] * steps[None]
+        w = w.reshape(-1, 9)
+        residual, bounds = self._residuals(w[:, :3], w[:, 3:6], w[:, 6:])
+        residual = residual.reshape(10, p, -1)
+        base, bound = residual[0], bounds[:p]
+        gradient = np.moveaxis((residual[1:] - base) / steps.T[:, :, None], 0, -1)  # (P, R, 9)
+        largest = np.max(np.abs(bound), axis=0, keepdims=True)
+        scale = np.maximum(np.abs(bound), np.maximum(SCALE_FLOOR * largest, 1e-12))
+        offset = np.einsum("prk,pk->pr", gradient, z) - base
+        stacked = np.concatenate([gradient / scale[..., None], (offset / scale)[..., None],
+                                  (bound / scale)[..., None]], axis=-1)
+        chosen = nearest(stacked.transpose(2, 0, 1), base / scale, self.count).transpose(1, 2, 0)
+        self.gradient, self.offset, self.bound = (chosen[..., :9], chosen[..., 9],
+                                                  chosen[..., 10])
+
+    def parameters(self) -> np.ndarray:
+        return self.gradient.ravel()
+
+    def upper(self, keep: float) -> np.ndarray:
+        """(P R,) upper bounds of the rows: the margin takes (1 - keep) of each bound."""
+        return (self.offset - np.where(self.bound > 0, 1.0 - keep, 0.0) * self.bound).ravel()
+
+    def holds(self, q, qd, qdd, margin: float) -> bool:
+        residual, bound = self._residuals(q, qd, qdd)
+        return bool(np.all(residual <= -np.where(bound > 0, SETTLED * margin, 0.0) * bound))
+
+
+def symbolic_joint_rows(parameters: ca.SX, points: list, count: int) -> ca.SX:
+    """The frozen joint-space rows dr/dz z as CasADi expressions: ``points`` [z, ...] (P) of
+    (9,) expressions of the decision vector; (P R,) rows, point by point."""
+    rows = []
+    for i, z in enumerate(points):
+        for r in range(count):
+            k = 9 * (i * count + r)
+            rows.append(ca.dot(parameters[k:k + 9], z))
     return ca.vertcat(*rows) if rows else ca.SX(0, 1)

@@ -32,6 +32,7 @@ from planning.errors import InvalidProblem
 from planning.interpolation.quintic import QuinticSpline
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.machine.model import Machine
+from planning.optimisation.frozen_rows import FrozenJointRows, symbolic_joint_rows
 from planning.optimisation.motion import JointMotion
 from planning.optimisation.nlp import NlpSpec
 from planning.optimisation.rod_rows import (
@@ -107,7 +108,7 @@ class JointFormulation:
     segment."""
 
     def __init__(self, machine: Machine, waypoints: np.ndarray, boundary: BoundaryState,
-                 limits: RodLimits, intervals_per_segment: int) -> None:
+                 limits: RodLimits, intervals_per_segment: int, load=None) -> None:
         self.machine = machine
         self.waypoints = np.asarray(waypoints, dtype=float)
         self.boundary = boundary
@@ -119,6 +120,10 @@ class JointFormulation:
         self._u0 = STATE * (self.intervals + 1)
         self._d0 = self._u0 + 3 * self.intervals
         self.size = self._d0 + self.segments
+        self.frozen = (None if load is None
+                       else FrozenJointRows.of(load, 2 * self.intervals - 1))
+        """A planned load's dynamic limits (``frozen_rows``) at the interior knots and the
+        interval middles: ``load`` is (q, qd, qdd) -> their rows (``planning.constraints``)."""
 
     constraint_margin = 5e-3
     """Relative margin of the rod rows: they hold 99.5 % of each limit. Between knots the rod
@@ -129,7 +134,8 @@ class JointFormulation:
     @property
     def key(self) -> tuple:
         """What the built solver depends on."""
-        return ("joint", self.machine, self.segments, self.n, self.flow)
+        return ("joint", self.machine, self.segments, self.n, self.flow,
+                self.frozen.count if self.frozen else 0)
 
     @property
     def rest_to_rest(self) -> bool:
@@ -139,7 +145,9 @@ class JointFormulation:
 
     def spec(self) -> NlpSpec:
         x = ca.SX.sym("x", self.size)
-        p = ca.SX.sym("p", 2)
+        p = ca.SX.sym("p", 2 + (FrozenJointRows.parameter_count(2 * self.intervals - 1,
+                                                                 self.frozen.count)
+                                if self.frozen else 0))
         stack = cylinder_stack(self.machine)
         durations = x[self._d0:]
         g, jerk = [], 0
@@ -161,6 +169,9 @@ class JointFormulation:
             q1, v1 = x[i + STATE:i + STATE + 3], x[i + STATE + 3:i + STATE + 6]
             for w0, w1, m0, m1 in RANGE_ROW_WEIGHTS:
                 g.append(w0 * q0 + w1 * q1 + h * (m0 * v0 + m1 * v1))
+        if self.frozen:
+            g.append(symbolic_joint_rows(p[2:], self._load_points(x, lambda v: ca.vertcat(*v)),
+                                         self.frozen.count))
         knots = []
         for k in range(self.intervals + 1):
             i = STATE * k
@@ -193,13 +204,35 @@ class JointFormulation:
         total = [duration, duration] if duration is not None else [-np.inf, np.inf]
         zeros = np.zeros(STATE * self.intervals)
         rows = self.intervals * len(RANGE_ROW_WEIGHTS)
+        load_upper = self.frozen.upper(1.0 - margin) if self.frozen else np.zeros(0)
         return Bounds(lbx, ubx,
-                      np.concatenate([zeros, total[:1], np.tile(low, rows), rod_lower]),
-                      np.concatenate([zeros, total[1:], np.tile(high, rows), rod_upper]))
+                      np.concatenate([zeros, total[:1], np.tile(low, rows),
+                                      np.full(load_upper.size, -np.inf), rod_lower]),
+                      np.concatenate([zeros, total[1:], np.tile(high, rows), load_upper,
+                                      rod_upper]))
 
-    @staticmethod
-    def parameters(time_weight: float, scale: float) -> np.ndarray:
-        return np.array([time_weight / scale, 1.0 / scale])
+    def parameters(self, time_weight: float, scale: float) -> np.ndarray:
+        return np.concatenate([[time_weight / scale, 1.0 / scale],
+                               self.frozen.parameters() if self.frozen else []])
+
+    def _load_points(self, x, join) -> list:
+        """(q, qd, qdd) (9,) of the dynamic-limit points, the interior knots then the interval
+        middles (the exact cubic), from the decision vector ``x``; ``join`` stacks three
+        3-vectors (``ca.vertcat`` or ``np.concatenate``)."""
+        points = [x[STATE * k:STATE * k + STATE] for k in range(1, self.intervals)]
+        for k in range(self.intervals):
+            h = x[self._d0 + k // self.n] / self.n / 2
+            i = STATE * k
+            q, v, a = x[i:i + 3], x[i + 3:i + 6], x[i + 6:i + 9]
+            u = x[self._u0 + 3 * k:self._u0 + 3 * k + 3]
+            points.append(join([q + h * v + h * h / 2 * a + h**3 / 6 * u,
+                                v + h * a + h * h / 2 * u, a + h * u]))
+        return points
+
+    def row_points(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(q, qd, qdd) (P, 3) each at the dynamic-limit points of ``x``."""
+        z = np.stack(self._load_points(x, np.concatenate))
+        return z[:, :3], z[:, 3:6], z[:, 6:]
 
     def _fractions(self) -> np.ndarray:
         """Segment shares of the duration, as the quintic planner shares them (rod travel/speed)."""

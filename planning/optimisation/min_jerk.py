@@ -108,7 +108,7 @@ def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None =
                          boundary: BoundaryState | None = None, duration: float | None = None, *,
                          time_weight: float = DEFAULT_TIME_WEIGHT,
                          intervals_per_segment: int = DEFAULT_INTERVALS_PER_SEGMENT,
-                         budget_s: float = DEFAULT_BUDGET_S) -> MinJerkResult:
+                         budget_s: float = DEFAULT_BUDGET_S, load=None) -> MinJerkResult:
     """Minimum joint jerk through ``waypoints`` (M, 3) rad, visited in order.
 
     ``limits`` default to the machine's; ``boundary`` (joint velocity and acceleration at both
@@ -119,6 +119,9 @@ def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None =
     Raises ``InvalidProblem`` (malformed input), ``Unreachable`` (a waypoint outside a joint range),
     ``Infeasible`` (``limit`` = the shortest feasible duration, s), ``BudgetExceeded`` (past
     ``budget_s`` s of solving), ``SolverFailed``. At most ``MAX_WAYPOINTS`` waypoints.
+    ``load``: (q, qd, qdd) (P, 3) each -> the rows of a planned load's dynamic limits at (u, x) =
+    (0, 1) (``planning.constraints.motion_points``), held at the knots and interval middles
+    (``frozen_rows``).
     """
     waypoints = _waypoints(machine, waypoints)
     limits = limits if limits is not None else RodLimits.of(machine)
@@ -128,7 +131,7 @@ def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None =
     budget_s = _positive(budget_s, "budget_s")
     n = _count(intervals_per_segment, "intervals_per_segment", MIN_INTERVALS)
     check_boundary_state(machine, waypoints, boundary, limits, driver.ACCEPTED_RATIO)
-    formulation = JointFormulation(machine, waypoints, boundary, limits, n)
+    formulation = JointFormulation(machine, waypoints, boundary, limits, n, load)
     return driver.solve(formulation, machine, duration, time_weight, budget_s)
 
 

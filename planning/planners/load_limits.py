@@ -98,6 +98,16 @@ def path_rows(problem, path, coefficients, tip_path=None):
     return lambda s: rows_at(limits, _points(problem, path, coefficients, s))
 
 
+def motion_rows(problem):
+    """For a joint-space optimiser's NLP: (q, qd, qdd) (M, 3) each -> the dynamic limits' rows
+    of that motion at (u, x) = (0, 1) (``motion_points``), or None without dynamic limits."""
+    limits = load_limits(problem)
+    if not limits:
+        return None
+    return lambda q, qd, qdd: rows_at(limits, motion_points(problem.machine, problem.load, q,
+                                                             qd, qdd))
+
+
 def _infeasible_at_any_speed(problem, q, rows, where, tip_path=None) -> Infeasible:
     """The answer when no speed helps: at joint angles ``q`` (1, 3), the (point, row) ``where``
     of ``rows`` has a negative bound."""

@@ -16,13 +16,14 @@ from functools import lru_cache
 import numpy as np
 
 from planning.constraints import ForcePeaks
-from planning.errors import Infeasible, InvalidProblem
+from planning.errors import Infeasible, InvalidProblem, SolverFailed
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import inverse_kinematics, tip_pose
 from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
-from planning.planners.load_limits import motion_force_peaks, motion_stretch, path_rows
+from planning.planners.load_limits import (motion_force_peaks, motion_rows, motion_stretch,
+                                           path_rows)
 from planning.planners.path_following import path_coefficients
 from planning.planners.peaks import joint_motion_peaks
 from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
@@ -92,9 +93,21 @@ def _solve(problem: PlanProblem, duration: float | None):
     weight = problem.time_weight or DEFAULT_TIME_WEIGHT
     if isinstance(problem.path, JointPath):
         validate_joint_waypoints(problem)
-        return [solve_joint_min_jerk(problem.machine, problem.path.waypoints, problem.limits,
-                                     problem.boundary, duration, time_weight=weight,
-                                     budget_s=problem.budget_s)]
+
+        def solve_joint(load):
+            return [solve_joint_min_jerk(problem.machine, problem.path.waypoints, problem.limits,
+                                         problem.boundary, duration, time_weight=weight,
+                                         budget_s=problem.budget_s, load=load)]
+
+        load = motion_rows(problem)
+        if load is None:
+            return solve_joint(None)
+        try:
+            return solve_joint(load)
+        except (Infeasible, SolverFailed):
+            # No plan under the dynamic rows: the kinematic plan, then ``_within_load_limits``
+            # names what no speed helps (gravity or soil beyond a relief), or slows it down.
+            return solve_joint(None)
     if not problem.boundary.at_rest:
         raise InvalidProblem("Cartesian paths are planned from rest to rest: boundary velocities "
                              "and accelerations must be zero", field="start_velocity")

@@ -19,7 +19,7 @@ from planning.constraints import FORCE_MARGIN, VALVE_MARGIN
 from planning.dynamics.load import Load
 from planning.paths.tip_paths import ParabolaPath
 from planning.planners import plan
-from planning.planners.problem import CartesianPath, PlanProblem, RodLimits
+from planning.planners.problem import CartesianPath, JointPath, PlanProblem, RodLimits
 from planning.simulation.hydraulics import (HydraulicParameters, inlet_speed_squared,
                                             machine_cylinders, open_valve_speed_squared)
 from planning.simulation.soil import SOILS, tooth_force
@@ -28,8 +28,11 @@ from tests.planning.dynamics.urdf_model import urdf_model
 
 DIGGING = ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5, (-1.9198621771937625, -np.pi))
 SHALLOW = ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3, (-1.9198621771937625, -np.pi))
-CASES = {"paper-digging, 450 kg": (DIGGING, Load(450.0)),
-         "0.3 m cut, 200 kg, soil I": (SHALLOW, Load(200.0, SOILS["I"]))}
+CASES = {"paper-digging, 450 kg": (CartesianPath((DIGGING,), "digging"), Load(450.0)),
+         "0.3 m cut, 200 kg, soil I": (CartesianPath((SHALLOW,), "digging"),
+                                       Load(200.0, SOILS["I"])),
+         "joint move, 450 kg": (JointPath(np.array([[0.0, -1.5708, -1.0472],
+                                                    [0.3491, -1.0472, -0.3491]])), Load(450.0))}
 RELATIVE = 1e-9
 
 
@@ -109,9 +112,8 @@ def old_stretched_duration(problem, method) -> float:
 @pytest.mark.parametrize("method", ["min_jerk", "jerk_limited"])
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_plans_keep_the_dynamic_limits_by_an_independent_oracle(machine, method, case):
-    tip_path, load = CASES[case]
-    problem = PlanProblem(machine, CartesianPath((tip_path,), "digging"), RodLimits.of(machine),
-                          load=load)
+    path, load = CASES[case]
+    problem = PlanProblem(machine, path, RodLimits.of(machine), load=load)
     result = plan(problem, method)
     dense = plan(dataclasses.replace(problem, sample_time=problem.sample_time / 20,
                                      max_samples=10**7), method)
