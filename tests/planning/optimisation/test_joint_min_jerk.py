@@ -170,12 +170,16 @@ def test_the_solver_is_built_once_per_structure(machine):
 
 def test_concurrent_calls_agree_with_sequential_ones(machine):
     durations = [2.5, 3.0, 3.5, 4.0]
-    expected = [solve_joint_min_jerk(machine, THREE, duration=d).jerk_cost for d in durations]
+    expected = [solve_joint_min_jerk(machine, THREE, duration=d, budget_s=LIMITS_BUDGET_S)
+                .jerk_cost for d in durations]
     found, errors = [None] * len(durations), []
 
     def work(i):
         try:
-            found[i] = solve_joint_min_jerk(machine, THREE, duration=durations[i]).jerk_cost
+            # four solvers built one after the other (CasADi's graphs under one lock) on a
+            # loaded machine: a budget test it must not become
+            found[i] = solve_joint_min_jerk(machine, THREE, duration=durations[i],
+                                            budget_s=LIMITS_BUDGET_S).jerk_cost
         except Exception as error:  # noqa: BLE001 - reported below
             errors.append(error)
 
