@@ -61,9 +61,8 @@ def dense_check(machine: Machine, motion: JointMotion | PathMotion, limits: RodL
 def squared_jerk_integral(motion: JointMotion | PathMotion) -> float:
     """Integral over the motion of the summed squared joint jerk (rad^2/s^5).
 
-    Exact for a ``JointMotion`` (constant jerk per interval); Gauss-Legendre with
-    ``GAUSS_POINTS`` per interval for a ``PathMotion`` (its jerk is smooth inside an interval).
-    """
+    Exact for a ``JointMotion`` (constant snap per interval: the jerk is linear); Gauss-Legendre
+    with ``GAUSS_POINTS`` per interval for a ``PathMotion`` (its jerk is smooth inside one)."""
     if isinstance(motion, JointMotion):
         return float(motion.joints.squared_jerk_integral().sum())
     nodes, weights = np.polynomial.legendre.leggauss(GAUSS_POINTS)

@@ -34,7 +34,8 @@ from typing import Protocol
 import numpy as np
 
 from planning.errors import BudgetExceeded, Infeasible, SolverFailed
-from planning.optimisation.checks import DenseCheck, dense_check, squared_jerk_integral
+from planning.optimisation.checks import (DENSE_POINTS_PER_INTERVAL, DenseCheck, dense_check,
+                                          squared_jerk_integral)
 from planning.optimisation.frozen_rows import PASSES
 from planning.optimisation.motion import JointMotion, PathMotion
 from planning.optimisation.nlp import NlpSpec
@@ -146,6 +147,11 @@ class _Run:
             x0 = outcome.x
         return outcome
 
+    def check(self, motion) -> DenseCheck:
+        """The dense re-check of a motion, at the formulation's ``check_points`` per interval."""
+        return dense_check(self.machine, motion, self.limits,
+                           getattr(self.f, "check_points", DENSE_POINTS_PER_INTERVAL))
+
     def scale(self, x0: np.ndarray, weight: float, duration: float) -> float:
         """Objective scale: the cost of the initial guess, so Ipopt sees an objective near 1."""
         return max(squared_jerk_integral(self.f.motion(x0)) + weight * duration, 1e-9)
@@ -167,7 +173,7 @@ class _Run:
             if error > WAYPOINT_TOLERANCE:
                 raise SolverFailed(f"the optimiser's plan misses a waypoint or end state by "
                                    f"{error:.3g} (status {outcome.status})")
-            check = dense_check(self.machine, motion, self.limits)
+            check = self.check(motion)
             rods_ok = check.ratio <= ACCEPTED_RATIO
             range_ok = check.range_excess <= RANGE_TOLERANCE
             if rods_ok and range_ok:
@@ -177,7 +183,7 @@ class _Run:
                     check.rate_ratio / ACCEPTED_RATIO,
                     math.sqrt(check.acceleration_ratio / ACCEPTED_RATIO))
                 stretched = motion.stretched(factor)
-                check = dense_check(self.machine, stretched, self.limits)
+                check = self.check(stretched)
                 if check.ratio <= ACCEPTED_RATIO:
                     return _Verified(stretched, check, margin, factor, outcome.status), outcome
             if attempt == tightenings:
@@ -250,7 +256,7 @@ class _Run:
             return plan
         if self.f.rest_to_rest:
             factor = duration / fastest.motion.duration
-            return _Verified(start, dense_check(self.machine, start, self.limits),
+            return _Verified(start, self.check(start),
                              fastest.margin, fastest.stretch * factor, FALLBACK_STATUS)
         raise SolverFailed(f"the optimiser found no plan of {duration:.4f} s (Ipopt status "
                            f"{outcome.status} from the fastest plan, "

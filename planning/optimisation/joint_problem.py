@@ -3,20 +3,29 @@
 
 Discretisation: S = M - 1 segments between the M waypoints, each split into ``n`` equal intervals
 of free length h_i = D_i / n, D_i the segment's duration (a decision variable; so the optimiser
-shares time between segments). On every interval the jerk u (3,) is constant and the state
-(q, qd, qdd) at the knots follows the exact triple-integrator step
+shares time between segments). On every interval the snap u (3,) (the fourth derivative) is
+constant and the state (q, qd, qdd, qddd) at the knots follows the exact fourfold-integrator step
 
-    q+ = q + h qd + h^2/2 qdd + h^3/6 u,   qd+ = qd + h qdd + h^2/2 u,   qdd+ = qdd + h u,
+    q+ = q + h qd + h^2/2 qdd + h^3/6 qddd + h^4/24 u,   qd+ = qd + h qdd + h^2/2 qddd + h^3/6 u,
+    qdd+ = qdd + h qddd + h^2/2 u,                       qddd+ = qddd + h u,
 
-so the plan is exactly a piecewise cubic with integral of jerk^2 = sum h |u|^2. Waypoint i is the
-knot i n. Rod rows (``rod_rows.py``) sit at every interior knot and at the middle of every
-interval; joint ranges are bounds on every knot and rows at a quarter, half and three quarters
-of every interval (the cubic there by Hermite interpolation of the knot states, exact): with knots
-alone a plan through a waypoint 0.25 mrad inside a range overshot it between them by up to
-0.8 mrad, more than narrowing the other knots' ranges could repair.
+so the plan is exactly a C3 piecewise quartic whose jerk is continuous and linear inside each
+interval, with integral of jerk^2 = sum h (j^2 + j j+ + j+^2) / 3. Where no limit binds the
+optimum's jerk is a quadratic in time: a continuous piecewise-linear jerk follows it to O(h^4)
+in the jerk integral, a piecewise-constant one (the formulation before) only to O(h^2) (rest to
+rest: 0.87 % above the exact quintic at 24 intervals, 0.0003 % with constant snap). Waypoint i is
+the knot i n. Rod rows (``rod_rows.py``: speed, acceleration and flow) sit at every interior knot
+and at the middle of every interval, whose (q, qd, qdd) are decision variables tied to the
+quartic (as in the path problem): the rod acceleration of a continuous jerk bulges between knots
+more than a constant jerk's did, and speed rows alone at the middles let the fastest plans cross
+the acceleration limit there by up to 4 %; joint ranges are bounds on every knot and rows at a quarter, half and three quarters
+of every interval (the exact quartic there): with knots alone a plan through a waypoint 0.25 mrad
+inside a range overshot it between them by up to 0.8 mrad, more than narrowing the other knots'
+ranges could repair.
 
-Decision vector: knot states [q(3), qd(3), qdd(3)] for knots 0..N, then jerks u(3) for intervals
-0..N-1, then the S segment durations. Parameters: [time weight / scale, 1 / scale]; the objective
+Decision vector: knot states [q(3), qd(3), qdd(3), qddd(3)] for knots 0..N, then snaps u(3) for
+intervals 0..N-1, then the middle states [q(3), qd(3), qdd(3)] of intervals 0..N-1, then the S
+segment durations. Parameters: [time weight / scale, 1 / scale]; the objective
 is (integral of jerk^2 + time weight * T) / scale, scale making it of order one at the initial
 guess. Everything else (waypoints, boundary state, limits, duration) is a bound, so one built
 solver serves every problem with the same machine, S and n (and whether the pump flow is limited,
@@ -37,33 +46,34 @@ from planning.optimisation.motion import JointMotion
 from planning.optimisation.nlp import NlpSpec
 from planning.optimisation.rod_rows import (
     RodLayout,
-    RodMidpoint,
     RodPoint,
     flow_coefficients,
     rod_bounds,
 )
 from planning.optimisation.solver import Bounds
 from planning.optimisation.stacks import cylinder_stack
-from planning.optimisation.timelaw import PiecewiseCubic
+from planning.optimisation.timelaw import PiecewiseQuartic
 from planning.planners.problem import BoundaryState, RodLimits
 from planning.planners.sampling import rod_peaks, shortest_by_scaling
 
-STATE = 9
+STATE = 12
+MIDDLE = 9
+"""(q, qd, qdd) at the middle of each interval: decision variables tied to the quartic, so that
+the middle gets full rod rows like a knot."""
 MIN_SEGMENT_DURATION = 1e-3    # s
 MAX_SEGMENT_DURATION = 3600.0  # s
 GUESS_POINTS_PER_SEGMENT = 40
-RANGE_ROW_POINTS = (0.25, 0.5, 0.75)
+RANGE_ROW_POINTS = tuple(np.arange(1, 8) / 8)
 """Where inside each interval (fraction of its length) the joint ranges are rows."""
 
 
-def _hermite_weights(tau: float) -> tuple[float, float, float, float]:
-    """Cubic Hermite weights at fraction tau: q(tau) = w0 q0 + w1 q1 + h (m0 qd0 + m1 qd1)."""
-    return (2 * tau**3 - 3 * tau**2 + 1, -2 * tau**3 + 3 * tau**2, tau**3 - 2 * tau**2 + tau,
-            tau**3 - tau**2)
 
 
-RANGE_ROW_WEIGHTS = tuple(_hermite_weights(tau) for tau in RANGE_ROW_POINTS)
-"""Grid of the quintic initial guess when estimating the duration the limits allow."""
+def advance(q, v, a, j, u, dt) -> tuple:
+    """(q, qd, qdd, qddd) a time ``dt`` after a knot in state (q, v, a, j) under snap ``u``: the
+    exact quartic (numbers, arrays or CasADi expressions)."""
+    return (q + dt * (v + dt * (a / 2 + dt * (j / 6 + dt * u / 24))),
+            v + dt * (a + dt * (j / 2 + dt * u / 6)), a + dt * (j + dt * u / 2), j + dt * u)
 
 
 def rest_to_rest_time(distance: np.ndarray, speed: np.ndarray, acceleration: np.ndarray):
@@ -93,16 +103,6 @@ def pump_limited(machine: Machine, limits: RodLimits) -> bool:
     return True
 
 
-def rod_layout(knot_points: list[RodPoint], step: callable, flow: np.ndarray | None) -> RodLayout:
-    """Rod rows at every interior knot and the middle of every interval.
-
-    ``knot_points`` are all knots 0..N (the first and last without rows of their own: their state
-    is fixed); ``step(i)`` gives (column, scale) of interval i's length, scale * x[column].
-    """
-    midpoints = [RodMidpoint(i, i + 1, *step(i)) for i in range(len(knot_points) - 1)]
-    return RodLayout(knot_points, midpoints, flow)
-
-
 class JointFormulation:
     """The NLP for one request: waypoints (M, 3) rad, boundary state, limits, ``n`` intervals per
     segment."""
@@ -118,7 +118,8 @@ class JointFormulation:
         self.n = intervals_per_segment
         self.intervals = self.segments * self.n
         self._u0 = STATE * (self.intervals + 1)
-        self._d0 = self._u0 + 3 * self.intervals
+        self._m0 = self._u0 + 3 * self.intervals
+        self._d0 = self._m0 + MIDDLE * self.intervals
         self.size = self._d0 + self.segments
         self.frozen = (None if load is None
                        else FrozenJointRows.of(load, 2 * self.intervals - 1))
@@ -130,6 +131,10 @@ class JointFormulation:
     acceleration of a plan at its limits rises above the knot values by up to 0.3 % at 24
     intervals per segment (0.6 % at 16) on the test problems, so the dense re-check rarely needs a
     tightening; the cost is a fastest plan about 0.25 % slower than with exact limits."""
+
+    check_points = 32
+    """Dense re-check points per interval: the intervals are twice as long as the constant-jerk
+    formulation's 24 per segment were, so as many points in time as its 16."""
 
     @property
     def key(self) -> tuple:
@@ -153,32 +158,29 @@ class JointFormulation:
         g, jerk = [], 0
         for k in range(self.intervals):
             h = durations[k // self.n] / self.n
-            i = STATE * k
-            q, v, a = x[i:i + 3], x[i + 3:i + 6], x[i + 6:i + 9]
-            u = x[self._u0 + 3 * k:self._u0 + 3 * k + 3]
-            nxt = x[i + STATE:i + 2 * STATE]
-            g.append(nxt - ca.vertcat(q + h * v + h * h / 2 * a + h**3 / 6 * u,
-                                      v + h * a + h * h / 2 * u,
-                                      a + h * u))
-            jerk += h * ca.sumsqr(u)
+            state, u = self._interval(x, k)
+            nxt = x[STATE * (k + 1):STATE * (k + 2)]
+            g.append(nxt - ca.vertcat(*advance(*state, u, h)))
+            m = self._m0 + MIDDLE * k
+            g.append(x[m:m + MIDDLE] - ca.vertcat(*advance(*state, u, h / 2)[:3]))
+            j = state[3]
+            jerk += h * ca.sumsqr(j) + h**2 * ca.dot(j, u) + h**3 / 3 * ca.sumsqr(u)
         g.append(ca.sum1(durations))
-        for k in range(self.intervals):     # the cubic inside each interval
+        for k in range(self.intervals):     # the quartic inside each interval
             h = durations[k // self.n] / self.n
-            i = STATE * k
-            q0, v0 = x[i:i + 3], x[i + 3:i + 6]
-            q1, v1 = x[i + STATE:i + STATE + 3], x[i + STATE + 3:i + STATE + 6]
-            for w0, w1, m0, m1 in RANGE_ROW_WEIGHTS:
-                g.append(w0 * q0 + w1 * q1 + h * (m0 * v0 + m1 * v1))
+            state, u = self._interval(x, k)
+            for tau in RANGE_ROW_POINTS:
+                g.append(advance(*state, u, tau * h)[0])
         if self.frozen:
             g.append(symbolic_joint_rows(p[2:], self._load_points(x, lambda v: ca.vertcat(*v)),
                                          self.frozen.count))
-        knots = []
-        for k in range(self.intervals + 1):
-            i = STATE * k
-            knots.append(RodPoint(stack(x[i:i + 3]), (i, i + 1, i + 2), (i + 3, i + 4, i + 5),
-                                  (i + 6, i + 7, i + 8), rows=0 < k < self.intervals))
-        layout = rod_layout(knots, lambda k: (self._d0 + k // self.n, 1.0 / self.n),
-                            machine_flow_coefficients(self.machine) if self.flow else None)
+        points = []
+        for i in ([STATE * k for k in range(1, self.intervals)]
+                  + [self._m0 + MIDDLE * k for k in range(self.intervals)]):
+            points.append(RodPoint(stack(x[i:i + 3]), (i, i + 1, i + 2), (i + 3, i + 4, i + 5),
+                                   (i + 6, i + 7, i + 8)))
+        layout = RodLayout(points, [],
+                           machine_flow_coefficients(self.machine) if self.flow else None)
         return NlpSpec(x, p, p[1] * jerk + p[0] * ca.sum1(durations), ca.vertcat(*g), layout)
 
     # -- numbers for one solve -----------------------------------------------------------------
@@ -195,15 +197,16 @@ class JointFormulation:
         states_lb[:, :3], states_ub[:, :3] = low, high
         states_lb[::self.n, :3] = states_ub[::self.n, :3] = self.waypoints
         b = self.boundary
-        states_lb[0, 3:] = states_ub[0, 3:] = np.concatenate([b.start_velocity,
-                                                              b.start_acceleration])
-        states_lb[-1, 3:] = states_ub[-1, 3:] = np.concatenate([b.end_velocity, b.end_acceleration])
+        states_lb[0, 3:9] = states_ub[0, 3:9] = np.concatenate([b.start_velocity,
+                                                                b.start_acceleration])
+        states_lb[-1, 3:9] = states_ub[-1, 3:9] = np.concatenate([b.end_velocity,
+                                                                  b.end_acceleration])
         lbx[self._d0:], ubx[self._d0:] = MIN_SEGMENT_DURATION, MAX_SEGMENT_DURATION
-        rod_lower, rod_upper = rod_bounds(self.limits, margin, self.intervals - 1,
-                                          self.intervals, self.flow)
+        rod_lower, rod_upper = rod_bounds(self.limits, margin, 2 * self.intervals - 1, 0,
+                                          self.flow)
         total = [duration, duration] if duration is not None else [-np.inf, np.inf]
-        zeros = np.zeros(STATE * self.intervals)
-        rows = self.intervals * len(RANGE_ROW_WEIGHTS)
+        zeros = np.zeros((STATE + MIDDLE) * self.intervals)
+        rows = self.intervals * len(RANGE_ROW_POINTS)
         load_upper = self.frozen.upper(1.0 - margin) if self.frozen else np.zeros(0)
         return Bounds(lbx, ubx,
                       np.concatenate([zeros, total[:1], np.tile(low, rows),
@@ -215,19 +218,19 @@ class JointFormulation:
         return np.concatenate([[time_weight / scale, 1.0 / scale],
                                self.frozen.parameters() if self.frozen else []])
 
+    def _interval(self, x, k) -> tuple[tuple, object]:
+        """((q, qd, qdd, qddd) at knot k, the snap of interval k): slices of ``x``."""
+        i = STATE * k
+        return ((x[i:i + 3], x[i + 3:i + 6], x[i + 6:i + 9], x[i + 9:i + 12]),
+                x[self._u0 + 3 * k:self._u0 + 3 * k + 3])
+
     def _load_points(self, x, join) -> list:
         """(q, qd, qdd) (9,) of the dynamic-limit points, the interior knots then the interval
-        middles (the exact cubic), from the decision vector ``x``; ``join`` stacks three
+        middles (the exact quartic), from the decision vector ``x``; ``join`` stacks three
         3-vectors (``ca.vertcat`` or ``np.concatenate``)."""
-        points = [x[STATE * k:STATE * k + STATE] for k in range(1, self.intervals)]
-        for k in range(self.intervals):
-            h = x[self._d0 + k // self.n] / self.n / 2
-            i = STATE * k
-            q, v, a = x[i:i + 3], x[i + 3:i + 6], x[i + 6:i + 9]
-            u = x[self._u0 + 3 * k:self._u0 + 3 * k + 3]
-            points.append(join([q + h * v + h * h / 2 * a + h**3 / 6 * u,
-                                v + h * a + h * h / 2 * u, a + h * u]))
-        return points
+        return ([x[STATE * k:STATE * k + 9] for k in range(1, self.intervals)]
+                + [x[self._m0 + MIDDLE * k:self._m0 + MIDDLE * (k + 1)]
+                   for k in range(self.intervals)])
 
     def row_points(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """(q, qd, qdd) (P, 3) each at the dynamic-limit points of ``x``."""
@@ -263,9 +266,13 @@ class JointFormulation:
         steps = np.repeat(duration * fractions / self.n, self.n)
         t = np.concatenate([[0.0], np.cumsum(steps)])
         t[-1] = duration
+        jerk = spline(t, 3)
+        snap = np.diff(jerk, axis=0) / steps[:, None]
         middle = 0.5 * (t[1:] + t[:-1])
-        x = np.concatenate([np.hstack([spline(t), spline(t, 1), spline(t, 2)]).ravel(),
-                            spline(middle, 3).ravel(), duration * fractions])
+        x = np.concatenate([np.hstack([spline(t), spline(t, 1), spline(t, 2), jerk]).ravel(),
+                            snap.ravel(),
+                            np.hstack([spline(middle), spline(middle, 1),
+                                       spline(middle, 2)]).ravel(), duration * fractions])
         return x, duration
 
     def duration_lower_bound(self) -> float:
@@ -285,19 +292,23 @@ class JointFormulation:
     # -- from a solution -------------------------------------------------------------------------
 
     def motion(self, x: np.ndarray) -> JointMotion:
-        """The exact piecewise cubic of a decision vector (integrated from its initial state)."""
+        """The exact piecewise quartic of a decision vector (integrated from its initial
+        state)."""
         states = x[:self._u0].reshape(-1, STATE)
-        jerk = x[self._u0:self._d0].reshape(-1, 3)
+        snap = x[self._u0:self._m0].reshape(-1, 3)
         steps = np.repeat(x[self._d0:] / self.n, self.n)
-        return JointMotion(PiecewiseCubic.integrate(steps, states[0, :3], states[0, 3:6],
-                                                    states[0, 6:], jerk))
+        return JointMotion(PiecewiseQuartic.integrate(steps, states[0, :3], states[0, 3:6],
+                                                      states[0, 6:9], states[0, 9:], snap))
 
     def decision(self, motion: JointMotion) -> np.ndarray:
         """The decision vector of a motion with this structure (to warm-start from it)."""
         c = motion.joints
-        states = np.hstack([c.position, c.velocity, c.acceleration])
+        states = np.hstack([c.position, c.velocity, c.acceleration, c.jerk])
         durations = c.steps.reshape(self.segments, self.n).sum(axis=1)
-        return np.concatenate([states.ravel(), c.jerk.ravel(), durations])
+        middles = motion.sample(c.knots[:-1] + c.steps / 2)
+        return np.concatenate([states.ravel(), c.snap.ravel(),
+                               np.hstack([middles.q, middles.qd, middles.qdd]).ravel(),
+                               durations])
 
     def waypoint_times(self, motion: JointMotion) -> np.ndarray:
         """(M,) s: when the motion passes the waypoints."""

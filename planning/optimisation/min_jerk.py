@@ -13,17 +13,19 @@ feasible duration. ``duration`` None: the least ``time_weight * T + integral of 
 Defaults, and why (Boreks 2201, default limits; DIG = (0, -90, -60) -> (20, -60, -20) deg, THREE
 adds (-10, -100, -90) deg, SMALL = (0, -90, -60) -> (2, -88, -58) deg):
 
-- ``time_weight`` 1e4 rad^2/s^6. DIG then takes 1.015 s, against 1.009 s for the fastest plan
+- ``time_weight`` 1e4 rad^2/s^6. DIG then takes 1.015 s (1.030 s with constant snap: the rod
+  acceleration rows at the interval middles hold it back), against 1.009 s for the fastest plan
   the rods allow and 1.165 s for the quintic planner; THREE 2.156 s (fastest 2.131 s, quintic
   2.837 s): close to the fastest, without paying for the last fraction of a percent in jerk
   (DIG: 788 against 954 rad^2/s^5). SMALL takes 0.332 s (fastest 0.261 s, quintic 0.299 s): for
   small moves the jerk term, not the rods, sets the pace. At 1e3 DIG is slower than the quintic
   planner (1.214 s); at 1e5 plans are practically the fastest, at 1.2 to 3.8 times the jerk.
-- ``intervals_per_segment`` 24 (joint): the plan is piecewise cubic, constant jerk on each
-  interval, and rest to rest its jerk integral is 0.87 % above the exact quintic's (32: 0.49 %,
-  36: 0.39 %, 48: 0.22 %: about 5 / n^2). 36 would cost 1.2-1.4 times the solve time and its
-  integrated waypoints drift by 2e-9 rad from the solver's; a C3 joint formulation like the
-  path's is the better way to the 0.5 % goal, not done yet.
+- ``intervals_per_segment`` 12 (joint): the plan is a C3 piecewise quartic, constant snap on
+  each interval (``joint_problem``), and rest to rest its jerk integral is 0.005 % above the exact
+  quintic's (8: 0.024 %, 24: 0.0003 %: about 1 / n^4). The constant jerk on 24 intervals it
+  replaces was 0.87 % above (about 5 / n^2), and 36 intervals (0.39 %) let the waypoints of the
+  motion integrated from its start drift past 1e-9 rad: more intervals, more Ipopt rounding
+  integrated; 12 quartics integrate it over half as many steps (3e-11 rad on the tests).
   ``intervals`` 48 (path): the time law is a C3 piecewise quartic, constant s'''' on each interval
   (``path_problem``), which converges much faster: the presets' objectives at 24 intervals (the
   planner's) are within 0.04-0.30 % of a 200-interval reference (``tests/planning/optimisation/
@@ -57,7 +59,7 @@ from planning.planners.problem import BoundaryState, RodLimits
 
 DEFAULT_TIME_WEIGHT = 1e4
 """rad^2/s^6: weight of the duration against the integrated squared jerk (see the module doc)."""
-DEFAULT_INTERVALS_PER_SEGMENT = 24
+DEFAULT_INTERVALS_PER_SEGMENT = 12
 DEFAULT_PATH_INTERVALS = 48
 DEFAULT_BUDGET_S = 10.0
 MIN_INTERVALS = 4
@@ -114,7 +116,7 @@ def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None =
     ``limits`` default to the machine's; ``boundary`` (joint velocity and acceleration at both
     ends) defaults to rest. ``duration`` (s) fixes T; None trades T against jerk at
     ``time_weight`` (rad^2/s^6). Each of the M - 1 segments gets ``intervals_per_segment``
-    constant-jerk intervals; the optimiser shares the time between segments.
+    constant-snap intervals; the optimiser shares the time between segments.
 
     Raises ``InvalidProblem`` (malformed input), ``Unreachable`` (a waypoint outside a joint range),
     ``Infeasible`` (``limit`` = the shortest feasible duration, s), ``BudgetExceeded`` (past

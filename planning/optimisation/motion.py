@@ -2,7 +2,8 @@
 
 Two kinds, one interface (``duration``, ``knots``, ``sample(t)``):
 
-- ``JointMotion``: the joint angles themselves are a ``PiecewiseCubic`` (joint-space minimum jerk).
+- ``JointMotion``: the joint angles themselves are a ``PiecewiseQuartic`` (joint-space minimum
+  jerk: constant snap, continuous jerk) or a ``PiecewiseCubic``.
 - ``PathMotion``: a geometric path q(s) followed with a time law s(t) that is a ``PiecewiseCubic``
   (path minimum jerk); joint derivatives follow by the chain rule.
 
@@ -35,9 +36,9 @@ PathDerivatives = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarra
 
 @dataclass(frozen=True)
 class JointMotion:
-    """Joint angles with constant jerk between knots: exact piecewise cubics."""
+    """Joint angles as exact piecewise polynomials between knots (constant snap: quartics)."""
 
-    joints: PiecewiseCubic
+    joints: PiecewiseQuartic | PiecewiseCubic
 
     @property
     def duration(self) -> float:

@@ -9,8 +9,9 @@ from tests import oracles
 
 DIG = np.radians([[0.0, -90.0, -60.0], [20.0, -60.0, -20.0]])
 THREE = np.radians([[0.0, -90.0, -60.0], [20.0, -60.0, -20.0], [-10.0, -100.0, -90.0]])
-RECHECK_POINTS_PER_INTERVAL = 192
-"""The re-check grid: 12 times denser than the optimiser's own dense check, and containing it."""
+RECHECK_POINTS_PER_INTERVAL = 384
+"""The re-check grid: 12 times denser than the optimiser's own dense check of a joint motion (32
+points per interval), and containing it."""
 
 
 def length_derivatives(machine, q, step=1e-4):

@@ -7,7 +7,7 @@ import pytest
 
 from planning.errors import BudgetExceeded, Infeasible, InvalidProblem, Unreachable
 from planning.interpolation.quintic import QuinticSpline
-from planning.optimisation import solve_joint_min_jerk
+from planning.optimisation import DEFAULT_INTERVALS_PER_SEGMENT, solve_joint_min_jerk
 from planning.optimisation.joint_problem import JointFormulation
 from planning.planners import plan
 from planning.planners.problem import BoundaryState, JointPath, PlanProblem, RodLimits
@@ -195,15 +195,17 @@ def test_concurrent_calls_agree_with_sequential_ones(machine):
 def test_sampling_is_exact_and_clipped(machine):
     result = solve_joint_min_jerk(machine, THREE, duration=3.0)
     knots = result.knots
-    assert knots[0] == 0 and knots[-1] == pytest.approx(3.0) and knots.size == 2 * 24 + 1
-    # constant jerk per interval: the jerk is the same anywhere inside an interval
+    n = DEFAULT_INTERVALS_PER_SEGMENT
+    assert knots[0] == 0 and knots[-1] == pytest.approx(3.0) and knots.size == 2 * n + 1
+    # constant snap per interval: the jerk is linear inside an interval
     inside = knots[5] + np.array([0.1, 0.5, 0.9]) * (knots[6] - knots[5])
     jerk = result.sample(inside).qddd
-    assert np.abs(jerk - jerk[0]).max() == 0
-    # continuity of q, qd, qdd across a knot
+    assert np.abs(jerk[1] - (jerk[0] + jerk[2]) / 2).max() <= 1e-9 * np.abs(jerk).max()
+    assert np.abs(jerk[2] - jerk[0]).max() > 0
+    # continuity of q, qd, qdd and the jerk across a knot
     eps = 1e-9
     around = result.sample(np.array([knots[7] - eps, knots[7] + eps]))
-    for samples in around[:3]:
+    for samples in around:
         assert np.abs(samples[1] - samples[0]).max() < 1e-6
     outside = result.sample(np.array([-1.0, 10.0]))
     assert np.allclose(outside.q, THREE[[0, -1]], atol=1e-9)

@@ -19,10 +19,11 @@ REFERENCE_INTERVALS = 200
 
 
 @pytest.mark.parametrize("waypoints", [DIG, THREE[1:]], ids=["dig", "other"])
-@pytest.mark.parametrize("intervals, excess", [(24, 0.009), (36, 0.005)])
+@pytest.mark.parametrize("intervals, excess", [(12, 1e-4), (24, 1e-5)])
 def test_rest_to_rest_jerk_against_the_exact_quintic(machine, waypoints, intervals, excess):
-    # constant jerk converges as about 5 / n^2: the default 24 intervals per segment are 0.87 %
-    # above the exact optimum, 36 are within 0.5 % (not the default: see the README)
+    # constant snap (continuous, piecewise-linear jerk) converges as about 1 / n^4: the default
+    # 12 intervals per segment are 0.005 % above the exact optimum (constant jerk on 24 were
+    # 0.87 %)
     duration = 4.0                      # slow enough that no rod limit binds
     result = solve_joint_min_jerk(machine, waypoints, duration=duration,
                                   intervals_per_segment=intervals)
