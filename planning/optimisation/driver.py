@@ -142,7 +142,7 @@ class _Run:
             self.solve_time += outcome.wall_time
             self.passes += 1
             if (frozen is None or not outcome.success
-                    or frozen.holds(*self.f.row_points(outcome.x), margin)):
+                    or frozen.holds(*self.f.row_points(outcome.x))):
                 break
             x0 = outcome.x
         return outcome

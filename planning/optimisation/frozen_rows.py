@@ -13,11 +13,10 @@ exact to O(d^2). When the rows taken again at the solution's own s do not hold t
 problem is solved again from the solution with the rows taken there (``PASSES`` at most). The
 slopes are one-sided differences limited to the smaller of the two (zero where they disagree in
 sign), so that a row that jumps (where a rod reverses, the friction and the valve's side change)
-does not get a huge slope from the jump. The
-limits are never written here: ``rows_at`` is the one definition, evaluated numerically; each
-row is scaled by its own bound so that Ipopt sees values near 1. What the rows cannot see
-(between points, or a last pass that did not settle) is the planners' exact dense re-check's,
-as before.
+does not get a huge slope from the jump. The limits are never written here: ``rows_at`` is the
+one definition, evaluated numerically; each row is scaled by its own bound so that Ipopt sees
+values near 1. What the rows cannot see (between points, or a last pass that did not settle) is
+the planners' exact dense re-check's, as before.
 """
 
 from __future__ import annotations
@@ -32,16 +31,14 @@ from planning.constraints.base import Rows
 
 PASSES = 4
 """Most re-solves with the rows taken at the last solution's points."""
-SETTLED = 0.0
-"""The rows hold at the solution's own points when every value / bound is within 1 - SETTLED x
-the rows' margin: half the margin is room for the points' s to move once more."""
 SCALE_FLOOR = 1e-3
 """Smallest row scale, as a fraction of the largest bound of the same row over the points."""
 ROWS_PER_POINT = 3
 """Rows per point the NLP holds (of 12: force extending and retracting, valve capacity and
 inlet speed, per cylinder): the nearest to their bounds at the iterate. Each row costs Ipopt's
-linear algebra more than its evaluation (all 12 at every knot and middle: 4x the solve time); a
-row left out that binds is seen by the next pass, or by the dense re-check."""
+linear algebra more than its evaluation (all 12 at every knot and middle: 2-3x the solve time of
+a pass, the same plans on the presets); a row left out that binds is seen by the next pass, or
+by the dense re-check."""
 SLOPE_STEP = 1e-4
 """Step in s of the one-sided differences that give the rows' slopes."""
 
@@ -111,13 +108,12 @@ class FrozenRows:
         bound = self.values[2]
         return (np.where(bound > 0, keep, 1.0) * bound).ravel()
 
-    def holds(self, s, u, x, margin: float) -> bool:
-        """Whether the rows taken at ``s`` hold at (u, x) (P,) each to within
-        1 - ``SETTLED`` x ``margin`` of their bounds."""
+    def holds(self, s, u, x) -> bool:
+        """Whether every row taken at ``s`` holds at (u, x) (P,) each (within its limit; the
+        solve held it within the margin at the frozen points)."""
         rows = self.rows_at(np.clip(np.asarray(s, dtype=float), 0.0, 1.0))
         value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
-        keep = 1.0 - SETTLED * margin
-        return bool(np.all(value <= np.where(rows.bound > 0, keep, 1.0) * rows.bound))
+        return bool(np.all(value <= rows.bound))
 
 
 def symbolic_rows(parameters: ca.SX, points: list, count: int) -> ca.SX:
@@ -166,11 +162,13 @@ class FrozenJointRows:
     """(P, count, 9) dr/dz, scaled."""
     offset: np.ndarray = field(init=False)
     """(P, count): dr/dz z0 - r(z0), scaled: the rows' upper bounds."""
-    scale: np.ndarray = field(init=False)
+    bound: np.ndarray = field(init=False)
+    """(P, count): the limits' bounds at z0, scaled (what the margin takes a share of)."""
 
     def __post_init__(self) -> None:
         self.gradient = np.zeros((self.points, self.count, 9))
         self.offset = np.zeros((self.points, self.count))
+        self.bound = np.zeros((self.points, self.count))
 
     @classmethod
     def of(cls, rows_at, points: int, rows: int = ROWS_PER_POINT) -> "FrozenJointRows":
@@ -186,6 +184,8 @@ class FrozenJointRows:
         return rows.b - rows.bound, rows.bound
 
     def freeze(self, q, qd, qdd) -> None:
+        """Take the rows and their gradients at the points' states (P, 3) each, each scaled by
+        its bound: at each point the ``count`` rows nearest to their bounds there."""
         z = np.concatenate([q, qd, qdd], axis=1)          # (P, 9)
         p = z.shape[0]
         steps = STATE_STEP * np.maximum(np.abs(z), 1.0)
@@ -212,9 +212,9 @@ class FrozenJointRows:
         """(P R,) upper bounds of the rows: the margin takes (1 - keep) of each bound."""
         return (self.offset - np.where(self.bound > 0, 1.0 - keep, 0.0) * self.bound).ravel()
 
-    def holds(self, q, qd, qdd, margin: float) -> bool:
-        residual, bound = self._residuals(q, qd, qdd)
-        return bool(np.all(residual <= -np.where(bound > 0, SETTLED * margin, 0.0) * bound))
+    def holds(self, q, qd, qdd) -> bool:
+        """Whether every row holds at the states (q, qd, qdd) (P, 3) each."""
+        return bool(np.all(self._residuals(q, qd, qdd)[0] <= 0.0))
 
 
 def symbolic_joint_rows(parameters: ca.SX, points: list, count: int) -> ca.SX:

@@ -27,9 +27,9 @@ import casadi as ca
 import numpy as np
 
 from planning.kinematics import linkage
+from planning.kinematics.jet import Jet
 from planning.optimisation.frozen_rows import (PASSES, ROWS_PER_POINT, FrozenRows,
                                                symbolic_rows)
-from planning.kinematics.jet import Jet
 from planning.optimisation.nlp import IPOPT_OPTIONS
 from planning.optimisation.solver import SOLVERS, BuiltSolver, DeadlineCallback, Bounds
 from planning.optimisation.timelaw import PiecewiseCubic
@@ -109,7 +109,9 @@ class Layout:
 
     @property
     def load_parameters(self) -> int:
-        return FrozenRows.parameter_count(self.load_points, self.load_rows) if self.load_rows else 0
+        if not self.load_rows:
+            return 0
+        return FrozenRows.parameter_count(self.load_points, self.load_rows)
 
     @property
     def controls(self) -> int:
@@ -349,7 +351,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
             wall += outcome.wall_time
             if load is None or not outcome.success:
                 break
-            if frozen.holds(*_points_of(outcome.x, layout, boundary), margin):
+            if frozen.holds(*_points_of(outcome.x, layout, boundary)):
                 break
             x0 = outcome.x
     x = outcome.x

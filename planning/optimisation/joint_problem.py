@@ -14,14 +14,16 @@ interval, with integral of jerk^2 = sum h (j^2 + j j+ + j+^2) / 3. Where no limi
 optimum's jerk is a quadratic in time: a continuous piecewise-linear jerk follows it to O(h^4)
 in the jerk integral, a piecewise-constant one (the formulation before) only to O(h^2) (rest to
 rest: 0.87 % above the exact quintic at 24 intervals, 0.0003 % with constant snap). Waypoint i is
-the knot i n. Rod rows (``rod_rows.py``: speed, acceleration and flow) sit at every interior knot
-and at the middle of every interval, whose (q, qd, qdd) are decision variables tied to the
-quartic (as in the path problem): the rod acceleration of a continuous jerk bulges between knots
-more than a constant jerk's did, and speed rows alone at the middles let the fastest plans cross
-the acceleration limit there by up to 4 %; joint ranges are bounds on every knot and rows at a quarter, half and three quarters
-of every interval (the exact quartic there): with knots alone a plan through a waypoint 0.25 mrad
-inside a range overshot it between them by up to 0.8 mrad, more than narrowing the other knots'
-ranges could repair.
+the knot i n. Rod rows (``rod_rows.py``: speed, acceleration and flow) sit at every interior
+knot and at the middle of every interval, whose (q, qd, qdd) are decision variables tied to the
+quartic (as in the path problem): a constant jerk's rod acceleration is nearly linear inside an
+interval and peaks at the knots, a continuous jerk's bulges between them (with speed rows alone
+at the middles the free-time plan through THREE crossed the acceleration limit and was slowed
+down 1.3 % at 12 intervals, 6.8 % at 8). Joint ranges are bounds on every knot and rows at seven
+points inside every interval (the eighths; the exact quartic there): with knots alone a plan
+through a waypoint 0.25 mrad inside a range overshot it between them by up to 0.8 mrad, more
+than narrowing the other knots' ranges could repair, and at 12 intervals five points per
+interval still left it 0.02 mrad out.
 
 Decision vector: knot states [q(3), qd(3), qdd(3), qddd(3)] for knots 0..N, then snaps u(3) for
 intervals 0..N-1, then the middle states [q(3), qd(3), qdd(3)] of intervals 0..N-1, then the S

@@ -35,8 +35,8 @@ CACHE_SIZE = 32
 CACHE_UNITS = 40_000
 """Most size units (decision variables + constraint rows, summed over every built instance) the
 cache keeps built; least recently used structures are dropped past it. A unit costs about 14 kB
-of resident memory once built (joint problems of 2 to 12 waypoints, 24 constant-jerk intervals per segment), so
-the cache holds about 0.55 GB at most. (Dropped solvers' memory is not always returned to the OS:
+of resident memory once built (joint problems of 2 to 12 waypoints, 24 constant-jerk intervals
+per segment: measured before the constant-snap formulation), so the cache holds about 0.55 GB at most. (Dropped solvers' memory is not always returned to the OS:
 the service also replaces a worker process whose memory passes a limit, see its settings.)"""
 
 

@@ -113,7 +113,8 @@ def old_stretched_duration(problem, method) -> float:
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_plans_keep_the_dynamic_limits_by_an_independent_oracle(machine, method, case):
     path, load = CASES[case]
-    problem = PlanProblem(machine, path, RodLimits.of(machine), load=load)
+    # limits, not speed, are under test: a loaded machine must not make it a budget test
+    problem = PlanProblem(machine, path, RodLimits.of(machine), load=load, budget_s=60.0)
     result = plan(problem, method)
     dense = plan(dataclasses.replace(problem, sample_time=problem.sample_time / 20,
                                      max_samples=10**7), method)
