@@ -98,6 +98,17 @@ def path_rows(problem, path, coefficients, tip_path=None):
     return lambda s: rows_at(limits, _points(problem, path, coefficients, s))
 
 
+def held_at_rest(problem, q) -> bool:
+    """Whether gravity, payload and soil alone leave every dynamic limit satisfiable at the
+    poses ``q`` (M, 3) (at rest: no speed can do better there)."""
+    limits = load_limits(problem)
+    if not limits:
+        return True
+    zero = np.zeros_like(q)
+    return not np.any(rows_at(limits, motion_points(problem.machine, problem.load, q, zero,
+                                                    zero)).bound < 0)
+
+
 def motion_rows(problem):
     """For a joint-space optimiser's NLP: (q, qd, qdd) (M, 3) each -> the dynamic limits' rows
     of that motion at (u, x) = (0, 1) (``motion_points``), or None without dynamic limits."""

@@ -22,8 +22,8 @@ from planning.kinematics.tip import inverse_kinematics, tip_pose
 from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
-from planning.planners.load_limits import (motion_force_peaks, motion_rows, motion_stretch,
-                                           path_rows)
+from planning.planners.load_limits import (held_at_rest, motion_force_peaks, motion_rows,
+                                           motion_stretch, path_rows)
 from planning.planners.path_following import path_coefficients
 from planning.planners.peaks import joint_motion_peaks
 from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
@@ -100,7 +100,13 @@ def _solve(problem: PlanProblem, duration: float | None):
                                          budget_s=problem.budget_s, load=load)]
 
         load = motion_rows(problem)
-        if load is None:
+        waypoints = problem.path.waypoints
+        lines = (waypoints[:-1, None] + np.linspace(0.0, 1.0, REST_CHECK_POINTS)[:, None]
+                 * np.diff(waypoints, axis=0)[:, None]).reshape(-1, 3)
+        if load is None or not held_at_rest(problem, lines):
+            # with poses near the waypoints' lines beyond a relief at rest, Ipopt would only
+            # prove the rows infeasible, slowly: the kinematic plan, then
+            # ``_within_load_limits`` names the cylinder and the point (or slows it down)
             return solve_joint(None)
         try:
             return solve_joint(load)
@@ -145,6 +151,9 @@ def _exact_peaks(problem: PlanProblem, result) -> CylinderPeaks:
                               EXACT_POINTS_PER_INTERVAL)[0]
 
 
+REST_CHECK_POINTS = 51
+"""Poses per segment of the waypoints' joint lines checked within the dynamic limits at rest
+before the dynamic rows are planned through joint waypoints."""
 LOAD_ATTEMPTS = 4
 """Solves at a longer duration that min_jerk tries to bring a plan within the dynamic limits."""
 

@@ -83,7 +83,9 @@ PATHS = {"digging": CartesianPath((SHALLOW,), "digging"),
 @pytest.mark.parametrize("load", range(len(LOADS)))
 def test_every_plan_keeps_its_forces_and_valves_within_limits_on_a_dense_grid(
         machine, method, path, load):
-    problem = PlanProblem(machine, PATHS[path], RodLimits.of(machine), load=LOADS[load])
+    # limits, not speed, are under test: a loaded machine must not make it a budget test
+    problem = PlanProblem(machine, PATHS[path], RodLimits.of(machine), load=LOADS[load],
+                          budget_s=60.0)
     try:
         result = plan(problem, method)
     except Infeasible as error:        # soil below the ground on the joint move: said so
