@@ -3,12 +3,17 @@ dynamic limits in TOPP-RA.
 
     python -m benchmarks.load_planning            # both tables
     python -m benchmarks.load_planning --speed    # only the planner timing
+    python -m benchmarks.load_planning --stronger # only table 3
 
 Table 1, for `paper-digging` and a shallower cut (0.3 m deep, 2 m long, from x = 3.8 m), soils
 none / I / II / III and payloads 0 / 200 / 450 kg: each method's shortest duration with the
 dynamic limits on (through `/plan`, in process), then that plan run through `/simulate` with the
 load it was planned for (tuned PID, hydraulic plant): valve saturation, a port relief opening, and
 the tip's peak error in x and y. An infeasible row names the deepest cut that is feasible.
+
+Table 3, a soil 30 % stronger than planned: every feasible soil row of table 1 planned for its
+soil and simulated in a soil of 1.3 x its specific cutting resistance (the controller's
+feedforward knows the planned soil only; the PID corrects the rest).
 
 Table 2: the TOPP-RA planner alone (no HTTP) on the presets without a load (the kinematic
 planner), with a load but the dynamic limits off (forces reported only), and on (empty bucket;
@@ -36,6 +41,7 @@ PATHS = {
                                     "bucket_angle": [-1.9198621771937625, -3.141592653589793]}},
 }
 SOILS = (None, "I", "II", "III")
+SOILS_CUT = ("I", "II", "III")
 PAYLOADS = (0, 200, 450)
 
 
@@ -85,6 +91,35 @@ def table(client) -> None:
                           f"{'yes' if relief else 'no'} | {x:.1f} / {y:.1f} | {ok} |")
 
 
+def stronger_soil_table(client, factor: float = 1.3) -> None:
+    from planning.simulation.soil import SOILS
+
+    print(f"| path | planned soil | payload (kg) | method | T (s) | valve saturated "
+          f"| relief opened | tip peak error x / y (mm), soil x {factor:g} | <= 30 mm |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for label, path in PATHS.items():
+        for soil in SOILS_CUT:
+            stronger = {"specific_cutting_resistance":
+                        factor * SOILS[soil].specific_cutting_resistance_pa}
+            for payload in PAYLOADS:
+                for method in METHODS:
+                    request = {**path, "method": method, "load": _load(soil, payload)}
+                    answer = client.post("/plan", json=request)
+                    if answer.status_code != 200:
+                        break                       # infeasible for every method: table 1
+                    duration = answer.json()["summary"]["duration"]
+                    run = client.post("/simulate", json={"plan": request, "payload": payload,
+                                                         "soil": stronger})
+                    run.raise_for_status()
+                    s = run.json()["summary"]
+                    saturated = any(c["valve_saturated"] for c in s["cylinders"].values())
+                    relief = any(c["relief_opened"] for c in s["cylinders"].values())
+                    x, y = s["tip_max_abs_error_x"] * 1e3, s["tip_max_abs_error_y"] * 1e3
+                    print(f"| {label} | {soil} | {payload} | {method} | {duration:.3f} | "
+                          f"{'yes' if saturated else 'no'} | {'yes' if relief else 'no'} | "
+                          f"{x:.1f} / {y:.1f} | {'yes' if max(x, y) <= 30 else 'no'} |")
+
+
 def speed(calls: int) -> None:
     from planning.dynamics.load import Load
     from planning.machine.catalog import MachineCatalog
@@ -125,14 +160,18 @@ def speed(calls: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--speed", action="store_true", help="only the planner timing")
+    parser.add_argument("--stronger", action="store_true", help="only table 3")
     parser.add_argument("--calls", type=int, default=40, help="timed calls per case")
     args = parser.parse_args()
-    speed(args.calls)
+    if not args.stronger:
+        speed(args.calls)
     if not args.speed:
         client = TestClient(create_app(dataclasses.replace(Settings.from_environment(),
                                                            log_level="warning")))
         with client:
-            table(client)
+            if not args.stronger:
+                table(client)
+            stronger_soil_table(client)
 
 
 if __name__ == "__main__":

@@ -195,6 +195,7 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
                 "max_retract_force": float(force.max_retract_force[j]),
                 "peak_force_ratio": float(force.peak_force_ratio[j]),
                 "peak_valve_ratio": float(force.peak_valve_ratio[j]),
+                "peak_outlet_ratio": float(force.peak_outlet_ratio[j]),
                 "peak_jerk": None if peaks.jerk is None else float(peaks.jerk[j]),
                 "max_jerk": float(limits.max_jerk[j])}
                 for j, name in enumerate(JOINTS)},

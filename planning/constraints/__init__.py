@@ -1,6 +1,7 @@
 """The limits a plan keeps, one module each, each with rows for TOPP-RA and an exact check
 (``base.py`` says how): rod speed by direction, rod acceleration, pump flow (kinematic) and,
-when a load is planned, cylinder force within the relief and valve capacity at that load.
+when a load is planned, cylinder force within the relief, the outlet chamber within its port
+relief and valve capacity at that load.
 
 Every planner reads its limits here: TOPP-RA takes the rows at its grid points; quintic, LSPB
 and min_jerk find their shortest duration against the rows (``base.shortest_stretch``); the
@@ -17,6 +18,7 @@ from scipy.interpolate import CubicSpline
 
 from planning.constraints.base import PathPoints, RodMotion, Rows, Stretch, shortest_stretch
 from planning.constraints.cylinder_force import FORCE_MARGIN, CylinderForce
+from planning.constraints.outlet_pressure import PRESSURE_MARGIN, OutletPressure
 from planning.constraints.pump_flow import PumpFlow
 from planning.constraints.rod_acceleration import RodAcceleration
 from planning.constraints.rod_speed import RodSpeed
@@ -25,7 +27,7 @@ from planning.dynamics.load import Load
 from planning.dynamics.rod_forces import PathForces, RodForceModel, circuit
 from planning.kinematics.cylinders import cylinder_derivatives
 
-__all__ = ["CylinderForce", "FORCE_MARGIN", "PathPoints", "PumpFlow", "RodAcceleration",
+__all__ = ["CylinderForce", "FORCE_MARGIN", "OutletPressure", "PRESSURE_MARGIN", "PathPoints", "PumpFlow", "RodAcceleration",
            "RodMotion", "RodSpeed", "Rows", "Stretch", "VALVE_MARGIN", "ValveCapacity",
            "dynamic_limits", "kinematic_limits", "motion_points", "path_forces", "rod_motion",
            "shortest_stretch", "worst"]
@@ -37,10 +39,11 @@ def kinematic_limits(limits) -> tuple:
 
 
 def dynamic_limits(machine, limits) -> tuple:
-    """Cylinder force and valve capacity of ``machine``'s circuit (with ``limits``' rod speeds,
-    where the friction bound is tangent)."""
+    """Cylinder force, outlet pressure and valve capacity of ``machine``'s circuit (with
+    ``limits``' rod speeds, where the friction bound is tangent)."""
     hydraulics = circuit(machine)
-    return (CylinderForce(hydraulics, limits), ValveCapacity(hydraulics, limits))
+    return (CylinderForce(hydraulics, limits), OutletPressure(hydraulics, limits),
+            ValveCapacity(hydraulics, limits))
 
 
 def rows_at(constraints, points: PathPoints) -> Rows:
@@ -106,7 +109,8 @@ def worst(constraints, motion: RodMotion) -> tuple[float, str]:
         found.append((float(ratios.flat[index]), constraint, int(sample), int(column)))
     if not found:
         return -np.inf, ""
-    forces = [item for item in found if isinstance(item[1], CylinderForce) and item[0] > 1.0]
+    forces = [item for item in found if isinstance(item[1], (CylinderForce, OutletPressure))
+              and item[0] > 1.0]
     ratio, constraint, sample, column = max(forces or found, key=lambda item: item[0])
     return ratio, constraint.describe(motion, sample, column)
 
@@ -129,14 +133,16 @@ def load_limits(problem) -> tuple:
 class ForcePeaks:
     """Per cylinder, (3,) each: the largest |required force| (N), the forces available (relief x
     piston area extending, x annulus area retracting, N), the largest required over available in
-    the direction it acts (-) and the largest rod speed over the open valve's speed at that load
-    (-)."""
+    the direction it acts (-), the largest rod speed over the open valve's speed at that load
+    (-) and over the speed at which the outlet chamber reaches its planned limit
+    (``PRESSURE_MARGIN`` x the port relief, -)."""
 
     peak_force: np.ndarray
     max_extend_force: np.ndarray
     max_retract_force: np.ndarray
     peak_force_ratio: np.ndarray
     peak_valve_ratio: np.ndarray
+    peak_outlet_ratio: np.ndarray
 
     @classmethod
     def of(cls, machine, motion: RodMotion) -> "ForcePeaks":
@@ -144,8 +150,10 @@ class ForcePeaks:
         force = motion.force
         ratio = CylinderForce(hydraulics, None, margin=1.0).ratios(motion)
         valve = ValveCapacity(hydraulics, None, margin=1.0).ratios(motion)
+        outlet = OutletPressure(hydraulics, None).ratios(motion)
         return cls(np.abs(force).max(axis=0), hydraulics.extend_force,
-                   hydraulics.retract_force, ratio.max(axis=0), valve.max(axis=0))
+                   hydraulics.retract_force, ratio.max(axis=0), valve.max(axis=0),
+                   outlet.max(axis=0))
 
     @staticmethod
     def worst(peaks: list["ForcePeaks"]) -> "ForcePeaks":
@@ -153,4 +161,5 @@ class ForcePeaks:
         return ForcePeaks(np.max([p.peak_force for p in peaks], axis=0), first.max_extend_force,
                           first.max_retract_force,
                           np.max([p.peak_force_ratio for p in peaks], axis=0),
-                          np.max([p.peak_valve_ratio for p in peaks], axis=0))
+                          np.max([p.peak_valve_ratio for p in peaks], axis=0),
+                          np.max([p.peak_outlet_ratio for p in peaks], axis=0))

@@ -38,20 +38,27 @@ class PathPoints:
 
 @dataclass(frozen=True)
 class Rows:
-    """``a u + b x <= bound`` at M points, (M, R) each; ``labels`` (R,) name each row."""
+    """``a u + b x <= bound`` at M points, (M, R) each; ``labels`` (R,) name each row;
+    ``limit`` (M, R), for rows that bound a force: the force (N, a magnitude) each row allows,
+    which the bound was taken from (NaN elsewhere; None: no force rows), for messages."""
 
     a: np.ndarray
     b: np.ndarray
     bound: np.ndarray
     labels: tuple[str, ...]
+    limit: np.ndarray | None = None
 
     @staticmethod
     def join(rows: list["Rows"]) -> "Rows":
         """The rows of several limits side by side."""
+        limit = None
+        if any(r.limit is not None for r in rows):
+            limit = np.concatenate([np.full(r.bound.shape, np.nan) if r.limit is None
+                                    else r.limit for r in rows], axis=1)
         return Rows(np.concatenate([r.a for r in rows], axis=1),
                     np.concatenate([r.b for r in rows], axis=1),
                     np.concatenate([r.bound for r in rows], axis=1),
-                    tuple(label for r in rows for label in r.labels))
+                    tuple(label for r in rows for label in r.labels), limit)
 
 
 @dataclass(frozen=True)

@@ -75,11 +75,13 @@ class CylinderForce:
 
     def rows(self, points: PathPoints) -> Rows:
         upper, lower = force_bounds(points, self.circuit, self.limits)
+        limit = np.concatenate([self.extend + 0.0 * upper.c, self.retract + 0.0 * lower.c],
+                               axis=1)
         return Rows(np.concatenate([upper.a, -lower.a], axis=1),
                     np.concatenate([upper.b, -lower.b], axis=1),
                     np.concatenate([self.extend - upper.c, self.retract + lower.c], axis=1),
                     tuple(f"{name} cylinder force {way}" for way in ("extending", "retracting")
-                          for name in JOINTS))
+                          for name in JOINTS), limit)
 
     def ratios(self, motion: RodMotion) -> np.ndarray:
         force = motion.force

@@ -40,7 +40,8 @@ class Circuit:
     the squared rod speed a fully open valve passes against net force F is
     ``open_speed2 + open_slope * F`` (m^2/s^2, m^2/(s^2 N)), extending and retracting; above
     ``inlet_speed2`` (m^2/s^2) an overrunning load would pull the inlet chamber below the tank
-    (``hydraulics.inlet_speed_squared``)."""
+    (``hydraulics.inlet_speed_squared``). ``params``: the circuit's ``HydraulicParameters``,
+    for the outlet chamber's pressure (``outlet_speed``)."""
 
     piston_area: np.ndarray
     annulus_area: np.ndarray
@@ -54,6 +55,7 @@ class Circuit:
     retract_open_slope: np.ndarray
     extend_inlet_speed2: np.ndarray
     retract_inlet_speed2: np.ndarray
+    params: object
 
     @property
     def extend_force(self) -> np.ndarray:
@@ -72,6 +74,19 @@ class Circuit:
         value = np.where(extending, self.extend_open_speed2 + self.extend_open_slope * force,
                          self.retract_open_speed2 + self.retract_open_slope * force)
         return np.maximum(value, 0.0)
+
+    @property
+    def port_relief_pressure(self) -> float:
+        """Where the cylinder-port reliefs crack (Pa gauge)."""
+        return self.params.port_relief_pressure_pa
+
+    def outlet_speed(self, extending: bool, force, pressure: float) -> np.ndarray:
+        """(N, 3) steady rod speed (m/s) above which the outlet chamber rises past ``pressure``
+        (Pa) against ``force`` (N); inf: never, 0: even at rest (``hydraulics.
+        outlet_limited_speed``, the one definition)."""
+        from planning.simulation.hydraulics import outlet_limited_speed
+        return outlet_limited_speed(self.piston_area, self.annulus_area, self.params, force,
+                                    pressure, extending)
 
 
 @lru_cache(maxsize=8)
@@ -102,7 +117,8 @@ def circuit(machine: Machine) -> Circuit:
                    np.array([c.annulus_area for c in cylinders]),
                    np.array([c.coulomb for c in cylinders]),
                    np.array([c.viscous for c in cylinders]),
-                   params.friction_smoothing_speed_mps, ps, *lines[0], *lines[1], *inlet)
+                   params.friction_smoothing_speed_mps, ps, *lines[0], *lines[1], *inlet,
+                   params)
 
 
 @dataclass(frozen=True)

@@ -91,17 +91,22 @@ def _infeasible_at_any_speed(problem, q, rows, where, tip_path=None) -> Infeasib
     x, y = (float(v) for v in tip_pose(problem.machine, q)[0, :2])
     force_row = [i for i, name in enumerate(rows.labels) if name.startswith(cylinder)
                  and "force" in name and rows.bound[point, i] < 0]
-    row = force_row[0] if force_row else row     # the force row, not the valve's, names it
+    row = force_row[0] if force_row else row     # a force row, not the valve's, names it
     label = rows.labels[row]
-    hydraulics = RodForceModel.of(problem.machine, problem.load).circuit
-    j = JOINTS.index(cylinder)
-    from planning.constraints import FORCE_MARGIN
-    available = float(FORCE_MARGIN * (hydraulics.extend_force[j] if "extending" in label
-                                      else hydraulics.retract_force[j]))
+    available = float(rows.limit[point, row])
     needed = available - float(rows.bound[point, row])
+    outlet = "outlet" in label
+    from planning.constraints import FORCE_MARGIN, PRESSURE_MARGIN
+    margin = PRESSURE_MARGIN if outlet else FORCE_MARGIN
+    way = "extending" if "extending" in label else "retracting"
+    if outlet:
+        way = "against its motion"
+    against = (f"the {available:.0f} N it may hold before its outlet chamber reaches "
+               f"{margin:g} x the port relief" if outlet
+               else f"the {available:.0f} N it may use ({margin:g} x the relief force)")
     details = [{"field": "load", "message": f"{label} beyond the relief at rest",
                 "value": {"cylinder": cylinder, "x": x, "y": y, "force_needed": needed,
-                          "force_available": available, "force_margin": FORCE_MARGIN}}]
+                          "force_available": available, "force_margin": margin}}]
     deepest = _deepest_feasible_depth(problem, tip_path)
     if deepest is not None:
         details.append({"field": "path.depth", "message": "the deepest cut feasible with this "
@@ -110,10 +115,9 @@ def _infeasible_at_any_speed(problem, q, rows, where, tip_path=None) -> Infeasib
     load = problem.load
     return Infeasible(
         f"no speed makes this path feasible: at (x, y) = ({x:.3f}, {y:.3f}) m the {cylinder} "
-        f"cylinder needs {needed:.0f} N {'extending' if 'extending' in label else 'retracting'} "
+        f"cylinder needs {needed:.0f} N {way} "
         f"(gravity, {load.payload_kg:g} kg payload"
-        f"{', soil ' + load.soil.name if load.soil else ''}, friction) against the "
-        f"{available:.0f} N it may use ({FORCE_MARGIN:g} x the relief force)"
+        f"{', soil ' + load.soil.name if load.soil else ''}, friction) against {against}"
         + (f"; the deepest feasible cut is {deepest:.3f} m" if deepest is not None else ""),
         field="load", value=needed, limit=available, details=details)
 

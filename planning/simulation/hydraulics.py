@@ -208,6 +208,49 @@ def open_valve_speed_squared(cyl: CylinderHydraulics, params: HydraulicParameter
     return cyl.valve_gain ** 2 * margin / (aa**3 + ab**3)
 
 
+def outlet_limited_speed(piston_area, annulus_area, params: HydraulicParameters, force,
+                         pressure: float, extending: bool):
+    """The steady rod speed (m/s) above which the outlet chamber (B extending, A retracting)
+    rises past ``pressure`` (Pa gauge) against the net hydraulic ``force`` (N, positive
+    extending); ``inf`` where it stays below at any speed, 0 where it is above even at rest.
+    Arrays broadcast (areas m^2).
+
+    A load that pushes against the motion (the boom lowered with a full bucket) loads the
+    outlet chamber with its force plus what the supply pushes on the inlet side. In steady
+    motion at speed w (the chamber model of ``chamber_flow`` with no compression, both metering
+    edges at the same opening o = K_v |u|, the outlet O and inlet I):
+
+        o sqrt(p_O - p_T) - c_l (p_S + p_T - 2 p_O) + c_i (p_O - p_I) = A_O w
+        o sqrt(p_S - p_I) + c_l (p_S + p_T - 2 p_I) + c_i (p_O - p_I) = A_I w
+
+    (c_l each edge's laminar leakage, c_i the seal's) with p_I from the force balance. Both are
+    linear in (o, w): at ``p_O = pressure`` they give the speed in closed form. Without leakage
+    the pressures split by the areas' cubes whatever the speed (``p_O`` then depends on the
+    force alone); the leakage carries part of the outlet flow at low speed, so a slow rod
+    keeps the outlet chamber lower."""
+    aa, ab = np.asarray(piston_area, float), np.asarray(annulus_area, float)
+    force = np.asarray(force, dtype=float)
+    ps, pt = params.relief_pressure_pa, params.tank_pressure_pa
+    cl, ci = params.valve_leakage_m3pspa, params.cylinder_leakage_m3pspa
+    outlet, inlet = (ab, aa) if extending else (aa, ab)
+    p_in = ((force + pressure * outlet) if extending else (pressure * outlet - force)) / inlet
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root_in = np.sqrt(np.maximum(ps - p_in, 0.0))
+        ratio = np.sqrt(pressure - pt) / root_in
+        leak_out = -cl * (ps + pt - 2 * pressure) + ci * (pressure - p_in)
+        leak_in = cl * (ps + pt - 2 * p_in) + ci * (pressure - p_in)
+        speed = (leak_in * ratio - leak_out) / (inlet * ratio - outlet)
+        opening = (inlet * speed - leak_in) / root_in
+    # no positive (o, w) puts the outlet there: the orifices' area split alone (a fast rod, the
+    # leakage negligible) says whether it stays below at every speed or is above even at rest
+    split = pt + outlet**2 * (inlet * ps - outlet * pt + (-force if extending else force)) \
+        / (outlet**3 + inlet**3)
+    speed = np.where((speed > 0) & (opening > 0), speed, np.where(split < pressure, np.inf, 0.0))
+    # an inlet at the supply pressure cannot take more: p_O stays below at any speed; one at
+    # the tank pressure holds no more of the force (the make-up valves feed it): p_O is above
+    return np.where(p_in >= ps, np.inf, np.where(p_in <= pt, 0.0, speed))
+
+
 def inlet_speed_squared(cyl: CylinderHydraulics, params: HydraulicParameters, extending: bool,
                         supply_pressure: float | None = None) -> float:
     """Squared rod speed (m^2/s^2) at which the fully open valve's supply edge drops the inlet

@@ -298,6 +298,13 @@ class CylinderPeak(Schema):
     peak_valve_ratio: float = Field(description="Largest rod speed over the speed the fully "
                                                 "open valve passes against that force, - "
                                                 "(plans keep it at most 0.9 with dynamics on).")
+    peak_outlet_ratio: float = Field(description="Largest rod speed over the steady speed at "
+                                                 "which its outlet chamber reaches 0.97 x the "
+                                                 "port relief against that force (a load "
+                                                 "pushing against the motion, such as a full "
+                                                 "bucket lowered), - (plans keep it at most 1 "
+                                                 "with dynamics on; 0 where no speed reaches "
+                                                 "it).")
     peak_jerk: Optional[float] = Field(
         None, description="Largest |rod jerk| on a dense grid, m/s^3: `jerk_limited` plans "
                           "(null for methods that do not bound it).")

@@ -1,0 +1,159 @@
+"""Outlet chamber within its port relief: when a load pushes against the rod's motion (the boom
+lowered with a full bucket), the outlet chamber carries that load plus what the supply pushes on
+the inlet side, and can open its port relief while the net force is well within the main
+relief's.
+
+In steady motion the outlet chamber reaches ``PRESSURE_MARGIN`` x the port relief at a rod speed
+``w(L)`` that falls with the load L against the motion (L = F retracting, -F extending): no speed
+reaches it below a load L_free (the orifices alone split the pressures by the areas' cubes and
+stay below), every speed at or above L_zero, and in between only a rod faster than w(L)
+(``hydraulics.outlet_limited_speed``: the valve's leakage carries part of a slow rod's flow).
+``w(L)^2`` is convex and falling there, so a tangent to it lies under it: at each point of the
+path the plan keeps ``v^2 <= g0 + m (L - L0)``, the tangent at the point's load at rest L0 (at
+least the load where ``w`` is the rod speed limit), and ``L <= L_zero``. With L bounded by
+``cylinder_force.force_bounds`` from the tightening side both rows are linear in (u, x). A rod
+at rest along the path (c1 = 0) has neither.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from planning.constraints.base import PathPoints, RodMotion, Rows
+from planning.constraints.cylinder_force import force_bounds
+from planning.machine.model import JOINTS
+
+PRESSURE_MARGIN = 0.97
+"""Largest planned steady outlet-chamber pressure over the port relief's cracking pressure, -
+(17.07 MPa on the Boreks: the rest absorbs the controller's transients)."""
+SLOPE_STEP = 10.0
+"""N: the central difference step of the tangent's slope (w^2 varies over kN)."""
+
+
+class OutletPressure:
+    name = "outlet pressure"
+
+    def __init__(self, circuit, limits, margin: float = PRESSURE_MARGIN) -> None:
+        self.circuit, self.limits = circuit, limits
+        self.pressure = margin * circuit.port_relief_pressure
+        self.margin = margin
+        self.zero, self.fast = {}, {}   # per direction, (3,): L where w = 0 and w = v_max
+        for extending in (True, False):
+            vmax = (np.full(3, np.inf) if limits is None else
+                    limits.max_extend_speed if extending else limits.max_retract_speed)
+            zero, fast = _critical_loads(circuit.params, tuple(circuit.piston_area),
+                                         tuple(circuit.annulus_area), self.pressure, extending,
+                                         tuple(float(v) for v in vmax))
+            self.zero[extending], self.fast[extending] = np.array(zero), np.array(fast)
+
+    def _speed(self, extending: bool, load) -> np.ndarray:
+        """w(L) (m/s) at loads L (N), (..., 3)."""
+        force = -np.asarray(load, dtype=float) if extending else load
+        return self.circuit.outlet_speed(extending, force, self.pressure)
+
+    def _tangent(self, extending: bool, load_at_rest: np.ndarray):
+        """(g0, m, L0, valid) of the tangent to w^2 at the points' loads, (M, 3) each; not
+        valid where w is infinite there (w then drops straight to 0: the force row holds it)."""
+        l0 = np.clip(load_at_rest, self.fast[extending], self.zero[extending])
+        g0 = self._speed(extending, l0) ** 2
+        up = self._speed(extending, l0 + SLOPE_STEP) ** 2
+        down = self._speed(extending, l0 - SLOPE_STEP) ** 2
+        valid = np.isfinite(g0)
+        central = np.isfinite(down)
+        with np.errstate(invalid="ignore"):
+            slope = np.where(central, (up - down) / (2 * SLOPE_STEP), (up - g0) / SLOPE_STEP)
+        slope = np.where(valid, np.minimum(slope, 0.0), 0.0)
+        return np.where(valid, g0, 0.0), slope, l0, valid
+
+    def rows(self, points: PathPoints) -> Rows:
+        upper, lower = force_bounds(points, self.circuit, self.limits)
+        retracting, extending = points.c1 < 0, points.c1 > 0
+        g_r, m_r, l_r, valid_r = self._tangent(False, upper.c)
+        g_e, m_e, l_e, valid_e = self._tangent(True, -lower.c)
+        c1sq = points.c1**2
+        retracting_row, extending_row = retracting & valid_r, extending & valid_e
+        # retracting: L = F <= upper; extending: L = -F <= -lower
+        speed_a = np.where(retracting_row, -m_r * upper.a,
+                           np.where(extending_row, m_e * lower.a, 0.0))
+        speed_b = np.where(retracting_row, c1sq - m_r * upper.b,
+                           np.where(extending_row, c1sq + m_e * lower.b, 0.0))
+        speed_bound = np.where(retracting_row, g_r + m_r * (upper.c - l_r),
+                               np.where(extending_row, g_e - m_e * (lower.c + l_e), 1.0))
+        force_a = np.where(retracting, upper.a, np.where(extending, -lower.a, 0.0))
+        force_b = np.where(retracting, upper.b, np.where(extending, -lower.b, 0.0))
+        force_bound = np.where(retracting, self.zero[False] - upper.c,
+                               np.where(extending, self.zero[True] + lower.c, 1.0))
+        limit = np.where(retracting, self.zero[False], np.where(extending, self.zero[True],
+                                                                np.nan))
+        return Rows(np.concatenate([force_a, speed_a], axis=1),
+                    np.concatenate([force_b, speed_b], axis=1),
+                    np.concatenate([force_bound, speed_bound], axis=1),
+                    tuple(f"{name} cylinder force against its outlet chamber's relief"
+                          for name in JOINTS)
+                    + tuple(f"{name} rod speed against its outlet chamber's relief"
+                            for name in JOINTS),
+                    np.concatenate([limit, np.full_like(limit, np.nan)], axis=1))
+
+    def outlet_speeds(self, motion: RodMotion) -> np.ndarray:
+        """(N, 3) the speed w (m/s) the outlet chamber allows each sample's rod at its force."""
+        v, force = motion.velocity, motion.force
+        return np.where(v > 0, self.circuit.outlet_speed(True, force, self.pressure),
+                        self.circuit.outlet_speed(False, force, self.pressure))
+
+    def ratios(self, motion: RodMotion) -> np.ndarray:
+        """|v| / w(L) of each moving sample (0 at rest); where even rest is beyond the limit
+        (w = 0), L / L_zero instead, which is then at least 1 (finite, unlike |v| / 0)."""
+        speed = np.abs(motion.velocity)
+        allowed = self.outlet_speeds(motion)
+        extending = motion.velocity > 0
+        load = np.where(extending, -motion.force, motion.force)
+        beyond = load / np.where(extending, self.zero[True], self.zero[False])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(allowed > 0, speed / allowed, beyond)
+        return np.where(speed > 0, ratio, 0.0)
+
+    def describe(self, motion: RodMotion, sample: int, column: int) -> str:
+        v = motion.velocity[sample, column]
+        chamber, way = ("rod-side", "extending") if v > 0 else ("piston-side", "retracting")
+        allowed = self.outlet_speeds(motion)[sample, column]
+        return (f"{JOINTS[column]} rod {way} at {abs(v):.4f} m/s against "
+                f"{abs(motion.force[sample, column]):.0f} N: its {chamber} chamber passes "
+                f"{self.margin:g} x the port relief above {allowed:.4f} m/s")
+
+
+@lru_cache(maxsize=32)
+def _critical_loads(params, piston_area, annulus_area, pressure, extending, vmax):
+    """Per cylinder (tuples): the load L_zero where w falls to 0 and the load where it falls to
+    the rod speed limit ``vmax`` (N)."""
+    from planning.simulation.hydraulics import outlet_limited_speed
+
+    zero, fast = [], []
+    for aa, ab, v in zip(piston_area, annulus_area, vmax):
+        def speed(load, aa=aa, ab=ab):
+            return float(outlet_limited_speed(aa, ab, params, -load if extending else load,
+                                              pressure, extending))
+        top = 10.0 * params.relief_pressure_pa * aa
+        zero.append(_last_where(lambda load: speed(load) > 0, top))
+        fast.append(_last_where(lambda load: speed(load) >= v, zero[-1]))
+    return tuple(zero), tuple(fast)
+
+
+def _last_where(holds, top: float) -> float:
+    """The largest L in [0, top] (N) with ``holds(L)`` true, for a predicate true up to some L
+    and false beyond (w falls with L): bisection to 1e-6 N; ``top`` if it holds there."""
+    if holds(top):
+        return top
+    low, high = -top, top
+    if not holds(low):
+        return low
+    for _ in range(80):
+        middle = 0.5 * (low + high)
+        if holds(middle):
+            low = middle
+        else:
+            high = middle
+        if high - low < 1e-6:
+            break
+    return low
