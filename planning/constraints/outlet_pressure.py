@@ -136,7 +136,7 @@ def _critical_loads(params, piston_area, annulus_area, pressure, extending, vmax
                                               pressure, extending))
         top = 10.0 * params.relief_pressure_pa * aa
         zero.append(_last_where(lambda load: speed(load) > 0, top))
-        fast.append(_last_where(lambda load: speed(load) >= v, zero[-1]))
+        fast.append(_last_where(lambda load, v=v: speed(load) >= v, zero[-1]))
     return tuple(zero), tuple(fast)
 
 

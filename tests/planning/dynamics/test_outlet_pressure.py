@@ -3,7 +3,8 @@ flows, plans that keep it on a dense grid, and the plant that then opens no port
 
 References: the plant's compiled ``chamber_flow`` (the valve, leakage and seal flows the
 simulation integrates), solved here for steady states with scipy; the simulation itself; the
-phase-plane oracle of ``test_time_optimal_with_load.py`` builds these rows on its own.
+phase-plane oracle of ``test_time_optimal_with_load.py`` builds these rows on its own
+(``outlet_oracle.py``).
 """
 
 import dataclasses
@@ -22,7 +23,7 @@ from planning.simulation.closed_loop import simulate
 from planning.simulation.hydraulics import (HydraulicParameters, circuit_constants,
                                             chamber_flow, machine_cylinders,
                                             outlet_limited_speed)
-from tests.planning.dynamics.test_time_optimal_with_load import _outlet_speed
+from tests.planning.dynamics.outlet_oracle import outlet_speed
 
 DIGGING = ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5, (-1.9198621771937625, -np.pi))
 
@@ -67,7 +68,7 @@ def test_outlet_speed_is_where_the_plants_steady_outlet_pressure_reaches_the_lim
             force = force if retracting else -force
             speed = float(outlet_limited_speed(cyl.piston_area, cyl.annulus_area, params, force,
                                                limit, not retracting))
-            assert speed == pytest.approx(_outlet_speed(cyl, params, abs(force), retracting),
+            assert speed == pytest.approx(outlet_speed(cyl, params, abs(force), retracting),
                                           rel=1e-9)
             if not 0.0 < speed < 1.0:
                 continue
@@ -103,7 +104,7 @@ def test_plans_keep_the_outlet_speed_on_a_dense_grid(machine, heavy_plans, metho
         for v, force in zip(motion.velocity[:, j], motion.force[:, j]):
             if v == 0.0:
                 continue
-            allowed = _outlet_speed(cyl, params, force if v < 0 else -force, v < 0)
+            allowed = outlet_speed(cyl, params, force if v < 0 else -force, v < 0)
             worst = max(worst, abs(v) / allowed)
     assert worst <= 1 + 1e-9, worst
 
