@@ -23,7 +23,6 @@ planner), with a load but the dynamic limits off (forces reported only), and on 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import statistics
 import time
 
@@ -166,8 +165,8 @@ def main() -> None:
     if not args.stronger:
         speed(args.calls)
     if not args.speed:
-        client = TestClient(create_app(dataclasses.replace(Settings.from_environment(),
-                                                           log_level="warning")))
+        client = TestClient(create_app(Settings.from_environment().model_copy(
+            update={"log_level": "warning"})))
         with client:
             if not args.stronger:
                 table(client)
