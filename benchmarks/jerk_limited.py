@@ -71,8 +71,8 @@ def plans_table(settings, machine, calls: int) -> dict:
             started = time.perf_counter()
             again = plan(problem, "jerk_limited")
             walls.append(time.perf_counter() - started)
-            solves.append(sum(r["solve_time"] for r in again.diagnostics["solver"]))
-        iterations = sum(r["iterations"] for r in result.diagnostics["solver"])
+            solves.append(sum(r.solve_time for r in again.diagnostics.solver))
+        iterations = sum(r.iterations for r in result.diagnostics.solver)
         durations[name] = result.duration
         print(f"| {name} | {toppra.duration:.3f} | {result.duration:.3f} | "
               f"{result.duration / toppra.duration - 1:.1%} | "

@@ -74,10 +74,10 @@ class _PlanRow:
     """A planner result read like a ``MinJerkResult`` for the table."""
 
     def __init__(self, result) -> None:
-        solver = result.diagnostics["solver"]
+        solver = result.diagnostics.solver
         self.duration = result.duration
-        self.iterations = sum(entry["iterations"] for entry in solver)
-        self.build_time = sum(entry["build_time"] for entry in solver)
+        self.iterations = sum(entry.iterations for entry in solver)
+        self.build_time = sum(entry.build_time for entry in solver)
 
 
 def main() -> None:

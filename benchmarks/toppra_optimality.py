@@ -24,10 +24,10 @@ def main() -> None:
         for kind, path in paths(machine).items():
             result = plan(PlanProblem(machine, path, limits), "toppra")
             optimum = oracle_duration(machine, path, limits)
-            report = result.diagnostics["toppra"][0]
+            report = result.diagnostics.toppra[0]
             print(f"{case:13s} {kind:13s} {result.duration:11.4f} {optimum:11.4f} "
-                  f"{100 * (result.duration / optimum - 1):+7.3f}% {report['grid_points']:5d} "
-                  f"{report['refinements']:7d}")
+                  f"{100 * (result.duration / optimum - 1):+7.3f}% {report.grid_points:5d} "
+                  f"{report.refinements:7d}")
 
 
 if __name__ == "__main__":

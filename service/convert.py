@@ -201,10 +201,10 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
                 for j, name in enumerate(JOINTS)},
             "peak_pump_flow": peaks.pump_flow,
             "max_pump_flow": limits.max_pump_flow,
-            "diagnostics": {k: v for k, v in result.diagnostics.items()
+            "diagnostics": {k: v for k, v in result.diagnostics.reported().items()
                             if k not in ("segment_durations", "max_path_error")},
-            "segment_durations": result.diagnostics.get("segment_durations", []),
-            "max_path_error": result.diagnostics.get("max_path_error"),
+            "segment_durations": list(result.diagnostics.segment_durations),
+            "max_path_error": result.diagnostics.max_path_error,
             "scenario": request.scenario,
         },
     }

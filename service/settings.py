@@ -28,8 +28,11 @@ from pydantic import Field, ValidationError, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from planning.machine.catalog import default_models_dir
+from planning.planners.problem import DEFAULT_MAX_SAMPLES
 
 PREFIX = "BACKHOE_"
+MAX_BUDGET_S = 3600.0
+"""s: the longest wall-time budget a plan or a simulation may be given."""
 
 
 class Settings(BaseSettings):
@@ -39,10 +42,10 @@ class Settings(BaseSettings):
 
     models_dir: Path = Field(default_factory=default_models_dir)
     default_machine: str = "boreks2201"
-    max_samples: int = Field(100_000, ge=2)
+    max_samples: int = Field(DEFAULT_MAX_SAMPLES, ge=2)
     max_body_bytes: int = Field(2_000_000, ge=1_000)
-    plan_budget_s: float = Field(10.0, ge=1.0, le=3600.0)
-    simulation_budget_s: float = Field(30.0, ge=1.0, le=3600.0)
+    plan_budget_s: float = Field(10.0, ge=1.0, le=MAX_BUDGET_S)
+    simulation_budget_s: float = Field(30.0, ge=1.0, le=MAX_BUDGET_S)
     concurrency: int = Field(2, ge=1, le=64)
     queue_limit: int = Field(8, ge=0, le=10_000)
     worker_max_rss_mb: float = Field(1500.0, ge=200.0)

@@ -25,8 +25,8 @@ def _assert_derivatives(problem, result) -> bool:
     from the instants where a time law's acceleration jumps (switches) or a segment ends (where
     jerk may jump); False when no sample lies that far from them."""
     joints, cylinders, t = result.joints, result.cylinders, result.joints.t
-    switches = list(result.diagnostics.get("switch_times", []))
-    ends = list(np.cumsum(result.diagnostics.get("segment_durations", [])))
+    switches = list(result.diagnostics.switch_times or ())
+    ends = list(np.cumsum(result.diagnostics.segment_durations))
     keep = np.ones(t.size, dtype=bool)
     keep[[0, -1]] = False
     for instant in switches + ends:

@@ -3,9 +3,9 @@
 Entry points (``min_jerk.py``)::
 
     solve_joint_min_jerk(machine, waypoints, limits=None, boundary=None, duration=None, *,
-                         time_weight=1e4, intervals_per_segment=24, budget_s=1.0)
+                         time_weight=1e4, intervals_per_segment=24, budget_s=10.0)
     solve_path_min_jerk(machine, q_of_s, limits=None, duration=None, *, parameters=None,
-                        time_weight=1e4, intervals=48, budget_s=1.0)
+                        time_weight=1e4, intervals=24, budget_s=10.0)
 
 Both return a ``MinJerkResult`` (``result.py``): ``sample(t)`` -> (q, qd, qdd, qddd), each (M, 3);
 ``duration``, ``jerk_cost``, ``time_cost``, dense rod ``peaks``, ``status``, ``iterations``,
@@ -31,11 +31,11 @@ from planning.optimisation.min_jerk import (
                                             solve_joint_min_jerk,
                                             solve_path_min_jerk,
 )
-from planning.optimisation.motion import JointMotion, JointSamples, PathMotion
+from planning.optimisation.motion import JointMotion, JointStates, PathMotion
 from planning.optimisation.result import MinJerkResult
 
 __all__ = [
     "DEFAULT_BUDGET_S", "DEFAULT_INTERVALS_PER_SEGMENT", "DEFAULT_PATH_INTERVALS",
-    "DEFAULT_TIME_WEIGHT", "JointMotion", "JointSamples", "MinJerkResult", "PathMotion",
+    "DEFAULT_TIME_WEIGHT", "JointMotion", "JointStates", "MinJerkResult", "PathMotion",
     "solve_joint_min_jerk", "solve_path_min_jerk",
 ]

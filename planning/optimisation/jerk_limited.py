@@ -31,6 +31,7 @@ from planning.kinematics.jet import Jet
 from planning.optimisation.nlp import IPOPT_OPTIONS
 from planning.optimisation.solver import SOLVERS, BuiltSolver, DeadlineCallback, Bounds
 from planning.optimisation.timelaw import PiecewiseCubic
+from planning.planners.problem import MAX_DURATION, MIN_DURATION
 
 STATE = 3
 DEGREE = 24
@@ -38,7 +39,6 @@ DEGREE = 24
 interpolated to about 1e-9, 1e-8 and 1e-6 of their largest values (``benchmarks.jerk_limited``)."""
 INTERVALS = 32
 """Constant-jerk intervals of a segment's time law."""
-MIN_DURATION, MAX_DURATION = 1e-3, 3600.0   # s
 HELD_JERK_TIME = 1e-4
 """s: how long a moving start keeps its jerk (the first interval), so that a replan from a
 previous plan's state is continuous in jerk. Short, since the previous plan may have been about

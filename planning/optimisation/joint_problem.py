@@ -44,12 +44,10 @@ from planning.optimisation.rod_rows import (
 from planning.optimisation.solver import Bounds
 from planning.optimisation.stacks import cylinder_stack
 from planning.optimisation.timelaw import PiecewiseCubic
-from planning.planners.problem import BoundaryState, RodLimits
+from planning.planners.problem import MAX_DURATION, MIN_DURATION, BoundaryState, RodLimits
 from planning.planners.sampling import rod_peaks, shortest_by_scaling
 
 STATE = 9
-MIN_SEGMENT_DURATION = 1e-3    # s
-MAX_SEGMENT_DURATION = 3600.0  # s
 GUESS_POINTS_PER_SEGMENT = 40
 RANGE_ROW_POINTS = (0.25, 0.5, 0.75)
 """Where inside each interval (fraction of its length) the joint ranges are rows."""
@@ -187,7 +185,7 @@ class JointFormulation:
         states_lb[0, 3:] = states_ub[0, 3:] = np.concatenate([b.start_velocity,
                                                               b.start_acceleration])
         states_lb[-1, 3:] = states_ub[-1, 3:] = np.concatenate([b.end_velocity, b.end_acceleration])
-        lbx[self._d0:], ubx[self._d0:] = MIN_SEGMENT_DURATION, MAX_SEGMENT_DURATION
+        lbx[self._d0:], ubx[self._d0:] = MIN_DURATION, MAX_DURATION
         rod_lower, rod_upper = rod_bounds(self.limits, margin, self.intervals - 1,
                                           self.intervals, self.flow)
         total = [duration, duration] if duration is not None else [-np.inf, np.inf]

@@ -24,10 +24,10 @@ adds (-10, -100, -90) deg, SMALL = (0, -90, -60) -> (2, -88, -58) deg):
   36: 0.39 %, 48: 0.22 %: about 5 / n^2). 36 would cost 1.2-1.4 times the solve time and its
   integrated waypoints drift by 2e-9 rad from the solver's; a C3 joint formulation like the
   path's is the better way to the 0.5 % goal, not done yet.
-  ``intervals`` 48 (path): the time law is a C3 piecewise quartic, constant s'''' on each interval
-  (``path_problem``), which converges much faster: the presets' objectives at 24 intervals (the
-  planner's) are within 0.04-0.30 % of a 200-interval reference (``tests/planning/optimisation/
-  test_min_jerk_accuracy.py``).
+  ``intervals`` 24 (path, the planner's): the time law is a C3 piecewise quartic, constant s''''
+  on each interval (``path_problem``), which converges much faster: the presets' objectives at 24
+  intervals are within 0.04-0.30 % of a 200-interval reference (32: 0.13-0.24 %, at about 4/3 the
+  solve time; ``tests/planning/optimisation/test_min_jerk_accuracy.py``).
 - ``budget_s`` 10 s (the service's default plan budget): the call (the one-time solver build for
   a new problem structure, reported as ``build_time``, retries and a shortest-duration search
   included) must finish within it, else ``BudgetExceeded``. A build cannot be interrupted: a
@@ -58,7 +58,7 @@ from planning.planners.problem import BoundaryState, RodLimits
 DEFAULT_TIME_WEIGHT = 1e4
 """rad^2/s^6: weight of the duration against the integrated squared jerk (see the module doc)."""
 DEFAULT_INTERVALS_PER_SEGMENT = 24
-DEFAULT_PATH_INTERVALS = 48
+DEFAULT_PATH_INTERVALS = 24
 DEFAULT_BUDGET_S = 10.0
 MIN_INTERVALS = 4
 MAX_WAYPOINTS = 8

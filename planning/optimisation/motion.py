@@ -20,7 +20,7 @@ import numpy as np
 from planning.optimisation.timelaw import PiecewiseCubic, PiecewiseQuartic
 
 
-class JointSamples(NamedTuple):
+class JointStates(NamedTuple):
     """Joint motion at M times: each (M, 3)."""
 
     q: np.ndarray       # rad
@@ -49,9 +49,9 @@ class JointMotion:
         """(N+1,) s: where the jerk may jump."""
         return self.joints.knots
 
-    def sample(self, t) -> JointSamples:
+    def sample(self, t) -> JointStates:
         """Joint motion at times ``t`` (M,) s (clipped to [0, duration])."""
-        return JointSamples(*self.joints.evaluate(t))
+        return JointStates(*self.joints.evaluate(t))
 
     def stretched(self, factor: float) -> JointMotion:
         """The same joint path, ``factor`` times slower."""
@@ -79,11 +79,11 @@ class PathMotion:
         """(N+1,) s: where the time law's jerk may jump."""
         return self.time_law.knots
 
-    def sample(self, t) -> JointSamples:
+    def sample(self, t) -> JointStates:
         """Joint motion at times ``t`` (M,) s (clipped to [0, duration])."""
         s, sd, sdd, sddd = (column[:, :1] for column in self.time_law.evaluate(t))
         q, q_s, q_ss, q_sss = self.derivatives(s[:, 0])
-        return JointSamples(q, q_s * sd, q_ss * sd**2 + q_s * sdd,
+        return JointStates(q, q_s * sd, q_ss * sd**2 + q_s * sdd,
                             q_sss * sd**3 + 3.0 * q_ss * sd * sdd + q_s * sddd)
 
     def stretched(self, factor: float) -> PathMotion:

@@ -41,15 +41,13 @@ from planning.optimisation.rod_rows import RodLayout, RodPoint, rod_bounds
 from planning.optimisation.solver import Bounds
 from planning.optimisation.stacks import path_stacks
 from planning.optimisation.timelaw import PiecewiseQuartic
-from planning.planners.problem import CylinderPeaks, RodLimits
+from planning.planners.problem import MAX_DURATION, MIN_DURATION, CylinderPeaks, RodLimits
 from planning.planners.sampling import shortest_by_scaling
 
 STATE = 4
 MIDDLE = 3
 """(s, s', s'') at the middle of each interval: decision variables tied to the quartic, so
 that the middle gets full rod rows (speed, acceleration, flow) like a knot."""
-MIN_DURATION = 1e-3      # s
-MAX_DURATION = 3600.0    # s
 CHECK_POINTS = 2001
 """Points in s at which the path is checked (joint ranges, finite values) before solving."""
 TRAVEL_POINTS = 501

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.optimisation.motion import JointMotion, JointSamples, PathMotion
+from planning.optimisation.motion import JointMotion, JointStates, PathMotion
 from planning.planners.problem import CylinderPeaks, RodLimits
 
 
@@ -63,7 +63,7 @@ class MinJerkResult:
         """``jerk_cost + time_cost`` (rad^2/s^5)."""
         return self.jerk_cost + self.time_cost
 
-    def sample(self, t) -> JointSamples:
+    def sample(self, t) -> JointStates:
         """Joint angle, velocity, acceleration and jerk at times ``t`` (M,) s: four (M, 3) arrays,
         columns boom, stick, bucket; times outside [0, T] are clipped to it."""
         return self.motion.sample(t)

@@ -28,15 +28,15 @@ from planning.errors import Infeasible, SolverFailed
 from planning.interpolation.time_laws import QuinticLaw
 from planning.machine.model import JOINTS
 from planning.planners.boundary import check_boundary_state, end_poses, path_rates
+from planning.planners.diagnostics import JerkSolverReport, PlanDiagnostics
 from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
                                               plan_segments, unit_peaks)
-from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
+from planning.planners.problem import MAX_DURATION, CylinderPeaks, PlanProblem, PlanResult
 # TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
 # waypoints, each Cartesian segment's checked inverse kinematics)
 from planning.planners.time_optimal import checked_paths
-from planning.planners.sampling import (MAX_DURATION, rate_peaks, rate_ratios,
-                                       shortest_by_scaling)
+from planning.planners.sampling import rate_peaks, rate_ratios, shortest_by_scaling
 
 NAME = "jerk_limited"
 MARGIN = 5e-3
@@ -258,10 +258,10 @@ def plan(problem: PlanProblem) -> PlanResult:
         segments.append(Segment(path, shape, law.duration, unit_peaks(problem, path, shape),
                                 tip_path))
         jerk_peaks.append(peaks)
-        reports.append({**report, "duration": law.duration})
+        reports.append(JerkSolverReport(**report, duration=law.duration))
     if moving:      # the segments last their final durations already: no stretch
         problem = replace(problem, duration=None)
-    result = plan_segments(problem, NAME, segments, {"solver": reports})
+    result = plan_segments(problem, NAME, segments, PlanDiagnostics(solver=tuple(reports)))
     stretch = result.duration / sum(seg.shortest for seg in segments)
     shortest = sum(fastest) if shares[0] is not None else result.shortest_duration
     return replace(result, peaks=CylinderPeaks.worst([p.scaled(stretch) for p in jerk_peaks]),

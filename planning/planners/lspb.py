@@ -36,6 +36,7 @@ from planning.errors import Infeasible, InvalidProblem
 from planning.interpolation.time_laws import TrapezoidLaw
 from planning.paths.joint_paths import StraightJointPath, checked_tip_following_path
 from planning.machine.model import JOINTS
+from planning.planners.diagnostics import PlanDiagnostics, TrapezoidRates
 from planning.planners.path_following import (MARGIN, Segment, _coefficients, path_coefficients,
                                               plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
@@ -138,19 +139,19 @@ def best_blend_end(problem: PlanProblem, path) -> float:
         curvature = np.concatenate([curvature, extra_curvature])[order]
 
 
-def _fastest(problem: PlanProblem, path, tip_path=None) -> tuple[Segment, dict]:
+def _fastest(problem: PlanProblem, path, tip_path=None) -> tuple[Segment, TrapezoidRates]:
     """The shortest trapezoid along ``path`` as a segment, and its rates."""
     x = best_blend_end(problem, path)
     law = TrapezoidLaw(2.0 * x / (1.0 + 2.0 * x))
     peaks = unit_peaks(problem, path, law)
     shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)
     cruise = 1.0 / (shortest * (1.0 - law.blend))           # ds/dt, 1/s
-    rates = {"cruise_rate": cruise, "blend_acceleration": cruise / (law.blend * shortest),
-             "blend_end": x, "blend_fraction": law.blend}
+    rates = TrapezoidRates(cruise_rate=cruise, blend_acceleration=cruise / (law.blend * shortest),
+                           blend_end=x, blend_fraction=law.blend)
     return Segment(path, law, shortest, peaks, tip_path), rates
 
 
-def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, dict]:
+def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, TrapezoidRates]:
     """(law, shortest duration s, the trapezoid's rates) for one segment."""
     segment, rates = _fastest(problem, path)
     return segment.law, segment.shortest, rates
@@ -188,4 +189,4 @@ def plan(problem: PlanProblem) -> PlanResult:
         segment, trapezoid = _fastest(problem, path, tip_path)
         segments.append(segment)
         rates.append(trapezoid)
-    return plan_segments(problem, NAME, segments, {"trapezoids": rates})
+    return plan_segments(problem, NAME, segments, PlanDiagnostics(trapezoids=tuple(rates)))

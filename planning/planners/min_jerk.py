@@ -22,21 +22,19 @@ from planning.kinematics.tip import inverse_kinematics, tip_pose
 from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
+from planning.planners.diagnostics import OptimiserReport, PlanDiagnostics
 from planning.planners.load_limits import motion_force_peaks, motion_stretch
 from planning.planners.peaks import joint_motion_peaks
-from planning.planners.problem import CylinderPeaks, JointPath, PlanProblem, PlanResult
+from planning.planners.problem import (MAX_DURATION, CylinderPeaks, JointPath, PlanProblem,
+                                       PlanResult)
 from planning.planners.quintic import validate_joint_waypoints
-from planning.planners.sampling import MAX_DURATION, assemble_result, sample_times
+from planning.planners.sampling import assemble_result, sample_times
 
 NAME = "min_jerk"
 DENSE_PER_INTERVAL = 64
 """Grid points per interval for the dynamic limits and the forces (checked on a grid)."""
 EXACT_POINTS_PER_INTERVAL = 16
 """Grid points per interval that bracket the rod peaks before they are refined exactly."""
-PATH_INTERVALS = 24
-"""Constant-snap intervals of a path's time law s(t) (a C3 piecewise quartic): the presets'
-objectives within 0.04-0.30 % of a 200-interval reference at 24 (32: 0.13-0.24 %, at about 4/3
-the solve time)."""
 
 
 @lru_cache(maxsize=None)
@@ -79,8 +77,8 @@ def _solve(problem: PlanProblem, duration: float | None):
     """One optimiser result per rest-to-rest segment."""
     # Imported here: planning.optimisation builds on planning.planners.problem, and casadi loads
     # only when this method is used.
-    from planning.optimisation import (DEFAULT_TIME_WEIGHT, solve_joint_min_jerk,
-                                       solve_path_min_jerk)
+    from planning.optimisation import (DEFAULT_PATH_INTERVALS, DEFAULT_TIME_WEIGHT,
+                                       solve_joint_min_jerk, solve_path_min_jerk)
 
     weight = problem.time_weight or DEFAULT_TIME_WEIGHT
     if isinstance(problem.path, JointPath):
@@ -96,7 +94,7 @@ def _solve(problem: PlanProblem, duration: float | None):
     def solve_all(durations):
         return [solve_path_min_jerk(problem.machine, _path_family(problem.machine, kind),
                                     problem.limits, segment_duration, parameters=parameters,
-                                    time_weight=weight, intervals=PATH_INTERVALS,
+                                    time_weight=weight, intervals=DEFAULT_PATH_INTERVALS,
                                     budget_s=problem.budget_s)
                 for (kind, parameters), segment_duration in zip(families, durations)]
 
@@ -211,19 +209,16 @@ def plan(problem: PlanProblem) -> PlanResult:
             reached = tip_pose(problem.machine, q[mask])
             path_error = max(path_error, float(np.max(np.hypot(*(reached - wanted)[:, :2].T))))
     shortest = [result.shortest_duration for result in results]
-    solver = [{"status": r.status, "iterations": r.iterations, "solve_time": r.solve_time,
-               "build_time": r.build_time, "jerk_cost": r.jerk_cost, "time_cost": r.time_cost,
-               "time_weight": r.time_weight, "intervals": r.intervals,
-               "time_stretch": r.time_stretch} for r in results]
-    diagnostics = {"segment_durations": durations, "solver": solver,
-                   "jerk_cost": sum(r.jerk_cost for r in results),
-                   "time_cost": sum(r.time_cost for r in results),
-                   "switch_times": [float(x) for r, start in zip(results, starts)
-                                    for x in start + r.knots[1:-1]]}
-    if not isinstance(problem.path, JointPath):
-        diagnostics["max_path_error"] = path_error
-    if load_factor:
-        diagnostics["load_stretch"] = load_factor
+    solver = tuple(OptimiserReport(r.status, r.iterations, r.solve_time, r.build_time,
+                                   r.jerk_cost, r.time_cost, r.time_weight, r.intervals,
+                                   r.time_stretch) for r in results)
+    diagnostics = PlanDiagnostics(
+        segment_durations=tuple(durations), solver=solver,
+        jerk_cost=sum(r.jerk_cost for r in results), time_cost=sum(r.time_cost for r in results),
+        switch_times=tuple(float(x) for r, start in zip(results, starts)
+                           for x in start + r.knots[1:-1]),
+        max_path_error=None if isinstance(problem.path, JointPath) else path_error,
+        load_stretch=load_factor or None)
     force_peaks = None
     if problem.load is not None:
         force_peaks = ForcePeaks.worst([motion_force_peaks(problem, *_dense_motion(r))

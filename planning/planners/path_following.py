@@ -30,6 +30,7 @@ from planning.kinematics.cylinders import (cylinder_derivatives,
                                            cylinder_motion, rod_displacements)
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS, path_intervals
+from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.peaks import (Peaks, cylinder_peaks, peaks_of, rod_coefficients,
                                      rod_motion, rod_signals)
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
@@ -162,7 +163,7 @@ def _peaks(segments: Sequence[Segment], durations) -> CylinderPeaks:
 
 
 def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment],
-                  diagnostics: dict | None = None) -> PlanResult:
+                  diagnostics: PlanDiagnostics | None = None) -> PlanResult:
     """Sample a chain of rest-to-rest segments at the problem's duration (or the shortest).
 
     With a load planned, each segment's shortest duration is also held to the dynamic limits
@@ -219,10 +220,11 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     if followed.any():
         path_error = float(np.max(np.hypot(*(tip[followed, :2] - wanted[followed]).T)))
 
-    extra = {"segment_durations": durations, "switch_times": switch_times}
-    if any(seg.tip_path is not None for seg in segments):
-        extra["max_path_error"] = path_error
-    extra.update(diagnostics or {})
+    followed_path = any(seg.tip_path is not None for seg in segments)
+    extra = dataclasses.replace(diagnostics or PlanDiagnostics(),
+                                segment_durations=tuple(durations),
+                                switch_times=tuple(switch_times),
+                                max_path_error=path_error if followed_path else None)
     cylinders = CylinderTrajectory(t, lengths, rod_displacements(problem.machine, lengths),
                                    rod_velocity, rod_acceleration)
     force_peaks = None

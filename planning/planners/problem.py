@@ -13,12 +13,18 @@ import numpy as np
 
 from planning.errors import InvalidProblem
 from planning.machine.model import JOINTS, Machine
+from planning.planners.diagnostics import PlanDiagnostics
 from planning.trajectory import CylinderTrajectory, JointTrajectory
 
 DEFAULT_SAMPLE_TIME = 0.005
 """s: the paper's controller sampling time Ts."""
 
 DEFAULT_MAX_SAMPLES = 100_000
+
+MIN_DURATION = 1e-3
+"""s: the shortest plan (or optimised segment) the library makes; a shorter request is refused."""
+MAX_DURATION = 3600.0
+"""s: the longest plan the library makes; searches for the shortest duration stop there."""
 
 
 @dataclass(frozen=True)
@@ -190,7 +196,7 @@ class PlanResult:
     shortest_duration: float | None  # None when the method did not compute it
     peaks: CylinderPeaks
     limits: RodLimits
-    diagnostics: dict = field(default_factory=dict)
+    diagnostics: PlanDiagnostics = field(default_factory=PlanDiagnostics)
     forces: np.ndarray | None = None   # (N, 3) required net rod force (N, + extends) per sample
     force_peaks: object = None         # planning.constraints.ForcePeaks, with a load
 

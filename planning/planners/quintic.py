@@ -26,6 +26,7 @@ from planning.machine.model import JOINTS
 from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.paths.joint_paths import checked_tip_following_path
 from planning.planners.boundary import check_boundary_state, path_rates, shortest_feasible
+from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.load_limits import motion_force_peaks, motion_reason, motion_stretch
 from planning.planners.path_following import GRID_MARGIN
 from planning.planners.path_following import MARGIN as PATH_MARGIN
@@ -33,7 +34,8 @@ from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
                                               plan_segments, unit_peaks)
 from planning.planners.peaks import joint_motion_peaks
-from planning.planners.problem import CartesianPath, CylinderPeaks, PlanProblem, PlanResult
+from planning.planners.problem import (MAX_DURATION, CartesianPath, CylinderPeaks, PlanProblem,
+                                       PlanResult)
 from planning.planners.sampling import (assemble_result, limit_ratio, rate_peaks, sample_times,
                                        shortest_by_scaling)
 
@@ -46,7 +48,6 @@ MARGIN = 1e-9
 """Relative margin on the rod limits: the peaks are exact, so only round-off."""
 FEASIBLE_RATIO = 1.0 - MARGIN / 2
 """Largest peak/limit ratio on the dense grid that counts as within the limits."""
-LONGEST_SEARCHED_DURATION = 3600.0
 
 
 def _segment_fractions(problem: PlanProblem) -> np.ndarray:
@@ -132,7 +133,7 @@ def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray) -> float:
             problem, _spline(problem, fractions, duration))
         return range_error is None and ratio <= FEASIBLE_RATIO
 
-    return shortest_feasible(feasible, LONGEST_SEARCHED_DURATION,
+    return shortest_feasible(feasible, MAX_DURATION,
                              "these boundary velocities and accelerations", problem.duration)
 
 
@@ -175,7 +176,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     return assemble_result(
         NAME, problem, t, spline(t), spline(t, 1), spline(t, 2), spline(t, 3),
         shortest_duration=shortest, peaks=peaks,
-        diagnostics={"segment_durations": np.diff(spline.knots).tolist()},
+        diagnostics=PlanDiagnostics(segment_durations=tuple(np.diff(spline.knots).tolist())),
         force_peaks=_dense_force_peaks(problem, spline))
 
 
@@ -263,12 +264,12 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end) -> float
     # and the planned load's limits (dearer still) once at its answer, and on from there when
     # they bind.
     what = "this moving start or end along the path"
-    shortest = shortest_feasible(kinematic, LONGEST_SEARCHED_DURATION, what, problem.duration,
+    shortest = shortest_feasible(kinematic, MAX_DURATION, what, problem.duration,
                                  guess=from_rest)
     if kinematic(shortest, exact=True) and dynamic(shortest):
         return shortest
     return shortest_feasible(lambda duration: kinematic(duration, exact=True)
-                             and dynamic(duration), LONGEST_SEARCHED_DURATION, what,
+                             and dynamic(duration), MAX_DURATION, what,
                              problem.duration, guess=shortest)
 
 

@@ -10,17 +10,15 @@ from planning.errors import Infeasible, InvalidProblem
 from planning.kinematics.cylinders import cylinder_motion
 from planning.kinematics.tip import tip_pose
 from planning.machine.model import JOINTS, Machine
-from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult, RodLimits
+from planning.planners.diagnostics import PlanDiagnostics
+from planning.planners.problem import (MAX_DURATION, CylinderPeaks, PlanProblem, PlanResult,
+                                       RodLimits)
 from planning.trajectory import CylinderTrajectory, JointTrajectory
 
 
 def sample_count(duration: float, sample_time: float) -> int:
     """Samples from 0 to ``duration`` every ``sample_time``, the last one at the duration."""
     return int(np.ceil(duration / sample_time - 1e-9)) + 1
-
-
-MAX_DURATION = 3600.0
-"""s: the longest plan the library makes."""
 
 
 def sample_times(problem: PlanProblem, duration: float) -> np.ndarray:
@@ -115,7 +113,7 @@ def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
 
 def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
                     shortest_duration: float, peaks: CylinderPeaks,
-                    diagnostics: dict | None = None, tip=None,
+                    diagnostics: PlanDiagnostics | None = None, tip=None,
                     cylinders: CylinderTrajectory | None = None,
                     force_peaks=None, forces=None) -> PlanResult:
     """A ``PlanResult`` from sampled joint motion: cylinders by the chain rule, tip by FK
@@ -140,5 +138,5 @@ def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
     return PlanResult(method=method, joints=joints, cylinders=cylinders,
                       tip=tip_pose(machine, joints.q) if tip is None else tip,
                       shortest_duration=shortest_duration,
-                      peaks=peaks, limits=problem.limits, diagnostics=diagnostics or {},
+                      peaks=peaks, limits=problem.limits, diagnostics=diagnostics or PlanDiagnostics(),
                       forces=forces, force_peaks=force_peaks)

@@ -28,6 +28,7 @@ from planning.errors import Infeasible, InvalidProblem, SolverFailed
 from planning.paths.joint_paths import (checked_joint_path, checked_tip_following_path,
                                         path_intervals)
 from planning.planners.boundary import rate_along
+from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
 from planning.planners.load_limits import check_feasible_at_some_speed
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
                                               path_coefficients, plan_segments)
@@ -424,5 +425,5 @@ def plan(problem: PlanProblem) -> PlanResult:
         report["retimed_by"] = shortest / law.duration
         segments.append(Segment(path, law, shortest, peaks.scaled(1.0 / law.duration),
                                 tip_path))
-        reports.append(report)
-    return plan_segments(problem, NAME, segments, {"toppra": reports})
+        reports.append(ToppraReport(**report))
+    return plan_segments(problem, NAME, segments, PlanDiagnostics(toppra=tuple(reports)))

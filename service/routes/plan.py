@@ -14,8 +14,8 @@ from service.body import BodyRoute
 from service.responses import MEDIA_TYPES, negotiate
 from service.routes import media_responses
 from service.scenarios import scenarios
-from service.schemas.plan import CSV_DESCRIPTION, JointTrajectory, PlanRequest, PlanResponse, \
-    Scenario
+from service.schemas.plan import CSV_DESCRIPTION, PlanRequest, PlanResponse, \
+    RosJointTrajectory, Scenario
 from service.settings import Settings
 from service.work import plan_in_process, plan_response
 
@@ -23,8 +23,8 @@ router = APIRouter(tags=["planning"], route_class=BodyRoute)
 
 
 @router.post("/plan", operation_id="plan_trajectory",
-             response_model=Union[PlanResponse, JointTrajectory],
-             responses=media_responses("The plan: PlanResponse, or a JointTrajectory with "
+             response_model=Union[PlanResponse, RosJointTrajectory],
+             responses=media_responses("The plan: PlanResponse, or a RosJointTrajectory with "
                                        "`format: joint_trajectory`. " + CSV_DESCRIPTION),
              summary="Plan a trajectory within the cylinder limits")
 async def plan(body: PlanRequest, request: Request,

@@ -11,7 +11,7 @@ from service.body import BodyRoute
 from service.convert import check_moves, with_scenario
 from service.responses import MEDIA_TYPES, negotiate
 from service.routes import media_responses
-from service.schemas.plan import CSV_DESCRIPTION, JointTrajectory
+from service.schemas.plan import CSV_DESCRIPTION, RosJointTrajectory
 from service.schemas.simulate import SimulateRequest, SimulateResponse
 from service.work import simulate_in_process
 
@@ -19,9 +19,9 @@ router = APIRouter(tags=["simulation"], route_class=BodyRoute)
 
 
 @router.post("/simulate", operation_id="simulate_plan",
-             response_model=Union[SimulateResponse, JointTrajectory],
+             response_model=Union[SimulateResponse, RosJointTrajectory],
              responses=media_responses("The simulation: SimulateResponse, or the simulated motion "
-                                       "as a JointTrajectory with `format: joint_trajectory`. "
+                                       "as a RosJointTrajectory with `format: joint_trajectory`. "
                                        + CSV_DESCRIPTION),
              summary="Simulate a plan: Pinocchio dynamics, hydraulic cylinders, digital PID (22)")
 async def simulate(body: SimulateRequest, request: Request) -> Response:

@@ -7,6 +7,7 @@ from typing import Annotated, Any, ClassVar, Literal, Optional, Union
 from pydantic import Field, field_validator, model_validator
 
 from planning.planners import PLANNERS
+from planning.planners.problem import MAX_DURATION, MIN_DURATION
 from service.schemas.common import (Bounded, CylinderVector, JointVector,
                                     OptionalCylinderVector, Pair, Schema, Triple, describe,
                                     one_of_given,
@@ -63,9 +64,10 @@ class CartesianPathSpec(Schema):
         description="[[x, y, psi], ...]: tip position in the world frame (m) and bucket angle "
                     "(rad).")
     interpolation: Literal["spline", "segments"] = Field(
-        "spline", description="`spline`: one C2 cubic spline through every waypoint, traversed "
-                              "without stopping. `segments`: straight lines (bucket angle linear), "
-                              "stopping at each waypoint.")
+        "spline", description="`spline`: one C4 quintic spline through every waypoint (natural "
+                              "ends; a straight line through two), traversed without stopping. "
+                              "`segments`: straight lines (bucket angle linear), stopping at each "
+                              "waypoint.")
 
 
 class CylinderPathSpec(Schema):
@@ -140,8 +142,9 @@ class LimitOverrides(Schema):
         description="Rod jerk limit, m/s^3 (the `jerk_limited` method's; other methods refuse "
                     "it).")
     max_pump_flow: Optional[float] = Field(
-        None, ge=1e-6, le=10, description="Total oil flow the rods may draw, m^3/s: piston area x extend "
-                                "speed + annulus area x retract speed, summed. Omitted: no limit.")
+        None, ge=1e-6, le=10, description="Total oil flow the rods may draw, m^3/s: piston area "
+                                          "x extend speed + annulus area x retract speed, summed. "
+                                          "Omitted: no limit.")
     use_machine_pump_flow: bool = Field(
         False, description="Limit the total oil flow to the machine's pump delivery "
                            "(`pump_flow_m3ps` of its model, m^3/s); with max_pump_flow too, the "
@@ -170,7 +173,7 @@ class PlanRequest(Schema):
                                                       "request; fields given here override it.")
     path: Optional[PathSpec] = Field(None, description="The geometric path to follow (required "
                                                        "unless a scenario gives it).")
-    duration: Optional[float] = Field(None, ge=1e-3, le=3600,
+    duration: Optional[float] = Field(None, ge=MIN_DURATION, le=MAX_DURATION,
                                       description="Total duration, s. Omitted: the shortest the "
                                                   "rod limits allow.")
     sample_time: float = Field(0.005, ge=1e-4, le=1.0,
@@ -278,7 +281,7 @@ CylindersPlan = per_joint("CylindersPlan", CylinderSeries, "cylinder motion samp
                           "m/s^2).", "Cylinder motion.")
 
 
-class CylinderPeak(Schema):
+class CylinderSummary(Schema):
     peak_speed: float = Field(description="Largest |rod velocity| on a dense grid, m/s.")
     max_speed: float = Field(description="Rod speed limit used, m/s.")
     peak_extend_speed: float = Field(description="Largest extending rod speed, m/s.")
@@ -311,8 +314,10 @@ class CylinderPeak(Schema):
     max_jerk: float = Field(description="Rod jerk limit, m/s^3 (bounded by `jerk_limited`).")
 
 
-CylinderPeaks = per_joint("CylinderPeaks", CylinderPeak, "peaks and limits (m/s, m/s^2).",
-                          "Peak rod speed and acceleration per cylinder, with the limits used.")
+CylinderSummaries = per_joint("CylinderSummaries", CylinderSummary,
+                              "peaks and limits (m/s, m/s^2).",
+                              "Peak rod speed and acceleration per cylinder, with the limits "
+                              "used.")
 
 
 class PlanSummary(Schema):
@@ -323,7 +328,8 @@ class PlanSummary(Schema):
                     "(null when the method did not need to compute it).")
     sample_count: int = Field(description="Number of samples in every series.")
     sample_time: float = Field(description="Time between samples, s.")
-    cylinders: CylinderPeaks = Field(description="Peak rod speed and acceleration, with limits.")
+    cylinders: CylinderSummaries = Field(description="Peak rod speed and acceleration, with "
+                                                     "limits.")
     peak_pump_flow: float = Field(description="Largest total oil flow the rods draw, m^3/s.")
     max_pump_flow: Optional[float] = Field(None, description="Pump flow limit used, m^3/s "
                                                              "(null: none).")
@@ -367,7 +373,7 @@ class RosHeader(Schema):
     frame_id: str = Field(description="Empty: joint trajectories have no frame.")
 
 
-class JointTrajectoryPoint(Schema):
+class RosJointTrajectoryPoint(Schema):
     """trajectory_msgs/JointTrajectoryPoint, values in the order of `joint_names`."""
 
     positions: list[float] = Field(description="Joint angles, rad.")
@@ -378,13 +384,13 @@ class JointTrajectoryPoint(Schema):
     time_from_start: RosTime = Field(description="Time of this point from the start.")
 
 
-class JointTrajectory(Schema):
+class RosJointTrajectory(Schema):
     """A ROS 2 trajectory_msgs/msg/JointTrajectory as JSON (`format: joint_trajectory`)."""
 
     header: RosHeader = Field(description="Message header.")
     joint_names: list[str] = Field(description="`boom`, `stick`, `bucket` (theta2, theta3, "
                                                "theta4).")
-    points: list[JointTrajectoryPoint] = Field(description="One point per sample.")
+    points: list[RosJointTrajectoryPoint] = Field(description="One point per sample.")
 
 
 CSV_DESCRIPTION = ("With `Accept: text/csv`: one row per sample, comma separated; the header "

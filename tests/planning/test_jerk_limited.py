@@ -87,7 +87,7 @@ def test_rod_jerk_of_the_returned_samples_is_within_the_limit(machine, tip_path)
     assert np.all(result.peaks.jerk <= machine.max_jerks * (1 + 1e-9))
     # the summary's peaks are those of the motion: the differences see nearly as much
     assert np.all(jerk >= result.peaks.jerk * 0.97)
-    assert result.diagnostics["max_path_error"] < 1e-9
+    assert result.diagnostics.max_path_error < 1e-9
     assert_valid_plan(problem, result, "jerk_limited")
 
 

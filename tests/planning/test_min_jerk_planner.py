@@ -25,15 +25,15 @@ def squared_jerk(result) -> float:
 def test_min_jerk_plans_are_valid_and_no_faster_than_toppra(machine, path):
     problem = PlanProblem(machine, path, RodLimits.of(machine), sample_time=0.01)
     free = plan(problem, "min_jerk")
-    assert free.diagnostics["solver"][0]["status"] == "Solve_Succeeded"
-    assert free.diagnostics["time_cost"] > 0 and free.diagnostics["jerk_cost"] > 0
+    assert free.diagnostics.solver[0].status == "Solve_Succeeded"
+    assert free.diagnostics.time_cost > 0 and free.diagnostics.jerk_cost > 0
     # sampled every 2 ms for the finite-difference checks: a C3 time law's snap is largest in its
     # first and last intervals, where 10 ms samples differentiate qd to only 0.4 %
     fixed = dataclasses.replace(problem, duration=free.duration, sample_time=0.002)
     assert_valid_plan(fixed, plan(fixed, "min_jerk"), "min_jerk")
     assert plan(problem, "toppra").duration <= free.duration * (1 + 1e-9)
     if isinstance(path, CartesianPath):
-        assert free.diagnostics["max_path_error"] < 1e-8
+        assert free.diagnostics.max_path_error < 1e-8
 
 
 @pytest.mark.parametrize("path", PATHS[:2], ids=["digging", "levelling"])

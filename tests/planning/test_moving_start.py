@@ -93,7 +93,7 @@ def test_a_replan_onto_a_new_line_is_continuous(machine, method, fraction):
                           (first.cylinders.acceleration, second.cylinders.acceleration)):
         assert np.abs(after[0] - before[k]).max() < 1e-9
     assert np.abs(second.joints.qd[-1]).max() < 1e-12       # and it ends at rest
-    assert second.diagnostics["max_path_error"] < 1e-9
+    assert second.diagnostics.max_path_error < 1e-9
     assert_valid_plan(problem, second, method)
 
 

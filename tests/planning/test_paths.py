@@ -40,7 +40,7 @@ def test_levelling_keeps_the_teeth_on_the_line(machine, method):
     assert tip[0] == pytest.approx([3.5, -1.1], abs=1e-12)
     assert tip[-1] == pytest.approx([1.0, -1.1], abs=1e-12)
     assert np.all(np.diff(tip[:, 0]) <= 1e-12)                         # never backwards
-    assert result.diagnostics["max_path_error"] < 1e-8
+    assert result.diagnostics.max_path_error < 1e-8
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -140,7 +140,7 @@ def test_cartesian_waypoints(machine, interpolation):
             assert np.min(np.hypot(*(tip - point[:2]).T)) < 0.02
         assert tip[0] == pytest.approx(points[0, :2], abs=1e-12)
         assert tip[-1] == pytest.approx(points[-1, :2], abs=1e-12)
-        assert result.diagnostics["max_path_error"] < 1e-8
+        assert result.diagnostics.max_path_error < 1e-8
 
 
 def test_spline_passes_exactly_through_its_waypoints(machine):

@@ -157,7 +157,7 @@ def test_through_waypoints(machine):
     problem = problem_for(machine, THREE, sample_time=0.01)
     result = plan(problem, "quintic")
     assert_valid_plan(problem, result, "quintic")
-    knots = np.concatenate([[0], np.cumsum(result.diagnostics["segment_durations"])])
+    knots = np.concatenate([[0], np.cumsum(result.diagnostics.segment_durations)])
     middle = np.argmin(np.abs(result.joints.t - knots[1]))
     assert np.abs(result.joints.t[middle] - knots[1]) < 0.006
 

@@ -52,8 +52,8 @@ def test_toppra_plans_hold_every_limit_on_a_dense_recheck(machine, path):
     problem = problem_for(machine, path)
     result = plan(problem, "toppra")
     assert_valid_plan(problem, result, "toppra")
-    report = result.diagnostics["toppra"][0]
-    assert 1.0 <= report["retimed_by"] < 1.05
+    report = result.diagnostics.toppra[0]
+    assert 1.0 <= report.retimed_by < 1.05
 
 
 def test_some_limit_is_nearly_active_at_almost_every_sample(machine):

@@ -75,7 +75,7 @@ def test_toppra_is_within_half_a_percent_of_the_phase_plane_optimum(machine, kin
     result = plan(problem, "toppra")
     optimum = oracle_duration(machine, path, limits)
     assert optimum * (1 - 1e-3) <= result.duration <= optimum * 1.005, (result.duration, optimum)
-    assert result.diagnostics["toppra"][0]["retimed_by"] == 1.0     # never stretched
+    assert result.diagnostics.toppra[0].retimed_by == 1.0     # never stretched
     assert_valid_plan(problem, result, "toppra")
 
 

@@ -26,7 +26,7 @@ def quintic_plan(machine, waypoints, **kwargs):
 
 
 def quintic_spline_of(result, waypoints):
-    knots = np.concatenate([[0.0], np.cumsum(result.diagnostics["segment_durations"])])
+    knots = np.concatenate([[0.0], np.cumsum(result.diagnostics.segment_durations)])
     return QuinticSpline(knots, waypoints, 0, 0, 0, 0)
 
 

@@ -9,7 +9,7 @@ import pytest
 from planning.kinematics.cylinders import casadi_cylinder_lengths
 from planning.kinematics.tip import inverse_kinematics
 from planning.paths.joint_paths import checked_tip_following_path
-from planning.optimisation import solve_joint_min_jerk, solve_path_min_jerk
+from planning.optimisation import DEFAULT_PATH_INTERVALS, solve_joint_min_jerk, solve_path_min_jerk
 from planning.planners import min_jerk as planner
 from planning.planners.problem import CartesianPath, PlanProblem, RodLimits
 from tests.planning.optimisation.helpers import DIG, THREE, assert_within_limits
@@ -108,7 +108,7 @@ def test_path_min_jerk_within_half_a_percent_of_a_fine_reference(machine, tip_pa
     kind, parameters = planner._path_parameters(problem, tip_path)
     result = solve_path_min_jerk(machine, planner._path_family(machine, kind), limits, duration,
                                  parameters=parameters, time_weight=weight,
-                                 intervals=planner.PATH_INTERVALS, budget_s=30.0)
+                                 intervals=DEFAULT_PATH_INTERVALS, budget_s=30.0)
     assert_within_limits(machine, result)
     objective = result.jerk_cost + result.time_cost
     reference, _T = _reference(machine, tip_path, limits, duration, weight)
