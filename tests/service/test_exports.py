@@ -9,7 +9,7 @@ import pytest
 
 from planning.simulation.multibody import build_model
 from service.responses import NotAcceptable, negotiate
-from service.schemas.plan import JointTrajectory, PlanResponse
+from service.schemas.plan import PlanResponse, RosJointTrajectory
 from service.schemas.simulate import SimulateResponse
 
 JOINTS = ("boom", "stick", "bucket")
@@ -91,7 +91,7 @@ def test_plan_csv_holds_the_json_samples_with_units(client, digging):
 def test_plan_joint_trajectory_is_the_planned_motion(client, digging):
     body, plan = digging
     answer = client.post("/plan", json={**body, "format": "joint_trajectory"})
-    trajectory = JointTrajectory.model_validate(answer.json())
+    trajectory = RosJointTrajectory.model_validate(answer.json())
     assert trajectory.joint_names == list(JOINTS)
     assert len(trajectory.points) == plan["summary"]["sample_count"]
     for quantity, key in (("positions", "angle"), ("velocities", "velocity"),
@@ -121,7 +121,7 @@ def test_simulation_csv_matches_its_json(client, simulated):
 
 def test_simulation_joint_trajectory_is_the_simulated_motion(client, machine, simulated):
     body, result = simulated
-    trajectory = JointTrajectory.model_validate(
+    trajectory = RosJointTrajectory.model_validate(
         client.post("/simulate", json={**body, "format": "joint_trajectory"}).json())
     t = np.array(result.t)
     q = np.array([p.positions for p in trajectory.points])
@@ -154,6 +154,6 @@ def test_the_spec_documents_both_media_and_shapes(client):
         assert set(content) == {"application/json", "text/csv"}
         shapes = {ref["$ref"].rsplit("/", 1)[1] for ref in content["application/json"]["schema"]
                   ["anyOf"]}
-        assert shapes == {model, "JointTrajectory"}
+        assert shapes == {model, "RosJointTrajectory"}
         assert "406" in spec["paths"][path]["post"]["responses"]
     PlanResponse.model_json_schema()  # the columns shape still builds
