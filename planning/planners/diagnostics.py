@@ -1,8 +1,9 @@
 """What a planner reports besides the motion: ``PlanDiagnostics`` on every ``PlanResult``.
 
 Every method fills the segment durations; the others are the method's own (None: the method does
-not report it). All frozen; ``reported()`` gives the reported fields as plain data (the answer's
-``summary.diagnostics`` is that, less the fields the summary states on their own).
+not report it). All frozen; ``reported()`` gives the reported fields (None left out, in the
+reports too) as plain data: the answer's ``summary.diagnostics`` is that, less the fields the
+summary states on their own.
 """
 
 from __future__ import annotations
@@ -57,8 +58,8 @@ class JerkSolverReport:
     start_jerk_held: bool       # False: a moving start's jerk was let jump (held: continuous)
     status: str                 # Ipopt's return status of the last solve
     stretch: float              # -: uniform stretch applied after the solve (1: none)
-    margin: float               # -: share of each limit the rows kept
     duration: float             # s
+    margin: float | None = None  # -: share of each limit the rows kept (None: stretched instead)
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,11 @@ class PlanDiagnostics:
             if value is None:
                 continue
             if isinstance(value, tuple):
-                value = [asdict(v) if hasattr(v, "__dataclass_fields__") else v for v in value]
+                value = [_given(asdict(v)) if hasattr(v, "__dataclass_fields__") else v
+                         for v in value]
             out[f.name] = value
         return out
+
+
+def _given(report: dict) -> dict:
+    return {key: value for key, value in report.items() if value is not None}
