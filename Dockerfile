@@ -9,6 +9,7 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY planning ./planning
+COPY application ./application
 COPY service ./service
 COPY backhoe_cli ./backhoe_cli
 RUN pip install . \

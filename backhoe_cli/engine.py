@@ -1,27 +1,28 @@
-"""The planner and the simulator exactly as the service runs them, in this process.
+"""The planner and the simulator exactly as the service runs them (``application.answers``), in
+this process.
 
-The machine catalog and the settings (``BACKHOE_*`` environment variables) are loaded once.
+The machine catalog and the settings (``BACKHOE_*`` environment variables the answers depend on)
+are loaded once.
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
 
+from application.answers import make_plan, make_simulation
+from application.schemas.plan import PlanRequest
+from application.schemas.simulate import SimulateRequest
+from application.settings import ApplicationSettings
 from backhoe_cli.errors import CliError
 from planning.machine.catalog import MachineCatalog
 from planning.machine.model import Machine
-from service.convert import with_scenario
-from service.schemas.plan import PlanRequest
-from service.schemas.simulate import SimulateRequest
-from service.settings import Settings
-from service.work import make_plan, make_simulation
 
 
 @lru_cache(maxsize=1)
-def context() -> tuple[MachineCatalog, Settings]:
+def context() -> tuple[MachineCatalog, ApplicationSettings]:
     """The machine catalog and the settings, read once."""
     try:
-        settings = Settings.from_environment()
+        settings = ApplicationSettings.from_environment()
     except ValueError as exc:  # a BACKHOE_* variable that does not parse
         raise CliError(str(exc)) from None
     return MachineCatalog(settings.models_dir), settings
@@ -34,9 +35,9 @@ def machine(machine_id: str | None = None) -> Machine:
 
 
 def plan(body: PlanRequest) -> dict:
-    """The /plan payload (numpy arrays; SI units) for a request, its scenario filled in."""
+    """The /plan payload (numpy arrays; SI units) for a validated request."""
     catalog, settings = context()
-    return make_plan(catalog, settings, with_scenario(body))
+    return make_plan(catalog, settings, body)
 
 
 def simulate(body: SimulateRequest) -> dict:

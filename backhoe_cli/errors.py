@@ -7,8 +7,8 @@ from typing import Any
 
 import pydantic
 
+from application.fields import field_of
 from planning.errors import PlanningError
-from service.errors import field_of
 
 USAGE_ERROR = 2
 """Exit code of a request the tools cannot fulfil (bad flags, invalid or infeasible request)."""

@@ -118,7 +118,7 @@ def _plan(args: argparse.Namespace) -> int:
         if progress:
             progress.step(f"planning with {method}")
         try:
-            results[method or requests.effective_method(request)] = engine.plan(request)
+            results[method or request.method] = engine.plan(request)
         except (PlanningError, pydantic.ValidationError) as exc:
             if len(methods) == 1:
                 raise
@@ -145,7 +145,7 @@ def _simulate(args: argparse.Namespace) -> int:
     target = output.check_target(args.out, fmt)
     request = requests.simulate_request(requests.simulate_dict(args))
     where = request.plan.scenario or "request"
-    method = requests.effective_method(request.plan)
+    method = request.plan.method
     progress = Progress(1)
     progress.step(f"planning with {method} and simulating ({request.controller.kind}, "
                   f"{request.actuator})")

@@ -44,7 +44,7 @@ def with_suffix_tag(path: Path, tag: str) -> Path:
 def write(path: Path, fmt: str, payload: dict, operation: str) -> Path:
     """Write a ``plan`` or ``simulate`` payload as the service would answer it: CSV for a .csv
     path, else JSON of ``fmt``."""
-    from service.work import render
+    from application.answers import render
 
     data = render(payload, operation, fmt, "csv" if path.suffix.lower() == ".csv" else "json")
     try:

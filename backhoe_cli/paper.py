@@ -98,10 +98,9 @@ class Data:
 
     def method(self, path: str) -> str:
         """The method the path's scenario sets (what the paper figures use)."""
-        from backhoe_cli.requests import effective_method
-        from service.schemas.plan import PlanRequest
+        from application.schemas.plan import PlanRequest
 
-        return effective_method(PlanRequest.model_validate(self._plan_body(path)))
+        return PlanRequest.model_validate(self._plan_body(path)).method
 
     def _plan_body(self, path: str, method: str | None = None) -> dict:
         # planned as the paper plans, under the rod limits alone (kinematic)
@@ -111,14 +110,14 @@ class Data:
 
     def _plan(self, path: str) -> dict:
         from backhoe_cli import engine
-        from service.schemas.plan import PlanRequest
+        from application.schemas.plan import PlanRequest
 
         self.progress.step(f"planning {PATHS[path]} (the scenario's method)")
         return engine.plan(PlanRequest.model_validate(self._plan_body(path)))
 
     def _simulation(self, path: str) -> dict:
         from backhoe_cli import engine
-        from service.schemas.simulate import SimulateRequest
+        from application.schemas.simulate import SimulateRequest
 
         self.progress.step(f"simulating {PATHS[path]} (tuned PID, {SETTLE_S:g} s held after)")
         return engine.simulate(SimulateRequest.model_validate(
@@ -127,7 +126,7 @@ class Data:
 
     def _methods(self, path: str) -> dict[str, dict]:
         from backhoe_cli import engine
-        from service.schemas.plan import PlanRequest
+        from application.schemas.plan import PlanRequest
 
         plans = {}
         for method in self.methods:

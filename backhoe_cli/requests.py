@@ -13,11 +13,10 @@ from typing import Any
 import orjson
 import pydantic
 
+from application.schemas.plan import PlanRequest
+from application.schemas.simulate import SimulateRequest
 from backhoe_cli.errors import CliError, describe
 from planning.planners import PLANNERS
-from service.convert import with_scenario
-from service.schemas.plan import PlanRequest
-from service.schemas.simulate import SimulateRequest
 
 PLAN_FLAGS = {"scenario": "scenario", "method": "method", "duration": "duration",
               "sample_time": "sample_time", "machine": "machine"}
@@ -78,11 +77,6 @@ def _validated(schema, body: dict[str, Any]):
 def plan_request(body: dict[str, Any]) -> PlanRequest:
     """A validated /plan body."""
     return _validated(PlanRequest, body)
-
-
-def effective_method(request: PlanRequest) -> str:
-    """The method a /plan request runs once its scenario is filled in."""
-    return with_scenario(request).method
 
 
 def simulate_dict(args: argparse.Namespace) -> dict[str, Any]:

@@ -26,11 +26,11 @@ import urllib.request
 
 import numpy as np
 
+from application.convert import plan_problem
+from application.schemas.plan import PlanRequest
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan
 from planning.simulation.closed_loop import simulate
-from service.convert import plan_problem, with_scenario
-from service.schemas.plan import PlanRequest
 from service.settings import Settings
 from tests import oracles
 
@@ -45,7 +45,7 @@ PATHS = {
 
 
 def _problem(body: dict, settings, machine, **extra):
-    request = with_scenario(PlanRequest.model_validate({**body, **extra}))
+    request = PlanRequest.model_validate({**body, **extra})
     return plan_problem(request, machine, settings)
 
 

@@ -124,9 +124,9 @@ def speed(calls: int) -> None:
     from planning.machine.catalog import MachineCatalog
     from planning.planners import plan
     from planning.planners.problem import PlanProblem, RodLimits
-    from service.convert import path_of
-    from service.scenarios import scenario_request
-    from service.schemas.plan import PlanRequest
+    from application.convert import path_of
+    from application.scenarios import scenario_request
+    from application.schemas.plan import PlanRequest
 
     machine = MachineCatalog().get("boreks2201")
     print("| scenario | TOPP-RA | T (s) | planner alone p50 (ms) | ratio to no load |")

@@ -54,9 +54,9 @@ def cases(machine):
 def preset_cases(machine):
     """The presets' Cartesian paths through the planner (the time law s(t) along the exact
     inverse kinematics of the path), as `/plan` runs them without HTTP."""
-    from service.convert import plan_problem
-    from service.scenarios import scenario_request, scenarios
-    from service.schemas.plan import PlanRequest
+    from application.convert import plan_problem
+    from application.scenarios import scenario_request, scenarios
+    from application.schemas.plan import PlanRequest
     from service.settings import Settings
 
     settings = Settings.from_environment()

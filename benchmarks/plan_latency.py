@@ -13,11 +13,11 @@ import statistics
 
 from fastapi.testclient import TestClient
 
+from application.convert import plan_problem
+from application.schemas.plan import PlanRequest
 from planning.planners import plan
 from service.app import create_app
 from service.settings import Settings
-from service.convert import plan_problem
-from service.schemas.plan import PlanRequest
 from benchmarks.timing import timed
 
 CASES = {

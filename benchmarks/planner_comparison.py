@@ -19,6 +19,8 @@ import argparse
 import numpy as np
 from fastapi.testclient import TestClient
 
+from application.convert import plan_problem
+from application.schemas.plan import PlanRequest
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.catalog import MachineCatalog
 from planning.planners import PLANNERS, plan
@@ -27,8 +29,6 @@ from planning.planners.time_optimal import (_Coefficients, _rod_constraint, _top
                                             held_problem, initial_grid, toppra_rows)
 from service.app import create_app
 from service.settings import Settings
-from service.convert import plan_problem
-from service.schemas.plan import PlanRequest
 from benchmarks.timing import median_ms
 
 

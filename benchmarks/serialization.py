@@ -16,12 +16,12 @@ import json
 import numpy as np
 import orjson
 
+from application.answers import render
+from application.convert import plan_payload
+from application.schemas.plan import PlanRequest, PlanResponse
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan
 from planning.planners.problem import JointPath, PlanProblem, RodLimits
-from service.convert import plan_payload
-from service.work import render
-from service.schemas.plan import PlanRequest, PlanResponse
 from benchmarks.timing import median_ms
 
 

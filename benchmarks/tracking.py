@@ -102,15 +102,15 @@ def leak_sensitivity() -> None:
     from planning.machine.catalog import MachineCatalog
     from planning.planners import plan
     from planning.simulation.closed_loop import simulate
-    from service.convert import plan_problem, with_scenario
-    from service.schemas.plan import PlanRequest
+    from application.convert import plan_problem
+    from application.schemas.plan import PlanRequest
 
     settings = Settings.from_environment()
     machine = MachineCatalog(settings.models_dir).get(settings.default_machine)
     leaks = {key: 3 * machine.extras[key] for key in ("valve_leakage_m3pspa",
                                                   "cylinder_leakage_m3pspa")}
     for scenario in ("paper-digging", "paper-levelling"):
-        request = with_scenario(PlanRequest.model_validate({"scenario": scenario}))
+        request = PlanRequest.model_validate({"scenario": scenario})
         planned = plan(plan_problem(request, machine, settings), request.method)
         s = simulate(machine, planned.joints, hydraulics=leaks).summary
         rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)

@@ -27,14 +27,15 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.routing import APIRoute
 from pydantic import BaseModel, ValidationError
 
-from planning.errors import InvalidProblem, PlanningError
+from planning.errors import InvalidProblem
+from service.refusals import ServiceError
 
 JSON_MEDIA = re.compile(r"^\s*application/([a-z0-9.+-]*\+)?json\s*(;.*)?$", re.IGNORECASE)
 UNPARSED = frozenset({"json_invalid", "json_type", "string_unicode"})
 """pydantic error types that mean the body is not readable JSON at all."""
 
 
-class UnsupportedMediaType(PlanningError):
+class UnsupportedMediaType(ServiceError):
     """A request body in a media type or encoding the endpoint does not read (415)."""
 
 

@@ -11,11 +11,13 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from application.fields import field_of
+from application.scenarios import UnknownScenario
 from planning import errors as planning_errors
 from service.body import UnsupportedMediaType
 from service.execution import Overloaded, WorkerLost
+from service.refusals import ServiceError
 from service.responses import NotAcceptable
-from service.scenarios import UnknownScenario
 
 log = logging.getLogger("backhoe.service")
 
@@ -34,7 +36,7 @@ STATUS = {
     NotAcceptable: (406, "not_acceptable"),
     UnsupportedMediaType: (415, "unsupported_media_type"),
 }
-"""Planning error class -> (HTTP status, error code)."""
+"""Error class (the library's, or the service's own) -> (HTTP status, error code)."""
 
 
 
@@ -133,14 +135,15 @@ def error_body(code: str, message: str, field: str | None = None, value: Any = N
                       "details": details or []}}
 
 
-def _status_of(exc: planning_errors.PlanningError) -> tuple[int, str]:
+def _status_of(exc: planning_errors.PlanningError | ServiceError) -> tuple[int, str]:
     for cls in type(exc).__mro__:
         if cls in STATUS:
             return STATUS[cls]
     return 422, "planning_error"
 
 
-async def _planning_error(_request: Request, exc: planning_errors.PlanningError) -> JSONResponse:
+async def _planning_error(_request: Request,
+                          exc: planning_errors.PlanningError | ServiceError) -> JSONResponse:
     status, code = _status_of(exc)
     retry = getattr(exc, "retry_after_s", None)
     return JSONResponse(error_body(code, exc.message, exc.field, exc.value, exc.limit,
@@ -148,31 +151,6 @@ async def _planning_error(_request: Request, exc: planning_errors.PlanningError)
                         status_code=status,
                         headers=None if retry is None else {"Retry-After": str(retry)})
 
-
-def field_of(item: dict, body: Any) -> str:
-    """The dotted input path of a pydantic error, as the client wrote it.
-
-    Pydantic puts a tagged union's tag into the location (``path.joint.waypoints``); the client
-    wrote ``path.waypoints``, so a location part that is the ``kind`` of the object there and not
-    one of its keys is dropped. An unknown tag is reported on the tag field itself.
-    """
-    location = list(item.get("loc", ()))
-    if location[:1] == ["body"]:
-        location = location[1:]
-    parts, node = [], body
-    for part in location:
-        if isinstance(node, dict) and part not in node and node.get("kind") == part:
-            continue
-        parts.append(str(part))
-        if isinstance(node, dict):
-            node = node.get(part)
-        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
-            node = node[part]
-        else:
-            node = None
-    if item.get("type") == "union_tag_invalid":
-        parts.append(str(item.get("ctx", {}).get("discriminator", "kind")).strip("'"))
-    return ".".join(parts)
 
 
 def validation_error_body(errors: list[dict], body: Any) -> dict:
@@ -207,6 +185,7 @@ async def _unexpected(_request: Request, exc: Exception) -> JSONResponse:
 def install_error_handlers(app: FastAPI) -> None:
     """Route every error through the one format above."""
     app.add_exception_handler(planning_errors.PlanningError, _planning_error)
+    app.add_exception_handler(ServiceError, _planning_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(Exception, _unexpected)

@@ -37,6 +37,7 @@ from anyio.to_thread import run_sync
 
 from planning.errors import BudgetExceeded, PlanningError
 from service.metrics import Metrics
+from service.refusals import ServiceError
 from service.worker import load_libraries, read_frame, write_frame
 
 log = logging.getLogger("backhoe.service")
@@ -59,11 +60,11 @@ POLL_S = 0.01
 """Seconds between looks for an idle worker while a request waits for one."""
 
 
-class WorkerLost(PlanningError):
+class WorkerLost(ServiceError):
     """A worker process died mid-request (killed, out of memory); it has been replaced."""
 
 
-class Overloaded(PlanningError):
+class Overloaded(ServiceError):
     """Too many requests are already waiting in this lane (503 with ``Retry-After``)."""
 
     retry_after_s = RETRY_AFTER_S
@@ -329,7 +330,7 @@ class Executor:
             self.metrics.failures.labels(operation, method, "BudgetExceeded").inc()
             raise BudgetExceeded(f"{operation} with {method} ran past its {budget_s:g} s budget",
                                  field="method", value=method, limit=budget_s) from None
-        except PlanningError as exc:
+        except (PlanningError, ServiceError) as exc:
             self.metrics.failures.labels(operation, method, type(exc).__name__).inc()
             raise
         finally:

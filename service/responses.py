@@ -10,27 +10,20 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-import orjson
 from fastapi.responses import Response
 
-from planning.errors import PlanningError
-
-
-def columns(array) -> list[np.ndarray]:
-    """The columns of a time-major (N, k) array, each contiguous (as orjson needs numpy arrays)."""
-    array = np.asarray(array)
-    return [np.ascontiguousarray(array[:, j]) for j in range(array.shape[1])]
+from application.encoding import json_bytes
+from service.refusals import ServiceError
 
 
 class NumpyJSONResponse(Response):
     media_type = "application/json"
 
     def render(self, content: Any) -> bytes:
-        return orjson.dumps(content, option=orjson.OPT_SERIALIZE_NUMPY)
+        return json_bytes(content)
 
 
-class NotAcceptable(PlanningError):
+class NotAcceptable(ServiceError):
     """The Accept header admits none of the media types an endpoint can answer."""
 
 

@@ -1,14 +1,10 @@
 """Service settings, read once from environment variables (pydantic-settings) and injected as a
-dependency.
+dependency: those of the answers (``application.settings``: models dir, default machine, most
+samples, plan and simulation budgets) and the service's own.
 
 | variable | default | meaning |
 | --- | --- | --- |
-| ``BACKHOE_MODELS_DIR`` | unset | folder of machine data files added to the embedded ``planning/models/`` (same id: replaces it) |
-| ``BACKHOE_DEFAULT_MACHINE`` | ``boreks2201`` | machine used when a request names none |
-| ``BACKHOE_MAX_SAMPLES`` | ``100000`` | most samples a response may hold (at least 2) |
 | ``BACKHOE_MAX_BODY_BYTES`` | ``2000000`` | largest request body accepted, bytes (at least 1,000) |
-| ``BACKHOE_PLAN_BUDGET_S`` | ``10`` | wall-time budget of one plan, s (1 to 3,600) |
-| ``BACKHOE_SIMULATION_BUDGET_S`` | ``30`` | wall-time budget of one simulation, s (1 to 3,600) |
 | ``BACKHOE_CONCURRENCY`` | ``2`` | fast plans computed at once per process (optimisers and simulations: half as many worker processes, at least 1); 1 to 64 |
 | ``BACKHOE_QUEUE_LIMIT`` | ``8`` | requests that may wait per lane; past it a 503 with ``Retry-After`` at once (0 to 10,000) |
 | ``BACKHOE_WORKER_MAX_RSS_MB`` | ``1500`` | a worker process whose resident memory passes this after a request is replaced, MB (at least 200) |
@@ -21,31 +17,18 @@ dependency.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated, Literal, Optional
 
-from pydantic import Field, ValidationError, field_validator
-from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+from pydantic import Field, field_validator
+from pydantic_settings import NoDecode
 
-from planning.machine.catalog import default_models_dir
-from planning.planners.problem import DEFAULT_MAX_SAMPLES
-
-PREFIX = "BACKHOE_"
-MAX_BUDGET_S = 3600.0
-"""s: the longest wall-time budget a plan or a simulation may be given."""
+from application.settings import ApplicationSettings
 
 
-class Settings(BaseSettings):
+class Settings(ApplicationSettings):
     """Everything the service can be configured with (``BACKHOE_`` + the field name, upper case)."""
 
-    model_config = SettingsConfigDict(env_prefix=PREFIX, frozen=True, extra="forbid")
-
-    models_dir: Path = Field(default_factory=default_models_dir)
-    default_machine: str = "boreks2201"
-    max_samples: int = Field(DEFAULT_MAX_SAMPLES, ge=2)
     max_body_bytes: int = Field(2_000_000, ge=1_000)
-    plan_budget_s: float = Field(10.0, ge=1.0, le=MAX_BUDGET_S)
-    simulation_budget_s: float = Field(30.0, ge=1.0, le=MAX_BUDGET_S)
     concurrency: int = Field(2, ge=1, le=64)
     queue_limit: int = Field(8, ge=0, le=10_000)
     worker_max_rss_mb: float = Field(1500.0, ge=200.0)
@@ -71,22 +54,3 @@ class Settings(BaseSettings):
     @classmethod
     def _unset_when_empty(cls, value):
         return value or None
-
-    @classmethod
-    def from_environment(cls, **overrides) -> "Settings":
-        """Settings from ``BACKHOE_*`` environment variables; ``overrides`` (field values) win.
-
-        Raises ``ValueError`` naming each variable that does not parse or is out of range."""
-        try:
-            return cls(**overrides)
-        except ValidationError as error:
-            raise ValueError("; ".join(_named(item) for item in error.errors())) from None
-
-    def replace(self, **changes) -> "Settings":
-        """A copy with ``changes`` (validated like the environment)."""
-        return Settings.from_environment(**{**self.model_dump(), **changes})
-
-
-def _named(item: dict) -> str:
-    name = PREFIX + ".".join(str(part) for part in item["loc"][:1]).upper()
-    return f"{name}={str(item.get('input'))[:100]!r}: {item['msg']}"

@@ -1,6 +1,6 @@
 """Thin route handlers: convert the request, call ``planning``, convert the answer."""
 
-from service.schemas.common import ErrorResponse
+from application.schemas.common import ErrorResponse
 
 ERRORS = {status: {"model": ErrorResponse, "description": description}
           for status, description in (

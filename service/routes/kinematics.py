@@ -6,16 +6,17 @@ import numpy as np
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
+from application.encoding import columns
+from application.schemas.kinematics import KinematicsRequest, KinematicsResponse
 from planning.errors import InvalidProblem
 from planning.kinematics.cylinders import cylinder_lengths, joint_angles, rod_displacements
 from planning.kinematics.pins import world_pins
 from planning.kinematics.tip import check_joint_angles, joints_for_tip, tip_pose
 from planning.machine.model import JOINTS
-from service.dependencies import resolve_machine
 from service.body import BodyRoute
-from service.responses import NumpyJSONResponse, columns
+from service.dependencies import resolve_machine
+from service.responses import NumpyJSONResponse
 from service.routes import ERRORS
-from service.schemas.kinematics import KinematicsRequest, KinematicsResponse
 
 router = APIRouter(tags=["kinematics"], route_class=BodyRoute)
 

@@ -7,13 +7,13 @@ import math
 import numpy as np
 from fastapi import APIRouter, Depends, Query, Request
 
+from application.convert import machine_detail
+from application.schemas.machines import MachineDetail, MachineSummary, Workspace
 from planning.kinematics.workspace import tip_workspace
 from planning.machine.catalog import MachineCatalog
-from service.convert import machine_detail
 from service.dependencies import get_catalog
 from service.responses import NumpyJSONResponse
 from service.routes import ERRORS
-from service.schemas.machines import MachineDetail, MachineSummary, Workspace
 
 router = APIRouter(tags=["machines"])
 

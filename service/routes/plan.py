@@ -7,17 +7,17 @@ from typing import Union
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import Response
 
-from service.convert import check_moves, with_scenario
+from application.answers import plan_response
+from application.scenarios import scenarios
+from application.schemas.plan import CSV_DESCRIPTION, PlanRequest, PlanResponse, \
+    RosJointTrajectory, Scenario
+from service.body import BodyRoute
 from service.dependencies import get_settings
 from service.execution import FAST_LANE_WAYPOINTS, HEAVY_METHODS
-from service.body import BodyRoute
 from service.responses import MEDIA_TYPES, negotiate
 from service.routes import media_responses
-from service.scenarios import scenarios
-from service.schemas.plan import CSV_DESCRIPTION, PlanRequest, PlanResponse, \
-    RosJointTrajectory, Scenario
 from service.settings import Settings
-from service.work import plan_in_process, plan_response
+from service.work import plan_in_process
 
 router = APIRouter(tags=["planning"], route_class=BodyRoute)
 
@@ -31,13 +31,11 @@ async def plan(body: PlanRequest, request: Request,
                settings: Settings = Depends(get_settings)) -> Response:
     media = negotiate(request.headers.get("accept"))
     executor = request.app.state.executor
-    body = with_scenario(body)
-    check_moves(body.path)          # cheap, and before a worker is kept waiting for it
     method = body.method
     if method in HEAVY_METHODS or _waypoint_count(body) > FAST_LANE_WAYPOINTS:
         content = await executor.run_in_process("plan", method, settings.plan_budget_s,
                                                 plan_in_process, settings,
-                                                body.model_dump(exclude_unset=True), media)
+                                                body, media)
     else:
         catalog = request.app.state.catalog
         content = await executor.run("plan", method, settings.plan_budget_s,

@@ -12,12 +12,11 @@ import orjson
 import pydantic
 import pytest
 
+from application.answers import make_plan, make_simulation
+from application.schemas.plan import PlanRequest
+from application.schemas.simulate import SimulateRequest
+from application.settings import ApplicationSettings
 from backhoe_cli.main import main
-from service.convert import with_scenario
-from service.schemas.plan import PlanRequest
-from service.schemas.simulate import SimulateRequest
-from service.settings import Settings
-from service.work import make_plan, make_simulation
 
 BACKHOE = Path(sys.executable).with_name("backhoe")
 PAPER_FIGURES = [
@@ -35,11 +34,11 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture(scope="module")
 def settings():
-    return Settings.from_environment()
+    return ApplicationSettings.from_environment()
 
 
 def planned(catalog, settings, body: dict) -> dict:
-    return make_plan(catalog, settings, with_scenario(PlanRequest.model_validate(body)))
+    return make_plan(catalog, settings, PlanRequest.model_validate(body))
 
 
 def table_row(text: str, label: str) -> list[str]:

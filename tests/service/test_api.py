@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from openapi.generate import TARGET, render
-from service.schemas.kinematics import KinematicsResponse
-from service.schemas.machines import MachineDetail
-from service.schemas.plan import PlanResponse
+from application.schemas.kinematics import KinematicsResponse
+from application.schemas.machines import MachineDetail
+from application.schemas.plan import PlanResponse
 from tests import oracles
 
 DIG = [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]

@@ -7,10 +7,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from application.schemas.plan import PlanResponse, RosJointTrajectory
+from application.schemas.simulate import SimulateResponse
 from planning.simulation.multibody import build_model
 from service.responses import NotAcceptable, negotiate
-from service.schemas.plan import PlanResponse, RosJointTrajectory
-from service.schemas.simulate import SimulateResponse
 
 JOINTS = ("boom", "stick", "bucket")
 CSV = {"Accept": "text/csv"}

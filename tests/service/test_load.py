@@ -4,7 +4,7 @@ and /simulate planning for its own payload and soil."""
 import numpy as np
 import pytest
 
-from service.schemas.plan import PlanResponse
+from application.schemas.plan import PlanResponse
 
 METHODS = ["quintic", "lspb", "toppra", "min_jerk"]
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from service.schemas.simulate import SimulateRequest, SoilSpec
+from application.schemas.simulate import SimulateRequest, SoilSpec
 from tests import oracles
 
 ROWS = [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491], [0.2, -1.2, -0.8]]

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from service.schemas.simulate import SimulateResponse
+from application.schemas.simulate import SimulateResponse
 from tests import oracles
 
 DIGGING = {"plan": {"scenario": "paper-digging"}}

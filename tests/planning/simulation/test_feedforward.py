@@ -152,13 +152,13 @@ def test_the_closed_loop_runs_equation_22(machine, short_move):
 @pytest.fixture(scope="module")
 def presets(machine):
     from planning.planners import plan as run_planner
-    from service.convert import plan_problem, with_scenario
-    from service.schemas.plan import PlanRequest
+    from application.convert import plan_problem
+    from application.schemas.plan import PlanRequest
     from service.settings import Settings
 
     out = {}
     for name in ("paper-digging", "paper-levelling"):
-        request = with_scenario(PlanRequest.model_validate({"scenario": name}))
+        request = PlanRequest.model_validate({"scenario": name})
         out[name] = run_planner(plan_problem(request, machine, Settings.from_environment()), request.method).joints
     return out
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from service.schemas.common import Pair, Schema, per_joint
+from application.schemas.common import Pair, Schema, per_joint
 
 
 class MachineSummary(Schema):

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from application.encoding import columns
+from application.schemas.plan import PlanRequest
+from application.settings import ApplicationSettings
 from planning.dynamics.load import Load
 from planning.errors import InvalidProblem
 from planning.kinematics.cylinders import joint_angles
@@ -12,44 +15,10 @@ from planning.paths.tip_paths import LinePath, ParabolaPath, SplinePath
 from planning.planners.boundary import end_poses, joint_rates_from_rods
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
                                        PlanResult, RodLimits)
-from service.responses import columns
-from service.scenarios import scenario_request
-from service.schemas.plan import PlanRequest
-from service.settings import Settings
-
-
-def with_scenario(request: PlanRequest) -> PlanRequest:
-    """The request with its scenario's fields filled in (fields given explicitly win)."""
-    if request.scenario is None:
-        return request
-    given = {k: v for k, v in request.model_dump(exclude_unset=True).items() if v is not None}
-    return PlanRequest.model_validate({**scenario_request(request.scenario), **given})
-
-
-def check_moves(spec) -> None:
-    """``InvalidProblem`` for a Cartesian path, or a segment of one, along which the tip pose
-    (x, y, bucket angle) does not change at all: no time law can traverse a path of zero length."""
-    if spec is None:
-        return
-    if spec.kind in ("levelling", "digging"):
-        turns = spec.kind == "digging" and spec.bucket_angle[0] != spec.bucket_angle[1]
-        sags = spec.kind == "digging" and spec.depth != 0.0
-        if list(spec.start) == list(spec.end) and not (turns or sags):
-            raise InvalidProblem(
-                f"the {spec.kind} path has zero length: start and end are the same point "
-                f"{list(spec.start)} and the bucket angle does not change", field="path.end",
-                value=list(spec.end))
-    elif spec.kind == "cartesian":
-        for i, (a, b) in enumerate(zip(spec.waypoints[:-1], spec.waypoints[1:])):
-            if list(a) == list(b):
-                raise InvalidProblem(f"tip waypoints {i} and {i + 1} are equal: every segment "
-                                     "must move", field=f"path.waypoints.{i + 1}", value=list(b))
 
 
 def path_of(spec, machine: Machine):
-    """The planning library's path for a path schema (``InvalidProblem`` for one that does not
-    move)."""
-    check_moves(spec)
+    """The planning library's path for a (validated) path schema."""
     if spec.kind == "joint":
         return JointPath(np.array(spec.waypoints, dtype=float))
     if spec.kind == "cylinders":
@@ -107,7 +76,7 @@ def pump_flow_limit(request: PlanRequest, machine: Machine) -> float | None:
 def load_of(request: PlanRequest, machine: Machine, default: Load | None = None) -> Load:
     """The load a request plans for: its own ``load``, else ``default`` (the simulation's),
     else an empty bucket and no soil."""
-    from service.simulation import soil_of
+    from application.simulation import soil_of
 
     if request.load is None:
         return default if default is not None else Load()
@@ -130,7 +99,7 @@ def boundary_state(request: PlanRequest, machine: Machine, path) -> BoundaryStat
     return BoundaryState(*rates, np.array(request.start_jerk.as_list()))
 
 
-def plan_problem(request: PlanRequest, machine: Machine, settings: Settings,
+def plan_problem(request: PlanRequest, machine: Machine, settings: ApplicationSettings,
                  load: Load | None = None) -> PlanProblem:
     """A ``PlanProblem`` from a validated ``PlanRequest``; ``load``: the default load (a
     simulation's) when the request states none."""

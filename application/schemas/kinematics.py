@@ -6,8 +6,8 @@ from typing import Any, ClassVar, Optional
 
 from pydantic import Field, model_validator
 
-from service.schemas.common import (BOUND, MAX_BATCH, Batch, Schema, brief, describe,
-                                    one_of_given, per_joint)
+from application.schemas.common import (BOUND, MAX_BATCH, Batch, Schema, brief, describe,
+                                        one_of_given, per_joint)
 
 
 class ColumnBatch(Schema):

@@ -6,8 +6,8 @@ from typing import Any, ClassVar, Literal, Optional, Union
 
 from pydantic import Field
 
-from service.schemas.common import Schema, per_joint
-from service.schemas.plan import PlanRequest, ResponseFormat, SoilSpec
+from application.schemas.common import Schema, per_joint
+from application.schemas.plan import PlanRequest, ResponseFormat, SoilSpec
 
 
 class GainOverrides(Schema):

@@ -6,12 +6,13 @@ from typing import Annotated, Any, ClassVar, Literal, Optional, Union
 
 from pydantic import Field, field_validator, model_validator
 
+from application.scenarios import scenario_request
+from application.schemas.common import (Bounded, CylinderVector, JointVector,
+                                        OptionalCylinderVector, Pair, Schema, Triple, describe,
+                                        one_of_given, per_joint)
+from planning.errors import InvalidProblem
 from planning.planners import PLANNERS
 from planning.planners.problem import MAX_DURATION, MIN_DURATION
-from service.schemas.common import (Bounded, CylinderVector, JointVector,
-                                    OptionalCylinderVector, Pair, Schema, Triple, describe,
-                                    one_of_given,
-                                    per_joint)
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
 
@@ -228,6 +229,16 @@ class PlanRequest(Schema):
         ]},
     }
 
+    @model_validator(mode="before")
+    @classmethod
+    def _scenario_filled_in(cls, data: Any) -> Any:
+        """The scenario's fields under the ones given (a field given as null: the scenario's),
+        so that the request is validated once, scenario included."""
+        if not isinstance(data, dict) or not isinstance(data.get("scenario"), str):
+            return data
+        given = {k: v for k, v in data.items() if v is not None}
+        return {**scenario_request(data["scenario"]), **given}
+
     @field_validator("path", mode="before")
     @classmethod
     def _path_shape(cls, path: Any) -> Any:
@@ -249,7 +260,28 @@ class PlanRequest(Schema):
                         and getattr(self, f"{end}_rod_{rate}") is not None):
                     raise ValueError(f"give {end}_{rate} (joint, rad) or {end}_rod_{rate} "
                                      f"(cylinders, m), not both")
+        check_moves(self.path)
         return self
+
+
+def check_moves(spec) -> None:
+    """``InvalidProblem`` for a Cartesian path, or a segment of one, along which the tip pose
+    (x, y, bucket angle) does not change at all: no time law can traverse a path of zero length."""
+    if spec is None:
+        return
+    if spec.kind in ("levelling", "digging"):
+        turns = spec.kind == "digging" and spec.bucket_angle[0] != spec.bucket_angle[1]
+        sags = spec.kind == "digging" and spec.depth != 0.0
+        if list(spec.start) == list(spec.end) and not (turns or sags):
+            raise InvalidProblem(
+                f"the {spec.kind} path has zero length: start and end are the same point "
+                f"{list(spec.start)} and the bucket angle does not change", field="path.end",
+                value=list(spec.end))
+    elif spec.kind == "cartesian":
+        for i, (a, b) in enumerate(zip(spec.waypoints[:-1], spec.waypoints[1:])):
+            if list(a) == list(b):
+                raise InvalidProblem(f"tip waypoints {i} and {i + 1} are equal: every segment "
+                                     "must move", field=f"path.waypoints.{i + 1}", value=list(b))
 
 
 class JointSeries(Schema):

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+from application.encoding import columns
 from planning.errors import InvalidProblem
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.model import JOINTS
 from planning.simulation.controller import GAIN_SETS, Controller, PidGains
 from planning.simulation.soil import SOILS, Soil
-from service.responses import columns
 
 
 def controller_of(spec) -> Controller:
