@@ -1,14 +1,19 @@
-"""Sampled trajectories: frozen, validated, time-major arrays.
+"""Joint motion as a function of time, and sampled trajectories: frozen, validated, time-major
+arrays.
 
-``JointTrajectory`` holds joint angles and their derivatives (rad, rad/s, rad/s^2, rad/s^3);
-``CylinderTrajectory`` holds pin-to-pin cylinder lengths and their derivatives (m, m/s, m/s^2), so
-joint and cylinder units never mix. Arrays have shape (N,) for time and (N, 3) otherwise, columns
-boom, stick, bucket. Both are read-only after construction.
+``PlanMotion`` is a plan's joint motion at any time, exact for its method's time law;
+``JointTrajectory`` holds joint angles and their derivatives (rad, rad/s, rad/s^2, rad/s^3) at
+sample times, and the motion they sample when it is known; ``CylinderTrajectory`` holds
+pin-to-pin cylinder lengths and their derivatives (m, m/s, m/s^2), so joint and cylinder units
+never mix. Arrays have shape (N,) for time and (N, 3) otherwise, columns boom, stick, bucket.
+All are read-only after construction.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,18 +37,78 @@ def _freeze(obj, names) -> None:
         object.__setattr__(obj, name, value)
 
 
+class JointStates(NamedTuple):
+    """Joint motion at M times: each (M, 3)."""
+
+    q: np.ndarray       # rad
+    qd: np.ndarray      # rad/s
+    qdd: np.ndarray     # rad/s^2
+    qddd: np.ndarray    # rad/s^3
+
+
+Piece = Callable[[np.ndarray], JointStates]
+"""One piece of a motion: times (M,) s from the piece's start, within it -> its ``JointStates``."""
+
+
+@dataclass(frozen=True, eq=False)
+class PlanMotion:
+    """A plan's joint motion from 0 to ``duration`` (s): ``pieces`` one after another, piece i
+    from ``starts[i]`` to ``starts[i + 1]`` (s; ``starts`` (P + 1,), from 0 to the duration).
+
+    Each piece is the method's own motion (a quintic spline, a path q(s) with a time law s(t),
+    an optimiser's piecewise polynomial), so ``at`` is exact for that time law."""
+
+    starts: np.ndarray
+    pieces: tuple[Piece, ...]
+
+    def __post_init__(self) -> None:
+        starts = np.asarray(self.starts, dtype=float)
+        if starts.shape != (len(self.pieces) + 1,) or starts[0] != 0.0 or \
+                not np.all(np.diff(starts) > 0):
+            raise ValueError("starts must be 0 and then each piece's end, strictly increasing")
+        starts.setflags(write=False)
+        object.__setattr__(self, "starts", starts)
+
+    @property
+    def duration(self) -> float:
+        """s."""
+        return float(self.starts[-1])
+
+    def at(self, t) -> JointStates:
+        """Joint angles, rates, accelerations and jerks at times ``t`` (M,) s, clipped to
+        [0, duration]: four (M, 3) arrays. A time on a boundary belongs to the later piece."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+        if len(self.pieces) == 1:
+            return JointStates(*self.pieces[0](t))
+        index = np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0,
+                        len(self.pieces) - 1)
+        out = np.zeros((4, t.size, 3))
+        for i, piece in enumerate(self.pieces):
+            mask = index == i
+            if mask.any():
+                out[:, mask] = piece(t[mask] - self.starts[i])
+        return JointStates(*out)
+
+
 @dataclass(frozen=True)
 class JointTrajectory:
-    """Joint motion sampled at times ``t`` (s)."""
+    """Joint motion sampled at times ``t`` (s); ``motion`` the motion sampled, when known (a
+    planner's result has it; samples given as such have None)."""
 
     t: np.ndarray
     q: np.ndarray       # rad
     qd: np.ndarray      # rad/s
     qdd: np.ndarray     # rad/s^2
     qddd: np.ndarray    # rad/s^3
+    motion: PlanMotion | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        _freeze(self, [f.name for f in fields(self) if f.name != "t"])
+        _freeze(self, [f.name for f in fields(self) if f.name not in ("t", "motion")])
+
+    @classmethod
+    def of(cls, motion: PlanMotion, t) -> "JointTrajectory":
+        """``motion`` sampled at times ``t`` (s), keeping the motion."""
+        return cls(np.asarray(t, dtype=float), *motion.at(t), motion=motion)
 
     @property
     def duration(self) -> float:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import PPoly, make_interp_spline
 
+from planning.trajectory import JointStates
+
 
 def quintic_coefficients(t0: float, tf: float, start, end) -> np.ndarray:
     """Coefficients a0..a5 of (18) meeting position, velocity, acceleration at t0 and tf.
@@ -77,3 +79,7 @@ class QuinticSpline:
         """Position (order 0) or its 1st-3rd time derivative at times ``t``: shape (N, D)."""
         t = np.clip(np.asarray(t, dtype=float), self.knots[0], self.knots[-1])
         return self._derivatives[order](t)
+
+    def states(self, t) -> JointStates:
+        """Position and its first three derivatives at times ``t`` (joint splines: D = 3)."""
+        return JointStates(*(self(t, order) for order in range(4)))

@@ -13,20 +13,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
 from planning.optimisation.timelaw import PiecewiseCubic, PiecewiseQuartic
-
-
-class JointStates(NamedTuple):
-    """Joint motion at M times: each (M, 3)."""
-
-    q: np.ndarray       # rad
-    qd: np.ndarray      # rad/s
-    qdd: np.ndarray     # rad/s^2
-    qddd: np.ndarray    # rad/s^3
+from planning.trajectory import JointStates
 
 
 PathDerivatives = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]

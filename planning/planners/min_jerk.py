@@ -29,6 +29,7 @@ from planning.planners.problem import (MAX_DURATION, CylinderPeaks, JointPath, P
                                        PlanResult)
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import assemble_result, sample_times
+from planning.trajectory import JointTrajectory, PlanMotion
 
 NAME = "min_jerk"
 DENSE_PER_INTERVAL = 64
@@ -196,17 +197,15 @@ def plan(problem: PlanProblem) -> PlanResult:
     duration = sum(durations)
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     t = sample_times(problem, duration)
+    joints = JointTrajectory.of(PlanMotion(starts, tuple(r.sample for r in results)), t)
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(results) - 1)
-    q, qd, qdd, qddd = (np.zeros((t.size, 3)) for _ in range(4))
     path_error = 0.0
     for i, result in enumerate(results):
         mask = index == i
-        for target, values in zip((q, qd, qdd, qddd), result.sample(t[mask] - starts[i])):
-            target[mask] = values
         if not isinstance(problem.path, JointPath) and mask.any():
             s = result.motion.time_law.evaluate(t[mask] - starts[i])[0][:, 0]
             wanted = np.stack(problem.path.segments[i].pose(s), axis=-1)
-            reached = tip_pose(problem.machine, q[mask])
+            reached = tip_pose(problem.machine, joints.q[mask])
             path_error = max(path_error, float(np.max(np.hypot(*(reached - wanted)[:, :2].T))))
     shortest = [result.shortest_duration for result in results]
     solver = tuple(OptimiserReport(r.status, r.iterations, r.solve_time, r.build_time,
@@ -224,7 +223,7 @@ def plan(problem: PlanProblem) -> PlanResult:
         force_peaks = ForcePeaks.worst([motion_force_peaks(problem, *_dense_motion(r))
                                         for r in results])
     return assemble_result(
-        NAME, problem, t, q, qd, qdd, qddd,
+        NAME, problem, joints,
         shortest_duration=sum(shortest) if all(s is not None for s in shortest) else None,
         peaks=CylinderPeaks.worst([_exact_peaks(problem, result) for result in results]),
         diagnostics=diagnostics, force_peaks=force_peaks)

@@ -26,8 +26,7 @@ from scipy.interpolate import CubicSpline
 from planning.constraints import ForcePeaks, load_limits, path_forces
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
-from planning.kinematics.cylinders import (cylinder_derivatives,
-                                           cylinder_motion, rod_displacements)
+from planning.kinematics.cylinders import cylinder_derivatives
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS, path_intervals
 from planning.planners.diagnostics import PlanDiagnostics
@@ -35,7 +34,7 @@ from planning.planners.peaks import (Peaks, cylinder_peaks, peaks_of, rod_coeffi
                                      rod_motion, rod_signals)
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 from planning.planners.sampling import assemble_result, limit_ratio, rate_peaks, sample_times
-from planning.trajectory import CylinderTrajectory
+from planning.trajectory import CylinderTrajectory, JointStates, JointTrajectory, PlanMotion
 
 DENSE_POINTS = 1000
 """Grid points per segment in normalised time that bracket every peak before it is refined
@@ -121,6 +120,25 @@ def _motion(path: JointPathOfS, law, duration: float, t):
                    qsss * sd**3 + 3.0 * qss * sd * sdd + qs * sddd)
 
 
+@dataclass(frozen=True, eq=False)
+class SegmentMotion:
+    """One segment of a plan as a piece of its ``PlanMotion``: ``path`` q(s) followed with
+    ``law`` stretched to ``duration`` (s)."""
+
+    path: JointPathOfS
+    law: object
+    duration: float
+
+    def __call__(self, t) -> JointStates:
+        """The joint motion at times ``t`` (s from the segment's start)."""
+        return JointStates(*_motion(self.path, self.law, self.duration, t)[1])
+
+    def path_rates(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(s, s' (1/s), s'' (1/s^2)) at times ``t`` (s from the segment's start)."""
+        s, s1, s2, _ = self.law.unit(np.clip(np.asarray(t) / self.duration, 0.0, 1.0))
+        return s, s1 / self.duration, s2 / self.duration**2
+
+
 def joint_motion(path: JointPathOfS, law, duration: float, t) -> tuple[np.ndarray, ...]:
     """(s, q, q', q'', q''') at times t in [0, duration] of one segment."""
     (s, _, _), motion = _motion(path, law, duration, t)
@@ -190,32 +208,30 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
             limit=shortest)
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     starts[-1] = duration
+    pieces = tuple(SegmentMotion(seg.path, seg.law, d) for seg, d in zip(segments, durations))
+    motion = PlanMotion(starts, pieces)
 
     t = sample_times(problem, duration)
+    joints = JointTrajectory.of(motion, t)
+    cylinders = CylinderTrajectory.from_joints(problem.machine, joints)
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
-    q, qd, qdd, qddd, lengths, rod_velocity, rod_acceleration = (np.zeros((t.size, 3))
-                                                                   for _ in range(7))
     forces = None if problem.load is None else np.zeros((t.size, 3))
     path_error = 0.0
     wanted = np.full((t.size, 2), np.nan)      # the tip path's (x, y) where one is followed
     switch_times = []
-    for i, seg in enumerate(segments):
+    for i, (seg, piece) in enumerate(zip(segments, pieces)):
         mask = slice(None) if len(segments) == 1 else index == i     # one segment: every sample
-        (s, sd, sdd), motion = _motion(seg.path, seg.law, durations[i], t[mask] - starts[i])
-        for target, values in zip((q, qd, qdd, qddd), motion):
-            target[mask] = values
-        lengths[mask], rod_velocity[mask], rod_acceleration[mask] = cylinder_motion(
-            problem.machine, *motion[:3])
+        s, sd, sdd = piece.path_rates(t[mask] - starts[i])
         if forces is not None:      # from the path's force terms, as the rod rates
             forces[mask] = RodForceModel.of(problem.machine, problem.load).along_path(
-                path_forces(problem.machine, seg.path, problem.load, s), rod_velocity[mask],
-                sd, sdd)
+                path_forces(problem.machine, seg.path, problem.load, s),
+                cylinders.velocity[mask], sd, sdd)
         if seg.tip_path is not None and s.size:
             wanted[mask] = np.stack([np.broadcast_to(v, s.shape) for v in seg.tip_path.pose(s)],
                                     axis=-1)[:, :2]
         switch_times += list(starts[i] + durations[i]
                              * np.asarray(seg.law.switch_times, dtype=float))
-    tip = tip_pose(problem.machine, q)      # once: the path error and the result's tip
+    tip = tip_pose(problem.machine, joints.q)      # once: the path error and the result's tip
     followed = ~np.isnan(wanted[:, 0])
     if followed.any():
         path_error = float(np.max(np.hypot(*(tip[followed, :2] - wanted[followed]).T)))
@@ -225,8 +241,6 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
                                 segment_durations=tuple(durations),
                                 switch_times=tuple(switch_times),
                                 max_path_error=path_error if followed_path else None)
-    cylinders = CylinderTrajectory(t, lengths, rod_displacements(problem.machine, lengths),
-                                   rod_velocity, rod_acceleration)
     force_peaks = None
     if problem.load is not None:
         from planning.planners.load_limits import segment_force_peaks
@@ -234,7 +248,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
             segment_force_peaks(problem, seg.path, seg.law, d,
                                 _coefficients(problem.machine, seg.path), dense_times(seg.law))
             for seg, d in zip(segments, durations)])
-    return assemble_result(method, problem, t, q, qd, qdd, qddd, shortest_duration=shortest,
+    return assemble_result(method, problem, joints, shortest_duration=shortest,
                            peaks=peaks, diagnostics=extra, tip=tip, cylinders=cylinders,
                            force_peaks=force_peaks, forces=forces)
 

@@ -14,7 +14,7 @@ import numpy as np
 from planning.errors import InvalidProblem
 from planning.machine.model import JOINTS, Machine
 from planning.planners.diagnostics import PlanDiagnostics
-from planning.trajectory import CylinderTrajectory, JointTrajectory
+from planning.trajectory import CylinderTrajectory, JointTrajectory, PlanMotion
 
 DEFAULT_SAMPLE_TIME = 0.005
 """s: the paper's controller sampling time Ts."""
@@ -204,3 +204,9 @@ class PlanResult:
     def duration(self) -> float:
         """Planned duration (s)."""
         return self.joints.duration
+
+    @property
+    def motion(self) -> PlanMotion:
+        """The plan's joint motion at any time (``planning.trajectory.PlanMotion``): exact for
+        the method's time law; the samples are it at the sample times."""
+        return self.joints.motion

@@ -20,17 +20,17 @@ import numpy as np
 
 from planning.errors import Infeasible, InvalidProblem, Unreachable
 from planning.interpolation.quintic import QuinticSpline
+from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import ANGLE_ROUND_OFF, check_joint_angles
 from planning.machine.model import JOINTS
-from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.paths.joint_paths import checked_tip_following_path
 from planning.planners.boundary import check_boundary_state, path_rates, shortest_feasible
 from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.load_limits import motion_force_peaks, motion_reason, motion_stretch
+from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import GRID_MARGIN
 from planning.planners.path_following import MARGIN as PATH_MARGIN
-from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
                                               plan_segments, unit_peaks)
 from planning.planners.peaks import joint_motion_peaks
@@ -38,6 +38,7 @@ from planning.planners.problem import (MAX_DURATION, CartesianPath, CylinderPeak
                                        PlanResult)
 from planning.planners.sampling import (assemble_result, limit_ratio, rate_peaks, sample_times,
                                        shortest_by_scaling)
+from planning.trajectory import JointTrajectory, PlanMotion
 
 NAME = "quintic"
 DENSE_POINTS_PER_SEGMENT = 200
@@ -99,7 +100,7 @@ def _dense_check(problem: PlanProblem, spline: QuinticSpline):
     """(peaks, ratio, reason, joint-range error or None), the peaks of the spline found exactly
     (``peaks.joint_motion_peaks``: a grid per segment refined around each maximum)."""
     peaks, highest, lowest, t_highest, t_lowest = joint_motion_peaks(
-        problem.machine, lambda t: tuple(spline(t, k) for k in range(4)), spline.knots,
+        problem.machine, spline.states, spline.knots,
         DENSE_POINTS_PER_SEGMENT)
     ratio, reason = limit_ratio(peaks, problem.limits)
     t = np.linspace(0.0, spline.duration, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
@@ -172,9 +173,9 @@ def plan(problem: PlanProblem) -> PlanResult:
             f"is {math.ceil(shortest * 1e4) / 1e4:.4f} s", field="duration", value=duration,
             limit=shortest)
 
-    t = sample_times(problem, duration)
+    motion = PlanMotion(np.array([0.0, spline.duration]), (spline.states,))
     return assemble_result(
-        NAME, problem, t, spline(t), spline(t, 1), spline(t, 2), spline(t, 3),
+        NAME, problem, JointTrajectory.of(motion, sample_times(problem, duration)),
         shortest_duration=shortest, peaks=peaks,
         diagnostics=PlanDiagnostics(segment_durations=tuple(np.diff(spline.knots).tolist())),
         force_peaks=_dense_force_peaks(problem, spline))

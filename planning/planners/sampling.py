@@ -111,12 +111,13 @@ def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
     return max(rate, math.sqrt(acceleration)) * (1.0 + margin)
 
 
-def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
+def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, *,
                     shortest_duration: float, peaks: CylinderPeaks,
                     diagnostics: PlanDiagnostics | None = None, tip=None,
                     cylinders: CylinderTrajectory | None = None,
                     force_peaks=None, forces=None) -> PlanResult:
-    """A ``PlanResult`` from sampled joint motion: cylinders by the chain rule, tip by FK
+    """A ``PlanResult`` from the plan's motion sampled (``JointTrajectory.of``): cylinders by
+    the chain rule, tip by FK
     (``tip``, ``cylinders``: the caller's ``tip_pose(machine, q)`` and cylinder motion when it
     already has them). With a load, the required rod forces at the samples (``forces``: the
     caller's, else from the joint motion), and their peaks (``force_peaks``: the caller's, from a
@@ -124,7 +125,8 @@ def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
     from planning.constraints import ForcePeaks, rod_motion
 
     machine = problem.machine
-    joints = JointTrajectory(t, q, qd, qdd, qddd)
+    if joints.motion is None:
+        raise ValueError("a plan's joints must carry the motion they sample")
     if cylinders is None:
         cylinders = CylinderTrajectory.from_joints(machine, joints)
     if problem.load is None:
@@ -138,5 +140,6 @@ def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
     return PlanResult(method=method, joints=joints, cylinders=cylinders,
                       tip=tip_pose(machine, joints.q) if tip is None else tip,
                       shortest_duration=shortest_duration,
-                      peaks=peaks, limits=problem.limits, diagnostics=diagnostics or PlanDiagnostics(),
+                      peaks=peaks, limits=problem.limits,
+                      diagnostics=diagnostics or PlanDiagnostics(),
                       forces=forces, force_peaks=force_peaks)

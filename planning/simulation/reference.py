@@ -1,9 +1,10 @@
 """What the controller is asked to follow: the plan at the controller's sample times.
 
-The plan (a ``JointTrajectory``) is sampled at its own times; the controller runs every ``Ts`` from
-the plan's first time until ``hold_time`` past its last, holding the final pose. Between plan
-samples the joint motion is the quintic Hermite interpolant of the sampled angle, rate and
-acceleration, which reproduces the quintic planner's polynomials exactly inside a segment.
+The plan is a ``JointTrajectory``; the controller runs every ``Ts`` from the plan's first time
+until ``hold_time`` past its last, holding the final pose. A planner's result carries its motion
+(``JointTrajectory.motion``, a ``PlanMotion``): the reference is that motion, exact for the
+method's time law. Samples given without one are joined by the quintic Hermite interpolant of
+the sampled angle, rate and acceleration.
 
 Per hold interval [t_k, t_k + Ts] the feedforward uses:
 
@@ -47,12 +48,15 @@ from planning.trajectory import JointTrajectory
 def joint_state_at(plan: JointTrajectory, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q, qd, qdd) (rad, rad/s, rad/s^2), each (M, 3), at ``times`` (s).
 
-    Quintic Hermite between samples; before the first sample the first pose, after the last the
-    last pose, both at rest.
+    The plan's motion when it carries one, else the quintic Hermite interpolant of its samples;
+    before the first sample the first pose, after the last the last pose, both at rest.
     """
     t = plan.t
     times = np.asarray(times, dtype=float)
     inside = (times >= t[0]) & (times <= t[-1])
+    if plan.motion is not None:
+        q, qd, qdd, _ = plan.motion.at(times - t[0])
+        return _held(plan, times, inside, q, qd, qdd)
     i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
     h = (t[i + 1] - t[i])[:, None]
     s = np.clip(times[:, None] - t[i][:, None], 0.0, None)
@@ -62,7 +66,12 @@ def joint_state_at(plan: JointTrajectory, times) -> tuple[np.ndarray, np.ndarray
     q = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
     qd = c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
     qdd = 2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))
-    end = np.where(times[:, None] < t[0], plan.q[0], plan.q[-1])
+    return _held(plan, times, inside, q, qd, qdd)
+
+
+def _held(plan: JointTrajectory, times, inside, q, qd, qdd):
+    """The motion where ``inside``, else the first or the last pose at rest."""
+    end = np.where(times[:, None] < plan.t[0], plan.q[0], plan.q[-1])
     q = np.where(inside[:, None], q, end)
     qd = np.where(inside[:, None], qd, 0.0)
     qdd = np.where(inside[:, None], qdd, 0.0)

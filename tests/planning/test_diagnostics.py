@@ -1,4 +1,5 @@
-"""The typed plan report: frozen, and the answer's ``summary.diagnostics`` is its reported fields."""
+"""The typed plan report: frozen, and the answer's ``summary.diagnostics`` is its reported
+fields."""
 
 import dataclasses
 
@@ -24,8 +25,8 @@ def test_frozen_and_none_is_not_reported():
 
 def test_lspb_trapezoid_rates_match_the_samples(machine):
     """The reported cruise rate is the joint rate the samples show over the joint travel."""
-    result = plan(PlanProblem(machine, JointPath(WAYPOINTS), RodLimits.of(machine), sample_time=0.001),
-                  "lspb")
+    problem = PlanProblem(machine, JointPath(WAYPOINTS), RodLimits.of(machine), sample_time=0.001)
+    result = plan(problem, "lspb")
     rates = result.diagnostics.trapezoids[0]
     travel = WAYPOINTS[1] - WAYPOINTS[0]
     cruising = np.max(np.abs(result.joints.qd), axis=0) / np.abs(travel)

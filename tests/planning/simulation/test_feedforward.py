@@ -151,15 +151,17 @@ def test_the_closed_loop_runs_equation_22(machine, short_move):
 
 @pytest.fixture(scope="module")
 def presets(machine):
-    from planning.planners import plan as run_planner
     from application.convert import plan_problem
     from application.schemas.plan import PlanRequest
-    from service.settings import Settings
+    from application.settings import ApplicationSettings
+    from planning.planners import plan as run_planner
 
     out = {}
     for name in ("paper-digging", "paper-levelling"):
         request = PlanRequest.model_validate({"scenario": name})
-        out[name] = run_planner(plan_problem(request, machine, Settings.from_environment()), request.method).joints
+        out[name] = run_planner(plan_problem(request, machine,
+                                             ApplicationSettings.from_environment()),
+                                request.method).joints
     return out
 
 
