@@ -95,23 +95,29 @@ def test_machines_state_each_cylinders_jerk_limit(client, machine):
         [c.max_jerk for c in machine.cylinders] == [5.0, 10.0, 25.0]
 
 
-def test_a_replan_through_the_api_is_continuous(client):
-    """The service plans with the default load (dynamic limits on): a replan from a sample of a
-    levelling plan onto a new, longer line along the ground starts in that sample's state."""
-    first = client.post("/plan", json={"scenario": "paper-levelling", "method": "quintic"}).json()
-    k = len(first["t"]) // 2
+def _replan(client, method: str, share: int, rates: tuple[str, ...]):
+    """A levelling plan, and a replan from its sample ``len(t) // share`` (in that sample's
+    ``rates``) onto a new, longer line along the ground: (first, k, second) answers."""
+    first = client.post("/plan", json={"scenario": "paper-levelling", "method": method}).json()
+    k = len(first["t"]) // share
     state = {f"start_{rate}": {name: first["joints"][name][rate][k]
-                               for name in ("boom", "stick", "bucket")}
-             for rate in ("velocity", "acceleration")}
+                               for name in ("boom", "stick", "bucket")} for rate in rates}
     x, y, psi = (first["tip"][key][k] for key in ("x", "y", "bucket_angle"))
-    response = client.post("/plan", json={"method": "quintic", **state, "path": {
+    response = client.post("/plan", json={"method": method, **state, "path": {
         "kind": "levelling", "start": [x, y], "end": [0.8, y], "bucket_angle": psi}})
     assert response.status_code == 200, response.text
     second = response.json()
     for name in ("boom", "stick", "bucket"):
-        for rate in ("angle", "velocity", "acceleration"):
+        for rate in ("angle", *rates):
             assert second["joints"][name][rate][0] == pytest.approx(
                 first["joints"][name][rate][k], abs=1e-9)
+    return first, k, second
+
+
+def test_a_replan_through_the_api_is_continuous(client):
+    """The service plans with the default load (dynamic limits on): a replan from a sample of a
+    levelling plan starts in that sample's state."""
+    _replan(client, "quintic", 2, ("velocity", "acceleration"))
 
 
 @pytest.mark.parametrize("scenario", ["paper-digging", "paper-levelling"])
@@ -128,20 +134,6 @@ def test_jerk_limited_presets_report_their_rod_jerk_within_its_limit(client, sce
 
 
 def test_a_jerk_limited_replan_through_the_api_is_continuous_in_jerk(client):
-    first = client.post("/plan", json={"scenario": "paper-levelling",
-                                       "method": "jerk_limited"}).json()
-    k = len(first["t"]) // 3
-    state = {f"start_{rate}": {name: first["joints"][name][rate][k]
-                               for name in ("boom", "stick", "bucket")}
-             for rate in ("velocity", "acceleration", "jerk")}
-    x, y, psi = (first["tip"][key][k] for key in ("x", "y", "bucket_angle"))
-    response = client.post("/plan", json={"method": "jerk_limited", **state, "path": {
-        "kind": "levelling", "start": [x, y], "end": [0.8, y], "bucket_angle": psi}})
-    assert response.status_code == 200, response.text
-    second = response.json()
-    for name in ("boom", "stick", "bucket"):
-        for rate in ("angle", "velocity", "acceleration", "jerk"):
-            assert second["joints"][name][rate][0] == pytest.approx(
-                first["joints"][name][rate][k], abs=1e-9)
-        peak = second["summary"]["cylinders"][name]
+    _first, _k, second = _replan(client, "jerk_limited", 3, ("velocity", "acceleration", "jerk"))
+    for peak in second["summary"]["cylinders"].values():
         assert peak["peak_jerk"] <= peak["max_jerk"] * (1 + 1e-9)
