@@ -140,9 +140,12 @@ def test_settings_read_every_documented_variable(monkeypatch):
     monkeypatch.setenv("BACKHOE_WARM_UP", "maybe")
     with pytest.raises(ValueError, match="BACKHOE_WARM_UP"):
         Settings.from_environment()
-    # Every variable the module documents is a setting, and every setting is documented.
-    import service.settings as module
-    documented = set(re.findall(r"``(BACKHOE_[A-Z_]+)``", module.__doc__))
+    # Every variable the modules document (the answers' settings and the service's own) is a
+    # setting, and every setting is documented.
+    import application.settings
+    import service.settings
+    documented = set(re.findall(r"``(BACKHOE_[A-Z_]+)``",
+                                application.settings.__doc__ + service.settings.__doc__))
     assert documented == {f"BACKHOE_{name.upper()}" for name in Settings.model_fields}
 
 
