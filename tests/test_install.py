@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-SOURCES = ("pyproject.toml", "README.md", "planning", "service", "backhoe_cli")
+SOURCES = ("pyproject.toml", "README.md", "planning", "application", "service", "backhoe_cli")
 """What the wheel is built from (the Dockerfile copies the same)."""
 IGNORED = shutil.ignore_patterns("__pycache__", "*.egg-info")
 
@@ -62,6 +62,7 @@ def test_the_wheel_holds_the_models_and_no_generic_top_level_cli(installed):
     assert "planning/models/boreks2201.toml" in names
     assert "planning/models/boreks2201.urdf" in names
     assert "service/page/index.html" in names
+    assert "application/scenarios.toml" in names
     assert not any(name.startswith("cli/") for name in names)
     assert any(name.startswith("backhoe_cli/") for name in names)
 
@@ -70,8 +71,9 @@ def test_installed_package_plans_from_another_directory(installed, tmp_path):
     _, venv = installed
     env = {k: v for k, v in os.environ.items() if not k.startswith("BACKHOE_")}
     where = _run(venv / "bin" / "python", "-c",
-                 "import planning, service, backhoe_cli; "
-                 "print(planning.__file__, service.__file__, backhoe_cli.__file__)",
+                 "import planning, application, service, backhoe_cli; "
+                 "print(planning.__file__, application.__file__, service.__file__, "
+                 "backhoe_cli.__file__)",
                  cwd=tmp_path, env=env)
     assert all(Path(p).is_relative_to(venv) for p in where.split()), where
     out = _run(venv / "bin" / "backhoe", "plan", "--scenario", "paper-digging",
