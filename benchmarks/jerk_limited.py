@@ -29,11 +29,11 @@ import urllib.request
 
 import numpy as np
 
+from application.convert import plan_problem
+from application.schemas.plan import PlanRequest
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan
 from planning.simulation.closed_loop import simulate
-from service.convert import plan_problem, with_scenario
-from service.schemas.plan import PlanRequest
 from service.settings import Settings
 from tests import oracles
 
@@ -48,7 +48,7 @@ PATHS = {
 
 
 def _problem(body: dict, settings, machine, **extra):
-    request = with_scenario(PlanRequest.model_validate({**body, **extra}))
+    request = PlanRequest.model_validate({**body, **extra})
     return plan_problem(request, machine, settings)
 
 
@@ -74,8 +74,8 @@ def plans_table(settings, machine, calls: int) -> dict:
             started = time.perf_counter()
             again = plan(problem, "jerk_limited")
             walls.append(time.perf_counter() - started)
-            solves.append(sum(r["solve_time"] for r in again.diagnostics["solver"]))
-        iterations = sum(r["iterations"] for r in result.diagnostics["solver"])
+            solves.append(sum(r.solve_time for r in again.diagnostics.solver))
+        iterations = sum(r.iterations for r in result.diagnostics.solver)
         durations[name] = result.duration
         print(f"| {name} | {toppra.duration:.3f} | {result.duration:.3f} | "
               f"{result.duration / toppra.duration - 1:.1%} | "

@@ -54,9 +54,9 @@ def cases(machine):
 def preset_cases(machine):
     """The presets' Cartesian paths through the planner (the time law s(t) along the exact
     inverse kinematics of the path), as `/plan` runs them without HTTP."""
-    from service.convert import plan_problem
-    from service.scenarios import scenario_request, scenarios
-    from service.schemas.plan import PlanRequest
+    from application.convert import plan_problem
+    from application.scenarios import scenario_request, scenarios
+    from application.schemas.plan import PlanRequest
     from service.settings import Settings
 
     settings = Settings.from_environment()
@@ -74,10 +74,10 @@ class _PlanRow:
     """A planner result read like a ``MinJerkResult`` for the table."""
 
     def __init__(self, result) -> None:
-        solver = result.diagnostics["solver"]
+        solver = result.diagnostics.solver
         self.duration = result.duration
-        self.iterations = sum(entry["iterations"] for entry in solver)
-        self.build_time = sum(entry["build_time"] for entry in solver)
+        self.iterations = sum(entry.iterations for entry in solver)
+        self.build_time = sum(entry.build_time for entry in solver)
 
 
 def main() -> None:

@@ -55,15 +55,13 @@ from planning.optimisation.rod_rows import (
 from planning.optimisation.solver import Bounds
 from planning.optimisation.stacks import cylinder_stack
 from planning.optimisation.timelaw import PiecewiseQuartic
-from planning.planners.problem import BoundaryState, RodLimits
+from planning.planners.problem import MAX_DURATION, MIN_DURATION, BoundaryState, RodLimits
 from planning.planners.sampling import rod_peaks, shortest_by_scaling
 
 STATE = 12
 MIDDLE = 9
 """(q, qd, qdd) at the middle of each interval: decision variables tied to the quartic, so that
 the middle gets full rod rows like a knot."""
-MIN_SEGMENT_DURATION = 1e-3    # s
-MAX_SEGMENT_DURATION = 3600.0  # s
 GUESS_POINTS_PER_SEGMENT = 40
 RANGE_ROW_POINTS = tuple(np.arange(1, 8) / 8)
 """Where inside each interval (fraction of its length) the joint ranges are rows."""
@@ -203,7 +201,7 @@ class JointFormulation:
                                                                 b.start_acceleration])
         states_lb[-1, 3:9] = states_ub[-1, 3:9] = np.concatenate([b.end_velocity,
                                                                   b.end_acceleration])
-        lbx[self._d0:], ubx[self._d0:] = MIN_SEGMENT_DURATION, MAX_SEGMENT_DURATION
+        lbx[self._d0:], ubx[self._d0:] = MIN_DURATION, MAX_DURATION
         rod_lower, rod_upper = rod_bounds(self.limits, margin, 2 * self.intervals - 1, 0,
                                           self.flow)
         total = [duration, duration] if duration is not None else [-np.inf, np.inf]

@@ -10,17 +10,15 @@ from planning.errors import Infeasible, InvalidProblem
 from planning.kinematics.cylinders import cylinder_motion
 from planning.kinematics.tip import tip_pose
 from planning.machine.model import JOINTS, Machine
-from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult, RodLimits
+from planning.planners.diagnostics import PlanDiagnostics
+from planning.planners.problem import (MAX_DURATION, CylinderPeaks, PlanProblem, PlanResult,
+                                       RodLimits)
 from planning.trajectory import CylinderTrajectory, JointTrajectory
 
 
 def sample_count(duration: float, sample_time: float) -> int:
     """Samples from 0 to ``duration`` every ``sample_time``, the last one at the duration."""
     return int(np.ceil(duration / sample_time - 1e-9)) + 1
-
-
-MAX_DURATION = 3600.0
-"""s: the longest plan the library makes."""
 
 
 def sample_times(problem: PlanProblem, duration: float) -> np.ndarray:
@@ -113,12 +111,13 @@ def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
     return max(rate, math.sqrt(acceleration)) * (1.0 + margin)
 
 
-def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
+def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, *,
                     shortest_duration: float, peaks: CylinderPeaks,
-                    diagnostics: dict | None = None, tip=None,
+                    diagnostics: PlanDiagnostics | None = None, tip=None,
                     cylinders: CylinderTrajectory | None = None,
                     force_peaks=None, forces=None) -> PlanResult:
-    """A ``PlanResult`` from sampled joint motion: cylinders by the chain rule, tip by FK
+    """A ``PlanResult`` from the plan's motion sampled (``JointTrajectory.of``): cylinders by
+    the chain rule, tip by FK
     (``tip``, ``cylinders``: the caller's ``tip_pose(machine, q)`` and cylinder motion when it
     already has them). With a load, the required rod forces at the samples (``forces``: the
     caller's, else from the joint motion), and their peaks (``force_peaks``: the caller's, from a
@@ -126,7 +125,8 @@ def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
     from planning.constraints import ForcePeaks, rod_motion
 
     machine = problem.machine
-    joints = JointTrajectory(t, q, qd, qdd, qddd)
+    if joints.motion is None:
+        raise ValueError("a plan's joints must carry the motion they sample")
     if cylinders is None:
         cylinders = CylinderTrajectory.from_joints(machine, joints)
     if problem.load is None:
@@ -140,5 +140,6 @@ def assemble_result(method: str, problem: PlanProblem, t, q, qd, qdd, qddd, *,
     return PlanResult(method=method, joints=joints, cylinders=cylinders,
                       tip=tip_pose(machine, joints.q) if tip is None else tip,
                       shortest_duration=shortest_duration,
-                      peaks=peaks, limits=problem.limits, diagnostics=diagnostics or {},
+                      peaks=peaks, limits=problem.limits,
+                      diagnostics=diagnostics or PlanDiagnostics(),
                       forces=forces, force_peaks=force_peaks)

@@ -4,7 +4,9 @@ The oracle builds every limit itself along the path, as the README and ``plannin
 state them: inverse dynamics from Pinocchio's RNEA on ``models/boreks2201.urdf`` (payload added
 as Pinocchio's point inertia), the tooth's Jacobian from Pinocchio, the soil by the simulator's
 scalar law, the open valve by the simulator's valve function, seal friction bounded by the
-documented tangent. It then integrates the phase plane (u, x) = (s'', s'^2) on a grid 20 times
+documented tangent, the outlet chamber's relief by the steady chamber balance of the module
+docstring of ``planning/constraints/outlet_pressure.py`` solved here as a linear system, with
+the tangent it documents. It then integrates the phase plane (u, x) = (s'', s'^2) on a grid 20 times
 finer than TOPP-RA's: the largest x each point allows, a forward pass at the largest u and a
 backward pass at the smallest, and the time 2 ds / (sqrt(x_k) + sqrt(x_k+1)).
 """
@@ -25,6 +27,7 @@ from planning.simulation.hydraulics import (HydraulicParameters, inlet_speed_squ
                                             machine_cylinders, open_valve_speed_squared)
 from planning.simulation.soil import SOILS, tooth_force
 from planning.simulation.urdf import urdf_path
+from tests.planning.dynamics.outlet_oracle import outlet_rows
 
 POINTS = 2001
 
@@ -100,6 +103,15 @@ def _rows(machine, tip_path, payload, soil):
         inlet = np.where(ext, inlet_speed_squared(cyl, params, True),
                          inlet_speed_squared(cyl, params, False))
         rows.append((0 * s, c1[:, j]**2, m2 * inlet))
+        # outlet chamber: the load against the motion, from the side that tightens
+        for retracting, moving, load in ((True, moving_down, up),
+                                         (False, moving_up, tuple(-v for v in down))):
+            vmax = limits.max_retract_speed[j] if retracting else limits.max_extend_speed[j]
+            for found in outlet_rows(cyl, params, vmax, retracting, load, moving):
+                ra, rb, rest, weight = (np.array(v) for v in zip(*found))
+                rows.append((np.where(moving, ra, 0.0),
+                             np.where(moving, rb + weight * c1[:, j]**2, 0.0),
+                             np.where(moving, rest, 1.0)))
     a, b, bound = (np.stack([r[i] for r in rows], axis=1) for i in range(3))
     return s, a, b, bound
 

@@ -6,11 +6,13 @@ from typing import Annotated, Any, ClassVar, Literal, Optional, Union
 
 from pydantic import Field, field_validator, model_validator
 
+from application.scenarios import scenario_request
+from application.schemas.common import (Bounded, CylinderVector, JointVector,
+                                        OptionalCylinderVector, Pair, Schema, Triple, describe,
+                                        one_of_given, per_joint)
+from planning.errors import InvalidProblem
 from planning.planners import PLANNERS
-from service.schemas.common import (Bounded, CylinderVector, JointVector,
-                                    OptionalCylinderVector, Pair, Schema, Triple, describe,
-                                    one_of_given,
-                                    per_joint)
+from planning.planners.problem import MAX_DURATION, MIN_DURATION
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
 
@@ -63,9 +65,10 @@ class CartesianPathSpec(Schema):
         description="[[x, y, psi], ...]: tip position in the world frame (m) and bucket angle "
                     "(rad).")
     interpolation: Literal["spline", "segments"] = Field(
-        "spline", description="`spline`: one C2 cubic spline through every waypoint, traversed "
-                              "without stopping. `segments`: straight lines (bucket angle linear), "
-                              "stopping at each waypoint.")
+        "spline", description="`spline`: one C4 quintic spline through every waypoint (natural "
+                              "ends; a straight line through two), traversed without stopping. "
+                              "`segments`: straight lines (bucket angle linear), stopping at each "
+                              "waypoint.")
 
 
 class CylinderPathSpec(Schema):
@@ -140,8 +143,9 @@ class LimitOverrides(Schema):
         description="Rod jerk limit, m/s^3 (the `jerk_limited` method's; other methods refuse "
                     "it).")
     max_pump_flow: Optional[float] = Field(
-        None, ge=1e-6, le=10, description="Total oil flow the rods may draw, m^3/s: piston area x extend "
-                                "speed + annulus area x retract speed, summed. Omitted: no limit.")
+        None, ge=1e-6, le=10, description="Total oil flow the rods may draw, m^3/s: piston area "
+                                          "x extend speed + annulus area x retract speed, summed. "
+                                          "Omitted: no limit.")
     use_machine_pump_flow: bool = Field(
         False, description="Limit the total oil flow to the machine's pump delivery "
                            "(`pump_flow_m3ps` of its model, m^3/s); with max_pump_flow too, the "
@@ -170,7 +174,7 @@ class PlanRequest(Schema):
                                                       "request; fields given here override it.")
     path: Optional[PathSpec] = Field(None, description="The geometric path to follow (required "
                                                        "unless a scenario gives it).")
-    duration: Optional[float] = Field(None, ge=1e-3, le=3600,
+    duration: Optional[float] = Field(None, ge=MIN_DURATION, le=MAX_DURATION,
                                       description="Total duration, s. Omitted: the shortest the "
                                                   "rod limits allow.")
     sample_time: float = Field(0.005, ge=1e-4, le=1.0,
@@ -225,6 +229,16 @@ class PlanRequest(Schema):
         ]},
     }
 
+    @model_validator(mode="before")
+    @classmethod
+    def _scenario_filled_in(cls, data: Any) -> Any:
+        """The scenario's fields under the ones given (a field given as null: the scenario's),
+        so that the request is validated once, scenario included."""
+        if not isinstance(data, dict) or not isinstance(data.get("scenario"), str):
+            return data
+        given = {k: v for k, v in data.items() if v is not None}
+        return {**scenario_request(data["scenario"]), **given}
+
     @field_validator("path", mode="before")
     @classmethod
     def _path_shape(cls, path: Any) -> Any:
@@ -246,7 +260,28 @@ class PlanRequest(Schema):
                         and getattr(self, f"{end}_rod_{rate}") is not None):
                     raise ValueError(f"give {end}_{rate} (joint, rad) or {end}_rod_{rate} "
                                      f"(cylinders, m), not both")
+        check_moves(self.path)
         return self
+
+
+def check_moves(spec) -> None:
+    """``InvalidProblem`` for a Cartesian path, or a segment of one, along which the tip pose
+    (x, y, bucket angle) does not change at all: no time law can traverse a path of zero length."""
+    if spec is None:
+        return
+    if spec.kind in ("levelling", "digging"):
+        turns = spec.kind == "digging" and spec.bucket_angle[0] != spec.bucket_angle[1]
+        sags = spec.kind == "digging" and spec.depth != 0.0
+        if list(spec.start) == list(spec.end) and not (turns or sags):
+            raise InvalidProblem(
+                f"the {spec.kind} path has zero length: start and end are the same point "
+                f"{list(spec.start)} and the bucket angle does not change", field="path.end",
+                value=list(spec.end))
+    elif spec.kind == "cartesian":
+        for i, (a, b) in enumerate(zip(spec.waypoints[:-1], spec.waypoints[1:])):
+            if list(a) == list(b):
+                raise InvalidProblem(f"tip waypoints {i} and {i + 1} are equal: every segment "
+                                     "must move", field=f"path.waypoints.{i + 1}", value=list(b))
 
 
 class JointSeries(Schema):
@@ -278,7 +313,7 @@ CylindersPlan = per_joint("CylindersPlan", CylinderSeries, "cylinder motion samp
                           "m/s^2).", "Cylinder motion.")
 
 
-class CylinderPeak(Schema):
+class CylinderSummary(Schema):
     peak_speed: float = Field(description="Largest |rod velocity| on a dense grid, m/s.")
     max_speed: float = Field(description="Rod speed limit used, m/s.")
     peak_extend_speed: float = Field(description="Largest extending rod speed, m/s.")
@@ -298,14 +333,23 @@ class CylinderPeak(Schema):
     peak_valve_ratio: float = Field(description="Largest rod speed over the speed the fully "
                                                 "open valve passes against that force, - "
                                                 "(plans keep it at most 0.9 with dynamics on).")
+    peak_outlet_ratio: float = Field(description="Largest rod speed over the steady speed at "
+                                                 "which its outlet chamber reaches 0.97 x the "
+                                                 "port relief against that force (a load "
+                                                 "pushing against the motion, such as a full "
+                                                 "bucket lowered), - (plans keep it at most 1 "
+                                                 "with dynamics on; 0 where no speed reaches "
+                                                 "it).")
     peak_jerk: Optional[float] = Field(
         None, description="Largest |rod jerk| on a dense grid, m/s^3: `jerk_limited` plans "
                           "(null for methods that do not bound it).")
     max_jerk: float = Field(description="Rod jerk limit, m/s^3 (bounded by `jerk_limited`).")
 
 
-CylinderPeaks = per_joint("CylinderPeaks", CylinderPeak, "peaks and limits (m/s, m/s^2).",
-                          "Peak rod speed and acceleration per cylinder, with the limits used.")
+CylinderSummaries = per_joint("CylinderSummaries", CylinderSummary,
+                              "peaks and limits (m/s, m/s^2).",
+                              "Peak rod speed and acceleration per cylinder, with the limits "
+                              "used.")
 
 
 class PlanSummary(Schema):
@@ -316,7 +360,8 @@ class PlanSummary(Schema):
                     "(null when the method did not need to compute it).")
     sample_count: int = Field(description="Number of samples in every series.")
     sample_time: float = Field(description="Time between samples, s.")
-    cylinders: CylinderPeaks = Field(description="Peak rod speed and acceleration, with limits.")
+    cylinders: CylinderSummaries = Field(description="Peak rod speed and acceleration, with "
+                                                     "limits.")
     peak_pump_flow: float = Field(description="Largest total oil flow the rods draw, m^3/s.")
     max_pump_flow: Optional[float] = Field(None, description="Pump flow limit used, m^3/s "
                                                              "(null: none).")
@@ -360,7 +405,7 @@ class RosHeader(Schema):
     frame_id: str = Field(description="Empty: joint trajectories have no frame.")
 
 
-class JointTrajectoryPoint(Schema):
+class RosJointTrajectoryPoint(Schema):
     """trajectory_msgs/JointTrajectoryPoint, values in the order of `joint_names`."""
 
     positions: list[float] = Field(description="Joint angles, rad.")
@@ -371,13 +416,13 @@ class JointTrajectoryPoint(Schema):
     time_from_start: RosTime = Field(description="Time of this point from the start.")
 
 
-class JointTrajectory(Schema):
+class RosJointTrajectory(Schema):
     """A ROS 2 trajectory_msgs/msg/JointTrajectory as JSON (`format: joint_trajectory`)."""
 
     header: RosHeader = Field(description="Message header.")
     joint_names: list[str] = Field(description="`boom`, `stick`, `bucket` (theta2, theta3, "
                                                "theta4).")
-    points: list[JointTrajectoryPoint] = Field(description="One point per sample.")
+    points: list[RosJointTrajectoryPoint] = Field(description="One point per sample.")
 
 
 CSV_DESCRIPTION = ("With `Accept: text/csv`: one row per sample, comma separated; the header "
