@@ -28,7 +28,8 @@ from tests.planning.dynamics.urdf_model import urdf_model
 
 DIGGING = ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5, (-1.9198621771937625, -np.pi))
 SHALLOW = ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3, (-1.9198621771937625, -np.pi))
-CASES = {"paper-digging, 450 kg": (CartesianPath((DIGGING,), "digging"), Load(450.0)),
+CASES = {"paper-digging, 200 kg, soil I": (CartesianPath((DIGGING,), "digging"),
+                                          Load(200.0, SOILS["I"])),
          "0.3 m cut, 200 kg, soil I": (CartesianPath((SHALLOW,), "digging"),
                                        Load(200.0, SOILS["I"])),
          "joint move, 450 kg": (JointPath(np.array([[0.0, -1.5708, -1.0472],
