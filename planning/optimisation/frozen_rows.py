@@ -34,8 +34,8 @@ PASSES = 4
 SCALE_FLOOR = 1e-3
 """Smallest row scale, as a fraction of the largest bound of the same row over the points."""
 ROWS_PER_POINT = 3
-"""Rows per point the NLP holds (of 12: force extending and retracting, valve capacity and
-inlet speed, per cylinder): the nearest to their bounds at the iterate. Each row costs Ipopt's
+"""Rows per point the NLP holds (of 18: force extending and retracting, the outlet pressure's
+two, valve capacity and inlet speed, per cylinder): the nearest to their bounds at the iterate. Each row costs Ipopt's
 linear algebra more than its evaluation (all 12 at every knot and middle: 2-3x the solve time of
 a pass, the same plans on the presets); a row left out that binds is seen by the next pass, or
 by the dense re-check."""
