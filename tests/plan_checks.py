@@ -6,8 +6,8 @@ import dataclasses
 
 import numpy as np
 
-from planning.planners import plan
-from planning.planners.sampling import limit_ratio, rod_peaks
+from planning.planners.sampling import limit_ratio, rod_peaks, sample_times
+from planning.trajectory import CylinderTrajectory, JointTrajectory
 from tests import oracles
 
 
@@ -43,6 +43,7 @@ def _assert_derivatives(problem, result) -> bool:
 
 
 def assert_valid_plan(problem, result, method, dense_factor=20):
+    assert result.method == method
     machine, joints, cylinders = problem.machine, result.joints, result.cylinders
     t = joints.t
     # sampling: from 0 to the duration, every sample_time
@@ -59,11 +60,16 @@ def assert_valid_plan(problem, result, method, dense_factor=20):
     # ranges and strokes
     assert np.all(joints.q >= machine.joint_limits[:, 0] - 1e-12)
     assert np.all(joints.q <= machine.joint_limits[:, 1] + 1e-12)
-    # rod limits on a grid much denser than the samples
+    # the samples are the plan's motion at the sample times
+    for sampled, exact in zip((joints.q, joints.qd, joints.qdd, joints.qddd), result.motion.at(t)):
+        assert np.array_equal(sampled, exact)
+    # rod limits on the motion returned, on a grid much denser than the samples
     dense_problem = dataclasses.replace(problem, duration=result.duration,
                                         sample_time=problem.sample_time / dense_factor,
                                         max_samples=10**7)
-    dense = plan(dense_problem, method)
+    dense_joints = JointTrajectory.of(result.motion, sample_times(dense_problem, result.duration))
+    dense = dataclasses.replace(result, joints=dense_joints,
+                                cylinders=CylinderTrajectory.from_joints(machine, dense_joints))
     assert _assert_derivatives(dense_problem, dense) or checked, "no sample away from switches"
     peaks = rod_peaks(machine, dense.joints.q, dense.joints.qd, dense.joints.qdd)
     assert np.all(peaks.speed <= problem.limits.max_speed * (1 + 1e-9)), peaks.speed
