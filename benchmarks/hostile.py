@@ -11,7 +11,7 @@ prints a table per part:
   answers by status; a 5xx other than a documented 503 (``budget_exceeded``, ``overloaded``,
   ``worker_lost``) is a failure.
 - ``schemathesis``: ``schemathesis run --checks all`` from the committed spec (40 examples per
-  operation, /readyz excluded: it is 503 by design while a worker warms up).
+  operation, /readyz excluded: it is 503 by design while a worker warms up; budgets 60 s).
 - ``heavy``: requests that overrun a 2 s plan budget (closed-form plans through 1,000 waypoints,
   new min_jerk structures, simulations of long plans): when each is answered, and when the worker
   process that ran it is gone, against budget + 1 s.
@@ -414,12 +414,80 @@ def memory() -> bool:
 
 # -- /healthz under big bodies and bursts -----------------------------------------------------------
 
-async def _probe(http: httpx.AsyncClient, url: str, stop: asyncio.Event, out: list) -> None:
-    while not stop.is_set():
+def probe_loop(url: str, interval_s: float) -> None:
+    """``python -m benchmarks.hostile --probe URL``: GET /healthz on one keep-alive connection
+    every ``interval_s`` until SIGTERM, then print the latencies (s) as a JSON list. A process
+    of its own, as a health checker is: the latencies are the server's, not those of a client
+    busy with its own burst."""
+    import http.client
+    import signal
+
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    host, port = url.removeprefix("http://").split(":")
+    connection, latencies = None, []
+    while not stop:
         started = time.perf_counter()
-        await http.get(url + "/healthz")
-        out.append(time.perf_counter() - started)
-        await asyncio.sleep(0.02)
+        try:
+            if connection is None:
+                connection = http.client.HTTPConnection(host, int(port), timeout=30)
+            connection.request("GET", "/healthz")
+            response = connection.getresponse()
+            response.read()
+            if response.status != 200:
+                raise OSError(f"/healthz answered {response.status}")
+        except (OSError, http.client.HTTPException):
+            connection = None       # counted as it took; the next probe reconnects
+        latencies.append(time.perf_counter() - started)
+        time.sleep(interval_s)
+    print(json.dumps(latencies))
+
+
+@contextmanager
+def health_probe(url: str, interval_s: float = 0.02):
+    """Probe ``/healthz`` from another process meanwhile; yields the list the latencies (s) are
+    put in when the block ends."""
+    process = subprocess.Popen([sys.executable, "-m", "benchmarks.hostile", "--probe", url,
+                                "--interval", str(interval_s)], cwd=ROOT,
+                               stdout=subprocess.PIPE, text=True)
+    latencies: list[float] = []
+    time.sleep(0.5)                 # started and connected
+    try:
+        yield latencies
+    finally:
+        process.terminate()
+        latencies.extend(json.loads(process.communicate(timeout=60)[0]))
+
+
+async def raw_post(port: int, path: str, body: bytes,
+                   headers: str = "Content-Type: application/json\r\n") -> tuple[int, dict, bytes]:
+    """POST on a fresh loopback connection with asyncio streams (a client far lighter than
+    httpx, so that 500 at once load the server, not the client): (status, headers, body)."""
+    reader, writer = await asyncio.open_connection("127.0.0.1", port)
+    try:
+        writer.write(f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\n{headers}Content-Length: "
+                     f"{len(body)}\r\nConnection: close\r\n\r\n".encode() + body)
+        await writer.drain()
+        data = await reader.read()
+    finally:
+        writer.close()
+    head, _, content = data.partition(b"\r\n\r\n")
+    lines = head.decode("latin-1").split("\r\n")
+    fields = dict(line.split(": ", 1) for line in lines[1:] if ": " in line)
+    return int(lines[0].split()[1]), {k.lower(): v for k, v in fields.items()}, content
+
+
+def _error_code(status: int, content: bytes) -> str:
+    if status == 200:
+        return "ok"
+    try:
+        return json.loads(content)["error"]["code"]
+    except (ValueError, KeyError, TypeError):
+        return "?"
+
+
+HEALTH_HEADER = (f"{'/healthz during':34s} {'count':>6s} {'p50 (ms)':>9s} {'p99 (ms)':>9s} "
+                 f"{'max (ms)':>9s}")
 
 
 def _health_line(name: str, health: list[float]) -> str:
@@ -432,58 +500,49 @@ def bodies() -> bool:
     body = ('{"path": ' + json.dumps(JOINT) + ', "junk": [' + filler + "]}").encode()
     assert len(body) < LIMIT
     with server() as (url, _process):
-        async def run():
-            async with httpx.AsyncClient(timeout=60, limits=httpx.Limits(max_connections=20)) \
-                    as http:
-                await http.get(url + "/healthz")
-                stop, health = asyncio.Event(), []
-                probe = asyncio.create_task(_probe(http, url, stop, health))
-                await asyncio.sleep(0.3)
-                statuses = Counter()
-                for _round in range(5):
-                    answers = await asyncio.gather(*(http.post(
-                        url + "/plan", content=body, headers={"content-type": "application/json"})
-                        for _ in range(8)))
-                    statuses.update(a.status_code for a in answers)
-                    sizes = max(len(a.content) for a in answers)
-                stop.set()
-                await probe
-                return health, statuses, sizes
+        port = int(url.rsplit(":", 1)[1])
 
-        health, statuses, size = asyncio.run(run())
+        async def run():
+            statuses, sizes, seconds = Counter(), 0, []
+            for _round in range(5):
+                async def one():
+                    started = time.perf_counter()
+                    answer = await raw_post(port, "/plan", body)
+                    return answer, time.perf_counter() - started
+
+                answers = await asyncio.gather(*(one() for _ in range(8)))
+                statuses.update(status for (status, *_), _s in answers)
+                sizes = max([sizes, *(len(content) for (*_, content), _s in answers)])
+                seconds += [s for _a, s in answers]
+            return statuses, sizes, seconds
+
+        with health_probe(url) as health:
+            statuses, size, seconds = asyncio.run(run())
     print(f"bodies: 5 rounds of 8 concurrent {len(body) / 1e6:.2f} MB bodies (statuses "
-          f"{dict(statuses)}, largest answer {size} bytes)")
-    print(f"{'/healthz during':34s} {'count':>6s} {'p50 (ms)':>9s} {'p99 (ms)':>9s} "
-          f"{'max (ms)':>9s}")
+          f"{dict(statuses)}, largest answer {size} bytes, answered in "
+          f"{statistics.median(seconds):.2f} s p50, {max(seconds):.2f} s max)")
+    print(HEALTH_HEADER)
     print(_health_line("near-limit bodies", health))
     return percentile(health, 0.99) < 0.05 and max(health) < 0.1
 
 
 def burst() -> bool:
-    body = {"scenario": "paper-digging", "method": "toppra"}
+    body = json.dumps({"scenario": "paper-digging", "method": "toppra"}).encode()
     with server(BACKHOE_PLAN_BUDGET_S=str(BUDGET_S)) as (url, _process):
+        port = int(url.rsplit(":", 1)[1])
+
+        async def one():
+            started = time.perf_counter()
+            status, headers, content = await raw_post(port, "/plan", body)
+            return (status, _error_code(status, content), headers.get("retry-after"),
+                    time.perf_counter() - started)
+
         async def run():
-            limits = httpx.Limits(max_connections=600)
-            async with httpx.AsyncClient(timeout=60, limits=limits) as http:
-                stop, health = asyncio.Event(), []
-                probe = asyncio.create_task(_probe(http, url, stop, health))
-                await asyncio.sleep(0.3)
+            return await asyncio.gather(*(one() for _ in range(500)))
 
-                async def one():
-                    started = time.perf_counter()
-                    response = await http.post(url + "/plan", json=body)
-                    code = response.json().get("error", {}).get("code", "ok") \
-                        if response.status_code != 200 else "ok"
-                    return (response.status_code, code, response.headers.get("retry-after"),
-                            time.perf_counter() - started)
-
-                answers = await asyncio.gather(*(one() for _ in range(500)))
-                await asyncio.sleep(0.3)
-                stop.set()
-                await probe
-                return answers, health
-
-        answers, health = asyncio.run(run())
+        with health_probe(url) as health:
+            answers = asyncio.run(run())
+            time.sleep(0.3)
     print(f"burst: 500 toppra plans at once, budget {BUDGET_S:g} s, queue limit 8")
     print(f"{'answer':34s} {'count':>6s} {'p50 (s)':>9s} {'max (s)':>9s} {'Retry-After':>11s}")
     groups: dict[tuple, list] = {}
@@ -492,28 +551,79 @@ def burst() -> bool:
     for (status, code, retry), times in sorted(groups.items()):
         print(f"{f'{status} {code}':34s} {len(times):6d} {statistics.median(times):9.3f} "
               f"{max(times):9.3f} {str(retry):>11s}")
-    print(f"{'/healthz during':34s} {'count':>6s} {'p50 (ms)':>9s} {'p99 (ms)':>9s} "
-          f"{'max (ms)':>9s}")
+    print(HEALTH_HEADER)
     print(_health_line("500-request burst", health))
     slowest = max(seconds for *_, seconds in answers)
     return (slowest <= BUDGET_S + 1 and percentile(health, 0.99) < 0.05
             and max(health) < 0.1)
 
 
+SEMANTIC_REFUSALS = {
+    "unreachable": "a pose, path or stroke outside the workspace, a joint range or a cylinder",
+    "infeasible": "no motion within the limits (a duration too short, a force past the relief...)",
+    "solver_failed": "the optimiser found no plan within its iterations",
+}
+"""Error codes with which the service may refuse a body its spec allows: reasons no schema can
+state (the README lists them). Any other 422 to a schema-valid body is a rule missing from the
+spec, but for those of ``UNSTATED_RULES``."""
+
+UNSTATED_RULES = {
+    "lists must have equal lengths": "the x, y, bucket_angle (or boom, stick, bucket) lists of a "
+                                     "/kinematics batch: JSON Schema cannot compare lengths",
+    "does not lie along the path": "a start or end rate (velocity, acceleration, jerk) that is "
+                                   "not a rate along the path's tangent there: geometry",
+    "must be positive and at most": "a limit override looser than the machine's own (its data "
+                                    "file, chosen by `machine`)",
+    "the bucket's rated": "a payload over twice the machine's bucket's rated soil mass",
+}
+"""Rules of ``invalid_request`` refusals that JSON Schema cannot state (a phrase of the message
+-> why); the README lists them."""
+
+
+def _register_semantic_check() -> None:
+    """When schemathesis imports this module as its hooks (``SCHEMATHESIS_HOOKS``): a check that a
+    schema-valid body is refused 422 only for a reason of ``SEMANTIC_REFUSALS``, in place of
+    schemathesis's ``positive_data_acceptance`` (which counts every 422)."""
+    import schemathesis
+
+    @schemathesis.check
+    def refused_only_for_semantic_reasons(ctx, response, case):
+        meta = case.meta
+        if meta is None or not meta.generation.mode.is_positive or response.status_code != 422:
+            return None
+        error = response.json().get("error", {})
+        unstated = any(rule in str(error.get("message")) for rule in UNSTATED_RULES)
+        if error.get("code") not in SEMANTIC_REFUSALS and not unstated:
+            raise AssertionError(f"a schema-valid body refused 422 {error.get('code')} on "
+                                 f"{error.get('field')}: {error.get('message')}")
+        return None
+
+
+if "schemathesis" in sys.modules and os.environ.get("SCHEMATHESIS_HOOKS") == __name__:
+    _register_semantic_check()
+
+
 def spec_fuzz() -> bool:
-    """``schemathesis run --checks all`` from the committed spec against the live server."""
-    with server(BACKHOE_PLAN_BUDGET_S=str(BUDGET_S)) as (url, _process):
+    """``schemathesis run --checks all`` from the committed spec against the live server
+    (budgets of 60 s: this part is about answers, not speed, and a loaded machine is slow), with
+    ``positive_data_acceptance`` replaced by ``refused_only_for_semantic_reasons``."""
+    with server(BACKHOE_PLAN_BUDGET_S="60", BACKHOE_SIMULATION_BUDGET_S="60") as (url, _process):
         done = subprocess.run(
             [str(Path(sys.executable).with_name("schemathesis")), "run",
              str(ROOT / "openapi" / "openapi.json"), "--url", url, "--checks", "all",
-             "--max-examples", "40", "--exclude-path", "/readyz", "--request-timeout", "30",
-             "--max-time", "900", "--suppress-health-check", "all"],
-            capture_output=True, text=True, cwd=ROOT)
+             "--exclude-checks", "positive_data_acceptance", "--max-examples", "40",
+             "--exclude-path", "/readyz", "--request-timeout", "90", "--max-time",
+             os.environ.get("BACKHOE_SCHEMATHESIS_MAX_TIME", "900"),
+             "--suppress-health-check", "all"],
+            capture_output=True, text=True, cwd=ROOT,
+            env={**os.environ, "SCHEMATHESIS_HOOKS": "benchmarks.hostile"})
     lines = done.stdout.strip().splitlines()
-    start = next((i for i, line in enumerate(lines) if "SUMMARY" in line or "FAILURES" in line),
-                 max(0, len(lines) - 40))
+    start = next((i for i, line in enumerate(lines) if "SUMMARY" in line or "FAILURES" in line
+                  or "ERRORS" in line), max(0, len(lines) - 40))
     print(f"schemathesis run --checks all on the live server (exit {done.returncode}):")
     print("\n".join(lines[start:]))
+    if done.returncode and not lines:
+        print(done.stderr[-3000:])
     return done.returncode == 0
 
 
@@ -523,7 +633,13 @@ PARTS = {"fuzz": fuzz, "schemathesis": spec_fuzz, "heavy": heavy, "memory": memo
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--only", default=",".join(PARTS))
+    parser.add_argument("--probe", metavar="URL", help="probe URL/healthz until SIGTERM (used "
+                        "by the parts themselves, in a process of its own)")
+    parser.add_argument("--interval", type=float, default=0.02)
     args = parser.parse_args()
+    if args.probe:
+        probe_loop(args.probe, args.interval)
+        return
     verdicts = {}
     for name in args.only.split(","):
         verdicts[name] = PARTS[name]()

@@ -1,10 +1,11 @@
 """Load test on loopback: uvicorn with N workers, C concurrent clients, for S seconds.
 
-    python -m benchmarks.load_test [--workers 2] [--clients 32] [--seconds 60]
+    python -m benchmarks.load_test [--workers 2] [--clients 32] [--seconds 60] [--only KIND,...]
 
 Starts the real server on a free 127.0.0.1 port, drives `/plan` with a mix of methods and paths
 (and `/simulate` when the service has it) from C concurrent clients until the time is up, probes
-`/healthz` every 100 ms meanwhile, then stops the server. Prints per request kind: count,
+`/healthz` every 100 ms meanwhile from a process of its own (``benchmarks.hostile.health_probe``),
+then stops the server. Prints per request kind: count,
 throughput, p50/p99 latency, errors (any status other than 200) and among them the 503s the
 service sheds load with (``overloaded``), and the /healthz latency (p50, p99, max).
 Traffic goes to loopback only; the run is bounded in time.
@@ -21,7 +22,7 @@ from collections import defaultdict
 
 import httpx
 
-from benchmarks.hostile import server
+from benchmarks.hostile import health_probe, server
 from benchmarks.timing import percentile
 
 
@@ -38,11 +39,10 @@ OPTIONAL = {
 }
 
 
-async def drive(url: str, clients: int, seconds: float, mix: dict) -> tuple[dict, list[float]]:
+async def drive(url: str, clients: int, seconds: float, mix: dict) -> dict:
     latencies: dict[str, list[float]] = defaultdict(list)
     errors: dict[str, int] = defaultdict(int)
     shed: dict[str, int] = defaultdict(int)
-    health: list[float] = []
     deadline = time.monotonic() + seconds
     kinds = itertools.cycle(mix)
 
@@ -63,19 +63,10 @@ async def drive(url: str, clients: int, seconds: float, mix: dict) -> tuple[dict
             if not ok:
                 errors[kind] += 1
 
-    async def health_loop(http: httpx.AsyncClient) -> None:
-        while time.monotonic() < deadline:
-            started = time.perf_counter()
-            try:
-                await http.get(url + "/healthz")
-            finally:
-                health.append(time.perf_counter() - started)
-            await asyncio.sleep(0.1)
-
     limits = httpx.Limits(max_connections=clients + 2)
     async with httpx.AsyncClient(timeout=60, limits=limits) as http:
-        await asyncio.gather(health_loop(http), *(client_loop(http) for _ in range(clients)))
-    return {kind: (latencies[kind], errors[kind], shed[kind]) for kind in mix}, health
+        await asyncio.gather(*(client_loop(http) for _ in range(clients)))
+    return {kind: (latencies[kind], errors[kind], shed[kind]) for kind in mix}
 
 
 def main() -> None:
@@ -83,13 +74,17 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--clients", type=int, default=32)
     parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--only", help="comma-separated request kinds (default: all of them)")
     args = parser.parse_args()
     with server("--workers", str(args.workers)) as (url, _process):
         mix = dict(MIX)
         for kind, (path, body) in OPTIONAL.items():
             if httpx.post(url + path, json=body, timeout=60).status_code == 200:
                 mix[kind] = (path, body)
-        results, health = asyncio.run(drive(url, args.clients, args.seconds, mix))
+        if args.only:
+            mix = {kind: mix[kind] for kind in args.only.split(",")}
+        with health_probe(url, interval_s=0.1) as health:
+            results = asyncio.run(drive(url, args.clients, args.seconds, mix))
     print(f"uvicorn --workers {args.workers}, {args.clients} concurrent clients, "
           f"{args.seconds:.0f} s, loopback")
     print(f"{'request':24s} {'count':>6s} {'req/s':>7s} {'p50 (ms)':>9s} {'p99 (ms)':>9s} "
@@ -104,6 +99,8 @@ def main() -> None:
     print(f"{'GET /healthz probe':24s} {len(health):6d} {'':7s} "
           f"{statistics.median(health) * 1e3:9.1f} {percentile(health, 0.99) * 1e3:9.1f} "
           f"  max {max(health) * 1e3:.1f} ms")
+    met = percentile(health, 0.99) < 0.05 and max(health) < 0.1
+    print(f"/healthz goal (p99 < 50 ms, max < 100 ms): {'met' if met else 'NOT met'}")
 
 
 if __name__ == "__main__":

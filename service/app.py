@@ -12,7 +12,8 @@ from fastapi.responses import JSONResponse, Response
 
 from planning.machine.catalog import MachineCatalog
 from service.errors import install_error_handlers
-from service.execution import Executor
+from service.admission import Admission
+from service.execution import RETRY_AFTER_S, Executor
 from service.metrics import Metrics
 from service.middleware import ServiceMiddleware
 from service.routes import docs, kinematics, machines, page, plan, simulate
@@ -83,6 +84,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.executor = Executor(settings.concurrency, app.state.metrics,
                                   queue_limit=settings.queue_limit,
                                   max_rss_mb=settings.worker_max_rss_mb)
+    app.state.admission = Admission(app.state.executor.capacity, RETRY_AFTER_S)
     app.state.ready = None
     install_error_handlers(app)
     for module in (machines, kinematics, plan, simulate, page, docs):
@@ -110,7 +112,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app.add_middleware(ServiceMiddleware, metrics=app.state.metrics, api_key=settings.api_key,
                        max_body_bytes=settings.max_body_bytes,
-                       read_timeout_s=settings.read_timeout_s, routes=app.router.routes)
+                       read_timeout_s=settings.read_timeout_s, routes=app.router.routes,
+                       admission=app.state.admission)
     if settings.cors_origins:
         # Outermost (added last): a preflight never carries X-API-Key, so it is answered before
         # the key check, and the key check's 401s carry the CORS headers too.

@@ -295,6 +295,11 @@ class Executor:
         self.metrics = metrics
         self.pool = WorkerPool(self.process_count, queue_limit, max_rss_mb)
 
+    @property
+    def capacity(self) -> int:
+        """Requests both lanes hold at most: running and waiting."""
+        return self.threads.total_tokens + self.process_count + 2 * self.queue_limit
+
     def start(self, warm: tuple[Callable, tuple] | None) -> None:
         """Start the worker processes, each running ``warm`` (function, args) first."""
         self.pool.warm = warm

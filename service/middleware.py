@@ -1,5 +1,5 @@
-"""Cross-cutting request handling: request ids, structured logs, metrics, auth, body size, HEAD,
-security headers.
+"""Cross-cutting request handling: request ids, structured logs, metrics, auth, admission, body
+size, HEAD, security headers.
 
 One pure-ASGI middleware so that it also sees requests that fail before routing (bad bodies,
 unknown paths) and never buffers a response. A request body is read here, whatever its framing
@@ -20,6 +20,7 @@ import uuid
 import anyio
 from starlette.routing import Match
 
+from service.admission import Admission
 from service.errors import error_body
 from service.metrics import Metrics
 
@@ -56,12 +57,14 @@ def _is_page(path: str) -> bool:
 
 class ServiceMiddleware:
     """Request id (``X-Request-ID``, echoed when valid or made), JSON access log, Prometheus
-    metrics labelled by route template, the optional API key (``X-API-Key``), the request body
-    limit and read timeout, HEAD wherever GET is, and security headers."""
+    metrics labelled by route template, the optional API key (``X-API-Key``), admission of work
+    requests (``service/admission.py``), the request body limit and read timeout, HEAD wherever
+    GET is, and security headers."""
 
     def __init__(self, app, *, metrics: Metrics, api_key: str | None, max_body_bytes: int,
-                 read_timeout_s: float, routes: list) -> None:
+                 read_timeout_s: float, routes: list, admission: Admission | None = None) -> None:
         self.app = app
+        self.admission = admission
         self.metrics = metrics
         self.api_key = api_key
         self.max_body_bytes = max_body_bytes
@@ -93,18 +96,29 @@ class ServiceMiddleware:
                 message = {**message, "body": b""}
             await send(message)
 
+        gated = self.admission is not None and self.admission.gates(scope["method"], path)
+        entered = False
         try:
             refusal = self._refusal(path, headers)
+            if refusal is None and gated and self.admission.full():
+                refusal = self.admission.shed_answer      # at once: the body is never read
             if refusal is None:
                 receive, refusal = await self._buffered(receive)
+            if refusal is None and gated:
+                entered = self.admission.enter()
+                if not entered:
+                    refusal = self.admission.shed_answer
             if refusal is not None:
                 await self._respond(send_with_headers, *refusal)
             else:
                 await self.app(scope, receive, send_with_headers)
         finally:
+            if entered:
+                self.admission.leave()
             elapsed = time.perf_counter() - started
             method = scope["method"] if scope["method"] in METHODS else "other"
-            self.metrics.observe_request("HEAD" if head else method, self._endpoint(scope),
+            self.metrics.observe_request("HEAD" if head else method,
+                                         path if gated else self._endpoint(scope),
                                          status["code"], elapsed)
             if log.isEnabledFor(logging.INFO):
                 log.info(json.dumps({"request_id": request_id, "method": method,
@@ -120,15 +134,15 @@ class ServiceMiddleware:
             route = next((r for r in self.routes if r.matches(probe)[0] != Match.NONE), None)
         return getattr(route, "path", None) or "unmatched"
 
-    def _refusal(self, path: str, headers: dict) -> tuple[int, dict] | None:
+    def _refusal(self, path: str, headers: dict) -> tuple[int, bytes, list] | None:
         if self.api_key and path not in OPEN_PATHS and not path.startswith(OPEN_PREFIXES):
             given = headers.get("x-api-key", "")
             if not hmac.compare_digest(given.encode("latin-1"), self.api_key.encode()):
-                return 401, error_body("unauthorized", "missing or wrong X-API-Key header",
-                                       field="X-API-Key")
+                return _answer(401, error_body("unauthorized", "missing or wrong X-API-Key "
+                                               "header", field="X-API-Key"))
         length = headers.get("content-length", "")
         if length.isdigit() and int(length) > self.max_body_bytes:
-            return 413, self._too_large(int(length))
+            return _answer(413, self._too_large(int(length)))
         return None
 
     def _too_large(self, size: int | None) -> dict:
@@ -149,12 +163,12 @@ class ServiceMiddleware:
                     chunk = message.get("body", b"")
                     size += len(chunk)
                     if size > self.max_body_bytes:
-                        return receive, (413, self._too_large(None))
+                        return receive, _answer(413, self._too_large(None))
                     chunks.append(chunk)
                     if not message.get("more_body", False):
                         break
         except TimeoutError:
-            return receive, (408, error_body(
+            return receive, _answer(408, error_body(
                 "request_timeout", f"the request body did not arrive within "
                 f"{self.read_timeout_s:g} s", field="body", limit=self.read_timeout_s))
         body = b"".join(chunks)
@@ -169,10 +183,14 @@ class ServiceMiddleware:
         return replay, None
 
     @staticmethod
-    async def _respond(send, status: int, body: dict) -> None:
-        payload = json.dumps(body).encode()
+    async def _respond(send, status: int, payload: bytes, headers: list) -> None:
         await send({"type": "http.response.start", "status": status,
                     "headers": [(b"content-type", b"application/json"),
                                 (b"content-length", str(len(payload)).encode()),
-                                (b"connection", b"close")]})
+                                (b"connection", b"close"), *headers]})
         await send({"type": "http.response.body", "body": payload})
+
+
+def _answer(status: int, body: dict) -> tuple[int, bytes, list]:
+    """A refusal: (status, JSON bytes, extra headers)."""
+    return status, json.dumps(body).encode(), []

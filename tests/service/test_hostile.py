@@ -112,24 +112,30 @@ def test_the_solver_cache_is_bounded_in_size_units():
 # -- bodies --------------------------------------------------------------------------------------
 
 async def _asgi(app, method: str, path: str, headers: list, chunks: list,
-                complete: bool = True):
-    """Drive ``app`` directly with a body sent in ``chunks`` (as a server would pass it)."""
+                complete: bool = True, pause_s: float = 0.0, received: list | None = None):
+    """Drive ``app`` directly with a body sent in ``chunks`` (as a server would pass it),
+    ``pause_s`` apart; each chunk handed over is appended to ``received``."""
     scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1",
              "method": method, "path": path, "raw_path": path.encode(), "query_string": b"",
              "root_path": "", "scheme": "http", "server": ("test", 80),
              "client": ("test", 1), "headers": [(k.encode(), v.encode()) for k, v in headers]}
     queue = list(chunks)
-    answer = {"status": None, "body": b""}
+    received = [] if received is None else received
+    answer = {"status": None, "headers": {}, "body": b""}
 
     async def receive():
         if not queue:
             await anyio.sleep(3600)       # a client that never sends the rest
+        if received:
+            await anyio.sleep(pause_s)
         chunk = queue.pop(0)
+        received.append(chunk)
         return {"type": "http.request", "body": chunk, "more_body": bool(queue) or not complete}
 
     async def send(message):
         if message["type"] == "http.response.start":
             answer["status"] = message["status"]
+            answer["headers"] = {k.decode(): v.decode() for k, v in message["headers"]}
         elif message["type"] == "http.response.body":
             answer["body"] += message.get("body", b"")
 
@@ -341,6 +347,49 @@ def test_a_full_queue_sheds_load_at_once_with_retry_after():
         first.join()
     assert shed.status_code == 503 and shed.json()["error"]["code"] == "overloaded"
     assert shed.headers["retry-after"] == "1" and elapsed < 0.5
+
+
+def test_a_full_gate_sheds_before_the_body_is_read():
+    app = app_with()
+    admission = app.state.admission
+    for _ in range(admission.capacity):
+        assert admission.enter()
+    assert not admission.enter()
+    received = []
+    body = json.dumps({"scenario": "paper-digging", "method": "toppra"}).encode()
+
+    async def main():
+        with anyio.fail_after(5):
+            return await _asgi(app, "POST", "/plan", [("content-type", "application/json")],
+                               [body], received=received)
+
+    answer = anyio.run(main)
+    assert received == [] and answer["status"] == 503
+    assert json.loads(answer["body"])["error"]["code"] == "overloaded"
+    assert answer["headers"]["retry-after"] == "1"
+    admission.leave()
+    unknown = b'{"scenario": "nope"}'       # answered (404) without a worker
+    answer = anyio.run(lambda: _asgi(app, "POST", "/plan", [("content-type", "application/json")],
+                                     [unknown], received=received))
+    assert answer["status"] == 404 and received == [unknown]
+    assert admission.inside == admission.capacity - 1     # its place given back
+
+
+def test_a_body_still_arriving_holds_no_place():
+    app = app_with()
+    admission = app.state.admission
+
+    async def main():
+        async with anyio.create_task_group() as group:
+            group.start_soon(lambda: _asgi(app, "POST", "/plan",
+                                           [("content-type", "application/json")],
+                                           [b'{"scenario"'], complete=False))
+            await anyio.sleep(0.3)
+            inside = admission.inside
+            group.cancel_scope.cancel()
+        return inside
+
+    assert anyio.run(main) == 0
 
 
 def test_a_plain_script_can_use_the_app_without_a_lifespan(tmp_path):
