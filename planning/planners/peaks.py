@@ -26,8 +26,9 @@ from planning.machine.model import Machine
 from planning.planners.problem import CylinderPeaks
 
 Evaluate = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
-"""r (N,) -> (signals (N, K), their derivatives with respect to r (N, K), or any positive
-multiple of them: only their sign and zero are used)."""
+"""r (N,) -> (signals (N, K), their derivatives with respect to r (N, K)): their signs bracket a
+maximum, their size bounds what a bracket can reach (``peaks_of``), so they must be taken along r
+itself, not along another variable such as time."""
 
 
 @dataclass(frozen=True)

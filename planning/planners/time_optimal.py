@@ -51,6 +51,8 @@ END_GRADING = 0.9
 costs most time, is (1 - END_GRADING) of the mean; (1 + END_GRADING) in the middle."""
 REFINEMENTS = 4
 """Rounds of local grid refinement where the exact peak search finds an overshoot."""
+SD_FLOOR = 1e-12
+"""1/s: the least s' by which a time derivative is divided to give one along s."""
 
 
 
@@ -231,10 +233,14 @@ def _signal_limits(limits) -> np.ndarray:
 
 
 def _law_signals(machine, c1, c2, c3, x, u):
-    """Rod signals and their time derivatives at points with (ds/dt)^2 = x, d2s/dt2 = u (and
-    d3s/dt3 = 0: u is constant along an interval)."""
+    """Rod signals at points with (ds/dt)^2 = x, d2s/dt2 = u (and d3s/dt3 = 0: u is constant
+    along an interval), and their derivatives along s: the peak search brackets and bounds a
+    maximum with derivatives in its own variable, s (time derivatives are s' times smaller, and
+    bounded the brackets far too low: interior peaks were missed). Where s' = 0 (a start or
+    stop at rest) the derivative along s is unbounded: ``SD_FLOOR`` keeps it finite and large."""
     sd = np.sqrt(np.maximum(x, 0.0))
-    return rod_signals(machine, *rod_motion(c1, c2, c3, sd, u, np.zeros_like(sd)))
+    signals, slopes = rod_signals(machine, *rod_motion(c1, c2, c3, sd, u, np.zeros_like(sd)))
+    return signals, slopes / np.maximum(sd, SD_FLOOR)[:, None]
 
 
 def _exact_peaks(problem, coefficients: _Coefficients, rates: np.ndarray):
@@ -258,9 +264,10 @@ def _exact_peaks(problem, coefficients: _Coefficients, rates: np.ndarray):
         return _law_signals(machine, *coefficients.at(s), x[i] + 2.0 * (s - grid[i]) * u[i], u[i])
 
     limits = _signal_limits(problem.limits)
-    # Pieces of half an interval between grid points: one secant step is within ~1e-11.
+    # Pieces of half an interval between grid points; the slope along s can change fast there
+    # (s' does), so three secant steps (regula falsi, always bracketing).
     return peaks_of(evaluate, None, 3, floor=limits, grid=(grid_r, values, slopes),
-                    steps=1), limits
+                    steps=3), limits
 
 
 def _toppra_rates(path, grid, rows, sd_start: float, sd_end: float) -> np.ndarray:
