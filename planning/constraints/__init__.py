@@ -27,8 +27,8 @@ from planning.dynamics.load import Load
 from planning.dynamics.rod_forces import PathForces, RodForceModel, circuit
 from planning.kinematics.cylinders import cylinder_derivatives
 
-__all__ = ["CylinderForce", "FORCE_MARGIN", "OutletPressure", "PRESSURE_MARGIN", "PathPoints", "PumpFlow", "RodAcceleration",
-           "RodMotion", "RodSpeed", "Rows", "Stretch", "VALVE_MARGIN", "ValveCapacity",
+__all__ = ["CylinderForce", "FORCE_MARGIN", "OutletPressure", "PRESSURE_MARGIN", "PathPoints",
+           "PumpFlow", "RodAcceleration", "RodMotion", "RodSpeed", "Rows", "Stretch", "VALVE_MARGIN", "ValveCapacity",
            "dynamic_limits", "kinematic_limits", "motion_points", "path_forces", "rod_motion",
            "shortest_stretch", "worst"]
 
@@ -129,6 +129,27 @@ def load_limits(problem) -> tuple:
     return dynamic_limits(problem.machine, problem.limits)
 
 
+REFINE_BAND = 1e-3
+"""A local maximum within this fraction of its signal's largest on a grid is refined."""
+REFINE_CANDIDATES = 1
+"""Local maxima refined per signal, at most (the highest; the caller's denser grid covers the
+others)."""
+REFINE_ROUNDS = 2
+REFINE_POINTS = 129
+"""Nested grids of the refinement: each 64 times finer than the last (a bracket of 2 grid steps
+cut in 128), two of them 4,096 times finer than the caller's grid: a smooth peak to ~1e-12, a
+corner (an acceleration switch) to its slope times 1/4096 of a sample step (few rounds: each
+costs a pass of the inverse dynamics)."""
+
+
+def _force_signals(hydraulics, motion: RodMotion) -> np.ndarray:
+    """(N, 12): |required force| (N), force, valve and outlet ratios (-) per cylinder."""
+    return np.concatenate([np.abs(motion.force),
+                           CylinderForce(hydraulics, None, margin=1.0).ratios(motion),
+                           ValveCapacity(hydraulics, None, margin=1.0).ratios(motion),
+                           OutletPressure(hydraulics, None).ratios(motion)], axis=1)
+
+
 @dataclass(frozen=True)
 class ForcePeaks:
     """Per cylinder, (3,) each: the largest |required force| (N), the forces available (relief x
@@ -147,13 +168,51 @@ class ForcePeaks:
     @classmethod
     def of(cls, machine, motion: RodMotion) -> "ForcePeaks":
         hydraulics = circuit(machine)
-        force = motion.force
-        ratio = CylinderForce(hydraulics, None, margin=1.0).ratios(motion)
-        valve = ValveCapacity(hydraulics, None, margin=1.0).ratios(motion)
-        outlet = OutletPressure(hydraulics, None).ratios(motion)
-        return cls(np.abs(force).max(axis=0), hydraulics.extend_force,
-                   hydraulics.retract_force, ratio.max(axis=0), valve.max(axis=0),
-                   outlet.max(axis=0))
+        return cls._of_signals(hydraulics, _force_signals(hydraulics, motion).max(axis=0))
+
+    @classmethod
+    def _of_signals(cls, hydraulics, best: np.ndarray) -> "ForcePeaks":
+        """From the 12 maxima of ``_force_signals``."""
+        return cls(best[0:3], hydraulics.extend_force, hydraulics.retract_force,
+                   best[3:6], best[6:9], best[9:12])
+
+    @classmethod
+    def of_motion(cls, machine, load: Load, motion, times) -> "ForcePeaks":
+        """The peaks of a continuous joint motion (``motion.at(t)`` -> q, q', q'', ...): on
+        ``times`` (s), then every local maximum there within ``REFINE_BAND`` of its signal's
+        largest refined on ``REFINE_ROUNDS`` nested grids around it (the largest value found;
+        a peak may be a corner, where an acceleration switches, so no derivative is assumed)."""
+        hydraulics = circuit(machine)
+
+        def signals_at(t):
+            q, qd, qdd = motion.at(t)[:3]
+            return _force_signals(hydraulics, rod_motion(machine, load, q, qd, qdd))
+
+        times = np.asarray(times, dtype=float)
+        values = signals_at(times)
+        best = values.max(axis=0)
+        rises = np.zeros_like(values, dtype=bool)     # a local maximum: up to it, not after
+        rises[1:-1] = (values[1:-1] > values[:-2]) & (values[1:-1] >= values[2:])
+        rises[0], rises[-1] = values[0] > values[1], values[-1] > values[-2]
+        close = rises & (values >= best - REFINE_BAND * np.abs(best)) & (best > 0)
+        # at most REFINE_CANDIDATES per signal, the highest
+        order = np.argsort(-np.where(close, values, -np.inf), axis=0)[:REFINE_CANDIDATES]
+        keep = np.take_along_axis(close, order, axis=0)
+        index, signal = order[keep], np.nonzero(keep)[1]
+        low = times[np.maximum(index - 1, 0)]
+        high = times[np.minimum(index + 1, times.size - 1)]
+        columns = np.arange(index.size)
+        for _ in range(REFINE_ROUNDS):
+            grid = low[:, None] + (high - low)[:, None] * np.linspace(0.0, 1.0, REFINE_POINTS)
+            found = signals_at(grid.ravel()).reshape(index.size, REFINE_POINTS, -1)
+            found = found[columns, :, signal]
+            k = np.argmax(found, axis=1)
+            np.maximum.at(best, signal, found[columns, k])
+            step = (high - low) / (REFINE_POINTS - 1)
+            centre = grid[columns, k]
+            low = np.maximum(centre - step, low)
+            high = np.minimum(centre + step, high)
+        return cls._of_signals(hydraulics, best)
 
     @staticmethod
     def worst(peaks: list["ForcePeaks"]) -> "ForcePeaks":

@@ -120,8 +120,9 @@ def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, 
     the chain rule, tip by FK
     (``tip``, ``cylinders``: the caller's ``tip_pose(machine, q)`` and cylinder motion when it
     already has them). With a load, the required rod forces at the samples (``forces``: the
-    caller's, else from the joint motion), and their peaks (``force_peaks``: the caller's, from a
-    denser grid, else the samples')."""
+    caller's, else from the joint motion), and their peaks: the motion's own, refined around the
+    samples' local maxima (``ForcePeaks.of_motion``), and the caller's ``force_peaks`` from a
+    denser grid where they are higher."""
     from planning.constraints import ForcePeaks, rod_motion
 
     machine = problem.machine
@@ -131,12 +132,13 @@ def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, 
         cylinders = CylinderTrajectory.from_joints(machine, joints)
     if problem.load is None:
         forces = None
-    elif forces is None or force_peaks is None:
-        motion = rod_motion(machine, problem.load, joints.q, joints.qd, joints.qdd)
-        forces = motion.force if forces is None else forces
-        sampled = ForcePeaks.of(machine, motion)
-        force_peaks = sampled if force_peaks is None else ForcePeaks.worst([force_peaks,
-                                                                            sampled])
+    else:
+        if forces is None:
+            forces = rod_motion(machine, problem.load, joints.q, joints.qd, joints.qdd).force
+        # the motion's own peaks, refined around the samples' maxima: never below a sample
+        refined = ForcePeaks.of_motion(machine, problem.load, joints.motion, joints.t)
+        force_peaks = refined if force_peaks is None else ForcePeaks.worst([force_peaks,
+                                                                            refined])
     return PlanResult(method=method, joints=joints, cylinders=cylinders,
                       tip=tip_pose(machine, joints.q) if tip is None else tip,
                       shortest_duration=shortest_duration,

@@ -1,0 +1,68 @@
+"""The summary's force peaks are those of the motion returned (found by an attack on main: a
+summary below its own samples by up to 4e-4), against an independent reference.
+
+Reference: Pinocchio's RNEA on the URDF (``urdf_model``) at the returned motion
+(``PlanResult.motion.at``), mapped to rod forces by dL/dθ from plain vector geometry of the pins
+(``tests/oracles.py``, central differences), plus the simulator's seal friction from the machine
+file, on a grid of 20,001 times and then nested grids around the largest value.
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from planning.dynamics.load import Load
+from planning.paths.tip_paths import LinePath, ParabolaPath
+from planning.planners import plan
+from planning.planners.problem import CartesianPath, PlanProblem, RodLimits
+from planning.simulation.hydraulics import machine_cylinders
+from tests.oracles import cylinder_lengths
+from tests.planning.dynamics.urdf_model import urdf_model
+
+PATHS = {
+    "levelling": CartesianPath((LinePath((3.5, -1.1), (1.0, -1.1), (-2.4435, -2.4435)),),
+                               "levelling"),
+    "digging": CartesianPath((ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3,
+                                           (-1.9198621771937625, -np.pi)),), "digging"),
+}
+
+
+def _forces(machine, model, motion, t):
+    q, qd, qdd = motion.at(np.atleast_1d(t))[:3]
+    data = model.createData()
+    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+    lever = np.zeros_like(q)
+    for j in range(3):
+        dq = np.zeros(3)
+        dq[j] = 1e-6
+        lever[:, j] = (cylinder_lengths(machine, q + dq)[:, j]
+                       - cylinder_lengths(machine, q - dq)[:, j]) / 2e-6
+    cylinders = machine_cylinders(machine)
+    v = lever * qd
+    friction = np.array([[c.coulomb * np.tanh(v[k, j] / machine.extras[
+        "friction_smoothing_speed_mps"]) + c.viscous * v[k, j] for j, c in enumerate(cylinders)]
+        for k in range(len(q))])
+    return tau / lever + friction
+
+
+def _peak(machine, model, motion, column):
+    t = np.linspace(0.0, motion.duration, 20_001)
+    for _ in range(4):
+        values = np.abs(_forces(machine, model, motion, t)[:, column])
+        k = int(np.argmax(values))
+        t = np.linspace(t[max(k - 1, 0)], t[min(k + 1, t.size - 1)], 201)
+    return float(values[k])
+
+
+@pytest.mark.parametrize("method", ["quintic", "lspb", "toppra"])
+@pytest.mark.parametrize("path", sorted(PATHS))
+def test_force_peaks_are_the_motions_and_never_below_a_sample(machine, method, path):
+    payload = 200.0
+    result = plan(PlanProblem(machine, PATHS[path], RodLimits.of(machine), load=Load(payload)),
+                  method)
+    peaks = result.force_peaks
+    assert np.all(peaks.peak_force >= np.abs(result.forces).max(axis=0))
+    model = urdf_model(machine, payload)
+    for column in range(3):
+        assert peaks.peak_force[column] == pytest.approx(
+            _peak(machine, model, result.motion, column), rel=1e-6)
