@@ -1,10 +1,13 @@
-"""JSON request bodies: the media type checked first, then parsed and validated off the event loop.
+"""JSON request bodies: the media type checked first, then parsed and validated where it cannot
+stall the event loop.
 
-FastAPI parses and validates a body on the event loop; a 2 MB body then holds every other
-request (``/healthz`` included) for tens of milliseconds, and a refused one for as long as its
-error takes to build. Routes of ``BodyRoute`` parse and validate in a worker thread instead
-(pydantic's JSON mode: one pass in Rust, strict numbers, no NaN) and hand FastAPI the validated
-model, which it passes through without a second validation.
+pydantic's parser holds the GIL for a whole body (a 2 MB body: about 0.1 s), so parsing in a
+thread of the web process stalls ``/healthz`` as much as parsing on the event loop does. A body of
+at most ``LARGE_BODY_BYTES`` (a few milliseconds at most, error included) is therefore parsed and
+validated on the event loop; a larger one, to a route marked with ``large_bodies``, goes as bytes
+to a worker process (``service/execution.py``), which validates it and does the route's work
+there: the web process never parses it. Either way it is one pass of pydantic's JSON mode (in
+Rust, strict numbers, no NaN), and a refusal is the same answer (``InvalidBody``).
 
 What a body must be, in the order it is checked:
 
@@ -19,24 +22,25 @@ from __future__ import annotations
 
 import json
 import re
-from typing import Any
+from typing import Any, Callable
 
-import anyio
 from fastapi import Request
-from fastapi.exceptions import RequestValidationError
+from fastapi.responses import Response
 from fastapi.routing import APIRoute
 from pydantic import BaseModel, ValidationError
 
 from planning.errors import InvalidProblem
-from service.refusals import ServiceError
+from service.errors import validation_error_body
+from service.refusals import InvalidBody, UnsupportedMediaType
 
 JSON_MEDIA = re.compile(r"^\s*application/([a-z0-9.+-]*\+)?json\s*(;.*)?$", re.IGNORECASE)
 UNPARSED = frozenset({"json_invalid", "json_type", "string_unicode"})
 """pydantic error types that mean the body is not readable JSON at all."""
 
-
-class UnsupportedMediaType(ServiceError):
-    """A request body in a media type or encoding the endpoint does not read (415)."""
+LARGE_BODY_BYTES = 32_000
+"""Bytes: a larger body is parsed in a worker process. At this size the slowest refusal (a long
+list of wrong items, its error named and echoed) takes about 2 ms to parse and answer, so eight
+at once hold the event loop under 20 ms (``python -m benchmarks.hostile --only bodies``)."""
 
 
 def check_media(request: Request) -> None:
@@ -56,7 +60,7 @@ def check_media(request: Request) -> None:
 
 def validated(model: type[BaseModel], body: bytes) -> BaseModel:
     """``body`` as ``model``; ``InvalidProblem`` (field ``body``) when it is not JSON,
-    ``RequestValidationError`` (FastAPI's, locations under ``body``) when it breaks the schema."""
+    ``InvalidBody`` (its 422 answer naming the field) when it breaks the schema."""
     try:
         return model.model_validate_json(body)
     except ValidationError as error:
@@ -69,8 +73,24 @@ def validated(model: type[BaseModel], body: bytes) -> BaseModel:
             data: Any = json.loads(body)   # only to name the fields as the client wrote them
         except (ValueError, RecursionError):
             data = None
-        raise RequestValidationError(
-            [{**item, "loc": ("body", *item["loc"])} for item in errors], body=data) from None
+        raise InvalidBody(validation_error_body(
+            [{**item, "loc": ("body", *item["loc"])} for item in errors], data)) from None
+
+
+LargeBodyWork = Callable[..., tuple[bytes, str]]
+"""``work(settings, body bytes, Accept header or None, seconds left of the budget)`` ->
+(answer bytes, media type), run in a worker process: validates the body (``validated``) and does
+what the route does with it."""
+
+
+def large_bodies(operation: str, budget: str, work: LargeBodyWork):
+    """Mark a route of ``BodyRoute``: a body over ``LARGE_BODY_BYTES`` is answered by ``work`` in
+    a worker process, within the settings' ``budget`` (a field name, s); ``operation`` names it
+    in the metrics."""
+    def mark(endpoint):
+        endpoint.large_body_work = (operation, budget, work)
+        return endpoint
+    return mark
 
 
 class BodyRoute(APIRoute):
@@ -82,13 +102,25 @@ class BodyRoute(APIRoute):
         model = getattr(model, "annotation", None)
         if not (isinstance(model, type) and issubclass(model, BaseModel)):
             return handler
+        large = getattr(self.endpoint, "large_body_work", None)
 
         async def parse_then_handle(request: Request):
             check_media(request)
             body = await request.body()
+            if large is not None and len(body) > LARGE_BODY_BYTES:
+                return await _answered_in_worker(request, body, *large)
             # FastAPI reads ``request.json()``, which returns this when set: the validated model,
             # which its own validation passes through as it is.
-            request._json = await anyio.to_thread.run_sync(validated, model, body)
+            request._json = validated(model, body)
             return await handler(request)
 
         return parse_then_handle
+
+
+async def _answered_in_worker(request: Request, body: bytes, operation: str, budget: str,
+                              work: LargeBodyWork) -> Response:
+    settings = request.app.state.settings
+    content, media_type = await request.app.state.executor.run_in_process(
+        operation, "large_body", getattr(settings, budget), work, settings, body,
+        request.headers.get("accept"), arrived=getattr(request.state, "arrived", None))
+    return Response(content, media_type=media_type)

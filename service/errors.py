@@ -14,9 +14,8 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from application.fields import field_of
 from application.scenarios import UnknownScenario
 from planning import errors as planning_errors
-from service.body import UnsupportedMediaType
 from service.execution import Overloaded, WorkerLost
-from service.refusals import ServiceError
+from service.refusals import InvalidBody, ServiceError, UnsupportedMediaType
 from service.responses import NotAcceptable
 
 log = logging.getLogger("backhoe.service")
@@ -170,6 +169,10 @@ async def _validation_error(_request: Request, exc: RequestValidationError) -> J
     return JSONResponse(validation_error_body(list(exc.errors()), exc.body), status_code=422)
 
 
+async def _invalid_body(_request: Request, exc: InvalidBody) -> JSONResponse:
+    return JSONResponse(exc.payload, status_code=422)
+
+
 async def _http_error(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
     code = {404: "not_found", 405: "method_not_allowed"}.get(exc.status_code, "http_error")
     return JSONResponse(error_body(code, str(exc.detail)), status_code=exc.status_code,
@@ -187,5 +190,6 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(planning_errors.PlanningError, _planning_error)
     app.add_exception_handler(ServiceError, _planning_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(InvalidBody, _invalid_body)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(Exception, _unexpected)

@@ -11,8 +11,9 @@ Two lanes.
   (at least 1) at once: their long stretches of C code holding the GIL then never stall the
   event loop. The budget bounds the work itself: the optimisers and the simulator check it and
   stop, and a worker still busy ``GRACE_S`` past its request's deadline is killed and replaced.
-  A heavy request therefore ends, and frees its worker, within budget + ``GRACE_S`` (time spent
-  waiting for a worker counts against the budget).
+  A heavy request therefore ends, and frees its worker, within budget + ``GRACE_S`` of its
+  arrival (the budget starts when the request arrives: reading, parsing and waiting for a
+  worker count against it; a request still waiting at its deadline is answered then).
 
 Each lane lets at most ``queue_limit`` requests wait; one more is answered 503 ``overloaded`` at
 once, with ``Retry-After``. A worker that dies while idle is replaced in the background (warmed
@@ -309,27 +310,31 @@ class Executor:
         self.pool.close()
 
     async def run(self, operation: str, method: str, budget_s: float,
-                  work: Callable[[], Any]) -> Any:
-        """``work()`` in a thread of this process (bounded work only: it is never abandoned)."""
+                  work: Callable[[], Any], *, arrived: float | None = None) -> Any:
+        """``work()`` in a thread of this process (bounded work only: it is never abandoned).
+        ``arrived``: when the request arrived (perf_counter, s; now if None), where its budget
+        starts."""
         if self.threads.statistics().tasks_waiting >= self.queue_limit:
             self.metrics.failures.labels(operation, method, "Overloaded").inc()
             raise Overloaded(f"{self.queue_limit} requests already wait for a thread; retry in "
                              f"{RETRY_AFTER_S} s", field="method", limit=self.queue_limit)
-        return await self._timed(operation, method, budget_s,
+        return await self._timed(operation, method, budget_s, _deadline(arrived, budget_s),
                                  lambda: run_sync(work, limiter=self.threads))
 
     async def run_in_process(self, operation: str, method: str, budget_s: float,
-                             function: Callable, *args) -> Any:
+                             function: Callable, *args, arrived: float | None = None) -> Any:
         """``function(*args, seconds left of the budget)`` in a worker process (function and
-        arguments must pickle); the time spent waiting for a worker counts against the budget."""
-        deadline = time.perf_counter() + budget_s
-        return await self._timed(operation, method, budget_s,
+        arguments must pickle). The budget starts when the request ``arrived`` (perf_counter, s;
+        now if None): time spent reading, parsing and waiting for a worker counts against it."""
+        deadline = _deadline(arrived, budget_s)
+        return await self._timed(operation, method, budget_s, deadline,
                                  lambda: self.pool.run(function, args, deadline))
 
-    async def _timed(self, operation: str, method: str, budget_s: float, start) -> Any:
+    async def _timed(self, operation: str, method: str, budget_s: float, deadline: float,
+                     start) -> Any:
         started = time.perf_counter()
         try:
-            with anyio.fail_after(budget_s + GRACE_S):
+            with anyio.fail_after(max(0.0, deadline + GRACE_S - started)):
                 return await start()
         except TimeoutError:
             self.metrics.failures.labels(operation, method, "BudgetExceeded").inc()
@@ -340,3 +345,7 @@ class Executor:
             raise
         finally:
             self.metrics.solves.labels(operation, method).observe(time.perf_counter() - started)
+
+
+def _deadline(arrived: float | None, budget_s: float) -> float:
+    return (time.perf_counter() if arrived is None else arrived) + budget_s

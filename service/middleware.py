@@ -59,7 +59,8 @@ class ServiceMiddleware:
     """Request id (``X-Request-ID``, echoed when valid or made), JSON access log, Prometheus
     metrics labelled by route template, the optional API key (``X-API-Key``), admission of work
     requests (``service/admission.py``), the request body limit and read timeout, HEAD wherever
-    GET is, and security headers."""
+    GET is, and security headers. The request's arrival time is ``request.state.arrived``
+    (perf_counter, s): its budget starts there."""
 
     def __init__(self, app, *, metrics: Metrics, api_key: str | None, max_body_bytes: int,
                  read_timeout_s: float, routes: list, admission: Admission | None = None) -> None:
@@ -111,6 +112,7 @@ class ServiceMiddleware:
             if refusal is not None:
                 await self._respond(send_with_headers, *refusal)
             else:
+                scope.setdefault("state", {})["arrived"] = started   # budgets start here
                 await self.app(scope, receive, send_with_headers)
         finally:
             if entered:

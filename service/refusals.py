@@ -16,3 +16,17 @@ class ServiceError(Exception):
         super().__init__(message)
         self.message, self.field, self.value, self.limit = message, field, value, limit
         self.details: list = []
+
+
+class UnsupportedMediaType(ServiceError):
+    """A request body in a media type or encoding the endpoint does not read (415)."""
+
+
+class InvalidBody(Exception):
+    """A request body its schema refuses (422), carrying its finished error answer
+    (``errors.validation_error_body``): small whatever the body, so it crosses from a worker
+    process as cheaply as it is sent."""
+
+    def __init__(self, payload: dict) -> None:
+        super().__init__(payload)
+        self.payload = payload

@@ -1,7 +1,8 @@
 """The work behind /plan and /simulate in a worker process (optimisers and simulations, see
 ``execution.py``): the application's answers (``application.answers``) for a validated request,
-which crosses to the worker as it is (pickled, not validated again), and the worker's warm-up.
-A worker process loads its own machine catalog once.
+which crosses to the worker as it is (pickled, not validated again), or for a large body, which
+crosses as bytes and is validated there (``body.py``); and the worker's warm-up. A worker
+process loads its own machine catalog once.
 """
 
 from __future__ import annotations
@@ -13,25 +14,48 @@ from application.answers import plan_response, simulate_response
 from application.schemas.plan import PlanRequest
 from application.schemas.simulate import SimulateRequest
 from planning.machine.catalog import MachineCatalog
+from service.body import validated
+from service.responses import MEDIA_TYPES, negotiate
 from service.settings import Settings
 
 
 @lru_cache(maxsize=None)
-def _process_catalog(models_dir: Path) -> MachineCatalog:
+def process_catalog(models_dir: Path) -> MachineCatalog:
+    """The machine catalog of a worker process, loaded once."""
     return MachineCatalog(models_dir)
 
 
 def plan_in_process(settings: Settings, body: PlanRequest, media: str, budget_s: float) -> bytes:
     """``plan_response`` in a worker process, within what is left of the budget (s)."""
     settings = settings.model_copy(update={"plan_budget_s": budget_s})
-    return plan_response(_process_catalog(settings.models_dir), settings, body, media)
+    return plan_response(process_catalog(settings.models_dir), settings, body, media)
 
 
 def simulate_in_process(settings: Settings, body: SimulateRequest, media: str,
                         budget_s: float) -> bytes:
     """``simulate_response`` in a worker process, within what is left of the budget (s)."""
     settings = settings.model_copy(update={"simulation_budget_s": budget_s})
-    return simulate_response(_process_catalog(settings.models_dir), settings, body, media)
+    return simulate_response(process_catalog(settings.models_dir), settings, body, media)
+
+
+
+def plan_from_bytes(settings: Settings, body: bytes, accept: str | None,
+                    budget_s: float) -> tuple[bytes, str]:
+    """The /plan answer to a large body, in a worker process (``service/body.py``): validated,
+    then what the route does with it, within what is left of the budget (s)."""
+    request = validated(PlanRequest, body)
+    media = negotiate(accept)
+    return plan_in_process(settings, request, media, budget_s), MEDIA_TYPES[media]
+
+
+def simulate_from_bytes(settings: Settings, body: bytes, accept: str | None,
+                        budget_s: float) -> tuple[bytes, str]:
+    """The /simulate answer to a large body, in a worker process (``service/body.py``)."""
+    request = validated(SimulateRequest, body)
+    media = negotiate(accept)
+    process_catalog(settings.models_dir).get(request.machine or request.plan.machine
+                                             or settings.default_machine)
+    return simulate_in_process(settings, request, media, budget_s), MEDIA_TYPES[media]
 
 
 WARM_UP_BUDGET_S = 600.0
@@ -51,7 +75,7 @@ def warm_up(settings: Settings) -> bool:
     # Not a request: the builds must finish whatever the request budgets are.
     settings = settings.model_copy(update={"plan_budget_s": WARM_UP_BUDGET_S,
                                            "simulation_budget_s": WARM_UP_BUDGET_S})
-    catalog = _process_catalog(settings.models_dir)
+    catalog = process_catalog(settings.models_dir)
     for name in scenarios():
         plan_response(catalog, settings, PlanRequest.model_validate(
             {"scenario": name, "method": "min_jerk", "sample_time": 0.1}))

@@ -93,6 +93,7 @@ def test_installed_package_plans_from_another_directory(installed, tmp_path):
         " 'machine': 'copy'})\n"
         "    print(answer.status_code, answer.json()['machine'])\n")
     out = _run(venv / "bin" / "python", "-c", script, cwd=tmp_path,
+               # a budget above the worker processes' start on a loaded machine
                env=env | {"BACKHOE_MODELS_DIR": str(extra), "BACKHOE_WARM_UP": "0",
-                                      "BACKHOE_LOG_LEVEL": "warning"})
+                          "BACKHOE_PLAN_BUDGET_S": "120", "BACKHOE_LOG_LEVEL": "warning"})
     assert out.split("\n")[:2] == ["['boreks2201', 'copy']", "200 copy"], out

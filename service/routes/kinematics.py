@@ -13,10 +13,12 @@ from planning.kinematics.cylinders import cylinder_lengths, joint_angles, rod_di
 from planning.kinematics.pins import world_pins
 from planning.kinematics.tip import check_joint_angles, joints_for_tip, tip_pose
 from planning.machine.model import JOINTS
-from service.body import BodyRoute
+from service.body import BodyRoute, large_bodies, validated
 from service.dependencies import resolve_machine
 from service.responses import NumpyJSONResponse
 from service.routes import ERRORS
+from service.settings import Settings
+from service.work import process_catalog
 
 router = APIRouter(tags=["kinematics"], route_class=BodyRoute)
 
@@ -25,13 +27,24 @@ MAX_POINT_SAMPLES = 10_000
 13 pins (a 10,000-sample answer is about 6 MB of JSON)."""
 
 
+def convert_from_bytes(settings: Settings, body: bytes, _accept: str | None,
+                       _budget_s: float) -> tuple[bytes, str]:
+    """The /kinematics answer to a large body, in a worker process (``service/body.py``)."""
+    request = validated(KinematicsRequest, body)
+    machine = process_catalog(settings.models_dir).get(request.machine or
+                                                       settings.default_machine)
+    return _convert(machine, request), "application/json"
+
+
 @router.post("/kinematics", operation_id="convert_kinematics", response_model=KinematicsResponse,
              responses=ERRORS, summary="Joint angles <-> cylinder lengths <-> tip poses")
+@large_bodies("kinematics", "plan_budget_s", convert_from_bytes)
 async def convert(body: KinematicsRequest, request: Request) -> Response:
     machine = resolve_machine(request, body.machine)
     settings = request.app.state.settings
     content = await request.app.state.executor.run(
-        "kinematics", "batch", settings.plan_budget_s, lambda: _convert(machine, body))
+        "kinematics", "batch", settings.plan_budget_s, lambda: _convert(machine, body),
+        arrived=request.state.arrived)
     return Response(content, media_type="application/json")
 
 

@@ -11,13 +11,13 @@ from application.answers import plan_response
 from application.scenarios import scenarios
 from application.schemas.plan import CSV_DESCRIPTION, PlanRequest, PlanResponse, \
     RosJointTrajectory, Scenario
-from service.body import BodyRoute
+from service.body import BodyRoute, large_bodies
 from service.dependencies import get_settings
 from service.execution import FAST_LANE_WAYPOINTS, HEAVY_METHODS
 from service.responses import MEDIA_TYPES, negotiate
 from service.routes import media_responses
 from service.settings import Settings
-from service.work import plan_in_process
+from service.work import plan_from_bytes, plan_in_process
 
 router = APIRouter(tags=["planning"], route_class=BodyRoute)
 
@@ -27,19 +27,21 @@ router = APIRouter(tags=["planning"], route_class=BodyRoute)
              responses=media_responses("The plan: PlanResponse, or a RosJointTrajectory with "
                                        "`format: joint_trajectory`. " + CSV_DESCRIPTION),
              summary="Plan a trajectory within the cylinder limits")
+@large_bodies("plan", "plan_budget_s", plan_from_bytes)
 async def plan(body: PlanRequest, request: Request,
                settings: Settings = Depends(get_settings)) -> Response:
     media = negotiate(request.headers.get("accept"))
-    executor = request.app.state.executor
+    executor, arrived = request.app.state.executor, request.state.arrived
     method = body.method
     if method in HEAVY_METHODS or _waypoint_count(body) > FAST_LANE_WAYPOINTS:
         content = await executor.run_in_process("plan", method, settings.plan_budget_s,
                                                 plan_in_process, settings,
-                                                body, media)
+                                                body, media, arrived=arrived)
     else:
         catalog = request.app.state.catalog
         content = await executor.run("plan", method, settings.plan_budget_s,
-                                     lambda: plan_response(catalog, settings, body, media))
+                                     lambda: plan_response(catalog, settings, body, media),
+                                     arrived=arrived)
     return Response(content, media_type=MEDIA_TYPES[media])
 
 

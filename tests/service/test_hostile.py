@@ -173,24 +173,51 @@ def test_a_body_left_unfinished_is_answered_408_after_the_read_timeout():
     assert answer["status"] == 408 and time.perf_counter() - started < 2.0
 
 
-def test_large_bodies_are_parsed_and_validated_off_the_event_loop(client, monkeypatch):
-    import asyncio
+LARGE = [
+    ("/plan", {"path": {"kind": "joint", "waypoints": [[0.0, -1.0, -1.0]] * 3000}}),  # too many
+    ("/plan", {"path": JOINT, "unknown": [0.0] * 100_000}),
+    ("/simulate", {"plan": {"scenario": "paper-digging"}, "payload": "450",
+                   "padding": "x" * 40_000}),
+    ("/kinematics", {"joints": {"boom": [0.1] * 4000, "stick": [-1.5] * 4000,
+                                "bucket": [-1.0] * 4000}}),                  # valid: a 200
+    ("/kinematics", {"joints": {"boom": [0.1] * 4000, "stick": [-1.5] * 4000,
+                                "bucket": [True] * 4000}}),
+]
 
+
+@pytest.mark.parametrize("url, body", LARGE)
+def test_large_bodies_are_validated_in_a_worker_process_with_the_same_answer(
+        client, monkeypatch, url, body):
+    """A body over LARGE_BODY_BYTES is never parsed in the web process; its answer is the one
+    the web process gives when it parses the body itself (threshold raised)."""
     from service import body as module
 
-    loops = []
+    calls = []
     original = module.validated
+    monkeypatch.setattr(module, "validated", lambda *args: calls.append(1) or original(*args))
+    data = json.dumps(body).encode()
+    assert len(data) > module.LARGE_BODY_BYTES
+    off_loop = client.post(url, content=data, headers=JSON)
+    assert calls == []
+    monkeypatch.setattr(module, "LARGE_BODY_BYTES", 10 ** 9)
+    in_process = client.post(url, content=data, headers=JSON)
+    assert calls == [1]
+    assert off_loop.status_code == in_process.status_code
+    assert off_loop.status_code == (200 if "stick" in body.get("joints", {}) and
+                                    body["joints"]["bucket"][0] is not True else 422)
+    assert off_loop.content == in_process.content
+    assert off_loop.headers["content-type"] == in_process.headers["content-type"]
 
-    def spy(model, data):
-        try:
-            loops.append(asyncio.get_running_loop())
-        except RuntimeError:          # no event loop runs in this thread
-            loops.append(None)
-        return original(model, data)
 
-    monkeypatch.setattr(module, "validated", spy)
-    answer = client.post("/plan", json={"path": JOINT, "unknown": [0.0] * 100_000})
-    assert answer.status_code == 422 and loops == [None]
+def test_an_unreadable_large_body_is_the_same_422_as_a_small_one(client):
+    from service.body import LARGE_BODY_BYTES
+
+    small = client.post("/plan", content=b'{"scenario": nope}', headers=JSON)
+    large = client.post("/plan", content=b'{"scenario": ' + b" " * LARGE_BODY_BYTES + b'nope}',
+                        headers=JSON)
+    assert small.status_code == large.status_code == 422
+    assert small.json()["error"]["field"] == large.json()["error"]["field"] == "body"
+    assert large.json()["error"]["message"].startswith("the body is not readable JSON")
 
 
 def test_echoes_are_capped(client):
@@ -392,6 +419,27 @@ def test_a_body_still_arriving_holds_no_place():
     assert anyio.run(main) == 0
 
 
+def test_the_budget_starts_when_the_request_arrives():
+    """A body that takes 0.8 s to arrive, for work that overruns a 1 s budget: answered 503 by
+    budget + 0.5 s after the request arrived, not after its body did."""
+    app = app_with(plan_budget_s=1.0)
+    body = json.dumps({"path": {"kind": "joint", "waypoints": random_waypoints(800)},
+                       "method": "lspb", "sample_time": 0.1}).encode()
+
+    async def main():
+        with anyio.fail_after(30):
+            return await _asgi(app, "POST", "/plan", [("content-type", "application/json")],
+                               [body[:100], body[100:]], pause_s=0.8)
+
+    started = time.perf_counter()
+    answer = anyio.run(main)
+    elapsed = time.perf_counter() - started
+    app.state.executor.close()
+    assert answer["status"] == 503, answer
+    assert json.loads(answer["body"])["error"]["code"] == "budget_exceeded"
+    assert 1.0 <= elapsed < 1.0 + 0.5 + 0.25
+
+
 def test_a_plain_script_can_use_the_app_without_a_lifespan(tmp_path):
     script = tmp_path / "script.py"
     script.write_text(textwrap.dedent("""
@@ -401,7 +449,10 @@ def test_a_plain_script_can_use_the_app_without_a_lifespan(tmp_path):
                                                      "method": "toppra", "sample_time": 0.05})
         print(answer.status_code)
     """))
-    environment = {**os.environ, "PYTHONPATH": str(ROOT), "BACKHOE_LOG_LEVEL": "warning"}
+    # A budget far above the worker's start (its libraries' import takes seconds on a loaded
+    # machine): this test is about the app working from a script, not about its speed.
+    environment = {**os.environ, "PYTHONPATH": str(ROOT), "BACKHOE_LOG_LEVEL": "warning",
+                   "BACKHOE_PLAN_BUDGET_S": "120"}
     done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=environment,
                           capture_output=True, text=True, timeout=300)
     assert done.stdout.strip().splitlines()[-1] == "200", done.stdout + done.stderr

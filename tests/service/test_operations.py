@@ -45,7 +45,8 @@ def test_readiness_and_metrics(client):
 
 
 def test_api_key_guards_everything_but_health():
-    with TestClient(app_with(api_key="s3cret")) as guarded:
+    # a budget above the worker processes' start on a loaded machine: keys are under test
+    with TestClient(app_with(api_key="s3cret", plan_budget_s=120)) as guarded:
         assert guarded.get("/healthz").status_code == 200
         for method, url in (("GET", "/machines"), ("GET", "/metrics"), ("GET", "/scenarios"),
                             ("POST", "/plan")):
