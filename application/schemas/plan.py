@@ -11,7 +11,8 @@ from application.schemas.common import (Bounded, CylinderVector, JointVector,
                                         OptionalCylinderVector, Pair, Schema, Triple, describe,
                                         one_of_given, per_joint)
 from planning.errors import InvalidProblem
-from planning.planners import PLANNERS
+from planning.machine.model import JOINTS
+from planning.planners import JERK_BOUNDING, PLANNERS
 from planning.planners.problem import MAX_DURATION, MIN_DURATION
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
@@ -24,7 +25,7 @@ ResponseFormat = Literal["columns", "joint_trajectory"]
 class JointPathSpec(Schema):
     """Joint-space waypoints visited in order, rest to rest unless boundary states are given."""
 
-    kind: Literal["joint"] = Field("joint", description="Path kind: `joint` waypoints.")
+    kind: Literal["joint"] = Field(description="Path kind: `joint` waypoints.")
     waypoints: list[Waypoint] = Field(
         min_length=2, max_length=1000,
         description="[[theta2, theta3, theta4], ...] joint angles, rad: boom from world x, stick "
@@ -113,6 +114,9 @@ class SoilSpec(Schema):
         None, ge=0, le=2e6, description="Specific cutting resistance, Pa (instead of a category).")
     normal_ratio: float = Field(0.2, ge=0, le=1, description="Normal over tangential force, -.")
 
+    model_config = {"json_schema_extra": one_of_given("category", "specific_cutting_resistance",
+                                                      exactly_one=False)}
+
 
 class LoadSpec(Schema):
     """The load a plan is made for: soil in the bucket and the soil the teeth cut."""
@@ -158,6 +162,44 @@ class LimitOverrides(Schema):
                           "valve passes against that force. `false`: rod speed, acceleration and "
                           "pump flow only (the paper's kinematic planning); forces are still "
                           "reported.")
+
+
+def _jerk_inputs_need_jerk_bounding() -> dict:
+    """JSON-schema fragment of the rule ``planning.planners.plan`` enforces: a rod jerk limit
+    (``limits.max_jerk``, a number or any cylinder's entry) or a non-zero ``start_jerk`` needs a
+    method that bounds jerk, so that clients and spec-driven tests know it too. (The planner also
+    lets a max_jerk equal to the machine's through; the spec is the stricter.)"""
+    def entry(names: tuple[str, ...], value: dict) -> list[dict]:
+        return [{"required": [name], "properties": {name: value}} for name in names]
+
+    cylinders = ("boom", "stick", "bucket")
+    max_jerk = {"anyOf": [{"type": "number"},
+                          {"type": "object", "anyOf": entry(cylinders, {"type": "number"})}]}
+    start_jerk = {"type": "object", "anyOf": entry(JOINTS, {"not": {"const": 0}})}
+    given = {"anyOf": [
+        {"required": ["limits"], "properties": {"limits": {
+            "type": "object", "required": ["max_jerk"], "properties": {"max_jerk": max_jerk}}}},
+        {"required": ["start_jerk"], "properties": {"start_jerk": start_jerk}}]}
+    bounding = {"required": ["method"], "properties": {"method": {"enum": sorted(JERK_BOUNDING)}}}
+    return {"anyOf": [{"not": given}, bounding]}     # if given, then bounding
+
+
+JERK_INPUTS_NEED_JERK_BOUNDING = _jerk_inputs_need_jerk_bounding()
+
+BOTH_BOUNDARY_SPACES = [
+    {"required": [f"{end}_{rate}", f"{end}_rod_{rate}"],
+     "properties": {f"{end}_rod_{rate}": {"not": {"type": "null"}}}}
+    for end in ("start", "end") for rate in ("velocity", "acceleration")]
+"""JSON-schema fragments of what ``PlanRequest`` refuses: a boundary rate given both in joint
+space and in cylinder space (``start_velocity`` and ``start_rod_velocity``...). Joined to the
+``not`` of ``one_of_given`` (schemathesis cannot generate from the same rules as separate
+``not``s in an ``allOf`` beside the jerk rule)."""
+
+
+def _refused(*fragments: dict) -> dict:
+    """One ``not`` of ``one_of_given`` fragments and more refused shapes."""
+    return {"not": {"anyOf": [rule for fragment in fragments
+                              for rule in fragment["not"]["anyOf"]]}}
 
 
 class PlanRequest(Schema):
@@ -218,7 +260,9 @@ class PlanRequest(Schema):
                     "of squared jerk, rad^2/s^6 (default 1e4: near the fastest plan, smooth).")
 
     model_config = {
-        "json_schema_extra": {**one_of_given("path", "scenario", exactly_one=False), "examples": [
+        "json_schema_extra": {**_refused(one_of_given("path", "scenario", exactly_one=False),
+                                         {"not": {"anyOf": BOTH_BOUNDARY_SPACES}}),
+                              "allOf": [JERK_INPUTS_NEED_JERK_BOUNDING], "examples": [
             {"method": "quintic",
              "path": {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472],
                                                      [0.3491, -1.0472, -0.3491]]}},

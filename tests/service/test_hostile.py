@@ -518,3 +518,32 @@ def test_the_spec_states_the_structural_rules():
     assert valid("KinematicsRequest", {"joints": batch, "tip": None})
     assert not valid("KinematicsRequest", {"points": True})
     assert not valid("KinematicsRequest", {"joints": batch, "cylinders": batch})
+
+
+FOUR_RULES = [   # (a body the spec allows, the same body breaking one rule the validators hold)
+    ({"path": JOINT}, {"path": {"waypoints": JOINT["waypoints"]}}),                  # kind
+    ({"path": JOINT, "load": {"soil": {"category": "I"}}},
+     {"path": JOINT, "load": {"soil": {"normal_ratio": 0.2}}}),                     # soil
+    ({"path": JOINT, "start_velocity": {"boom": 0.01, "stick": 0.0, "bucket": 0.0}},
+     {"path": JOINT, "start_velocity": {"boom": 0.01, "stick": 0.0, "bucket": 0.0},
+      "start_rod_velocity": {"boom": 0.01, "stick": 0.0, "bucket": 0.0}}),          # two spaces
+    ({"path": JOINT, "method": "jerk_limited", "limits": {"max_jerk": 5.0}},
+     {"path": JOINT, "method": "lspb", "limits": {"max_jerk": 5.0}}),               # max_jerk
+    ({"path": JOINT, "method": "jerk_limited",
+      "start_jerk": {"boom": 0.1, "stick": 0.0, "bucket": 0.0}},
+     {"path": JOINT, "start_jerk": {"boom": 0.1, "stick": 0.0, "bucket": 0.0}}),   # start_jerk
+]
+
+
+@pytest.mark.parametrize("allowed, refused", FOUR_RULES)
+def test_the_spec_states_the_rules_the_validators_hold(client, allowed, refused):
+    """Each of the four rules schemathesis found only in validators is in the committed spec:
+    the spec refuses the body the service refuses 422, and allows its lawful twin."""
+    jsonschema_rs = pytest.importorskip("jsonschema_rs")
+    spec = json.loads((ROOT / "openapi" / "openapi.json").read_text())
+    schema = {"$ref": "#/components/schemas/PlanRequest", "components": spec["components"]}
+    validator = jsonschema_rs.validator_for(schema)
+    assert validator.is_valid(allowed) and not validator.is_valid(refused)
+    answer = client.post("/plan", json=refused)
+    assert answer.status_code == 422, answer.text
+    assert answer.json()["error"]["code"] == "invalid_request"
