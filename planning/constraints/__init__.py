@@ -11,8 +11,6 @@ dense re-checks and the summary's ratios use ``ratios``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
-
 import numpy as np
 from scipy.interpolate import CubicSpline
 
@@ -26,6 +24,7 @@ from planning.constraints.valve_capacity import VALVE_MARGIN, ValveCapacity
 from planning.dynamics.load import Load
 from planning.dynamics.rod_forces import PathForces, RodForceModel, circuit
 from planning.kinematics.cylinders import cylinder_derivatives
+from planning.paths.prepared import derived
 
 __all__ = ["CylinderForce", "FORCE_MARGIN", "OutletPressure", "PRESSURE_MARGIN", "PathPoints",
            "PumpFlow", "RodAcceleration", "RodMotion", "RodSpeed", "Rows", "Stretch", "VALVE_MARGIN", "ValveCapacity",
@@ -55,27 +54,27 @@ FORCE_POINTS = 1001
 """Points in s at which a path's force terms are evaluated once per path and load."""
 
 
-@lru_cache(maxsize=64)
-def _path_forces(machine, path, load: Load) -> tuple[np.ndarray, np.ndarray]:
-    s = np.linspace(0.0, 1.0, FORCE_POINTS)
-    q, qs, qss, _ = path.derivatives(s, order=2)
-    return s, RodForceModel.of(machine, load).path_terms(q, qs, qss).stacked()
+def _path_forces(machine, path, load: Load) -> tuple[np.ndarray, np.ndarray, CubicSpline]:
+    """(s, stacked force terms, their cubic spline) on ``FORCE_POINTS`` values of s, kept with
+    a prepared path per load."""
+    def build():
+        s = np.linspace(0.0, 1.0, FORCE_POINTS)
+        q, qs, qss, _ = path.derivatives(s, order=2)
+        values = RodForceModel.of(machine, load).path_terms(q, qs, qss).stacked()
+        return s, values, CubicSpline(s, values)
 
-
-@lru_cache(maxsize=64)
-def _force_spline(machine, path, load: Load) -> CubicSpline:
-    return CubicSpline(*_path_forces(machine, path, load))
+    return derived(path, ("forces", load), build)
 
 
 def path_forces(machine, path, load: Load, s) -> PathForces:
-    """The force terms of ``path`` at (M,) values of s: the cached grid's values where s is a
+    """The force terms of ``path`` at (M,) values of s: the kept grid's values where s is a
     sub-grid of it, else a cubic interpolation of them."""
-    grid, values = _path_forces(machine, path, load)
+    grid, values, spline = _path_forces(machine, path, load)
     s = np.asarray(s, dtype=float)
     stride, rest = divmod(FORCE_POINTS - 1, max(s.size - 1, 1))
     if not rest and s.size > 1 and np.array_equal(grid[::stride], s):
         return PathForces.from_stacked(values[::stride])
-    return PathForces.from_stacked(_force_spline(machine, path, load)(np.clip(s, 0.0, 1.0)))
+    return PathForces.from_stacked(spline(np.clip(s, 0.0, 1.0)))
 
 
 def motion_points(machine, load: Load | None, q, qd, qdd) -> PathPoints:

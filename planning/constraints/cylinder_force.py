@@ -40,16 +40,7 @@ class ForceBound:
 
 
 def force_bounds(points: PathPoints, circuit, limits) -> tuple[ForceBound, ForceBound]:
-    """(upper, lower) linear bounds of the required force at the points (module docstring);
-    kept on ``points`` for the other limits that read them (valve capacity)."""
-    memo = points.__dict__.setdefault("_force_bounds", {})
-    key = (id(circuit), id(limits))     # both alive while the points are: held by the limits
-    if key not in memo:
-        memo[key] = _force_bounds(points, circuit, limits)
-    return memo[key]
-
-
-def _force_bounds(points: PathPoints, circuit, limits) -> tuple[ForceBound, ForceBound]:
+    """(upper, lower) linear bounds of the required force at the points (module docstring)."""
     f = points.forces
     c1 = points.c1
     extending, retracting = c1 > 0, c1 < 0

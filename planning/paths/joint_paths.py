@@ -7,7 +7,6 @@ follow the tip path exactly; a ``StraightJointPath`` moves all joints in proport
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -20,6 +19,8 @@ from planning.kinematics.bounds import first_outside
 from planning.kinematics.tip import (ANGLE_ROUND_OFF, inverse_kinematics, whole_turns,
                                      wrist_reach_error)
 from planning.machine.model import JOINTS, Machine
+from planning.paths.prepared import (PREPARED_PATH_BYTES, ByteBoundedCache, PreparedPath,
+                                     path_key)
 
 VALIDATION_POINTS = 2001
 """Points of s at which a path is checked for reach."""
@@ -182,14 +183,17 @@ def _outside(machine: Machine, j: int, q: np.ndarray) -> str:
             f"[{cylinder.min_length}, {cylinder.max_length}] m")
 
 
-def checked_joint_path(machine: Machine, waypoints, field: str = "path.waypoints"):
-    """The joint path through ``waypoints`` (M, 3) rad (in range, validated by the caller): the
-    straight line for two, the C4 spline (``JointSplinePath``) for more, which may swing outside
-    a joint range between waypoints: ``Unreachable`` names the first point outside."""
+def checked_joint_path(machine: Machine, waypoints,
+                       field: str = "path.waypoints") -> PreparedPath:
+    """The joint path through ``waypoints`` (M, 3) rad (in range, validated by the caller),
+    prepared for its request (never kept in a global cache): the straight line for two, the C4
+    spline (``JointSplinePath``) for more, which may swing outside a joint range between
+    waypoints: ``Unreachable`` names the first point outside."""
     waypoints = np.asarray(waypoints, dtype=float)
+    key = path_key(machine, "joint", waypoints)
     if len(waypoints) == 2:
-        return StraightJointPath(waypoints[0], waypoints[1])   # a box is convex: inside
-    path = JointSplinePath(waypoints)
+        return PreparedPath(machine, StraightJointPath(waypoints[0], waypoints[1]), None, key)
+    path = JointSplinePath(waypoints)          # a box is convex: only a spline can leave it
     exit = range_exit(machine, path)
     if exit is not None:
         where, j, q = exit
@@ -200,32 +204,31 @@ def checked_joint_path(machine: Machine, waypoints, field: str = "path.waypoints
             f"and {after + 1} (s = {where:.4f}): it needs the {_outside(machine, j, q)}; move "
             "those waypoints inward or add one where it overshoots", field=field,
             value=[float(v) for v in q], limit=machine.joint_limits[j].tolist())
-    return path
+    return PreparedPath(machine, path, None, key)
 
 
-CHECKED_PATHS = 64
-"""Checked ``TipFollowingPath`` objects kept per (machine, tip path)."""
+def straight_joint_path(machine: Machine, start, end) -> PreparedPath:
+    """The straight joint path from ``start`` to ``end`` (rad, both in range), prepared for its
+    request."""
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    return PreparedPath(machine, StraightJointPath(start, end), None,
+                        path_key(machine, "joint", np.stack([start, end])))
 
 
-@lru_cache(maxsize=CHECKED_PATHS)
-def _checked(machine: Machine, tip_path) -> TipFollowingPath:
-    path = TipFollowingPath(machine, tip_path)
-    path.check()
-    return path
+PREPARED_TIP_PATHS = ByteBoundedCache(PREPARED_PATH_BYTES)
+"""Checked Cartesian paths by value, with what planners derived from them (``prepared``)."""
 
 
-def checked_tip_following_path(machine: Machine, tip_path) -> TipFollowingPath:
-    """``TipFollowingPath(machine, tip_path)`` after ``check()`` (which raises ``Unreachable``).
+def checked_tip_following_path(machine: Machine, tip_path) -> PreparedPath:
+    """``TipFollowingPath(machine, tip_path)`` after ``check()`` (which raises ``Unreachable``),
+    prepared: the same path asked for again (a preset, a repeated request, an equal spline) is
+    the same prepared path, with its rod coefficients and force terms, from
+    ``PREPARED_TIP_PATHS``. Nothing is kept when the check fails."""
+    key = path_key(machine, "tip", tip_path)
 
-    Line and parabola tip paths are frozen values: the same path asked for again (a preset, a
-    repeated request) gets the same checked object, and with it everything cached per path
-    object (``path_following``'s rod coefficients). Paths compared by identity (splines) are
-    new objects each request and get a new path. Nothing is cached when the check fails.
-    """
-    try:
-        hash(tip_path)
-    except TypeError:
+    def build() -> PreparedPath:
         path = TipFollowingPath(machine, tip_path)
         path.check()
-        return path
-    return _checked(machine, tip_path)
+        return PreparedPath(machine, path, tip_path, key)
+
+    return PREPARED_TIP_PATHS.get(key, build)

@@ -22,13 +22,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from functools import lru_cache
 
 import numpy as np
 
 from planning.errors import Infeasible, SolverFailed
 from planning.interpolation.time_laws import QuinticLaw
 from planning.machine.model import JOINTS
+from planning.paths.prepared import derived
 from planning.planners.boundary import check_boundary_state, end_poses, path_rates
 from planning.planners.diagnostics import JerkSolverReport, PlanDiagnostics
 from planning.planners.load_limits import load_stretch, path_rows
@@ -65,11 +65,11 @@ class CubicTimeLaw:
                      for k, column in enumerate(self.law.evaluate(t)))
 
 
-@lru_cache(maxsize=64)
 def _series(machine, path):
-    """The path's rod coefficient series, kept per path object (presets and repeated paths)."""
+    """The path's rod coefficient series, kept with a prepared path (presets and repeated
+    paths)."""
     from planning.optimisation.jerk_limited import RodSeries
-    return RodSeries.of(machine, path)
+    return derived(path, "rod series", lambda: RodSeries.of(machine, path))
 
 
 def _rod_motion(problem: PlanProblem, path, law, t) -> tuple[np.ndarray, ...]:

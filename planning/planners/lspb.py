@@ -34,11 +34,11 @@ import numpy as np
 
 from planning.errors import Infeasible, InvalidProblem
 from planning.interpolation.time_laws import TrapezoidLaw
-from planning.paths.joint_paths import StraightJointPath, checked_tip_following_path
+from planning.paths.joint_paths import checked_tip_following_path, straight_joint_path
 from planning.machine.model import JOINTS
 from planning.planners.diagnostics import PlanDiagnostics, TrapezoidRates
-from planning.planners.path_following import (MARGIN, Segment, _coefficients, path_coefficients,
-                                              plan_segments, unit_peaks)
+from planning.planners.path_following import (MARGIN, Segment, full_coefficients,
+                                              path_coefficients, plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import shortest_by_scaling
@@ -131,7 +131,7 @@ def best_blend_end(problem: PlanProblem, path) -> float:
         added = np.linspace(low, high, REFINE_POINTS + 2)[1:-1]
         added = _symmetric(added[added < 0.5])
         if full is None:
-            full = _coefficients(problem.machine, path)
+            full = full_coefficients(problem.machine, path)
         extra_velocity, extra_curvature = full.at(added)
         order = np.argsort(np.concatenate([s, added]), kind="stable")
         s = np.concatenate([s, added])[order]
@@ -177,7 +177,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     if isinstance(problem.path, JointPath):
         validate_joint_waypoints(problem)
         waypoints = problem.path.waypoints
-        paths = [(StraightJointPath(waypoints[i], waypoints[i + 1]), None)
+        paths = [(straight_joint_path(problem.machine, waypoints[i], waypoints[i + 1]), None)
                  for i in range(len(waypoints) - 1)]
     else:
         paths = []

@@ -17,7 +17,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -29,6 +28,7 @@ from planning.errors import Infeasible, SolverFailed
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS, path_intervals
+from planning.paths.prepared import derived
 from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.peaks import (Peaks, cylinder_peaks, peaks_of, rod_coefficients,
                                      rod_motion, rod_signals)
@@ -89,19 +89,23 @@ COEFFICIENT_POINTS = 1001
 """Grid points in s at which a path's rod coefficients are evaluated, once per path."""
 
 
-@lru_cache(maxsize=64)
-def _coefficients(machine, path) -> PathCoefficients:
-    s = np.linspace(0.0, 1.0, COEFFICIENT_POINTS)
-    q, qs, qss, _ = path.derivatives(s, order=2)
-    _, first, second = cylinder_derivatives(machine, q)
-    return PathCoefficients(s, first * qs, second * qs**2 + first * qss)
+def full_coefficients(machine, path) -> PathCoefficients:
+    """The path's rod coefficients on ``COEFFICIENT_POINTS`` evenly spaced values of s, kept
+    with a prepared path (``planning.paths.prepared``)."""
+    def build() -> PathCoefficients:
+        s = np.linspace(0.0, 1.0, COEFFICIENT_POINTS)
+        q, qs, qss, _ = path.derivatives(s, order=2)
+        _, first, second = cylinder_derivatives(machine, q)
+        return PathCoefficients(s, first * qs, second * qs**2 + first * qss)
+
+    return derived(path, "coefficients", build)
 
 
 def path_coefficients(problem: PlanProblem, path: JointPathOfS,
                       points: int = COEFFICIENT_POINTS) -> PathCoefficients:
     """The path's rod coefficients on ``points`` evenly spaced values of s (a sub-grid of the
     cached ``COEFFICIENT_POINTS`` grid when it divides it)."""
-    full = _coefficients(problem.machine, path)
+    full = full_coefficients(problem.machine, path)
     stride, rest = divmod(COEFFICIENT_POINTS - 1, points - 1)
     if rest:
         s = np.linspace(0.0, 1.0, points)
@@ -196,7 +200,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
         from planning.planners.load_limits import segment_reason
         i = load_reason
         reason = segment_reason(problem, segments[i].path, segments[i].law, durations[i],
-                                _coefficients(problem.machine, segments[i].path),
+                                full_coefficients(problem.machine, segments[i].path),
                                 dense_times(segments[i].law))
     if duration >= shortest and ratio > 1.0 + 1e-9:
         raise SolverFailed(f"{method} produced a plan over the limits ({reason}); please report it",
@@ -246,7 +250,8 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
         from planning.planners.load_limits import segment_force_peaks
         force_peaks = ForcePeaks.worst([
             segment_force_peaks(problem, seg.path, seg.law, d,
-                                _coefficients(problem.machine, seg.path), dense_times(seg.law))
+                                full_coefficients(problem.machine, seg.path),
+                                dense_times(seg.law))
             for seg, d in zip(segments, durations)])
     return assemble_result(method, problem, joints, shortest_duration=shortest,
                            peaks=peaks, diagnostics=extra, tip=tip, cylinders=cylinders,
@@ -261,8 +266,9 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
     from planning.planners.load_limits import load_stretch
     out, reason = [], None
     for i, seg in enumerate(segments):
-        factor = load_stretch(problem, seg.path, seg.law, _coefficients(problem.machine, seg.path),
-                              dense_times(seg.law), seg.tip_path) * (1.0 + GRID_MARGIN)
+        factor = load_stretch(problem, seg.path, seg.law,
+                              full_coefficients(problem.machine, seg.path), dense_times(seg.law),
+                              seg.tip_path) * (1.0 + GRID_MARGIN)
         if factor > seg.shortest:
             seg = dataclasses.replace(seg, shortest=factor)
             reason = i
