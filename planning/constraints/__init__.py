@@ -24,7 +24,7 @@ from planning.constraints.valve_capacity import VALVE_MARGIN, ValveCapacity
 from planning.dynamics.load import Load
 from planning.dynamics.rod_forces import PathForces, RodForceModel, circuit
 from planning.kinematics.cylinders import cylinder_derivatives
-from planning.paths.prepared import derived
+from planning.paths.prepared import JET_POINTS, derived, grid_jets
 
 __all__ = ["CylinderForce", "FORCE_MARGIN", "OutletPressure", "PRESSURE_MARGIN", "PathPoints",
            "PumpFlow", "RodAcceleration", "RodMotion", "RodSpeed", "Rows", "Stretch", "VALVE_MARGIN", "ValveCapacity",
@@ -50,7 +50,7 @@ def rows_at(constraints, points: PathPoints) -> Rows:
     return Rows.join([c.rows(points) for c in constraints])
 
 
-FORCE_POINTS = 1001
+FORCE_POINTS = JET_POINTS
 """Points in s at which a path's force terms are evaluated once per path and load."""
 
 
@@ -58,9 +58,8 @@ def _path_forces(machine, path, load: Load) -> tuple[np.ndarray, np.ndarray, Cub
     """(s, stacked force terms, their cubic spline) on ``FORCE_POINTS`` values of s, kept with
     a prepared path per load."""
     def build():
-        s = np.linspace(0.0, 1.0, FORCE_POINTS)
-        q, qs, qss, _ = path.derivatives(s, order=2)
-        values = RodForceModel.of(machine, load).path_terms(q, qs, qss).stacked()
+        s, q, qs, qss, lever, _ = grid_jets(machine, path)
+        values = RodForceModel.of(machine, load).path_terms(q, qs, qss, lever).stacked()
         return s, values, CubicSpline(s, values)
 
     return derived(path, ("forces", load), build)

@@ -188,16 +188,22 @@ class RodForceModel:
         tau = self.chain.torques(q, qd, qdd, soil)
         return tau / lever + self.friction(lever * qd)
 
-    def path_terms(self, q, qs, qss) -> PathForces:
-        """The terms of the module docstring at (M, 3) path points q(s), q_s, q_ss."""
+    def path_terms(self, q, qs, qss, lever=None) -> PathForces:
+        """The terms of the module docstring at (M, 3) path points q(s), q_s, q_ss; ``lever``
+        (M, 3) dL/dtheta if the caller has it (default: the exact chain at ``q``)."""
         q, qs, qss = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qs, qss))
-        lever = cylinder_derivatives(self.machine, q)[1]
+        if lever is None:
+            lever = cylinder_derivatives(self.machine, q)[1]
         zero = np.zeros_like(q)
         gravity = self.chain.torques(q, zero, zero)
         inertia = self.chain.torques(q, zero, qs) - gravity
         quadratic = self.chain.torques(q, qs, qss) - gravity
         direction = self.chain.tip_velocity(q, qs)
-        soil = self.chain.torques(q, zero, zero, self.soil_force(q, direction, 0.0)) - gravity
+        if self.load.soil is None:      # no digging force: its torques are exactly nil
+            soil = zero
+        else:
+            soil = (self.chain.torques(q, zero, zero, self.soil_force(q, direction, 0.0))
+                    - gravity)
         return PathForces(inertia / lever, quadratic / lever, gravity / lever, soil / lever,
                           np.hypot(direction[:, 0], direction[:, 1]))
 

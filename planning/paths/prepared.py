@@ -133,6 +133,25 @@ def derived(path, name: Hashable, build: Callable[[], object]):
     return build()
 
 
+JET_POINTS = 1001
+"""Evenly spaced points in s at which a path's jets are evaluated once (``grid_jets``)."""
+
+
+def grid_jets(machine, path) -> tuple[np.ndarray, ...]:
+    """(s, q, q_s, q_ss, dL/dtheta, d2L/dtheta2) at ``JET_POINTS`` evenly spaced values of s,
+    (N,) and (N, 3) each (rad, rad per unit s..., m/rad, m/rad^2): what a path's rod
+    coefficients and force terms are made of, kept with a prepared path."""
+    from planning.kinematics.cylinders import cylinder_derivatives
+
+    def build():
+        s = np.linspace(0.0, 1.0, JET_POINTS)
+        q, qs, qss, _ = path.derivatives(s, order=2)
+        _, first, second = cylinder_derivatives(machine, q)
+        return s, q, qs, qss, first, second
+
+    return derived(path, "jets", build)
+
+
 class ByteBoundedCache:
     """Prepared paths by value, least recently used first out, their derived arrays at most
     ``max_bytes`` together (an entry larger than that alone is not kept)."""

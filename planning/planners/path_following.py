@@ -22,13 +22,13 @@ from typing import Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from planning.constraints import ForcePeaks, load_limits, path_forces
+from planning.constraints import ForcePeaks, RodMotion, load_limits
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS, path_intervals
-from planning.paths.prepared import derived
+from planning.paths.prepared import JET_POINTS, derived, grid_jets
 from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.peaks import (Peaks, cylinder_peaks, peaks_of, rod_coefficients,
                                      rod_motion, rod_signals)
@@ -85,17 +85,15 @@ class PathCoefficients:
         return values[:, :3], values[:, 3:]
 
 
-COEFFICIENT_POINTS = 1001
+COEFFICIENT_POINTS = JET_POINTS
 """Grid points in s at which a path's rod coefficients are evaluated, once per path."""
 
 
 def full_coefficients(machine, path) -> PathCoefficients:
     """The path's rod coefficients on ``COEFFICIENT_POINTS`` evenly spaced values of s, kept
-    with a prepared path (``planning.paths.prepared``)."""
+    with a prepared path."""
     def build() -> PathCoefficients:
-        s = np.linspace(0.0, 1.0, COEFFICIENT_POINTS)
-        q, qs, qss, _ = path.derivatives(s, order=2)
-        _, first, second = cylinder_derivatives(machine, q)
+        s, _, qs, qss, first, second = grid_jets(machine, path)
         return PathCoefficients(s, first * qs, second * qs**2 + first * qss)
 
     return derived(path, "coefficients", build)
@@ -219,17 +217,12 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     joints = JointTrajectory.of(motion, t)
     cylinders = CylinderTrajectory.from_joints(problem.machine, joints)
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
-    forces = None if problem.load is None else np.zeros((t.size, 3))
     path_error = 0.0
     wanted = np.full((t.size, 2), np.nan)      # the tip path's (x, y) where one is followed
     switch_times = []
     for i, (seg, piece) in enumerate(zip(segments, pieces)):
         mask = slice(None) if len(segments) == 1 else index == i     # one segment: every sample
-        s, sd, sdd = piece.path_rates(t[mask] - starts[i])
-        if forces is not None:      # from the path's force terms, as the rod rates
-            forces[mask] = RodForceModel.of(problem.machine, problem.load).along_path(
-                path_forces(problem.machine, seg.path, problem.load, s),
-                cylinders.velocity[mask], sd, sdd)
+        s, _, _ = piece.path_rates(t[mask] - starts[i])
         if seg.tip_path is not None and s.size:
             wanted[mask] = np.stack([np.broadcast_to(v, s.shape) for v in seg.tip_path.pose(s)],
                                     axis=-1)[:, :2]
@@ -245,8 +238,15 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
                                 segment_durations=tuple(durations),
                                 switch_times=tuple(switch_times),
                                 max_path_error=path_error if followed_path else None)
-    force_peaks = None
-    if problem.load is not None:
+    force_peaks = forces = None
+    if problem.load is not None:        # the exact required force at every sample
+        forces = RodForceModel.of(problem.machine, problem.load).required(
+            joints.q, joints.qd, joints.qdd)
+    if problem.load is not None and not load_limits(problem):
+        # a report only (no dynamic limit planned): the peaks of the samples returned
+        force_peaks = ForcePeaks.of(problem.machine, RodMotion(
+            cylinders.velocity, cylinders.acceleration, forces))
+    elif problem.load is not None:      # planned: on the law's dense grid, as it was checked
         from planning.planners.load_limits import segment_force_peaks
         force_peaks = ForcePeaks.worst([
             segment_force_peaks(problem, seg.path, seg.law, d,

@@ -22,6 +22,7 @@ import dataclasses
 import time
 
 import numpy as np
+from numba import njit
 
 from planning.constraints import PathPoints, path_forces, planned_limits, rows_at
 from planning.errors import Infeasible, InvalidProblem, SolverFailed
@@ -301,12 +302,20 @@ def _forward_pass(grid, rows, controllable, x_start: float) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         ceiling = np.where(a > 0, c / a, np.inf)        # u <= ceiling - slope x on a > 0 rows
         slope = np.where(a > 0, b / a, 0.0)
-    steps = 2.0 * np.diff(grid)
-    x = np.empty(grid.size)
-    x[0] = min(x_start, controllable[0, 1])
-    top, bottom = controllable[:, 1], controllable[:, 0]
-    for i in range(grid.size - 1):
-        u = min(float(np.min(ceiling[i] - slope[i] * x[i])), (top[i + 1] - x[i]) / steps[i])
+    return _greedy_steps(np.diff(grid) * 2.0, ceiling, slope,
+                         np.ascontiguousarray(controllable[:, 1]),
+                         np.ascontiguousarray(controllable[:, 0]), float(x_start))
+
+
+@njit(cache=True)
+def _greedy_steps(steps, ceiling, slope, top, bottom, x_start):
+    """The forward pass's loop, compiled (one step is a few dozen float operations)."""
+    x = np.empty(top.size)
+    x[0] = min(x_start, top[0])
+    for i in range(top.size - 1):
+        u = (top[i + 1] - x[i]) / steps[i]
+        for r in range(ceiling.shape[1]):
+            u = min(u, ceiling[i, r] - slope[i, r] * x[i])
         x[i + 1] = min(max(x[i] + steps[i] * u, bottom[i + 1], 0.0), top[i + 1])
     return x
 
