@@ -28,9 +28,12 @@ class TrapezoidRates:
     """LSPB's trapezoid on one segment, at its shortest duration (s the path parameter, 0..1)."""
 
     cruise_rate: float          # 1/s: ds/dt while cruising
-    blend_acceleration: float   # 1/s^2: d2s/dt2 in the blends
+    blend_acceleration: float   # 1/s^2: d2s/dt2 in the blends (a moving start: its first phase)
     blend_end: float            # -: s where the first blend ends
-    blend_fraction: float       # -: share of the duration each blend takes
+    blend_fraction: float       # -: share of the duration each blend takes (the first phase's)
+    start_rate: float | None = None          # 1/s: ds/dt at a moving start (None: from rest)
+    brake_start: float | None = None         # -: s where a moving start's trapezoid brakes
+    brake_acceleration: float | None = None  # 1/s^2: -d2s/dt2 while it brakes
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ steps): boundary velocities or accelerations are refused, not ignored.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -41,7 +42,8 @@ from planning.planners.path_following import (MARGIN, Segment, full_coefficients
                                               path_coefficients, plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
-from planning.planners.sampling import shortest_by_scaling
+from planning.planners.boundary import path_rates
+from planning.planners.sampling import limit_ratio, shortest_by_scaling
 
 NAME = "lspb"
 SEARCH_POINTS = 1001
@@ -157,23 +159,163 @@ def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, 
     return segment.law, segment.shortest, rates
 
 
-def _refuse_boundary_rates(problem: PlanProblem) -> None:
-    """LSPB starts and ends at rest, its acceleration stepping to the blend's: a boundary velocity
-    or acceleration other than zero cannot be honoured."""
+START_HOLD = 1e-4
+"""s: the least time a moving start's path acceleration is held (as ``jerk_limited`` holds a
+start jerk); after it the trapezoid may step to another, as at any of its switches."""
+ROUND_OFF_ACCELERATION = 1e-9
+"""A start path acceleration below this times s'^2 is a cruise (a previous plan's samples carry
+round-off of ~1e-16)."""
+MOVING_TIGHTENING = (1e-9, 1e-6, 1e-4, 1e-3, 1e-2)
+"""Relative tightenings of the limits in the moving-start search, tried in turn until the exact
+peaks of its trapezoid are within the limits (a grid search can cross them between points)."""
+
+
+def _refuse_boundary_rates(problem: PlanProblem, moving_start: bool) -> None:
+    """LSPB ends at rest, and starts at rest with a step in acceleration to its blend's: an end
+    velocity or acceleration, or a start acceleration at rest, other than zero cannot be
+    honoured. (A moving start is planned by ``moving_trapezoid``.)"""
     b = problem.boundary
-    for name in ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration"):
+    names = ["end_velocity", "end_acceleration"]
+    if not moving_start:
+        names.insert(0, "start_acceleration")
+    for name in names:
         value = np.asarray(getattr(b, name), dtype=float)
         if np.any(value != 0):
             j = int(np.argmax(value != 0))
             raise InvalidProblem(
-                f"{name}.{JOINTS[j]} = {value[j]}: LSPB plans start and end at rest, with a step "
-                f"in acceleration; for boundary velocities or accelerations use quintic or "
-                f"min_jerk", field=f"{name}.{JOINTS[j]}", value=float(value[j]), limit=0.0)
+                f"{name}.{JOINTS[j]} = {value[j]}: LSPB plans end at rest and start either at "
+                f"rest (with a step in acceleration) or from a moving start_velocity along the "
+                f"path; for this boundary state use quintic or min_jerk",
+                field=f"{name}.{JOINTS[j]}", value=float(value[j]), limit=0.0)
+
+
+def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: float,
+                     tip_path=None) -> tuple[Segment, TrapezoidRates]:
+    """The shortest trapezoid along ``path`` from path rate s' = ``rate`` > 0 (1/s) with the
+    first phase at s'' = ``acceleration`` (1/s^2; 0: it cruises first), to rest at s = 1.
+
+    Three phases in s: s'^2 = rate^2 + 2 acceleration s up to x (the cruise rate v), cruise at
+    v up to y, brake at -a to rest (s'^2 = 2 a (1 - s), a = v^2 / (2 (1 - y))). Each limit
+    counts where it can bind: on a grid of s, the first phase is fixed by the start, the cruise
+    rate bounds v^2 over [x, y], and the brake's rows bound a over [y, 1]; for each x of the grid
+    the latest feasible y is the best (the duration falls as y grows), refined between grid
+    points by bisection. The exact peaks of the trapezoid found then decide: if the grid missed
+    a peak, the search is repeated with the limits tightened (``MOVING_TIGHTENING``)."""
+    from planning.planners.time_optimal import ConstantAccelerationLaw
+
+    full = full_coefficients(problem.machine, path)
+    for tightening in MOVING_TIGHTENING:
+        x, y, v = _moving_search(problem.limits, full, rate, acceleration, 1.0 - tightening)
+        grid, rates = [0.0], [rate]
+        for point, value in ((x, v), (y, v)):
+            if point > grid[-1]:
+                grid.append(point)
+                rates.append(value)
+        grid.append(1.0)
+        rates.append(0.0)
+        law = ConstantAccelerationLaw(np.array(grid), np.array(rates))
+        peaks = unit_peaks(problem, path, law)
+        ratio, _ = limit_ratio(peaks.scaled(law.duration), problem.limits)
+        if ratio <= 1.0 + MARGIN:
+            break
+    else:
+        raise Infeasible("no trapezoid from this start_velocity keeps the rod limits along the "
+                         "path", field="start_velocity")
+    rates = TrapezoidRates(cruise_rate=v, blend_acceleration=acceleration, blend_end=x,
+                           blend_fraction=law.starts[1] if law.starts.size > 2 else 0.0,
+                           start_rate=rate, brake_start=y,
+                           brake_acceleration=v * v / (2.0 * (1.0 - y)) if y < 1.0 else 0.0)
+    return Segment(path, law, law.duration, peaks, tip_path), rates
+
+
+def _moving_search(limits, full, v0: float, a1: float, factor: float):
+    """(x, y, v) of the shortest moving-start trapezoid (``moving_trapezoid``) on the grid of the
+    path's coefficients ``full``, the limits times ``factor``."""
+    s, c1, c2 = full.s, full.velocity, full.curvature
+    speed_limit = np.where(c1 >= 0, limits.max_extend_speed, limits.max_retract_speed) * factor
+    a_max = limits.max_acceleration * factor
+    flow = None if limits.max_pump_flow is None else limits.max_pump_flow * factor
+
+    def bounds(s, c1, c2):
+        """(largest s'^2 by speed and flow, largest brake a, largest cruise v^2) at points."""
+        extending = c1 >= 0
+        limit = np.where(extending, limits.max_extend_speed, limits.max_retract_speed) * factor
+        rate = np.abs(c1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            square = _row_min((limit / rate) ** 2)
+            if flow is not None:
+                area = np.where(extending, limits.piston_area, limits.annulus_area)
+                square = np.minimum(square, (flow / _row_sum(area * rate)) ** 2)
+            brake = np.minimum(square / (2.0 * (1.0 - s)),
+                               _row_min(a_max / np.abs(2.0 * c2 * (1.0 - s[:, None]) - c1)))
+            cruise = np.minimum(square, _row_min(a_max / np.abs(c2)))
+        return square, brake, cruise
+
+    square, brake, cruise = bounds(s, c1, c2)
+    del speed_limit
+    # the first phase, fixed by the start: where it would break a limit it must have ended
+    x2 = v0 * v0 + 2.0 * a1 * s
+    first_ok = (x2 > 0) & (x2 <= square) & np.all(
+        np.abs(c2 * x2[:, None] + c1 * a1) <= a_max, axis=1)
+    if not first_ok[0]:
+        raise Infeasible("the start_velocity and start_acceleration alone break a rod limit "
+                         "at the start of the path", field="start_velocity")
+    fail = int(np.argmin(first_ok)) if not first_ok.all() else s.size
+    # the first phase ends at x: held START_HOLD at least, within the grid points it keeps
+    hold = v0 * START_HOLD + 0.5 * a1 * START_HOLD**2
+    kept = s[:fail]
+    x = np.array([0.0]) if a1 == 0.0 else np.concatenate([[hold], kept[kept > hold]])
+    if a1 != 0.0 and hold > kept[-1]:
+        raise Infeasible(f"the start_acceleration cannot be held along the path for "
+                         f"{START_HOLD * 1e3:g} ms without breaking a rod limit",
+                         field="start_acceleration")
+    v2 = v0 * v0 + 2.0 * a1 * x
+    ends = np.searchsorted(s, x)               # the first grid point at or after each x
+    # the latest brake start y >= x for each x: cruise v^2 <= cruise(s) on [x, y], and
+    # v^2 <= 2 (1 - y) min(brake over [y, 1]) (the brake from y within its rows)
+    reach = 2.0 * (1.0 - s) * np.minimum.accumulate(brake[::-1])[::-1]
+    n = s.size
+    index = np.arange(n)
+    ok = (index[None, :] >= ends[:, None]) & (reach[None, :] >= v2[:, None])
+    broken = (index[None, :] >= ends[:, None]) & (cruise[None, :] < v2[:, None])
+    first_break = np.where(broken.any(axis=1), np.argmax(broken, axis=1), n)
+    ok &= index[None, :] < first_break[:, None]
+    has = ok.any(axis=1)
+    if not has.any():
+        raise Infeasible("no trapezoid from this start_velocity keeps the rod limits along the "
+                         "path: it cannot brake to rest by the path's end",
+                         field="start_velocity")
+    latest = n - 1 - np.argmax(ok[:, ::-1], axis=1)
+    v = np.sqrt(v2)
+    y = np.maximum(s[latest], x)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = np.where(a1 != 0.0, (v - v0) / (a1 if a1 != 0.0 else 1.0), 0.0)
+        durations = np.where(has, t1 + (2.0 - x - y) / v, np.inf)
+    best = int(np.argmin(durations))
+    m = int(latest[best])
+    vb, xb, yb = float(v[best]), float(x[best]), float(y[best])
+    if m + 1 < n:                       # refine y between grid points: bisection on the brake
+        low, high = yb, float(s[m + 1])
+        for _ in range(30):
+            middle = 0.5 * (low + high)
+            points = np.array([middle])
+            c1m, c2m = full.at(points)
+            sq_m, brake_m, cruise_m = bounds(points, c1m, c2m)
+            room = min(float(brake_m[0]), float(brake[m + 1:].min()))
+            if vb * vb <= 2.0 * (1.0 - middle) * room and vb * vb <= float(cruise_m[0]):
+                low = middle
+            else:
+                high = middle
+        yb = low
+    return xb, yb, vb
 
 
 def plan(problem: PlanProblem) -> PlanResult:
-    """LSPB plan along ``problem.path`` (joint waypoints or a Cartesian path)."""
-    _refuse_boundary_rates(problem)
+    """LSPB plan along ``problem.path`` (joint waypoints or a Cartesian path); from a moving
+    start, the first segment is the shortest trapezoid from its path rate
+    (``moving_trapezoid``)."""
+    moving = bool(np.any(np.asarray(problem.boundary.start_velocity, dtype=float) != 0))
+    _refuse_boundary_rates(problem, moving)
     if isinstance(problem.path, JointPath):
         validate_joint_waypoints(problem)
         waypoints = problem.path.waypoints
@@ -185,8 +327,23 @@ def plan(problem: PlanProblem) -> PlanResult:
             path = checked_tip_following_path(problem.machine, tip_path)
             paths.append((path, tip_path))
     segments, rates = [], []
-    for path, tip_path in paths:
-        segment, trapezoid = _fastest(problem, path, tip_path)
+    for k, (path, tip_path) in enumerate(paths):
+        if moving and k == 0:
+            b = problem.boundary
+            rate, acceleration, _ = path_rates(path, 0.0, b.start_velocity, b.start_acceleration)
+            if abs(acceleration) <= ROUND_OFF_ACCELERATION * rate * rate:
+                acceleration = 0.0          # a cruising state, printed with round-off
+            segment, trapezoid = moving_trapezoid(problem, path, rate, acceleration, tip_path)
+        else:
+            segment, trapezoid = _fastest(problem, path, tip_path)
         segments.append(segment)
         rates.append(trapezoid)
+    if moving and problem.duration is not None:
+        shortest = sum(segment.shortest for segment in segments)
+        if abs(problem.duration - shortest) > 1e-9 * shortest:
+            raise InvalidProblem(
+                f"LSPB plans from a moving start are the shortest only ({shortest:.6f} s here): "
+                "omit duration (stretching the plan in time would change the start velocity)",
+                field="duration", value=problem.duration, limit=shortest)
+        problem = dataclasses.replace(problem, duration=None)
     return plan_segments(problem, NAME, segments, PlanDiagnostics(trapezoids=tuple(rates)))

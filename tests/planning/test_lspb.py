@@ -18,6 +18,7 @@ from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import StraightJointPath, TipFollowingPath
 from planning.paths.tip_paths import SplinePath
 from planning.planners import plan
+from planning.planners.lspb import START_HOLD
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
                                        RodLimits)
 from planning.planners.sampling import limit_ratio, rod_peaks
@@ -194,4 +195,122 @@ def test_boundary_rates_are_refused_not_ignored(machine, field, case):
     boundary = BoundaryState(**{field: np.array([0.0, 0.05, 0.0])})
     with pytest.raises(InvalidProblem) as error:
         plan(PlanProblem(machine, problem.path, problem.limits, boundary=boundary), "lspb")
-    assert error.value.field == f"{field}.stick" and error.value.value == 0.05
+    if field == "start_velocity":      # a moving start is planned when it lies along the path
+        assert error.value.field == field and "does not lie along the path" in str(error.value)
+    else:
+        assert error.value.field == f"{field}.stick" and error.value.value == 0.05
+
+
+class MovingBruteForce(BruteForce):
+    """The shortest trapezoid from path rate ``v0`` with its first phase at s'' = ``a1``, by a
+    search over the cruise rate v and the brake acceleration a2, every limit checked at time
+    samples of the three phases (s'' = a1 until s' = v, cruise, s'' = -a2 to rest at s = 1)."""
+
+    def __init__(self, machine, path, limits, v0, a1):
+        super().__init__(machine, path, limits)
+        self.v0, self.a1 = v0, a1
+
+    def law_feasible(self, v, a2, points=TIME_POINTS):
+        v0, a1 = self.v0, self.a1
+        t1 = np.zeros_like(v) if a1 == 0 else (v - v0) / a1
+        x1 = v0 * t1 + 0.5 * a1 * t1**2
+        x2 = v**2 / (2 * a2)
+        tc = (1.0 - x1 - x2) / v
+        duration = t1 + tc + v / a2
+        u = np.linspace(0.0, 1.0, points)
+        eps = 1e-12
+        edges = np.stack([t1 * (1 - eps), t1 * (1 + eps), (t1 + tc) * (1 - eps),
+                          (t1 + tc) * (1 + eps)], axis=1)
+        t = np.clip(np.concatenate([u[None] * duration[:, None], edges], axis=1), 0,
+                    duration[:, None])
+        v_, a2_, t1_, tc_, T, x1_ = (z[:, None] for z in (v, a2, t1, tc, duration, x1))
+        first, brake = t < t1_, t > t1_ + tc_
+        s = np.where(first, v0 * t + 0.5 * a1 * t**2,
+                     np.where(brake, 1.0 - 0.5 * a2_ * (T - t)**2, x1_ + v_ * (t - t1_)))
+        sd = np.where(first, v0 + a1 * t, np.where(brake, a2_ * (T - t), v_))
+        sdd = np.where(first, a1, np.where(brake, -a2_, 0.0))
+        position = np.clip(s, 0.0, 1.0) * (self.s.size - 1)
+        i = np.minimum(position.astype(int), self.s.size - 2)
+        w = (position - i)[..., None]
+        c1 = self.first[i] * (1 - w) + self.first[i + 1] * w
+        c2 = self.second[i] * (1 - w) + self.second[i + 1] * w
+        rod_velocity = c1 * sd[..., None]
+        rod_acceleration = c2 * sd[..., None]**2 + c1 * sdd[..., None]
+        limits = self.limits
+        ok = (tc >= 0) & (v > 0)
+        ok &= np.all(rod_velocity <= limits.max_extend_speed, axis=(1, 2))
+        ok &= np.all(-rod_velocity <= limits.max_retract_speed, axis=(1, 2))
+        ok &= np.all(np.abs(rod_acceleration) <= limits.max_acceleration, axis=(1, 2))
+        return ok, duration
+
+    def shortest_for_rates(self, v):
+        """(R,) shortest feasible duration over the brake acceleration for each cruise rate:
+        the largest a2 found by bisection (a harder brake is shorter) from the softest, which
+        brakes from the end of the first phase."""
+        t1 = np.zeros_like(v) if self.a1 == 0 else (v - self.v0) / self.a1
+        x1 = self.v0 * t1 + 0.5 * self.a1 * t1**2
+        inside = x1 < 1.0 - 1e-9              # the first phase ends before the path does
+        low = np.where(inside, v**2 / (2 * np.maximum(1.0 - x1, 1e-9)) * (1 + 1e-12), 1.0)
+        high = np.full(v.size, 1e4)
+        ok_low = self.law_feasible(v, low)[0] & inside
+        while np.max(high / low) > 1 + 1e-9:
+            middle = np.sqrt(low * high)
+            good = self.law_feasible(v, middle)[0]
+            low, high = np.where(good, middle, low), np.where(good, high, middle)
+        return np.where(ok_low, self.law_feasible(v, low)[1], np.inf)
+
+    def shortest(self):
+        if self.a1 == 0:
+            return float(self.shortest_for_rates(np.array([self.v0]))[0])
+        end = np.sqrt(max(self.v0**2 + 2 * self.a1, 0.0))   # s' if the first phase lasted
+        held = self.v0 + self.a1 * START_HOLD                 # s' after the least hold
+        low, high = (held, end) if self.a1 > 0 else (max(end, 1e-3), held)
+        rates = np.linspace(low, high, 81)
+        for _ in range(5):
+            durations = self.shortest_for_rates(rates)
+            i = int(np.argmin(durations))
+            rates = np.linspace(rates[max(i - 1, 0)], rates[min(i + 1, rates.size - 1)], 21)
+        return float(np.min(durations))
+
+
+def _replan(machine, sample):
+    """(the levelling plan, the rest of its line from its state at ``sample`` as a problem)."""
+    first = plan(_cartesian(machine, LEVELLING), "lspb")
+    joints = first.joints
+    x, y = first.tip[sample, :2]
+    line = dataclasses.replace(LEVELLING, start=(float(x), float(y)))
+    return first, dataclasses.replace(
+        _cartesian(machine, line),
+        boundary=BoundaryState(start_velocity=joints.qd[sample],
+                               start_acceleration=joints.qdd[sample]))
+
+
+@pytest.mark.parametrize("sample", [40, 200, 400])
+def test_lspb_from_a_moving_start_is_the_shortest_trapezoid(machine, sample):
+    """Replans from states of the levelling plan (accelerating, cruising, braking) onto the rest
+    of the line: the start state is held (its acceleration for ``START_HOLD`` at least), and the
+    duration is within 0.1 % of the brute-force search over the cruise rate and the brake,
+    nothing over a limit."""
+    first, problem = _replan(machine, sample)
+    result = plan(problem, "lspb")
+    np.testing.assert_allclose(result.joints.qd[0], first.joints.qd[sample], atol=1e-12)
+    np.testing.assert_allclose(result.joints.qdd[0], first.joints.qdd[sample], atol=1e-9)
+    trapezoid = result.diagnostics.trapezoids[0]
+    path = TipFollowingPath(machine, problem.path.segments[0])
+    oracle = MovingBruteForce(machine, path, problem.limits, trapezoid.start_rate,
+                              trapezoid.blend_acceleration).shortest()
+    assert result.duration >= oracle * (1 - 1e-3)
+    assert result.duration <= oracle * (1 + 1e-3), (result.duration, oracle)
+    assert_valid_plan(problem, result, "lspb")      # every limit on a grid 20 times denser
+
+
+def test_lspb_refuses_what_a_trapezoid_from_a_moving_start_cannot_hold(machine):
+    _first, problem = _replan(machine, 100)
+    shortest = plan(problem, "lspb").duration
+    with pytest.raises(InvalidProblem) as error:        # a duration would stretch the start
+        plan(dataclasses.replace(problem, duration=shortest * 1.1), "lspb")
+    assert error.value.field == "duration" and error.value.limit == pytest.approx(shortest)
+    with pytest.raises(InvalidProblem) as error:        # it ends at rest
+        plan(dataclasses.replace(problem, boundary=dataclasses.replace(
+            problem.boundary, end_velocity=np.array([0.0, 0.05, 0.0]))), "lspb")
+    assert error.value.field == "end_velocity.stick"
