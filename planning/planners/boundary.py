@@ -67,6 +67,10 @@ def check_boundary_state(machine: Machine, waypoints: np.ndarray, boundary: Boun
                     field=f"{name}_velocity", value=float(flow), limit=limits.max_pump_flow)
 
 
+START_HOLD = 1e-4
+"""s: the least time a moving start's path acceleration is held by the methods whose laws step
+in acceleration (LSPB, TOPP-RA), as ``jerk_limited`` holds a start jerk; after it the law may
+step, as at any of its switches."""
 ALONG_TOLERANCE = 1e-6
 """Relative miss (of the given rate's size, plus 1e-9 absolute) allowed for a rate said to lie
 along the path: a previous plan's samples, printed in shortest round-trip form, miss by ~1e-15."""

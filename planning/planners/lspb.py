@@ -42,7 +42,7 @@ from planning.planners.path_following import (MARGIN, Segment, full_coefficients
                                               path_coefficients, plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
-from planning.planners.boundary import path_rates
+from planning.planners.boundary import START_HOLD, path_rates
 from planning.planners.sampling import limit_ratio, shortest_by_scaling
 
 NAME = "lspb"
@@ -159,9 +159,6 @@ def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, 
     return segment.law, segment.shortest, rates
 
 
-START_HOLD = 1e-4
-"""s: the least time a moving start's path acceleration is held (as ``jerk_limited`` holds a
-start jerk); after it the trapezoid may step to another, as at any of its switches."""
 ROUND_OFF_ACCELERATION = 1e-9
 """A start path acceleration below this times s'^2 is a cruise (a previous plan's samples carry
 round-off of ~1e-16)."""

@@ -22,14 +22,14 @@ import dataclasses
 import time
 
 import numpy as np
-from numba import njit
 
 from planning.constraints import PathPoints, path_forces, planned_limits, rows_at
 from planning.errors import Infeasible, InvalidProblem, SolverFailed
 from planning.paths.joint_paths import (checked_joint_path, checked_tip_following_path,
                                         path_intervals)
-from planning.planners.boundary import rate_along
+from planning.planners.boundary import START_HOLD, path_rates, rate_along
 from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
+from planning.planners.forward_pass import greedy_steps
 from planning.planners.load_limits import check_feasible_at_some_speed
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
                                               path_coefficients, plan_segments)
@@ -302,22 +302,9 @@ def _forward_pass(grid, rows, controllable, x_start: float) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         ceiling = np.where(a > 0, c / a, np.inf)        # u <= ceiling - slope x on a > 0 rows
         slope = np.where(a > 0, b / a, 0.0)
-    return _greedy_steps(np.diff(grid) * 2.0, ceiling, slope,
-                         np.ascontiguousarray(controllable[:, 1]),
-                         np.ascontiguousarray(controllable[:, 0]), float(x_start))
-
-
-@njit(cache=True)
-def _greedy_steps(steps, ceiling, slope, top, bottom, x_start):
-    """The forward pass's loop, compiled (one step is a few dozen float operations)."""
-    x = np.empty(top.size)
-    x[0] = min(x_start, top[0])
-    for i in range(top.size - 1):
-        u = (top[i + 1] - x[i]) / steps[i]
-        for r in range(ceiling.shape[1]):
-            u = min(u, ceiling[i, r] - slope[i, r] * x[i])
-        x[i + 1] = min(max(x[i] + steps[i] * u, bottom[i + 1], 0.0), top[i + 1])
-    return x
+    return greedy_steps(2.0 * np.diff(grid), ceiling, slope,
+                        np.ascontiguousarray(controllable[:, 1]),
+                        np.ascontiguousarray(controllable[:, 0]), float(x_start))
 
 
 def _refine(grid: np.ndarray, over: np.ndarray) -> np.ndarray:
@@ -351,17 +338,41 @@ def toppra_rows(problem: PlanProblem, path, coefficients: "_Coefficients"):
                          seam_rows(problem, path, middles, *coefficients.middles[:2]))
 
 
-def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.0):
+def _held_rows(rows, grid, until: float, acceleration: float):
+    """``rows`` with two more: s'' = ``acceleration`` on every interval that ends by ``until``
+    (u <= it and -u <= -it), nothing elsewhere (0 <= 1)."""
+    a, b, c, x_max = rows
+    held = grid[1:] <= until * (1.0 + 1e-12)
+    held = np.append(held, False)           # the last point has no interval
+    extra_a = np.where(held[:, None], [[1.0, -1.0]], 0.0)
+    extra_c = np.where(held[:, None], [[acceleration, -acceleration]], 1.0)
+    return (np.hstack([a, extra_a]), np.hstack([b, np.zeros_like(extra_a)]),
+            np.hstack([c, extra_c]), x_max)
+
+
+def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.0,
+           hold: float | None = None):
     """toppra's time law along one segment (held within every limit between grid points, by local
     refinement where the exact peak search finds an overshoot), its exact peaks at its own
-    duration, and what it reports."""
+    duration, and what it reports. ``hold``: the path acceleration s'' (1/s^2) held from a
+    moving start for ``START_HOLD`` (a first interval at that s'')."""
     started = time.perf_counter()
     grid = initial_grid(path)
+    held_until = None
+    if hold is not None:
+        held_until = sd_start * START_HOLD + 0.5 * hold * START_HOLD**2
+        if not 0.0 < held_until < 0.5:
+            raise Infeasible("the start_acceleration cannot be held along the path for "
+                             f"{START_HOLD * 1e3:g} ms", field="start_acceleration")
+        later = grid[grid > held_until * (1.0 + 1e-6)]
+        grid = np.concatenate([[0.0, held_until], later])
     coefficients = _Coefficients(problem.machine, path, grid)
     held = held_problem(problem)
     refinements = 0
     while True:
         rows = toppra_rows(held, path, coefficients)
+        if held_until is not None:
+            rows = _held_rows(rows, grid, held_until, hold)
         rates = _toppra_rates(path, grid, rows, sd_start, sd_end)
         found, limits = _exact_peaks(problem, coefficients, rates)
         ratio = np.max(found.per_piece / limits, axis=1)
@@ -370,6 +381,15 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
         grid = _refine(grid, ratio > 1.0 - 0.5 * TOPPRA_MARGIN)
         coefficients = coefficients.refined(grid)
         refinements += 1
+    if held_until is not None:
+        u = np.diff(rates**2) / (2.0 * np.diff(grid))
+        first = grid[1:] <= held_until * (1.0 + 1e-12)
+        miss = np.abs(u[first] - hold).max()
+        if miss > 1e-9 * max(abs(hold), sd_start**2) + 1e-12:
+            raise Infeasible(f"the start path acceleration {hold:.6g} 1/s^2 cannot be held for "
+                             f"{START_HOLD * 1e3:g} ms within the rod limits (the closest is "
+                             f"{u[first][0]:.6g} 1/s^2)", field="start_acceleration",
+                             value=hold, limit=float(u[first][0]))
     law = ConstantAccelerationLaw(grid, rates)
     peaks = cylinder_peaks(found.value)
     return law, peaks, {"toppra_duration": law.duration, "grid_points": int(grid.size),
@@ -377,21 +397,22 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
                         "solve_time": time.perf_counter() - started}
 
 
-def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float]:
-    """The path rates (1/s) at the start and the end that give the boundary joint velocities, or
-    an ``InvalidProblem`` naming a velocity that does not lie along the path (or points
-    backwards), or a boundary acceleration (toppra's law is bang-bang: its s'' is chosen by the
-    limits, so a boundary joint acceleration cannot be held)."""
+def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float, float | None]:
+    """The path rates (1/s) at the start and the end that give the boundary joint velocities,
+    and the start path acceleration to hold (None: not given), or an ``InvalidProblem`` naming
+    a rate that does not lie along the path (or points backwards), an end acceleration, or a
+    start acceleration at rest (toppra's law is bang-bang: its s'' is chosen by the limits)."""
     b = problem.boundary
-    for name in ("start_acceleration", "end_acceleration"):
+    moving = bool(np.any(np.asarray(b.start_velocity, dtype=float)))
+    for name in ("end_acceleration",) + (() if moving else ("start_acceleration",)):
         value = getattr(b, name)
         if np.any(value):
             raise InvalidProblem(
                 f"{name} {np.round(value, 6).tolist()} rad/s^2 cannot be honoured by toppra: its "
                 "time-optimal law chooses s'' at every point from the limits (bang-bang), so the "
-                "joint acceleration at the ends is whatever the limits allow; use quintic or "
-                "min_jerk for a given boundary acceleration", field=name,
-                value=np.asarray(value).tolist(), limit=[0.0, 0.0, 0.0])
+                "joint acceleration at a rest end is whatever the limits allow (a moving start's "
+                "is held for 0.1 ms); use quintic or min_jerk for a given boundary acceleration",
+                field=name, value=np.asarray(value).tolist(), limit=[0.0, 0.0, 0.0])
     rates = []
     for name, path, s in (("start_velocity", paths[0][0], 0.0),
                           ("end_velocity", paths[-1][0], 1.0)):
@@ -406,7 +427,10 @@ def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float]:
                                  "1/s): a path is followed from its start to its end",
                                  field=name, value=velocity.tolist(), limit=0.0)
         rates.append(rate)
-    return rates[0], rates[1]
+    hold = None
+    if moving and np.any(b.start_acceleration):
+        hold = path_rates(paths[0][0], 0.0, b.start_velocity, b.start_acceleration)[1]
+    return rates[0], rates[1], hold
 
 
 def plan(problem: PlanProblem) -> PlanResult:
@@ -419,16 +443,13 @@ def plan(problem: PlanProblem) -> PlanResult:
     (The other methods' durations on the same path: ``benchmarks/planner_comparison.py``.)
     """
     paths = checked_paths(problem)
-    sd_start, sd_end = _boundary_rates(problem, paths)
-    if (sd_start or sd_end) and problem.duration is not None:
-        raise InvalidProblem("toppra plans with boundary velocities are the shortest only: "
-                             "omit duration (stretching the plan in time would change the "
-                             "boundary velocities)", field="duration", value=problem.duration)
+    sd_start, sd_end, hold = _boundary_rates(problem, paths)
     segments, reports = [], []
     for k, (path, tip_path) in enumerate(paths):
         try:
             law, peaks, report = _solve(problem, path, sd_start if k == 0 else 0.0,
-                                        sd_end if k == len(paths) - 1 else 0.0)
+                                        sd_end if k == len(paths) - 1 else 0.0,
+                                        hold if k == 0 else None)
         except (Infeasible, SolverFailed):
             # no motion at all where gravity and soil alone break a limit: say where and why
             check_feasible_at_some_speed(problem, path, path_coefficients(problem, path),
@@ -442,4 +463,12 @@ def plan(problem: PlanProblem) -> PlanResult:
         segments.append(Segment(path, law, shortest, peaks.scaled(1.0 / law.duration),
                                 tip_path))
         reports.append(ToppraReport(**report))
+    if (sd_start or sd_end) and problem.duration is not None:
+        shortest = sum(segment.shortest for segment in segments)
+        if abs(problem.duration - shortest) > 1e-9 * shortest:
+            raise InvalidProblem(
+                f"toppra plans with boundary velocities are the shortest only ({shortest:.6f} s "
+                "here): omit duration (stretching the plan in time would change the boundary "
+                "velocities)", field="duration", value=problem.duration, limit=shortest)
+        problem = dataclasses.replace(problem, duration=None)
     return plan_segments(problem, NAME, segments, PlanDiagnostics(toppra=tuple(reports)))

@@ -18,7 +18,7 @@ from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import StraightJointPath, TipFollowingPath
 from planning.paths.tip_paths import SplinePath
 from planning.planners import plan
-from planning.planners.lspb import START_HOLD
+from planning.planners.boundary import START_HOLD
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
                                        RodLimits)
 from planning.planners.sampling import limit_ratio, rod_peaks

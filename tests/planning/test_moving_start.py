@@ -79,9 +79,11 @@ def _replan(machine, method, previous, k, new_path):
     return problem, plan(problem, method)
 
 
-@pytest.mark.parametrize("method", ["quintic"])
+@pytest.mark.parametrize("method", ["quintic", "lspb", "toppra"])
 @pytest.mark.parametrize("fraction", [0.1, 0.5, 0.8])
 def test_a_replan_onto_a_new_line_is_continuous(machine, method, fraction):
+    """Continuous in q, q', q'' (LSPB and TOPP-RA hold the start path acceleration for
+    ``START_HOLD``, then step as their laws do), and every limit held on a dense grid."""
     first = plan(_problem(machine, LEVEL), method)
     k = int(fraction * first.joints.t.size)
     x, y, psi = first.tip[k]
@@ -95,6 +97,30 @@ def test_a_replan_onto_a_new_line_is_continuous(machine, method, fraction):
     assert np.abs(second.joints.qd[-1]).max() < 1e-12       # and it ends at rest
     assert second.diagnostics.max_path_error < 1e-9
     assert_valid_plan(problem, second, method)
+
+
+@pytest.mark.parametrize("fraction", [0.1, 0.5, 0.9])
+def test_a_toppra_replan_onto_the_rest_of_its_line_takes_what_was_left(machine, fraction):
+    """From its own state at t, onto the rest of the same line, TOPP-RA takes the first plan's
+    remaining time to 0.1 % (the rest of a time-optimal motion is time-optimal; the first plan
+    is within 0.5 % of an independent phase-plane optimum, test_time_optimal_oracle.py), holding
+    the start's path acceleration for the first 0.1 ms."""
+    first = plan(_problem(machine, LEVEL), "toppra")
+    k = int(fraction * first.joints.t.size)
+    x, y, psi = first.tip[k]
+    problem, second = _replan(machine, "toppra", first, k, replace(LEVEL, start=(x, y)))
+    remaining = first.duration - first.joints.t[k]
+    assert abs(second.duration - remaining) <= 1e-3 * remaining, (second.duration, remaining)
+    assert second.diagnostics.toppra[0].grid_points > 2
+    # the first 0.1 ms moves as the first plan did from that state (the same s''), sampled at
+    # the same instants
+    dense = plan(replace(problem, sample_time=1e-5, max_samples=10**7), "toppra")
+    before = plan(replace(_problem(machine, LEVEL), sample_time=1e-5, max_samples=10**7),
+                  "toppra")
+    early = np.nonzero(dense.joints.t <= 0.99e-4)[0]
+    start = int(round(first.joints.t[k] / 1e-5))
+    assert np.abs(dense.joints.qdd[early] - before.joints.qdd[start + early]).max() < 1e-6 * max(
+        1.0, np.abs(first.joints.qdd[k]).max())
 
 
 def test_a_replan_onto_the_rest_of_a_parabola_is_continuous(machine):
