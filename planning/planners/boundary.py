@@ -174,3 +174,50 @@ def shortest_feasible(feasible, longest: float, what: str, value=None,
         middle = 0.5 * (low + high)
         low, high = (low, middle) if feasible(middle) else (middle, high)
     return float(high)
+
+
+def shortest_by_root(excess, longest: float, what: str, value=None,
+                     guess: float | None = None) -> float:
+    """As ``shortest_feasible``, for ``feasible(duration) = excess(duration) <= 0`` with
+    ``excess`` continuous where it changes sign (a peak over its limit, minus 1): the bracket
+    as there, then Brent's method to 1e-7 relative instead of bisection (a handful of
+    evaluations instead of about twenty), and the feasible end of what it finds."""
+    from scipy.optimize import brentq
+
+    memo = {}
+
+    def at(duration: float) -> float:
+        if duration not in memo:
+            memo[duration] = float(excess(duration))
+        return memo[duration]
+
+    def feasible(duration: float) -> bool:
+        return at(duration) <= 0.0
+
+    low = high = None
+    if guess is not None and feasible(guess):
+        high = guess
+        while high > 1e-3:
+            if not feasible(high / 1.25):
+                low = high / 1.25
+                break
+            high /= 1.25
+        else:
+            return float(high)
+    elif guess is not None:
+        low = guess
+        while low * 1.25 <= longest:
+            if feasible(low * 1.25):
+                high = low * 1.25
+                break
+            low *= 1.25
+    if high is None:
+        return shortest_feasible(feasible, longest, what, value)
+    excess_low, excess_high = at(low), at(high)
+    if not (np.isfinite(excess_low) and np.isfinite(excess_high)) or excess_high == 0.0:
+        return shortest_feasible(feasible, longest, what, value, guess=high)
+    root = brentq(at, low, high, xtol=1e-7 * high, rtol=1e-12)
+    for candidate in (root, root * (1.0 + 2e-7)):
+        if candidate < high and feasible(candidate):
+            return float(candidate)
+    return float(high)

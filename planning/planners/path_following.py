@@ -104,6 +104,8 @@ def path_coefficients(problem: PlanProblem, path: JointPathOfS,
     """The path's rod coefficients on ``points`` evenly spaced values of s (a sub-grid of the
     cached ``COEFFICIENT_POINTS`` grid when it divides it)."""
     full = full_coefficients(problem.machine, path)
+    if points == COEFFICIENT_POINTS:
+        return full                  # the kept object, with its interpolating spline
     stride, rest = divmod(COEFFICIENT_POINTS - 1, points - 1)
     if rest:
         s = np.linspace(0.0, 1.0, points)

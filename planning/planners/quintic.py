@@ -25,7 +25,8 @@ from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import ANGLE_ROUND_OFF, check_joint_angles
 from planning.machine.model import JOINTS
 from planning.paths.joint_paths import checked_tip_following_path
-from planning.planners.boundary import check_boundary_state, path_rates, shortest_feasible
+from planning.planners.boundary import (check_boundary_state, path_rates, shortest_by_root,
+                                        shortest_feasible)
 from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.load_limits import motion_force_peaks, motion_reason, motion_stretch
 from planning.planners.load_limits import load_stretch
@@ -209,8 +210,9 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
     end = path_rates(paths[-1][0], 1.0, b.end_velocity, b.end_acceleration, end="end")[:2]
     ends = [(start if i == 0 else (0.0, 0.0), end if i == len(paths) - 1 else (0.0, 0.0))
             for i in range(len(paths))]
-    shortest = [_shortest_on_path(problem, path, tip_path, *rates)
-                for (path, tip_path), rates in zip(paths, ends)]
+    exact = [{} for _ in paths]     # each segment's exact unit peaks by duration, as searched
+    shortest = [_shortest_on_path(problem, path, tip_path, *rates, exact=found)
+                for (path, tip_path), rates, found in zip(paths, ends, exact)]
     total = sum(shortest)
     duration = problem.duration if problem.duration is not None else total
     if duration < total * (1.0 - 1e-12):
@@ -219,11 +221,12 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
                          f"{math.ceil(total * 1e4) / 1e4:.4f} s", field="duration",
                          value=duration, limit=total)
     segments = []
-    for (path, tip_path), rates, fastest in zip(paths, ends, shortest):
-        share = fastest * duration / total
+    for (path, tip_path), rates, fastest, found in zip(paths, ends, shortest, exact):
+        share = fastest if problem.duration is None else fastest * duration / total
         law = QuinticLaw() if rates == ((0.0, 0.0), (0.0, 0.0)) else MovingQuinticLaw(share,
                                                                                        *rates)
-        peaks = unit_peaks(problem, path, law)
+        peaks = found.get(share) if isinstance(law, MovingQuinticLaw) else None
+        peaks = peaks if peaks is not None else unit_peaks(problem, path, law)
         if isinstance(law, MovingQuinticLaw) and duration >= total and not _moves_forward(law):
             raise Infeasible(f"over {duration:.4f} s the quintic from this boundary state would "
                              f"move backwards along the path: give a shorter duration (the "
@@ -240,38 +243,55 @@ def _moves_forward(law) -> bool:
     return bool(np.all(rate >= -1e-12) and s.min() >= -1e-12 and s.max() <= 1.0 + 1e-12)
 
 
-def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end) -> float:
+def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end,
+                      exact: dict | None = None) -> float:
     """The shortest duration (s) of the quintic s(t) along ``path`` with path rates (s', s'')
     ``start`` and ``end``: by scaling from rest, else by search (the dynamic limits of a planned
     load included: ``plan_segments`` would stretch a segment that breaks them, and a moving
-    law cannot be stretched)."""
-    from_rest = shortest_by_scaling(unit_peaks(problem, path, QuinticLaw()), problem.limits,
-                                    PATH_MARGIN)
+    law cannot be stretched). ``exact``: filled with the exact unit peaks of the moving laws
+    checked, by duration (s), for the plan to reuse."""
     if start == (0.0, 0.0) and end == (0.0, 0.0):
-        return from_rest
+        return shortest_by_scaling(unit_peaks(problem, path, QuinticLaw()), problem.limits,
+                                   PATH_MARGIN)
+    exact_peaks = {} if exact is None else exact
+    # the search starts from the rest-to-rest quintic's shortest (its grid peaks: a guess)
+    from_rest = shortest_by_scaling(_grid_peaks(problem, path, QuinticLaw()), problem.limits,
+                                    PATH_MARGIN)
 
-    def kinematic(duration: float, exact: bool = False) -> bool:
+    def kinematic(duration: float, exact: bool = False) -> float:
+        """The largest peak over its limit, minus the allowed ratio (<= 0: feasible); 1 for a
+        law that would move backwards."""
         law = MovingQuinticLaw(duration, start, end)
-        peaks = unit_peaks(problem, path, law) if exact else _grid_peaks(problem, path, law)
+        if not _moves_forward(law):
+            return 1.0
+        if exact:
+            peaks = exact_peaks[duration] = unit_peaks(problem, path, law)
+        else:
+            peaks = _grid_peaks(problem, path, law)
         ratio, _reason = limit_ratio(peaks.scaled(duration), problem.limits)
-        return ratio <= (FEASIBLE_RATIO if exact else 1.0 - GRID_MARGIN) and _moves_forward(law)
+        return ratio - (FEASIBLE_RATIO if exact else 1.0 - GRID_MARGIN)
 
-    def dynamic(duration: float) -> bool:
+    def dynamic(duration: float) -> float:
+        """The planned load's least stretch over the duration, minus 1 (<= 0: feasible)."""
         law = MovingQuinticLaw(duration, start, end)
         return load_stretch(problem, path, law, path_coefficients(problem, path),
-                            dense_times(law), tip_path) * (1.0 + GRID_MARGIN) <= duration
+                            dense_times(law), tip_path) * (1.0 + GRID_MARGIN) / duration - 1.0
 
-    # The search on the path's cached rod coefficients at a grid margin; the exact peaks (dearer)
-    # and the planned load's limits (dearer still) once at its answer, and on from there when
-    # they bind.
+    # The search on the path's kept rod coefficients at a grid margin, then with the planned
+    # load's limits (on the law's grid too) from its answer; the exact peaks (dearest) once at
+    # the answer, and on from there only when they bind. Each by a root of the excess over
+    # the limits (Brent's method).
     what = "this moving start or end along the path"
-    shortest = shortest_feasible(kinematic, MAX_DURATION, what, problem.duration,
-                                 guess=from_rest)
-    if kinematic(shortest, exact=True) and dynamic(shortest):
+    longest = MAX_DURATION
+    shortest = shortest_by_root(kinematic, longest, what, problem.duration, guess=from_rest)
+    if dynamic(shortest) > 0.0:
+        shortest = shortest_by_root(lambda duration: max(kinematic(duration), dynamic(duration)),
+                                    longest, what, problem.duration, guess=shortest)
+    if kinematic(shortest, exact=True) <= 0.0:
         return shortest
-    return shortest_feasible(lambda duration: kinematic(duration, exact=True)
-                             and dynamic(duration), MAX_DURATION, what,
-                             problem.duration, guess=shortest)
+    return shortest_by_root(lambda duration: max(kinematic(duration, exact=True),
+                                                 dynamic(duration)),
+                            longest, what, problem.duration, guess=shortest)
 
 
 def _grid_peaks(problem: PlanProblem, path, law) -> CylinderPeaks:
