@@ -37,9 +37,12 @@ from planning.errors import Infeasible, InvalidProblem
 from planning.interpolation.time_laws import TrapezoidLaw
 from planning.paths.joint_paths import checked_tip_following_path, straight_joint_path
 from planning.machine.model import JOINTS
+from planning.constraints import PathPoints, path_forces, planned_limits, rows_at
 from planning.planners.diagnostics import PlanDiagnostics, TrapezoidRates
-from planning.planners.path_following import (MARGIN, Segment, full_coefficients,
-                                              path_coefficients, plan_segments, unit_peaks)
+from planning.planners.load_limits import load_stretch
+from planning.planners.path_following import (GRID_MARGIN, MARGIN, Segment, dense_times,
+                                              full_coefficients, path_coefficients,
+                                              plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.boundary import START_HOLD, path_rates
@@ -162,7 +165,7 @@ def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, 
 ROUND_OFF_ACCELERATION = 1e-9
 """A start path acceleration below this times s'^2 is a cruise (a previous plan's samples carry
 round-off of ~1e-16)."""
-MOVING_TIGHTENING = (1e-9, 1e-6, 1e-4, 1e-3, 1e-2)
+MOVING_TIGHTENING = (1e-9, 1e-6, 1e-4, 1e-3, 1e-2, 3e-2, 1e-1)
 """Relative tightenings of the limits in the moving-start search, tried in turn until the exact
 peaks of its trapezoid are within the limits (a grid search can cross them between points)."""
 
@@ -202,7 +205,7 @@ def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: floa
 
     full = full_coefficients(problem.machine, path)
     for tightening in MOVING_TIGHTENING:
-        x, y, v = _moving_search(problem.limits, full, rate, acceleration, 1.0 - tightening)
+        x, y, v = _moving_search(problem, path, full, rate, acceleration, 1.0 - tightening)
         grid, rates = [0.0], [rate]
         for point, value in ((x, v), (y, v)):
             if point > grid[-1]:
@@ -213,7 +216,8 @@ def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: floa
         law = ConstantAccelerationLaw(np.array(grid), np.array(rates))
         peaks = unit_peaks(problem, path, law)
         ratio, _ = limit_ratio(peaks.scaled(law.duration), problem.limits)
-        if ratio <= 1.0 + MARGIN:
+        dynamic = load_stretch(problem, path, law, full, dense_times(law), tip_path)
+        if ratio <= 1.0 + MARGIN and dynamic * (1.0 + GRID_MARGIN) <= law.duration:
             break
     else:
         raise Infeasible("no trapezoid from this start_velocity keeps the rod limits along the "
@@ -222,41 +226,46 @@ def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: floa
                            blend_fraction=law.starts[1] if law.starts.size > 2 else 0.0,
                            start_rate=rate, brake_start=y,
                            brake_acceleration=v * v / (2.0 * (1.0 - y)) if y < 1.0 else 0.0)
-    return Segment(path, law, law.duration, peaks, tip_path), rates
+    return Segment(path, law, law.duration, peaks, tip_path, moving=True), rates
 
 
-def _moving_search(limits, full, v0: float, a1: float, factor: float):
-    """(x, y, v) of the shortest moving-start trapezoid (``moving_trapezoid``) on the grid of the
-    path's coefficients ``full``, the limits times ``factor``."""
-    s, c1, c2 = full.s, full.velocity, full.curvature
-    speed_limit = np.where(c1 >= 0, limits.max_extend_speed, limits.max_retract_speed) * factor
-    a_max = limits.max_acceleration * factor
-    flow = None if limits.max_pump_flow is None else limits.max_pump_flow * factor
+def _moving_bounds(problem, path, s, c1, c2, v0: float, a1: float, factor: float):
+    """At points s (M,) of ``path`` with rod coefficients c1, c2: whether the first phase
+    (u = a1, x = v0^2 + 2 a1 s) keeps every planned limit's rows (``planning.constraints``,
+    bounds times ``factor``), and the range [low, high] of v^2 a cruise (u = 0, x = v^2) and of
+    a a brake (u = -a, x = 2 a (1 - s)) may have there (M,) each."""
+    forces = None
+    constraints = planned_limits(problem)
+    if len(constraints) > 3:
+        forces = path_forces(problem.machine, path, problem.load, s)
+    rows = rows_at(constraints, PathPoints(c1, c2, forces))
+    a, b, bound = rows.a, rows.b, rows.bound * np.where(rows.bound > 0, factor, 1.0)
+    x = v0 * v0 + 2.0 * a1 * s
+    first = (x > 0) & np.all(a * a1 + b * x[:, None] <= bound, axis=1)
 
-    def bounds(s, c1, c2):
-        """(largest s'^2 by speed and flow, largest brake a, largest cruise v^2) at points."""
-        extending = c1 >= 0
-        limit = np.where(extending, limits.max_extend_speed, limits.max_retract_speed) * factor
-        rate = np.abs(c1)
+    def interval(k):
+        """[low, high] of z with k z <= bound on every row (high < low: none)."""
         with np.errstate(divide="ignore", invalid="ignore"):
-            square = _row_min((limit / rate) ** 2)
-            if flow is not None:
-                area = np.where(extending, limits.piston_area, limits.annulus_area)
-                square = np.minimum(square, (flow / _row_sum(area * rate)) ** 2)
-            brake = np.minimum(square / (2.0 * (1.0 - s)),
-                               _row_min(a_max / np.abs(2.0 * c2 * (1.0 - s[:, None]) - c1)))
-            cruise = np.minimum(square, _row_min(a_max / np.abs(c2)))
-        return square, brake, cruise
+            ratio = bound / k
+        high = np.min(np.where(k > 0, ratio, np.inf), axis=1)
+        low = np.max(np.where(k < 0, ratio, 0.0), axis=1)
+        impossible = np.any((k == 0) & (bound < 0), axis=1)
+        return low, np.where(impossible, -np.inf, high)
 
-    square, brake, cruise = bounds(s, c1, c2)
-    del speed_limit
-    # the first phase, fixed by the start: where it would break a limit it must have ended
-    x2 = v0 * v0 + 2.0 * a1 * s
-    first_ok = (x2 > 0) & (x2 <= square) & np.all(
-        np.abs(c2 * x2[:, None] + c1 * a1) <= a_max, axis=1)
+    cruise = interval(b)
+    brake = interval(2.0 * b * (1.0 - s)[:, None] - a)
+    return first, cruise, brake
+
+
+def _moving_search(problem, path, full, v0: float, a1: float, factor: float):
+    """(x, y, v) of the shortest moving-start trapezoid (``moving_trapezoid``) on the grid of the
+    path's coefficients ``full``, every planned limit's rows times ``factor``."""
+    s = full.s
+    first_ok, (cruise_low, cruise_high), (brake_low, brake_high) = _moving_bounds(
+        problem, path, s, full.velocity, full.curvature, v0, a1, factor)
     if not first_ok[0]:
-        raise Infeasible("the start_velocity and start_acceleration alone break a rod limit "
-                         "at the start of the path", field="start_velocity")
+        raise Infeasible("the start_velocity and start_acceleration alone break a limit at the "
+                         "start of the path", field="start_velocity")
     fail = int(np.argmin(first_ok)) if not first_ok.all() else s.size
     # the first phase ends at x: held START_HOLD at least, within the grid points it keeps
     hold = v0 * START_HOLD + 0.5 * a1 * START_HOLD**2
@@ -264,22 +273,25 @@ def _moving_search(limits, full, v0: float, a1: float, factor: float):
     x = np.array([0.0]) if a1 == 0.0 else np.concatenate([[hold], kept[kept > hold]])
     if a1 != 0.0 and hold > kept[-1]:
         raise Infeasible(f"the start_acceleration cannot be held along the path for "
-                         f"{START_HOLD * 1e3:g} ms without breaking a rod limit",
+                         f"{START_HOLD * 1e3:g} ms without breaking a limit",
                          field="start_acceleration")
     v2 = v0 * v0 + 2.0 * a1 * x
     ends = np.searchsorted(s, x)               # the first grid point at or after each x
-    # the latest brake start y >= x for each x: cruise v^2 <= cruise(s) on [x, y], and
-    # v^2 <= 2 (1 - y) min(brake over [y, 1]) (the brake from y within its rows)
-    reach = 2.0 * (1.0 - s) * np.minimum.accumulate(brake[::-1])[::-1]
+    # the latest brake start y >= x for each x: the cruise's v^2 within its range on [x, y],
+    # and the brake from y, a = v^2 / (2 (1 - y)), within the brake's range on [y, 1]
+    room = 2.0 * (1.0 - s)
+    reach_high = room * np.minimum.accumulate(brake_high[::-1])[::-1]
+    reach_low = room * np.maximum.accumulate(brake_low[::-1])[::-1]
     n = s.size
     index = np.arange(n)
-    ok = (index[None, :] >= ends[:, None]) & (reach[None, :] >= v2[:, None])
-    broken = (index[None, :] >= ends[:, None]) & (cruise[None, :] < v2[:, None])
+    after = index[None, :] >= ends[:, None]
+    ok = after & (reach_high[None, :] >= v2[:, None]) & (reach_low[None, :] <= v2[:, None])
+    broken = after & ((cruise_high[None, :] < v2[:, None]) | (cruise_low[None, :] > v2[:, None]))
     first_break = np.where(broken.any(axis=1), np.argmax(broken, axis=1), n)
     ok &= index[None, :] < first_break[:, None]
     has = ok.any(axis=1)
     if not has.any():
-        raise Infeasible("no trapezoid from this start_velocity keeps the rod limits along the "
+        raise Infeasible("no trapezoid from this start_velocity keeps the limits along the "
                          "path: it cannot brake to rest by the path's end",
                          field="start_velocity")
     latest = n - 1 - np.argmax(ok[:, ::-1], axis=1)
@@ -295,11 +307,14 @@ def _moving_search(limits, full, v0: float, a1: float, factor: float):
         low, high = yb, float(s[m + 1])
         for _ in range(30):
             middle = 0.5 * (low + high)
-            points = np.array([middle])
-            c1m, c2m = full.at(points)
-            sq_m, brake_m, cruise_m = bounds(points, c1m, c2m)
-            room = min(float(brake_m[0]), float(brake[m + 1:].min()))
-            if vb * vb <= 2.0 * (1.0 - middle) * room and vb * vb <= float(cruise_m[0]):
+            point = np.array([middle])
+            c1, c2 = full.at(point)
+            _, (c_low, c_high), (b_low, b_high) = _moving_bounds(problem, path, point, c1, c2,
+                                                                 v0, a1, factor)
+            a = vb * vb / (2.0 * (1.0 - middle))
+            if (min(b_high[0], brake_high[m + 1:].min()) >= a
+                    and max(b_low[0], brake_low[m + 1:].max()) <= a
+                    and c_low[0] <= vb * vb <= c_high[0]):
                 low = middle
             else:
                 high = middle

@@ -59,6 +59,7 @@ class Segment:
     shortest: float
     peaks: CylinderPeaks
     tip_path: object = None   # the tip path it follows, for the path error; None in joint space
+    moving: bool = False      # it starts or ends moving: its law cannot be stretched in time
 
 
 @dataclass(frozen=True, eq=False)
@@ -271,7 +272,18 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
         factor = load_stretch(problem, seg.path, seg.law,
                               full_coefficients(problem.machine, seg.path), dense_times(seg.law),
                               seg.tip_path) * (1.0 + GRID_MARGIN)
-        if factor > seg.shortest:
+        if factor > seg.shortest and seg.moving:
+            # within the grid check's own margin it is kept (stretching would change its
+            # boundary rates); beyond it the planner broke a dynamic limit
+            if factor > seg.shortest * (1.0 + 2.0 * GRID_MARGIN):
+                from planning.planners.load_limits import segment_reason
+                raise SolverFailed(
+                    "a plan from a moving state is over a dynamic limit ("
+                    + segment_reason(problem, seg.path, seg.law, seg.shortest,
+                                     full_coefficients(problem.machine, seg.path),
+                                     dense_times(seg.law)) + "); please report it",
+                    field="method")
+        elif factor > seg.shortest:
             seg = dataclasses.replace(seg, shortest=factor)
             reason = i
         out.append(seg)

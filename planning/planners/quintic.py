@@ -232,7 +232,8 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
                              f"move backwards along the path: give a shorter duration (the "
                              f"shortest is {math.ceil(total * 1e4) / 1e4:.4f} s)",
                              field="duration", value=duration, limit=total)
-        segments.append(Segment(path, law, share, peaks, tip_path))
+        segments.append(Segment(path, law, share, peaks, tip_path,
+                                moving=isinstance(law, MovingQuinticLaw)))
     result = plan_segments(replace(problem, duration=None), NAME, segments)
     return replace(result, shortest_duration=total)
 

@@ -460,8 +460,9 @@ def plan(problem: PlanProblem) -> PlanResult:
             shortest = shortest_by_scaling(peaks.scaled(1.0 / law.duration), problem.limits,
                                            MARGIN)
         report["retimed_by"] = shortest / law.duration
+        moving = (k == 0 and sd_start > 0) or (k == len(paths) - 1 and sd_end > 0)
         segments.append(Segment(path, law, shortest, peaks.scaled(1.0 / law.duration),
-                                tip_path))
+                                tip_path, moving))
         reports.append(ToppraReport(**report))
     if (sd_start or sd_end) and problem.duration is not None:
         shortest = sum(segment.shortest for segment in segments)
