@@ -53,8 +53,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        # Worker threads hold the GIL in turns of this length; 1 ms instead of Python's 5 ms keeps
-        # /healthz and short plans answering promptly while long ones compute.
+        # The threads that talk to the worker processes (pickling requests and answers) hold the
+        # GIL in turns of this length; 1 ms instead of Python's 5 ms keeps /healthz prompt.
         sys.setswitchinterval(0.001)
         executor = app.state.executor
         executor.start((warm_up, (app.state.settings,)) if settings.warm_up else None)
@@ -98,7 +98,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
              summary="Readiness: models loaded, every worker process alive and warmed up")
     async def readyz(request: Request):
         ready = request.app.state.ready
-        workers = request.app.state.executor.pool.status()
+        workers = request.app.state.executor.status()
         if ready is None or not workers["ready"]:
             return JSONResponse({"status": "starting", "workers": workers}, status_code=503)
         return {"status": "ready", **ready, "worker_processes": workers["alive"],

@@ -1,19 +1,21 @@
 """Running CPU-bound work off the event loop, bounded in concurrency, in queue length and in time.
 
-Two lanes.
+All planning, kinematics and simulation runs in worker processes (``service/worker.py``) at a
+lower OS priority, never in the web process: pydantic, numpy and the solvers hold the GIL for
+stretches of C code, and in a thread of the web process they stalled the event loop
+(``/healthz``) as much as the loop's own work would. Two lanes of ``concurrency // 2`` worker
+processes each (at least 1), so that slow work never queues fast work behind it:
 
-- Fast work (closed-form plans through at most ``FAST_LANE_WAYPOINTS`` waypoints, kinematics:
-  milliseconds to a few hundred) runs in threads of the web process, at most ``concurrency`` at
-  once. Its size is capped so that it cannot outlast its budget: a thread is never abandoned
-  with work still running in it.
-- Heavy work (optimisers, simulations, and closed-form plans through more waypoints) runs in
-  worker processes (``service/worker.py``) at a lower OS priority, at most ``concurrency // 2``
-  (at least 1) at once: their long stretches of C code holding the GIL then never stall the
-  event loop. The budget bounds the work itself: the optimisers and the simulator check it and
-  stop, and a worker still busy ``GRACE_S`` past its request's deadline is killed and replaced.
-  A heavy request therefore ends, and frees its worker, within budget + ``GRACE_S`` of its
-  arrival (the budget starts when the request arrives: reading, parsing and waiting for a
-  worker count against it; a request still waiting at its deadline is answered then).
+- Fast: closed-form plans through at most ``FAST_LANE_WAYPOINTS`` waypoints and kinematics
+  (milliseconds to a few hundred).
+- Heavy: optimisers, simulations, larger closed-form plans, and large bodies
+  (``service/body.py``).
+
+The budget bounds the work itself: the optimisers and the simulator check it and stop, and a
+worker still busy ``GRACE_S`` past its request's deadline is killed and replaced. A request
+therefore ends, and frees its worker, within budget + ``GRACE_S`` of its arrival (the budget
+starts when the request arrives: reading, parsing and waiting for a worker count against it; a
+request still waiting at its deadline is answered then).
 
 Each lane lets at most ``queue_limit`` requests wait; one more is answered 503 ``overloaded`` at
 once, with ``Retry-After``. A worker that dies while idle is replaced in the background (warmed
@@ -47,12 +49,12 @@ GRACE_S = 0.5
 """Seconds past a request's budget before it is answered 503 and its worker process killed."""
 
 HEAVY_METHODS = frozenset({"toppra", "min_jerk", "jerk_limited", "simulate"})
-"""Methods whose work always runs in worker processes."""
+"""Methods whose work always runs in the heavy lane."""
 
 FAST_LANE_WAYPOINTS = 32
-"""Most waypoints of a closed-form plan computed in the web process; more go to a worker process.
-At this size the slowest closed-form plan takes about 0.2 s on a loaded 2-core machine
-(``python -m benchmarks.hostile``), well inside the smallest budget the settings allow (1 s)."""
+"""Most waypoints of a closed-form plan in the fast lane; more go to the heavy lane. At this size
+the slowest closed-form plan takes about 0.2 s on a loaded 2-core machine
+(``python -m benchmarks.hostile``), so the fast lane's queue stays short."""
 
 RETRY_AFTER_S = 1
 """Seconds a shed request is told to wait before retrying."""
@@ -285,50 +287,52 @@ class WorkerPool:
 
 
 class Executor:
-    """Runs blocking work in the bounded thread lane or the worker-process lane, timing it and
+    """Runs blocking work in the fast or the heavy lane's worker processes, timing it and
     counting its failures."""
 
     def __init__(self, concurrency: int, metrics: Metrics, *, queue_limit: int = 8,
                  max_rss_mb: float = 1500.0) -> None:
-        self.threads = anyio.CapacityLimiter(max(1, concurrency))
         self.queue_limit = queue_limit
         self.process_count = max(1, concurrency // 2)
         self.metrics = metrics
         self.pool = WorkerPool(self.process_count, queue_limit, max_rss_mb)
+        """The heavy lane."""
+        self.fast_pool = WorkerPool(self.process_count, queue_limit, max_rss_mb)
+
+    def start(self, warm: tuple[Callable, tuple] | None) -> None:
+        """Start the worker processes, the heavy lane's each running ``warm`` (function, args)
+        first (the fast lane's only import the libraries)."""
+        self.pool.warm = warm
+        self.pool.start()
+        self.fast_pool.start()
+
+    def close(self) -> None:
+        self.pool.close()
+        self.fast_pool.close()
+
+    def status(self) -> dict:
+        """Both lanes' worker processes (``WorkerPool.status``), summed; ``ready`` when all are."""
+        lanes = [self.pool.status(), self.fast_pool.status()]
+        return {"ready": all(lane["ready"] for lane in lanes),
+                **{key: sum(lane[key] for lane in lanes)
+                   for key in ("wanted", "alive", "starting", "idle")}}
 
     @property
     def capacity(self) -> int:
         """Requests both lanes hold at most: running and waiting."""
-        return self.threads.total_tokens + self.process_count + 2 * self.queue_limit
-
-    def start(self, warm: tuple[Callable, tuple] | None) -> None:
-        """Start the worker processes, each running ``warm`` (function, args) first."""
-        self.pool.warm = warm
-        self.pool.start()
-
-    def close(self) -> None:
-        self.pool.close()
-
-    async def run(self, operation: str, method: str, budget_s: float,
-                  work: Callable[[], Any], *, arrived: float | None = None) -> Any:
-        """``work()`` in a thread of this process (bounded work only: it is never abandoned).
-        ``arrived``: when the request arrived (perf_counter, s; now if None), where its budget
-        starts."""
-        if self.threads.statistics().tasks_waiting >= self.queue_limit:
-            self.metrics.failures.labels(operation, method, "Overloaded").inc()
-            raise Overloaded(f"{self.queue_limit} requests already wait for a thread; retry in "
-                             f"{RETRY_AFTER_S} s", field="method", limit=self.queue_limit)
-        return await self._timed(operation, method, budget_s, _deadline(arrived, budget_s),
-                                 lambda: run_sync(work, limiter=self.threads))
+        return 2 * (self.process_count + self.queue_limit)
 
     async def run_in_process(self, operation: str, method: str, budget_s: float,
-                             function: Callable, *args, arrived: float | None = None) -> Any:
-        """``function(*args, seconds left of the budget)`` in a worker process (function and
-        arguments must pickle). The budget starts when the request ``arrived`` (perf_counter, s;
-        now if None): time spent reading, parsing and waiting for a worker counts against it."""
-        deadline = _deadline(arrived, budget_s)
+                             function: Callable, *args, fast: bool = False,
+                             arrived: float | None = None) -> Any:
+        """``function(*args, seconds left of the budget)`` in a worker process of the heavy lane
+        (the fast one if ``fast``); function and arguments must pickle. The budget starts when
+        the request ``arrived`` (perf_counter, s; now if None): time spent reading, parsing and
+        waiting for a worker counts against it."""
+        deadline = (time.perf_counter() if arrived is None else arrived) + budget_s
+        pool = self.fast_pool if fast else self.pool
         return await self._timed(operation, method, budget_s, deadline,
-                                 lambda: self.pool.run(function, args, deadline))
+                                 lambda: pool.run(function, args, deadline))
 
     async def _timed(self, operation: str, method: str, budget_s: float, deadline: float,
                      start) -> Any:
@@ -345,7 +349,3 @@ class Executor:
             raise
         finally:
             self.metrics.solves.labels(operation, method).observe(time.perf_counter() - started)
-
-
-def _deadline(arrived: float | None, budget_s: float) -> float:
-    return (time.perf_counter() if arrived is None else arrived) + budget_s

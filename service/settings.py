@@ -5,7 +5,7 @@ samples, plan and simulation budgets) and the service's own.
 | variable | default | meaning |
 | --- | --- | --- |
 | ``BACKHOE_MAX_BODY_BYTES`` | ``2000000`` | largest request body accepted, bytes (at least 1,000) |
-| ``BACKHOE_CONCURRENCY`` | ``2`` | fast plans computed at once per process (optimisers and simulations: half as many worker processes, at least 1); 1 to 64 |
+| ``BACKHOE_CONCURRENCY`` | ``2`` | worker processes per web process: half for fast work, half for heavy (at least 1 each); 1 to 64 |
 | ``BACKHOE_QUEUE_LIMIT`` | ``8`` | requests that may wait per lane; past it a 503 with ``Retry-After`` at once (0 to 10,000) |
 | ``BACKHOE_WORKER_MAX_RSS_MB`` | ``1500`` | a worker process whose resident memory passes this after a request is replaced, MB (at least 200) |
 | ``BACKHOE_READ_TIMEOUT_S`` | ``10`` | a client that leaves a request body unfinished this long is answered 408, s (0.1 to 600) |

@@ -27,24 +27,32 @@ MAX_POINT_SAMPLES = 10_000
 13 pins (a 10,000-sample answer is about 6 MB of JSON)."""
 
 
+def convert_in_process(settings: Settings, body: KinematicsRequest, _budget_s: float) -> bytes:
+    """The /kinematics answer, in a worker process of the fast lane."""
+    return _converted(settings, body)
+
+
 def convert_from_bytes(settings: Settings, body: bytes, _accept: str | None,
                        _budget_s: float) -> tuple[bytes, str]:
     """The /kinematics answer to a large body, in a worker process (``service/body.py``)."""
-    request = validated(KinematicsRequest, body)
+    return _converted(settings, validated(KinematicsRequest, body)), "application/json"
+
+
+def _converted(settings: Settings, request: KinematicsRequest) -> bytes:
     machine = process_catalog(settings.models_dir).get(request.machine or
                                                        settings.default_machine)
-    return _convert(machine, request), "application/json"
+    return _convert(machine, request)
 
 
 @router.post("/kinematics", operation_id="convert_kinematics", response_model=KinematicsResponse,
              responses=ERRORS, summary="Joint angles <-> cylinder lengths <-> tip poses")
 @large_bodies("kinematics", "plan_budget_s", convert_from_bytes)
 async def convert(body: KinematicsRequest, request: Request) -> Response:
-    machine = resolve_machine(request, body.machine)
+    resolve_machine(request, body.machine)       # a 404 before a worker is kept waiting
     settings = request.app.state.settings
-    content = await request.app.state.executor.run(
-        "kinematics", "batch", settings.plan_budget_s, lambda: _convert(machine, body),
-        arrived=request.state.arrived)
+    content = await request.app.state.executor.run_in_process(
+        "kinematics", "batch", settings.plan_budget_s, convert_in_process, settings, body,
+        fast=True, arrived=request.state.arrived)
     return Response(content, media_type="application/json")
 
 

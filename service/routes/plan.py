@@ -7,7 +7,6 @@ from typing import Union
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import Response
 
-from application.answers import plan_response
 from application.scenarios import scenarios
 from application.schemas.plan import CSV_DESCRIPTION, PlanRequest, PlanResponse, \
     RosJointTrajectory, Scenario
@@ -32,16 +31,10 @@ async def plan(body: PlanRequest, request: Request,
                settings: Settings = Depends(get_settings)) -> Response:
     media = negotiate(request.headers.get("accept"))
     executor, arrived = request.app.state.executor, request.state.arrived
-    method = body.method
-    if method in HEAVY_METHODS or _waypoint_count(body) > FAST_LANE_WAYPOINTS:
-        content = await executor.run_in_process("plan", method, settings.plan_budget_s,
-                                                plan_in_process, settings,
-                                                body, media, arrived=arrived)
-    else:
-        catalog = request.app.state.catalog
-        content = await executor.run("plan", method, settings.plan_budget_s,
-                                     lambda: plan_response(catalog, settings, body, media),
-                                     arrived=arrived)
+    heavy = body.method in HEAVY_METHODS or _waypoint_count(body) > FAST_LANE_WAYPOINTS
+    content = await executor.run_in_process("plan", body.method, settings.plan_budget_s,
+                                            plan_in_process, settings, body, media,
+                                            fast=not heavy, arrived=arrived)
     return Response(content, media_type=MEDIA_TYPES[media])
 
 

@@ -12,6 +12,7 @@ from service.app import create_app
 from service.execution import Executor
 from service.metrics import Metrics
 from service.settings import Settings
+from tests.service import workload
 
 JOINT = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
 
@@ -86,38 +87,40 @@ def test_bodies_over_the_limit_are_refused():
         assert streamed.status_code == 413
 
 
-def test_fast_lane_work_is_never_abandoned():
-    """The thread lane waits for its (size-capped) work rather than leaving it running."""
-    executor = Executor(1, Metrics())
-    finished = []
+@pytest.mark.parametrize("fast", [True, False])
+def test_work_past_its_budget_is_a_503_and_its_worker_is_replaced(fast):
+    """In either lane, work still running 0.5 s past its 1 s budget is answered BudgetExceeded
+    then, and the worker process running it is killed and replaced."""
+    executor = Executor(2, Metrics())
+    executor.start(None)
+    pool = executor.fast_pool if fast else executor.pool
+    try:
+        deadline = time.monotonic() + 120
+        while not executor.status()["ready"]:
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
 
-    def work():
-        time.sleep(0.3)
-        finished.append(True)
+        async def main():
+            worker = await executor.run_in_process("plan", "pid", 5.0, workload.pid, fast=fast)
+            started = time.perf_counter()
+            with pytest.raises(BudgetExceeded):
+                await executor.run_in_process("plan", "slow", 1.0, workload.overrun, fast=fast)
+            return worker, time.perf_counter() - started
 
-    async def main():
-        await executor.run("plan", "slow", 1.0, work)
-        return bool(finished)
-
-    assert anyio.run(main)
-
-
-def test_budget_exceeded_is_a_503(client, monkeypatch):
-    from planning import planners
-
-    def slow(problem):
-        raise BudgetExceeded("optimiser ran past its 0.1 s budget", field="method",
-                             value="quintic", limit=0.1)
-
-    monkeypatch.setitem(planners.PLANNERS, "quintic", slow)
-    response = client.post("/plan", json={"path": JOINT})
-    assert response.status_code == 503
-    assert response.json()["error"]["code"] == "budget_exceeded"
+        worker, elapsed = anyio.run(main)
+        assert 1.0 <= elapsed < 1.5 + 0.25
+        assert worker not in {w.process.pid for w in pool._workers}
+        assert not any(w.process.pid == worker and w.alive() for w in pool._workers)
+    finally:
+        executor.close()
 
 
 def test_a_worker_that_died_idle_is_replaced_without_a_503():
     body = {"scenario": "paper-digging", "method": "toppra", "sample_time": 0.05}
     with TestClient(app_with()) as client:
+        deadline = time.monotonic() + 120   # started (slowly on a loaded machine)
+        while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
+            time.sleep(0.2)
         assert client.post("/plan", json=body).status_code == 200
         pool = client.app.state.executor.pool
         for worker in list(pool._workers):

@@ -26,7 +26,7 @@ def _stop_workers():
     # No lifespan here: start the workers now, not on the first heavy example, and wait for them.
     schema.app.state.executor.start(None)
     deadline = time.monotonic() + 300
-    while not schema.app.state.executor.pool.status()["ready"] and time.monotonic() < deadline:
+    while not schema.app.state.executor.status()["ready"] and time.monotonic() < deadline:
         time.sleep(0.2)
     yield
     schema.app.state.executor.close()
