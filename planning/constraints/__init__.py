@@ -27,7 +27,8 @@ from planning.kinematics.cylinders import cylinder_derivatives
 from planning.paths.prepared import JET_POINTS, derived, grid_jets
 
 __all__ = ["CylinderForce", "FORCE_MARGIN", "OutletPressure", "PRESSURE_MARGIN", "PathPoints",
-           "PumpFlow", "RodAcceleration", "RodMotion", "RodSpeed", "Rows", "Stretch", "VALVE_MARGIN", "ValveCapacity",
+           "PumpFlow", "RodAcceleration", "RodMotion", "RodSpeed", "Rows", "Stretch",
+           "VALVE_MARGIN", "ValveCapacity",
            "dynamic_limits", "kinematic_limits", "motion_points", "path_forces", "rod_motion",
            "shortest_stretch", "worst"]
 
@@ -175,9 +176,10 @@ class ForcePeaks:
                    best[3:6], best[6:9], best[9:12])
 
     @classmethod
-    def of_motion(cls, machine, load: Load, motion, times) -> "ForcePeaks":
+    def of_motion(cls, machine, load: Load, motion, times,
+                  sampled: RodMotion | None = None) -> "ForcePeaks":
         """The peaks of a continuous joint motion (``motion.at(t)`` -> q, q', q'', ...): on
-        ``times`` (s), then every local maximum there within ``REFINE_BAND`` of its signal's
+        ``times`` (s; ``sampled``: the caller's rod motion there, if it has it), then every local maximum there within ``REFINE_BAND`` of its signal's
         largest refined on ``REFINE_ROUNDS`` nested grids around it (the largest value found;
         a peak may be a corner, where an acceleration switches, so no derivative is assumed)."""
         hydraulics = circuit(machine)
@@ -187,7 +189,7 @@ class ForcePeaks:
             return _force_signals(hydraulics, rod_motion(machine, load, q, qd, qdd))
 
         times = np.asarray(times, dtype=float)
-        values = signals_at(times)
+        values = signals_at(times) if sampled is None else _force_signals(hydraulics, sampled)
         best = values.max(axis=0)
         rises = np.zeros_like(values, dtype=bool)     # a local maximum: up to it, not after
         rises[1:-1] = (values[1:-1] > values[:-2]) & (values[1:-1] >= values[2:])

@@ -66,8 +66,8 @@ class CylinderForce:
 
     def rows(self, points: PathPoints) -> Rows:
         upper, lower = force_bounds(points, self.circuit, self.limits)
-        limit = np.concatenate([self.extend + 0.0 * upper.c, self.retract + 0.0 * lower.c],
-                               axis=1)
+        limit = np.concatenate([np.broadcast_to(self.extend, upper.c.shape),
+                                np.broadcast_to(self.retract, lower.c.shape)], axis=1)
         return Rows(np.concatenate([upper.a, -lower.a], axis=1),
                     np.concatenate([upper.b, -lower.b], axis=1),
                     np.concatenate([self.extend - upper.c, self.retract + lower.c], axis=1),

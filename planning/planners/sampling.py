@@ -133,10 +133,10 @@ def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, 
     if problem.load is None:
         forces = None
     else:
-        if forces is None:
-            forces = rod_motion(machine, problem.load, joints.q, joints.qd, joints.qdd).force
+        sampled = rod_motion(machine, problem.load, joints.q, joints.qd, joints.qdd)
+        forces = sampled.force if forces is None else forces
         # the motion's own peaks, refined around the samples' maxima: never below a sample
-        refined = ForcePeaks.of_motion(machine, problem.load, joints.motion, joints.t)
+        refined = ForcePeaks.of_motion(machine, problem.load, joints.motion, joints.t, sampled)
         force_peaks = refined if force_peaks is None else ForcePeaks.worst([force_peaks,
                                                                             refined])
     return PlanResult(method=method, joints=joints, cylinders=cylinders,
