@@ -25,8 +25,9 @@ from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.catalog import MachineCatalog
 from planning.planners import PLANNERS, plan
 from planning.planners.problem import JointPath, PlanProblem, RodLimits
-from planning.planners.time_optimal import (_Coefficients, _rod_constraint, _toppra_path,
-                                            held_problem, initial_grid, toppra_rows)
+from planning.planners.time_optimal import (_Coefficients, held_problem, initial_grid,
+                                            toppra_rows)
+from planning.planners.toppra_library import toppra_solver
 from service.app import create_app
 from service.settings import Settings
 from benchmarks.timing import median_ms
@@ -82,8 +83,6 @@ def main() -> None:
 
     print()
     print(f"{'scenario':16s} {'comparison':44s} {'ours':>9s} {'theirs':>9s} {'ratio':>7s}")
-    import toppra
-
     for name in scenarios:
         request = PlanRequest.model_validate(
             {**client.get("/scenarios").json()[scenarios.index(name)]["request"],
@@ -96,10 +95,7 @@ def main() -> None:
 
         def raw():      # toppra alone with our rows on our first grid (the rows built too)
             rows = toppra_rows(held, path, _Coefficients(machine, path, grid))
-            solver = toppra.algorithm.TOPPRA([_rod_constraint(rows)],
-                                             _toppra_path(path), gridpoints=grid,
-                                             solver_wrapper="seidel")
-            solver.compute_parameterization(0.0, 0.0)
+            toppra_solver(path, grid, rows).compute_parameterization(0.0, 0.0)
 
         ours_ms = median_ms(lambda: plan(problem, "toppra"), args.calls)
         raw_ms = median_ms(raw, args.calls)

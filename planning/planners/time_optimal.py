@@ -1,19 +1,15 @@
-"""Time-optimal motion along a path under the cylinder limits: TOPP-RA (the ``toppra`` library).
+"""Time-optimal motion along a path under the cylinder limits: TOPP-RA.
 
 The geometric path q(s), s in [0, 1], is exact: the inverse kinematics of a Cartesian path (with
 exact derivatives), the straight line between two joint waypoints, or a C4 spline through more.
-The constraints are in cylinder space, written for toppra as one linear constraint on
-(u, x) = (s'', s'^2) per grid point::
-
-    rod acceleration   |c2_j x + c1_j u| <= a_max_j       (c1 = dL/ds, c2 = d2L/ds2 terms)
-    rod speed          c1_j^2 x <= v_max_j(direction)^2   (extend or retract limit by sign(c1))
-    pump flow          (sum_j A_j |c1_j|)^2 x <= Q^2      (piston or annulus area by direction)
-
-discretised by interpolation (enforced at both ends of every interval). Between grid points
-toppra's answer can still exceed a limit slightly (toppra issues #41, #56, #150); ours cannot: the
-time law, constant s'' on each interval, is checked on a dense grid (both sides of every grid
-point) and, if needed, stretched uniformly in time by the exact factor that brings every peak
-within its limit.
+Every limit of ``planning.constraints`` gives linear rows ``a u + b x <= bound`` in
+(u, x) = (s'', s'^2) at each grid point (rod acceleration, rod speed by direction, pump flow;
+with a planned load cylinder force, outlet pressure and valve capacity), held at the start, the
+middle and the end of every grid interval (``interval_rows``). TOPP-RA's two passes are compiled
+(``controllable_sets``, ``forward_pass``; the ``toppra`` library's sets are their test
+reference, ``toppra_library``). Between grid points the law, constant s'' per interval, is
+searched exactly for its peaks; where one exceeds a limit the grid is refined there and the
+problem solved again (``_solve``), never stretched uniformly.
 """
 
 from __future__ import annotations
@@ -29,6 +25,7 @@ from planning.paths.joint_paths import (checked_joint_path, checked_tip_followin
                                         path_intervals)
 from planning.planners.boundary import START_HOLD, path_rates, rate_along
 from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
+from planning.planners.controllable_sets import controllable_sets
 from planning.planners.forward_pass import greedy_steps
 from planning.planners.load_limits import check_feasible_at_some_speed
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
@@ -55,27 +52,6 @@ REFINEMENTS = 4
 SD_FLOOR = 1e-12
 """1/s: the least s' by which a time derivative is divided to give one along s."""
 
-
-
-def _toppra_path(path):
-    """Our path as a toppra geometric path (``__call__(s, order)``, ``dof``, ``path_interval``)."""
-    from toppra.interpolator import AbstractGeometricPath
-
-    class ToppraPath(AbstractGeometricPath):
-        def __call__(self, path_positions, order=0):
-            s = np.atleast_1d(np.asarray(path_positions, dtype=float))
-            values = path.derivatives(s)[order]
-            return values if np.ndim(path_positions) else values[0]
-
-        @property
-        def dof(self):
-            return 3
-
-        @property
-        def path_interval(self):
-            return np.array([0.0, 1.0])
-
-    return ToppraPath()
 
 
 def seam_rows(problem: PlanProblem, path, s, c1, c2) -> tuple[np.ndarray, ...]:
@@ -114,29 +90,6 @@ def interval_rows(grid, rows_at_points, rows_at_middles):
     return (np.hstack([a, mid_last(a_mid, own_a), last(a_end, a)]),
             np.hstack([b, mid_last(bm, own_b), last(b[1:], b)]),
             np.hstack([c, mid_last(cm, own_c), last(c[1:], c)]), x_max)
-
-
-def _rod_constraint(rows):
-    """Rows ``a u + b x <= c`` (N, m) and x bounds (N,) at toppra's grid as a toppra
-    ``LinearConstraint``."""
-    from toppra.constraint import LinearConstraint
-
-    a, b, c, x_max = rows
-    with np.errstate(divide="ignore"):     # rows scaled to a u + b x <= +-1 (or 0): toppra's
-        scale = np.where(c != 0, 1.0 / np.abs(c), 1.0)   # tolerances are absolute
-    a, b, c = a * scale, b * scale, np.sign(c)
-
-    class RodConstraint(LinearConstraint):
-        def __init__(self):
-            super().__init__()
-            self.identical = True      # F and g: the same at every grid point
-
-        def compute_constraint_params(self, _path, gridpoints, *args, **kwargs):
-            m = a.shape[1]
-            x_bound = np.column_stack([np.zeros(a.shape[0]), x_max])
-            return a, b, -c, np.eye(m), np.zeros(m), None, x_bound
-
-    return RodConstraint()
 
 
 X_CAP = 1e12
@@ -271,17 +224,25 @@ def _exact_peaks(problem, coefficients: _Coefficients, rates: np.ndarray):
                     steps=3), limits
 
 
-def _toppra_rates(path, grid, rows, sd_start: float, sd_end: float) -> np.ndarray:
-    """The time-optimal s' (1/s) at the grid points from sd_start to sd_end: toppra's
-    controllable sets (its backward pass), then the greedy forward pass of TOPP-RA written out
-    (the largest u each step that the rows and the next controllable set allow, a closed-form
-    1-D LP). toppra's own forward pass lowers every x by 1e-4 after choosing u, which makes the
-    law's real u on that interval break a braking limit on fine grids."""
-    import toppra
+def scaled_rows(rows):
+    """Rows ``a u + b x <= c`` scaled to bounds of magnitude 1 (or 0), and the x bounds: the
+    form the controllable sets' tolerance (and toppra's absolute ones) are meant for."""
+    a, b, c, x_max = rows
+    with np.errstate(divide="ignore"):
+        scale = np.where(c != 0, 1.0 / np.abs(c), 1.0)
+    return a * scale, b * scale, np.sign(c), x_max
 
-    solver = toppra.algorithm.TOPPRA([_rod_constraint(rows)], _toppra_path(path),
-                                     gridpoints=grid, solver_wrapper="seidel")
-    controllable = solver.compute_controllable_sets(sd_end, sd_end)
+
+def _toppra_rates(grid, rows, sd_start: float, sd_end: float) -> np.ndarray:
+    """The time-optimal s' (1/s) at the grid points from sd_start to sd_end: TOPP-RA's
+    controllable sets (its backward pass, ``controllable_sets``), then its greedy forward pass
+    (the largest u each step that the rows and the next controllable set allow, a closed-form
+    1-D LP). Both compiled; toppra's own forward pass lowers every x by 1e-4 after choosing u,
+    which makes the law's real u on that interval break a braking limit on fine grids."""
+    a, b, c, x_max = scaled_rows(rows)
+    controllable = controllable_sets(2.0 * np.diff(grid), a, b, c,
+                                     np.ascontiguousarray(x_max, dtype=float),
+                                     sd_end**2, sd_end**2)
     if np.isnan(controllable).any():
         raise Infeasible("no motion along the path keeps the rod limits"
                          + (" and reaches the end velocity" if sd_end > 0 else ""),
@@ -373,7 +334,7 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
         rows = toppra_rows(held, path, coefficients)
         if held_until is not None:
             rows = _held_rows(rows, grid, held_until, hold)
-        rates = _toppra_rates(path, grid, rows, sd_start, sd_end)
+        rates = _toppra_rates(grid, rows, sd_start, sd_end)
         found, limits = _exact_peaks(problem, coefficients, rates)
         ratio = np.max(found.per_piece / limits, axis=1)
         if ratio.max() <= 1.0 or refinements == REFINEMENTS:
