@@ -36,7 +36,7 @@ import numpy as np
 from planning.errors import BudgetExceeded, Infeasible, SolverFailed
 from planning.optimisation.checks import (DENSE_POINTS_PER_INTERVAL, DenseCheck, dense_check,
                                           squared_jerk_integral)
-from planning.optimisation.frozen_rows import PASSES
+from planning.optimisation.frozen_rows import PASSES, REPAIRS
 from planning.optimisation.motion import JointMotion, PathMotion
 from planning.optimisation.nlp import NlpSpec
 from planning.optimisation.result import MinJerkResult
@@ -128,7 +128,11 @@ class _Run:
         ``frozen`` rows), solved again from the solution, with the rows taken at its own points,
         until they hold there (``frozen_rows``)."""
         frozen = getattr(self.f, "frozen", None)
-        for _ in range(PASSES + 1):
+        repairable = hasattr(self.f, "dense_row_points")
+        if frozen is not None and repairable:
+            frozen.keep[:] = 1.0
+        passes = repairs = 0
+        while True:
             if frozen is not None:
                 frozen.freeze(*self.f.row_points(x0))
             try:
@@ -141,8 +145,17 @@ class _Run:
             self.iterations += outcome.iterations
             self.solve_time += outcome.wall_time
             self.passes += 1
-            if (frozen is None or not outcome.success
-                    or frozen.holds(*self.f.row_points(outcome.x))):
+            passes += 1
+            if frozen is None or not outcome.success:
+                break
+            points = self.f.row_points(outcome.x)
+            if not frozen.holds(*points):
+                if passes - repairs > PASSES:
+                    break
+            elif (repairable and repairs < REPAIRS
+                  and frozen.repair(points[0], *self.f.dense_row_points(outcome.x))):
+                repairs += 1
+            else:
                 break
             x0 = outcome.x
         return outcome

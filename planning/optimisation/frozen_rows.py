@@ -10,7 +10,11 @@ their slopes in s are taken at the s of each point of the iterate the solve star
     (a + a_s d) u + (b + b_s d) x <= bound + bound_s d,      d = s - s0,
 
 exact to O(d^2). When the rows taken again at the solution's own s do not hold there, the
-problem is solved again from the solution with the rows taken there (``PASSES`` at most). The
+problem is solved again from the solution with the rows taken there (``PASSES`` at most). Where
+they hold at the points but not between them (a row whose coefficients change sharply in s, as
+the outlet chamber's tangent does where it meets the rod speed limit), the two points around
+each breach keep that much less of their bounds (``repair``) and the problem is solved again:
+a local slow-down, not a stretch of the whole plan. The
 slopes are one-sided differences limited to the smaller of the two (zero where they disagree in
 sign), so that a row that jumps (where a rod reverses, the friction and the valve's side change)
 does not get a huge slope from the jump. The limits are never written here: ``rows_at`` is the
@@ -41,6 +45,15 @@ a pass, the same plans on the presets); a row left out that binds is seen by the
 by the dense re-check."""
 SLOPE_STEP = 1e-4
 """Step in s of the one-sided differences that give the rows' slopes."""
+REPAIRS = 6
+"""Most re-solves with the bounds of the points around a breach between points tightened."""
+REPAIR_PER_INTERVAL = 16
+"""Points per interval of a time law at which its frozen rows are checked between points."""
+REPAIR_ABOVE = 1.01
+"""Breach ratio above which a breach between points is repaired: a smaller one costs the plan's
+dense re-check's stretch less (its square root, under 0.5 %) than a re-solve costs time."""
+REPAIR_EXTRA = 1e-2
+"""Relative extra tightening of a repair, so the re-solved breach lands inside its limit."""
 
 
 @dataclass
@@ -55,9 +68,13 @@ class FrozenRows:
     values: np.ndarray = field(init=False)
     """(6, P, R): a, b, bound and their slopes in s, each row scaled by its bound."""
 
+    keep: np.ndarray = field(init=False)
+    """(P,): the share of its bounds each point keeps after the repairs (1: none)."""
+
     def __post_init__(self) -> None:
         self.s0 = np.zeros(self.points)
         self.values = np.zeros((6, self.points, self.count))
+        self.keep = np.ones(self.points)
 
     @classmethod
     def of(cls, rows_at: Callable[[np.ndarray], Rows], points: int,
@@ -106,7 +123,29 @@ class FrozenRows:
     def upper(self, keep: float) -> np.ndarray:
         """(P R,) upper bounds of the rows: each bound times ``keep`` (1 - margin)."""
         bound = self.values[2]
-        return (np.where(bound > 0, keep, 1.0) * bound).ravel()
+        return (np.where(bound > 0, keep * self.keep[:, None], 1.0) * bound).ravel()
+
+    def repair(self, points_s, s, u, x) -> bool:
+        """Tighten the points around each breach of a row between the points: ``points_s``
+        (P,) the points' s at the solution, (s, u, x) (M,) each the solution's law on a dense
+        grid. Each breach of ratio r = (a u + b x) / bound > 1 lowers the share ``keep`` of the
+        two points around it by r (and ``REPAIR_EXTRA``), when one is over ``REPAIR_ABOVE``. True
+        when something was tightened."""
+        rows = self.rows_at(np.clip(np.asarray(s, dtype=float), 0.0, 1.0))
+        value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(value > 0, value / np.maximum(rows.bound, 0.0), 0.0)
+        ratio = np.nan_to_num(ratio, nan=np.inf, posinf=np.inf).max(axis=1)
+        breach = ratio > 1.0
+        if not np.any(ratio > REPAIR_ABOVE):
+            return False
+        order = np.argsort(points_s, kind="stable")
+        after = np.clip(np.searchsorted(points_s[order], s[breach]), 0, len(order) - 1)
+        before = np.clip(after - 1, 0, len(order) - 1)
+        share = 1.0 / (np.minimum(ratio[breach], 1e3) * (1.0 + REPAIR_EXTRA))
+        for neighbour in (order[before], order[after]):
+            np.minimum.at(self.keep, neighbour, self.keep[neighbour] * share)
+        return True
 
     def holds(self, s, u, x) -> bool:
         """Whether every row taken at ``s`` holds at (u, x) (P,) each (within its limit; the

@@ -28,7 +28,8 @@ import numpy as np
 
 from planning.kinematics import linkage
 from planning.kinematics.jet import Jet
-from planning.optimisation.frozen_rows import (PASSES, ROWS_PER_POINT, FrozenRows,
+from planning.optimisation.frozen_rows import (PASSES, REPAIR_PER_INTERVAL, REPAIRS,
+                                               ROWS_PER_POINT, FrozenRows,
                                                symbolic_rows)
 from planning.optimisation.nlp import IPOPT_OPTIONS
 from planning.optimisation.solver import SOLVERS, BuiltSolver, DeadlineCallback, Bounds
@@ -337,7 +338,8 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
     with pool.checkout() as (solver, build_time):
         deadline += build_time      # a one-time build does not count against the plan's budget
         x0 = guess_law(duration or guess_duration, boundary, layout)
-        for passes in range(1, PASSES + 2):
+        repairs = 0
+        for passes in range(1, PASSES + REPAIRS + 2):
             extra = np.zeros(0)
             if load is not None:
                 frozen.freeze(*_points_of(x0, layout, boundary))
@@ -351,17 +353,33 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
             wall += outcome.wall_time
             if load is None or not outcome.success:
                 break
-            if frozen.holds(*_points_of(outcome.x, layout, boundary)):
+            points = _points_of(outcome.x, layout, boundary)
+            if not frozen.holds(*points):
+                if passes - repairs > PASSES:
+                    break
+            elif repairs < REPAIRS and frozen.repair(points[0], *_dense(
+                    _law(outcome.x, layout, boundary))):
+                repairs += 1
+            else:
                 break
             x0 = outcome.x
-    x = outcome.x
+    return Solution(_law(outcome.x, layout, boundary), outcome.status, iterations, wall,
+                    build_time, passes)
+
+
+def _law(x: np.ndarray, layout: Layout, boundary: Boundary) -> PiecewiseCubic:
+    """s(t) of a decision vector."""
     n = layout.intervals
     first = boundary.first_step or x[-1] / n
     steps = np.concatenate([[first], np.full(n - 1, (x[-1] - first) / (n - 1))])
-    law = PiecewiseCubic.integrate(steps, [0.0], [boundary.start[0]],
-                                   [boundary.start[1]], x[layout.controls:layout.controls + n,
-                                                          None])
-    return Solution(law, outcome.status, iterations, wall, build_time, passes)
+    return PiecewiseCubic.integrate(steps, [0.0], [boundary.start[0]], [boundary.start[1]],
+                                    x[layout.controls:layout.controls + n, None])
+
+
+def _dense(law: PiecewiseCubic) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(s, s'', s'^2) (M,) each of ``law`` on a dense grid."""
+    s, sd, sdd, _ = (c[:, 0] for c in law.evaluate(law.dense_times(REPAIR_PER_INTERVAL)))
+    return s, sdd, sd * sd
 
 
 def warm_up(layout: Layout = Layout(INTERVALS, DEGREE)) -> float:

@@ -35,7 +35,7 @@ from planning.optimisation.joint_problem import (
     pump_limited,
     rest_to_rest_time,
 )
-from planning.optimisation.frozen_rows import FrozenRows, symbolic_rows
+from planning.optimisation.frozen_rows import REPAIR_PER_INTERVAL, FrozenRows, symbolic_rows
 from planning.optimisation.motion import PathMotion
 from planning.optimisation.nlp import NlpSpec
 from planning.optimisation.rod_rows import RodLayout, RodPoint, rod_bounds
@@ -267,6 +267,13 @@ class PathFormulation:
     def row_points(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """(s, u, x) = (s, s'', s'^2) (P,) each at the dynamic-limit points of ``x``."""
         s, sd, sdd = (np.array(column) for column in zip(*self._load_points(lambda i: x[i])))
+        return s, sdd, sd * sd
+
+    def dense_row_points(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(s, u, x) = (s, s'', s'^2) (M,) each of the time law of ``x`` on a dense grid, where
+        the frozen rows are checked between their points (``FrozenRows.repair``)."""
+        law = self.motion(x).time_law
+        s, sd, sdd = (c[:, 0] for c in law.evaluate(law.dense_times(REPAIR_PER_INTERVAL))[:3])
         return s, sdd, sd * sd
 
     def quintic_duration(self) -> float:

@@ -84,11 +84,14 @@ def test_outlet_speed_is_where_the_plants_steady_outlet_pressure_reaches_the_lim
 @pytest.fixture(scope="module")
 def heavy_plans(machine):
     problem = PlanProblem(machine, CartesianPath((DIGGING,), "digging"), RodLimits.of(machine),
-                          load=Load(450.0))
-    return problem, {method: plan(problem, method) for method in ("quintic", "lspb", "toppra")}
+                          load=Load(450.0), budget_s=60.0)
+    return problem, {method: plan(problem, method) for method in METHODS}
 
 
-@pytest.mark.parametrize("method", ["quintic", "lspb", "toppra"])
+METHODS = ("quintic", "lspb", "toppra", "min_jerk", "jerk_limited")
+
+
+@pytest.mark.parametrize("method", METHODS)
 def test_plans_keep_the_outlet_speed_on_a_dense_grid(machine, heavy_plans, method):
     problem, plans = heavy_plans
     result = plans[method]
@@ -109,7 +112,7 @@ def test_plans_keep_the_outlet_speed_on_a_dense_grid(machine, heavy_plans, metho
     assert worst <= 1 + 1e-9, worst
 
 
-@pytest.mark.parametrize("method", ["quintic", "lspb", "toppra"])
+@pytest.mark.parametrize("method", METHODS)
 def test_a_full_bucket_lowered_opens_no_port_relief(machine, heavy_plans, method):
     problem, plans = heavy_plans
     run = simulate(machine, plans[method].joints, controller="tuned", payload_kg=450.0)

@@ -173,3 +173,17 @@ def test_load_aware_toppra_is_within_one_percent_of_the_phase_plane_optimum(mach
                           load=Load(payload, soil))
     ours = plan(problem, "toppra").duration
     assert abs(ours - oracle) <= 0.01 * oracle, (ours, oracle)
+
+
+def test_jerk_limited_under_a_binding_outlet_limit_is_within_fifteen_percent_of_the_optimum(
+        machine):
+    """A full bucket lowered: the outlet chamber's rows change sharply along the path, so the
+    NLP's rows at its knots and middles are breached between them. The breaches are repaired
+    locally (issue 15's 15 % of the time-optimal plan), not by stretching the whole plan (it
+    was 64 % longer)."""
+    tip_path, payload, soil = CASES["digging, 450 kg"]
+    oracle = phase_plane_duration(*_rows(machine, tip_path, payload, soil))
+    problem = PlanProblem(machine, CartesianPath((tip_path,), "digging"), RodLimits.of(machine),
+                          load=Load(payload, soil), budget_s=60.0)
+    ours = plan(problem, "jerk_limited").duration
+    assert oracle <= ours <= 1.15 * oracle, (ours, oracle)
