@@ -38,7 +38,7 @@ from planning.planners.problem import MAX_DURATION, CylinderPeaks, PlanProblem, 
 # TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
 # waypoints, each Cartesian segment's checked inverse kinematics)
 from planning.planners.time_optimal import checked_paths
-from planning.planners.sampling import rate_peaks, rate_ratios, shortest_by_scaling
+from planning.planners.sampling import rate_ratios, shortest_by_scaling
 
 NAME = "jerk_limited"
 MARGIN = 5e-3
@@ -93,20 +93,16 @@ smooth peak is then found to about (grid step / 200)^2 of its curvature."""
 
 
 def dense_peaks(problem: PlanProblem, path, law) -> CylinderPeaks:
-    """Rod peaks of a ``PiecewiseCubic`` time law on the exact path, jerk included: on a dense
-    grid and both sides of every knot (where the jerk jumps), then again finely between the
-    neighbours of every grid maximum."""
+    """Rod peaks of a ``PiecewiseCubic`` time law on the exact path: speeds, accelerations and
+    pump flow exactly (``unit_peaks``), the rod jerk on a dense grid and both sides of every
+    knot (where it jumps), then again finely between the neighbours of every grid maximum."""
     t = _check_times(law)
-    velocity, acceleration, jerk = _rod_motion(problem, path, law, t)
-    picks = {int(i) for values in (velocity, -velocity, np.abs(acceleration), np.abs(jerk))
-             for i in np.argmax(values, axis=0)}
+    jerk = np.abs(_rod_motion(problem, path, law, t)[2])
     fine = [np.linspace(t[max(i - 1, 0)], t[min(i + 1, t.size - 1)], REFINE_POINTS)
-            for i in sorted(picks)]
-    more = _rod_motion(problem, path, law, np.concatenate(fine))
-    velocity, acceleration, jerk = (np.concatenate(pair) for pair in
-                                    zip((velocity, acceleration, jerk), more))
-    return replace(rate_peaks(problem.machine, velocity, acceleration),
-                   jerk=np.abs(jerk).max(axis=0))
+            for i in sorted({int(i) for i in np.argmax(jerk, axis=0)})]
+    more = np.abs(_rod_motion(problem, path, law, np.concatenate(fine))[2])
+    exact = unit_peaks(problem, path, CubicTimeLaw(law)).scaled(law.duration)
+    return replace(exact, jerk=np.maximum(jerk.max(axis=0), more.max(axis=0)))
 
 
 def _ratios(peaks: CylinderPeaks, limits) -> tuple[float, float, float, str]:
@@ -260,7 +256,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     for (path, tip_path), boundary, share in zip(paths, boundaries, shares):
         law, peaks, report = _segment(problem, path, tip_path, boundary, share, deadline)
         shape = CubicTimeLaw(law)
-        segments.append(Segment(path, shape, law.duration, unit_peaks(problem, path, shape),
+        segments.append(Segment(path, shape, law.duration, peaks.scaled(1.0 / law.duration),
                                 tip_path))
         jerk_peaks.append(peaks)
         reports.append(JerkSolverReport(**report, duration=law.duration))
@@ -269,6 +265,8 @@ def plan(problem: PlanProblem) -> PlanResult:
     result = plan_segments(problem, NAME, segments, PlanDiagnostics(solver=tuple(reports)))
     stretch = result.duration / sum(seg.shortest for seg in segments)
     shortest = sum(fastest) if shares[0] is not None else result.shortest_duration
-    return replace(result, peaks=CylinderPeaks.worst([p.scaled(stretch) for p in jerk_peaks]),
-                   shortest_duration=shortest)
+    # The summary's peaks are the returned motion's exact ones (``plan_segments``); the dense
+    # grid's add only the rod jerk, which those do not hold.
+    jerk = CylinderPeaks.worst([p.scaled(stretch) for p in jerk_peaks]).jerk
+    return replace(result, peaks=replace(result.peaks, jerk=jerk), shortest_duration=shortest)
 

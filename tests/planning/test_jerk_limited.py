@@ -137,3 +137,46 @@ def test_a_replan_is_continuous_in_jerk_too(machine, fraction):
     assert np.allclose(after, before, atol=2e-3 * machine.max_jerks.max()), (after, before)
     assert np.all(second.peaks.jerk <= machine.max_jerks * (1 + 1e-9))
     assert_valid_plan(problem, second, "jerk_limited")
+
+
+def _pump_flow_by_chain_rule(machine, q, qd, h=1e-5):
+    """Total pump flow (m^3/s) at joint states (N, 3): rod speeds dL/dtheta q' with dL/dtheta
+    from central differences of vector-geometry lengths (each length depends on its own joint),
+    times the piston area extending and the annulus area retracting."""
+    plus = oracles.cylinder_lengths(machine, q + h)
+    minus = oracles.cylinder_lengths(machine, q - h)
+    speed = (plus - minus) / (2 * h) * qd
+    pistons = np.array([c.piston_area for c in machine.cylinders])
+    annuli = np.array([c.annulus_area for c in machine.cylinders])
+    return np.sum(np.where(speed > 0, pistons, annuli) * np.abs(speed), axis=1)
+
+
+@pytest.mark.parametrize("tip_path", [DIG, LEVEL], ids=["digging", "levelling"])
+def test_a_pump_flow_limit_is_held_and_the_summary_is_never_below_the_motion(machine, tip_path):
+    """A binding pump-flow limit used to be refused ("a plan over the limits ... please report
+    it": the stretch to it was set by flow peaks on a grid, a little below the motion's), and the
+    summary's peaks were a grid's: the pump flow 2.8e-6 below a returned sample's on levelling."""
+    limit = 3e-3
+    problem = PlanProblem(machine, CartesianPath((tip_path,), "cartesian"),
+                          RodLimits.of(machine, max_pump_flow=limit), sample_time=1e-3)
+    result = plan(problem, "jerk_limited")
+    assert_valid_plan(problem, result, "jerk_limited")
+    t = np.linspace(0.0, result.duration, 40001)
+    q, qd = result.motion.at(t)[:2]
+    flow = _pump_flow_by_chain_rule(machine, q, qd)
+    assert flow.max() <= limit * (1 + 1e-9), flow.max()
+    assert flow.max() > limit * (1 - 1e-3)                  # the limit binds
+    assert flow.max() <= result.peaks.pump_flow * (1 + 1e-9), (flow.max(), result.peaks.pump_flow)
+    speed = np.abs(np.diff(oracles.cylinder_lengths(machine, q), axis=0)) / np.diff(t)[:, None]
+    assert np.all(speed.max(axis=0) <= result.peaks.speed * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("tip_path", [DIG, LEVEL], ids=["digging", "levelling"])
+def test_the_summary_peaks_are_never_below_the_returned_motion(machine, tip_path):
+    problem = PlanProblem(machine, CartesianPath((tip_path,), "cartesian"),
+                          RodLimits.of(machine), sample_time=1e-3)
+    result = plan(problem, "jerk_limited")
+    t = np.linspace(0.0, result.duration, 40001)
+    q, qd = result.motion.at(t)[:2]
+    flow = _pump_flow_by_chain_rule(machine, q, qd)
+    assert flow.max() <= result.peaks.pump_flow * (1 + 1e-9), (flow.max(), result.peaks.pump_flow)
