@@ -138,7 +138,7 @@ REFINE_POINTS = 129
 """Nested grids of the refinement: each 64 times finer than the last (a bracket of 2 grid steps
 cut in 128), two of them 4,096 times finer than the caller's grid: a smooth peak to ~1e-12, a
 corner (an acceleration switch) to its slope times 1/4096 of a sample step (few rounds: each
-costs a pass of the inverse dynamics)."""
+costs a pass of the inverse dynamics, mostly per call at these sizes)."""
 
 
 def _force_signals(hydraulics, motion: RodMotion) -> np.ndarray:
@@ -202,14 +202,18 @@ class ForcePeaks:
         low = times[np.maximum(index - 1, 0)]
         high = times[np.minimum(index + 1, times.size - 1)]
         columns = np.arange(index.size)
-        for _ in range(REFINE_ROUNDS):
-            grid = low[:, None] + (high - low)[:, None] * np.linspace(0.0, 1.0, REFINE_POINTS)
-            found = signals_at(grid.ravel()).reshape(index.size, REFINE_POINTS, -1)
-            found = found[columns, :, signal]
+        for _ in range(REFINE_ROUNDS if index.size else 0):
+            # signals whose brackets coincide (a force and its ratio) share one evaluation
+            brackets, which = np.unique(np.column_stack([low, high]), axis=0,
+                                        return_inverse=True)
+            grid = brackets[:, :1] + np.diff(brackets, axis=1) * np.linspace(0.0, 1.0,
+                                                                               REFINE_POINTS)
+            found = signals_at(grid.ravel()).reshape(len(brackets), REFINE_POINTS, -1)
+            found = found[which.ravel(), :, signal]
             k = np.argmax(found, axis=1)
             np.maximum.at(best, signal, found[columns, k])
             step = (high - low) / (REFINE_POINTS - 1)
-            centre = grid[columns, k]
+            centre = grid[which.ravel(), k]
             low = np.maximum(centre - step, low)
             high = np.minimum(centre + step, high)
         return cls._of_signals(hydraulics, best)

@@ -4,7 +4,7 @@ The bodies are the simulator's (``planning.simulation.bodies.lumped_bodies``: cy
 and link lumped in, a payload as a point mass at the bucket's centre of mass), placed as its
 Pinocchio model places them (``multibody.joint_placements``, revolute joints about z, gravity
 along -y). Pinocchio's ``rnea`` takes one configuration per call; a plan needs thousands, so the
-Newton-Euler recursion is written here for (N, 3) arrays. ``tests/planning/dynamics`` holds it to
+Newton-Euler recursion is written for (N, 3) arrays (compiled: ``newton_euler.py``). ``tests/planning/dynamics`` holds it to
 ``pinocchio.rnea`` on ``models/boreks2201.urdf`` and on the payload model.
 
 Conventions: ``q`` (N, 3) rad, ``qd`` rad/s, ``qdd`` rad/s^2; torques (N, 3) N m, the torque each
@@ -19,6 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from planning.dynamics.newton_euler import chain_torques
 from planning.machine.model import Machine
 
 
@@ -26,11 +27,6 @@ def _rotate(angle: np.ndarray, vector) -> np.ndarray:
     """``vector`` (2,) of a body frame turned by ``angle`` (N,): (N, 2) in the world."""
     c, s = np.cos(angle), np.sin(angle)
     return np.stack([c * vector[0] - s * vector[1], s * vector[0] + c * vector[1]], axis=-1)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """z component of a x b for (..., 2) planar vectors."""
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
 def _turn(omega: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -85,30 +81,13 @@ class ChainDynamics:
         """(N, 3) joint torques (N m) that give accelerations ``qdd`` at (q, qd) with gravity,
         balancing an external force ``tip_force`` (N, 2) (N, world) on the tooth tip:
         ``M(q) qdd + C(q, qd) qd + g(q) - J(q)^T tip_force``."""
-        q, qd, qdd = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd))
-        origins, angles = self.frames(q)
-        omega, alpha = np.cumsum(qd, axis=1), np.cumsum(qdd, axis=1)
-        # forward: acceleration of each joint origin, then of each centre of mass
-        acc = np.zeros(q.shape[:1] + (2,))
-        acc[:, 1] += self.gravity              # the base accelerates up: gravity, as in RNEA
-        forces, centres = [], []
-        for i in range(3):
-            r = _rotate(angles[:, i], self.com[i])
-            a_com = acc + _turn(alpha[:, i], r) - (omega[:, i] ** 2)[:, None] * r
-            forces.append(self.mass[i] * a_com)
-            centres.append(origins[:, i] + r)
-            if i < 2:
-                d = origins[:, i + 1] - origins[:, i]
-                acc = acc + _turn(alpha[:, i], d) - (omega[:, i] ** 2)[:, None] * d
-        tau = np.zeros_like(q)
-        tip = None if tip_force is None else origins[:, 2] + _rotate(angles[:, 2], self.tip)
-        for j in range(3):
-            for i in range(j, 3):
-                tau[:, j] += self.inertia[i] * alpha[:, i] + _cross(centres[i] - origins[:, j],
-                                                                     forces[i])
-            if tip_force is not None:
-                tau[:, j] -= _cross(tip - origins[:, j], tip_force)
-        return tau
+        # the compiled signature takes writeable C arrays (a trajectory's are read-only)
+        q, qd, qdd = (np.require(np.atleast_2d(v), float, ["C", "W"]) for v in (q, qd, qdd))
+        with_tip = tip_force is not None
+        tip_force = (np.require(tip_force, float, ["C", "W"]) if with_tip
+                     else np.zeros((q.shape[0], 2)))
+        return chain_torques(q, qd, qdd, tip_force, with_tip, self.mass, self.com,
+                             self.inertia, self.placements, self.tip, float(self.gravity))
 
 
 @lru_cache(maxsize=32)

@@ -184,7 +184,8 @@ class RodForceModel:
         q, qd, qdd = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd))
         if lever is None:
             lever = cylinder_derivatives(self.machine, q)[1]
-        soil = self.soil_force(q, self.chain.tip_velocity(q, qd))
+        soil = (None if self.load.soil is None
+                else self.soil_force(q, self.chain.tip_velocity(q, qd)))
         tau = self.chain.torques(q, qd, qdd, soil)
         return tau / lever + self.friction(lever * qd)
 

@@ -22,10 +22,9 @@ from typing import Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from planning.constraints import ForcePeaks, RodMotion, load_limits
+from planning.constraints import ForcePeaks, load_limits
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
-from planning.kinematics.cylinders import cylinder_derivatives
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS, path_intervals
 from planning.paths.prepared import JET_POINTS, derived, grid_jets
@@ -33,7 +32,7 @@ from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.peaks import (Peaks, cylinder_peaks, peaks_of, rod_coefficients,
                                      rod_motion, rod_signals)
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
-from planning.planners.sampling import assemble_result, limit_ratio, rate_peaks, sample_times
+from planning.planners.sampling import assemble_result, limit_ratio, sample_times
 from planning.trajectory import CylinderTrajectory, JointStates, JointTrajectory, PlanMotion
 
 DENSE_POINTS = 1000
@@ -245,11 +244,8 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     if problem.load is not None:        # the exact required force at every sample
         forces = RodForceModel.of(problem.machine, problem.load).required(
             joints.q, joints.qd, joints.qdd)
-    if problem.load is not None and not load_limits(problem):
-        # a report only (no dynamic limit planned): the peaks of the samples returned
-        force_peaks = ForcePeaks.of(problem.machine, RodMotion(
-            cylinders.velocity, cylinders.acceleration, forces))
-    elif problem.load is not None:      # planned: on the law's dense grid, as it was checked
+    # without planned dynamic limits the force peaks are the motion's only (assemble_result's)
+    if problem.load is not None and load_limits(problem):   # on the law's dense grid too
         from planning.planners.load_limits import segment_force_peaks
         force_peaks = ForcePeaks.worst([
             segment_force_peaks(problem, seg.path, seg.law, d,

@@ -123,7 +123,7 @@ def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, 
     caller's, else from the joint motion), and their peaks: the motion's own, refined around the
     samples' local maxima (``ForcePeaks.of_motion``), and the caller's ``force_peaks`` from a
     denser grid where they are higher."""
-    from planning.constraints import ForcePeaks, rod_motion
+    from planning.constraints import ForcePeaks, RodMotion, rod_motion
 
     machine = problem.machine
     if joints.motion is None:
@@ -133,8 +133,11 @@ def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, 
     if problem.load is None:
         forces = None
     else:
-        sampled = rod_motion(machine, problem.load, joints.q, joints.qd, joints.qdd)
-        forces = sampled.force if forces is None else forces
+        if forces is None:
+            sampled = rod_motion(machine, problem.load, joints.q, joints.qd, joints.qdd)
+            forces = sampled.force
+        else:       # the rods' motion is the cylinders' (the same chain rule)
+            sampled = RodMotion(cylinders.velocity, cylinders.acceleration, forces)
         # the motion's own peaks, refined around the samples' maxima: never below a sample
         refined = ForcePeaks.of_motion(machine, problem.load, joints.motion, joints.t, sampled)
         force_peaks = refined if force_peaks is None else ForcePeaks.worst([force_peaks,
