@@ -19,7 +19,7 @@ slowing down (``bound < 0``: ``Infeasible`` at every speed).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,6 +34,9 @@ class PathPoints:
     c1: np.ndarray
     c2: np.ndarray
     forces: PathForces | None = None
+    known: list = field(default_factory=list, compare=False, repr=False)
+    """What the limits derive from these points, kept while they live (``(key, value)``: the
+    force bounds every dynamic limit's rows start from, ``cylinder_force.force_bounds``)."""
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,17 @@ class ForceBound:
 
 
 def force_bounds(points: PathPoints, circuit, limits) -> tuple[ForceBound, ForceBound]:
-    """(upper, lower) linear bounds of the required force at the points (module docstring)."""
+    """(upper, lower) linear bounds of the required force at the points (module docstring),
+    computed once per points, circuit and limits (every dynamic limit's rows start from them)."""
+    for (known_circuit, known_limits), bounds in points.known:
+        if known_circuit is circuit and known_limits is limits:
+            return bounds
+    bounds = _force_bounds(points, circuit, limits)
+    points.known.append(((circuit, limits), bounds))
+    return bounds
+
+
+def _force_bounds(points: PathPoints, circuit, limits) -> tuple[ForceBound, ForceBound]:
     f = points.forces
     c1 = points.c1
     extending, retracting = c1 > 0, c1 < 0

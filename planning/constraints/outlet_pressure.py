@@ -57,9 +57,8 @@ class OutletPressure:
         """(g0, m, L0, valid) of the tangent to w^2 at the points' loads, (M, 3) each; not
         valid where w is infinite there (w then drops straight to 0: the force row holds it)."""
         l0 = np.clip(load_at_rest, self.fast[extending], self.zero[extending])
-        g0 = self._speed(extending, l0) ** 2
-        up = self._speed(extending, l0 + SLOPE_STEP) ** 2
-        down = self._speed(extending, l0 - SLOPE_STEP) ** 2
+        g0, up, down = self._speed(extending, np.stack([l0, l0 + SLOPE_STEP,
+                                                        l0 - SLOPE_STEP])) ** 2
         valid = np.isfinite(g0)
         central = np.isfinite(down)
         with np.errstate(invalid="ignore"):

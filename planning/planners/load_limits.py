@@ -27,15 +27,23 @@ def _points(problem, path, coefficients, s) -> PathPoints:
     return PathPoints(c1, c2, path_forces(problem.machine, path, problem.load, s))
 
 
-def load_stretch(problem, path, law, coefficients, dense_times, tip_path=None) -> float:
+def dense_points(problem, path, law, coefficients, dense_times):
+    """(s, s', s'' of ``law`` at 1 s (M,) each, the path's points there) at ``dense_times``:
+    what the dense dynamic check and the segment's force peaks both take."""
+    s, s1, s2, _ = law.unit(dense_times)
+    return s, s1, s2, _points(problem, path, coefficients, s)
+
+
+def load_stretch(problem, path, law, coefficients, dense_times, tip_path=None,
+                 points=None) -> float:
     """The shortest duration (s) of ``law``'s shape along ``path`` under the dynamic limits (0
     without them); ``Infeasible`` naming the cylinder, the point and the forces when gravity and
-    soil alone break a limit."""
+    soil alone break a limit. ``points``: ``dense_points`` there, if the caller has them."""
     limits = load_limits(problem)
     if not limits:
         return 0.0
-    s, s1, s2, _ = law.unit(dense_times)
-    rows = rows_at(limits, _points(problem, path, coefficients, s))
+    s, s1, s2, points = points or dense_points(problem, path, law, coefficients, dense_times)
+    rows = rows_at(limits, points)
     stretch = shortest_stretch(rows, s2, s1 * s1)
     if stretch.impossible is not None:
         point = stretch.impossible[0]
@@ -188,25 +196,25 @@ def _deepest_feasible_depth(problem, tip_path) -> float | None:
     return low
 
 
-def _segment_motion(problem, path, law, duration: float, coefficients, dense_times):
+def _segment_motion(problem, path, law, duration: float, coefficients, dense_times,
+                    points=None):
     """The rod motion of one planned segment on the law's dense grid (exact friction, the soil
-    at its smoothed magnitude)."""
+    at its smoothed magnitude); ``points``: ``dense_points`` there, if the caller has them."""
     model = RodForceModel.of(problem.machine, problem.load)
-    s, s1, s2, _ = law.unit(dense_times)
+    _, s1, s2, points = points or dense_points(problem, path, law, coefficients, dense_times)
     sd, sdd = s1 / duration, s2 / duration**2
-    c1, c2 = coefficients.at(s)
+    c1, c2 = points.c1, points.c2
     velocity = c1 * sd[:, None]
-    terms = path_forces(problem.machine, path, problem.load, s)
-    force = model.along_path(terms, velocity, sd, sdd)
+    force = model.along_path(points.forces, velocity, sd, sdd)
     return RodMotion(velocity, c2 * sd[:, None]**2 + c1 * sdd[:, None], force)
 
 
 def segment_force_peaks(problem, path, law, duration: float, coefficients,
-                        dense_times) -> ForcePeaks:
+                        dense_times, points=None) -> ForcePeaks:
     """Peaks of the required force and valve ratios of one planned segment, on the law's dense
-    grid."""
+    grid (``points``: ``dense_points`` there, if the caller has them)."""
     return ForcePeaks.of(problem.machine, _segment_motion(problem, path, law, duration,
-                                                          coefficients, dense_times))
+                                                          coefficients, dense_times, points))
 
 
 def segment_reason(problem, path, law, duration: float, coefficients, dense_times) -> str:

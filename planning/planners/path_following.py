@@ -190,7 +190,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
 
     With a load planned, each segment's shortest duration is also held to the dynamic limits
     (``load_limits``: closed form for the law's shape, on its dense grid)."""
-    segments, load_reason = _load_limited(problem, segments)
+    segments, load_reason, dense = _load_limited(problem, segments)
     shortest = sum(seg.shortest for seg in segments)
     duration = problem.duration if problem.duration is not None else shortest
     durations = [seg.shortest * duration / shortest for seg in segments]
@@ -250,8 +250,8 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
         force_peaks = ForcePeaks.worst([
             segment_force_peaks(problem, seg.path, seg.law, d,
                                 full_coefficients(problem.machine, seg.path),
-                                dense_times(seg.law))
-            for seg, d in zip(segments, durations)])
+                                dense_times(seg.law), points)
+            for seg, d, points in zip(segments, durations, dense)])
     return assemble_result(method, problem, joints, shortest_duration=shortest,
                            peaks=peaks, diagnostics=extra, tip=tip, cylinders=cylinders,
                            force_peaks=force_peaks, forces=forces)
@@ -259,15 +259,18 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
 
 def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
     """(segments with their shortest durations held to the dynamic limits too, the index of the
-    last segment whose shortest a dynamic limit sets, or None)."""
+    last segment whose shortest a dynamic limit sets, or None, and each segment's
+    ``load_limits.dense_points`` of that check (None each without dynamic limits))."""
     if not load_limits(problem):
-        return segments, None
-    from planning.planners.load_limits import load_stretch
-    out, reason = [], None
+        return segments, None, [None] * len(segments)
+    from planning.planners.load_limits import dense_points, load_stretch
+    out, reason, dense = [], None, []
     for i, seg in enumerate(segments):
-        factor = load_stretch(problem, seg.path, seg.law,
-                              full_coefficients(problem.machine, seg.path), dense_times(seg.law),
-                              seg.tip_path) * (1.0 + GRID_MARGIN)
+        coefficients = full_coefficients(problem.machine, seg.path)
+        times = dense_times(seg.law)
+        dense.append(dense_points(problem, seg.path, seg.law, coefficients, times))
+        factor = load_stretch(problem, seg.path, seg.law, coefficients, times, seg.tip_path,
+                              dense[-1]) * (1.0 + GRID_MARGIN)
         if factor > seg.shortest and seg.moving:
             # within the grid check's own margin it is kept (stretching would change its
             # boundary rates); beyond it the planner broke a dynamic limit
@@ -276,11 +279,10 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
                 raise SolverFailed(
                     "a plan from a moving state is over a dynamic limit ("
                     + segment_reason(problem, seg.path, seg.law, seg.shortest,
-                                     full_coefficients(problem.machine, seg.path),
-                                     dense_times(seg.law)) + "); please report it",
+                                     coefficients, times) + "); please report it",
                     field="method")
         elif factor > seg.shortest:
             seg = dataclasses.replace(seg, shortest=factor)
             reason = i
         out.append(seg)
-    return out, reason
+    return out, reason, dense
