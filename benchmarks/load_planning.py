@@ -129,8 +129,9 @@ def speed(calls: int) -> None:
     from application.schemas.plan import PlanRequest
 
     machine = MachineCatalog().get("boreks2201")
-    print("| scenario | TOPP-RA | T (s) | planner alone p50 (ms) | ratio to no load |")
-    print("| --- | --- | --- | --- | --- |")
+    print("| scenario | TOPP-RA | T (s) | planner alone p50 (ms) | ratio to no load | "
+          "ratio to dynamics off |")
+    print("| --- | --- | --- | --- | --- | --- |")
     for scenario in ("paper-digging", "paper-levelling"):
         request = PlanRequest.model_validate(scenario_request(scenario))
         path = path_of(request.path, machine)
@@ -150,10 +151,11 @@ def speed(calls: int) -> None:
                 plan(problem, "toppra")
                 times[name].append(time.perf_counter() - started)
         base = statistics.median(times["no load (kinematic, no forces)"])
+        off = statistics.median(times["dynamics off"])
         for name in cases:
             median = statistics.median(times[name])
             print(f"| {scenario} | {name} | {durations[name]:.3f} | {median * 1e3:.2f} | "
-                  f"{median / base:.2f} |")
+                  f"{median / base:.2f} | {median / off:.2f} |")
 
 
 def main() -> None:

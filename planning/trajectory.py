@@ -130,7 +130,11 @@ class CylinderTrajectory:
         _freeze(self, [f.name for f in fields(self) if f.name != "t"])
 
     @classmethod
-    def from_joints(cls, machine: Machine, joints: JointTrajectory) -> "CylinderTrajectory":
-        """Cylinder motion of a joint trajectory by the chain rule through the linkage."""
-        length, velocity, acceleration = cylinder_motion(machine, joints.q, joints.qd, joints.qdd)
+    def from_joints(cls, machine: Machine, joints: JointTrajectory,
+                    derivatives=None) -> "CylinderTrajectory":
+        """Cylinder motion of a joint trajectory by the chain rule through the linkage
+        (``derivatives``: ``cylinders.cylinder_derivatives`` at its angles, if the caller has
+        them)."""
+        length, velocity, acceleration = cylinder_motion(machine, joints.q, joints.qd, joints.qdd,
+                                                         derivatives)
         return cls(joints.t, length, rod_displacements(machine, length), velocity, acceleration)

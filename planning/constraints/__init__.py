@@ -133,12 +133,13 @@ REFINE_BAND = 1e-3
 REFINE_CANDIDATES = 1
 """Local maxima refined per signal, at most (the highest; the caller's denser grid covers the
 others)."""
-REFINE_ROUNDS = 2
-REFINE_POINTS = 129
-"""Nested grids of the refinement: each 64 times finer than the last (a bracket of 2 grid steps
-cut in 128), two of them 4,096 times finer than the caller's grid: a smooth peak to ~1e-12, a
-corner (an acceleration switch) to its slope times 1/4096 of a sample step (few rounds: each
-costs a pass of the inverse dynamics, mostly per call at these sizes)."""
+REFINE_ROUNDS = 3
+REFINE_POINTS = 33
+"""Nested grids of the refinement: each 16 times finer than the last (a bracket of 2 grid steps
+cut in 32), three of them 4,096 times finer than the caller's grid: a smooth peak to ~1e-12, a
+corner (an acceleration switch) to its slope times 1/4096 of a sample step. Each round costs a
+pass of the linkage and the inverse dynamics (about 1 ms a call, 2 us a point): after the first,
+the signals' brackets part, so three rounds of 33 points cost less than two of 129."""
 
 
 def _force_signals(hydraulics, motion: RodMotion) -> np.ndarray:

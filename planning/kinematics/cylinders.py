@@ -47,13 +47,14 @@ def cylinder_derivatives(machine: Machine, q) -> tuple[np.ndarray, np.ndarray, n
                  for part in ("v", "d1", "d2"))
 
 
-def cylinder_motion(machine: Machine, q, qd, qdd):
+def cylinder_motion(machine: Machine, q, qd, qdd, derivatives=None):
     """Cylinder length, rate and acceleration from joint motion, by the chain rule.
 
     ``L' = (dL/dtheta) theta'`` and ``L'' = (d2L/dtheta2) theta'^2 + (dL/dtheta) theta''``.
-    Returns three (N, 3) arrays in m, m/s, m/s^2.
+    Returns three (N, 3) arrays in m, m/s, m/s^2. ``derivatives``: ``cylinder_derivatives(
+    machine, q)``, if the caller has them.
     """
-    lengths, first, second = cylinder_derivatives(machine, q)
+    lengths, first, second = derivatives or cylinder_derivatives(machine, q)
     return lengths, first * qd, second * qd**2 + first * qdd
 
 

@@ -25,6 +25,7 @@ from scipy.interpolate import CubicSpline
 from planning.constraints import ForcePeaks, load_limits
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
+from planning.kinematics.cylinders import cylinder_derivatives
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS, path_intervals
 from planning.paths.prepared import JET_POINTS, derived, grid_jets
@@ -217,7 +218,8 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
 
     t = sample_times(problem, duration)
     joints = JointTrajectory.of(motion, t)
-    cylinders = CylinderTrajectory.from_joints(problem.machine, joints)
+    derivatives = cylinder_derivatives(problem.machine, joints.q)   # once: cylinders, forces
+    cylinders = CylinderTrajectory.from_joints(problem.machine, joints, derivatives)
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
     path_error = 0.0
     wanted = np.full((t.size, 2), np.nan)      # the tip path's (x, y) where one is followed
@@ -243,7 +245,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     force_peaks = forces = None
     if problem.load is not None:        # the exact required force at every sample
         forces = RodForceModel.of(problem.machine, problem.load).required(
-            joints.q, joints.qd, joints.qdd)
+            joints.q, joints.qd, joints.qdd, lever=derivatives[1])
     # without planned dynamic limits the force peaks are the motion's only (assemble_result's)
     if problem.load is not None and load_limits(problem):   # on the law's dense grid too
         from planning.planners.load_limits import segment_force_peaks
