@@ -23,6 +23,7 @@ from planning.constraints import PathPoints, path_forces, planned_limits, rows_a
 from planning.errors import Infeasible, InvalidProblem, SolverFailed
 from planning.paths.joint_paths import (checked_joint_path, checked_tip_following_path,
                                         path_intervals)
+from planning.paths.prepared import derived
 from planning.planners.boundary import START_HOLD, path_rates, rate_along
 from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
 from planning.planners.controllable_sets import controllable_sets
@@ -138,12 +139,14 @@ class _Coefficients:
     """Rod coefficients c1, c2, c3 (``peaks.rod_coefficients``) at the points of a grid in s and
     at the middles of its intervals, from one jet evaluation of the path."""
 
-    def __init__(self, machine, path, grid: np.ndarray) -> None:
+    def __init__(self, machine, path, grid: np.ndarray, values=None) -> None:
+        """``values``: (points, middles) of an earlier evaluation on the same grid."""
         self.machine, self.path, self.grid = machine, path, grid
-        middles = 0.5 * (grid[:-1] + grid[1:])
-        both = self.at(np.concatenate([grid, middles]))
-        self.points = tuple(c[:grid.size] for c in both)
-        self.middles = tuple(c[grid.size:] for c in both)
+        if values is None:
+            middles = 0.5 * (grid[:-1] + grid[1:])
+            both = self.at(np.concatenate([grid, middles]))
+            values = (tuple(c[:grid.size] for c in both), tuple(c[grid.size:] for c in both))
+        self.points, self.middles = values
 
     def at(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return rod_coefficients(self.machine, *self.path.derivatives(s))
@@ -327,7 +330,13 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
                              f"{START_HOLD * 1e3:g} ms", field="start_acceleration")
         later = grid[grid > held_until * (1.0 + 1e-6)]
         grid = np.concatenate([[0.0, held_until], later])
-    coefficients = _Coefficients(problem.machine, path, grid)
+    values = None
+    if held_until is None:      # the first grid is the path's own: kept with a prepared path
+        def evaluated():
+            first = _Coefficients(problem.machine, path, grid)
+            return first.points, first.middles
+        values = derived(path, "toppra coefficients", evaluated)
+    coefficients = _Coefficients(problem.machine, path, grid, values)
     held = held_problem(problem)
     refinements = 0
     while True:
