@@ -1,6 +1,6 @@
 """Every method on the paper's presets, side by side with toppra, Ruckig and jtraj.
 
-    python -m benchmarks.planner_comparison [--calls 30]
+    python -m benchmarks.planner_comparison [--calls 30] [--toppra-only]
 
 Table 1, per preset and method: `/plan` latency through the ASGI app (median of N calls, in
 process) and the planned (shortest) duration.
@@ -8,7 +8,9 @@ Table 2, the same run: our toppra planner against raw toppra (the same path obje
 grid: only `TOPPRA(...).compute_parameterization`), Ruckig's time-optimal rest-to-rest move
 between the same end poses with constant joint limits made safe for the rod limits over the whole
 joint range, and roboticstoolbox-python's `jtraj` against our quintic for a joint move with the
-same samples. Ruckig and roboticstoolbox are optional: rows say when they are missing.
+same samples. Ruckig and roboticstoolbox are optional: rows say when they are missing. Ours on a
+repeated path, ours on a new path and raw toppra are timed interleaved (``--toppra-only``: those
+rows alone).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from planning.planners.time_optimal import (_Coefficients, held_problem, initial
 from planning.planners.toppra_library import toppra_solver
 from service.app import create_app
 from service.settings import Settings
-from benchmarks.timing import median_ms
+from benchmarks.timing import interleaved_ms, median_ms
 
 
 def safe_joint_limits(machine, limits):
@@ -61,6 +63,8 @@ def ruckig_duration(q0, q1, velocity, acceleration) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--calls", type=int, default=30)
+    parser.add_argument("--toppra-only", action="store_true",
+                        help="only the TOPP-RA rows of table 2 (ours against raw toppra)")
     args = parser.parse_args()
     app = create_app(Settings.from_environment(log_level="warning"))
     client = TestClient(app)
@@ -69,7 +73,7 @@ def main() -> None:
 
     print(f"{'scenario':16s} {'method':9s} {'T (s)':>7s} {'/plan p50 (ms)':>15s}")
     durations = {}
-    for name in scenarios:
+    for name in [] if args.toppra_only else scenarios:
         for method in PLANNERS:
             body = {"scenario": name, "method": method,
                     "limits": {"dynamics": False}}     # the rod limits, as raw toppra below
@@ -97,10 +101,6 @@ def main() -> None:
             rows = toppra_rows(held, path, _Coefficients(machine, path, grid))
             toppra_solver(path, grid, rows).compute_parameterization(0.0, 0.0)
 
-        ours_ms = median_ms(lambda: plan(problem, "toppra"), args.calls)
-        raw_ms = median_ms(raw, args.calls)
-        print(f"{name:16s} {'toppra planner vs raw toppra, ms':44s} {ours_ms:9.2f} "
-              f"{raw_ms:9.2f} {ours_ms / raw_ms:7.2f}")
         # A path never planned before (its start moved by a micrometre per call) pays for the
         # path check and the rod coefficients, which a repeated path finds cached.
         fresh = iter(range(1, 10**6))
@@ -112,9 +112,15 @@ def main() -> None:
             plan(dataclasses.replace(problem, path=dataclasses.replace(
                 problem.path, segments=(moved,))), "toppra")
 
-        new_ms = median_ms(new_path, args.calls)
+        # interleaved, so that a busy machine slows the three alike
+        ours_ms, new_ms, raw_ms = interleaved_ms(
+            [lambda: plan(problem, "toppra"), new_path, raw], args.calls)
+        print(f"{name:16s} {'toppra planner vs raw toppra, ms':44s} {ours_ms:9.2f} "
+              f"{raw_ms:9.2f} {ours_ms / raw_ms:7.2f}")
         print(f"{name:16s} {'  the same on a new path each call, ms':44s} {new_ms:9.2f} "
               f"{raw_ms:9.2f} {new_ms / raw_ms:7.2f}")
+        if args.toppra_only:
+            continue
         fastest = plan(problem, "toppra")
         q0, q1 = fastest.joints.q[0], fastest.joints.q[-1]
         try:
@@ -125,6 +131,8 @@ def main() -> None:
         except ImportError:
             print(f"{name:16s} Ruckig is not installed")
 
+    if args.toppra_only:
+        return
     try:
         from roboticstoolbox import jtraj
     except ImportError:
