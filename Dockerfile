@@ -22,4 +22,4 @@ HEALTHCHECK --interval=30s --timeout=3s --start-period=20s \
     CMD python -c "import urllib.request,sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"
 # The machine files (planning/models), the scenarios (application/scenarios.toml) and the page at / (service/page) are package data; `backhoe` (backhoe_cli/) is installed for one-off runs:
 #   docker run --rm backhoe-planner backhoe plan --scenario paper-digging
-CMD ["uvicorn", "service.app:app", "--host", "0.0.0.0", "--port", "8000", "--no-access-log"]
+CMD ["uvicorn", "service.app:app", "--http", "service.protocol:ServiceProtocol", "--host", "0.0.0.0", "--port", "8000", "--no-access-log"]

@@ -21,7 +21,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $(VENV)/.installed $@
 
 serve: $(VENV)/.installed
-	$(BIN)/uvicorn service.app:app --host $(HOST) --port $(PORT) --no-access-log
+	$(BIN)/uvicorn service.app:app --http service.protocol:ServiceProtocol --host $(HOST) --port $(PORT) --no-access-log
 
 # Debian's Chromium for the browser test (tests/browser), installed with apt-get when missing.
 browser:

@@ -45,6 +45,7 @@ from pathlib import Path
 import httpx
 
 from benchmarks.timing import percentile
+from service.protocol import UVICORN_ARGS
 
 ROOT = Path(__file__).resolve().parents[1]
 BUDGET_S = 2.0
@@ -66,7 +67,8 @@ def server(*uvicorn_args: str, **env: str):
     port = free_port()
     process = subprocess.Popen(
         [sys.executable, "-m", "uvicorn", "service.app:app", "--host", "127.0.0.1", "--port",
-         str(port), "--log-level", "warning", "--timeout-keep-alive", "5", *uvicorn_args],
+         str(port), "--log-level", "warning", "--timeout-keep-alive", "5", *UVICORN_ARGS,
+         *uvicorn_args],
         cwd=ROOT,
         env={**os.environ, "BACKHOE_LOG_LEVEL": "warning", **env}, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{port}"
@@ -414,18 +416,26 @@ def memory() -> bool:
 
 # -- /healthz under big bodies and bursts -----------------------------------------------------------
 
-def probe_loop(url: str, interval_s: float) -> None:
+GATE_PROBE = json.dumps({"method": "toppra", "path": {"kind": "levelling", "start": [30, 0],
+                                                      "end": [31, 0], "bucket_angle": 0}}).encode()
+"""A heavy-lane plan refused at once in its worker (the line is out of reach)."""
+
+
+def probe_loop(url: str, interval_s: float, posts: bool = False) -> None:
     """``python -m benchmarks.hostile --probe URL``: GET /healthz on one keep-alive connection
-    every ``interval_s`` until SIGTERM, then print the latencies (s) as a JSON list. A process
-    of its own, as a health checker is: the latencies are the server's, not those of a client
-    busy with its own burst."""
+    every ``interval_s`` until SIGTERM, then print the latencies (s) as JSON. A process of its
+    own, as a health checker is: the latencies are the server's, not those of a client busy with
+    its own burst. With ``posts`` (``--posts``), also a heavy-lane ``POST /plan`` on a fresh
+    connection after each probe (TOPP-RA along a line out of reach): a 503 ``overloaded`` when
+    the gate or the lane is full, else a 422 ``unreachable`` from a worker a few ms later;
+    printed as [status, s] pairs after the latencies."""
     import http.client
     import signal
 
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
     host, port = url.removeprefix("http://").split(":")
-    connection, latencies = None, []
+    connection, latencies, answers = None, [], []
     while not stop:
         started = time.perf_counter()
         try:
@@ -439,16 +449,30 @@ def probe_loop(url: str, interval_s: float) -> None:
         except (OSError, http.client.HTTPException):
             connection = None       # counted as it took; the next probe reconnects
         latencies.append(time.perf_counter() - started)
+        if posts:
+            started = time.perf_counter()
+            fresh = http.client.HTTPConnection(host, int(port), timeout=30)
+            try:
+                fresh.request("POST", "/plan", GATE_PROBE, {"content-type": "application/json"})
+                response = fresh.getresponse()
+                response.read()
+                answers.append((response.status, time.perf_counter() - started))
+            except (OSError, http.client.HTTPException):
+                answers.append((0, time.perf_counter() - started))
+            finally:
+                fresh.close()
         time.sleep(interval_s)
-    print(json.dumps(latencies))
+    print(json.dumps({"health": latencies, "posts": answers}))
 
 
 @contextmanager
-def health_probe(url: str, interval_s: float = 0.02):
+def health_probe(url: str, interval_s: float = 0.02, posts: list | None = None):
     """Probe ``/healthz`` from another process meanwhile; yields the list the latencies (s) are
-    put in when the block ends."""
+    put in when the block ends. ``posts``: also probe the gate (``probe_loop``), its (status,
+    s) pairs appended to this list."""
     process = subprocess.Popen([sys.executable, "-m", "benchmarks.hostile", "--probe", url,
-                                "--interval", str(interval_s)], cwd=ROOT,
+                                "--interval", str(interval_s)]
+                               + (["--posts"] if posts is not None else []), cwd=ROOT,
                                stdout=subprocess.PIPE, text=True)
     latencies: list[float] = []
     time.sleep(0.5)                 # started and connected
@@ -456,18 +480,25 @@ def health_probe(url: str, interval_s: float = 0.02):
         yield latencies
     finally:
         process.terminate()
-        latencies.extend(json.loads(process.communicate(timeout=60)[0]))
+        found = json.loads(process.communicate(timeout=60)[0])
+        latencies.extend(found["health"])
+        if posts is not None:
+            posts.extend(tuple(pair) for pair in found["posts"])
 
 
 async def raw_post(port: int, path: str, body: bytes,
-                   headers: str = "Content-Type: application/json\r\n") -> tuple[int, dict, bytes]:
+                   headers: str = "Content-Type: application/json\r\n",
+                   sent: list | None = None) -> tuple[int, dict, bytes]:
     """POST on a fresh loopback connection with asyncio streams (a client far lighter than
-    httpx, so that 500 at once load the server, not the client): (status, headers, body)."""
+    httpx, so that 500 at once load the server, not the client): (status, headers, body).
+    ``sent``: the perf_counter time the request was written is appended to it."""
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
     try:
         writer.write(f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\n{headers}Content-Length: "
                      f"{len(body)}\r\nConnection: close\r\n\r\n".encode() + body)
         await writer.drain()
+        if sent is not None:
+            sent.append(time.perf_counter())
         data = await reader.read()
     finally:
         writer.close()
@@ -532,28 +563,40 @@ def burst() -> bool:
         port = int(url.rsplit(":", 1)[1])
 
         async def one():
-            started = time.perf_counter()
-            status, headers, content = await raw_post(port, "/plan", body)
+            started, sent = time.perf_counter(), []
+            status, headers, content = await raw_post(port, "/plan", body, sent=sent)
+            ended = time.perf_counter()
             return (status, _error_code(status, content), headers.get("retry-after"),
-                    time.perf_counter() - started)
+                    ended - started, ended - sent[0])
 
         async def run():
             return await asyncio.gather(*(one() for _ in range(500)))
 
-        with health_probe(url) as health:
+        gate: list[tuple[int, float]] = []
+        with health_probe(url, posts=gate) as health:
             answers = asyncio.run(run())
             time.sleep(0.3)
     print(f"burst: 500 toppra plans at once, budget {BUDGET_S:g} s, queue limit 8")
-    print(f"{'answer':34s} {'count':>6s} {'p50 (s)':>9s} {'max (s)':>9s} {'Retry-After':>11s}")
+    print("(from the client's start of each request, connect included; then from the moment "
+          "its request was written)")
+    print(f"{'answer':34s} {'count':>6s} {'p50 (s)':>9s} {'max (s)':>9s} {'sent->p50':>9s} "
+          f"{'sent->max':>9s} {'Retry-After':>11s}")
     groups: dict[tuple, list] = {}
-    for status, code, retry, seconds in answers:
-        groups.setdefault((status, code, retry), []).append(seconds)
+    for status, code, retry, seconds, after_sent in answers:
+        groups.setdefault((status, code, retry), []).append((seconds, after_sent))
     for (status, code, retry), times in sorted(groups.items()):
-        print(f"{f'{status} {code}':34s} {len(times):6d} {statistics.median(times):9.3f} "
-              f"{max(times):9.3f} {str(retry):>11s}")
+        total, after = [t for t, _ in times], [a for _, a in times]
+        print(f"{f'{status} {code}':34s} {len(times):6d} {statistics.median(total):9.3f} "
+              f"{max(total):9.3f} {statistics.median(after):9.3f} {max(after):9.3f} "
+              f"{str(retry):>11s}")
+    shed_probes = [seconds for status, seconds in gate if status == 503]
+    if shed_probes:
+        print(f"{'503 to a probe of its own':34s} {len(shed_probes):6d} "
+              f"{statistics.median(shed_probes):9.3f} {max(shed_probes):9.3f}   (a POST on a "
+              f"fresh connection every 20 ms from the probe's process; connect included)")
     print(HEALTH_HEADER)
     print(_health_line("500-request burst", health))
-    slowest = max(seconds for *_, seconds in answers)
+    slowest = max(seconds for _s, _c, _r, seconds, _a in answers)
     return (slowest <= BUDGET_S + 1 and percentile(health, 0.99) < 0.05
             and max(health) < 0.1)
 
@@ -636,9 +679,11 @@ def main() -> None:
     parser.add_argument("--probe", metavar="URL", help="probe URL/healthz until SIGTERM (used "
                         "by the parts themselves, in a process of its own)")
     parser.add_argument("--interval", type=float, default=0.02)
+    parser.add_argument("--posts", action="store_true", help="with --probe: probe the admission "
+                        "gate with a POST too")
     args = parser.parse_args()
     if args.probe:
-        probe_loop(args.probe, args.interval)
+        probe_loop(args.probe, args.interval, args.posts)
         return
     verdicts = {}
     for name in args.only.split(","):

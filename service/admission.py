@@ -10,12 +10,16 @@ before routing, from bytes made once. It is checked again once the body is in, s
 sends its body slowly never holds a place while it does. The lanes still shed by their own queue
 limits behind the gate: the gate only keeps the work that reaches them bounded.
 
-One gate per web process, used from its event loop only (no lock).
+One gate per web process, used from its event loop only (no lock). Under uvicorn with
+``service.protocol:ServiceProtocol`` the app's gate is the process's ``active`` one (from the
+lifespan's start to its end), and a full gate's sheds are answered in the protocol, before an
+ASGI task exists (``protocol_shed``, set by the middleware that knows the rules that come first).
 """
 
 from __future__ import annotations
 
 import json
+from typing import Callable, Optional
 
 from service.errors import error_body
 
@@ -26,6 +30,8 @@ WORK_PATHS = frozenset({"/plan", "/simulate", "/kinematics"})
 class Admission:
     """At most ``capacity`` work requests inside at once; the shed answer made once."""
 
+    WORK_PATHS = WORK_PATHS
+
     def __init__(self, capacity: int, retry_after_s: int) -> None:
         self.capacity = capacity
         self.inside = 0
@@ -34,6 +40,9 @@ class Admission:
             f"{retry_after_s} s", field="method", limit=capacity)).encode()
         self.shed_answer = (503, payload, [(b"retry-after", str(retry_after_s).encode())])
         """(status, JSON bytes, extra headers) of a shed request."""
+        self.protocol_shed: Optional[Callable[[str, list], Optional[bytes]]] = None
+        """(path, raw header pairs) -> the whole HTTP answer of a shed request, or None when the
+        request must go on to the app (not a work path, refused first for another reason)."""
 
     @staticmethod
     def gates(method: str, path: str) -> bool:
@@ -51,3 +60,7 @@ class Admission:
 
     def leave(self) -> None:
         self.inside -= 1
+
+
+active: Admission | None = None
+"""The gate of the app this process serves (set by its lifespan), for ``service/protocol.py``."""

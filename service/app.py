@@ -12,6 +12,7 @@ from fastapi.responses import JSONResponse, Response
 
 from planning.machine.catalog import MachineCatalog
 from service.errors import install_error_handlers
+from service import admission
 from service.admission import Admission
 from service.execution import RETRY_AFTER_S, Executor
 from service.metrics import Metrics
@@ -56,12 +57,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # The threads that talk to the worker processes (pickling requests and answers) hold the
         # GIL in turns of this length; 1 ms instead of Python's 5 ms keeps /healthz prompt.
         sys.setswitchinterval(0.001)
+        admission.active = app.state.admission     # for service/protocol.py
         executor = app.state.executor
         executor.start((warm_up, (app.state.settings,)) if settings.warm_up else None)
         app.state.ready = {"models": app.state.catalog.ids(), "methods": _warm_up()}
         try:
             yield
         finally:
+            if admission.active is app.state.admission:
+                admission.active = None
             executor.close()
 
     app = FastAPI(
@@ -113,7 +117,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(ServiceMiddleware, metrics=app.state.metrics, api_key=settings.api_key,
                        max_body_bytes=settings.max_body_bytes,
                        read_timeout_s=settings.read_timeout_s, routes=app.router.routes,
-                       admission=app.state.admission)
+                       admission=app.state.admission,
+                       # the CORS middleware's headers belong on every answer: no sheds outside it
+                       shed_in_protocol=not settings.cors_origins)
     if settings.cors_origins:
         # Outermost (added last): a preflight never carries X-API-Key, so it is answered before
         # the key check, and the key check's 401s carry the CORS headers too.

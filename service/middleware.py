@@ -63,7 +63,8 @@ class ServiceMiddleware:
     (perf_counter, s): its budget starts there."""
 
     def __init__(self, app, *, metrics: Metrics, api_key: str | None, max_body_bytes: int,
-                 read_timeout_s: float, routes: list, admission: Admission | None = None) -> None:
+                 read_timeout_s: float, routes: list, admission: Admission | None = None,
+                 shed_in_protocol: bool = True) -> None:
         self.app = app
         self.admission = admission
         self.metrics = metrics
@@ -71,14 +72,21 @@ class ServiceMiddleware:
         self.max_body_bytes = max_body_bytes
         self.read_timeout_s = read_timeout_s
         self.routes = routes
+        if admission is not None and shed_in_protocol:
+            admission.protocol_shed = self.shed_answer
+            http_head = [b"HTTP/1.1 %d Service Unavailable\r\n" % admission.shed_answer[0],
+                         b"content-type: application/json\r\nconnection: close\r\n",
+                         b"x-content-type-options: nosniff\r\n"]
+            http_head += [name + b": " + value + b"\r\n" for name, value in admission.shed_answer[2]]
+            http_head.append(b"content-length: %d\r\n" % len(admission.shed_answer[1]))
+            self._shed_head = b"".join(http_head)
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
         headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
-        given_id = headers.get("x-request-id", "")
-        request_id = given_id if REQUEST_ID.match(given_id) else uuid.uuid4().hex
+        request_id = _request_id(headers)
         path = scope["path"]
         head = scope["method"] == "HEAD"
         if head:       # answered as GET without the body
@@ -117,15 +125,35 @@ class ServiceMiddleware:
         finally:
             if entered:
                 self.admission.leave()
-            elapsed = time.perf_counter() - started
             method = scope["method"] if scope["method"] in METHODS else "other"
-            self.metrics.observe_request("HEAD" if head else method,
-                                         path if gated else self._endpoint(scope),
-                                         status["code"], elapsed)
-            if log.isEnabledFor(logging.INFO):
-                log.info(json.dumps({"request_id": request_id, "method": method,
-                                     "path": path[:LOGGED_PATH_CHARS], "status": status["code"],
-                                     "duration_ms": round(elapsed * 1e3, 3)}))
+            self._record(request_id, "HEAD" if head else method, path,
+                         path if gated else self._endpoint(scope), status["code"], started)
+
+    def shed_answer(self, path: str, raw_headers: list) -> bytes | None:
+        """The whole HTTP answer (bytes) of a ``POST`` to ``path`` when the gate is full, as
+        ``__call__`` would give it, recorded likewise; None when ``__call__`` must see the
+        request (not a work path, or refused first: key, declared size)."""
+        started = time.perf_counter()
+        if path not in self.admission.WORK_PATHS:
+            return None
+        headers = {k.decode("latin-1"): v.decode("latin-1") for k, v in raw_headers}
+        if self._refusal(path, headers) is not None:
+            return None
+        request_id = _request_id(headers)
+        answer = (self._shed_head + b"x-request-id: " + request_id.encode() + b"\r\n\r\n"
+                  + self.admission.shed_answer[1])
+        self._record(request_id, "POST", path, path, self.admission.shed_answer[0], started)
+        return answer
+
+    def _record(self, request_id: str, method: str, path: str, endpoint: str, status: int,
+                started: float) -> None:
+        """A finished request in the metrics and the log."""
+        elapsed = time.perf_counter() - started
+        self.metrics.observe_request(method, endpoint, status, elapsed)
+        if log.isEnabledFor(logging.INFO):
+            log.info(json.dumps({"request_id": request_id, "method": method,
+                                 "path": path[:LOGGED_PATH_CHARS], "status": status,
+                                 "duration_ms": round(elapsed * 1e3, 3)}))
 
     def _endpoint(self, scope) -> str:
         """The route template of the request (``/machines/{machine_id}``), ``unmatched`` when no
@@ -191,6 +219,13 @@ class ServiceMiddleware:
                                 (b"content-length", str(len(payload)).encode()),
                                 (b"connection", b"close"), *headers]})
         await send({"type": "http.response.body", "body": payload})
+
+
+def _request_id(headers: dict) -> str:
+    """The client's ``X-Request-ID`` when valid, else a new one (``headers``: lower-case
+    names)."""
+    given = headers.get("x-request-id", "")
+    return given if REQUEST_ID.match(given) else uuid.uuid4().hex
 
 
 def _answer(status: int, body: dict) -> tuple[int, bytes, list]:

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from service.protocol import UVICORN_ARGS
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -28,7 +30,7 @@ def live_server(ready_path: str = "/healthz", env: dict | None = None, timeout_s
     port = free_port()
     process = subprocess.Popen(
         [sys.executable, "-m", "uvicorn", "service.app:app", "--host", "127.0.0.1", "--port",
-         str(port), "--log-level", "warning"],
+         str(port), "--log-level", "warning", *UVICORN_ARGS],
         cwd=ROOT, env={**os.environ, **(env or {})}, stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE)
     url = f"http://127.0.0.1:{port}"

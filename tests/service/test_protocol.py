@@ -1,0 +1,156 @@
+"""The HTTP protocol the service runs under (``service/protocol.py``): request heads bounded, and
+a full gate's sheds answered before any ASGI task, as the middleware answers them."""
+
+import asyncio
+import json
+
+import pytest
+from uvicorn.config import Config
+from uvicorn.server import ServerState
+
+from service import admission as gates
+from service.app import create_app
+from service.protocol import MAX_HEAD_BYTES, ServiceProtocol
+from service.settings import Settings
+from tests.service.test_hostile import _asgi
+
+BODY = json.dumps({"scenario": "paper-digging", "method": "toppra"}).encode()
+
+
+class Transport:
+    """What the protocol writes, and whether it closed the connection."""
+
+    def __init__(self) -> None:
+        self.written, self.closed = b"", False
+
+    def get_extra_info(self, name, default=None):
+        return {"sockname": ("127.0.0.1", 8000), "peername": ("127.0.0.1", 40000)}.get(name,
+                                                                                       default)
+
+    def write(self, data: bytes) -> None:
+        self.written += data
+
+    def close(self) -> None:
+        self.closed = True
+
+    def is_closing(self) -> bool:
+        return self.closed
+
+    def pause_reading(self) -> None:
+        pass
+
+    def resume_reading(self) -> None:
+        pass
+
+
+def _served(monkeypatch, **changes):
+    """An app as uvicorn would serve it under ``ServiceProtocol`` (its gate the active one), and
+    a function making a connection to it: (app, connect)."""
+    app = create_app(Settings.from_environment(warm_up=False, log_level="warning", **changes))
+    app.middleware_stack = app.build_middleware_stack()     # as on its first call
+    monkeypatch.setattr(gates, "active", app.state.admission)
+    config = Config(app=app, http=ServiceProtocol, lifespan="off")
+    config.load()
+    state = ServerState()
+
+    def connect():
+        protocol = ServiceProtocol(config, state, {})
+        transport = Transport()
+        protocol.connection_made(transport)
+        return protocol, transport, state
+
+    return app, connect
+
+
+def _answer(raw: bytes) -> tuple[int, dict, bytes]:
+    head, _, body = raw.partition(b"\r\n\r\n")
+    lines = head.decode("latin-1").split("\r\n")
+    fields = dict(line.split(": ", 1) for line in lines[1:])
+    return int(lines[0].split()[1]), {k.lower(): v for k, v in fields.items()}, body
+
+
+def _post(path: str = "/plan", extra: str = "") -> bytes:
+    return (f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n{extra}"
+            f"Content-Length: {len(BODY)}\r\n\r\n").encode() + BODY
+
+
+def test_a_full_gate_is_shed_in_the_protocol_as_the_middleware_sheds_it(monkeypatch):
+    app, connect = _served(monkeypatch)
+    admission = app.state.admission
+    for _ in range(admission.capacity):
+        admission.enter()
+
+    async def main():
+        protocol, transport, state = connect()
+        protocol.data_received(_post(extra="X-Request-ID: burst-7\r\n"))
+        tasks = len(state.tasks)
+        by_asgi = await _asgi(app, "POST", "/plan", [("content-type", "application/json")],
+                              [BODY])
+        return transport, tasks, by_asgi
+
+    transport, tasks, by_asgi = asyncio.run(main())
+    status, headers, body = _answer(transport.written)
+    assert tasks == 0 and transport.closed          # answered before any ASGI task
+    assert status == by_asgi["status"] == 503
+    assert json.loads(body) == json.loads(by_asgi["body"])
+    assert json.loads(body)["error"]["code"] == "overloaded"
+    assert headers["retry-after"] == by_asgi["headers"]["retry-after"] == "1"
+    assert headers["x-request-id"] == "burst-7" and headers["x-content-type-options"] == "nosniff"
+    assert int(headers["content-length"]) == len(body)
+    metrics = app.state.metrics.render().decode()
+    assert 'backhoe_requests_total{endpoint="/plan",method="POST",status="503"} 2.0' in metrics
+
+
+@pytest.mark.parametrize("request_bytes,changes", [
+    (b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n", {}),             # not work
+    (_post("/machines"), {}),                                       # not a work path
+    (_post(), {"api_key": "secret"}),                               # no key: the 401 comes first
+    (_post(), {"cors_origins": "http://page.example"}),             # CORS headers belong on it
+])
+def test_what_the_middleware_must_see_goes_on_to_the_app(monkeypatch, request_bytes, changes):
+    app, connect = _served(monkeypatch, **changes)
+    for _ in range(app.state.admission.capacity):
+        app.state.admission.enter()
+
+    async def main():
+        protocol, transport, state = connect()
+        protocol.data_received(request_bytes)
+        started = len(state.tasks)
+        await asyncio.gather(*state.tasks)
+        return transport, started
+
+    transport, started = asyncio.run(main())
+    assert started == 1
+    status, _headers, _body = _answer(transport.written)
+    assert status in (200, 401, 405, 503)
+
+
+def test_request_heads_are_bounded_but_bodies_are_not_counted_as_heads(monkeypatch):
+    _app, connect = _served(monkeypatch)
+
+    async def main():
+        protocol, transport, state = connect()
+        protocol.data_received(b"GET /healthz HTTP/1.1\r\nHost: x\r\nX-Long: ")
+        sizes = []
+        while not transport.closed:
+            protocol.data_received(b"a" * 4096)
+            sizes.append(4096)
+        long_head = transport
+
+        protocol, transport, state = connect()   # a 1 MB body in 64 kB pieces, then another
+        body = b"[" + b"0," * 500_000 + b"0]"
+        head = (f"POST /kinematics HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                f"Content-Length: {len(body)}\r\n\r\n").encode()
+        data = head + body
+        for start in range(0, len(data), 65536):
+            protocol.data_received(data[start:start + 65536])
+        await asyncio.gather(*state.tasks)
+        return long_head, sum(sizes), transport
+
+    long_head, sent, transport = asyncio.run(main())
+    status, headers, body = _answer(long_head.written)
+    assert status == 431 and long_head.closed
+    assert json.loads(body)["error"]["limit"] == MAX_HEAD_BYTES
+    assert MAX_HEAD_BYTES < sent + 40 <= MAX_HEAD_BYTES + 4096 + 40
+    status, _headers, _body = _answer(transport.written)
+    assert status == 422        # the body read and refused by the app, not cut as a head
