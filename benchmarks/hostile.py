@@ -557,9 +557,10 @@ def bodies() -> bool:
     return percentile(health, 0.99) < 0.05 and max(health) < 0.1
 
 
-def burst() -> bool:
+def burst(*uvicorn_args: str) -> bool:
+    """``uvicorn_args``: more for the server (``--http h11`` to compare parsers)."""
     body = json.dumps({"scenario": "paper-digging", "method": "toppra"}).encode()
-    with server(BACKHOE_PLAN_BUDGET_S=str(BUDGET_S)) as (url, _process):
+    with server(*uvicorn_args, BACKHOE_PLAN_BUDGET_S=str(BUDGET_S)) as (url, _process):
         port = int(url.rsplit(":", 1)[1])
 
         async def one():
@@ -576,7 +577,9 @@ def burst() -> bool:
         with health_probe(url, posts=gate) as health:
             answers = asyncio.run(run())
             time.sleep(0.3)
-    print(f"burst: 500 toppra plans at once, budget {BUDGET_S:g} s, queue limit 8")
+    print(f"burst: 500 toppra plans at once, budget {BUDGET_S:g} s, queue limit 8, "
+          f"load average {os.getloadavg()[0]:.1f}"
+          + (f", uvicorn {' '.join(uvicorn_args)}" if uvicorn_args else ""))
     print("(from the client's start of each request, connect included; then from the moment "
           "its request was written)")
     print(f"{'answer':34s} {'count':>6s} {'p50 (s)':>9s} {'max (s)':>9s} {'sent->p50':>9s} "

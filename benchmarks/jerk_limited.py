@@ -10,9 +10,9 @@
 2. Simulated, same controller (tuned PID with the valve feedforward), same duration: the
    jerk-limited plan and the TOPP-RA plan stretched to the jerk-limited duration; peak rod and
    tip errors.
-3. Replans on a real uvicorn (one worker, loopback, one client): a levelling plan's state at
-   ``--replans`` different samples sent as the start of a new line to the end of the ground,
-   request to answer, for each method (a new path every request, as a replan is).
+3. Replans on a real uvicorn: ``benchmarks.replan``'s table (a levelling plan's state at
+   ``--replans`` samples sent as the start of a new line, request to answer per method, and
+   where the time goes).
 4. With ``--gap`` only: where the jerk-limited plan's extra time over TOPP-RA comes from, on our
    two paths: the same NLP at 32 and 128 intervals (discretisation) with the machine file's jerk
    limits times 1, 2, 4, 16 and 100 (the jerk limit itself).
@@ -21,11 +21,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
-import urllib.error
-import urllib.request
 
 import numpy as np
 
@@ -36,6 +33,8 @@ from planning.planners import plan
 from planning.simulation.closed_loop import simulate
 from service.settings import Settings
 from tests import oracles
+
+from benchmarks.replan import replan_table
 
 PATHS = {
     "paper-digging": {"scenario": "paper-digging"},
@@ -97,59 +96,6 @@ def simulation_table(settings, machine, durations: dict) -> None:
             rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)
             print(f"| {name} | {label} | {result.duration:.3f} | {rods} | "
                   f"{s.tip_max_abs_error_x * 1e3:.2f} / {s.tip_max_abs_error_y * 1e3:.2f} |")
-
-
-def _post(url: str, body: dict) -> tuple[int, dict, float]:
-    data = json.dumps(body).encode()
-    request = urllib.request.Request(url + "/plan", data=data,
-                                     headers={"content-type": "application/json"})
-    started = time.perf_counter()
-    try:
-        with urllib.request.urlopen(request, timeout=30) as response:
-            answer = json.loads(response.read())
-            status = response.status
-    except urllib.error.HTTPError as error:
-        answer, status = json.loads(error.read()), error.code
-    return status, answer, time.perf_counter() - started
-
-
-def replan_table(replans: int) -> None:
-    from tests.live_server import live_server
-
-    print("\n| method | replans | answered | p50 request to answer (ms) | p90 (ms) | "
-          "largest start mismatch q / q' / q'' |")
-    print("| --- | --- | --- | --- | --- | --- |")
-    with live_server("/readyz", env={"BACKHOE_LOG_LEVEL": "warning"}, timeout_s=300) as url:
-        for method in ("quintic", "lspb", "toppra", "jerk_limited"):
-            status, first, _ = _post(url, {"scenario": "paper-levelling", "method": method})
-            if status != 200:
-                print(f"| {method} | - | preset refused: {first['error']['message'][:60]} |")
-                continue
-            n = len(first["t"])
-            samples = np.linspace(0.15 * n, 0.85 * n, replans).astype(int)
-            times, answered, mismatch, refusal = [], 0, np.zeros(3), ""
-            for k in samples:
-                x, y, psi = (first["tip"][key][k] for key in ("x", "y", "bucket_angle"))
-                state = {f"start_{rate}": {j: first["joints"][j][rate][k]
-                                           for j in ("boom", "stick", "bucket")}
-                         for rate in ("velocity", "acceleration")}
-                if method == "jerk_limited":
-                    state["start_jerk"] = {j: first["joints"][j]["jerk"][k]
-                                           for j in ("boom", "stick", "bucket")}
-                status, answer, wall = _post(url, {"method": method, **state, "path": {
-                    "kind": "levelling", "start": [x, y], "end": [0.8, y], "bucket_angle": psi}})
-                times.append(wall)
-                if status != 200:
-                    refusal = f"{status}: {answer['error']['message'][:70]}"
-                    continue
-                answered += 1
-                for i, rate in enumerate(("angle", "velocity", "acceleration")):
-                    mismatch[i] = max(mismatch[i], max(
-                        abs(answer["joints"][j][rate][0] - first["joints"][j][rate][k])
-                        for j in ("boom", "stick", "bucket")))
-            p50, p90 = statistics.median(times) * 1e3, sorted(times)[int(0.9 * len(times))] * 1e3
-            shown = " / ".join(f"{m:.1e}" for m in mismatch) if answered else refusal
-            print(f"| {method} | {len(samples)} | {answered} | {p50:.1f} | {p90:.1f} | {shown} |")
 
 
 def gap_table(settings, machine) -> None:

@@ -226,7 +226,8 @@ def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: floa
                            blend_fraction=law.starts[1] if law.starts.size > 2 else 0.0,
                            start_rate=rate, brake_start=y,
                            brake_acceleration=v * v / (2.0 * (1.0 - y)) if y < 1.0 else 0.0)
-    return Segment(path, law, law.duration, peaks, tip_path, moving=True), rates
+    return Segment(path, law, law.duration, peaks, tip_path, moving=True,
+                   load_stretch=dynamic), rates
 
 
 def _moving_bounds(problem, path, s, c1, c2, v0: float, a1: float, factor: float):

@@ -60,6 +60,7 @@ class Segment:
     peaks: CylinderPeaks
     tip_path: object = None   # the tip path it follows, for the path error; None in joint space
     moving: bool = False      # it starts or ends moving: its law cannot be stretched in time
+    load_stretch: float | None = None   # the law's ``load_limits.load_stretch``, if known
 
 
 @dataclass(frozen=True, eq=False)
@@ -271,8 +272,11 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
         coefficients = full_coefficients(problem.machine, seg.path)
         times = dense_times(seg.law)
         dense.append(dense_points(problem, seg.path, seg.law, coefficients, times))
-        factor = load_stretch(problem, seg.path, seg.law, coefficients, times, seg.tip_path,
-                              dense[-1]) * (1.0 + GRID_MARGIN)
+        found = seg.load_stretch       # the planner's, from the same law on the same grid
+        if found is None:
+            found = load_stretch(problem, seg.path, seg.law, coefficients, times, seg.tip_path,
+                                 dense[-1])
+        factor = found * (1.0 + GRID_MARGIN)
         if factor > seg.shortest and seg.moving:
             # within the grid check's own margin it is kept (stretching would change its
             # boundary rates); beyond it the planner broke a dynamic limit

@@ -211,8 +211,11 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
     ends = [(start if i == 0 else (0.0, 0.0), end if i == len(paths) - 1 else (0.0, 0.0))
             for i in range(len(paths))]
     exact = [{} for _ in paths]     # each segment's exact unit peaks by duration, as searched
-    shortest = [_shortest_on_path(problem, path, tip_path, *rates, exact=found)
-                for (path, tip_path), rates, found in zip(paths, ends, exact)]
+    stretches = [{} for _ in paths]     # and its law's dynamic stretch by duration
+    shortest = [_shortest_on_path(problem, path, tip_path, *rates, exact=found,
+                                  stretches=stretched)
+                for (path, tip_path), rates, found, stretched in zip(paths, ends, exact,
+                                                                     stretches)]
     total = sum(shortest)
     duration = problem.duration if problem.duration is not None else total
     if duration < total * (1.0 - 1e-12):
@@ -221,7 +224,8 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
                          f"{math.ceil(total * 1e4) / 1e4:.4f} s", field="duration",
                          value=duration, limit=total)
     segments = []
-    for (path, tip_path), rates, fastest, found in zip(paths, ends, shortest, exact):
+    for (path, tip_path), rates, fastest, found, stretched in zip(paths, ends, shortest, exact,
+                                                                 stretches):
         share = fastest if problem.duration is None else fastest * duration / total
         law = QuinticLaw() if rates == ((0.0, 0.0), (0.0, 0.0)) else MovingQuinticLaw(share,
                                                                                        *rates)
@@ -232,8 +236,9 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
                              f"move backwards along the path: give a shorter duration (the "
                              f"shortest is {math.ceil(total * 1e4) / 1e4:.4f} s)",
                              field="duration", value=duration, limit=total)
-        segments.append(Segment(path, law, share, peaks, tip_path,
-                                moving=isinstance(law, MovingQuinticLaw)))
+        moving = isinstance(law, MovingQuinticLaw)
+        segments.append(Segment(path, law, share, peaks, tip_path, moving=moving,
+                                load_stretch=stretched.get(share) if moving else None))
     result = plan_segments(replace(problem, duration=None), NAME, segments)
     return replace(result, shortest_duration=total)
 
@@ -245,16 +250,18 @@ def _moves_forward(law) -> bool:
 
 
 def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end,
-                      exact: dict | None = None) -> float:
+                      exact: dict | None = None, stretches: dict | None = None) -> float:
     """The shortest duration (s) of the quintic s(t) along ``path`` with path rates (s', s'')
     ``start`` and ``end``: by scaling from rest, else by search (the dynamic limits of a planned
     load included: ``plan_segments`` would stretch a segment that breaks them, and a moving
     law cannot be stretched). ``exact``: filled with the exact unit peaks of the moving laws
-    checked, by duration (s), for the plan to reuse."""
+    checked, by duration (s), for the plan to reuse; ``stretches`` likewise with their
+    ``load_stretch``."""
     if start == (0.0, 0.0) and end == (0.0, 0.0):
         return shortest_by_scaling(unit_peaks(problem, path, QuinticLaw()), problem.limits,
                                    PATH_MARGIN)
     exact_peaks = {} if exact is None else exact
+    stretched = {} if stretches is None else stretches
     # the search starts from the rest-to-rest quintic's shortest (its grid peaks: a guess)
     from_rest = shortest_by_scaling(_grid_peaks(problem, path, QuinticLaw()), problem.limits,
                                     PATH_MARGIN)
@@ -274,9 +281,12 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end,
 
     def dynamic(duration: float) -> float:
         """The planned load's least stretch over the duration, minus 1 (<= 0: feasible)."""
-        law = MovingQuinticLaw(duration, start, end)
-        return load_stretch(problem, path, law, path_coefficients(problem, path),
-                            dense_times(law), tip_path) * (1.0 + GRID_MARGIN) / duration - 1.0
+        if duration not in stretched:
+            law = MovingQuinticLaw(duration, start, end)
+            stretched[duration] = load_stretch(problem, path, law,
+                                               path_coefficients(problem, path),
+                                               dense_times(law), tip_path)
+        return stretched[duration] * (1.0 + GRID_MARGIN) / duration - 1.0
 
     # The search on the path's kept rod coefficients at a grid margin, then with the planned
     # load's limits (on the law's grid too) from its answer; the exact peaks (dearest) once at

@@ -1,0 +1,155 @@
+"""Replans, request to answer on a real uvicorn (issue 15), with where the time goes.
+
+    python -m benchmarks.replan [--replans 10] [--sample-time 0.005] [--methods quintic,lspb]
+
+A levelling plan's state at ``--replans`` samples (15 % to 85 % of it) is sent as the start of
+a new line to x = 0.8 m at the same height and bucket angle, for each method: a new path every
+request, as a replan is, one client on one keep-alive connection, the server on loopback (one web
+process, its two worker processes). Printed per method: p50 and p90 request to answer, then
+the same bodies timed stage by stage in this process (median of the bodies, warm: parse and
+validate, the planning problem, the planner, the payload, the answer's bytes), and what is
+left of the p50 over the in-process total: the HTTP exchange and the hop to the worker process
+and back (pickling both ways), and the niced worker waiting for a CPU on a loaded machine. The
+largest start mismatch in q, q' and q'' against the state sent says the replan is continuous.
+"""
+
+from __future__ import annotations
+
+import argparse
+import http.client
+import json
+import os
+import statistics
+import time
+
+import numpy as np
+
+from application.answers import render
+from application.convert import plan_payload, plan_problem
+from application.schemas.plan import PlanRequest
+from planning.machine.catalog import MachineCatalog
+from planning.planners import plan as run_planner
+from service.settings import Settings
+
+METHODS = ("quintic", "lspb", "toppra", "jerk_limited")
+JOINTS = ("boom", "stick", "bucket")
+
+
+def replan_bodies(first: dict, method: str, replans: int, sample_time: float | None) -> list:
+    """(request body, the state sent) for ``replans`` samples of the answer ``first``."""
+    n = len(first["t"])
+    bodies = []
+    for k in np.linspace(0.15 * n, 0.85 * n, replans).astype(int):
+        x, y, psi = (first["tip"][key][k] for key in ("x", "y", "bucket_angle"))
+        state = {f"start_{rate}": {j: first["joints"][j][rate][k] for j in JOINTS}
+                 for rate in ("velocity", "acceleration")}
+        if method == "jerk_limited":
+            state["start_jerk"] = {j: first["joints"][j]["jerk"][k] for j in JOINTS}
+        body = {"method": method, **state, "path": {
+            "kind": "levelling", "start": [x, y], "end": [0.8, y], "bucket_angle": psi}}
+        if sample_time is not None:
+            body["sample_time"] = sample_time
+        sent = [[first["joints"][j][rate][k] for j in JOINTS]
+                for rate in ("angle", "velocity", "acceleration")]
+        bodies.append((json.dumps(body).encode(), sent))
+    return bodies
+
+
+class Client:
+    """One keep-alive connection to the server."""
+
+    def __init__(self, url: str) -> None:
+        host, port = url.removeprefix("http://").split(":")
+        self.connection = http.client.HTTPConnection(host, int(port), timeout=60)
+
+    def post(self, data: bytes) -> tuple[int, dict, float]:
+        started = time.perf_counter()
+        self.connection.request("POST", "/plan", data, {"content-type": "application/json"})
+        response = self.connection.getresponse()
+        content = response.read()
+        elapsed = time.perf_counter() - started
+        return response.status, json.loads(content), elapsed
+
+
+STAGES = ("validate", "problem", "planner", "payload", "answer bytes")
+
+
+def stage_times(data: bytes, catalog: MachineCatalog, settings: Settings) -> dict[str, float]:
+    """Seconds of each stage of one /plan answer, in this process."""
+    times, started = {}, time.perf_counter()
+    request = PlanRequest.model_validate_json(data)
+    times["validate"], started = time.perf_counter() - started, time.perf_counter()
+    machine = catalog.get(request.machine or settings.default_machine)
+    problem = plan_problem(request, machine, settings)
+    times["problem"], started = time.perf_counter() - started, time.perf_counter()
+    result = run_planner(problem, request.method)
+    times["planner"], started = time.perf_counter() - started, time.perf_counter()
+    payload = plan_payload(machine, result, request)
+    times["payload"], started = time.perf_counter() - started, time.perf_counter()
+    render(payload, "plan", request.format, "json")
+    times["answer bytes"] = time.perf_counter() - started
+    return times
+
+
+def replan_table(replans: int, sample_time: float | None = None,
+                 methods: tuple = METHODS) -> None:
+    """Print the replan table (see the module's docstring)."""
+    from tests.live_server import live_server
+
+    settings = Settings.from_environment()
+    catalog = MachineCatalog(settings.models_dir)
+    print(f"sample_time {sample_time if sample_time is not None else 'default (0.005)'} s, "
+          f"load average {os.getloadavg()[0]:.1f} at the start")
+    print("\n| method | replans | answered | p50 request to answer (ms) | p90 (ms) | "
+          + " | ".join(f"{stage} (ms)" for stage in STAGES)
+          + " | HTTP, hop and wait (ms) | answer (kB) | largest start mismatch q / q' / q'' |")
+    print("| --- " * (8 + len(STAGES)) + "|")
+    with live_server("/readyz", env={"BACKHOE_LOG_LEVEL": "warning"}, timeout_s=300) as url:
+        client = Client(url)
+        for method in methods:
+            status, first, _ = client.post(json.dumps(
+                {"scenario": "paper-levelling", "method": method}).encode())
+            if status != 200:
+                print(f"| {method} | - | preset refused: {first['error']['message'][:60]} |")
+                continue
+            bodies = replan_bodies(first, method, replans, sample_time)
+            client.post(bodies[0][0])           # this method's first use in the worker
+            walls, answered, mismatch, refusal, size = [], 0, np.zeros(3), "", 0
+            for data, sent in bodies:
+                status, answer, wall = client.post(data)
+                walls.append(wall)
+                if status != 200:
+                    refusal = f"{status}: {answer['error']['message'][:70]}"
+                    continue
+                answered += 1
+                size = max(size, len(json.dumps(answer)))
+                for i, rate in enumerate(("angle", "velocity", "acceleration")):
+                    got = [answer["joints"][j][rate][0] for j in JOINTS]
+                    mismatch[i] = max(mismatch[i], float(np.max(np.abs(np.subtract(got,
+                                                                                   sent[i])))))
+            stage_times(bodies[0][0], catalog, settings)    # warm, as the worker is
+            stages = [stage_times(data, catalog, settings) for data, _ in bodies]
+            medians = {stage: statistics.median(s[stage] for s in stages) for stage in STAGES}
+            in_process = statistics.median(sum(s.values()) for s in stages)
+            p50 = statistics.median(walls)
+            p90 = sorted(walls)[min(len(walls) - 1, int(0.9 * len(walls)))]
+            shown = " / ".join(f"{m:.1e}" for m in mismatch) if answered else refusal
+            print(f"| {method} | {len(bodies)} | {answered} | {p50 * 1e3:.1f} | {p90 * 1e3:.1f} | "
+                  + " | ".join(f"{medians[stage] * 1e3:.2f}" for stage in STAGES)
+                  + f" | {(p50 - in_process) * 1e3:.1f} | {size / 1e3:.0f} | {shown} |",
+                  flush=True)
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--replans", type=int, default=10)
+    parser.add_argument("--sample-time", type=float, default=None,
+                        help="s: the replans' sample_time (default: the API's, 5 ms)")
+    parser.add_argument("--methods", default=",".join(METHODS))
+    arguments = parser.parse_args()
+    replan_table(arguments.replans, arguments.sample_time, tuple(arguments.methods.split(",")))
+
+
+if __name__ == "__main__":
+    main()
