@@ -5,12 +5,15 @@
 A levelling plan's state at ``--replans`` samples (15 % to 85 % of it) is sent as the start of
 a new line to x = 0.8 m at the same height and bucket angle, for each method: a new path every
 request, as a replan is, one client on one keep-alive connection, the server on loopback (one web
-process, its two worker processes). Printed per method: p50 and p90 request to answer, then
-the same bodies timed stage by stage in this process (median of the bodies, warm: parse and
-validate, the planning problem, the planner, the payload, the answer's bytes), and what is
-left of the p50 over the in-process total: the HTTP exchange and the hop to the worker process
-and back (pickling both ways), and the niced worker waiting for a CPU on a loaded machine. The
-largest start mismatch in q, q' and q'' against the state sent says the replan is continuous.
+process, its two worker processes). Printed per method (medians over the replans): p50 and p90
+request to answer; from the answers' ``Server-Timing``, the time in the worker process
+(``work``: validation done, the plan and its bytes) and the rest of the server's time
+(``total`` - ``work``: the web process's HTTP, validation and routing, the hop to the worker and
+back, and on a loaded machine the niced worker waiting for a CPU), and the client's side
+(request to answer - ``total``: loopback, the client's HTTP and JSON); then the same bodies
+timed stage by stage in this process (warm: parse and validate, the planning problem, the
+planner, the payload, the answer's bytes). The largest start mismatch in q, q' and q'' against
+the state sent says the replan is continuous.
 """
 
 from __future__ import annotations
@@ -62,13 +65,20 @@ class Client:
         host, port = url.removeprefix("http://").split(":")
         self.connection = http.client.HTTPConnection(host, int(port), timeout=60)
 
-    def post(self, data: bytes) -> tuple[int, dict, float]:
+    def post(self, data: bytes) -> tuple[int, dict, float, dict]:
+        """(status, answer, seconds to the answer's end, the server's ``Server-Timing`` in
+        s by name)."""
         started = time.perf_counter()
         self.connection.request("POST", "/plan", data, {"content-type": "application/json"})
         response = self.connection.getresponse()
         content = response.read()
         elapsed = time.perf_counter() - started
-        return response.status, json.loads(content), elapsed
+        timing = {}
+        for part in (response.getheader("server-timing") or "").split(","):
+            name, _, duration = part.strip().partition(";dur=")
+            if duration:
+                timing[name] = float(duration) / 1e3
+        return response.status, json.loads(content), elapsed, timing
 
 
 STAGES = ("validate", "problem", "planner", "payload", "answer bytes")
@@ -101,13 +111,14 @@ def replan_table(replans: int, sample_time: float | None = None,
     print(f"sample_time {sample_time if sample_time is not None else 'default (0.005)'} s, "
           f"load average {os.getloadavg()[0]:.1f} at the start")
     print("\n| method | replans | answered | p50 request to answer (ms) | p90 (ms) | "
-          + " | ".join(f"{stage} (ms)" for stage in STAGES)
-          + " | HTTP, hop and wait (ms) | answer (kB) | largest start mismatch q / q' / q'' |")
-    print("| --- " * (8 + len(STAGES)) + "|")
+          "in the worker (ms) | web process and hop (ms) | client and loopback (ms) | "
+          + " | ".join(f"in process: {stage} (ms)" for stage in STAGES)
+          + " | in process, all (ms) | answer (kB) | largest start mismatch q / q' / q'' |")
+    print("| --- " * (10 + len(STAGES)) + "|")
     with live_server("/readyz", env={"BACKHOE_LOG_LEVEL": "warning"}, timeout_s=300) as url:
         client = Client(url)
         for method in methods:
-            status, first, _ = client.post(json.dumps(
+            status, first, _, _ = client.post(json.dumps(
                 {"scenario": "paper-levelling", "method": method}).encode())
             if status != 200:
                 print(f"| {method} | - | preset refused: {first['error']['message'][:60]} |")
@@ -115,9 +126,12 @@ def replan_table(replans: int, sample_time: float | None = None,
             bodies = replan_bodies(first, method, replans, sample_time)
             client.post(bodies[0][0])           # this method's first use in the worker
             walls, answered, mismatch, refusal, size = [], 0, np.zeros(3), "", 0
+            work, server = [], []
             for data, sent in bodies:
-                status, answer, wall = client.post(data)
+                status, answer, wall, timing = client.post(data)
                 walls.append(wall)
+                work.append(timing.get("work", np.nan))
+                server.append(timing.get("total", np.nan))
                 if status != 200:
                     refusal = f"{status}: {answer['error']['message'][:70]}"
                     continue
@@ -134,10 +148,13 @@ def replan_table(replans: int, sample_time: float | None = None,
             p50 = statistics.median(walls)
             p90 = sorted(walls)[min(len(walls) - 1, int(0.9 * len(walls)))]
             shown = " / ".join(f"{m:.1e}" for m in mismatch) if answered else refusal
+            in_worker = statistics.median(work)
+            web = statistics.median(np.subtract(server, work))
+            client_side = statistics.median(np.subtract(walls, server))
             print(f"| {method} | {len(bodies)} | {answered} | {p50 * 1e3:.1f} | {p90 * 1e3:.1f} | "
+                  f"{in_worker * 1e3:.1f} | {web * 1e3:.1f} | {client_side * 1e3:.1f} | "
                   + " | ".join(f"{medians[stage] * 1e3:.2f}" for stage in STAGES)
-                  + f" | {(p50 - in_process) * 1e3:.1f} | {size / 1e3:.0f} | {shown} |",
-                  flush=True)
+                  + f" | {in_process * 1e3:.1f} | {size / 1e3:.0f} | {shown} |", flush=True)
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
 

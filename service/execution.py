@@ -33,6 +33,7 @@ import subprocess
 import sys
 import threading
 import time
+from contextvars import ContextVar
 from typing import Any, Callable
 
 import anyio
@@ -63,6 +64,11 @@ POLL_S = 0.01
 """Seconds between looks for an idle worker while a request waits for one."""
 
 
+TIMING: ContextVar[dict | None] = ContextVar("backhoe_timing", default=None)
+"""The current request's timings (s by name), which the middleware reports in
+``Server-Timing``: ``work`` is the time the worker process spent in the request's function."""
+
+
 class WorkerLost(ServiceError):
     """A worker process died mid-request (killed, out of memory); it has been replaced."""
 
@@ -88,9 +94,10 @@ class _Worker:
     def alive(self) -> bool:
         return self.process.poll() is None
 
-    def call(self, function: Callable, args: tuple, max_rss_mb: float) -> tuple[bool, Any, bool]:
-        """Run ``function(*args)`` there: (ok, result or exception, retiring). ``EOFError`` if the
-        process dies first."""
+    def call(self, function: Callable, args: tuple,
+             max_rss_mb: float) -> tuple[bool, Any, bool, float]:
+        """Run ``function(*args)`` there: (ok, result or exception, retiring, seconds it ran).
+        ``EOFError`` if the process dies first."""
         try:
             write_frame(self.process.stdin, (function, args, max_rss_mb))
             return read_frame(self.process.stdout)
@@ -193,7 +200,7 @@ class WorkerPool:
                     return
                 self._workers.add(fresh)
             function, args = self.warm or (load_libraries, ())
-            ok, value, _ = fresh.call(function, args, float("inf"))
+            ok, value, _, _ = fresh.call(function, args, float("inf"))
             if not ok:
                 log.error("worker warm-up failed: %r", value)
         except EOFError:
@@ -263,9 +270,13 @@ class WorkerPool:
             try:
                 with anyio.fail_after(max(0.0, deadline + GRACE_S - time.perf_counter())):
                     remaining = (max(0.0, deadline - time.perf_counter()),)
-                    ok, value, retiring = await run_sync(worker.call, function, args + remaining,
-                                                         self.max_rss_mb, abandon_on_cancel=True)
+                    ok, value, retiring, seconds = await run_sync(
+                        worker.call, function, args + remaining, self.max_rss_mb,
+                        abandon_on_cancel=True)
                 finished = True
+                timing = TIMING.get()
+                if timing is not None:
+                    timing["work"] = timing.get("work", 0.0) + seconds
             except EOFError:
                 self._replace(worker)
                 raise WorkerLost("the worker process running this request stopped (killed or "

@@ -22,6 +22,7 @@ from starlette.routing import Match
 
 from service.admission import Admission
 from service.errors import error_body
+from service.execution import TIMING
 from service.metrics import Metrics
 
 log = logging.getLogger("backhoe.requests")
@@ -96,11 +97,14 @@ class ServiceMiddleware:
             extra += PAGE_HEADERS
         started = time.perf_counter()
         status = {"code": 500}
+        timing: dict[str, float] = {}
+        TIMING.set(timing)
 
         async def send_with_headers(message):
             if message["type"] == "http.response.start":
                 status["code"] = message["status"]
-                message = {**message, "headers": list(message.get("headers", [])) + extra}
+                message = {**message, "headers": list(message.get("headers", [])) + extra
+                           + [(b"server-timing", _server_timing(timing, started))]}
             elif head and message["type"] == "http.response.body":
                 message = {**message, "body": b""}
             await send(message)
@@ -219,6 +223,13 @@ class ServiceMiddleware:
                                 (b"content-length", str(len(payload)).encode()),
                                 (b"connection", b"close"), *headers]})
         await send({"type": "http.response.body", "body": payload})
+
+
+def _server_timing(timing: dict, started: float) -> bytes:
+    """``Server-Timing``: ``total``, from the request's arrival to its answer's start, and the
+    ``TIMING`` parts recorded (ms)."""
+    parts = [("total", time.perf_counter() - started), *sorted(timing.items())]
+    return ", ".join(f"{name};dur={seconds * 1e3:.3f}" for name, seconds in parts).encode()
 
 
 def _request_id(headers: dict) -> str:

@@ -1,8 +1,9 @@
 """A worker process: ``python -m service.worker``, run by ``execution.WorkerPool``.
 
 It reads tasks from stdin and writes replies to stdout, one pickled frame each (an 8-byte length,
-then the pickle): a task is ``(function, args, max_rss_mb)``, a reply ``(ok, value, retiring)``
-with ``value`` the result or the exception raised. After a task that left its resident memory
+then the pickle): a task is ``(function, args, max_rss_mb)``, a reply ``(ok, value, retiring,
+seconds)`` with ``value`` the result or the exception raised and ``seconds`` the time the
+function ran. After a task that left its resident memory
 above ``max_rss_mb`` it says it is retiring and exits, so that the pool starts a fresh one (freed
 solver memory is not always returned to the OS). A plain subprocess, not multiprocessing: it never
 re-imports the parent's main module, so the service also runs from a plain script or a notebook.
@@ -15,6 +16,7 @@ import pickle
 import signal
 import struct
 import sys
+import time
 from typing import BinaryIO
 
 HEADER = struct.Struct("!Q")
@@ -83,12 +85,14 @@ def main() -> None:
             function, args, max_rss_mb = read_frame(tasks)
         except EOFError:
             return
+        started = time.perf_counter()
         try:
             reply = (True, function(*args))
         except Exception as error:  # noqa: BLE001 - every failure goes back to the caller
             reply = (False, _picklable(error))
+        seconds = time.perf_counter() - started
         retiring = resident_mb() > max_rss_mb
-        write_frame(replies, (*reply, retiring))
+        write_frame(replies, (*reply, retiring, seconds))
         if retiring:
             return
 

@@ -175,3 +175,24 @@ def test_bad_settings_are_named_at_start_up(monkeypatch, variable, value):
     monkeypatch.setenv(variable, value)
     with pytest.raises(ValueError, match=variable):
         Settings.from_environment()
+
+
+def _server_timing(response) -> dict:
+    parts = (part.strip().partition(";dur=") for part in
+             response.headers["server-timing"].split(","))
+    return {name: float(duration) / 1e3 for name, _, duration in parts}
+
+
+def test_answers_say_where_their_time_went(client):
+    """``Server-Timing``: the server's total from arrival to answer, and the time the worker
+    process spent on it, each within what the client saw."""
+    started = time.perf_counter()
+    answer = client.post("/plan", json={"path": JOINT, "sample_time": 0.01})
+    seen = time.perf_counter() - started
+    timing = _server_timing(answer)
+    assert answer.status_code == 200 and set(timing) == {"total", "work"}
+    assert 0.0 < timing["work"] < timing["total"] < seen
+    refused = client.post("/plan", json={"path": JOINT, "duration": 0.01})   # in a worker too
+    assert refused.status_code == 422 and 0.0 < _server_timing(refused)["work"]
+    health = _server_timing(client.get("/healthz"))
+    assert set(health) == {"total"} and health["total"] > 0.0
