@@ -84,6 +84,9 @@ class ServiceProtocol(HttpToolsProtocol):
 
     def on_headers_complete(self) -> None:
         self._in_head, self._head_done = False, True
+        if self.transport.is_closing():     # a request pipelined behind one answered here
+            self.cycle = _Answered
+            return
         gate = gates.active
         if (gate is not None and gate.protocol_shed is not None and gate.full()
                 and self.parser.get_method() == b"POST"):

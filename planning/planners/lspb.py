@@ -304,23 +304,42 @@ def _moving_search(problem, path, full, v0: float, a1: float, factor: float):
     best = int(np.argmin(durations))
     m = int(latest[best])
     vb, xb, yb = float(v[best]), float(x[best]), float(y[best])
-    if m + 1 < n:                       # refine y between grid points: bisection on the brake
-        low, high = yb, float(s[m + 1])
-        for _ in range(30):
-            middle = 0.5 * (low + high)
-            point = np.array([middle])
-            c1, c2 = full.at(point)
-            _, (c_low, c_high), (b_low, b_high) = _moving_bounds(problem, path, point, c1, c2,
-                                                                 v0, a1, factor)
-            a = vb * vb / (2.0 * (1.0 - middle))
-            if (min(b_high[0], brake_high[m + 1:].min()) >= a
-                    and max(b_low[0], brake_low[m + 1:].max()) <= a
-                    and c_low[0] <= vb * vb <= c_high[0]):
-                low = middle
-            else:
-                high = middle
-        yb = low
+    if m + 1 < n:                       # refine y between grid points, on nested grids
+        yb = _latest_brake(problem, path, full, v0, a1, factor, vb, yb, float(s[m + 1]),
+                           brake_low[m + 1:].max(), brake_high[m + 1:].min())
     return xb, yb, vb
+
+
+REFINE_POINTS = 64
+"""Points of each nested grid on which the latest brake start is refined between two points of
+the path's grid (one evaluation of the rows per grid, not one per point)."""
+REFINE_ROUNDS = 5
+"""Nested grids: the brake start to 65^-5 (about 1e-9) of the path grid's spacing."""
+
+
+def _latest_brake(problem, path, full, v0: float, a1: float, factor: float, v: float,
+                  low: float, high: float, brake_low_after: float,
+                  brake_high_after: float) -> float:
+    """The latest brake start y in [low, high) from which the cruise at ``v`` (1/s) and the brake
+    to rest keep the rows (``_moving_bounds``), ``low`` keeping them and ``high`` not; the brake's
+    range beyond ``high`` is [``brake_low_after``, ``brake_high_after``]. Each round looks at
+    ``REFINE_POINTS`` points strictly between low and high and keeps the last of the run that
+    keeps the rows from low."""
+    for _ in range(REFINE_ROUNDS):
+        points = low + (high - low) * np.arange(1, REFINE_POINTS + 1) / (REFINE_POINTS + 1)
+        c1, c2 = full.at(points)
+        _, (c_low, c_high), (b_low, b_high) = _moving_bounds(problem, path, points, c1, c2, v0,
+                                                             a1, factor)
+        a = v * v / (2.0 * (1.0 - points))
+        keeps = ((np.minimum(b_high, brake_high_after) >= a)
+                 & (np.maximum(b_low, brake_low_after) <= a)
+                 & (c_low <= v * v) & (v * v <= c_high))
+        first_broken = int(np.argmin(keeps)) if not keeps.all() else REFINE_POINTS
+        if first_broken > 0:
+            low = float(points[first_broken - 1])
+        if first_broken < REFINE_POINTS:
+            high = float(points[first_broken])
+    return low
 
 
 def plan(problem: PlanProblem) -> PlanResult:

@@ -101,6 +101,21 @@ def test_a_full_gate_is_shed_in_the_protocol_as_the_middleware_sheds_it(monkeypa
     assert 'backhoe_requests_total{endpoint="/plan",method="POST",status="503"} 2.0' in metrics
 
 
+def test_requests_pipelined_behind_a_shed_one_are_dropped_with_its_connection(monkeypatch):
+    app, connect = _served(monkeypatch)
+    for _ in range(app.state.admission.capacity):
+        app.state.admission.enter()
+
+    async def main():
+        protocol, transport, state = connect()
+        protocol.data_received(_post() + b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n" + _post())
+        return transport, len(state.tasks)
+
+    transport, tasks = asyncio.run(main())
+    assert tasks == 0 and transport.closed
+    assert transport.written.count(b"HTTP/1.1 ") == 1 and _answer(transport.written)[0] == 503
+
+
 @pytest.mark.parametrize("request_bytes,changes", [
     (b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n", {}),             # not work
     (_post("/machines"), {}),                                       # not a work path
@@ -137,13 +152,14 @@ def test_request_heads_are_bounded_but_bodies_are_not_counted_as_heads(monkeypat
             sizes.append(4096)
         long_head = transport
 
-        protocol, transport, state = connect()   # a 1 MB body in 64 kB pieces, then another
-        body = b"[" + b"0," * 500_000 + b"0]"
+        # a body of 31 kB (parsed on the event loop): its last 30 kB arrive in one piece, which
+        # ends the request
+        protocol, transport, state = connect()
+        body = b"[" + b"0," * 15_500 + b"0]"
         head = (f"POST /kinematics HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
                 f"Content-Length: {len(body)}\r\n\r\n").encode()
-        data = head + body
-        for start in range(0, len(data), 65536):
-            protocol.data_received(data[start:start + 65536])
+        protocol.data_received(head + body[:1000])
+        protocol.data_received(body[1000:])
         await asyncio.gather(*state.tasks)
         return long_head, sum(sizes), transport
 
