@@ -56,10 +56,15 @@ class PlanMotion:
     from ``starts[i]`` to ``starts[i + 1]`` (s; ``starts`` (P + 1,), from 0 to the duration).
 
     Each piece is the method's own motion (a quintic spline, a path q(s) with a time law s(t),
-    an optimiser's piecewise polynomial), so ``at`` is exact for that time law."""
+    an optimiser's piecewise polynomial), so ``at`` is exact for that time law. ``knots``: per
+    piece, the times from its start (s) where a derivative may jump (a spline's knots, a time
+    law's switches, an optimiser's knots), from 0 to the piece's duration; between two the
+    motion is smooth, which the exact peak search of a motion relies on
+    (``planning.planners.peaks.motion_peaks``). Omitted: each piece is smooth."""
 
     starts: np.ndarray
     pieces: tuple[Piece, ...]
+    knots: tuple[np.ndarray, ...] | None = None
 
     def __post_init__(self) -> None:
         starts = np.asarray(self.starts, dtype=float)
@@ -68,6 +73,22 @@ class PlanMotion:
             raise ValueError("starts must be 0 and then each piece's end, strictly increasing")
         starts.setflags(write=False)
         object.__setattr__(self, "starts", starts)
+        given = self.knots or [()] * len(self.pieces)
+        if len(given) != len(self.pieces):
+            raise ValueError("knots must be given for every piece")
+        knots = []
+        for length, inner in zip(np.diff(starts), given):
+            inner = np.asarray(inner, dtype=float)
+            inner = inner[(inner > 0.0) & (inner < length)]
+            piece_knots = np.unique(np.concatenate([[0.0], inner, [length]]))
+            piece_knots.setflags(write=False)
+            knots.append(piece_knots)
+        object.__setattr__(self, "knots", tuple(knots))
+
+    @classmethod
+    def of_piece(cls, piece: Piece, duration: float, knots=()) -> "PlanMotion":
+        """One piece lasting ``duration`` (s), smooth between its ``knots`` (s)."""
+        return cls(np.array([0.0, duration]), (piece,), (knots,))
 
     @property
     def duration(self) -> float:

@@ -14,8 +14,9 @@ import numpy as np
 from planning.machine.model import JOINTS, Machine
 from planning.optimisation.motion import JointMotion, PathMotion
 from planning.planners.problem import CylinderPeaks, RodLimits
-from planning.planners.peaks import joint_motion_peaks
+from planning.planners.peaks import motion_peaks
 from planning.planners.sampling import rate_ratios
+from planning.trajectory import PlanMotion
 
 DENSE_POINTS_PER_INTERVAL = 16
 """Grid points per optimiser interval for the dense re-check (the motion is smooth inside one)."""
@@ -40,11 +41,12 @@ class DenseCheck:
 
 def dense_check(machine: Machine, motion: JointMotion | PathMotion, limits: RodLimits,
                 per_interval: int = DENSE_POINTS_PER_INTERVAL) -> DenseCheck:
-    """Rod peaks and joint-range excursion of ``motion``, found exactly: a grid of
-    ``per_interval`` points per interval refined around every maximum
-    (``planning.planners.peaks``)."""
-    peaks, highest, lowest, _t_high, _t_low = joint_motion_peaks(
-        machine, lambda t: tuple(motion.sample(t)), motion.knots, per_interval)
+    """Rod peaks and joint-range excursion of ``motion`` as a plan's motion, found exactly
+    (``planning.planners.peaks.motion_peaks``): a grid of ``per_interval`` points per interval
+    refined around every maximum."""
+    found = motion_peaks(machine, PlanMotion.of_piece(motion.sample, motion.duration,
+                                                      motion.knots), per_interval, joints=True)
+    peaks, highest, lowest = found.rods, found.highest, found.lowest
     rate, acceleration, rate_reason, acceleration_reason = rate_ratios(peaks, limits)
     ratio, reason = (rate, rate_reason) if rate >= acceleration else \
         (acceleration, acceleration_reason)

@@ -26,8 +26,8 @@ from planning.planners.diagnostics import OptimiserReport, PlanDiagnostics
 from planning.planners.load_limits import (held_at_rest, motion_force_peaks, motion_rows,
                                            motion_stretch, path_rows)
 from planning.planners.path_following import path_coefficients
-from planning.planners.peaks import joint_motion_peaks
-from planning.planners.problem import (MAX_DURATION, CylinderPeaks, JointPath, PlanProblem,
+from planning.planners.peaks import motion_peaks
+from planning.planners.problem import (MAX_DURATION, JointPath, PlanProblem,
                                        PlanResult)
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import assemble_result, sample_times
@@ -143,13 +143,6 @@ def _dense_motion(result):
     return result.sample(np.clip(t, 0.0, result.duration))[:3]
 
 
-def _exact_peaks(problem: PlanProblem, result) -> CylinderPeaks:
-    """Rod peaks of one optimised segment as returned (after any stretch), found exactly
-    (``peaks.joint_motion_peaks``, the optimiser's dense-check grid refined)."""
-    return joint_motion_peaks(problem.machine, lambda t: tuple(result.sample(t)), result.knots,
-                              EXACT_POINTS_PER_INTERVAL)[0]
-
-
 REST_CHECK_POINTS = 51
 """Poses per segment of the waypoints' joint lines checked within the dynamic limits at rest
 before the dynamic rows are planned through joint waypoints."""
@@ -228,7 +221,9 @@ def plan(problem: PlanProblem) -> PlanResult:
     duration = sum(durations)
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     t = sample_times(problem, duration)
-    joints = JointTrajectory.of(PlanMotion(starts, tuple(r.sample for r in results)), t)
+    motion = PlanMotion(starts, tuple(r.sample for r in results),
+                        tuple(r.knots for r in results))
+    joints = JointTrajectory.of(motion, t)
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(results) - 1)
     path_error = 0.0
     for i, result in enumerate(results):
@@ -256,5 +251,5 @@ def plan(problem: PlanProblem) -> PlanResult:
     return assemble_result(
         NAME, problem, joints,
         shortest_duration=sum(shortest) if all(s is not None for s in shortest) else None,
-        peaks=CylinderPeaks.worst([_exact_peaks(problem, result) for result in results]),
+        peaks=motion_peaks(problem.machine, motion, EXACT_POINTS_PER_INTERVAL).rods,
         diagnostics=diagnostics, force_peaks=force_peaks)

@@ -25,13 +25,11 @@ from scipy.interpolate import CubicSpline
 from planning.constraints import ForcePeaks, load_limits
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
-from planning.kinematics.cylinders import cylinder_derivatives
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS, path_intervals
 from planning.paths.prepared import JET_POINTS, derived, grid_jets
 from planning.planners.diagnostics import PlanDiagnostics
-from planning.planners.peaks import (Peaks, cylinder_peaks, peaks_of, rod_coefficients,
-                                     rod_motion, rod_signals)
+from planning.planners.peaks import Peaks, cylinder_peaks, motion_peaks
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 from planning.planners.sampling import assemble_result, limit_ratio, sample_times
 from planning.trajectory import CylinderTrajectory, JointStates, JointTrajectory, PlanMotion
@@ -160,21 +158,19 @@ def dense_times(law) -> np.ndarray:
                                      np.nextafter(switches, 1.0)]))
 
 
-def law_peaks(problem: PlanProblem, path: JointPathOfS, law, floor=None) -> Peaks:
+def law_peaks(problem: PlanProblem, path: JointPathOfS, law, floor=None, points=None,
+              steps: int = 2) -> Peaks:
     """The exact maxima of the 13 rod signals (``peaks.rod_signals``) of a segment stretched to
-    1 s, over normalised time, with the law's switch times as piece edges. ``floor`` (13,): also
-    refine every local maximum that could reach it (``peaks.peaks_of``)."""
-    machine = problem.machine
-    edges = np.concatenate([[0.0], np.asarray(law.switch_times, dtype=float), [1.0]])
-    wanted = max(DENSE_POINTS, PATH_POINTS_PER_INTERVAL * path_intervals(path))
-    points = max(MIN_POINTS_PER_PIECE, -(-wanted // (edges.size - 1)))
-
-    def evaluate(tau):
-        s, s1, s2, s3 = law.unit(tau)
-        coefficients = rod_coefficients(machine, *path.derivatives(s))
-        return rod_signals(machine, *rod_motion(*coefficients, s1, s2, s3))
-
-    return peaks_of(evaluate, edges, points, floor)
+    1 s: the exact peak search of its motion (``peaks.motion_peaks``), smooth between the law's
+    switch times. ``floor`` (13,): also refine every local maximum that could reach it.
+    ``points`` per piece of the law; by default enough for ``DENSE_POINTS`` over the segment and
+    ``PATH_POINTS_PER_INTERVAL`` per smooth interval of the path."""
+    switches = np.asarray(law.switch_times, dtype=float)
+    if points is None:
+        wanted = max(DENSE_POINTS, PATH_POINTS_PER_INTERVAL * path_intervals(path))
+        points = max(MIN_POINTS_PER_PIECE, -(-wanted // (switches.size + 1)))
+    motion = PlanMotion.of_piece(SegmentMotion(path, law, 1.0), 1.0, switches)
+    return motion_peaks(problem.machine, motion, points, floor, steps).signals
 
 
 def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
@@ -215,7 +211,8 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     starts[-1] = duration
     pieces = tuple(SegmentMotion(seg.path, seg.law, d) for seg, d in zip(segments, durations))
-    motion = PlanMotion(starts, pieces)
+    motion = PlanMotion(starts, pieces, tuple(d * np.asarray(seg.law.switch_times, dtype=float)
+                                              for seg, d in zip(segments, durations)))
 
     t = sample_times(problem, duration)
     joints = JointTrajectory.of(motion, t)

@@ -24,6 +24,7 @@ from planning.kinematics import linkage
 from planning.kinematics.jet import Jet
 from planning.machine.model import Machine
 from planning.planners.problem import CylinderPeaks
+from planning.trajectory import PlanMotion
 
 Evaluate = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 """r (N,) -> (signals (N, K), their derivatives with respect to r (N, K)): their signs bracket a
@@ -153,17 +154,56 @@ def cylinder_peaks(signal_peaks: np.ndarray) -> CylinderPeaks:
                          retract, float(max(v[12], 0.0)))
 
 
-def joint_motion_peaks(machine: Machine, motion, edges, points: int):
-    """(CylinderPeaks, joint maxima (3,), joint minima (3,), their times (3,), (3,)) of a joint
-    motion t -> (q, q', q'', q''') (N, 3) each, smooth between ``edges`` (s)."""
+@dataclass(frozen=True)
+class MotionPeaks:
+    """The exact peaks of a ``PlanMotion``: ``rods`` (speeds by direction, accelerations, pump
+    flow), ``signals`` the 13 rod signals' ``Peaks`` (``rod_signals``; ``per_piece`` one row per
+    smooth piece between knots, in order), and with ``joints`` asked for, each joint's highest
+    and lowest angle (rad, (3,)) and when (s, from the motion's start)."""
 
-    def evaluate(t):
-        q, qd, qdd, qddd = motion(t)
-        signals, slopes = rod_signals(machine, *rod_motion(*rod_coefficients(
-            machine, q, qd, qdd, qddd), np.ones(t.size), np.zeros(t.size), np.zeros(t.size)))
-        return (np.concatenate([signals, q, -q], axis=1),
-                np.concatenate([slopes, qd, -qd], axis=1))
+    rods: CylinderPeaks
+    signals: Peaks
+    highest: np.ndarray | None = None
+    lowest: np.ndarray | None = None
+    t_highest: np.ndarray | None = None
+    t_lowest: np.ndarray | None = None
 
-    found = peaks_of(evaluate, edges, points)
-    return (cylinder_peaks(found.value[:13]), found.value[13:16], -found.value[16:19],
-            found.at[13:16], found.at[16:19])
+
+def motion_peaks(machine: Machine, motion: PlanMotion, points: int, floor=None, steps: int = 2,
+                 joints: bool = False) -> MotionPeaks:
+    """The exact maxima of the rod signals (``rod_signals``) of ``motion``, and with ``joints``
+    its joint-range extrema: each piece of the motion searched between its own knots in its own
+    time (``points`` per smooth interval; ``floor``, ``steps``: see ``peaks_of``), with the
+    signals' time derivatives from the motion's own jerks (rod jerk from third-order jets). The
+    one-sided values at a knot are the piece's own: its pieces evaluate their laws in their own
+    time, so a time one float inside a knot stays on its side. A piece that knows its rod
+    signals at its knots without a jet pass gives them (``rod_grid(machine)``: the grid of
+    ``peaks_of``, TOPP-RA's from the path's kept coefficients); only refinements evaluate it."""
+    if joints and floor is not None:        # the joint extrema: no floor
+        floor = np.concatenate([np.asarray(floor, dtype=float), np.full(6, np.inf)])
+    found = []
+    for start, piece, knots in zip(motion.starts, motion.pieces, motion.knots):
+        def evaluate(t, piece=piece):
+            q, qd, qdd, qddd = piece(t)
+            signals, slopes = rod_signals(machine, *rod_coefficients(machine, q, qd, qdd, qddd))
+            if not joints:
+                return signals, slopes
+            return (np.concatenate([signals, q, -q], axis=1),
+                    np.concatenate([slopes, qd, -qd], axis=1))
+
+        rod_grid = getattr(piece, "rod_grid", None)
+        grid = rod_grid(machine) if rod_grid is not None and not joints else None
+        piece_peaks = peaks_of(evaluate, knots, points, floor, grid=grid, steps=steps)
+        found.append(Peaks(piece_peaks.value, piece_peaks.at + start, piece_peaks.per_piece))
+    if len(found) == 1:
+        best = found[0]
+    else:
+        values = np.stack([f.value for f in found])
+        which = values.argmax(axis=0)
+        best = Peaks(values.max(axis=0), np.stack([f.at for f in found])[which, np.arange(
+            values.shape[1])], np.concatenate([f.per_piece for f in found]))
+    rods = Peaks(best.value[:13], best.at[:13], best.per_piece[:, :13])
+    if not joints:
+        return MotionPeaks(cylinder_peaks(rods.value), rods)
+    return MotionPeaks(cylinder_peaks(rods.value), rods, best.value[13:16], -best.value[16:19],
+                       best.at[13:16], best.at[16:19])

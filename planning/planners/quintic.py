@@ -34,7 +34,7 @@ from planning.planners.path_following import GRID_MARGIN
 from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
                                               plan_segments, unit_peaks)
-from planning.planners.peaks import joint_motion_peaks
+from planning.planners.peaks import motion_peaks
 from planning.planners.problem import (MAX_DURATION, CartesianPath, CylinderPeaks, PlanProblem,
                                        PlanResult)
 from planning.planners.sampling import (assemble_result, limit_ratio, rate_peaks, sample_times,
@@ -98,18 +98,24 @@ def _range_violation(problem: PlanProblem, highest, lowest, t_highest,
 
 
 def _dense_check(problem: PlanProblem, spline: QuinticSpline):
-    """(peaks, ratio, reason, joint-range error or None), the peaks of the spline found exactly
-    (``peaks.joint_motion_peaks``: a grid per segment refined around each maximum)."""
-    peaks, highest, lowest, t_highest, t_lowest = joint_motion_peaks(
-        problem.machine, spline.states, spline.knots,
-        DENSE_POINTS_PER_SEGMENT)
+    """(peaks, ratio, reason, joint-range error or None), the peaks of the spline's motion found
+    exactly (``peaks.motion_peaks``: a grid per segment refined around each maximum)."""
+    found = motion_peaks(problem.machine, spline_motion(spline), DENSE_POINTS_PER_SEGMENT,
+                         joints=True)
+    peaks = found.rods
     ratio, reason = limit_ratio(peaks, problem.limits)
     t = np.linspace(0.0, spline.duration, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
     q, qd, qdd = spline(t), spline(t, 1), spline(t, 2)
     load_ratio = motion_stretch(problem, q, qd, qdd) ** 2
     if load_ratio > ratio:     # the dynamic limits' rows, on the grid (value over bound)
         ratio, reason = load_ratio, motion_reason(problem, q, qd, qdd)
-    return peaks, ratio, reason, _range_violation(problem, highest, lowest, t_highest, t_lowest)
+    return peaks, ratio, reason, _range_violation(problem, found.highest, found.lowest,
+                                                  found.t_highest, found.t_lowest)
+
+
+def spline_motion(spline: QuinticSpline) -> PlanMotion:
+    """The spline as a plan's motion, smooth between its knots."""
+    return PlanMotion.of_piece(spline.states, spline.duration, spline.knots)
 
 
 def _dense_force_peaks(problem: PlanProblem, spline: QuinticSpline):
@@ -174,7 +180,7 @@ def plan(problem: PlanProblem) -> PlanResult:
             f"is {math.ceil(shortest * 1e4) / 1e4:.4f} s", field="duration", value=duration,
             limit=shortest)
 
-    motion = PlanMotion(np.array([0.0, spline.duration]), (spline.states,))
+    motion = spline_motion(spline)
     return assemble_result(
         NAME, problem, JointTrajectory.of(motion, sample_times(problem, duration)),
         shortest_duration=shortest, peaks=peaks,

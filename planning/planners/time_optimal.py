@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,12 +31,13 @@ from planning.planners.controllable_sets import controllable_sets
 from planning.planners.forward_pass import greedy_steps
 from planning.planners.load_limits import check_feasible_at_some_speed
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
-                                              path_coefficients, plan_segments)
-from planning.planners.peaks import (cylinder_peaks, peaks_of, rod_coefficients, rod_motion,
+                                              SegmentMotion, path_coefficients, plan_segments)
+from planning.planners.peaks import (cylinder_peaks, motion_peaks, rod_coefficients, rod_motion,
                                      rod_signals)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import shortest_by_scaling
+from planning.trajectory import PlanMotion
 
 NAME = "toppra"
 GRID_POINTS = 201
@@ -50,8 +52,6 @@ END_GRADING = 0.9
 costs most time, is (1 - END_GRADING) of the mean; (1 + END_GRADING) in the middle."""
 REFINEMENTS = 4
 """Rounds of local grid refinement where the exact peak search finds an overshoot."""
-SD_FLOOR = 1e-12
-"""1/s: the least s' by which a time derivative is divided to give one along s."""
 
 
 
@@ -189,42 +189,46 @@ def _signal_limits(limits) -> np.ndarray:
                            limits.max_acceleration, limits.max_acceleration, [flow]])
 
 
-def _law_signals(machine, c1, c2, c3, x, u):
-    """Rod signals at points with (ds/dt)^2 = x, d2s/dt2 = u (and d3s/dt3 = 0: u is constant
-    along an interval), and their derivatives along s: the peak search brackets and bounds a
-    maximum with derivatives in its own variable, s (time derivatives are s' times smaller, and
-    bounded the brackets far too low: interior peaks were missed). Where s' = 0 (a start or
-    stop at rest) the derivative along s is unbounded: ``SD_FLOOR`` keeps it finite and large."""
-    sd = np.sqrt(np.maximum(x, 0.0))
-    signals, slopes = rod_signals(machine, *rod_motion(c1, c2, c3, sd, u, np.zeros_like(sd)))
-    return signals, slopes / np.maximum(sd, SD_FLOOR)[:, None]
+@dataclass(frozen=True, eq=False)
+class ToppraSegment(SegmentMotion):
+    """toppra's law along a path, stretched to 1 s, with the path's rod coefficients at the law's
+    grid points and the middles of its intervals (``_Coefficients``, kept across refinements):
+    the motion's values at the knots of its exact peak search, without a new jet pass."""
+
+    coefficients: _Coefficients | None = None
+
+    def rod_grid(self, machine):
+        """(t (P, 3), the 13 rod signals (P, 3, 13), their time derivatives (P, 3, 13)): at each
+        grid interval's start, where s reaches its middle, and its end (s), one-sided (the
+        interval's own s''), from the kept coefficients (``peaks.peaks_of``'s ``grid``)."""
+        law, c = self.law, self.coefficients
+        r, u, tau = law.rates, law.accelerations, law.starts
+        x = r**2
+        middle_r = np.sqrt(0.5 * (x[:-1] + x[1:]))
+        middle_tau = tau[:-1] + np.diff(law.grid) / (r[:-1] + middle_r)  # x is linear in s
+        t = np.column_stack([tau[:-1], middle_tau, tau[1:]])
+        parts = [rod_signals(machine, *rod_motion(*coefficients, rate, u, np.zeros_like(u)))
+                 for coefficients, rate in (((k[:-1] for k in c.points), r[:-1]),
+                                            (c.middles, middle_r),
+                                            ((k[1:] for k in c.points), r[1:]))]
+        return (t, np.stack([p[0] for p in parts], axis=1),
+                np.stack([p[1] for p in parts], axis=1))
 
 
-def _exact_peaks(problem, coefficients: _Coefficients, rates: np.ndarray):
-    """Exact maxima of the 13 rod signals of toppra's law (constant s'' per grid interval), per
-    interval too (``peaks.Peaks``), in the law's own time."""
-    grid, machine = coefficients.grid, problem.machine
-    x = rates**2
-    u = np.diff(x) / (2.0 * np.diff(grid))
-    middle_x = 0.5 * (x[:-1] + x[1:])
-    pieces = grid.size - 1
-    c_start = coefficients.points
-    grid_r = np.column_stack([grid[:-1], 0.5 * (grid[:-1] + grid[1:]), grid[1:]])
-    parts = [_law_signals(machine, *(c[:-1] for c in c_start), x[:-1], u),
-             _law_signals(machine, *coefficients.middles, middle_x, u),
-             _law_signals(machine, *(c[1:] for c in c_start), x[1:], u)]
-    values = np.stack([p[0] for p in parts], axis=1)
-    slopes = np.stack([p[1] for p in parts], axis=1)
-
-    def evaluate(s):
-        i = np.clip(np.searchsorted(grid, s, side="right") - 1, 0, pieces - 1)
-        return _law_signals(machine, *coefficients.at(s), x[i] + 2.0 * (s - grid[i]) * u[i], u[i])
-
-    limits = _signal_limits(problem.limits)
-    # Pieces of half an interval between grid points; the slope along s can change fast there
-    # (s' does), so three secant steps (regula falsi, always bracketing).
-    return peaks_of(evaluate, None, 3, floor=limits, grid=(grid_r, values, slopes),
-                    steps=3), limits
+def _exact_peaks(problem, path, coefficients: _Coefficients, law: "ConstantAccelerationLaw"):
+    """Exact maxima of the 13 rod signals of toppra's law (constant s'' per grid interval)
+    stretched to 1 s, per interval too (``peaks.Peaks``): the exact peak search of the segment's
+    motion (``peaks.motion_peaks``) with its grid from the kept coefficients
+    (``ToppraSegment.rod_grid``), and the limits in that time: rates times the law's duration,
+    accelerations times its square. s' changes fast along an interval near rest, so three
+    secant steps."""
+    d = law.duration
+    unit_limits = _signal_limits(problem.limits) * np.concatenate(
+        [np.full(6, d), np.full(6, d * d), [d]])
+    piece = ToppraSegment(path, law, 1.0, coefficients)
+    motion = PlanMotion.of_piece(piece, 1.0, law.switch_times)
+    return motion_peaks(problem.machine, motion, 3, floor=unit_limits, steps=3).signals, \
+        unit_limits
 
 
 def scaled_rows(rows):
@@ -317,8 +321,8 @@ def _held_rows(rows, grid, until: float, acceleration: float):
 def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.0,
            hold: float | None = None):
     """toppra's time law along one segment (held within every limit between grid points, by local
-    refinement where the exact peak search finds an overshoot), its exact peaks at its own
-    duration, and what it reports. ``hold``: the path acceleration s'' (1/s^2) held from a
+    refinement where the exact peak search finds an overshoot), its exact peaks stretched to
+    1 s, and what it reports. ``hold``: the path acceleration s'' (1/s^2) held from a
     moving start for ``START_HOLD`` (a first interval at that s'')."""
     started = time.perf_counter()
     grid = initial_grid(path)
@@ -344,7 +348,8 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
         if held_until is not None:
             rows = _held_rows(rows, grid, held_until, hold)
         rates = _toppra_rates(grid, rows, sd_start, sd_end)
-        found, limits = _exact_peaks(problem, coefficients, rates)
+        law = ConstantAccelerationLaw(grid, rates)
+        found, limits = _exact_peaks(problem, path, coefficients, law)
         ratio = np.max(found.per_piece / limits, axis=1)
         if ratio.max() <= 1.0 or refinements == REFINEMENTS:
             break
@@ -360,7 +365,6 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
                              f"{START_HOLD * 1e3:g} ms within the rod limits (the closest is "
                              f"{u[first][0]:.6g} 1/s^2)", field="start_acceleration",
                              value=hold, limit=float(u[first][0]))
-    law = ConstantAccelerationLaw(grid, rates)
     peaks = cylinder_peaks(found.value)
     return law, peaks, {"toppra_duration": law.duration, "grid_points": int(grid.size),
                         "refinements": refinements, "worst_ratio": float(ratio.max()),
@@ -427,12 +431,10 @@ def plan(problem: PlanProblem) -> PlanResult:
             raise
         shortest = law.duration
         if report["worst_ratio"] > 1.0:   # refinement did not clear it: stretch (never seen)
-            shortest = shortest_by_scaling(peaks.scaled(1.0 / law.duration), problem.limits,
-                                           MARGIN)
+            shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)
         report["retimed_by"] = shortest / law.duration
         moving = (k == 0 and sd_start > 0) or (k == len(paths) - 1 and sd_end > 0)
-        segments.append(Segment(path, law, shortest, peaks.scaled(1.0 / law.duration),
-                                tip_path, moving))
+        segments.append(Segment(path, law, shortest, peaks, tip_path, moving))
         reports.append(ToppraReport(**report))
     if (sd_start or sd_end) and problem.duration is not None:
         shortest = sum(segment.shortest for segment in segments)
