@@ -10,6 +10,7 @@ from application.scenarios import scenario_request
 from application.schemas.common import (Bounded, CylinderVector, JointVector,
                                         OptionalCylinderVector, Pair, Schema, Triple, describe,
                                         one_of_given, per_joint)
+from application.schemas.diagnostics import MethodDiagnostics
 from planning.errors import InvalidProblem
 from planning.machine.model import JOINTS
 from planning.planners import JERK_BOUNDING, PLANNERS
@@ -409,9 +410,10 @@ class PlanSummary(Schema):
     peak_pump_flow: float = Field(description="Largest total oil flow the rods draw, m^3/s.")
     max_pump_flow: Optional[float] = Field(None, description="Pump flow limit used, m^3/s "
                                                              "(null: none).")
-    diagnostics: dict = Field(default_factory=dict,
-                              description="Method-specific details (solver status, iterations, "
-                                          "solve times in s, trapezoid rates in 1/s and 1/s^2).")
+    diagnostics: MethodDiagnostics = Field(
+        default_factory=MethodDiagnostics,
+        description="What the method reports besides the motion (solver status, iterations, "
+                    "solve times, trapezoid rates), each field with its unit.")
     segment_durations: list[float] = Field(default_factory=list,
                                            description="Duration of each segment, s.")
     max_path_error: Optional[float] = Field(

@@ -8,6 +8,8 @@ import pytest
 from openapi.generate import TARGET, render
 from application.schemas.kinematics import KinematicsResponse
 from application.schemas.machines import MachineDetail
+from application.schemas.diagnostics import (JerkSolverDiagnostics, OptimiserDiagnostics,
+                                             ToppraDiagnostics, TrapezoidDiagnostics)
 from application.schemas.plan import PlanResponse
 from tests import oracles
 
@@ -257,14 +259,53 @@ def test_min_jerk_through_the_api(ready_client):
     client = ready_client
     body = client.post("/plan", json={"scenario": "paper-digging", "method": "min_jerk",
                                       "sample_time": 0.01}).json()
-    PlanResponse.model_validate(body)
-    summary = body["summary"]
-    assert summary["method"] == "min_jerk"
-    assert summary["diagnostics"]["solver"][0]["status"] == "Solve_Succeeded"
-    assert summary["diagnostics"]["jerk_cost"] > 0 and summary["diagnostics"]["time_cost"] > 0
+    summary = PlanResponse.model_validate(body).summary
+    assert summary.method == "min_jerk"
+    diagnostics = summary.diagnostics
+    assert isinstance(diagnostics.solver[0], OptimiserDiagnostics)
+    assert diagnostics.solver[0].status == "Solve_Succeeded"
+    assert diagnostics.jerk_cost > 0 and diagnostics.time_cost > 0
+    assert diagnostics.toppra is None and diagnostics.trapezoids is None
     slower = client.post("/plan", json={"scenario": "paper-digging", "method": "min_jerk",
                                         "time_weight": 10.0, "sample_time": 0.01}).json()
-    assert slower["summary"]["duration"] > summary["duration"]
+    assert PlanResponse.model_validate(slower).summary.duration > summary.duration
+
+
+@pytest.mark.parametrize("method, own", [
+    ("quintic", ()), ("lspb", ("trapezoids",)), ("toppra", ("toppra",)),
+    ("min_jerk", ("solver", "jerk_cost", "time_cost")), ("jerk_limited", ("solver",))])
+def test_every_method_reports_its_own_typed_diagnostics(ready_client, method, own):
+    """``summary.diagnostics`` read as the typed schema: each method's own fields, and what they
+    say agrees with the motion returned (a kinematic plan at its shortest duration, which the
+    reports describe)."""
+    answer = ready_client.post("/plan", json={"scenario": "paper-levelling", "method": method,
+                                              "sample_time": 0.01,
+                                              "limits": {"dynamics": False}})
+    assert answer.status_code == 200, answer.text
+    summary = PlanResponse.model_validate(answer.json()).summary
+    diagnostics = summary.diagnostics
+    method_fields = {"toppra", "trapezoids", "solver", "jerk_cost", "time_cost"}
+    assert {name for name in method_fields if getattr(diagnostics, name) is not None} == set(own)
+    switches = np.asarray(diagnostics.switch_times or [])
+    assert np.all(np.diff(switches) > 0) and np.all((switches > 0) & (switches < summary.duration))
+    if method == "toppra":
+        (report,) = diagnostics.toppra
+        assert isinstance(report, ToppraDiagnostics) and report.worst_ratio <= 1.0
+        # toppra's law is the plan (never retimed here): its duration is the plan's
+        assert report.retimed_by == 1.0 and report.toppra_duration == pytest.approx(
+            summary.duration, rel=1e-12)
+    if method == "lspb":
+        (trapezoid,) = diagnostics.trapezoids
+        assert isinstance(trapezoid, TrapezoidDiagnostics)
+        # the path parameter covers 0..1: the area under the trapezoid of s' is 1
+        blend = trapezoid.blend_fraction * summary.duration
+        assert trapezoid.cruise_rate * (summary.duration - blend) == pytest.approx(1.0, rel=1e-9)
+        assert trapezoid.blend_acceleration * blend == pytest.approx(trapezoid.cruise_rate,
+                                                                     rel=1e-9)
+    if method == "jerk_limited":
+        (solve,) = diagnostics.solver
+        assert isinstance(solve, JerkSolverDiagnostics)
+        assert solve.duration == pytest.approx(summary.duration, rel=1e-9)
 
 
 def test_the_machines_pump_flow_can_limit_a_plan(client):
