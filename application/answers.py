@@ -12,8 +12,8 @@ import math
 from application import exports
 from application.convert import plan_payload, plan_problem
 from application.encoding import json_bytes
-from application.schemas.plan import PlanRequest
-from application.schemas.simulate import SimulateRequest
+from application.schemas.plan import PlanRequest, PlanResponse
+from application.schemas.simulate import SimulateRequest, SimulateResponse
 from application.settings import ApplicationSettings
 from planning.dynamics.load import Load
 from planning.errors import InvalidProblem
@@ -52,6 +52,17 @@ def make_simulation(catalog: MachineCatalog, settings: ApplicationSettings,
                       planned_soil=planned_load.soil,
                       time_budget_s=settings.simulation_budget_s)
     return simulation_payload(machine, result)
+
+
+def plan_answer(payload: dict) -> PlanResponse:
+    """A /plan payload as the typed answer a client reads (``PlanResponse``), from the JSON it
+    is sent as."""
+    return PlanResponse.model_validate_json(json_bytes(payload))
+
+
+def simulation_answer(payload: dict) -> SimulateResponse:
+    """A /simulate payload as the typed answer a client reads (``SimulateResponse``)."""
+    return SimulateResponse.model_validate_json(json_bytes(payload))
 
 
 def _check_simulation_samples(simulated_s: float, sample_time_s: float, most: int) -> None:

@@ -105,6 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _plan(args: argparse.Namespace) -> int:
+    from application.answers import plan_answer
     from backhoe_cli import engine, output, requests, tables
 
     methods = requests.methods_of(args.method)
@@ -123,10 +124,12 @@ def _plan(args: argparse.Namespace) -> int:
             if len(methods) == 1:
                 raise
             results[method] = describe(exc, body)
-    first = next((r for r in results.values() if isinstance(r, dict)), None)
-    where = (first and first["summary"]["scenario"]) or args.scenario or "request"
-    machine = first["machine"] if first else args.machine or "-"
-    print(tables.plan_table(results, f"plan: {where} on {machine}"))
+    answers = {m: plan_answer(r) if isinstance(r, dict) else r for m, r in results.items()}
+    first = next((a for a in answers.values() if not isinstance(a, str)), None)
+    where = (first and first.summary.scenario) or args.scenario or "request"
+    machine = first.machine if first else args.machine or "-"
+    print(tables.plan_table({m: a if isinstance(a, str) else a.summary
+                             for m, a in answers.items()}, f"plan: {where} on {machine}"))
     written = []
     if target is not None:
         for method, payload in results.items():
@@ -139,6 +142,7 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from application.answers import simulation_answer
     from backhoe_cli import engine, output, requests, tables
 
     fmt = output.format_of(args.format, requests.load_json(args.request))
@@ -151,14 +155,16 @@ def _simulate(args: argparse.Namespace) -> int:
                   f"{request.actuator})")
     payload = engine.simulate(request)
     progress.done()
-    print(tables.simulation_table(payload, f"simulate: {where} ({method}) on "
-                                           f"{payload['machine']}"))
+    answer = simulation_answer(payload)
+    print(tables.simulation_table(answer.summary, f"simulate: {where} ({method}) on "
+                                                  f"{answer.machine}"))
     if target is not None:
         print(f"wrote {output.write(target, fmt, payload, 'simulate')}")
     return 0
 
 
 def _animate(args: argparse.Namespace) -> int:
+    from application.answers import plan_answer
     from backhoe_cli import engine, requests
     from backhoe_cli.animation import write_gif
 
@@ -175,12 +181,13 @@ def _animate(args: argparse.Namespace) -> int:
     method = methods[0]
     request = requests.plan_request(requests.plan_dict(args, method))
     payload = engine.plan(request)
-    summary = payload["summary"]
+    answer = plan_answer(payload)
+    summary = answer.summary
     progress = Progress(1)
     progress.step(f"drawing {target.name} at {args.fps:g} fps")
-    title = f"{summary['scenario'] or 'plan'}: {summary['method']}, T = {summary['duration']:.2f} s"
+    title = f"{summary.scenario or 'plan'}: {summary.method}, T = {summary.duration:.2f} s"
     try:
-        frames = write_gif(engine.machine(payload["machine"]), payload, target, args.fps, title)
+        frames = write_gif(engine.machine(answer.machine), payload, target, args.fps, title)
     except OSError as exc:
         raise CliError(f"cannot write {target}: {exc.strerror or exc}") from None
     progress.done()

@@ -148,6 +148,7 @@ def _controller(name: str) -> str:
 
 
 def _draw(spec: Spec, data: Data):
+    from application.answers import plan_answer, simulation_answer
     from backhoe_cli import engine, figures
 
     if spec.kind == "paths":
@@ -161,16 +162,17 @@ def _draw(spec: Spec, data: Data):
                                              f" by method, each at its shortest duration")
     if spec.kind in ("rod_error", "tip_error"):
         simulation = data.get(("simulation", spec.path))
-        s = simulation["summary"]
+        s = simulation_answer(simulation).summary
         title = (f"{spec.paper} (our model): {spec.words}, {spec.path} ({data.method(spec.path)}"
-                 f", {_controller(s['controller'])}, {s['actuator']})")
+                 f", {_controller(s.controller)}, {s.actuator})")
         draw = figures.rod_error_figure if spec.kind == "rod_error" else figures.tip_error_figure
-        return draw(simulation, title, data.get(("plan", spec.path))["summary"]["duration"])
+        return draw(simulation, title,
+                    plan_answer(data.get(("plan", spec.path))).summary.duration)
     plan = data.get(("plan", spec.path))
     simulation = data.get(("simulation", spec.path)) if spec.kind == "displacement" else None
-    s = plan["summary"]
+    s = plan_answer(plan).summary
     title = (f"{spec.paper} (our model): {spec.words}, {spec.path} "
-             f"({s['method']}, T = {s['duration']:.2f} s)")
+             f"({s.method}, T = {s.duration:.2f} s)")
     return figures.rod_figure(plan, simulation, spec.kind, title)
 
 
