@@ -133,6 +133,15 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
                                               cylinders.velocity, cylinders.acceleration,
                                               result.forces)]
     force = result.force_peaks
+    per_cylinder = {      # the summary's entry of each cylinder: wire name -> (3,) values
+        "peak_speed": peaks.speed, "max_speed": limits.max_speed,
+        "peak_extend_speed": peaks.extend_speed, "max_extend_speed": limits.max_extend_speed,
+        "peak_retract_speed": peaks.retract_speed, "max_retract_speed": limits.max_retract_speed,
+        "peak_acceleration": peaks.acceleration, "max_acceleration": limits.max_acceleration,
+        "peak_force": force.peak_force, "max_extend_force": force.max_extend_force,
+        "max_retract_force": force.max_retract_force, "peak_force_ratio": force.peak_force_ratio,
+        "peak_valve_ratio": force.peak_valve_ratio, "peak_outlet_ratio": force.peak_outlet_ratio,
+        "peak_jerk": peaks.jerk, "max_jerk": limits.max_jerk}
     tip = columns(result.tip)
     return {
         "machine": machine.id,
@@ -151,23 +160,9 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
             "shortest_duration": result.shortest_duration,
             "sample_count": int(joints.t.size),
             "sample_time": request.sample_time,
-            "cylinders": {name: {
-                "peak_speed": float(peaks.speed[j]), "max_speed": float(limits.max_speed[j]),
-                "peak_extend_speed": float(peaks.extend_speed[j]),
-                "max_extend_speed": float(limits.max_extend_speed[j]),
-                "peak_retract_speed": float(peaks.retract_speed[j]),
-                "max_retract_speed": float(limits.max_retract_speed[j]),
-                "peak_acceleration": float(peaks.acceleration[j]),
-                "max_acceleration": float(limits.max_acceleration[j]),
-                "peak_force": float(force.peak_force[j]),
-                "max_extend_force": float(force.max_extend_force[j]),
-                "max_retract_force": float(force.max_retract_force[j]),
-                "peak_force_ratio": float(force.peak_force_ratio[j]),
-                "peak_valve_ratio": float(force.peak_valve_ratio[j]),
-                "peak_outlet_ratio": float(force.peak_outlet_ratio[j]),
-                "peak_jerk": None if peaks.jerk is None else float(peaks.jerk[j]),
-                "max_jerk": float(limits.max_jerk[j])}
-                for j, name in enumerate(JOINTS)},
+            "cylinders": {name: {key: None if values is None else float(values[j])
+                                 for key, values in per_cylinder.items()}
+                          for j, name in enumerate(JOINTS)},
             "peak_pump_flow": peaks.pump_flow,
             "max_pump_flow": limits.max_pump_flow,
             "diagnostics": {k: v for k, v in result.diagnostics.reported().items()
