@@ -30,6 +30,13 @@ def test_the_route_validates_a_scenario_request_once(client, lookups):
     assert answer.json()["summary"]["scenario"] == "paper-digging"
 
 
+def test_the_route_validates_a_simulation_request_once(client, lookups):
+    answer = client.post("/simulate", json={"plan": BODY})
+    assert answer.status_code == 200, answer.text
+    assert lookups == ["paper-digging"]      # the plan's scenario, filled in once
+    assert answer.json()["summary"]["simulated_time"] > 1.0     # the digging plan was run
+
+
 def test_a_simulation_request_validates_its_plan_once(lookups):
     request = SimulateRequest.model_validate({"plan": BODY})
     assert lookups == ["paper-digging"] and request.plan.path.kind == "digging"
