@@ -48,12 +48,12 @@ from collections.abc import Callable
 import numpy as np
 
 from planning.errors import InvalidProblem
-from planning.kinematics.tip import check_joint_angles
 from planning.machine.model import Machine
 from planning.optimisation import driver
 from planning.optimisation.joint_problem import JointFormulation
 from planning.optimisation.path_problem import PathFormulation
 from planning.optimisation.result import MinJerkResult
+from planning.paths.joint_paths import check_joint_waypoints
 from planning.planners.boundary import check_boundary_state
 from planning.planners.problem import BoundaryState, RodLimits
 
@@ -87,22 +87,11 @@ def _count(value, name: str, least: int) -> int:
 
 
 def _waypoints(machine: Machine, waypoints) -> np.ndarray:
-    array = np.asarray(waypoints, dtype=float)
-    if array.ndim != 2 or array.shape[1] != 3 or array.shape[0] < 2:
-        raise InvalidProblem(f"waypoints must have shape (M, 3) with M >= 2, got {array.shape}",
-                             field="path.waypoints")
-    if not np.all(np.isfinite(array)):
-        raise InvalidProblem("waypoints must be finite", field="path.waypoints")
+    array = check_joint_waypoints(machine, waypoints)
     if array.shape[0] > MAX_WAYPOINTS:
         raise InvalidProblem(f"min_jerk plans through at most {MAX_WAYPOINTS} joint waypoints, "
                              f"got {array.shape[0]}: split the motion, or use another method",
                              field="path.waypoints", value=array.shape[0], limit=MAX_WAYPOINTS)
-    check_joint_angles(machine, array, field="path.waypoints", rows=True)
-    still = np.all(np.abs(np.diff(array, axis=0)) < 1e-12, axis=1)
-    if still.any():
-        i = int(np.argmax(still))
-        raise InvalidProblem(f"waypoints {i} and {i + 1} are equal: every segment must move",
-                             field=f"path.waypoints.{i + 1}", value=array[i + 1].tolist())
     return array
 
 

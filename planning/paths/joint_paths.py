@@ -12,12 +12,12 @@ from typing import Protocol
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from planning.errors import Unreachable
+from planning.errors import InvalidProblem, Unreachable
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.jet import Jet
 from planning.kinematics.bounds import first_outside
-from planning.kinematics.tip import (ANGLE_ROUND_OFF, inverse_kinematics, whole_turns,
-                                     wrist_reach_error)
+from planning.kinematics.tip import (ANGLE_ROUND_OFF, check_joint_angles, inverse_kinematics,
+                                     whole_turns, wrist_reach_error)
 from planning.machine.model import JOINTS, Machine
 from planning.paths.prepared import (PREPARED_PATH_BYTES, ByteBoundedCache, PreparedPath,
                                      path_key)
@@ -28,6 +28,25 @@ RANGE_POINTS_PER_INTERVAL = 64
 """Grid points of s per smooth interval of a path (at least ``RANGE_POINTS``) that bracket each
 joint's extrema before they are refined (``planning.planners.peaks``)."""
 RANGE_POINTS = 257
+
+
+def check_joint_waypoints(machine: Machine, waypoints) -> np.ndarray:
+    """Joint waypoints (M, 3) rad as an array: at least two, finite, inside the joint ranges,
+    no two consecutive ones equal (every segment must move); else ``InvalidProblem`` naming
+    the waypoint (field ``path.waypoints``)."""
+    array = np.asarray(waypoints, dtype=float)
+    if array.ndim != 2 or array.shape[1] != 3 or array.shape[0] < 2:
+        raise InvalidProblem(f"waypoints must have shape (M, 3) with M >= 2, got {array.shape}",
+                             field="path.waypoints")
+    if not np.all(np.isfinite(array)):
+        raise InvalidProblem("waypoints must be finite", field="path.waypoints")
+    check_joint_angles(machine, array, field="path.waypoints", rows=True)
+    still = np.all(np.abs(np.diff(array, axis=0)) < 1e-12, axis=1)
+    if still.any():
+        i = int(np.argmax(still))
+        raise InvalidProblem(f"waypoints {i} and {i + 1} are equal: every segment must move",
+                             field=f"path.waypoints.{i + 1}", value=array[i + 1].tolist())
+    return array
 
 
 class JointPathOfS(Protocol):

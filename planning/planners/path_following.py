@@ -25,6 +25,7 @@ from scipy.interpolate import CubicSpline
 from planning.constraints import ForcePeaks, load_limits
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
+from planning.kinematics.cylinders import cylinder_derivatives
 from planning.kinematics.tip import tip_pose
 from planning.paths.joint_paths import JointPathOfS, path_intervals
 from planning.paths.prepared import JET_POINTS, derived, grid_jets

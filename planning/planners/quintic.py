@@ -18,13 +18,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from planning.errors import Infeasible, InvalidProblem, Unreachable
+from planning.errors import Infeasible, Unreachable
 from planning.interpolation.quintic import QuinticSpline
 from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.kinematics.cylinders import cylinder_lengths
-from planning.kinematics.tip import ANGLE_ROUND_OFF, check_joint_angles
+from planning.kinematics.tip import ANGLE_ROUND_OFF
 from planning.machine.model import JOINTS
-from planning.paths.joint_paths import checked_tip_following_path
+from planning.paths.joint_paths import check_joint_waypoints, checked_tip_following_path
 from planning.planners.boundary import (check_boundary_state, path_rates, shortest_by_root,
                                         shortest_feasible)
 from planning.planners.diagnostics import PlanDiagnostics
@@ -60,14 +60,9 @@ def _segment_fractions(problem: PlanProblem) -> np.ndarray:
 
 
 def validate_joint_waypoints(problem: PlanProblem) -> None:
-    """Waypoints inside the joint ranges, and no two consecutive ones equal."""
-    waypoints = problem.path.waypoints
-    check_joint_angles(problem.machine, waypoints, field="path.waypoints", rows=True)
-    still = np.all(np.abs(np.diff(waypoints, axis=0)) < 1e-12, axis=1)
-    if still.any():
-        i = int(np.argmax(still))
-        raise InvalidProblem(f"waypoints {i} and {i + 1} are equal: every segment must move",
-                             field=f"path.waypoints.{i + 1}", value=waypoints[i + 1].tolist())
+    """Waypoints inside the joint ranges, and no two consecutive ones equal
+    (``joint_paths.check_joint_waypoints``)."""
+    check_joint_waypoints(problem.machine, problem.path.waypoints)
 
 
 def _spline(problem: PlanProblem, fractions: np.ndarray, duration: float) -> QuinticSpline:
