@@ -48,17 +48,19 @@ class OutletPressure:
                                          tuple(float(v) for v in vmax))
             self.zero[extending], self.fast[extending] = np.array(zero), np.array(fast)
 
-    def _speed(self, extending: bool, load) -> np.ndarray:
-        """w(L) (m/s) at loads L (N), (..., 3)."""
-        force = -np.asarray(load, dtype=float) if extending else load
-        return self.circuit.outlet_speed(extending, force, self.pressure)
+    def _critical(self, extending: np.ndarray, loads: dict) -> np.ndarray:
+        """``loads[direction]`` (3,) picked per rod by ``extending`` (bool, (M, 3))."""
+        return np.where(extending, loads[True], loads[False])
 
-    def _tangent(self, extending: bool, load_at_rest: np.ndarray):
-        """(g0, m, L0, valid) of the tangent to w^2 at the points' loads, (M, 3) each; not
-        valid where w is infinite there (w then drops straight to 0: the force row holds it)."""
-        l0 = np.clip(load_at_rest, self.fast[extending], self.zero[extending])
-        g0, up, down = self._speed(extending, np.stack([l0, l0 + SLOPE_STEP,
-                                                        l0 - SLOPE_STEP])) ** 2
+    def _tangent(self, extending: np.ndarray, load_at_rest: np.ndarray):
+        """(g0, m, L0, valid) of the tangent to w^2 at the points' loads, (M, 3) each, for each
+        rod in its direction (``extending``, bool (M, 3)); not valid where w is infinite there
+        (w then drops straight to 0: the force row holds it)."""
+        l0 = np.clip(load_at_rest, self._critical(extending, self.fast),
+                     self._critical(extending, self.zero))
+        loads = np.stack([l0, l0 + SLOPE_STEP, l0 - SLOPE_STEP])
+        force = np.where(extending, -loads, loads)
+        g0, up, down = self.circuit.outlet_speed(extending, force, self.pressure) ** 2
         valid = np.isfinite(g0)
         central = np.isfinite(down)
         with np.errstate(invalid="ignore"):
@@ -69,17 +71,17 @@ class OutletPressure:
     def rows(self, points: PathPoints) -> Rows:
         upper, lower = force_bounds(points, self.circuit, self.limits)
         retracting, extending = points.c1 < 0, points.c1 > 0
-        g_r, m_r, l_r, valid_r = self._tangent(False, upper.c)
-        g_e, m_e, l_e, valid_e = self._tangent(True, -lower.c)
+        # the load against the motion at rest, from the tightening side: retracting L = F <=
+        # upper, extending L = -F <= -lower; one tangent per rod, in its direction
+        g, m, l0, valid = self._tangent(extending, np.where(extending, -lower.c, upper.c))
         c1sq = points.c1**2
-        retracting_row, extending_row = retracting & valid_r, extending & valid_e
-        # retracting: L = F <= upper; extending: L = -F <= -lower
-        speed_a = np.where(retracting_row, -m_r * upper.a,
-                           np.where(extending_row, m_e * lower.a, 0.0))
-        speed_b = np.where(retracting_row, c1sq - m_r * upper.b,
-                           np.where(extending_row, c1sq + m_e * lower.b, 0.0))
-        speed_bound = np.where(retracting_row, g_r + m_r * (upper.c - l_r),
-                               np.where(extending_row, g_e - m_e * (lower.c + l_e), 1.0))
+        retracting_row, extending_row = retracting & valid, extending & valid
+        speed_a = np.where(retracting_row, -m * upper.a,
+                           np.where(extending_row, m * lower.a, 0.0))
+        speed_b = np.where(retracting_row, c1sq - m * upper.b,
+                           np.where(extending_row, c1sq + m * lower.b, 0.0))
+        speed_bound = np.where(retracting_row, g + m * (upper.c - l0),
+                               np.where(extending_row, g - m * (lower.c + l0), 1.0))
         force_a = np.where(retracting, upper.a, np.where(extending, -lower.a, 0.0))
         force_b = np.where(retracting, upper.b, np.where(extending, -lower.b, 0.0))
         force_bound = np.where(retracting, self.zero[False] - upper.c,
@@ -97,9 +99,7 @@ class OutletPressure:
 
     def outlet_speeds(self, motion: RodMotion) -> np.ndarray:
         """(N, 3) the speed w (m/s) the outlet chamber allows each sample's rod at its force."""
-        v, force = motion.velocity, motion.force
-        return np.where(v > 0, self.circuit.outlet_speed(True, force, self.pressure),
-                        self.circuit.outlet_speed(False, force, self.pressure))
+        return self.circuit.outlet_speed(motion.velocity > 0, motion.force, self.pressure)
 
     def ratios(self, motion: RodMotion) -> np.ndarray:
         """|v| / w(L) of each moving sample (0 at rest); where even rest is beyond the limit

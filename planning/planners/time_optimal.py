@@ -302,8 +302,11 @@ def toppra_rows(problem: PlanProblem, path, coefficients: "_Coefficients"):
     """The seam's rows of every grid interval (``interval_rows``) at ``coefficients.grid``."""
     grid = coefficients.grid
     middles = 0.5 * (grid[:-1] + grid[1:])
-    return interval_rows(grid, seam_rows(problem, path, grid, *coefficients.points[:2]),
-                         seam_rows(problem, path, middles, *coefficients.middles[:2]))
+    both = seam_rows(problem, path, np.concatenate([grid, middles]),       # in one evaluation
+                     *(np.concatenate([p, m]) for p, m in zip(coefficients.points[:2],
+                                                              coefficients.middles[:2])))
+    return interval_rows(grid, tuple(r[:grid.size] for r in both),
+                         tuple(r[grid.size:] for r in both))
 
 
 def _held_rows(rows, grid, until: float, acceleration: float):

@@ -209,11 +209,12 @@ def open_valve_speed_squared(cyl: CylinderHydraulics, params: HydraulicParameter
 
 
 def outlet_limited_speed(piston_area, annulus_area, params: HydraulicParameters, force,
-                         pressure: float, extending: bool):
+                         pressure: float, extending):
     """The steady rod speed (m/s) above which the outlet chamber (B extending, A retracting)
     rises past ``pressure`` (Pa gauge) against the net hydraulic ``force`` (N, positive
     extending); ``inf`` where it stays below at any speed, 0 where it is above even at rest.
-    Arrays broadcast (areas m^2).
+    Arrays broadcast (areas m^2), ``extending`` too (bool, or one per rod: both directions in
+    one evaluation).
 
     A load that pushes against the motion (the boom lowered with a full bucket) loads the
     outlet chamber with its force plus what the supply pushes on the inlet side. In steady
@@ -232,8 +233,10 @@ def outlet_limited_speed(piston_area, annulus_area, params: HydraulicParameters,
     force = np.asarray(force, dtype=float)
     ps, pt = params.relief_pressure_pa, params.tank_pressure_pa
     cl, ci = params.valve_leakage_m3pspa, params.cylinder_leakage_m3pspa
-    outlet, inlet = (ab, aa) if extending else (aa, ab)
-    p_in = ((force + pressure * outlet) if extending else (pressure * outlet - force)) / inlet
+    extending = np.asarray(extending, dtype=bool)
+    outlet, inlet = np.where(extending, ab, aa), np.where(extending, aa, ab)
+    against = np.where(extending, -force, force)     # the load against the motion, N
+    p_in = (pressure * outlet - against) / inlet
     with np.errstate(invalid="ignore", divide="ignore"):
         root_in = np.sqrt(np.maximum(ps - p_in, 0.0))
         ratio = np.sqrt(pressure - pt) / root_in
@@ -243,8 +246,7 @@ def outlet_limited_speed(piston_area, annulus_area, params: HydraulicParameters,
         opening = (inlet * speed - leak_in) / root_in
     # no positive (o, w) puts the outlet there: the orifices' area split alone (a fast rod, the
     # leakage negligible) says whether it stays below at every speed or is above even at rest
-    split = pt + outlet**2 * (inlet * ps - outlet * pt + (-force if extending else force)) \
-        / (outlet**3 + inlet**3)
+    split = pt + outlet**2 * (inlet * ps - outlet * pt + against) / (outlet**3 + inlet**3)
     speed = np.where((speed > 0) & (opening > 0), speed, np.where(split < pressure, np.inf, 0.0))
     # an inlet at the supply pressure cannot take more: p_O stays below at any speed; one at
     # the tank pressure holds no more of the force (the make-up valves feed it): p_O is above
