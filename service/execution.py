@@ -353,8 +353,11 @@ class Executor:
                 return await start()
         except TimeoutError:
             self.metrics.failures.labels(operation, method, "BudgetExceeded").inc()
-            raise BudgetExceeded(f"{operation} with {method} ran past its {budget_s:g} s budget",
-                                 field="method", value=method, limit=budget_s) from None
+            # The budget is what was overrun (``method`` may be an internal label: large_body).
+            elapsed = time.perf_counter() - (deadline - budget_s)
+            raise BudgetExceeded(f"the {operation} ran past its {budget_s:g} s budget "
+                                 f"({elapsed:.3g} s since the request arrived)",
+                                 field="budget_s", value=elapsed, limit=budget_s) from None
         except (PlanningError, ServiceError) as exc:
             self.metrics.failures.labels(operation, method, type(exc).__name__).inc()
             raise

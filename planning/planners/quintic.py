@@ -8,25 +8,27 @@ by that rod's speed limit, then scaled together to the total duration. Rest-to-r
 speeds scale exactly with 1/T and its rod accelerations with 1/T^2 (the geometric path does not
 change), so the shortest duration follows in closed form from one dense evaluation. With non-zero
 boundary velocities or accelerations the shape changes with T; the shortest duration is then
-found by a scan and bisection.
+found by a root of the excess over the limits (Brent's method, from the rest-to-rest duration),
+on a coarse grid first and the dense check at its answer. Every search stops at the plan's
+budget (``BudgetExceeded``).
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
 
-from planning.errors import Infeasible, Unreachable
+from planning.errors import BudgetExceeded, Infeasible, Unreachable
 from planning.interpolation.quintic import QuinticSpline
 from planning.interpolation.time_laws import MovingQuinticLaw, QuinticLaw
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import ANGLE_ROUND_OFF
 from planning.machine.model import JOINTS
 from planning.paths.joint_paths import check_joint_waypoints, checked_tip_following_path
-from planning.planners.boundary import (check_boundary_state, path_rates, shortest_by_root,
-                                        shortest_feasible)
+from planning.planners.boundary import check_boundary_state, path_rates, shortest_by_root
 from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.load_limits import motion_force_peaks, motion_reason, motion_stretch
 from planning.planners.load_limits import load_stretch
@@ -35,8 +37,8 @@ from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.path_following import (Segment, dense_times, path_coefficients,
                                               plan_segments, unit_peaks)
 from planning.planners.peaks import motion_peaks
-from planning.planners.problem import (MAX_DURATION, CartesianPath, CylinderPeaks, PlanProblem,
-                                       PlanResult)
+from planning.planners.problem import (MAX_DURATION, BoundaryState, CartesianPath, CylinderPeaks,
+                                       PlanProblem, PlanResult)
 from planning.planners.sampling import (assemble_result, limit_ratio, rate_peaks, sample_times,
                                        shortest_by_scaling)
 from planning.trajectory import JointTrajectory, PlanMotion
@@ -46,6 +48,9 @@ DENSE_POINTS_PER_SEGMENT = 200
 """Grid points per segment that bracket the peaks before they are refined exactly."""
 LOAD_POINTS_PER_SEGMENT = 1000
 """Grid points per segment for the dynamic limits, still checked on a grid (``GRID_MARGIN``)."""
+SEARCH_POINTS_PER_SEGMENT = 40
+"""Grid points per segment of a moving start's duration search (the rod peaks refined from
+them as the dense check's; the dynamic limits on them), before the dense check at its answer."""
 MARGIN = 1e-9
 """Relative margin on the rod limits: the peaks are exact, so only round-off."""
 FEASIBLE_RATIO = 1.0 - MARGIN / 2
@@ -92,20 +97,23 @@ def _range_violation(problem: PlanProblem, highest, lowest, t_highest,
         field="path.waypoints", value=float(value), limit=[float(low[j]), float(high[j])])
 
 
-def _dense_check(problem: PlanProblem, spline: QuinticSpline):
+def _dense_check(problem: PlanProblem, spline: QuinticSpline,
+                 points: int = DENSE_POINTS_PER_SEGMENT,
+                 load_points: int = LOAD_POINTS_PER_SEGMENT, reason: bool = True):
     """(peaks, ratio, reason, joint-range error or None), the peaks of the spline's motion found
-    exactly (``peaks.motion_peaks``: a grid per segment refined around each maximum)."""
-    found = motion_peaks(problem.machine, spline_motion(spline), DENSE_POINTS_PER_SEGMENT,
-                         joints=True)
+    exactly (``peaks.motion_peaks``: ``points`` per segment refined around each maximum), the
+    dynamic limits on ``load_points`` per segment; ``reason`` False: no phrase (None)."""
+    found = motion_peaks(problem.machine, spline_motion(spline), points, joints=True)
     peaks = found.rods
-    ratio, reason = limit_ratio(peaks, problem.limits)
-    t = np.linspace(0.0, spline.duration, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
+    ratio, phrase = limit_ratio(peaks, problem.limits)
+    t = np.linspace(0.0, spline.duration, load_points * (spline.knots.size - 1) + 1)
     q, qd, qdd = spline(t), spline(t, 1), spline(t, 2)
     load_ratio = motion_stretch(problem, q, qd, qdd) ** 2
     if load_ratio > ratio:     # the dynamic limits' rows, on the grid (value over bound)
-        ratio, reason = load_ratio, motion_reason(problem, q, qd, qdd)
-    return peaks, ratio, reason, _range_violation(problem, found.highest, found.lowest,
-                                                  found.t_highest, found.t_lowest)
+        ratio, phrase = load_ratio, reason and motion_reason(problem, q, qd, qdd)
+    return (peaks, ratio, phrase if reason else None,
+            _range_violation(problem, found.highest, found.lowest, found.t_highest,
+                             found.t_lowest))
 
 
 def spline_motion(spline: QuinticSpline) -> PlanMotion:
@@ -121,29 +129,62 @@ def _dense_force_peaks(problem: PlanProblem, spline: QuinticSpline):
     return motion_force_peaks(problem, spline(t), spline(t, 1), spline(t, 2))
 
 
-def _unit_time_peaks(problem: PlanProblem, fractions: np.ndarray) -> CylinderPeaks:
+def _unit_time_peaks(problem: PlanProblem, fractions: np.ndarray,
+                     points: int = DENSE_POINTS_PER_SEGMENT) -> CylinderPeaks:
     """Rest-to-rest peaks of the plan stretched to 1 s; at duration T they are v/T and a/T^2."""
-    peaks, _ratio, _reason, range_error = _dense_check(problem,
-                                                           _spline(problem, fractions, 1.0))
+    peaks, _ratio, _reason, range_error = _dense_check(problem, _spline(problem, fractions, 1.0),
+                                                       points, points, reason=False)
     if range_error is not None:
         raise range_error
     return peaks
 
 
-def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray) -> float:
-    def feasible(duration: float) -> bool:
-        _peaks, ratio, _reason, range_error = _dense_check(
-            problem, _spline(problem, fractions, duration))
-        return range_error is None and ratio <= FEASIBLE_RATIO
+def _within_budget(problem: PlanProblem, deadline: float) -> None:
+    """``BudgetExceeded`` naming ``budget_s`` once ``deadline`` (perf_counter, s) has passed."""
+    if time.perf_counter() > deadline:
+        raise BudgetExceeded(f"the quintic's duration search for this moving start or end ran "
+                             f"past its {problem.budget_s:g} s budget", field="budget_s",
+                             value=problem.budget_s)
 
-    return shortest_feasible(feasible, MAX_DURATION,
-                             "these boundary velocities and accelerations", problem.duration)
+
+def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray, deadline: float,
+                        checked: dict) -> float:
+    """The shortest duration (s) of the spline with the problem's boundary rates: a root of the
+    excess over the limits from the rest-to-rest duration, on the coarse search grid (at a grid
+    margin), then the dense check at its answer and on from there only if that one binds. A
+    spline that leaves a joint range counts as over the limits. ``checked``: filled with the
+    dense checks made, by duration (s), for the plan to reuse."""
+    def excess(duration: float, dense: bool = False) -> float:
+        _within_budget(problem, deadline)
+        spline = _spline(problem, fractions, duration)
+        if dense:
+            checked[duration] = _dense_check(problem, spline)
+            _peaks, ratio, _reason, range_error = checked[duration]
+        else:
+            _peaks, ratio, _reason, range_error = _dense_check(
+                problem, spline, SEARCH_POINTS_PER_SEGMENT, SEARCH_POINTS_PER_SEGMENT,
+                reason=False)
+        if range_error is not None:
+            return 1.0
+        return ratio - (FEASIBLE_RATIO if dense else 1.0 - GRID_MARGIN)
+
+    at_rest = replace(problem, boundary=BoundaryState())
+    guess = shortest_by_scaling(_unit_time_peaks(at_rest, fractions, SEARCH_POINTS_PER_SEGMENT),
+                                problem.limits, MARGIN)
+    guess = max(guess, _load_shortest(at_rest, fractions, SEARCH_POINTS_PER_SEGMENT))
+    what = "these boundary velocities and accelerations"
+    shortest = shortest_by_root(excess, MAX_DURATION, what, problem.duration, guess=guess)
+    if excess(shortest, dense=True) <= 0.0:
+        return shortest
+    return shortest_by_root(lambda duration: excess(duration, dense=True), MAX_DURATION, what,
+                            problem.duration, guess=shortest)
 
 
 def plan(problem: PlanProblem) -> PlanResult:
     """Quintic plan: through joint waypoints, or s(t) along a Cartesian path."""
+    deadline = time.perf_counter() + problem.budget_s
     if isinstance(problem.path, CartesianPath):
-        return _plan_cartesian(problem)
+        return _plan_cartesian(problem, deadline)
     validate_joint_waypoints(problem)
     check_boundary_state(problem.machine, problem.path.waypoints, problem.boundary,
                          problem.limits, FEASIBLE_RATIO)
@@ -163,10 +204,12 @@ def plan(problem: PlanProblem) -> PlanResult:
             ratio, reason = load_ratio, motion_reason(problem, spline(t), spline(t, 1),
                                                       spline(t, 2))
     else:
-        shortest = _shortest_by_search(problem, fractions)
+        checked = {}
+        shortest = _shortest_by_search(problem, fractions, deadline, checked)
         duration = problem.duration if problem.duration is not None else shortest
         spline = _spline(problem, fractions, duration)
-        peaks, ratio, reason, range_error = _dense_check(problem, spline)
+        peaks, ratio, reason, range_error = (checked.get(duration)
+                                             or _dense_check(problem, spline))
         if range_error is not None:
             raise range_error
     if ratio > FEASIBLE_RATIO:
@@ -183,15 +226,16 @@ def plan(problem: PlanProblem) -> PlanResult:
         force_peaks=_dense_force_peaks(problem, spline))
 
 
-def _load_shortest(problem: PlanProblem, fractions: np.ndarray) -> float:
-    """The shortest rest-to-rest duration (s) under the dynamic limits, from the rows on the
-    dense grid of the plan stretched to 1 s (0 without them)."""
+def _load_shortest(problem: PlanProblem, fractions: np.ndarray,
+                   points: int = LOAD_POINTS_PER_SEGMENT) -> float:
+    """The shortest rest-to-rest duration (s) under the dynamic limits, from the rows on
+    ``points`` per segment of the plan stretched to 1 s (0 without them)."""
     spline = _spline(problem, fractions, 1.0)
-    t = np.linspace(0.0, 1.0, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
+    t = np.linspace(0.0, 1.0, points * (spline.knots.size - 1) + 1)
     return motion_stretch(problem, spline(t), spline(t, 1), spline(t, 2)) * (1.0 + GRID_MARGIN)
 
 
-def _plan_cartesian(problem: PlanProblem) -> PlanResult:
+def _plan_cartesian(problem: PlanProblem, deadline: float) -> PlanResult:
     """s(t) the quintic (21) on each segment of a Cartesian path, stopping between segments. From
     rest, every segment's shortest duration is exact by scaling; with a moving start or end, the
     first or last segment's quintic takes the path rates the boundary state implies
@@ -213,7 +257,7 @@ def _plan_cartesian(problem: PlanProblem) -> PlanResult:
             for i in range(len(paths))]
     exact = [{} for _ in paths]     # each segment's exact unit peaks by duration, as searched
     stretches = [{} for _ in paths]     # and its law's dynamic stretch by duration
-    shortest = [_shortest_on_path(problem, path, tip_path, *rates, exact=found,
+    shortest = [_shortest_on_path(problem, path, tip_path, *rates, deadline, exact=found,
                                   stretches=stretched)
                 for (path, tip_path), rates, found, stretched in zip(paths, ends, exact,
                                                                      stretches)]
@@ -250,14 +294,14 @@ def _moves_forward(law) -> bool:
     return bool(np.all(rate >= -1e-12) and s.min() >= -1e-12 and s.max() <= 1.0 + 1e-12)
 
 
-def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end,
+def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline: float,
                       exact: dict | None = None, stretches: dict | None = None) -> float:
     """The shortest duration (s) of the quintic s(t) along ``path`` with path rates (s', s'')
     ``start`` and ``end``: by scaling from rest, else by search (the dynamic limits of a planned
     load included: ``plan_segments`` would stretch a segment that breaks them, and a moving
-    law cannot be stretched). ``exact``: filled with the exact unit peaks of the moving laws
-    checked, by duration (s), for the plan to reuse; ``stretches`` likewise with their
-    ``load_stretch``."""
+    law cannot be stretched), within the plan's budget (``deadline``, perf_counter s).
+    ``exact``: filled with the exact unit peaks of the moving laws checked, by duration (s), for
+    the plan to reuse; ``stretches`` likewise with their ``load_stretch``."""
     if start == (0.0, 0.0) and end == (0.0, 0.0):
         return shortest_by_scaling(unit_peaks(problem, path, QuinticLaw()), problem.limits,
                                    PATH_MARGIN)
@@ -270,6 +314,7 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end,
     def kinematic(duration: float, exact: bool = False) -> float:
         """The largest peak over its limit, minus the allowed ratio (<= 0: feasible); 1 for a
         law that would move backwards."""
+        _within_budget(problem, deadline)
         law = MovingQuinticLaw(duration, start, end)
         if not _moves_forward(law):
             return 1.0
@@ -283,6 +328,7 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end,
     def dynamic(duration: float) -> float:
         """The planned load's least stretch over the duration, minus 1 (<= 0: feasible)."""
         if duration not in stretched:
+            _within_budget(problem, deadline)
             law = MovingQuinticLaw(duration, start, end)
             stretched[duration] = load_stretch(problem, path, law,
                                                path_coefficients(problem, path),

@@ -7,10 +7,12 @@ import sys
 import numpy as np
 import pytest
 
-from planning.errors import Infeasible, InvalidProblem, Unreachable
+from planning.errors import BudgetExceeded, Infeasible, InvalidProblem, Unreachable
 from planning.interpolation.quintic import QuinticSpline, quintic_coefficients
 from planning.planners import PLANNERS, plan
-from planning.planners.problem import BoundaryState, JointPath, PlanProblem, RodLimits
+from planning.paths.tip_paths import LinePath
+from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
+                                       RodLimits)
 from tests import oracles
 from tests.plan_checks import assert_valid_plan
 
@@ -111,6 +113,56 @@ def test_boundary_states_are_honoured_and_the_search_finds_the_shortest(machine)
     assert ratio > 1 - 1e-4
     with pytest.raises(Infeasible):
         plan(dataclasses.replace(problem, duration=result.duration * 0.98), "quintic")
+
+
+PUMP_BOUND = [[-0.8467, -1.3564, -1.2965], [0.1756, -1.6812, -2.2336], [0.1964, -0.5875, -2.2979]]
+"""Waypoints whose moving-start quintic is bound by the machine's pump flow at ~8.7 s (it took
+61 dense checks, seconds, to find before the search went by a root from the rest-to-rest
+duration)."""
+
+
+def _pump_bound_problem(machine, **kwargs):
+    limits = RodLimits.of(machine, max_pump_flow=machine.extras["pump_flow_m3ps"])
+    return PlanProblem(machine=machine, path=JointPath(np.array(PUMP_BOUND)), limits=limits,
+                       boundary=BoundaryState(start_velocity=np.array([0.1, 0.0, 0.0])),
+                       **kwargs)
+
+
+def test_a_moving_start_search_is_bound_by_the_pump_flow_it_finds(machine):
+    """The shortest moving-start spline draws the pump flow limit, and no more: the pump flow
+    from differences of the independent cylinder lengths of the returned motion on a 0.2 ms
+    grid (the rod speeds and accelerations within their limits by ``assert_valid_plan``)."""
+    problem = _pump_bound_problem(machine)
+    result = plan(problem, "quintic")
+    assert_valid_plan(problem, result, "quintic")
+    t = np.linspace(0.0, result.duration, int(result.duration / 2e-4) + 1)
+    lengths = oracles.cylinder_lengths(machine, result.motion.at(t)[0])
+    speed = np.gradient(lengths, t, axis=0)[1:-1]
+    pistons = np.array([c.piston_area for c in machine.cylinders])
+    annuli = np.array([c.annulus_area for c in machine.cylinders])
+    flow = (np.maximum(speed, 0) * pistons + np.maximum(-speed, 0) * annuli).sum(axis=1).max()
+    limit = problem.limits.max_pump_flow
+    assert limit * (1 - 1e-4) <= flow <= limit * (1 + 1e-6), (flow, limit)
+    with pytest.raises(Infeasible):
+        plan(dataclasses.replace(problem, duration=result.duration * 0.99), "quintic")
+
+
+def test_a_moving_start_search_stops_at_the_plan_budget(machine):
+    """A duration search stops at the plan's budget, naming it (it used to run on past it)."""
+    for cartesian in (False, True):
+        problem = _pump_bound_problem(machine, budget_s=1e-6)
+        if cartesian:     # a Cartesian line from a moving state: the path speed's search
+            first = plan(PlanProblem(machine, CartesianPath((LinePath(
+                (3.5, -1.1), (1.0, -1.1), (-2.4435, -2.4435)),)), RodLimits.of(machine)),
+                "quintic")
+            k = first.joints.t.size // 2
+            x, y, psi = first.tip[k]
+            problem = PlanProblem(machine, CartesianPath((LinePath(
+                (x, y), (0.8, -1.1), (psi, psi)),)), RodLimits.of(machine),
+                boundary=BoundaryState(first.joints.qd[k], first.joints.qdd[k]), budget_s=1e-6)
+        with pytest.raises(BudgetExceeded) as info:
+            plan(problem, "quintic")
+        assert info.value.field == "budget_s" and info.value.value == 1e-6
 
 
 def test_a_boundary_velocity_over_the_rod_limit_is_infeasible_at_any_duration(machine):

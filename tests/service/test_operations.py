@@ -103,12 +103,15 @@ def test_work_past_its_budget_is_a_503_and_its_worker_is_replaced(fast):
         async def main():
             worker = await executor.run_in_process("plan", "pid", 5.0, workload.pid, fast=fast)
             started = time.perf_counter()
-            with pytest.raises(BudgetExceeded):
-                await executor.run_in_process("plan", "slow", 1.0, workload.overrun, fast=fast)
-            return worker, time.perf_counter() - started
+            with pytest.raises(BudgetExceeded) as info:     # "large_body": the label of a
+                await executor.run_in_process("plan", "large_body", 1.0, workload.overrun,
+                                              fast=fast)   # body too large to read in the loop
+            return worker, time.perf_counter() - started, info.value
 
-        worker, elapsed = anyio.run(main)
+        worker, elapsed, error = anyio.run(main)
         assert 1.0 <= elapsed < 1.5 + 0.25
+        # the error names the budget it overran, not the internal label
+        assert (error.field, error.limit) == ("budget_s", 1.0) and 1.0 <= error.value < elapsed
         assert worker not in {w.process.pid for w in pool._workers}
         assert not any(w.process.pid == worker and w.alive() for w in pool._workers)
     finally:
