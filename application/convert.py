@@ -96,7 +96,8 @@ def boundary_state(request: PlanRequest, machine: Machine, path) -> BoundaryStat
                 machine, end_poses(machine, path)[pose], velocity, acceleration,
                 *(None if rod is None else rod.as_list() for rod in rods))
         rates += [velocity, acceleration]
-    return BoundaryState(*rates, np.array(request.start_jerk.as_list()))
+    given = "start_jerk" in request.model_fields_set     # else free at the start
+    return BoundaryState(*rates, np.array(request.start_jerk.as_list()) if given else None)
 
 
 def plan_problem(request: PlanRequest, machine: Machine, settings: ApplicationSettings,

@@ -241,9 +241,10 @@ class PlanRequest(Schema):
         None, description="Rod acceleration at the end, m/s^2: instead of end_acceleration.")
     start_jerk: JointVector = Field(
         default_factory=JointVector,
-        description="Joint jerk at the start, rad/s^3: `jerk_limited` only (a replan from a "
-                    "previous plan's state is then continuous in jerk); other methods refuse "
-                    "a non-zero one.")
+        description="Joint jerk at the start, rad/s^3: `jerk_limited` only, held for the "
+                    "first 0.1 ms (a replan from a previous plan's state is then continuous in "
+                    "jerk; a 422 naming it when the limits cannot hold it); not given, the jerk "
+                    "is free at the start. Other methods refuse a non-zero one.")
     limits: LimitOverrides = Field(default_factory=LimitOverrides,
                                    description="Optional tighter rod limits, and the dynamic "
                                                "limits' switch.")

@@ -47,7 +47,7 @@ def _refuse_jerk_inputs(problem: PlanProblem, method: str) -> None:
         raise InvalidProblem(f"method {method} does not bound rod jerk: limits.max_jerk needs "
                              f"method jerk_limited", field="limits.max_jerk",
                              value=limits.tolist(), limit=sorted(JERK_BOUNDING))
-    if np.any(problem.boundary.start_jerk):
+    if problem.boundary.start_jerk is not None and np.any(problem.boundary.start_jerk):
         raise InvalidProblem(f"method {method} cannot start at a given jerk: start_jerk needs "
                              f"method jerk_limited", field="start_jerk",
                              value=problem.boundary.start_jerk.tolist(),

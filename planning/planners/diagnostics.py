@@ -58,7 +58,7 @@ class JerkSolverReport:
     iterations: int
     solve_time: float           # s
     build_time: float           # s
-    start_jerk_held: bool       # False: a moving start's jerk was let jump (held: continuous)
+    start_jerk_held: bool       # True: a given start_jerk held (continuous); False: none given, free
     status: str                 # Ipopt's return status of the last solve
     stretch: float              # -: uniform stretch applied after the solve (1: none)
     duration: float             # s

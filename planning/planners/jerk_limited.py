@@ -138,12 +138,25 @@ def _boundaries(problem: PlanProblem, paths) -> list:
     b = problem.boundary
     start = path_rates(paths[0][0], 0.0, b.start_velocity, b.start_acceleration, b.start_jerk)
     end = path_rates(paths[-1][0], 1.0, b.end_velocity, b.end_acceleration, end="end")
+    held = b.start_jerk is not None     # not given: free at the start, as at any knot
     out = []
     for i in range(len(paths)):
         first, last = i == 0, i == len(paths) - 1
         out.append(Boundary(start[:2] if first else (0.0, 0.0), end[:2] if last else (0.0, 0.0),
-                            start[2] if first else 0.0))
+                            start[2] if first else 0.0, hold=held or not first))
     return out
+
+
+def _start_jerk_not_held(problem: PlanProblem, why: str) -> Infeasible:
+    """The answer when a given start jerk cannot be held for the first interval."""
+    from planning.optimisation.jerk_limited import HELD_JERK_TIME
+
+    jerk = problem.boundary.start_jerk
+    return Infeasible(
+        f"start_jerk {np.round(jerk, 6).tolist()} rad/s^3 cannot be held for the first "
+        f"{HELD_JERK_TIME * 1e3:g} ms within the rod limits from this state ({why}); leave "
+        "start_jerk out to let the jerk change at the start, as at any knot of the plan",
+        field="start_jerk", value=jerk.tolist(), limit=problem.limits.max_jerk.tolist())
 
 
 def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline) -> tuple:
@@ -165,12 +178,9 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
         report["build_time"] += solution.build_time
         report["status"] = solution.status
         if solution.status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-            if boundary.holds_jerk:
-                # A start at a limit with the jerk pushing past it cannot hold that jerk: let it
-                # jump (by at most twice the limit, as at any knot) and say so.
-                boundary = replace(boundary, hold=False)
-                report["start_jerk_held"] = False
-                continue
+            if boundary.holds_jerk:     # a given start jerk (only a given one is held)
+                # a start at a limit with the jerk pushing past it cannot hold that jerk
+                raise _start_jerk_not_held(problem, f"Ipopt: {solution.status}")
             if duration is not None:
                 raise Infeasible(f"no jerk-limited plan of {duration:.4f} s from this boundary "
                                  f"state keeps the rods within their limits (Ipopt: "
@@ -195,9 +205,7 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
             return law, peaks.scaled(factor), report
         if boundary.holds_jerk and jerk > ACCEPTED and jerk >= max(rate, acceleration):
             # the held start jerk was at its limit already (a previous plan's, within 1e-9)
-            boundary = replace(boundary, hold=False)
-            report["start_jerk_held"] = False
-            continue
+            raise _start_jerk_not_held(problem, reason)
         # Ratios over 1 between the rows (or a planned load's dynamic limits where their rows'
         # points did not settle): widen the margin of every row by what was seen.
         worst = max(rate, acceleration, jerk, dynamic)

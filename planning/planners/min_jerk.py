@@ -11,12 +11,13 @@ so a new path of a known kind reuses the built solver. Spline tip paths are not 
 from __future__ import annotations
 
 import dataclasses
+import time
 from functools import lru_cache
 
 import numpy as np
 
 from planning.constraints import ForcePeaks
-from planning.errors import Infeasible, InvalidProblem, SolverFailed
+from planning.errors import BudgetExceeded, Infeasible, InvalidProblem, SolverFailed
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import inverse_kinematics, tip_pose
 from planning.machine.model import Machine
@@ -82,8 +83,10 @@ def _load_rows(problem: PlanProblem, tip_path):
     return path_rows(problem, path, path_coefficients(problem, path), tip_path)
 
 
-def _solve(problem: PlanProblem, duration: float | None):
-    """One optimiser result per rest-to-rest segment."""
+def _solve(problem: PlanProblem, duration: float | None, kinematic_fallback: bool = True):
+    """One optimiser result per rest-to-rest segment. Through joint waypoints with dynamic
+    limits, the kinematic plan when Ipopt finds none under their rows (``kinematic_fallback``;
+    else its ``Infeasible`` or ``SolverFailed``)."""
     # Imported here: planning.optimisation builds on planning.planners.problem, and casadi loads
     # only when this method is used.
     from planning.optimisation import (DEFAULT_PATH_INTERVALS, DEFAULT_TIME_WEIGHT,
@@ -110,6 +113,8 @@ def _solve(problem: PlanProblem, duration: float | None):
         try:
             return solve_joint(load)
         except (Infeasible, SolverFailed):
+            if not kinematic_fallback:
+                raise
             # No plan under the dynamic rows: the kinematic plan, then ``_within_load_limits``
             # names what no speed helps (gravity or soil beyond a relief), or slows it down.
             return solve_joint(None)
@@ -147,30 +152,37 @@ REST_CHECK_POINTS = 51
 """Poses per segment of the waypoints' joint lines checked within the dynamic limits at rest
 before the dynamic rows are planned through joint waypoints."""
 LOAD_ATTEMPTS = 4
-"""Solves at a longer duration that min_jerk tries to bring a plan within the dynamic limits."""
+"""Solves at a longer duration that min_jerk tries to bring a plan from a moving boundary state
+within the dynamic limits."""
+BOUNDARY_FIELDS = ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration")
 
 
-def _within_load_limits(problem: PlanProblem, results):
-    """The optimised segments brought within the dynamic limits, and the stretch that took.
-
-    The optimiser's rows are the kinematic limits only (cylinder force and valve capacity rows
-    in the NLP are not written yet). The dense motion is checked against the dynamic rows
-    (``planning.constraints``); a plan over them is replaced by the free-duration plan stretched
-    uniformly in time by the exact factor the rows ask for (rest to rest, so the stretched plan
-    keeps its boundary states; its jerk and time costs are rescaled), and with a ``duration``
-    given, stretched on to it. Boundary rates, or a duration shorter than that stretched plan,
-    are ``Infeasible``."""
+def _load_factor(problem: PlanProblem, results) -> float:
+    """The least uniform stretch (-) that brings the segments' dense motion within the dynamic
+    limits (``load_limits.motion_stretch``): <= 1 when it keeps them."""
     tips = ([None] * len(results) if isinstance(problem.path, JointPath)
             else list(problem.path.segments))
-    factor = max(motion_stretch(problem, *_dense_motion(r), tip) for r, tip in zip(results, tips))
+    return max(motion_stretch(problem, *_dense_motion(r), tip) for r, tip in zip(results, tips))
+
+
+def _within_load_limits(problem: PlanProblem, results, deadline: float):
+    """The optimised segments brought within the dynamic limits, and the stretch that took.
+
+    The optimiser holds the dynamic rows (``planning.constraints``) at its knots and interval
+    middles only (through joint waypoints when the poses allow; the kinematic limits alone when
+    Ipopt finds no plan under them). The dense motion is checked against them; a plan over them
+    from rest is replaced by the free-duration plan stretched uniformly in time by the exact
+    factor the rows ask for (rest to rest, so the stretched plan keeps its boundary states; its
+    jerk and time costs are rescaled), and with a ``duration`` given, stretched on to it (a
+    shorter ``duration`` is ``Infeasible``). From a moving state a stretch would change the
+    boundary rates: the optimiser is run again at the longer duration that stretch asks for
+    (``_moving_within_load_limits``)."""
+    factor = _load_factor(problem, results)
     if factor <= 1.0:
         return results, factor
     total = sum(r.duration for r in results)
     if not problem.boundary.at_rest:
-        raise Infeasible(
-            f"min_jerk's {total:.4f} s plan breaks the cylinder force or valve capacity at this "
-            "load, and with boundary rates it cannot be slowed down uniformly",
-            field="start_velocity", value=total, limit=total * factor)
+        return _moving_within_load_limits(problem, results, factor, deadline)
     if problem.duration is not None:
         results = _solve(problem, None)
         factor = max(motion_stretch(problem, *_dense_motion(r)) for r in results)
@@ -194,6 +206,47 @@ LOAD_STRETCH_MARGIN = 1e-6
 """Relative extra on the exact stretch, so the stretched peak lands inside its limit."""
 
 
+def _moving_within_load_limits(problem: PlanProblem, results, factor: float, deadline: float):
+    """Segments from a moving boundary state over the dynamic limits by ``factor``, solved
+    again at the duration that factor asks for (the boundary rates kept), up to
+    ``LOAD_ATTEMPTS`` times; the plan and its duration over the first one's. A ``duration``
+    given is not lengthened: ``Infeasible`` naming it; no plan after the attempts:
+    ``Infeasible`` naming the boundary field given."""
+    first = total = sum(r.duration for r in results)
+    if problem.duration is not None:
+        raise Infeasible(
+            f"duration {problem.duration:.4f} s is too short for min_jerk from this boundary "
+            f"state at this load: the {total:.4f} s plan breaks the cylinder force or valve "
+            f"capacity (a uniform stretch would need {total * factor:.4f} s, which changes the "
+            f"boundary rates; try a longer duration)", field="duration", value=problem.duration,
+            limit=total * factor)
+    for _ in range(LOAD_ATTEMPTS):
+        total *= factor * (1.0 + LOAD_STRETCH_MARGIN)
+        left = deadline - time.perf_counter()
+        if left <= 0.0:
+            raise BudgetExceeded(f"min_jerk ran past its {problem.budget_s:g} s budget bringing "
+                                 f"a moving start or end within the dynamic limits",
+                                 field="budget_s", value=problem.budget_s)
+        try:
+            results = _solve(dataclasses.replace(problem, budget_s=left), total,
+                             kinematic_fallback=False)
+        except Infeasible as error:     # shorter than the fastest plan the optimiser finds
+            if error.field != "duration" or not error.limit or error.limit <= total:
+                break
+            factor = error.limit / total
+            continue
+        except SolverFailed:
+            break
+        factor = _load_factor(problem, results)
+        if factor <= 1.0:
+            return [dataclasses.replace(r, shortest_duration=None) for r in results], total / first
+    given = next(name for name in BOUNDARY_FIELDS if np.any(getattr(problem.boundary, name)))
+    raise Infeasible(
+        f"min_jerk found no plan within the cylinder force and valve capacity at this load from "
+        f"this {given} (the {total:.4f} s plan still asks for {factor:.4f} x longer)",
+        field=given, value=getattr(problem.boundary, given).tolist(), limit=total * factor)
+
+
 def _check_reasonable(problem: PlanProblem) -> None:
     """Refuse, before any optimisation, limits so tight that no plan of at most ``MAX_DURATION``
     exists: each rod must cover its net travel at no more than its speed limit, and in no less
@@ -215,8 +268,10 @@ def _check_reasonable(problem: PlanProblem) -> None:
 
 def plan(problem: PlanProblem) -> PlanResult:
     """Minimum-jerk plan along ``problem.path``."""
+    deadline = time.perf_counter() + problem.budget_s
     _check_reasonable(problem)
-    results, load_factor = _within_load_limits(problem, _solve(problem, problem.duration))
+    results, load_factor = _within_load_limits(problem, _solve(problem, problem.duration),
+                                               deadline)
     durations = [result.duration for result in results]
     duration = sum(durations)
     starts = np.concatenate([[0.0], np.cumsum(durations)])

@@ -104,20 +104,23 @@ class CartesianPath:
 @dataclass(frozen=True)
 class BoundaryState:
     """Joint velocity (rad/s) and acceleration (rad/s^2) at the path's start and end, and the
-    joint jerk (rad/s^3) at the start (``jerk_limited`` only), (3,) each."""
+    joint jerk (rad/s^3) at the start (``jerk_limited`` only), (3,) each. ``start_jerk`` None:
+    not given, free (the jerk may jump at the start, as at any knot of a time law); given, it
+    is held."""
 
     start_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     start_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
     end_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     end_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    start_jerk: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    start_jerk: np.ndarray | None = None
 
     @property
     def at_rest(self) -> bool:
         """True when the motion starts and ends at rest (jerk included)."""
         return not any(np.any(v) for v in (self.start_velocity, self.start_acceleration,
                                             self.end_velocity, self.end_acceleration,
-                                            self.start_jerk))
+                                            self.start_jerk if self.start_jerk is not None
+                                            else 0.0))
 
 
 @dataclass(frozen=True)

@@ -180,3 +180,49 @@ def test_the_summary_peaks_are_never_below_the_returned_motion(machine, tip_path
     q, qd = result.motion.at(t)[:2]
     flow = _pump_flow_by_chain_rule(machine, q, qd)
     assert flow.max() <= result.peaks.pump_flow * (1 + 1e-9), (flow.max(), result.peaks.pump_flow)
+
+
+def _levelling_replan(machine, k, jerk: bool, **fields):
+    """A levelling plan (1 ms samples) and the problem of a replan from its sample k onto a new
+    line, given q', q'' (and q''' when ``jerk``)."""
+    first = plan(PlanProblem(machine, CartesianPath((LEVEL,), "levelling"), RodLimits.of(machine),
+                             sample_time=1e-3, **fields), "jerk_limited")
+    x, y, psi = first.tip[k]
+    state = BoundaryState(first.joints.qd[k], first.joints.qdd[k], np.zeros(3), np.zeros(3),
+                          first.joints.qddd[k] if jerk else None)
+    return first, PlanProblem(machine, CartesianPath((LinePath((x, y), (0.8, -1.1), (psi, psi)),),
+                                                     "levelling"), RodLimits.of(machine),
+                              boundary=state, **fields)
+
+
+def test_a_moving_start_without_a_start_jerk_leaves_it_free(machine):
+    """No start_jerk given (None): the jerk is free at the start, not held at a path jerk of 0.
+    Continuous in q, q', q'' and within every limit (the rod jerk by differences of
+    independent geometry)."""
+    first, problem = _levelling_replan(machine, 500, jerk=False)
+    second = plan(problem, "jerk_limited")
+    for before, after in ((first.joints.q, second.joints.q), (first.joints.qd, second.joints.qd),
+                          (first.joints.qdd, second.joints.qdd)):
+        assert np.abs(after[0] - before[500]).max() < 1e-9
+    assert second.diagnostics.solver[0].start_jerk_held is False
+    assert_valid_plan(problem, second, "jerk_limited")
+    jerk = _rod_jerk_by_differences(machine, second)
+    assert np.all(jerk <= machine.max_jerks * (1 + 1e-9) + 1e-3), jerk
+
+
+def test_a_given_start_jerk_is_held_or_refused_naming_it(machine):
+    """With the default load's dynamic limits, a replan from sample 1000 given q''': the start
+    jerk is the one given, or a 422 naming start_jerk and its value (it used to be dropped
+    silently, the plan starting 0.035 rad/s^3 off it)."""
+    from planning.dynamics.load import Load
+    from planning.errors import Infeasible
+
+    first, problem = _levelling_replan(machine, 1000, jerk=True, load=Load())
+    try:
+        second = plan(problem, "jerk_limited")
+    except Infeasible as error:
+        assert error.field == "start_jerk"
+        assert np.array_equal(error.value, first.joints.qddd[1000])
+        assert "cannot be held" in error.message
+        return
+    assert np.abs(second.joints.qddd[0] - first.joints.qddd[1000]).max() < 1e-9

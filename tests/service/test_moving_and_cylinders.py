@@ -133,6 +133,13 @@ def test_jerk_limited_presets_report_their_rod_jerk_within_its_limit(client, sce
     assert summary["duration"] >= toppra["summary"]["duration"] * (1 - 1e-3)
 
 
+def test_a_jerk_limited_replan_without_a_start_jerk_plans(client):
+    """start_jerk not sent: free at the start (the default 0 was imposed, off the curved joint
+    path of a tooth line: 422 "start_jerk does not lie along the path", a field never sent)."""
+    _first, _k, second = _replan(client, "jerk_limited", 3, ("velocity", "acceleration"))
+    assert second["summary"]["diagnostics"]["solver"][0]["start_jerk_held"] is False
+
+
 def test_a_jerk_limited_replan_through_the_api_is_continuous_in_jerk(client):
     _first, _k, second = _replan(client, "jerk_limited", 3, ("velocity", "acceleration", "jerk"))
     for peak in second["summary"]["cylinders"].values():

@@ -14,11 +14,13 @@ from planning.errors import Infeasible, InvalidProblem
 from planning.kinematics.tip import joints_for_tip
 from planning.paths.tip_paths import ParabolaPath
 from planning.planners import plan
-from planning.planners.problem import CartesianPath, JointPath, PlanProblem, RodLimits
+from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
+                                       RodLimits)
 from planning.simulation.closed_loop import simulate
 from planning.simulation.hydraulics import machine_cylinders
 from planning.simulation.soil import SOILS, tooth_force
 from planning.trajectory import JointTrajectory
+from tests.plan_checks import assert_valid_plan
 from tests.planning.dynamics.urdf_model import urdf_model
 
 DIGGING = ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5, (-1.9198621771937625, -np.pi))
@@ -149,3 +151,26 @@ def test_bad_loads_are_refused_naming_the_field(machine, payload, soil, field):
     with pytest.raises(InvalidProblem) as caught:
         Load.of(machine, payload, soil)
     assert caught.value.field == field
+
+
+@pytest.mark.parametrize("boundary", [
+    BoundaryState(end_velocity=np.array([0.01, 0.0, 0.0])),
+    BoundaryState(start_acceleration=np.array([0.1, 0.0, 0.0]))])
+def test_min_jerk_from_a_moving_state_plans_within_the_load_limits(machine, boundary):
+    """Boundary rates with the dynamic limits on (they were refused, naming start_velocity,
+    when the optimiser's plan broke the rows between its points by 0.02 %): honoured exactly,
+    the rods within their limits and the forces and valves within theirs on a dense grid."""
+    problem = PlanProblem(machine, PATHS["joint"], RodLimits.of(machine), boundary=boundary,
+                          load=Load(), budget_s=60.0)
+    result = plan(problem, "min_jerk")
+    q, qd, qdd, _ = result.motion.at(np.array([0.0, result.duration]))
+    assert np.abs(qd[0] - boundary.start_velocity).max() < 1e-9
+    assert np.abs(qd[1] - boundary.end_velocity).max() < 1e-9
+    assert np.abs(qdd[0] - boundary.start_acceleration).max() < 1e-9
+    assert np.abs(qdd[1] - boundary.end_acceleration).max() < 1e-9
+    assert_valid_plan(problem, result, "min_jerk")
+    t = np.linspace(0.0, result.duration, 20001)
+    dense = rod_motion(machine, problem.load, *result.motion.at(t)[:3])
+    peaks = ForcePeaks.of(machine, dense)
+    assert np.all(peaks.peak_force_ratio <= FORCE_MARGIN * (1 + 1e-4)), peaks.peak_force_ratio
+    assert np.all(peaks.peak_valve_ratio <= VALVE_MARGIN * (1 + 1e-4)), peaks.peak_valve_ratio
