@@ -19,7 +19,8 @@ from service.metrics import Metrics
 from service.middleware import ServiceMiddleware
 from service.routes import docs, kinematics, machines, page, plan, simulate
 from service.settings import Settings
-from service.work import warm_up
+from service.work import warm_up_steps
+from service.worker import warm_between_tasks
 
 API_VERSION = "0.1.0"
 
@@ -59,7 +60,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         sys.setswitchinterval(0.001)
         admission.active = app.state.admission     # for service/protocol.py
         executor = app.state.executor
-        executor.start((warm_up, (app.state.settings,)) if settings.warm_up else None)
+        executor.start((warm_between_tasks, (warm_up_steps, app.state.settings))
+                       if settings.warm_up else None)
         app.state.ready = {"models": app.state.catalog.ids(), "methods": _warm_up()}
         try:
             yield
@@ -87,7 +89,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.metrics = Metrics()
     app.state.executor = Executor(settings.concurrency, app.state.metrics,
                                   queue_limit=settings.queue_limit,
-                                  max_rss_mb=settings.worker_max_rss_mb)
+                                  max_rss_mb=settings.worker_max_rss_mb,
+                                  spares=settings.spare_workers)
     app.state.admission = Admission(app.state.executor.capacity, RETRY_AFTER_S)
     app.state.ready = None
     install_error_handlers(app)

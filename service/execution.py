@@ -18,9 +18,11 @@ starts when the request arrives: reading, parsing and waiting for a worker count
 request still waiting at its deadline is answered then).
 
 Each lane lets at most ``queue_limit`` requests wait; one more is answered 503 ``overloaded`` at
-once, with ``Retry-After``. A worker that dies while idle is replaced in the background (warmed
-like the first ones), so the next request does not see it; a worker lost mid-request is a 503
-``worker_lost`` and replaced likewise.
+once, with ``Retry-After``. Each lane keeps one spare worker process started and warm: a worker
+killed for overrunning its budget, lost mid-request (a 503 ``worker_lost``) or dead while idle
+is replaced by the spare at once, and a new spare starts in the background, so one overrunning
+request does not take its lane down for a worker's start-up (seconds, minutes on a loaded
+machine). A fresh worker warms up between its tasks (``worker.warm_between_tasks``).
 """
 
 from __future__ import annotations
@@ -126,14 +128,18 @@ class WorkerPool:
     otherwise respawn it in a tight loop)."""
 
     def __init__(self, size: int, queue_limit: int, max_rss_mb: float,
-                 warm: tuple[Callable, tuple] | None = None) -> None:
+                 warm: tuple[Callable, tuple] | None = None, spares: int = 1) -> None:
         self.size = size
         self.queue_limit = queue_limit
         self.max_rss_mb = max_rss_mb
         self.warm = warm
+        self.spares = spares
+        """Worker processes kept started beside the ``size`` serving ones, to replace one at
+        once."""
         self._lock = threading.Lock()
         self._idle: queue.Queue[_Worker] = queue.Queue()
         self._workers: set[_Worker] = set()
+        self._standby: list[_Worker] = []
         self._renewing = 0
         self._admitted = 0
         self._generation = 0
@@ -151,6 +157,9 @@ class WorkerPool:
             generation = self._generation
         for _ in range(self.size):
             self._replace(None)
+        if self.spares:
+            threading.Thread(target=self._spares_when_ready, args=(generation,), daemon=True,
+                             name="worker-spares").start()
         threading.Thread(target=self._watch, args=(generation,), daemon=True,
                          name="worker-monitor").start()
 
@@ -159,8 +168,9 @@ class WorkerPool:
         with self._lock:
             self._generation += 1
             self._started = False
-            workers = list(self._workers)
+            workers = list(self._workers) + self._standby
             self._workers.clear()
+            self._standby = []
             self._idle = queue.Queue()
         for worker in workers:
             worker.kill()
@@ -175,22 +185,47 @@ class WorkerPool:
                 "alive": alive, "starting": renewing, "idle": idle}
 
     def _replace(self, worker: _Worker | None) -> None:
-        """Retire ``worker`` (if any) and start a warmed replacement, off the calling thread."""
+        """Retire ``worker`` (if any) and put a spare in its place at once, or (none ready)
+        start a warmed replacement; off the calling thread."""
         with self._lock:
             if worker is not None:
                 if worker not in self._workers:
                     return                  # already being replaced
                 self._workers.discard(worker)
-            self._renewing += 1
             generation = self._generation
-        threading.Thread(target=self._renew, args=(worker, generation), daemon=True,
-                         name="worker-renew").start()
+            spare = None
+            while self._standby and spare is None:
+                candidate = self._standby.pop()
+                if candidate.alive():
+                    spare = candidate
+                    self._workers.add(spare)
+            if spare is None:
+                self._renewing += 1
+        if worker is not None:
+            threading.Thread(target=worker.kill, daemon=True, name="worker-kill").start()
+        if spare is not None:
+            self._idle.put(spare)
+            self._start_spare(generation)
+        else:
+            threading.Thread(target=self._renew, args=(generation, False), daemon=True,
+                             name="worker-renew").start()
 
-    def _renew(self, old: _Worker | None, generation: int) -> None:
+    def _spares_when_ready(self, generation: int) -> None:
+        """Start the spares once the serving workers are up (not competing with their start)."""
+        while generation == self._generation and not self.status()["ready"]:
+            time.sleep(0.1)
+        for _ in range(self.spares):
+            self._start_spare(generation)
+
+    def _start_spare(self, generation: int) -> None:
+        threading.Thread(target=self._renew, args=(generation, True), daemon=True,
+                         name="worker-spare").start()
+
+    def _renew(self, generation: int, spare: bool) -> None:
+        """Start and warm a worker: a serving one (counted in ``_renewing`` until it is idle),
+        or a ``spare`` for the standby list."""
         fresh = None
         try:
-            if old is not None:
-                old.kill()
             if generation != self._generation:
                 return
             fresh = _Worker()
@@ -198,7 +233,8 @@ class WorkerPool:
                 if generation != self._generation:
                     fresh.kill()
                     return
-                self._workers.add(fresh)
+                if not spare:
+                    self._workers.add(fresh)
             function, args = self.warm or (load_libraries, ())
             ok, value, _, _ = fresh.call(function, args, float("inf"))
             if not ok:
@@ -206,16 +242,29 @@ class WorkerPool:
         except EOFError:
             pass
         finally:
-            with self._lock:
-                self._renewing -= 1
+            if not spare:
+                with self._lock:
+                    self._renewing -= 1
         if fresh is None or generation != self._generation:
+            if fresh is not None:
+                fresh.kill()
             return
-        if fresh.alive():
-            self._idle.put(fresh)
-        else:
+        if not fresh.alive():
             log.error("a worker process died while starting; starting another")
             time.sleep(self.RESTART_PAUSE_S)
-            self._replace(fresh)
+            if spare:
+                self._start_spare(generation)
+            else:
+                self._replace(fresh)
+            return
+        if spare:
+            with self._lock:
+                if generation == self._generation:
+                    self._standby.append(fresh)
+                    return
+            fresh.kill()
+        else:
+            self._idle.put(fresh)
 
     def _watch(self, generation: int) -> None:
         """Replace workers that die while idle, before a request meets them."""
@@ -231,6 +280,12 @@ class WorkerPool:
                     idle.put(worker)
                 else:
                     self._replace(worker)
+            with self._lock:
+                dead = [w for w in self._standby if not w.alive()]
+                self._standby = [w for w in self._standby if w.alive()]
+            for worker in dead:
+                worker.kill()
+                self._start_spare(generation)
 
     # -- work ------------------------------------------------------------------------------
     async def _take(self, idle: queue.Queue, deadline: float) -> _Worker | None:
@@ -302,13 +357,13 @@ class Executor:
     counting its failures."""
 
     def __init__(self, concurrency: int, metrics: Metrics, *, queue_limit: int = 8,
-                 max_rss_mb: float = 1500.0) -> None:
+                 max_rss_mb: float = 1500.0, spares: int = 1) -> None:
         self.queue_limit = queue_limit
         self.process_count = max(1, concurrency // 2)
         self.metrics = metrics
-        self.pool = WorkerPool(self.process_count, queue_limit, max_rss_mb)
+        self.pool = WorkerPool(self.process_count, queue_limit, max_rss_mb, spares=spares)
         """The heavy lane."""
-        self.fast_pool = WorkerPool(self.process_count, queue_limit, max_rss_mb)
+        self.fast_pool = WorkerPool(self.process_count, queue_limit, max_rss_mb, spares=spares)
 
     def start(self, warm: tuple[Callable, tuple] | None) -> None:
         """Start the worker processes, the heavy lane's each running ``warm`` (function, args)

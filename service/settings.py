@@ -12,7 +12,8 @@ samples, plan and simulation budgets) and the service's own.
 | ``BACKHOE_API_KEY`` | unset | when set, every endpoint but ``/healthz`` needs it in ``X-API-Key`` |
 | ``BACKHOE_CORS_ORIGINS`` | unset | comma-separated origins allowed by CORS (closed when unset) |
 | ``BACKHOE_LOG_LEVEL`` | ``info`` | level of the JSON request log (``warning`` silences it) |
-| ``BACKHOE_WARM_UP`` | ``1`` | build the min-jerk solvers in the worker processes at start-up (``0``: on first use) |
+| ``BACKHOE_WARM_UP`` | ``1`` | warm each fresh worker process (solvers, the simulator's kernel) between its requests (``0``: on first use) |
+| ``BACKHOE_SPARE_WORKERS`` | ``1`` | worker processes per lane kept started and warm, to replace a killed or dead one at once (0 to 8) |
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ class Settings(ApplicationSettings):
     cors_origins: Annotated[tuple[str, ...], NoDecode] = ()
     log_level: Literal["debug", "info", "warning", "error", "critical"] = "info"
     warm_up: bool = True
+    spare_workers: int = Field(1, ge=0, le=8)
 
     @field_validator("cors_origins", mode="before")
     @classmethod

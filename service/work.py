@@ -7,6 +7,7 @@ process loads its own machine catalog once.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from functools import lru_cache
 from pathlib import Path
 
@@ -62,13 +63,13 @@ WARM_UP_BUDGET_S = 600.0
 """s: budget of each warm-up plan and simulation (builds on a loaded machine take seconds)."""
 
 
-def warm_up(settings: Settings) -> bool:
-    """Make a fresh worker process ready: import the solver libraries and build the min-jerk
-    solvers of the commonest problem structures by planning the presets once (a new structure
-    costs 0.2-0.7 s to build; a built one is reused), and load the simulator's compiled kernel
-    by simulating a short move (about 1 s from numba's cache, several without it). The one
-    jerk-limited solver is built on its first use (about 1.4 s, not counted in the planner's
-    budget): built here it queued the first heavy requests behind the warm-up."""
+def warm_up_steps(settings: Settings) -> Iterator[str]:
+    """The steps that make a fresh worker process fast, each a fraction of a second to a few
+    seconds, run by the worker between requests (``worker.warm_between_tasks``): build the
+    min-jerk solvers of the commonest problem structures by planning the presets once (a new
+    structure costs 0.2-0.7 s to build; a built one is reused), load the simulator's compiled
+    kernel by simulating a short move (about 1 s from numba's cache, several without it), and
+    build the jerk-limited solver (about 1.4 s) by planning a preset. Each yields what it did."""
     import planning.simulation  # noqa: F401
     from application.scenarios import scenarios
 
@@ -79,10 +80,22 @@ def warm_up(settings: Settings) -> bool:
     for name in scenarios():
         plan_response(catalog, settings, PlanRequest.model_validate(
             {"scenario": name, "method": "min_jerk", "sample_time": 0.1}))
+        yield f"min_jerk {name}"
     joint = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
     plan_response(catalog, settings, PlanRequest.model_validate(
         {"path": joint, "method": "min_jerk", "sample_time": 0.1}))
+    yield "min_jerk joint"
     # the simulator's compiled kernel: loaded from numba's disk cache (or compiled) on first use
     simulate_response(catalog, settings, SimulateRequest.model_validate(
         {"plan": {"path": joint}}))
+    yield "simulation kernel"
+    plan_response(catalog, settings, PlanRequest.model_validate(
+        {"scenario": next(iter(scenarios())), "method": "jerk_limited", "sample_time": 0.1}))
+    yield "jerk_limited"
+
+
+def warm_up(settings: Settings) -> bool:
+    """Every warm-up step at once (for a caller that wants a worker warm before it serves)."""
+    for _step in warm_up_steps(settings):
+        pass
     return True

@@ -7,16 +7,24 @@ function ran. After a task that left its resident memory
 above ``max_rss_mb`` it says it is retiring and exits, so that the pool starts a fresh one (freed
 solver memory is not always returned to the OS). A plain subprocess, not multiprocessing: it never
 re-imports the parent's main module, so the service also runs from a plain script or a notebook.
+
+A fresh worker warms up between tasks (``warm_between_tasks``): it takes requests as soon as its
+libraries are loaded, and runs the next warm-up step only while no task is waiting, so a
+replaced worker never holds its lane for the whole warm-up (a request waits for one step at
+most).
 """
 
 from __future__ import annotations
 
 import os
+import logging
 import pickle
+import select
 import signal
 import struct
 import sys
 import time
+from collections.abc import Callable, Iterator
 from typing import BinaryIO
 
 HEADER = struct.Struct("!Q")
@@ -63,6 +71,32 @@ def load_libraries() -> bool:
     return True
 
 
+_warming: Iterator | None = None
+"""The warm-up steps still to run between tasks (None: none)."""
+
+
+def warm_between_tasks(steps: Callable[..., Iterator], *args) -> bool:
+    """Load the libraries now, and run ``steps(*args)`` (an iterator: a step per item) one step
+    at a time whenever no task is waiting."""
+    global _warming
+    load_libraries()
+    _warming = iter(steps(*args))
+    return True
+
+
+def _warm_while_idle(tasks) -> None:
+    """Warm-up steps until one is done or a task arrives on ``tasks`` (an unbuffered pipe)."""
+    global _warming
+    while _warming is not None and not select.select([tasks], [], [], 0.0)[0]:
+        try:
+            next(_warming)
+        except StopIteration:
+            _warming = None
+        except Exception:  # noqa: BLE001 - a failed warm-up costs speed, never the worker
+            logging.getLogger("backhoe.service").exception("a worker warm-up step failed")
+            _warming = None
+
+
 def _picklable(error: BaseException) -> BaseException:
     try:
         pickle.loads(pickle.dumps(error))
@@ -74,13 +108,14 @@ def _picklable(error: BaseException) -> BaseException:
 def main() -> None:
     replies = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)           # whatever the work prints goes to stderr, not into the replies
-    tasks = os.fdopen(os.dup(0), "rb")
+    tasks = os.fdopen(os.dup(0), "rb", buffering=0)   # unbuffered: select sees what waits
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C is the web process's: it stops us
     try:
         os.nice(WORKER_NICENESS)
     except OSError:         # not permitted here: run at normal priority
         pass
     while True:
+        _warm_while_idle(tasks)
         try:
             function, args, max_rss_mb = read_frame(tasks)
         except EOFError:
@@ -98,4 +133,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run as the imported module, not as __main__: the tasks' functions are pickled by their
+    # module's name, and ``warm_between_tasks`` must set the warm-up state the loop reads.
+    from service.worker import main as imported_main
+    sys.exit(imported_main())

@@ -25,7 +25,8 @@ JSON = {"content-type": "application/json"}
 
 
 def app_with(**changes):
-    return create_app(Settings.from_environment(warm_up=False, log_level="warning", **changes))
+    return create_app(Settings.from_environment(warm_up=False, log_level="warning", spare_workers=0,
+                                               **changes))
 
 
 def random_waypoints(count: int, seed: int = 0) -> list:

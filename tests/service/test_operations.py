@@ -12,13 +12,14 @@ from service.app import create_app
 from service.execution import Executor
 from service.metrics import Metrics
 from service.settings import Settings
+from service.worker import warm_between_tasks
 from tests.service import workload
 
 JOINT = {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}
 
 
 def app_with(**changes):
-    return create_app(Settings.from_environment(warm_up=False, **changes))
+    return create_app(Settings.from_environment(warm_up=False, spare_workers=0, **changes))
 
 
 def test_request_id_is_echoed_or_made(client):
@@ -114,6 +115,67 @@ def test_work_past_its_budget_is_a_503_and_its_worker_is_replaced(fast):
         assert (error.field, error.limit) == ("budget_s", 1.0) and 1.0 <= error.value < elapsed
         assert worker not in {w.process.pid for w in pool._workers}
         assert not any(w.process.pid == worker and w.alive() for w in pool._workers)
+    finally:
+        executor.close()
+
+
+def test_a_spare_takes_a_killed_workers_place_at_once():
+    """One request that overruns its budget must not take its lane down for a worker's start
+    (seconds; a minute on a loaded machine): the spare serves the next request at once."""
+    executor = Executor(2, Metrics(), spares=1)
+    executor.start(None)
+    pool = executor.pool
+    try:
+        deadline = time.monotonic() + 120
+        while not (executor.status()["ready"] and pool._standby):
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        spare = pool._standby[0].process.pid
+
+        async def main():
+            with pytest.raises(BudgetExceeded):
+                await executor.run_in_process("plan", "slow", 1.0, workload.overrun)
+            started = time.perf_counter()
+            pid = await executor.run_in_process("plan", "pid", 5.0, workload.pid)
+            return pid, time.perf_counter() - started
+
+        pid, waited = anyio.run(main)
+        assert pid == spare and waited < 0.5, (pid, spare, waited)
+        deadline = time.monotonic() + 120
+        while not pool._standby:                # and a new spare starts behind it
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        assert pool._standby[0].process.pid not in (pid, spare)
+    finally:
+        executor.close()
+
+
+def test_a_fresh_worker_serves_between_its_warm_up_steps():
+    """A replaced worker must not hold its lane for its whole warm-up (the real one takes 12 s on
+    a quiet machine, minutes on a loaded one): it serves a request after one step at most, and
+    warms on while idle."""
+    steps = 60                                   # 15 s of warm-up, 0.25 s a step
+    executor = Executor(2, Metrics(), spares=0)
+    executor.start((warm_between_tasks, (workload.slow_warm_up, steps)))
+    try:
+        deadline = time.monotonic() + 120
+        while not executor.status()["ready"]:   # the libraries are loaded
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+
+        async def main():
+            started = time.perf_counter()
+            first = await executor.run_in_process("plan", "progress", 5.0,
+                                                  workload.warm_up_progress)
+            waited = time.perf_counter() - started
+            await anyio.sleep(1.0)
+            later = await executor.run_in_process("plan", "progress", 5.0,
+                                                  workload.warm_up_progress)
+            return first, waited, later
+
+        first, waited, later = anyio.run(main)
+        assert first < steps and waited < 1.0 + workload.STEP_S, (first, waited)
+        assert later > first          # it went on warming while idle
     finally:
         executor.close()
 

@@ -12,3 +12,22 @@ def overrun(budget_s: float) -> int:
 
 def pid(_budget_s: float) -> int:
     return os.getpid()
+
+
+STEP_S = 0.25
+"""s: one step of ``slow_warm_up``."""
+steps_done = 0
+
+
+def slow_warm_up(steps: int):
+    """A warm-up of ``steps`` steps of ``STEP_S`` each (``worker.warm_between_tasks``)."""
+    global steps_done
+    for _ in range(steps):
+        time.sleep(STEP_S)
+        steps_done += 1
+        yield steps_done
+
+
+def warm_up_progress(_budget_s: float) -> int:
+    """How many steps of ``slow_warm_up`` this worker has run."""
+    return steps_done
