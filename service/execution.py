@@ -140,6 +140,8 @@ class WorkerPool:
         self._idle: queue.Queue[_Worker] = queue.Queue()
         self._workers: set[_Worker] = set()
         self._standby: list[_Worker] = []
+        self._starting: set[_Worker] = set()
+        """Spares still starting (killed too when the pool closes)."""
         self._renewing = 0
         self._admitted = 0
         self._generation = 0
@@ -168,9 +170,10 @@ class WorkerPool:
         with self._lock:
             self._generation += 1
             self._started = False
-            workers = list(self._workers) + self._standby
+            workers = list(self._workers) + self._standby + list(self._starting)
             self._workers.clear()
             self._standby = []
+            self._starting = set()
             self._idle = queue.Queue()
         for worker in workers:
             worker.kill()
@@ -233,7 +236,9 @@ class WorkerPool:
                 if generation != self._generation:
                     fresh.kill()
                     return
-                if not spare:
+                if spare:
+                    self._starting.add(fresh)
+                else:
                     self._workers.add(fresh)
             function, args = self.warm or (load_libraries, ())
             ok, value, _, _ = fresh.call(function, args, float("inf"))
@@ -242,8 +247,10 @@ class WorkerPool:
         except EOFError:
             pass
         finally:
-            if not spare:
-                with self._lock:
+            with self._lock:
+                if spare:
+                    self._starting.discard(fresh)
+                else:
                     self._renewing -= 1
         if fresh is None or generation != self._generation:
             if fresh is not None:

@@ -127,7 +127,10 @@ def main() -> None:
             reply = (False, _picklable(error))
         seconds = time.perf_counter() - started
         retiring = resident_mb() > max_rss_mb
-        write_frame(replies, (*reply, retiring, seconds))
+        try:
+            write_frame(replies, (*reply, retiring, seconds))
+        except BrokenPipeError:     # the pool is gone (shut down): nobody waits for the reply
+            return
         if retiring:
             return
 
