@@ -621,6 +621,9 @@ UNSTATED_RULES = {
     "must be positive and at most": "a limit override looser than the machine's own (its data "
                                     "file, chosen by `machine`)",
     "the bucket's rated": "a payload over twice the machine's bucket's rated soil mass",
+    "every segment must move": "two equal consecutive tip waypoints: JSON Schema cannot compare "
+                               "an array's neighbouring items (uniqueItems would also forbid a "
+                               "path that comes back to a point)",
 }
 """Rules of ``invalid_request`` refusals that JSON Schema cannot state (a phrase of the message
 -> why); the README lists them."""

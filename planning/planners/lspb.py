@@ -171,9 +171,8 @@ peaks of its trapezoid are within the limits (a grid search can cross them betwe
 
 
 def _refuse_boundary_rates(problem: PlanProblem, moving_start: bool) -> None:
-    """LSPB ends at rest, and starts at rest with a step in acceleration to its blend's: an end
-    velocity or acceleration, or a start acceleration at rest, other than zero cannot be
-    honoured. (A moving start is planned by ``moving_trapezoid``.)"""
+    """LSPB ends at rest: an end velocity or acceleration other than zero cannot be honoured. (A
+    moving start, or a start acceleration at rest, is planned by ``moving_trapezoid``.)"""
     b = problem.boundary
     names = ["end_velocity", "end_acceleration"]
     if not moving_start:
@@ -242,7 +241,8 @@ def _moving_bounds(problem, path, s, c1, c2, v0: float, a1: float, factor: float
     rows = rows_at(constraints, PathPoints(c1, c2, forces))
     a, b, bound = rows.a, rows.b, rows.bound * np.where(rows.bound > 0, factor, 1.0)
     x = v0 * v0 + 2.0 * a1 * s
-    first = (x > 0) & np.all(a * a1 + b * x[:, None] <= bound, axis=1)
+    moves = (x > 0) | ((x == 0) & (a1 > 0))    # at rest only where it starts accelerating
+    first = moves & np.all(a * a1 + b * x[:, None] <= bound, axis=1)
 
     def interval(k):
         """[low, high] of z with k z <= bound on every row (high < low: none)."""
@@ -346,7 +346,10 @@ def plan(problem: PlanProblem) -> PlanResult:
     """LSPB plan along ``problem.path`` (joint waypoints or a Cartesian path); from a moving
     start, the first segment is the shortest trapezoid from its path rate
     (``moving_trapezoid``)."""
-    moving = bool(np.any(np.asarray(problem.boundary.start_velocity, dtype=float) != 0))
+    b = problem.boundary
+    # a start acceleration at rest is a moving start too: its first blend is at that rate
+    moving = bool(np.any(np.asarray(b.start_velocity, dtype=float) != 0)
+                  or np.any(np.asarray(b.start_acceleration, dtype=float) != 0))
     _refuse_boundary_rates(problem, moving)
     if isinstance(problem.path, JointPath):
         validate_joint_waypoints(problem)
@@ -361,10 +364,15 @@ def plan(problem: PlanProblem) -> PlanResult:
     segments, rates = [], []
     for k, (path, tip_path) in enumerate(paths):
         if moving and k == 0:
-            b = problem.boundary
             rate, acceleration, _ = path_rates(path, 0.0, b.start_velocity, b.start_acceleration)
             if abs(acceleration) <= ROUND_OFF_ACCELERATION * rate * rate:
                 acceleration = 0.0          # a cruising state, printed with round-off
+            if rate == 0.0 and acceleration <= 0.0:
+                raise InvalidProblem(
+                    f"start_acceleration points backwards along the path at rest (s'' = "
+                    f"{acceleration:.6g} 1/s^2): a path is followed from its start to its end",
+                    field="start_acceleration",
+                    value=np.asarray(b.start_acceleration, dtype=float).tolist(), limit=0.0)
             segment, trapezoid = moving_trapezoid(problem, path, rate, acceleration, tip_path)
         else:
             segment, trapezoid = _fastest(problem, path, tip_path)

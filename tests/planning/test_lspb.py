@@ -195,7 +195,7 @@ def test_boundary_rates_are_refused_not_ignored(machine, field, case):
     boundary = BoundaryState(**{field: np.array([0.0, 0.05, 0.0])})
     with pytest.raises(InvalidProblem) as error:
         plan(PlanProblem(machine, problem.path, problem.limits, boundary=boundary), "lspb")
-    if field == "start_velocity":      # a moving start is planned when it lies along the path
+    if field.startswith("start_"):     # a moving start is planned when it lies along the path
         assert error.value.field == field and "does not lie along the path" in str(error.value)
     else:
         assert error.value.field == f"{field}.stick" and error.value.value == 0.05

@@ -174,3 +174,23 @@ def test_a_moving_start_gives_its_shortest_duration_and_refuses_shorter(machine)
 
     assert worst_ratio(fastest.duration) <= 1 + 1e-4
     assert worst_ratio(0.98 * fastest.duration) > 1 + 1e-3
+
+
+def test_lspb_from_rest_with_a_start_acceleration_starts_with_it(machine):
+    """A start acceleration at rest (TOPP-RA's first instant: at rest, accelerating along the
+    line) is honoured: LSPB's first blend is at that rate, the plan starts in that state, and
+    every limit holds on the plan's dense check. Backwards along the path it is refused."""
+    first = plan(_problem(machine, LEVEL), "toppra")
+    given = first.joints.qdd[0]
+    assert np.abs(first.joints.qd[0]).max() == 0.0 and np.abs(given).max() > 1e-3
+    state = BoundaryState(np.zeros(3), given, np.zeros(3), np.zeros(3))
+    problem = _problem(machine, LEVEL, boundary=state)
+    second = plan(problem, "lspb")
+    assert np.abs(second.joints.qd[0]).max() < 1e-12
+    assert np.abs(second.joints.qdd[0] - given).max() < 1e-9 * np.abs(given).max()
+    assert_valid_plan(problem, second, "lspb")
+    backwards = _problem(machine, LEVEL, boundary=BoundaryState(np.zeros(3), -given,
+                                                                np.zeros(3), np.zeros(3)))
+    with pytest.raises(InvalidProblem, match="backwards") as refused:
+        plan(backwards, "lspb")
+    assert refused.value.field == "start_acceleration"
