@@ -290,6 +290,13 @@ def _bounds(layout: Layout, limits, boundary: Boundary, duration, margin: float,
                     for (kind, j, _first), f in zip(kinds, keep)])
     if load is not None:
         upper_load = load.upper(1.0 - margin)
+        if boundary.holds_jerk:     # the held first interval: its knot and middle (load points
+            # 0 and n - 1) within the limits themselves, as the kinematic rows above
+            full = load.upper(1.0).reshape(load.points, load.count)
+            held = upper_load.reshape(load.points, load.count)
+            for point in (0, layout.intervals - 1):
+                held[point] = full[point]
+            upper_load = held.ravel()
         lbg = np.concatenate([lbg, np.full(upper_load.size, -np.inf)])
         ubg = np.concatenate([ubg, upper_load])
     return Bounds(lbx, ubx, lbg, ubg)

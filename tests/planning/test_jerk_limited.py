@@ -7,6 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from planning.errors import InvalidProblem
+
 from planning.paths.tip_paths import LinePath, ParabolaPath
 from planning.planners import plan
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
@@ -217,12 +219,18 @@ def test_a_given_start_jerk_is_held_or_refused_naming_it(machine):
     from planning.dynamics.load import Load
     from planning.errors import Infeasible
 
-    first, problem = _levelling_replan(machine, 1000, jerk=True, load=Load())
-    try:
+    for k in (200, 1000, 1400):
+        # a previous plan's own state is held (the held first interval's load rows within the
+        # limits themselves, as its kinematic rows: the state was planned 0.5 % inside them
+        # at the previous plan's knots, not between them)
+        first, problem = _levelling_replan(machine, k, jerk=True, load=Load())
         second = plan(problem, "jerk_limited")
-    except Infeasible as error:
-        assert error.field == "start_jerk"
-        assert np.array_equal(error.value, first.joints.qddd[1000])
-        assert "cannot be held" in error.message
-        return
-    assert np.abs(second.joints.qddd[0] - first.joints.qddd[1000]).max() < 1e-9
+        assert np.abs(second.joints.qddd[0] - first.joints.qddd[k]).max() < 1e-9
+        assert second.diagnostics.solver[0].start_jerk_held
+    # a start jerk far past what the rods may do (or off the path) is refused, naming it
+    first, problem = _levelling_replan(machine, 1000, jerk=True, load=Load())
+    given = 50.0 * first.joints.qddd[1000]
+    problem = replace(problem, boundary=replace(problem.boundary, start_jerk=given))
+    with pytest.raises((Infeasible, InvalidProblem)) as refused:
+        plan(problem, "jerk_limited")
+    assert refused.value.field == "start_jerk"
