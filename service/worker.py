@@ -84,10 +84,18 @@ def warm_between_tasks(steps: Callable[..., Iterator], *args) -> bool:
     return True
 
 
+IDLE_BEFORE_WARMING_S = 0.1
+"""s a worker waits for its next task before it runs a warm-up step: the pool hands a queued
+request over only after the reply to the last one, so without the wait every queued request
+would wait behind a step."""
+
+
 def _warm_while_idle(tasks) -> None:
-    """Warm-up steps until one is done or a task arrives on ``tasks`` (an unbuffered pipe)."""
+    """Warm-up steps until they are done or a task arrives on ``tasks`` (an unbuffered pipe),
+    each after ``IDLE_BEFORE_WARMING_S`` without one."""
     global _warming
-    while _warming is not None and not select.select([tasks], [], [], 0.0)[0]:
+    while (_warming is not None
+           and not select.select([tasks], [], [], IDLE_BEFORE_WARMING_S)[0]):
         try:
             next(_warming)
         except StopIteration:
