@@ -89,9 +89,11 @@ class _Worker:
         root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
         environment = {**os.environ, "PYTHONPATH": os.pathsep.join(
             [root] + [p for p in sys.path if p])}
+        # A session of its own: a terminal's Ctrl-C goes to the web process, which stops its
+        # workers itself; a worker still starting (a spare) would die of it mid-import.
         self.process = subprocess.Popen(
             [sys.executable, "-m", "service.worker"], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, env=environment)
+            stdout=subprocess.PIPE, env=environment, start_new_session=True)
 
     def alive(self) -> bool:
         return self.process.poll() is None
