@@ -92,10 +92,3 @@ def warm_up_steps(settings: Settings) -> Iterator[str]:
     plan_response(catalog, settings, PlanRequest.model_validate(
         {"scenario": next(iter(scenarios())), "method": "jerk_limited", "sample_time": 0.1}))
     yield "jerk_limited"
-
-
-def warm_up(settings: Settings) -> bool:
-    """Every warm-up step at once (for a caller that wants a worker warm before it serves)."""
-    for _step in warm_up_steps(settings):
-        pass
-    return True
