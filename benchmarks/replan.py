@@ -5,13 +5,14 @@
 A levelling plan's state at ``--replans`` samples (15 % to 85 % of it) is sent as the start of
 a new line to x = 0.8 m at the same height and bucket angle, for each method: a new path every
 request, as a replan is, one client on one keep-alive connection, the server on loopback (one web
-process, its two worker processes). Printed per method (medians over the replans): p50 and p90
+process, its two worker processes), timed once the server's processes are idle (``/readyz``
+answers while the workers still warm up and start their spares). Printed per method (medians over the replans): p50 and p90
 request to answer; from the answers' ``Server-Timing``, the time in the worker process
 (``work``: validation done, the plan and its bytes) and the rest of the server's time
 (``total`` - ``work``: the web process's HTTP, validation and routing, the hop to the worker and
 back, and on a loaded machine the niced worker waiting for a CPU), and the client's side
 (request to answer - ``total``: loopback, the client's HTTP and JSON); then the same bodies
-timed stage by stage in this process (warm: parse and validate, the planning problem, the
+timed stage by stage in this process, each just before the server's (warm: parse and validate, the planning problem, the
 planner, the payload, the answer's bytes). The largest start mismatch in q, q' and q'' against
 the state sent says the replan is continuous.
 """
@@ -33,6 +34,7 @@ from application.schemas.plan import PlanRequest
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan as run_planner
 from service.settings import Settings
+from benchmarks.timing import wait_until_idle
 
 METHODS = ("quintic", "lspb", "toppra", "jerk_limited")
 JOINTS = ("boom", "stick", "bucket")
@@ -110,12 +112,15 @@ def replan_table(replans: int, sample_time: float | None = None,
     catalog = MachineCatalog(settings.models_dir)
     print(f"sample_time {sample_time if sample_time is not None else 'default (0.005)'} s, "
           f"load average {os.getloadavg()[0]:.1f} at the start")
-    print("\n| method | replans | answered | p50 request to answer (ms) | p90 (ms) | "
-          "in the worker (ms) | web process and hop (ms) | client and loopback (ms) | "
-          + " | ".join(f"in process: {stage} (ms)" for stage in STAGES)
-          + " | in process, all (ms) | answer (kB) | largest start mismatch q / q' / q'' |")
-    print("| --- " * (10 + len(STAGES)) + "|")
     with live_server("/readyz", env={"BACKHOE_LOG_LEVEL": "warning"}, timeout_s=300) as url:
+        # /readyz answers while the workers still warm up and start their spares: timings taken
+        # then measured that competition (the quintic, first in the table, at 4x its planner)
+        print(f"server idle {wait_until_idle():.1f} s after /readyz", flush=True)
+        print("\n| method | replans | answered | p50 request to answer (ms) | p90 (ms) | "
+              "in the worker (ms) | web process and hop (ms) | client and loopback (ms) | "
+              + " | ".join(f"in process: {stage} (ms)" for stage in STAGES)
+              + " | in process, all (ms) | answer (kB) | largest start mismatch q / q' / q'' |")
+        print("| --- " * (10 + len(STAGES)) + "|")
         client = Client(url)
         for method in methods:
             status, first, _, _ = client.post(json.dumps(
@@ -125,9 +130,11 @@ def replan_table(replans: int, sample_time: float | None = None,
                 continue
             bodies = replan_bodies(first, method, replans, sample_time)
             client.post(bodies[0][0])           # this method's first use in the worker
+            stage_times(bodies[0][0], catalog, settings)    # warm, as the worker is
             walls, answered, mismatch, refusal, size = [], 0, np.zeros(3), "", 0
-            work, server = [], []
-            for data, sent in bodies:
+            work, server, stages = [], [], []
+            for data, sent in bodies:   # the server and this process in turn: loaded alike
+                stages.append(stage_times(data, catalog, settings))
                 status, answer, wall, timing = client.post(data)
                 walls.append(wall)
                 work.append(timing.get("work", np.nan))
@@ -141,8 +148,6 @@ def replan_table(replans: int, sample_time: float | None = None,
                     got = [answer["joints"][j][rate][0] for j in JOINTS]
                     mismatch[i] = max(mismatch[i], float(np.max(np.abs(np.subtract(got,
                                                                                    sent[i])))))
-            stage_times(bodies[0][0], catalog, settings)    # warm, as the worker is
-            stages = [stage_times(data, catalog, settings) for data, _ in bodies]
             medians = {stage: statistics.median(s[stage] for s in stages) for stage in STAGES}
             in_process = statistics.median(sum(s.values()) for s in stages)
             p50 = statistics.median(walls)
