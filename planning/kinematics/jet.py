@@ -6,11 +6,23 @@ first, second and (unless ``order=2``) third derivatives with respect to ``x``, 
 arrays. CasADi's symbolic AD of the same equations gives the same numbers (the tests compare them)
 but is about ten times slower for plan-sized batches, so numerical work uses jets and the
 optimisers use CasADi.
+
+A jet of a 1-D array of values (``Jet.variable`` of one, and what it meets: constants and other
+such jets of as many values) is packed, its parts the rows of one (K, N) array, and its
+arithmetic compiled (``jet_kernels.py``): one call per operation instead of a dozen numpy
+operations, the same numbers to the bit. Any other jet (parts of other shapes, or mixed with
+arrays) is a jet of four numpy values, by the same formulas below.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from planning.kinematics import jet_kernels as kernels
+
+
+def _scalar(value) -> bool:
+    return isinstance(value, (float, int)) and not isinstance(value, bool)
 
 
 class Jet:
@@ -19,16 +31,35 @@ class Jet:
     ``d3`` is None in a second-order jet; every result is then second order too.
     """
 
-    __slots__ = ("v", "d1", "d2", "d3")
+    __slots__ = ("_v", "_d1", "_d2", "_d3", "_packed")
     __array_ufunc__ = None  # make numpy defer `array * jet` to Jet.__rmul__
 
     def __init__(self, v, d1, d2, d3=None) -> None:
-        self.v, self.d1, self.d2, self.d3 = v, d1, d2, d3
+        self._v, self._d1, self._d2, self._d3 = v, d1, d2, d3
+        self._packed = None
+
+    @classmethod
+    def _of(cls, packed: np.ndarray) -> "Jet":
+        """The jet whose parts are the rows of ``packed`` ((3 or 4, N), C order)."""
+        jet = cls.__new__(cls)
+        jet._packed = packed
+        return jet
+
+    # The parts: a packed jet's rows, else the values given.
+    v = property(lambda self: self._v if self._packed is None else self._packed[0])
+    d1 = property(lambda self: self._d1 if self._packed is None else self._packed[1])
+    d2 = property(lambda self: self._d2 if self._packed is None else self._packed[2])
+    d3 = property(lambda self: self._d3 if self._packed is None else
+                  (self._packed[3] if self._packed.shape[0] > 3 else None))
 
     @classmethod
     def variable(cls, x, order: int = 3) -> "Jet":
         """The independent variable x: dx/dx = 1, higher derivatives 0. ``order`` 2 or 3."""
         x = np.asarray(x, dtype=float)
+        if x.ndim == 1:
+            packed = np.zeros((4 if order >= 3 else 3, x.size))
+            packed[0], packed[1] = x, 1.0
+            return cls._of(packed)
         zeros = np.zeros_like(x)
         return cls(x, np.ones_like(x), zeros, zeros if order >= 3 else None)
 
@@ -37,30 +68,63 @@ class Jet:
         """``value`` as a Jet: constants have zero derivatives."""
         return value if isinstance(value, Jet) else Jet(value, 0.0, 0.0, 0.0)
 
+    def _pair(self, other) -> tuple[np.ndarray, np.ndarray] | None:
+        """Both packed arrays, cut to the lower order, when both jets are packed alike."""
+        a, b = self._packed, other._packed
+        if a is None or b is None or a.shape[1] != b.shape[1]:
+            return None
+        k = min(a.shape[0], b.shape[0])
+        return (a, b) if a.shape[0] == b.shape[0] else (a[:k], b[:k])
+
     def __add__(self, other):
         if not isinstance(other, Jet):
+            if self._packed is not None and _scalar(other):
+                packed = self._packed.copy()
+                packed[0] += other
+                return Jet._of(packed)
             return Jet(self.v + other, self.d1, self.d2, self.d3)
+        pair = self._pair(other)
+        if pair is not None:
+            return Jet._of(pair[0] + pair[1])
         return Jet(self.v + other.v, self.d1 + other.d1, self.d2 + other.d2,
                    _third(self, other, lambda: self.d3 + other.d3))
 
     __radd__ = __add__
 
     def __neg__(self):
+        if self._packed is not None:
+            return Jet._of(-self._packed)
         return Jet(-self.v, -self.d1, -self.d2, None if self.d3 is None else -self.d3)
 
     def __sub__(self, other):
         if not isinstance(other, Jet):
+            if self._packed is not None and _scalar(other):
+                packed = self._packed.copy()
+                packed[0] -= other
+                return Jet._of(packed)
             return Jet(self.v - other, self.d1, self.d2, self.d3)
+        pair = self._pair(other)
+        if pair is not None:
+            return Jet._of(pair[0] - pair[1])
         return Jet(self.v - other.v, self.d1 - other.d1, self.d2 - other.d2,
                    _third(self, other, lambda: self.d3 - other.d3))
 
     def __rsub__(self, other):
+        if self._packed is not None and _scalar(other):
+            packed = -self._packed
+            packed[0] = other - self._packed[0]
+            return Jet._of(packed)
         return Jet(other - self.v, -self.d1, -self.d2, None if self.d3 is None else -self.d3)
 
     def __mul__(self, other):
         if not isinstance(other, Jet):
+            if self._packed is not None and _scalar(other):
+                return Jet._of(self._packed * other)
             return Jet(self.v * other, self.d1 * other, self.d2 * other,
                        None if self.d3 is None else self.d3 * other)
+        pair = self._pair(other)
+        if pair is not None:
+            return Jet._of(kernels.multiply(*pair))
         u, w = self, other
         return Jet(u.v * w.v,
                    u.d1 * w.v + u.v * w.d1,
@@ -73,6 +137,9 @@ class Jet:
     def __truediv__(self, other):
         if not isinstance(other, Jet):
             return self * (1.0 / other)
+        pair = self._pair(other)
+        if pair is not None:
+            return Jet._of(kernels.divide(*pair))
         u, w = self, other
         q = u.v / w.v
         q1 = (u.d1 - q * w.d1) / w.v
@@ -81,6 +148,8 @@ class Jet:
                    _third(u, w, lambda: (u.d3 - 3.0 * (q2 * w.d1 + q1 * w.d2) - q * w.d3) / w.v))
 
     def __rtruediv__(self, other):
+        if self._packed is not None and _scalar(other):
+            return Jet._of(kernels.divide_into(float(other), self._packed))
         return Jet.lift(other) / self
 
     def apply(self, f, df, ddf, dddf=None) -> "Jet":
@@ -102,6 +171,8 @@ class JetOps:
     @staticmethod
     def sqrt(x) -> Jet:
         x = Jet.lift(x)
+        if x._packed is not None:
+            return Jet._of(kernels.sqrt(x._packed))
         root = np.sqrt(x.v)
         d1 = 0.5 / root
         d2 = -0.5 * d1 / x.v
@@ -111,18 +182,24 @@ class JetOps:
     def sin(x) -> Jet:
         x = Jet.lift(x)
         s, c = np.sin(x.v), np.cos(x.v)
+        if x._packed is not None:
+            return Jet._of(kernels.sine(x._packed, s, c))
         return x.apply(s, c, -s, -c)
 
     @staticmethod
     def cos(x) -> Jet:
         x = Jet.lift(x)
         s, c = np.sin(x.v), np.cos(x.v)
+        if x._packed is not None:
+            return Jet._of(kernels.cosine(x._packed, s, c))
         return x.apply(c, -s, -c, s)
 
     @staticmethod
     def arccos(x) -> Jet:
         x = Jet.lift(x)
         u = np.clip(x.v, -1.0, 1.0)
+        if x._packed is not None:
+            return Jet._of(kernels.arccos(x._packed, u, np.arccos(u)))
         w = 1.0 - u * u
         d1 = -1.0 / np.sqrt(w)
         d3 = None if x.d3 is None else d1 * (1.0 + 2.0 * u * u) / (w * w)
@@ -132,6 +209,9 @@ class JetOps:
     def atan2(y, x) -> Jet:
         """atan2(y, x): with r = x^2 + y^2 and n = x y' - y x', the derivative is n / r."""
         y, x = Jet.lift(y), Jet.lift(x)
+        pair = y._pair(x)
+        if pair is not None:
+            return Jet._of(kernels.arctan2(*pair, np.arctan2(y.v, x.v)))
         r = x.v * x.v + y.v * y.v
         r1 = 2.0 * (x.v * x.d1 + y.v * y.d1)
         n = x.v * y.d1 - y.v * x.d1

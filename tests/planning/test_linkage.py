@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from planning.kinematics import linkage
+from planning.kinematics.jet import Jet
 from planning.kinematics.cylinders import (casadi_cylinder_lengths, cylinder_derivatives,
                                            cylinder_lengths, joint_angles, rod_displacements)
 from planning.errors import Unreachable
@@ -144,3 +145,30 @@ def test_inverse_refuses_a_length_outside_the_stroke(machine):
         joint_angles(machine, lengths)
     assert info.value.field == "cylinders.stick.2"
     assert "stroke" in info.value.message
+
+
+def test_packed_jets_equal_casadi_to_third_order_and_unpacked_jets_to_the_bit(machine):
+    """A jet of a 1-D array runs packed and compiled (``jet_kernels.py``), any other on numpy
+    parts: both give CasADi's derivatives to third order, and the same numbers to the bit."""
+    import casadi as ca
+
+    theta = ca.SX.sym("theta", 3)
+    lengths = casadi_cylinder_lengths(machine, theta)
+    derivatives = [lengths]
+    for _ in range(3):
+        derivatives.append(ca.diag(ca.jacobian(derivatives[-1], theta)))
+    f = ca.Function("f", [theta], derivatives)
+    q = random_joints(machine, 3000, seed=7)
+    expected = [np.asarray(v).T for v in f(q.T)]
+    k = machine.linkage_constants
+    for j, length in enumerate(linkage.LENGTH_FUNCTIONS):
+        packed = length(k, Jet.variable(q[:, j]))
+        ones, zeros = np.ones(len(q)), np.zeros(len(q))
+        unpacked = length(k, Jet(q[:, j][:, None], ones[:, None], zeros[:, None],
+                                 zeros[:, None]))
+        assert packed._packed is not None and unpacked._packed is None
+        for order, part in enumerate(("v", "d1", "d2", "d3")):
+            ours = getattr(packed, part)
+            scale = np.abs(expected[order][:, j]).max()
+            assert np.abs(ours - expected[order][:, j]).max() < 1e-10 * scale, (j, part)
+            np.testing.assert_array_equal(ours, getattr(unpacked, part)[:, 0])
