@@ -22,7 +22,19 @@ from planning.kinematics import jet_kernels as kernels
 
 
 def _scalar(value) -> bool:
-    return isinstance(value, (float, int)) and not isinstance(value, bool)
+    """A Python or numpy float, or an int: what a packed jet combines with by itself."""
+    kind = type(value)
+    return kind is float or kind is int or (isinstance(value, float))
+
+
+def _packed_pair(u: "Jet", w) -> tuple[np.ndarray, np.ndarray] | None:
+    """Both jets' packed arrays when both are packed over as many values, else None."""
+    if type(w) is not Jet:
+        return None
+    a, b = u._packed, w._packed
+    if a is None or b is None or a.shape[1] != b.shape[1]:
+        return None
+    return a, b
 
 
 class Jet:
@@ -38,13 +50,6 @@ class Jet:
         self._v, self._d1, self._d2, self._d3 = v, d1, d2, d3
         self._packed = None
 
-    @classmethod
-    def _of(cls, packed: np.ndarray) -> "Jet":
-        """The jet whose parts are the rows of ``packed`` ((3 or 4, N), C order)."""
-        jet = cls.__new__(cls)
-        jet._packed = packed
-        return jet
-
     # The parts: a packed jet's rows, else the values given.
     v = property(lambda self: self._v if self._packed is None else self._packed[0])
     d1 = property(lambda self: self._d1 if self._packed is None else self._packed[1])
@@ -59,7 +64,7 @@ class Jet:
         if x.ndim == 1:
             packed = np.zeros((4 if order >= 3 else 3, x.size))
             packed[0], packed[1] = x, 1.0
-            return cls._of(packed)
+            return _packed(packed)
         zeros = np.zeros_like(x)
         return cls(x, np.ones_like(x), zeros, zeros if order >= 3 else None)
 
@@ -68,24 +73,33 @@ class Jet:
         """``value`` as a Jet: constants have zero derivatives."""
         return value if isinstance(value, Jet) else Jet(value, 0.0, 0.0, 0.0)
 
-    def _pair(self, other) -> tuple[np.ndarray, np.ndarray] | None:
-        """Both packed arrays, cut to the lower order, when both jets are packed alike."""
-        a, b = self._packed, other._packed
-        if a is None or b is None or a.shape[1] != b.shape[1]:
+    def _sum(self, other, sign: float):
+        """self + sign other on packed arrays, or None when they are not both packed alike."""
+        a = self._packed
+        if a is None:
             return None
-        k = min(a.shape[0], b.shape[0])
-        return (a, b) if a.shape[0] == b.shape[0] else (a[:k], b[:k])
+        if _scalar(other):
+            packed = a.copy()
+            if sign > 0:
+                packed[0] += other
+            else:
+                packed[0] -= other
+            return _packed(packed)
+        pair = _packed_pair(self, other)
+        if pair is None:
+            return None
+        a, b = pair
+        if a.shape[0] != b.shape[0]:        # second order as soon as either is
+            k = min(a.shape[0], b.shape[0])
+            a, b = a[:k], b[:k]
+        return _packed(a + b if sign > 0 else a - b)
 
     def __add__(self, other):
+        packed = self._sum(other, 1.0)
+        if packed is not None:
+            return packed
         if not isinstance(other, Jet):
-            if self._packed is not None and _scalar(other):
-                packed = self._packed.copy()
-                packed[0] += other
-                return Jet._of(packed)
             return Jet(self.v + other, self.d1, self.d2, self.d3)
-        pair = self._pair(other)
-        if pair is not None:
-            return Jet._of(pair[0] + pair[1])
         return Jet(self.v + other.v, self.d1 + other.d1, self.d2 + other.d2,
                    _third(self, other, lambda: self.d3 + other.d3))
 
@@ -93,38 +107,37 @@ class Jet:
 
     def __neg__(self):
         if self._packed is not None:
-            return Jet._of(-self._packed)
+            return _packed(-self._packed)
         return Jet(-self.v, -self.d1, -self.d2, None if self.d3 is None else -self.d3)
 
     def __sub__(self, other):
+        packed = self._sum(other, -1.0)
+        if packed is not None:
+            return packed
         if not isinstance(other, Jet):
-            if self._packed is not None and _scalar(other):
-                packed = self._packed.copy()
-                packed[0] -= other
-                return Jet._of(packed)
             return Jet(self.v - other, self.d1, self.d2, self.d3)
-        pair = self._pair(other)
-        if pair is not None:
-            return Jet._of(pair[0] - pair[1])
         return Jet(self.v - other.v, self.d1 - other.d1, self.d2 - other.d2,
                    _third(self, other, lambda: self.d3 - other.d3))
 
     def __rsub__(self, other):
-        if self._packed is not None and _scalar(other):
-            packed = -self._packed
-            packed[0] = other - self._packed[0]
-            return Jet._of(packed)
+        a = self._packed
+        if a is not None and _scalar(other):
+            packed = -a
+            packed[0] = other - a[0]
+            return _packed(packed)
         return Jet(other - self.v, -self.d1, -self.d2, None if self.d3 is None else -self.d3)
 
     def __mul__(self, other):
+        a = self._packed
+        if a is not None:
+            if _scalar(other):
+                return _packed(a * other)
+            pair = _packed_pair(self, other)
+            if pair is not None:
+                return _packed(kernels.multiply(*pair))
         if not isinstance(other, Jet):
-            if self._packed is not None and _scalar(other):
-                return Jet._of(self._packed * other)
             return Jet(self.v * other, self.d1 * other, self.d2 * other,
                        None if self.d3 is None else self.d3 * other)
-        pair = self._pair(other)
-        if pair is not None:
-            return Jet._of(kernels.multiply(*pair))
         u, w = self, other
         return Jet(u.v * w.v,
                    u.d1 * w.v + u.v * w.d1,
@@ -137,9 +150,9 @@ class Jet:
     def __truediv__(self, other):
         if not isinstance(other, Jet):
             return self * (1.0 / other)
-        pair = self._pair(other)
+        pair = _packed_pair(self, other)
         if pair is not None:
-            return Jet._of(kernels.divide(*pair))
+            return _packed(kernels.divide(*pair))
         u, w = self, other
         q = u.v / w.v
         q1 = (u.d1 - q * w.d1) / w.v
@@ -149,7 +162,7 @@ class Jet:
 
     def __rtruediv__(self, other):
         if self._packed is not None and _scalar(other):
-            return Jet._of(kernels.divide_into(float(other), self._packed))
+            return _packed(kernels.divide_into(float(other), self._packed))
         return Jet.lift(other) / self
 
     def apply(self, f, df, ddf, dddf=None) -> "Jet":
@@ -158,6 +171,16 @@ class Jet:
         third = None if self.d3 is None else (dddf * u1 * u1 * u1 + 3.0 * ddf * u1 * u2
                                               + df * self.d3)
         return Jet(f, df * u1, ddf * u1 * u1 + df * u2, third)
+
+
+def _packed(packed: np.ndarray) -> Jet:
+    """The jet whose parts are the rows of ``packed`` ((3 or 4, N), C order)."""
+    jet = _new(Jet)
+    jet._packed = packed
+    return jet
+
+
+_new = object.__new__
 
 
 def _third(a: Jet, b: Jet, compute):
@@ -172,7 +195,7 @@ class JetOps:
     def sqrt(x) -> Jet:
         x = Jet.lift(x)
         if x._packed is not None:
-            return Jet._of(kernels.sqrt(x._packed))
+            return _packed(kernels.sqrt(x._packed))
         root = np.sqrt(x.v)
         d1 = 0.5 / root
         d2 = -0.5 * d1 / x.v
@@ -181,17 +204,19 @@ class JetOps:
     @staticmethod
     def sin(x) -> Jet:
         x = Jet.lift(x)
-        s, c = np.sin(x.v), np.cos(x.v)
         if x._packed is not None:
-            return Jet._of(kernels.sine(x._packed, s, c))
+            v = x._packed[0]
+            return _packed(kernels.sine(x._packed, np.sin(v), np.cos(v)))
+        s, c = np.sin(x.v), np.cos(x.v)
         return x.apply(s, c, -s, -c)
 
     @staticmethod
     def cos(x) -> Jet:
         x = Jet.lift(x)
-        s, c = np.sin(x.v), np.cos(x.v)
         if x._packed is not None:
-            return Jet._of(kernels.cosine(x._packed, s, c))
+            v = x._packed[0]
+            return _packed(kernels.cosine(x._packed, np.sin(v), np.cos(v)))
+        s, c = np.sin(x.v), np.cos(x.v)
         return x.apply(c, -s, -c, s)
 
     @staticmethod
@@ -199,7 +224,7 @@ class JetOps:
         x = Jet.lift(x)
         u = np.clip(x.v, -1.0, 1.0)
         if x._packed is not None:
-            return Jet._of(kernels.arccos(x._packed, u, np.arccos(u)))
+            return _packed(kernels.arccos(x._packed, u, np.arccos(u)))
         w = 1.0 - u * u
         d1 = -1.0 / np.sqrt(w)
         d3 = None if x.d3 is None else d1 * (1.0 + 2.0 * u * u) / (w * w)
@@ -209,9 +234,9 @@ class JetOps:
     def atan2(y, x) -> Jet:
         """atan2(y, x): with r = x^2 + y^2 and n = x y' - y x', the derivative is n / r."""
         y, x = Jet.lift(y), Jet.lift(x)
-        pair = y._pair(x)
+        pair = _packed_pair(y, x)
         if pair is not None:
-            return Jet._of(kernels.arctan2(*pair, np.arctan2(y.v, x.v)))
+            return _packed(kernels.arctan2(*pair, np.arctan2(pair[0][0], pair[1][0])))
         r = x.v * x.v + y.v * y.v
         r1 = 2.0 * (x.v * x.d1 + y.v * y.d1)
         n = x.v * y.d1 - y.v * x.d1
