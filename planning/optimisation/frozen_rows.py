@@ -94,7 +94,14 @@ class FrozenRows:
         s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
         stacked = self.rows_at(np.concatenate([s, np.minimum(s + SLOPE_STEP, 1.0),
                                                np.maximum(s - SLOPE_STEP, 0.0)]))
-        a, b, bound = (np.split(part, 3) for part in (stacked.a, stacked.b, stacked.bound))
+        # each row divided by the length of its normal (a, b) at its own s: a row may be
+        # multiplied by any positive function of s, and this one keeps its coefficients smooth
+        # where a limit's character changes (the outlet tangent's slope grows 1000-fold within
+        # 0.02 of s near its zero-speed load), so that the first-order rows follow the points
+        norm = np.hypot(stacked.a, stacked.b)
+        norm = np.where(norm > 0, norm, 1.0)
+        a, b, bound = (np.split(part / norm, 3)
+                       for part in (stacked.a, stacked.b, stacked.bound))
         largest = np.max(np.abs(bound[0]), axis=0, keepdims=True)
         scale = np.maximum(np.abs(bound[0]), np.maximum(SCALE_FLOOR * largest, 1e-12))
         up = (np.minimum(s + SLOPE_STEP, 1.0) - s)[:, None]
@@ -109,9 +116,13 @@ class FrozenRows:
             limited = np.where(np.abs(ahead) < np.abs(behind), ahead, behind)
             return np.where(ahead * behind > 0, limited, 0.0)
 
-        values = np.stack([a[0], b[0], bound[0], slope(a), slope(b), slope(bound)]) / scale
+        values = np.stack([a[0], b[0], bound[0], slope(a), slope(b), slope(bound)])
+        # nearness as the iterate's distance to each row in the (u, x) plane (the normals are
+        # unit vectors): relative to the bound, a row whose bound is small (the outlet
+        # tangent's near its zero-speed load) looked far while it was about to bind
         nearness = (values[0] * np.asarray(u)[:, None] + values[1] * np.asarray(x)[:, None]
                     - values[2])
+        values = values / scale
         self.s0 = s
         self.values = nearest(values, nearness, self.count)
 

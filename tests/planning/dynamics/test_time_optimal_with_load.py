@@ -11,6 +11,9 @@ finer than TOPP-RA's: the largest x each point allows, a forward pass at the lar
 backward pass at the smallest, and the time 2 ds / (sqrt(x_k) + sqrt(x_k+1)).
 """
 
+import dataclasses
+import functools
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -27,7 +30,8 @@ from planning.simulation.hydraulics import (HydraulicParameters, inlet_speed_squ
                                             machine_cylinders, open_valve_speed_squared)
 from planning.simulation.soil import SOILS, tooth_force
 from planning.simulation.urdf import urdf_path
-from tests.planning.dynamics.outlet_oracle import outlet_rows
+from tests.planning.dynamics.outlet_oracle import outlet_rows, outlet_speed
+from tests.planning.optimisation.test_load_rows import oracle_forces, oracle_ratios, rod_levers
 
 POINTS = 2001
 
@@ -160,6 +164,8 @@ CASES = {
                                              (-1.9198621771937625, -np.pi)), 200.0, "I"),
     "digging, 450 kg": (ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5,
                                      (-1.9198621771937625, -np.pi)), 450.0, None),
+    "digging, 450 kg, soil I": (ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5,
+                                             (-1.9198621771937625, -np.pi)), 450.0, "I"),
     "levelling, 0 kg": (LinePath((3.5, -1.1), (1.0, -1.1), (-2.4435, -2.4435)), 0.0, None),
 }
 
@@ -168,22 +174,56 @@ CASES = {
 def test_load_aware_toppra_is_within_one_percent_of_the_phase_plane_optimum(machine, case):
     tip_path, payload, soil = CASES[case]
     soil = SOILS[soil] if soil else None
-    oracle = phase_plane_duration(*_rows(machine, tip_path, payload, soil))
+    oracle = _optimum(machine, case)
     problem = PlanProblem(machine, CartesianPath((tip_path,), "digging"), RodLimits.of(machine),
                           load=Load(payload, soil))
     ours = plan(problem, "toppra").duration
     assert abs(ours - oracle) <= 0.01 * oracle, (ours, oracle)
 
 
-def test_jerk_limited_under_a_binding_outlet_limit_is_within_fifteen_percent_of_the_optimum(
-        machine):
-    """A full bucket lowered: the outlet chamber's rows change sharply along the path, so the
-    NLP's rows at its knots and middles are breached between them. The breaches are repaired
-    locally (issue 15's 15 % of the time-optimal plan), not by stretching the whole plan (it
-    was 64 % longer)."""
-    tip_path, payload, soil = CASES["digging, 450 kg"]
-    oracle = phase_plane_duration(*_rows(machine, tip_path, payload, soil))
+@functools.lru_cache(maxsize=None)
+def _optimum(machine, case: str) -> float:
+    """The phase-plane optimum (s) of one of ``CASES``, once per session."""
+    tip_path, payload, soil = CASES[case]
+    return phase_plane_duration(*_rows(machine, tip_path, payload,
+                                       SOILS[soil] if soil else None))
+
+
+OUTLET_CASES = ("digging, 450 kg", "digging, 450 kg, soil I")
+
+
+@pytest.mark.parametrize("method", ["min_jerk", "jerk_limited"])
+@pytest.mark.parametrize("case", OUTLET_CASES)
+def test_optimisers_under_a_binding_outlet_limit_are_within_fifteen_percent_of_the_optimum(
+        machine, case, method):
+    """A full bucket lowered: the outlet chamber's rows change sharply along the path (a notch
+    in the speed limit, where the tangent's slope grows a thousandfold within 0.02 of s), so the
+    NLP's rows, frozen at its knots and middles, must follow the points as they move. Within 15 %
+    of the phase-plane optimum under the same limits (soil I with 450 kg was 2.1x and 4.4x it,
+    stretched by the dense re-check), and within every dynamic limit on a grid 20 times denser
+    than the samples by the oracles: Pinocchio's RNEA (``test_load_rows.oracle_ratios``) and the
+    chamber balance (``outlet_oracle.outlet_speed``)."""
+    tip_path, payload, soil = CASES[case]
+    load = Load(payload, SOILS[soil] if soil else None)
     problem = PlanProblem(machine, CartesianPath((tip_path,), "digging"), RodLimits.of(machine),
-                          load=Load(payload, soil), budget_s=60.0)
-    ours = plan(problem, "jerk_limited").duration
-    assert oracle <= ours <= 1.15 * oracle, (ours, oracle)
+                          load=load, budget_s=120.0)
+    result = plan(problem, method)
+    oracle = _optimum(machine, case)
+    assert oracle <= result.duration <= 1.15 * oracle, (result.duration, oracle)
+    dense = plan(dataclasses.replace(problem, sample_time=problem.sample_time / 20,
+                                     max_samples=10**7), method)
+    assert dense.duration == result.duration
+    j = dense.joints
+    force, valve = oracle_ratios(machine, load, j.q, j.qd, j.qdd)
+    assert force.max() <= 1 + 1e-9 and valve.max() <= 1 + 1e-9, (force.max(axis=0),
+                                                                  valve.max(axis=0))
+    params = HydraulicParameters.from_machine(machine)
+    lever = rod_levers(machine, j.q)
+    required = oracle_forces(machine, load, j.q, j.qd, j.qdd)
+    worst = 0.0
+    for k, cyl in enumerate(machine_cylinders(machine)):
+        for v, f in zip(lever[:, k] * j.qd[:, k], required[:, k]):
+            if v != 0.0:
+                worst = max(worst, abs(v) / outlet_speed(cyl, params, f if v < 0 else -f,
+                                                         v < 0))
+    assert worst <= 1 + 1e-9, worst

@@ -37,7 +37,7 @@ CASES = {"paper-digging, 200 kg, soil I": (CartesianPath((DIGGING,), "digging"),
 RELATIVE = 1e-9
 
 
-def _levers(machine, q, step=1e-4):
+def rod_levers(machine, q, step=1e-4):
     """(N, 3) dL_j/dtheta_j by five-point differences of the vector-geometry lengths."""
     out = np.zeros_like(q)
     for j in range(3):
@@ -48,16 +48,15 @@ def _levers(machine, q, step=1e-4):
     return out
 
 
-def oracle_ratios(machine, load, q, qd, qdd):
-    """(force ratio, valve ratio) (N, 3) of a sampled motion: required force over what the
-    limit allows in its direction, and rod speed over VALVE_MARGIN x the open valve's speed."""
+def oracle_forces(machine, load, q, qd, qdd):
+    """(N, 3) required rod forces (N, + extends) of a sampled motion: rigid bodies, payload,
+    soil and seal friction."""
     model = urdf_model(machine, load.payload_kg)
     data = model.createData()
     frame = model.getFrameId("tip")
-    lever = _levers(machine, q)
+    lever = rod_levers(machine, q)
     velocity = lever * qd
     params = HydraulicParameters.from_machine(machine)
-    cylinders = machine_cylinders(machine)
     force = np.zeros_like(q)
     for k in range(q.shape[0]):
         torque = pin.rnea(model, data, q[k], qd[k], qdd[k])
@@ -71,11 +70,22 @@ def oracle_ratios(machine, load, q, qd, qdd):
                                      -machine.o1_height, tip[1], v[0], v[1]))
             torque = torque - jacobian.T @ f
         force[k] = torque / lever[k]
-    force_ratio, valve_ratio = np.zeros_like(q), np.zeros_like(q)
-    for j, cyl in enumerate(cylinders):
+    for j, cyl in enumerate(machine_cylinders(machine)):
         v = velocity[:, j]
         force[:, j] += (cyl.coulomb * np.tanh(v / params.friction_smoothing_speed_mps)
                         + cyl.viscous * v)
+    return force
+
+
+def oracle_ratios(machine, load, q, qd, qdd):
+    """(force ratio, valve ratio) (N, 3) of a sampled motion: required force over what the
+    limit allows in its direction, and rod speed over VALVE_MARGIN x the open valve's speed."""
+    velocity = rod_levers(machine, q) * qd
+    force = oracle_forces(machine, load, q, qd, qdd)
+    params = HydraulicParameters.from_machine(machine)
+    force_ratio, valve_ratio = np.zeros_like(q), np.zeros_like(q)
+    for j, cyl in enumerate(machine_cylinders(machine)):
+        v = velocity[:, j]
         f = force[:, j]
         extend = FORCE_MARGIN * params.relief_pressure_pa * cyl.piston_area
         retract = FORCE_MARGIN * params.relief_pressure_pa * cyl.annulus_area
