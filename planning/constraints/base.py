@@ -91,15 +91,26 @@ class Stretch:
 def shortest_stretch(rows: Rows, u, x) -> Stretch:
     """The shortest duration (s) of a rest-to-rest law whose (u, x) at 1 s are ``u``, ``x``
     (M,) at the rows' points: T^2 >= (a u + b x) / bound wherever a u + b x > 0."""
-    value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
     short = rows.bound < 0
     impossible = None
     if short.any():
         point, row = np.unravel_index(int(np.argmin(rows.bound)), short.shape)
         impossible = (int(point), int(row))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        need = np.where(value > 0, value / np.maximum(rows.bound, 0.0), 0.0)
-    need = np.nan_to_num(need, nan=np.inf)
+    need = _squared_need(rows, u, x)
     index = int(np.argmax(need))
     point, row = np.unravel_index(index, need.shape)
     return Stretch(float(np.sqrt(need.flat[index])), int(point), int(row), impossible)
+
+
+def shortest_at_points(rows: Rows, u, x) -> np.ndarray:
+    """(M,) the shortest duration (s) each point alone allows the law of ``shortest_stretch``
+    (its ``factor`` is their largest)."""
+    return np.sqrt(np.max(_squared_need(rows, u, x), axis=1, initial=0.0))
+
+
+def _squared_need(rows: Rows, u, x) -> np.ndarray:
+    """(M, R) T^2 each row asks of a law whose (u, x) at 1 s are ``u``, ``x`` (M,)."""
+    value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = np.where(value > 0, value / np.maximum(rows.bound, 0.0), 0.0)
+    return np.nan_to_num(need, nan=np.inf)

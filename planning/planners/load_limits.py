@@ -10,7 +10,7 @@ import numpy as np
 
 from planning.constraints import (ForcePeaks, PathPoints, load_limits, motion_points,
                                   path_forces, rod_motion, rows_at, shortest_stretch, worst)
-from planning.constraints.base import RodMotion
+from planning.constraints.base import RodMotion, shortest_at_points
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible
 from planning.kinematics.tip import tip_pose
@@ -50,6 +50,39 @@ def load_stretch(problem, path, law, coefficients, dense_times, tip_path=None,
         q = path.derivatives(s[point:point + 1], order=2)[0]
         raise _infeasible_at_any_speed(problem, q, rows, stretch.impossible, tip_path)
     return stretch.factor
+
+
+@dataclasses.dataclass(frozen=True)
+class DenseLoadCheck:
+    """The dynamic limits of a law's shape on its dense grid: ``points`` (``dense_points``
+    there), the shortest duration (s) each point allows it (``shortest``, (M,)), and whether
+    gravity and soil alone leave every row satisfiable there (``feasible``)."""
+
+    points: tuple
+    shortest: np.ndarray
+    feasible: bool
+
+    def over(self, grid: np.ndarray, duration: float) -> np.ndarray:
+        """(N-1,) bool: the intervals of ``grid`` (in s) with a point that asks for more than
+        ``duration`` (s)."""
+        s = self.points[0][self.shortest > duration]
+        out = np.zeros(grid.size - 1, dtype=bool)
+        out[np.clip(np.searchsorted(grid, s, side="right") - 1, 0, grid.size - 2)] = True
+        return out
+
+
+def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoadCheck | None:
+    """``DenseLoadCheck`` of ``law`` along ``path`` at ``dense_times`` (None without dynamic
+    limits): what ``load_stretch`` finds, point by point, for a planner that refines where a
+    limit is crossed between its own points."""
+    limits = load_limits(problem)
+    if not limits:
+        return None
+    points = dense_points(problem, path, law, coefficients, dense_times)
+    s, s1, s2, at = points
+    rows = rows_at(limits, at)
+    return DenseLoadCheck(points, shortest_at_points(rows, s2, s1 * s1),
+                          not np.any(rows.bound < 0))
 
 
 def motion_stretch(problem, q, qd, qdd, tip_path=None) -> float:

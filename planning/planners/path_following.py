@@ -60,6 +60,7 @@ class Segment:
     tip_path: object = None   # the tip path it follows, for the path error; None in joint space
     moving: bool = False      # it starts or ends moving: its law cannot be stretched in time
     load_stretch: float | None = None   # the law's ``load_limits.load_stretch``, if known
+    dense_points: tuple | None = None   # the law's ``load_limits.dense_points``, if known
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,7 +270,8 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
     for i, seg in enumerate(segments):
         coefficients = full_coefficients(problem.machine, seg.path)
         times = dense_times(seg.law)
-        dense.append(dense_points(problem, seg.path, seg.law, coefficients, times))
+        dense.append(seg.dense_points if seg.dense_points is not None
+                     else dense_points(problem, seg.path, seg.law, coefficients, times))
         found = seg.load_stretch       # the planner's, from the same law on the same grid
         if found is None:
             found = load_stretch(problem, seg.path, seg.law, coefficients, times, seg.tip_path,

@@ -29,9 +29,10 @@ from planning.planners.boundary import START_HOLD, path_rates, rate_along
 from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
 from planning.planners.controllable_sets import controllable_sets
 from planning.planners.forward_pass import greedy_steps
-from planning.planners.load_limits import check_feasible_at_some_speed
+from planning.planners.load_limits import check_feasible_at_some_speed, dense_load_check
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
-                                              SegmentMotion, path_coefficients, plan_segments)
+                                              SegmentMotion, dense_times, full_coefficients,
+                                              path_coefficients, plan_segments)
 from planning.planners.peaks import (cylinder_peaks, motion_peaks, rod_coefficients, rod_motion,
                                      rod_signals)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
@@ -354,9 +355,19 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
         law = ConstantAccelerationLaw(grid, rates)
         found, limits = _exact_peaks(problem, path, coefficients, law)
         ratio = np.max(found.per_piece / limits, axis=1)
-        if ratio.max() <= 1.0 or refinements == REFINEMENTS:
+        over = ratio > 1.0 - 0.5 * TOPPRA_MARGIN
+        # the dynamic limits between the rows' points, on the dense check's own grid (a notch
+        # in them, the outlet chamber's near its zero-speed load, is narrower than an interval)
+        dynamic = dense_load_check(problem, path, law, full_coefficients(problem.machine, path),
+                                   dense_times(law))
+        breached = ratio.max() > 1.0
+        if dynamic is not None:
+            dynamic_over = dynamic.over(grid, law.duration * (1.0 + TOPPRA_MARGIN))
+            breached |= bool(dynamic_over.any())
+            over |= dynamic_over
+        if not breached or refinements == REFINEMENTS:
             break
-        grid = _refine(grid, ratio > 1.0 - 0.5 * TOPPRA_MARGIN)
+        grid = _refine(grid, over)
         coefficients = coefficients.refined(grid)
         refinements += 1
     if held_until is not None:
@@ -371,7 +382,7 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
     peaks = cylinder_peaks(found.value)
     return law, peaks, {"toppra_duration": law.duration, "grid_points": int(grid.size),
                         "refinements": refinements, "worst_ratio": float(ratio.max()),
-                        "solve_time": time.perf_counter() - started}
+                        "solve_time": time.perf_counter() - started}, dynamic
 
 
 def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float, float | None]:
@@ -424,9 +435,9 @@ def plan(problem: PlanProblem) -> PlanResult:
     segments, reports = [], []
     for k, (path, tip_path) in enumerate(paths):
         try:
-            law, peaks, report = _solve(problem, path, sd_start if k == 0 else 0.0,
-                                        sd_end if k == len(paths) - 1 else 0.0,
-                                        hold if k == 0 else None)
+            law, peaks, report, dynamic = _solve(problem, path, sd_start if k == 0 else 0.0,
+                                                 sd_end if k == len(paths) - 1 else 0.0,
+                                                 hold if k == 0 else None)
         except (Infeasible, SolverFailed):
             # no motion at all where gravity and soil alone break a limit: say where and why
             check_feasible_at_some_speed(problem, path, path_coefficients(problem, path),
@@ -437,7 +448,10 @@ def plan(problem: PlanProblem) -> PlanResult:
             shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)
         report["retimed_by"] = shortest / law.duration
         moving = (k == 0 and sd_start > 0) or (k == len(paths) - 1 and sd_end > 0)
-        segments.append(Segment(path, law, shortest, peaks, tip_path, moving))
+        known = {} if dynamic is None else {"dense_points": dynamic.points}
+        if dynamic is not None and dynamic.feasible:    # else the plan's check names it
+            known["load_stretch"] = float(dynamic.shortest.max())
+        segments.append(Segment(path, law, shortest, peaks, tip_path, moving, **known))
         reports.append(ToppraReport(**report))
     if (sd_start or sd_end) and problem.duration is not None:
         shortest = sum(segment.shortest for segment in segments)

@@ -166,8 +166,18 @@ CASES = {
                                      (-1.9198621771937625, -np.pi)), 450.0, None),
     "digging, 450 kg, soil I": (ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5,
                                              (-1.9198621771937625, -np.pi)), 450.0, "I"),
+    "digging 0.3 m, 450 kg, soil II": (ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3,
+                                                    (-1.9198621771937625, -np.pi)), 450.0, "II"),
     "levelling, 0 kg": (LinePath((3.5, -1.1), (1.0, -1.1), (-2.4435, -2.4435)), 0.0, None),
 }
+
+
+@functools.lru_cache(maxsize=None)
+def _optimum(machine, case: str) -> float:
+    """The phase-plane optimum (s) of one of ``CASES``, once per session."""
+    tip_path, payload, soil = CASES[case]
+    return phase_plane_duration(*_rows(machine, tip_path, payload,
+                                       SOILS[soil] if soil else None))
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -179,14 +189,6 @@ def test_load_aware_toppra_is_within_one_percent_of_the_phase_plane_optimum(mach
                           load=Load(payload, soil))
     ours = plan(problem, "toppra").duration
     assert abs(ours - oracle) <= 0.01 * oracle, (ours, oracle)
-
-
-@functools.lru_cache(maxsize=None)
-def _optimum(machine, case: str) -> float:
-    """The phase-plane optimum (s) of one of ``CASES``, once per session."""
-    tip_path, payload, soil = CASES[case]
-    return phase_plane_duration(*_rows(machine, tip_path, payload,
-                                       SOILS[soil] if soil else None))
 
 
 OUTLET_CASES = ("digging, 450 kg", "digging, 450 kg, soil I")
