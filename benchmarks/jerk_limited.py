@@ -1,15 +1,15 @@
 """The jerk-limited method side by side with TOPP-RA, in one run (three tables).
 
-    python -m benchmarks.jerk_limited [--calls 10] [--replans 30]
+    python -m benchmarks.jerk_limited [--calls 10] [--replans 30] [--no-replans] [--gap]
 
 1. Plans: the presets and two paths of ours (a joint move, a Cartesian spline through three tip
    waypoints): TOPP-RA's and the jerk-limited durations at the machine file's limits, the
    jerk-limited plan's peak rod jerk over its limit from third differences of the cylinder
    lengths of its own samples at 0.2 ms (vector geometry, ``tests/oracles.py``), and its warm
    planner and Ipopt times (median of ``--calls``).
-2. Simulated, same controller (tuned PID with the valve feedforward), same duration: the
-   jerk-limited plan and the TOPP-RA plan stretched to the jerk-limited duration; peak rod and
-   tip errors.
+2. Simulated, same controller, same duration: the jerk-limited plan and the TOPP-RA plan
+   stretched to the jerk-limited duration; peak rod and tip errors under the tuned PID with the
+   valve feedforward, the paper's Table 1 gains with it, and the feedforward alone.
 3. Replans on a real uvicorn: ``benchmarks.replan``'s table (a levelling plan's state at
    ``--replans`` samples sent as the start of a new line, request to answer per method, and
    where the time goes).
@@ -83,19 +83,26 @@ def plans_table(settings, machine, calls: int) -> dict:
     return durations
 
 
+# The tuned PID with the valve feedforward (what /simulate runs by default), the paper's Table 1
+# gains with the same feedforward, and the feedforward alone: with no feedback the error is the
+# feedforward's model error, which says whether the plan's acceleration steps are what is left.
+CONTROLLERS = ("tuned", "paper_table1", "none")
+
+
 def simulation_table(settings, machine, durations: dict) -> None:
-    print("\n| path | plan (same duration) | T (s) | rod peak error boom / stick / bucket (mm) "
-          "| tip peak error x / y (mm) |")
-    print("| --- | --- | --- | --- | --- |")
+    print("\n| path | plan (same duration) | T (s) | controller | rod peak error boom / stick / "
+          "bucket (mm) | tip peak error x / y (mm) |")
+    print("| --- | --- | --- | --- | --- | --- |")
     for name, body in PATHS.items():
         duration = durations[name]
         for label, method in (("TOPP-RA stretched", "toppra"), ("jerk-limited", "jerk_limited")):
             result = plan(_problem(body, settings, machine, method=method, duration=duration),
                           method)
-            s = simulate(machine, result.joints).summary
-            rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)
-            print(f"| {name} | {label} | {result.duration:.3f} | {rods} | "
-                  f"{s.tip_max_abs_error_x * 1e3:.2f} / {s.tip_max_abs_error_y * 1e3:.2f} |")
+            for controller in CONTROLLERS:
+                s = simulate(machine, result.joints, controller=controller).summary
+                rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)
+                print(f"| {name} | {label} | {result.duration:.3f} | {controller} | {rods} | "
+                      f"{s.tip_max_abs_error_x * 1e3:.2f} / {s.tip_max_abs_error_y * 1e3:.2f} |")
 
 
 def gap_table(settings, machine) -> None:
@@ -127,6 +134,8 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=10)
     parser.add_argument("--replans", type=int, default=30)
     parser.add_argument("--gap", action="store_true", help="only the duration-gap table")
+    parser.add_argument("--no-replans", action="store_true",
+                        help="tables 1 and 2 only (benchmarks.replan prints table 3 alone)")
     arguments = parser.parse_args()
     settings = Settings.from_environment()
     machine = MachineCatalog(settings.models_dir).get(settings.default_machine)
@@ -135,7 +144,8 @@ def main() -> None:
         return
     durations = plans_table(settings, machine, arguments.calls)
     simulation_table(settings, machine, durations)
-    replan_table(arguments.replans)
+    if not arguments.no_replans:
+        replan_table(arguments.replans)
 
 
 if __name__ == "__main__":
