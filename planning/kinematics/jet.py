@@ -161,8 +161,10 @@ class Jet:
                    _third(u, w, lambda: (u.d3 - 3.0 * (q2 * w.d1 + q1 * w.d2) - q * w.d3) / w.v))
 
     def __rtruediv__(self, other):
-        if self._packed is not None and _scalar(other):
-            return _packed(kernels.divide_into(float(other), self._packed))
+        if self._packed is not None and _scalar(other):    # the constant as a packed jet
+            constant = np.zeros_like(self._packed)
+            constant[0] = other
+            return _packed(kernels.divide(constant, self._packed))
         return Jet.lift(other) / self
 
     def apply(self, f, df, ddf, dddf=None) -> "Jet":

@@ -59,22 +59,6 @@ def divide(u, w):
     return out
 
 
-@_kernel(f"{_PACKED}(float64, {_PACKED})")
-def divide_into(c, w):
-    """The constant c over w: ``divide`` with c's derivatives 0 (the same terms)."""
-    k, n = w.shape[0], w.shape[1]
-    out = np.empty((k, n))
-    for i in range(n):
-        w0, w1, w2 = w[0, i], w[1, i], w[2, i]
-        q = c / w0
-        q1 = (0.0 - q * w1) / w0
-        q2 = (0.0 - 2.0 * q1 * w1 - q * w2) / w0
-        out[0, i], out[1, i], out[2, i] = q, q1, q2
-        if k > 3:
-            out[3, i] = (0.0 - 3.0 * (q2 * w1 + q1 * w2) - q * w[3, i]) / w0
-    return out
-
-
 @njit(inline="always", error_model="numpy")
 def _chain(out, x, i, f, df, ddf, dddf):
     """f(x) at point i from f and its derivatives there (Faa di Bruno), as ``Jet.apply``."""

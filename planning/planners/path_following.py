@@ -151,10 +151,17 @@ def joint_motion(path: JointPathOfS, law, duration: float, t) -> tuple[np.ndarra
     return (s, *motion)
 
 
+_EVENLY_SPACED = np.linspace(0.0, 1.0, DENSE_POINTS)
+_EVENLY_SPACED.setflags(write=False)
+
+
 def dense_times(law) -> np.ndarray:
     """Normalised times of a law's dense check: ``DENSE_POINTS`` evenly spaced plus both sides
-    of its switch times, where a trapezoid's acceleration jumps."""
+    of its switch times, where a trapezoid's acceleration jumps (read-only: a law without
+    switches, searched for its duration, asks for them at every step)."""
     switches = np.asarray(law.switch_times, dtype=float)
+    if switches.size == 0:
+        return _EVENLY_SPACED
     return np.unique(np.concatenate([np.linspace(0.0, 1.0, DENSE_POINTS),
                                      np.nextafter(switches, 0.0),
                                      np.nextafter(switches, 1.0)]))
