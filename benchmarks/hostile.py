@@ -618,6 +618,9 @@ UNSTATED_RULES = {
                                      "/kinematics batch: JSON Schema cannot compare lengths",
     "does not lie along the path": "a start or end rate (velocity, acceleration, jerk) that is "
                                    "not a rate along the path's tangent there: geometry",
+    "points backwards along the path": "a start or end rate along the path's tangent there but "
+                                       "backwards (a velocity, or a start acceleration at rest): "
+                                       "a path is followed from its start to its end",
     "must be positive and at most": "a limit override looser than the machine's own (its data "
                                     "file, chosen by `machine`)",
     "the bucket's rated": "a payload over twice the machine's bucket's rated soil mass",
@@ -654,14 +657,16 @@ if "schemathesis" in sys.modules and os.environ.get("SCHEMATHESIS_HOOKS") == __n
 
 def spec_fuzz() -> bool:
     """``schemathesis run --checks all`` from the committed spec against the live server
-    (budgets of 60 s: this part is about answers, not speed, and a loaded machine is slow), with
-    ``positive_data_acceptance`` replaced by ``refused_only_for_semantic_reasons``."""
+    (budgets of 60 s: this part is about answers, not speed, and a loaded machine is slow; an
+    answer past budget + 1 s fails), with ``positive_data_acceptance`` replaced by
+    ``refused_only_for_semantic_reasons``."""
     with server(BACKHOE_PLAN_BUDGET_S="60", BACKHOE_SIMULATION_BUDGET_S="60") as (url, _process):
         done = subprocess.run(
             [str(Path(sys.executable).with_name("schemathesis")), "run",
              str(ROOT / "openapi" / "openapi.json"), "--url", url, "--checks", "all",
              "--exclude-checks", "positive_data_acceptance", "--max-examples", "40",
-             "--exclude-path", "/readyz", "--request-timeout", "90", "--max-time",
+             "--exclude-path", "/readyz", "--request-timeout", "90",
+             "--max-response-time", "61", "--max-time",
              os.environ.get("BACKHOE_SCHEMATHESIS_MAX_TIME", "900"),
              "--suppress-health-check", "all"],
             capture_output=True, text=True, cwd=ROOT,

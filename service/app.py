@@ -26,9 +26,8 @@ API_VERSION = "0.1.0"
 
 
 def _warm_up() -> list[str]:
-    """Import the heavy solver libraries once, so the first request does not pay for it."""
-    import toppra  # noqa: F401
-
+    """The planning methods, their modules imported (the solvers' libraries load in the worker
+    processes, ``worker.load_libraries``)."""
     from planning.planners import PLANNERS
 
     return sorted(PLANNERS)

@@ -15,7 +15,9 @@ What a body must be, in the order it is checked:
 - no ``Content-Encoding`` (or ``identity``): a gzip body is 415 too;
 - UTF-8 JSON, nested at most 200 deep (pydantic's parser), else 422 ``invalid_request`` on the
   field ``body`` with the line and column;
-- the schema, else 422 ``invalid_request`` naming the field.
+- the schema, else 422 ``invalid_request`` naming the field;
+- each key once in its object, else 422 ``invalid_request`` naming it (pydantic and orjson keep
+  the last silently; ``repeated_key``).
 """
 
 from __future__ import annotations
@@ -36,6 +38,10 @@ from service.refusals import InvalidBody, UnsupportedMediaType
 JSON_MEDIA = re.compile(r"^\s*application/([a-z0-9.+-]*\+)?json\s*(;.*)?$", re.IGNORECASE)
 UNPARSED = frozenset({"json_invalid", "json_type", "string_unicode"})
 """pydantic error types that mean the body is not readable JSON at all."""
+
+STRINGS = re.compile(rb'"([^"]*)"(\s*:)?')
+"""A JSON string and, when it is a key, the colon after it: in a body without a backslash no
+string holds a quote, so matched in order from the start these are its strings exactly."""
 
 LARGE_BODY_BYTES = 32_000
 """Bytes: a larger body is parsed in a worker process. At this size the slowest refusal (a long
@@ -62,7 +68,7 @@ def validated(model: type[BaseModel], body: bytes) -> BaseModel:
     """``body`` as ``model``; ``InvalidProblem`` (field ``body``) when it is not JSON,
     ``InvalidBody`` (its 422 answer naming the field) when it breaks the schema."""
     try:
-        return model.model_validate_json(body)
+        valid = model.model_validate_json(body)
     except ValidationError as error:
         errors = error.errors(include_url=False)
         if errors and errors[0]["type"] in UNPARSED:
@@ -75,6 +81,60 @@ def validated(model: type[BaseModel], body: bytes) -> BaseModel:
             data = None
         raise InvalidBody(validation_error_body(
             [{**item, "loc": ("body", *item["loc"])} for item in errors], data)) from None
+    repeated = repeated_key(body)
+    if repeated is not None:
+        field, key = repeated
+        raise InvalidProblem(f"{field}: the key {key!r} appears twice in one object (each key "
+                             "may appear once: which one counts is not defined)", field=field,
+                             value=key, limit="each key once per object")
+    return valid
+
+
+class _Repeated(dict):
+    """An object of a parsed body in which ``key`` appeared more than once."""
+    key: str
+
+
+def _keep_pairs(pairs: list) -> dict:
+    """``json.loads``'s object hook: the object, a ``_Repeated`` when a key repeats."""
+    obj = dict(pairs)
+    if len(obj) == len(pairs):
+        return obj
+    obj, seen = _Repeated(obj), set()
+    for key, _value in pairs:
+        if key in seen:
+            obj.key = key
+            return obj
+        seen.add(key)
+
+
+def _first_repeated(node: Any, parts: list) -> tuple[str, str] | None:
+    if isinstance(node, _Repeated):
+        return ".".join(parts + [node.key]), node.key
+    children = (node.items() if isinstance(node, dict) else
+                enumerate(node) if isinstance(node, list) else ())
+    for part, child in children:
+        if isinstance(child, (dict, list)):
+            found = _first_repeated(child, parts + [str(part)])
+            if found is not None:
+                return found
+    return None
+
+
+def repeated_key(body: bytes) -> tuple[str, str] | None:
+    """(dotted field, key) of the first key that appears twice in one object of ``body``
+    (valid JSON), or None. Cheap in the usual case: when the body has no backslash and no key
+    appears twice anywhere in it, a scan of its strings (``STRINGS``, ~1 ms per MB) says so; only
+    otherwise is it parsed again, keeping each object's pairs (a valid body's objects are few:
+    the schema bounds them)."""
+    if b"\\" not in body:
+        keys = [text for text, colon in STRINGS.findall(body) if colon]
+        if len(set(keys)) == len(keys):
+            return None
+    try:
+        return _first_repeated(json.loads(body, object_pairs_hook=_keep_pairs), [])
+    except (ValueError, RecursionError):
+        return None
 
 
 LargeBodyWork = Callable[..., tuple[bytes, str]]

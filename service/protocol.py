@@ -18,11 +18,16 @@ heads and work requests shed in the parser's callback when the admission gate is
   ``X-Request-ID``, ``nosniff``, counted in the metrics and logged), and its body is never read.
   Requests the middleware would refuse first (a wrong API key, a body over the limit) go on to
   it, and so does everything when CORS is configured (its headers are the CORS middleware's).
+- A request the parser cannot read (a bad or repeated ``Content-Length``, a bad chunk size,
+  header or request line) is answered 400 ``bad_request`` in the API's one error format naming
+  what is wrong (uvicorn answers it in plain text), and the connection is closed.
 """
 
 from __future__ import annotations
 
 import json
+import re
+import sys
 
 import httptools
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
@@ -46,6 +51,32 @@ HEAD_TOO_LARGE = (b"HTTP/1.1 431 Request Header Fields Too Large\r\ncontent-type
 """The whole answer to a head over ``MAX_HEAD_BYTES``."""
 
 
+BAD_PARTS = (("content-length", "Content-Length", "one decimal count of bytes, at most once"),
+             ("chunk", "Transfer-Encoding", "chunks sized in hexadecimal"),
+             ("transfer-encoding", "Transfer-Encoding", "chunked, at most once"),
+             ("header", "headers", "name: value lines of visible characters"),
+             ("url", "url", "a path of URL characters"),
+             ("method", "method", "an HTTP method"),
+             ("version", "version", "HTTP/1.0 or HTTP/1.1"))
+"""(phrase of the parser's reason, lowercase) -> the field it names and what that field must be."""
+
+
+def bad_request(reason: str, data: bytes) -> bytes:
+    """The whole 400 answer to a request the parser refused for ``reason``; ``data``, the bytes
+    it was reading, gives the value of a bad ``Content-Length``."""
+    field, limit = next(((name, rule) for phrase, name, rule in BAD_PARTS
+                         if phrase in reason.lower()), ("request", "HTTP/1.1"))
+    value = None
+    if field == "Content-Length":
+        value = [v.decode("latin-1").strip() for v in
+                 re.findall(rb"(?im)^content-length[ \t]*:([^\r\n]*)", data[:MAX_HEAD_BYTES])]
+    body = json.dumps(error_body("bad_request", f"the request cannot be read as HTTP/1.1: "
+                                 f"{reason}", field=field, value=value, limit=limit)).encode()
+    return (b"HTTP/1.1 400 Bad Request\r\ncontent-type: application/json\r\nconnection: "
+            b"close\r\nx-content-type-options: nosniff\r\ncontent-length: %d\r\n\r\n"
+            % len(body)) + body
+
+
 class _Answered:
     """Stands for the request cycle of a request answered in the protocol: complete, nothing to
     wake."""
@@ -67,9 +98,11 @@ class ServiceProtocol(HttpToolsProtocol):
         self._head_bytes = 0        # bytes of the head being received so far
         self._in_head = True        # between requests or inside a head (not a body)
         self._head_done = False     # a head was completed by the data being parsed
+        self._data = b""            # the bytes being parsed
 
     def data_received(self, data: bytes) -> None:
         self._head_done, began_in_head = False, self._in_head
+        self._data = data
         super().data_received(data)
         if self._head_done or not began_in_head:
             self._head_bytes = 0    # (a next head begun in the same data is not counted)
@@ -96,6 +129,12 @@ class ServiceProtocol(HttpToolsProtocol):
                 self._answer_and_close(answer)
                 return
         super().on_headers_complete()
+
+    def send_400_response(self, msg: str) -> None:
+        """uvicorn's answer to a parser error (called where it is caught), in the API's form."""
+        error = sys.exc_info()[1]
+        self.transport.write(bad_request(str(error) if error is not None else msg, self._data))
+        self.transport.close()      # (a request already begun sees the disconnect, as in uvicorn)
 
     def _answer_and_close(self, answer: bytes) -> None:
         self.transport.write(answer)

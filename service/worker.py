@@ -63,9 +63,10 @@ def resident_mb() -> float:
 
 def load_libraries() -> bool:
     """Import what the work needs (planning, the solvers' libraries): the least warm-up a fresh
-    worker gets, so that its first request does not pay for it."""
+    worker gets, so that its first request does not pay for it. Not the ``toppra`` library: the
+    planner's passes are its own (``planning.planners.controllable_sets``), toppra only their test
+    and benchmark reference."""
     import service.work  # noqa: F401
-    import toppra  # noqa: F401
     import casadi  # noqa: F401
 
     return True

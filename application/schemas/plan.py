@@ -197,6 +197,37 @@ space and in cylinder space (``start_velocity`` and ``start_rod_velocity``...). 
 ``not``s in an ``allOf`` beside the jerk rule)."""
 
 
+def _rates_a_method_refuses() -> dict:
+    """JSON-schema fragment (a ``not`` of ``anyOf`` rules, for ``_refused``) of the boundary rates
+    a method refuses (README "Boundary fields by method"), each when one of its fields, in joint
+    or cylinder space, has a non-zero entry: ``lspb`` ends at rest; ``toppra``'s end acceleration
+    is whatever its limits give; ``min_jerk`` plans a Cartesian path (a scenario's presets are
+    Cartesian paths) from rest to rest. (A rate is zero in joint space exactly when it is in
+    cylinder space, but for an acceleration at a moving end: there the linkage's curvature makes
+    a zero rod acceleration a non-zero joint one, which ``toppra`` refuses with its rule's
+    message.)"""
+    def non_zero(*names: str) -> dict:
+        entry = {"type": "object", "anyOf": [{"required": [joint], "properties": {
+            joint: {"not": {"const": 0}}}} for joint in JOINTS]}
+        return {"anyOf": [{"required": [f"{end}_{rate}"], "properties": {f"{end}_{rate}": entry}}
+                          for end, rate in (name.split("_") for name in names)
+                          for rate in (rate, "rod_" + rate)]}
+
+    def method(name: str) -> dict:
+        return {"required": ["method"], "properties": {"method": {"const": name}}}
+
+    joint_path = {"required": ["path"], "properties": {"path": {
+        "type": "object", "required": ["kind"], "properties": {"kind": {"const": "joint"}}}}}
+    every_rate = ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration")
+    return {"not": {"anyOf": [
+        {"allOf": [method("lspb"), non_zero("end_velocity", "end_acceleration")]},
+        {"allOf": [method("toppra"), non_zero("end_acceleration")]},
+        {"allOf": [method("min_jerk"), {"not": joint_path}, non_zero(*every_rate)]}]}}
+
+
+RATES_A_METHOD_REFUSES = _rates_a_method_refuses()
+
+
 def _refused(*fragments: dict) -> dict:
     """One ``not`` of ``one_of_given`` fragments and more refused shapes."""
     return {"not": {"anyOf": [rule for fragment in fragments
@@ -263,7 +294,8 @@ class PlanRequest(Schema):
 
     model_config = {
         "json_schema_extra": {**_refused(one_of_given("path", "scenario", exactly_one=False),
-                                         {"not": {"anyOf": BOTH_BOUNDARY_SPACES}}),
+                                         {"not": {"anyOf": BOTH_BOUNDARY_SPACES}},
+                                         RATES_A_METHOD_REFUSES),
                               "allOf": [JERK_INPUTS_NEED_JERK_BOUNDING], "examples": [
             {"method": "quintic",
              "path": {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472],

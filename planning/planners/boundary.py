@@ -113,6 +113,16 @@ def rate_along(direction: np.ndarray, rate: np.ndarray, field: str, unit: str) -
     return value
 
 
+def forwards_from_rest(sdd: float, acceleration) -> None:
+    """``InvalidProblem`` naming ``start_acceleration`` (rad/s^2) when its path acceleration
+    ``sdd`` (1/s^2) at rest does not move the path forwards: a path is followed from its start."""
+    if sdd <= 0.0:
+        raise InvalidProblem(
+            f"start_acceleration points backwards along the path at rest (s'' = {sdd:.6g} "
+            "1/s^2): a path is followed from its start to its end", field="start_acceleration",
+            value=np.asarray(acceleration, dtype=float).tolist(), limit=0.0)
+
+
 def path_rates(path, s: float, velocity, acceleration, jerk=None,
                end: str = "start") -> tuple[float, float, float]:
     """(s', s'', s''') at ``s`` of ``path`` (``derivatives(s)``) for the joint velocity (rad/s),

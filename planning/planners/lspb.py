@@ -45,7 +45,7 @@ from planning.planners.path_following import (GRID_MARGIN, MARGIN, Segment, dens
                                               plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
-from planning.planners.boundary import START_HOLD, path_rates
+from planning.planners.boundary import START_HOLD, forwards_from_rest, path_rates
 from planning.planners.sampling import limit_ratio, shortest_by_scaling
 
 NAME = "lspb"
@@ -367,12 +367,8 @@ def plan(problem: PlanProblem) -> PlanResult:
             rate, acceleration, _ = path_rates(path, 0.0, b.start_velocity, b.start_acceleration)
             if abs(acceleration) <= ROUND_OFF_ACCELERATION * rate * rate:
                 acceleration = 0.0          # a cruising state, printed with round-off
-            if rate == 0.0 and acceleration <= 0.0:
-                raise InvalidProblem(
-                    f"start_acceleration points backwards along the path at rest (s'' = "
-                    f"{acceleration:.6g} 1/s^2): a path is followed from its start to its end",
-                    field="start_acceleration",
-                    value=np.asarray(b.start_acceleration, dtype=float).tolist(), limit=0.0)
+            if rate == 0.0:
+                forwards_from_rest(acceleration, b.start_acceleration)
             segment, trapezoid = moving_trapezoid(problem, path, rate, acceleration, tip_path)
         else:
             segment, trapezoid = _fastest(problem, path, tip_path)

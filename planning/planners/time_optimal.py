@@ -25,7 +25,7 @@ from planning.errors import Infeasible, InvalidProblem, SolverFailed
 from planning.paths.joint_paths import (checked_joint_path, checked_tip_following_path,
                                         path_intervals)
 from planning.paths.prepared import derived
-from planning.planners.boundary import START_HOLD, path_rates, rate_along
+from planning.planners.boundary import START_HOLD, forwards_from_rest, path_rates, rate_along
 from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
 from planning.planners.controllable_sets import controllable_sets
 from planning.planners.forward_pass import greedy_steps
@@ -326,8 +326,8 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
            hold: float | None = None):
     """toppra's time law along one segment (held within every limit between grid points, by local
     refinement where the exact peak search finds an overshoot), its exact peaks stretched to
-    1 s, and what it reports. ``hold``: the path acceleration s'' (1/s^2) held from a
-    moving start for ``START_HOLD`` (a first interval at that s'')."""
+    1 s, and what it reports. ``hold``: the path acceleration s'' (1/s^2) held from the start,
+    moving or at rest, for ``START_HOLD`` (a first interval at that s'')."""
     started = time.perf_counter()
     grid = initial_grid(path)
     held_until = None
@@ -388,19 +388,17 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
 def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float, float | None]:
     """The path rates (1/s) at the start and the end that give the boundary joint velocities,
     and the start path acceleration to hold (None: not given), or an ``InvalidProblem`` naming
-    a rate that does not lie along the path (or points backwards), an end acceleration, or a
-    start acceleration at rest (toppra's law is bang-bang: its s'' is chosen by the limits)."""
+    a rate that does not lie along the path (or points backwards) or an end acceleration (toppra's
+    law is bang-bang: its s'' at a rest end is chosen by the limits)."""
     b = problem.boundary
-    moving = bool(np.any(np.asarray(b.start_velocity, dtype=float)))
-    for name in ("end_acceleration",) + (() if moving else ("start_acceleration",)):
-        value = getattr(b, name)
-        if np.any(value):
-            raise InvalidProblem(
-                f"{name} {np.round(value, 6).tolist()} rad/s^2 cannot be honoured by toppra: its "
-                "time-optimal law chooses s'' at every point from the limits (bang-bang), so the "
-                "joint acceleration at a rest end is whatever the limits allow (a moving start's "
-                "is held for 0.1 ms); use quintic or min_jerk for a given boundary acceleration",
-                field=name, value=np.asarray(value).tolist(), limit=[0.0, 0.0, 0.0])
+    if np.any(b.end_acceleration):
+        raise InvalidProblem(
+            f"end_acceleration {np.round(b.end_acceleration, 6).tolist()} rad/s^2 cannot be "
+            "honoured by toppra: its time-optimal law chooses s'' at every point from the limits "
+            "(bang-bang), so the joint acceleration at a rest end is whatever the limits allow; "
+            "use quintic or min_jerk for a given end acceleration",
+            field="end_acceleration", value=np.asarray(b.end_acceleration).tolist(),
+            limit=[0.0, 0.0, 0.0])
     rates = []
     for name, path, s in (("start_velocity", paths[0][0], 0.0),
                           ("end_velocity", paths[-1][0], 1.0)):
@@ -416,8 +414,10 @@ def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float, float | 
                                  field=name, value=velocity.tolist(), limit=0.0)
         rates.append(rate)
     hold = None
-    if moving and np.any(b.start_acceleration):
+    if np.any(b.start_acceleration):      # held for START_HOLD, moving or at rest
         hold = path_rates(paths[0][0], 0.0, b.start_velocity, b.start_acceleration)[1]
+        if rates[0] == 0.0:
+            forwards_from_rest(hold, b.start_acceleration)
     return rates[0], rates[1], hold
 
 
@@ -447,18 +447,20 @@ def plan(problem: PlanProblem) -> PlanResult:
         if report["worst_ratio"] > 1.0:   # refinement did not clear it: stretch (never seen)
             shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)
         report["retimed_by"] = shortest / law.duration
-        moving = (k == 0 and sd_start > 0) or (k == len(paths) - 1 and sd_end > 0)
+        moving = ((k == 0 and (sd_start > 0 or hold is not None))
+                  or (k == len(paths) - 1 and sd_end > 0))
         known = {} if dynamic is None else {"dense_points": dynamic.points}
         if dynamic is not None and dynamic.feasible:    # else the plan's check names it
             known["load_stretch"] = float(dynamic.shortest.max())
         segments.append(Segment(path, law, shortest, peaks, tip_path, moving, **known))
         reports.append(ToppraReport(**report))
-    if (sd_start or sd_end) and problem.duration is not None:
+    if (sd_start or sd_end or hold is not None) and problem.duration is not None:
         shortest = sum(segment.shortest for segment in segments)
         if abs(problem.duration - shortest) > 1e-9 * shortest:
             raise InvalidProblem(
-                f"toppra plans with boundary velocities are the shortest only ({shortest:.6f} s "
-                "here): omit duration (stretching the plan in time would change the boundary "
-                "velocities)", field="duration", value=problem.duration, limit=shortest)
+                f"toppra plans with boundary velocities or a start acceleration are the shortest "
+                f"only ({shortest:.6f} s here): omit duration (stretching the plan in time would "
+                "change the boundary rates)", field="duration", value=problem.duration,
+                limit=shortest)
         problem = dataclasses.replace(problem, duration=None)
     return plan_segments(problem, NAME, segments, PlanDiagnostics(toppra=tuple(reports)))

@@ -9,7 +9,7 @@ from planning.errors import Infeasible, InvalidProblem
 from planning.paths.joint_paths import TipFollowingPath
 from planning.paths.tip_paths import LinePath, ParabolaPath
 from planning.planners import plan
-from planning.planners.boundary import joint_rates_from_rods, path_rates
+from planning.planners.boundary import START_HOLD, joint_rates_from_rods, path_rates
 from planning.planners.problem import BoundaryState, CartesianPath, PlanProblem, RodLimits
 from tests import oracles
 from tests.plan_checks import assert_valid_plan
@@ -194,3 +194,39 @@ def test_lspb_from_rest_with_a_start_acceleration_starts_with_it(machine):
     with pytest.raises(InvalidProblem, match="backwards") as refused:
         plan(backwards, "lspb")
     assert refused.value.field == "start_acceleration"
+
+
+@pytest.mark.parametrize("tip_path", [LEVEL, DIG], ids=["levelling", "digging"])
+@pytest.mark.parametrize("fraction", [1.0, 0.3])
+def test_toppra_from_rest_with_a_start_acceleration_holds_it(machine, tip_path, fraction):
+    """A start acceleration at rest along the path is held for ``START_HOLD``, as a moving
+    start's is: the returned motion's acceleration at t = 0, from finite differences of its
+    positions alone (q(h) - q(0) = q'' h^2 / 2 while it is held, q' = 0), is the one given;
+    every limit holds on the dense check; holding less than the limits allow costs at most the
+    hold itself. Refused (422 naming the field): backwards, off the path, past what the limits
+    can hold, and a duration (stretching would change it)."""
+    fastest = plan(_problem(machine, tip_path), "toppra")
+    given = fraction * fastest.joints.qdd[0]        # at rest, accelerating along the path
+    problem = _problem(machine, tip_path,
+                       boundary=BoundaryState(np.zeros(3), given, np.zeros(3), np.zeros(3)))
+    held = plan(problem, "toppra")
+    h = 2e-5
+    q0, q1, q2 = held.motion.at(np.array([0.0, h, 2 * h])).q
+    assert np.abs(2 * (q1 - q0) / h**2 - given).max() < 1e-5 * np.abs(given).max()
+    assert np.abs((q2 - 2 * q1 + q0) / h**2 - given).max() < 1e-5 * np.abs(given).max()
+    assert np.abs(held.joints.qd[0]).max() == 0.0
+    assert_valid_plan(problem, held, "toppra")
+    assert fastest.duration - 1e-6 <= held.duration <= fastest.duration + START_HOLD
+    for wrong, field in ((-given, "start_acceleration"),
+                         (given + 0.05 * np.cross(given, [0.0, 0.0, 1.0]), "start_acceleration")):
+        with pytest.raises(InvalidProblem) as refused:
+            plan(replace(problem, boundary=BoundaryState(np.zeros(3), wrong, np.zeros(3),
+                                                         np.zeros(3))), "toppra")
+        assert refused.value.field == field
+    with pytest.raises((Infeasible, InvalidProblem)) as refused:
+        plan(replace(problem, boundary=BoundaryState(np.zeros(3), 1.01 * given / fraction,
+                                                     np.zeros(3), np.zeros(3))), "toppra")
+    assert refused.value.field.startswith("start_acceleration")
+    with pytest.raises(InvalidProblem) as refused:
+        plan(replace(problem, duration=held.duration * 1.2), "toppra")
+    assert refused.value.field == "duration"

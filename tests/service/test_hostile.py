@@ -269,6 +269,52 @@ def test_unreadable_bodies_are_a_documented_4xx_naming_the_header_or_body(client
         assert "line 1 column" in error["message"]
 
 
+@pytest.mark.parametrize("url, content, field, key", [
+    ("/plan", b'{"scenario": "paper-digging", "method": "quintic", "method": "toppra"}',
+     "method", "method"),
+    ("/plan", b'{"scenario": "paper-digging", "\\u006dethod": "quintic", "method": "toppra"}',
+     "method", "method"),
+    ("/plan", b'{"path": {"kind": "joint", "kind": "joint", "waypoints": '
+              b'[[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]}}', "path.kind", "kind"),
+    ("/simulate", b'{"plan": {"scenario": "paper-levelling", "scenario": "paper-digging"}}',
+     "plan.scenario", "scenario"),
+    ("/kinematics", b'{"joints": {"boom": [0.1], "stick": [-1.2], "bucket": [-1.0], '
+                    b'"boom": [0.2]}, "points": false}', "joints.boom", "boom"),
+])
+@pytest.mark.parametrize("large", [False, True], ids=["small", "large"])
+def test_a_key_twice_in_one_object_is_a_422_naming_it(client, url, content, field, key, large):
+    """pydantic and orjson keep a repeated key's last value silently; the service refuses it,
+    in a body parsed on the event loop or (over LARGE_BODY_BYTES) in a worker process."""
+    from service.body import LARGE_BODY_BYTES
+
+    if large:
+        content = content[:1] + b" " * LARGE_BODY_BYTES + content[1:]
+    answer = client.post(url, content=content, headers=JSON)
+    assert answer.status_code == 422, answer.text
+    error = answer.json()["error"]
+    assert (error["code"], error["field"], error["value"]) == ("invalid_request", field, key)
+    assert "appears twice" in error["message"]
+
+
+def test_the_same_key_in_different_objects_is_accepted(client, monkeypatch):
+    from service import body
+
+    parsed = []
+    original = body._keep_pairs
+    monkeypatch.setattr(body, "_keep_pairs", lambda pairs: parsed.append(1) or original(pairs))
+    segments = {"kind": "cartesian", "interpolation": "segments",
+                "waypoints": [[3.5, -1.1, -2.44], [2.5, -1.1, -2.44], [1.5, -1.1, -2.44]]}
+    joints = {"boom": [0.1], "stick": [-1.2], "bucket": [-1.0]}
+    answers = [client.post("/plan", json={"path": segments, "method": "quintic",
+                                          "limits": {"max_speed": {"bucket": 0.2},
+                                                     "max_acceleration": {"bucket": 0.5}}}),
+               client.post("/kinematics", json={"joints": joints}),
+               client.post("/kinematics", json={"joints": {k: v * 20_000 for k, v in
+                                                           joints.items()}})]
+    assert [answer.status_code for answer in answers] == [200, 200, 200]
+    assert parsed       # "bucket" twice in the plan: the pairs were looked at
+
+
 # -- 500s ---------------------------------------------------------------------------------------
 
 ZERO_PATHS = [
@@ -521,7 +567,7 @@ def test_the_spec_states_the_structural_rules():
     assert not valid("KinematicsRequest", {"joints": batch, "cylinders": batch})
 
 
-FOUR_RULES = [   # (a body the spec allows, the same body breaking one rule the validators hold)
+VALIDATOR_RULES = [   # (a body the spec allows, the same body breaking one rule the validators hold)
     ({"path": JOINT}, {"path": {"waypoints": JOINT["waypoints"]}}),                  # kind
     ({"path": JOINT, "load": {"soil": {"category": "I"}}},
      {"path": JOINT, "load": {"soil": {"normal_ratio": 0.2}}}),                     # soil
@@ -533,13 +579,28 @@ FOUR_RULES = [   # (a body the spec allows, the same body breaking one rule the 
     ({"path": JOINT, "method": "jerk_limited",
       "start_jerk": {"boom": 0.1, "stick": 0.0, "bucket": 0.0}},
      {"path": JOINT, "start_jerk": {"boom": 0.1, "stick": 0.0, "bucket": 0.0}}),   # start_jerk
+    # rates a method refuses ("Boundary fields by method")
+    ({"path": JOINT, "method": "lspb", "end_velocity": {"boom": 0.0}},
+     {"path": JOINT, "method": "lspb", "end_velocity": {"bucket": 0.03}}),
+    ({"scenario": "paper-digging", "method": "lspb", "end_rod_velocity": None},
+     {"scenario": "paper-digging", "method": "lspb",
+      "end_rod_acceleration": {"boom": 0.0, "stick": 0.01, "bucket": 0.0}}),
+    ({"path": JOINT, "method": "toppra", "end_velocity": {"boom": 0.01}},
+     {"path": JOINT, "method": "toppra", "end_acceleration": {"stick": 0.01}}),
+    ({"path": JOINT, "method": "min_jerk", "start_velocity": {"boom": 0.01}},
+     {"scenario": "paper-levelling", "method": "min_jerk", "start_velocity": {"boom": 0.01}}),
+    ({"scenario": "paper-levelling", "method": "min_jerk", "end_acceleration": {"boom": 0}},
+     {"path": {"kind": "levelling", "start": [3.5, -1.1], "end": [1.0, -1.1],
+               "bucket_angle": -2.44}, "method": "min_jerk",
+      "end_rod_acceleration": {"boom": 0.0, "stick": 0.0, "bucket": -0.02}}),
 ]
 
 
-@pytest.mark.parametrize("allowed, refused", FOUR_RULES)
+@pytest.mark.parametrize("allowed, refused", VALIDATOR_RULES)
 def test_the_spec_states_the_rules_the_validators_hold(client, allowed, refused):
-    """Each of the four rules schemathesis found only in validators is in the committed spec:
-    the spec refuses the body the service refuses 422, and allows its lawful twin."""
+    """Each rule schemathesis found only in validators is in the committed spec: the spec
+    refuses the body the service refuses 422, and allows its lawful twin (which the service
+    plans, or refuses for a semantic reason only)."""
     jsonschema_rs = pytest.importorskip("jsonschema_rs")
     spec = json.loads((ROOT / "openapi" / "openapi.json").read_text())
     schema = {"$ref": "#/components/schemas/PlanRequest", "components": spec["components"]}
@@ -548,3 +609,8 @@ def test_the_spec_states_the_rules_the_validators_hold(client, allowed, refused)
     answer = client.post("/plan", json=refused)
     assert answer.status_code == 422, answer.text
     assert answer.json()["error"]["code"] == "invalid_request"
+    from benchmarks.hostile import SEMANTIC_REFUSALS, UNSTATED_RULES
+
+    lawful = client.post("/plan", json=allowed)
+    assert lawful.status_code == 200 or lawful.json()["error"]["code"] in SEMANTIC_REFUSALS or any(
+        rule in lawful.json()["error"]["message"] for rule in UNSTATED_RULES), lawful.text

@@ -261,3 +261,30 @@ def test_answers_say_where_their_time_went(client):
     assert refused.status_code == 422 and 0.0 < _server_timing(refused)["work"]
     health = _server_timing(client.get("/healthz"))
     assert set(health) == {"total"} and health["total"] > 0.0
+
+
+def test_the_service_does_not_load_the_toppra_library():
+    """toppra is the test and benchmark reference of TOPP-RA's passes, not the service's: a
+    worker's libraries, the app and a plan by every closed-form method (TOPP-RA included) leave
+    it unimported (a fresh interpreter, so no other test's import counts)."""
+    import subprocess
+    import sys
+
+    script = ("import sys\n"
+              "from service.worker import load_libraries\n"
+              "load_libraries()\n"
+              "from service.app import create_app\n"
+              "from service.settings import Settings\n"
+              "create_app(Settings.from_environment(warm_up=False))\n"
+              "from planning.machine.catalog import MachineCatalog\n"
+              "from planning.planners import plan\n"
+              "from planning.planners.problem import JointPath, PlanProblem, RodLimits\n"
+              "machine = MachineCatalog().get('boreks2201')\n"
+              "import numpy as np\n"
+              "path = JointPath(np.array([[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]))\n"
+              "for method in ('toppra', 'lspb', 'quintic'):\n"
+              "    plan(PlanProblem(machine, path, RodLimits.of(machine)), method)\n"
+              "print('toppra' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300)
+    assert done.stdout.strip() == "False", done.stderr[-2000:]

@@ -170,3 +170,38 @@ def test_request_heads_are_bounded_but_bodies_are_not_counted_as_heads(monkeypat
     assert MAX_HEAD_BYTES < sent + 40 <= MAX_HEAD_BYTES + 4096 + 40
     status, _headers, _body = _answer(transport.written)
     assert status == 422        # the body read and refused by the app, not cut as a head
+
+
+@pytest.mark.parametrize("head, field, value", [
+    (b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Length: -5\r\n\r\n", "Content-Length", ["-5"]),
+    (b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\ncontent-length: 6\r\n\r\n",
+     "Content-Length", ["5", "6"]),
+    (b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Length: 1e11\r\n\r\n", "Content-Length",
+     ["1e11"]),
+    (b"POST /plan HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\n",
+     "Transfer-Encoding", None),
+    (b"GET /healthz HTTP/1.1\r\nBad Header\r\n\r\n", "headers", None),
+    (b"GET /\x01 HTTP/1.1\r\n\r\n", "url", None),
+    (b"GET /healthz HTTP/9.9\r\n\r\n", "version", None),
+])
+def test_unreadable_requests_are_a_json_400_naming_the_part(monkeypatch, head, field, value):
+    """uvicorn answers a parser error with a plain-text 400; the protocol answers it in the
+    API's error format, naming the header (and a bad Content-Length's values), and closes."""
+    _app, connect = _served(monkeypatch)
+
+    async def main():
+        protocol, transport, state = connect()
+        protocol.data_received(head)
+        begun = len(state.tasks)     # a chunked body's request had begun
+        protocol.connection_lost(None)      # as the closed transport reports it
+        await asyncio.gather(*state.tasks)
+        return transport, begun
+
+    transport, begun = asyncio.run(main())
+    assert transport.closed and begun == (field == "Transfer-Encoding")
+    status, headers, body = _answer(transport.written)
+    assert (status, headers["content-type"]) == (400, "application/json")
+    assert int(headers["content-length"]) == len(body)
+    error = json.loads(body)["error"]
+    assert (error["code"], error["field"], error["value"]) == ("bad_request", field, value)
+    assert error["message"].startswith("the request cannot be read as HTTP/1.1") and error["limit"]
