@@ -14,7 +14,7 @@ from application.schemas.diagnostics import MethodDiagnostics
 from planning.errors import InvalidProblem
 from planning.machine.model import JOINTS
 from planning.planners import JERK_BOUNDING, PLANNERS
-from planning.planners.problem import MAX_DURATION, MIN_DURATION
+from planning.planners.problem import MAX_DURATION, MIN_DURATION, MIN_JERK_WAYPOINTS
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
 
@@ -197,11 +197,12 @@ space and in cylinder space (``start_velocity`` and ``start_rod_velocity``...). 
 ``not``s in an ``allOf`` beside the jerk rule)."""
 
 
-def _rates_a_method_refuses() -> dict:
-    """JSON-schema fragment (a ``not`` of ``anyOf`` rules, for ``_refused``) of the boundary rates
-    a method refuses (README "Boundary fields by method"), each when one of its fields, in joint
-    or cylinder space, has a non-zero entry: ``lspb`` ends at rest; ``toppra``'s end acceleration
-    is whatever its limits give; ``min_jerk`` plans a Cartesian path (a scenario's presets are
+def _what_a_method_refuses() -> dict:
+    """JSON-schema fragment (a ``not`` of ``anyOf`` rules, for ``_refused``) of what a method
+    alone refuses: ``min_jerk`` past ``MIN_JERK_WAYPOINTS`` joint (or cylinder) waypoints, and
+    boundary rates (README "Boundary fields by method"), each when one of its fields, in joint or
+    cylinder space, has a non-zero entry: ``lspb`` ends at rest; ``toppra``'s end acceleration is
+    whatever its limits give; ``min_jerk`` plans a Cartesian path (a scenario's presets are
     Cartesian paths) from rest to rest. (A rate is zero in joint space exactly when it is in
     cylinder space, but for an acceleration at a moving end: there the linkage's curvature makes
     a zero rod acceleration a non-zero joint one, which ``toppra`` refuses with its rule's
@@ -219,13 +220,18 @@ def _rates_a_method_refuses() -> dict:
     joint_path = {"required": ["path"], "properties": {"path": {
         "type": "object", "required": ["kind"], "properties": {"kind": {"const": "joint"}}}}}
     every_rate = ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration")
+    many_waypoints = {"required": ["path"], "properties": {"path": {
+        "type": "object", "required": ["kind", "waypoints"],
+        "properties": {"kind": {"enum": ["joint", "cylinders"]},
+                       "waypoints": {"type": "array", "minItems": MIN_JERK_WAYPOINTS + 1}}}}}
     return {"not": {"anyOf": [
         {"allOf": [method("lspb"), non_zero("end_velocity", "end_acceleration")]},
         {"allOf": [method("toppra"), non_zero("end_acceleration")]},
-        {"allOf": [method("min_jerk"), {"not": joint_path}, non_zero(*every_rate)]}]}}
+        {"allOf": [method("min_jerk"), {"not": joint_path}, non_zero(*every_rate)]},
+        {"allOf": [method("min_jerk"), many_waypoints]}]}}
 
 
-RATES_A_METHOD_REFUSES = _rates_a_method_refuses()
+WHAT_A_METHOD_REFUSES = _what_a_method_refuses()
 
 
 def _refused(*fragments: dict) -> dict:
@@ -295,7 +301,7 @@ class PlanRequest(Schema):
     model_config = {
         "json_schema_extra": {**_refused(one_of_given("path", "scenario", exactly_one=False),
                                          {"not": {"anyOf": BOTH_BOUNDARY_SPACES}},
-                                         RATES_A_METHOD_REFUSES),
+                                         WHAT_A_METHOD_REFUSES),
                               "allOf": [JERK_INPUTS_NEED_JERK_BOUNDING], "examples": [
             {"method": "quintic",
              "path": {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472],

@@ -55,7 +55,7 @@ from planning.optimisation.path_problem import PathFormulation
 from planning.optimisation.result import MinJerkResult
 from planning.paths.joint_paths import check_joint_waypoints
 from planning.planners.boundary import check_boundary_state
-from planning.planners.problem import BoundaryState, RodLimits
+from planning.planners.problem import MIN_JERK_WAYPOINTS, BoundaryState, RodLimits
 
 DEFAULT_TIME_WEIGHT = 1e4
 """rad^2/s^6: weight of the duration against the integrated squared jerk (see the module doc)."""
@@ -63,10 +63,7 @@ DEFAULT_INTERVALS_PER_SEGMENT = 12
 DEFAULT_PATH_INTERVALS = 24
 DEFAULT_BUDGET_S = 10.0
 MIN_INTERVALS = 4
-MAX_WAYPOINTS = 8
-"""Most joint waypoints of one problem: its solver's build time and memory grow with them (8:
-about 2,000 variables and 3,000 rows, 1.5-4 s to build and 70 MB on this 2-core machine; 16: 3.4 s
-unloaded and 145 MB), and the build must fit in a request's budget."""
+MAX_WAYPOINTS = MIN_JERK_WAYPOINTS      # (planning.planners.problem: the API's spec states it)
 
 
 def _positive(value, name: str, allow_none: bool = False):
@@ -86,12 +83,17 @@ def _count(value, name: str, least: int) -> int:
     return int(value)
 
 
+def check_waypoint_count(count: int) -> None:
+    """``InvalidProblem`` naming ``path.waypoints`` for more than ``MAX_WAYPOINTS`` of them."""
+    if count > MAX_WAYPOINTS:
+        raise InvalidProblem(f"min_jerk plans through at most {MAX_WAYPOINTS} joint waypoints, "
+                             f"got {count}: split the motion, or use another method",
+                             field="path.waypoints", value=count, limit=MAX_WAYPOINTS)
+
+
 def _waypoints(machine: Machine, waypoints) -> np.ndarray:
     array = check_joint_waypoints(machine, waypoints)
-    if array.shape[0] > MAX_WAYPOINTS:
-        raise InvalidProblem(f"min_jerk plans through at most {MAX_WAYPOINTS} joint waypoints, "
-                             f"got {array.shape[0]}: split the motion, or use another method",
-                             field="path.waypoints", value=array.shape[0], limit=MAX_WAYPOINTS)
+    check_waypoint_count(array.shape[0])
     return array
 
 

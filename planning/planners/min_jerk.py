@@ -92,8 +92,11 @@ def _solve(problem: PlanProblem, duration: float | None, kinematic_fallback: boo
     from planning.optimisation import (DEFAULT_PATH_INTERVALS, DEFAULT_TIME_WEIGHT,
                                        solve_joint_min_jerk, solve_path_min_jerk)
 
+    from planning.optimisation.min_jerk import check_waypoint_count
+
     weight = problem.time_weight or DEFAULT_TIME_WEIGHT
     if isinstance(problem.path, JointPath):
+        check_waypoint_count(len(problem.path.waypoints))   # before the spline's dense check
         validate_joint_waypoints(problem)
 
         def solve_joint(load):

@@ -25,6 +25,10 @@ MIN_DURATION = 1e-3
 """s: the shortest plan (or optimised segment) the library makes; a shorter request is refused."""
 MAX_DURATION = 3600.0
 """s: the longest plan the library makes; searches for the shortest duration stop there."""
+MIN_JERK_WAYPOINTS = 8
+"""Most joint waypoints of one min_jerk problem: its solver's build time and memory grow with
+them (8: about 2,000 variables and 3,000 rows, 1.5-4 s to build and 70 MB on this 2-core machine;
+16: 3.4 s unloaded and 145 MB), and the build must fit in a request's budget."""
 
 
 @dataclass(frozen=True)

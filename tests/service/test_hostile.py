@@ -543,6 +543,23 @@ def test_bad_or_out_of_range_settings_name_the_variable(monkeypatch, variable, v
         Settings.from_environment()
 
 
+def test_min_jerk_refuses_too_many_waypoints_before_any_other_work(monkeypatch):
+    """The waypoint cap is checked before the spline's dense check, which takes seconds on 1,000
+    waypoints (5 s seen in a worker on the loaded machine)."""
+    from planning.errors import InvalidProblem
+    from planning.machine.catalog import MachineCatalog
+    from planning.planners import min_jerk, plan
+    from planning.planners.problem import JointPath, PlanProblem, RodLimits
+
+    monkeypatch.setattr(min_jerk, "validate_joint_waypoints", lambda *_: pytest.fail("checked"))
+    machine = MachineCatalog().get("boreks2201")
+    with pytest.raises(InvalidProblem) as refused:
+        plan(PlanProblem(machine, JointPath(np.array(random_waypoints(1000))),
+                         RodLimits.of(machine)), "min_jerk")
+    assert (refused.value.field, refused.value.value, refused.value.limit) == (
+        "path.waypoints", 1000, 8)
+
+
 def test_the_spec_states_the_structural_rules():
     """The committed spec refuses what the validators refuse: no path and no scenario, not
     exactly one of joints/cylinders/tip, a boolean for a number."""
@@ -593,6 +610,8 @@ VALIDATOR_RULES = [   # (a body the spec allows, the same body breaking one rule
      {"path": {"kind": "levelling", "start": [3.5, -1.1], "end": [1.0, -1.1],
                "bucket_angle": -2.44}, "method": "min_jerk",
       "end_rod_acceleration": {"boom": 0.0, "stick": 0.0, "bucket": -0.02}}),
+    ({"method": "min_jerk", "path": {"kind": "joint", "waypoints": random_waypoints(3)}},
+     {"method": "min_jerk", "path": {"kind": "joint", "waypoints": random_waypoints(9)}}),
 ]
 
 
