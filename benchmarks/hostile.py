@@ -217,12 +217,16 @@ def fuzz_cases() -> list[tuple[str, str, str, dict, bytes]]:
     return cases
 
 
-def raw_request(port: int, data: bytes, timeout: float = 30.0) -> tuple[int | None, float]:
-    """Send ``data`` on a raw socket; (status of the answer or None, seconds)."""
+def raw_request(port: int, data: bytes, timeout: float = 30.0,
+                half_close: bool = False) -> tuple[int | None, float]:
+    """Send ``data`` on a raw socket (then shut down its write side with ``half_close``);
+    (status of the answer or None, seconds until it came or the server closed)."""
     started = time.perf_counter()
     with socket.create_connection(("127.0.0.1", port), timeout=timeout) as sock:
         try:
             sock.sendall(data)
+            if half_close:
+                sock.shutdown(socket.SHUT_WR)
         except OSError:
             pass
         try:
@@ -260,6 +264,11 @@ def framing_cases(port: int) -> list[tuple[str, int | None, float]]:
     results.append(("CL 1e11", *raw_request(port, data)))
     data = head + b"Content-Length: -5\r\n\r\n{}"
     results.append(("CL -5", *raw_request(port, data)))
+    results.append(("head left unfinished", *raw_request(port, head + b"X-Slow: ")))
+    results.append(("connected, nothing sent", *raw_request(port, b"")))
+    body = b'{"scenario": "paper-digging", "sample_time": 0.05}'
+    results.append(("whole request, then half-closed", *raw_request(
+        port, head + b"Content-Length: %d\r\n\r\n" % len(body) + body, half_close=True)))
     return results
 
 

@@ -18,6 +18,15 @@ heads and work requests shed in the parser's callback when the admission gate is
   ``X-Request-ID``, ``nosniff``, counted in the metrics and logged), and its body is never read.
   Requests the middleware would refuse first (a wrong API key, a body over the limit) go on to
   it, and so does everything when CORS is configured (its headers are the CORS middleware's).
+- Nothing bounded how long a head may take to arrive (uvicorn's keep-alive timeout runs only
+  between requests, from the last answer): a client sending a header a byte a second, or
+  connecting and sending nothing, held its connection forever (50 such held theirs past 20 s on
+  the branch; ``benchmarks.hostile``'s framing part probes it). A head must arrive within
+  ``HEAD_TIMEOUT_S`` of its first byte (or of the connection's opening): past it a partial head
+  is answered 408 and the connection closed, an idle new connection closed.
+- A client that half-closes its connection after a whole request (shutdown of its write side)
+  still gets its answer, then the connection is closed; uvicorn closed it at the end of file,
+  dropping the answer. A half-close inside a head or a body closes the connection.
 - A request the parser cannot read (a bad or repeated ``Content-Length``, a bad chunk size,
   header or request line) is answered 400 ``bad_request`` in the API's one error format naming
   what is wrong (uvicorn answers it in plain text), and the connection is closed.
@@ -49,6 +58,18 @@ HEAD_TOO_LARGE = (b"HTTP/1.1 431 Request Header Fields Too Large\r\ncontent-type
                   b"application/json\r\nconnection: close\r\nx-content-type-options: nosniff"
                   b"\r\ncontent-length: %d\r\n\r\n" % len(_HEAD_BODY)) + _HEAD_BODY
 """The whole answer to a head over ``MAX_HEAD_BYTES``."""
+
+HEAD_TIMEOUT_S = 10.0
+"""Seconds a request head may take to arrive, from its first byte (or the connection's opening)
+to its end; the default of ``BACKHOE_READ_TIMEOUT_S``, which bounds a body."""
+
+_SLOW_HEAD_BODY = json.dumps(error_body(
+    "request_timeout", f"the request line and headers did not arrive within {HEAD_TIMEOUT_S:g} s",
+    field="headers", limit=HEAD_TIMEOUT_S)).encode()
+HEAD_TIMED_OUT = (b"HTTP/1.1 408 Request Timeout\r\ncontent-type: application/json\r\n"
+                  b"connection: close\r\nx-content-type-options: nosniff\r\ncontent-length: "
+                  b"%d\r\n\r\n" % len(_SLOW_HEAD_BODY)) + _SLOW_HEAD_BODY
+"""The whole answer to a head still unfinished ``HEAD_TIMEOUT_S`` after it began."""
 
 
 BAD_PARTS = (("content-length", "Content-Length", "one decimal count of bytes, at most once"),
@@ -91,7 +112,8 @@ class _Answered:
 
 
 class ServiceProtocol(HttpToolsProtocol):
-    """``HttpToolsProtocol`` with request heads bounded and full-gate sheds answered at once."""
+    """``HttpToolsProtocol`` with request heads bounded in size and time, half-closes answered,
+    and full-gate sheds answered at once."""
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -99,11 +121,32 @@ class ServiceProtocol(HttpToolsProtocol):
         self._in_head = True        # between requests or inside a head (not a body)
         self._head_done = False     # a head was completed by the data being parsed
         self._data = b""            # the bytes being parsed
+        self._head_timer = None     # the call closing a head too slow to arrive
+
+    def connection_made(self, transport) -> None:
+        super().connection_made(transport)
+        self._start_head_timer()
+
+    def connection_lost(self, exc) -> None:
+        self._stop_head_timer()
+        super().connection_lost(exc)
+
+    def eof_received(self) -> bool | None:
+        """A half-close after a whole request keeps the connection open for its answer (then it
+        closes); anywhere else the connection closes."""
+        if (self.cycle is not None and not self.cycle.response_complete
+                and not self.cycle.more_body and self._in_head and not self._head_bytes):
+            self.cycle.keep_alive = False
+            return True
+        return None
 
     def data_received(self, data: bytes) -> None:
         self._head_done, began_in_head = False, self._in_head
+        if began_in_head and (self.cycle is None or self.cycle.response_complete):
+            self._start_head_timer()          # a head begins (its timer runs from here)
         self._data = data
         super().data_received(data)
+        self._data = b""            # (an idle connection keeps no chunk)
         if self._head_done or not began_in_head:
             self._head_bytes = 0    # (a next head begun in the same data is not counted)
         elif self._in_head and not self.transport.is_closing():
@@ -111,12 +154,38 @@ class ServiceProtocol(HttpToolsProtocol):
             if self._head_bytes > MAX_HEAD_BYTES:
                 self._answer_and_close(HEAD_TOO_LARGE)
 
+    def on_response_complete(self) -> None:
+        super().on_response_complete()
+        if self._head_bytes and not self.transport.is_closing():
+            self._start_head_timer()        # a pipelined head began during the answer
+
+    def _start_head_timer(self) -> None:
+        if self._head_timer is None:
+            self._head_timer = self.loop.call_later(HEAD_TIMEOUT_S, self._head_too_slow)
+
+    def _stop_head_timer(self) -> None:
+        if self._head_timer is not None:
+            self._head_timer.cancel()
+            self._head_timer = None
+
+    def _head_too_slow(self) -> None:
+        self._head_timer = None
+        if self.transport.is_closing() or not self._in_head:
+            return
+        if self.cycle is not None and not self.cycle.response_complete:
+            return                  # an answer is still being made: the head waits for it
+        if self._head_bytes:
+            self._answer_and_close(HEAD_TIMED_OUT)
+        else:
+            self.transport.close()  # nothing sent: an idle connection, closed
+
     def on_message_complete(self) -> None:
         self._in_head = True
         super().on_message_complete()
 
     def on_headers_complete(self) -> None:
         self._in_head, self._head_done = False, True
+        self._stop_head_timer()
         if self.transport.is_closing():     # a request pipelined behind one answered here
             self.cycle = _Answered
             return

@@ -91,7 +91,6 @@ def _solve(problem: PlanProblem, duration: float | None, kinematic_fallback: boo
     # only when this method is used.
     from planning.optimisation import (DEFAULT_PATH_INTERVALS, DEFAULT_TIME_WEIGHT,
                                        solve_joint_min_jerk, solve_path_min_jerk)
-
     from planning.optimisation.min_jerk import check_waypoint_count
 
     weight = problem.time_weight or DEFAULT_TIME_WEIGHT

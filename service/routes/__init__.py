@@ -4,9 +4,11 @@ from application.schemas.common import ErrorResponse
 
 ERRORS = {status: {"model": ErrorResponse, "description": description}
           for status, description in (
+              (400, "A request the HTTP parser cannot read (`bad_request`, naming the part: "
+                    "`Content-Length`, `Transfer-Encoding`, `headers`...)"),
               (401, "Missing or wrong X-API-Key (when the service has a key)"),
               (404, "Unknown machine, scenario or resource"),
-              (408, "Request body not received within the read timeout"),
+              (408, "Request head or body not received within its read timeout"),
               (413, "Request body over the size limit"),
               (415, "Body not sent as `Content-Type: application/json`, or compressed "
                     "(`Content-Encoding`)"),

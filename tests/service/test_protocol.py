@@ -205,3 +205,53 @@ def test_unreadable_requests_are_a_json_400_naming_the_part(monkeypatch, head, f
     error = json.loads(body)["error"]
     assert (error["code"], error["field"], error["value"]) == ("bad_request", field, value)
     assert error["message"].startswith("the request cannot be read as HTTP/1.1") and error["limit"]
+
+
+def test_a_head_too_slow_to_arrive_is_a_408_and_an_idle_connection_closes(monkeypatch):
+    """A head has ``HEAD_TIMEOUT_S`` from its first byte (a new connection from its opening):
+    then a partial head is answered 408 and closed, an idle connection closed silently; a head
+    that arrived in time, its body still coming, is the body's read timeout's (the middleware)."""
+    from service import protocol as module
+
+    monkeypatch.setattr(module, "HEAD_TIMEOUT_S", 0.05)
+    _app, connect = _served(monkeypatch)
+
+    async def main():
+        slow, idle, in_time = connect(), connect(), connect()
+        slow[0].data_received(b"GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: ")
+        in_time[0].data_received(b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Type: "
+                                 b"application/json\r\nContent-Length: 100\r\n\r\n{")
+        await asyncio.sleep(0.2)
+        outcome = [(transport.written, transport.closed) for _p, transport, _s in
+                   (slow, idle, in_time)]
+        for protocol, _transport, state in (slow, idle, in_time):
+            protocol.connection_lost(None)
+            await asyncio.gather(*state.tasks)
+        return outcome
+
+    (slow, slow_closed), (idle, idle_closed), (in_time, in_time_closed) = asyncio.run(main())
+    status, headers, body = _answer(slow)
+    assert (status, slow_closed, headers["content-type"]) == (408, True, "application/json")
+    assert json.loads(body)["error"]["field"] == "headers"
+    assert (idle, idle_closed) == (b"", True)
+    assert (in_time, in_time_closed) == (b"", False)
+
+
+def test_a_half_closed_connection_still_gets_its_answer(monkeypatch):
+    """A client that shuts down its write side after a whole request gets the answer, then the
+    connection closes; a half-close inside a head closes it at once."""
+    _app, connect = _served(monkeypatch)
+
+    async def main():
+        protocol, transport, state = connect()
+        protocol.data_received(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        kept = protocol.eof_received()
+        await asyncio.gather(*state.tasks)
+        partial, _transport, _state = connect()
+        partial.data_received(b"GET /healthz HTTP/1.1\r\nHo")
+        return kept, transport, partial.eof_received()
+
+    kept, transport, partial = asyncio.run(main())
+    assert kept is True and partial is None
+    status, _headers, body = _answer(transport.written)
+    assert (status, json.loads(body)["status"], transport.closed) == (200, "ok", True)
