@@ -27,6 +27,11 @@ heads and work requests shed in the parser's callback when the admission gate is
 - A client that half-closes its connection after a whole request (shutdown of its write side)
   still gets its answer, then the connection is closed; uvicorn closed it at the end of file,
   dropping the answer. A half-close inside a head or a body closes the connection.
+- A connection is closed the way servers close after an answer the client may still be sending a
+  body to (a 413 before the body, a shed, a 431): its write side shut, the answer flushed, then
+  what still arrives read and dropped until the client closes too or ``LINGER_S`` pass
+  (``_LingeringTransport``). Closed at once, the kernel answers the unread bytes with a reset:
+  httpx's async client, sending a 2.6 MB body, lost the 413 every time (``ReadError``).
 - A request the parser cannot read (a bad or repeated ``Content-Length``, a bad chunk size,
   header or request line) is answered 400 ``bad_request`` in the API's one error format naming
   what is wrong (uvicorn answers it in plain text), and the connection is closed.
@@ -98,6 +103,49 @@ def bad_request(reason: str, data: bytes) -> bytes:
             % len(body)) + body
 
 
+LINGER_S = 2.0
+"""Seconds a closed connection still reads, and drops, what its client sends
+(``_LingeringTransport``)."""
+
+
+class _LingeringTransport:
+    """The connection's transport with ``close`` deferred as above; everything else is the
+    transport's own. (Without ``write_eof``, a close is at once.)"""
+
+    def __init__(self, transport, loop) -> None:
+        self._transport, self._loop = transport, loop
+        self.lingering = False      # closed by the server, reading what still arrives
+        self._timer = None
+
+    def __getattr__(self, name):
+        return getattr(self._transport, name)
+
+    def is_closing(self) -> bool:
+        return self.lingering or self._transport.is_closing()
+
+    def write(self, data: bytes) -> None:
+        if not self.lingering:
+            self._transport.write(data)
+
+    def close(self) -> None:
+        transport = self._transport
+        if self.lingering or transport.is_closing():
+            return
+        self.lingering = True
+        if not getattr(transport, "can_write_eof", lambda: False)():
+            transport.close()
+            return
+        transport.write_eof()
+        transport.resume_reading()      # flow control may have paused it
+        self._timer = self._loop.call_later(LINGER_S, transport.close)
+
+    def lost(self) -> None:
+        """The connection is gone (the client closed, or ``LINGER_S`` passed)."""
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+
+
 class _Answered:
     """Stands for the request cycle of a request answered in the protocol: complete, nothing to
     wake."""
@@ -124,23 +172,26 @@ class ServiceProtocol(HttpToolsProtocol):
         self._head_timer = None     # the call closing a head too slow to arrive
 
     def connection_made(self, transport) -> None:
-        super().connection_made(transport)
+        super().connection_made(_LingeringTransport(transport, self.loop))
         self._start_head_timer()
 
     def connection_lost(self, exc) -> None:
         self._stop_head_timer()
+        self.transport.lost()
         super().connection_lost(exc)
 
     def eof_received(self) -> bool | None:
         """A half-close after a whole request keeps the connection open for its answer (then it
         closes); anywhere else the connection closes."""
-        if (self.cycle is not None and not self.cycle.response_complete
+        if (not self.transport.lingering and self.cycle is not None and not self.cycle.response_complete
                 and not self.cycle.more_body and self._in_head and not self._head_bytes):
             self.cycle.keep_alive = False
             return True
         return None
 
     def data_received(self, data: bytes) -> None:
+        if self.transport.lingering:
+            return                  # what a client sends after the answer is dropped
         self._head_done, began_in_head = False, self._in_head
         if began_in_head and (self.cycle is None or self.cycle.response_complete):
             self._start_head_timer()          # a head begins (its timer runs from here)

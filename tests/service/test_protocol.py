@@ -53,9 +53,9 @@ def _served(monkeypatch, **changes):
     config.load()
     state = ServerState()
 
-    def connect():
+    def connect(transport=None):
         protocol = ServiceProtocol(config, state, {})
-        transport = Transport()
+        transport = transport or Transport()
         protocol.connection_made(transport)
         return protocol, transport, state
 
@@ -255,3 +255,39 @@ def test_a_half_closed_connection_still_gets_its_answer(monkeypatch):
     assert kept is True and partial is None
     status, _headers, body = _answer(transport.written)
     assert (status, json.loads(body)["status"], transport.closed) == (200, "ok", True)
+
+
+def test_a_closed_connection_lingers_reading_what_the_client_still_sends(monkeypatch):
+    """After an answer that ends the connection (here a 413 to a declared body over the limit,
+    before the body), the write side is shut and what still arrives is dropped until LINGER_S:
+    closed at once, the kernel would reset the connection over the unread body, and a client
+    still sending it would lose the answer."""
+    from service import protocol as module
+
+    monkeypatch.setattr(module, "LINGER_S", 0.05)
+    _app, connect = _served(monkeypatch, max_body_bytes=1000)
+
+    class Shuttable(Transport):
+        def __init__(self) -> None:
+            super().__init__()
+            self.eof = False
+
+        def can_write_eof(self) -> bool:
+            return True
+
+        def write_eof(self) -> None:
+            self.eof = True
+
+    async def main():
+        protocol, transport, state = connect(Shuttable())
+        protocol.data_received(b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Type: application/json"
+                               b"\r\nContent-Length: 5000\r\n\r\n" + b" " * 1000)
+        await asyncio.gather(*state.tasks)
+        answered = (transport.written, transport.eof, transport.closed)
+        protocol.data_received(b" " * 4000)         # the rest of the body: dropped
+        await asyncio.sleep(0.2)
+        return answered, transport
+
+    (written, eof, closed), transport = asyncio.run(main())
+    assert _answer(written)[0] == 413 and eof and not closed
+    assert transport.written == written and transport.closed      # nothing more, then closed
