@@ -633,6 +633,9 @@ UNSTATED_RULES = {
     "must be positive and at most": "a limit override looser than the machine's own (its data "
                                     "file, chosen by `machine`)",
     "the bucket's rated": "a payload over twice the machine's bucket's rated soil mass",
+    "has zero length": "a levelling or digging path whose start and end are one point (digging: "
+                       "at depth 0) and whose bucket angle does not change: JSON Schema cannot "
+                       "compare two fields",
     "every segment must move": "two equal consecutive tip waypoints: JSON Schema cannot compare "
                                "an array's neighbouring items (uniqueItems would also forbid a "
                                "path that comes back to a point)",
