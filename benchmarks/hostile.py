@@ -443,6 +443,7 @@ def probe_loop(url: str, interval_s: float, posts: bool = False) -> None:
 
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    print("probing", file=sys.stderr, flush=True)      # (health_probe waits for this line)
     host, port = url.removeprefix("http://").split(":")
     connection, latencies, answers = None, [], []
     while not stop:
@@ -482,9 +483,11 @@ def health_probe(url: str, interval_s: float = 0.02, posts: list | None = None):
     process = subprocess.Popen([sys.executable, "-m", "benchmarks.hostile", "--probe", url,
                                 "--interval", str(interval_s)]
                                + (["--posts"] if posts is not None else []), cwd=ROOT,
-                               stdout=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     latencies: list[float] = []
-    time.sleep(0.5)                 # started and connected
+    # its imports take seconds on a loaded machine: a SIGTERM before its handler killed it
+    # without its latencies
+    process.stderr.readline()
     try:
         yield latencies
     finally:
