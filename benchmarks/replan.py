@@ -1,6 +1,7 @@
 """Replans, request to answer on a real uvicorn (issue 15), with where the time goes.
 
     python -m benchmarks.replan [--replans 10] [--sample-time 0.005] [--methods quintic,lspb]
+    python -m benchmarks.replan --cpu [--replans 10] [--methods ...]   # CPU time in process only
 
 A levelling plan's state at ``--replans`` samples (15 % to 85 % of it) is sent as the start of
 a new line to x = 0.8 m at the same height and bucket angle, for each method: a new path every
@@ -28,7 +29,7 @@ import time
 
 import numpy as np
 
-from application.answers import render
+from application.answers import plan_response, render
 from application.convert import plan_payload, plan_problem
 from application.schemas.plan import PlanRequest
 from planning.machine.catalog import MachineCatalog
@@ -163,14 +164,49 @@ def replan_table(replans: int, sample_time: float | None = None,
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
 
+def cpu_table(replans: int, sample_time: float | None = None, methods: tuple = METHODS,
+              runs: int = 5) -> None:
+    """Print each method's replan CPU time in this process, no server: the same bodies, each
+    timed ``runs`` times (``time.thread_time``, which other processes on the cores do not add
+    to), its fastest kept, the median over the bodies. For comparing trees on a loaded machine,
+    where wall times say little."""
+    settings = Settings.from_environment()
+    catalog = MachineCatalog(settings.models_dir)
+    print(f"load average {os.getloadavg()[0]:.1f} at the start\n")
+    print(f"| method | replans | CPU per replan, fastest of {runs}, median (ms) |")
+    print("| --- | --- | --- |")
+    for method in methods:
+        first = json.loads(plan_response(catalog, settings, PlanRequest.model_validate(
+            {"scenario": "paper-levelling", "method": method}), "json"))
+        bodies = replan_bodies(first, method, replans, sample_time)
+        stage_times(bodies[0][0], catalog, settings)        # warm
+        fastest = []
+        for data, _ in bodies:
+            times = []
+            for _ in range(runs):
+                started = time.thread_time()
+                stage_times(data, catalog, settings)
+                times.append(time.thread_time() - started)
+            fastest.append(min(times))
+        print(f"| {method} | {len(bodies)} | {statistics.median(fastest) * 1e3:.1f} |",
+              flush=True)
+    print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--replans", type=int, default=10)
     parser.add_argument("--sample-time", type=float, default=None,
                         help="s: the replans' sample_time (default: the API's, 5 ms)")
     parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--cpu", action="store_true",
+                        help="only the CPU time of each replan in this process (cpu_table)")
     arguments = parser.parse_args()
-    replan_table(arguments.replans, arguments.sample_time, tuple(arguments.methods.split(",")))
+    methods = tuple(arguments.methods.split(","))
+    if arguments.cpu:
+        cpu_table(arguments.replans, arguments.sample_time, methods)
+    else:
+        replan_table(arguments.replans, arguments.sample_time, methods)
 
 
 if __name__ == "__main__":
