@@ -101,7 +101,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"status": "ok"}
 
     @app.get("/readyz", operation_id="ready", tags=["operations"],
-             summary="Readiness: models loaded, every worker process alive and warmed up")
+             summary="Readiness: models loaded, the serving worker processes alive with their "
+                     "libraries loaded (their warm-up goes on between requests)")
     async def readyz(request: Request):
         ready = request.app.state.ready
         workers = request.app.state.executor.status()

@@ -181,8 +181,9 @@ class WorkerPool:
             worker.kill()
 
     def status(self) -> dict:
-        """Worker processes wanted, alive, being replaced or warmed, idle; ``ready`` when all
-        are up and warm."""
+        """Worker processes wanted, alive, being replaced or started, idle; ``ready`` when all
+        are up with their libraries loaded (a fresh worker warms up between requests after
+        that, ``worker.warm_between_tasks``)."""
         with self._lock:
             alive = sum(worker.alive() for worker in self._workers)
             renewing, started, idle = self._renewing, self._started, self._idle.qsize()
