@@ -16,11 +16,12 @@ def controller_of(spec) -> Controller:
         return Controller("none", None, spec.sample_time)
     base = GAIN_SETS[spec.gains]
     overrides = [getattr(spec, name) for name in JOINTS]
-    if not any(o.model_fields_set for o in overrides):
-        return Controller("pid", base, spec.sample_time)
-    gains = {key: tuple(getattr(o, key) if getattr(o, key) is not None else getattr(base, key)[j]
-                        for j, o in enumerate(overrides)) for key in ("kp", "ki", "kd", "n")}
-    return Controller("pid", PidGains(f"{base.name}+overrides", **gains), spec.sample_time)
+    if any(o.model_fields_set for o in overrides):
+        gains = {key: tuple(getattr(o, key) if getattr(o, key) is not None
+                            else getattr(base, key)[j] for j, o in enumerate(overrides))
+                 for key in ("kp", "ki", "kd", "n")}
+        base = PidGains(f"{base.name}+overrides", **gains)
+    return Controller("pid", base, spec.sample_time, spec.load_compensation)
 
 
 def soil_of(spec) -> Soil | None:

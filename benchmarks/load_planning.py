@@ -4,6 +4,7 @@ dynamic limits in TOPP-RA.
     python -m benchmarks.load_planning            # both tables
     python -m benchmarks.load_planning --speed    # only the planner timing
     python -m benchmarks.load_planning --stronger # only table 3
+    python -m benchmarks.load_planning --stronger --load-compensation   # the controller's
 
 Table 1, for `paper-digging` and a shallower cut (0.3 m deep, 2 m long, from x = 3.8 m), soils
 none / I / II / III and payloads 0 / 200 / 450 kg: each method's shortest duration with the
@@ -51,7 +52,7 @@ def _load(soil, payload) -> dict:
     return load
 
 
-def table(client) -> None:
+def table(client, compensation: bool = False) -> None:
     print("| path | soil | payload (kg) | method | T (s) | valve saturated | relief opened "
           "| tip peak error x / y (mm) | <= 10 mm |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
@@ -76,7 +77,9 @@ def table(client) -> None:
                                  else "") + " | | | | |")
                         break
                     duration = answer.json()["summary"]["duration"]
-                    simulated = {"plan": request, "payload": payload}
+                    simulated = {"plan": request, "payload": payload,
+                                 "controller": {"kind": "pid",
+                                                "load_compensation": compensation}}
                     if soil is not None:
                         simulated["soil"] = {"category": soil}
                     run = client.post("/simulate", json=simulated)
@@ -90,11 +93,13 @@ def table(client) -> None:
                           f"{'yes' if relief else 'no'} | {x:.1f} / {y:.1f} | {ok} |")
 
 
-def stronger_soil_table(client, factor: float = 1.3) -> None:
+def stronger_soil_table(client, factor: float = 1.3, compensation: bool = False) -> None:
     from planning.simulation.soil import SOILS
 
+    controller = {"kind": "pid", "load_compensation": compensation}
     print(f"| path | planned soil | payload (kg) | method | T (s) | valve saturated "
-          f"| relief opened | tip peak error x / y (mm), soil x {factor:g} | <= 30 mm |")
+          f"| relief opened | tip peak error x / y (mm), soil x {factor:g}"
+          f"{', load compensation' if compensation else ''} | <= 30 mm |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for label, path in PATHS.items():
         for soil in SOILS_CUT:
@@ -108,7 +113,8 @@ def stronger_soil_table(client, factor: float = 1.3) -> None:
                         break                       # infeasible for every method: table 1
                     duration = answer.json()["summary"]["duration"]
                     run = client.post("/simulate", json={"plan": request, "payload": payload,
-                                                         "soil": stronger})
+                                                         "soil": stronger,
+                                                         "controller": controller})
                     run.raise_for_status()
                     s = run.json()["summary"]
                     saturated = any(c["valve_saturated"] for c in s["cylinders"].values())
@@ -163,6 +169,8 @@ def main() -> None:
     parser.add_argument("--speed", action="store_true", help="only the planner timing")
     parser.add_argument("--stronger", action="store_true", help="only table 3")
     parser.add_argument("--calls", type=int, default=40, help="timed calls per case")
+    parser.add_argument("--load-compensation", action="store_true",
+                        help="simulate with the controller's load compensation on")
     args = parser.parse_args()
     if not args.stronger:
         speed(args.calls)
@@ -171,8 +179,8 @@ def main() -> None:
             update={"log_level": "warning"})))
         with client:
             if not args.stronger:
-                table(client)
-            stronger_soil_table(client)
+                table(client, args.load_compensation)
+            stronger_soil_table(client, compensation=args.load_compensation)
 
 
 if __name__ == "__main__":

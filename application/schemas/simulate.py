@@ -34,6 +34,12 @@ class PidControllerSpec(Schema):
     bucket: GainOverrides = Field(default_factory=GainOverrides, description="Bucket overrides.")
     sample_time: float = Field(0.005, ge=1e-3, le=0.05, description="Controller sample time Ts, "
                                                                      "s (the paper's 5 ms).")
+    load_compensation: bool = Field(
+        False, description="Valves follow the measured load too: each cylinder's net force from "
+                           "its chamber pressures and the planned force, each through a 0.1 s "
+                           "first-order filter, differ by what the plan did not know (a stronger "
+                           "soil, a heavier bucket), and the valve inverse is taken at the "
+                           "planned force plus that difference. Hydraulic actuator only.")
 
 
 class NoControllerSpec(Schema):
@@ -154,7 +160,8 @@ CylindersFigures = per_joint("CylindersFigures", CylinderFigures, "tracking figu
 
 
 class SimulationSummarySchema(Schema):
-    controller: str = Field(description="Controller kind and gain set used.")
+    controller: str = Field(description="Controller kind and gain set used (`pid:tuned`, `none`, "
+                                        "...; `+load_compensation` when it is on).")
     actuator: str = Field(description="Actuator model used.")
     cylinders: CylindersFigures = Field(description="Errors, peaks and flags of each cylinder.")
     tip_max_abs_error_x: float = Field(description="Largest |tip error| in x, m.")

@@ -163,6 +163,11 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
                              value=sample_time, limit=ctrl.sample_time)
     _validate(plan_joints, actuator, payload_kg, plant_step, ctrl.sample_time, hold_time,
               time_budget_s)
+    if ctrl.load_compensation and actuator != "hydraulic":
+        raise InvalidProblem("load compensation moves the valve inverse: it needs the "
+                             f"hydraulic actuator, not {actuator!r}",
+                             field="controller.load_compensation", value=True,
+                             limit=["hydraulic"])
     if planned_payload_kg is not None:
         _validate_payload(planned_payload_kg, "planned_payload_kg")
     soil = resolve_soil(soil)
@@ -250,14 +255,17 @@ def _closed_loop(machine, plant, reference, ctrl, hydraulic, state, substeps, h,
     count = reference.t.size
     out = (np.empty((count, STATE_SIZE)), np.empty((count, 3)), np.empty((count, 3)),
            np.zeros((count, 3), dtype=np.bool_))
-    memory = np.zeros((4, 3))       # per cylinder: integral, derivative, last error, blocked
+    # per cylinder: integral, derivative, last error, blocked; the filtered measured and
+    # planned forces of load compensation
+    memory = np.zeros((6, 3))
     gains = ctrl.gains
     table = (np.zeros((4, 3)) if gains is None
              else np.array([gains.kp, gains.ki, gains.kd, gains.n], dtype=float))
     cache, totals = new_cache(), np.zeros(TOTALS_SIZE)
     low = machine.joint_limits[:, 0] - MARGIN
     high = machine.joint_limits[:, 1] + MARGIN
-    arrays, limits = reference.arrays, machine.max_speeds.astype(float)
+    arrays = (*reference.arrays, np.array([ctrl.load_filter_share if hydraulic else 0.0]))
+    limits = machine.max_speeds.astype(float)
     # The budget bounds the simulation's work, not numba's one-time compile (or cache load) of
     # the kernel in a fresh process: a first chunk that compiled restarts the clock.
     compiling = not run_samples.signatures
@@ -307,7 +315,8 @@ def _result(machine, plant, reference, ctrl, actuator, payload_kg, soil, h, subs
     tip_actual = tip_pose(machine, q)
     tip_error = tip_desired - tip_actual
     simulated = float(reference.t[-1] - reference.t[0])
-    name = "none" if ctrl.kind == "none" else f"pid:{ctrl.gains.name}"
+    name = (("none" if ctrl.kind == "none" else f"pid:{ctrl.gains.name}")
+            + ("+load_compensation" if ctrl.load_compensation else ""))
     wall = time.perf_counter() - started
     summary = SimulationSummary(
         controller=name, gains=ctrl.gains, actuator=actuator, sample_time_s=ctrl.sample_time,

@@ -97,14 +97,36 @@ DEFAULT_GAINS = TUNED.name
 """The gains ``controller="pid"`` uses."""
 
 
+LOAD_FILTER_TIME = 0.1
+"""s: time constant of the first-order filter through which load compensation compares the
+measured force with the planned one: slower than the boom's ~4 Hz oil column, whose swings would
+otherwise reach the valve, and fast against a cut (1-3 s)."""
+
+
 @dataclass(frozen=True)
 class Controller:
     """What runs at each sample: ``kind`` "pid" (feedforward plus (22)) or "none" (feedforward
-    only), the ``gains`` of a "pid", and the sample time ``sample_time`` (s)."""
+    only), the ``gains`` of a "pid", and the sample time ``sample_time`` (s).
+
+    ``load_compensation`` (valves only): the valve inverse follows the measured load as well as
+    the planned one. Each cylinder's chamber pressure sensors give its net force A_A p_A - A_B
+    p_B; that force and the planned one, each through the same first-order filter
+    (``LOAD_FILTER_TIME``), differ by what the plan did not know (a stronger soil, a heavier
+    bucket, mass errors), and the slopes of the steady valve inverse through which the
+    feedforward and the PID's correction reach the spool are taken at the planned force plus
+    that difference (the open valve's squared speed is linear in the force): a load heavier than
+    planned opens the valve further at once, instead of waiting for the integrator. Off by
+    default (the recorded simulations and the tuned loops' margins are without it)."""
 
     kind: str
     gains: PidGains | None
     sample_time: float = DEFAULT_SAMPLE_TIME
+    load_compensation: bool = False
+
+    @property
+    def load_filter_share(self) -> float:
+        """The filter's step share per sample (0 without load compensation)."""
+        return min(self.sample_time / LOAD_FILTER_TIME, 1.0) if self.load_compensation else 0.0
 
     def __post_init__(self) -> None:
         if self.kind not in ("pid", "none"):

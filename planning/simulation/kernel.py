@@ -222,6 +222,23 @@ def spool_command(speed, extend_slope, retract_slope):
 
 
 @njit(cache=True)
+def load_compensated_slopes(extend_slope, retract_slope, excess, capacity_slope):
+    """The slopes ``s_+``, ``s_-`` (s/m) of the steady valve inverse, taken at the planned force,
+    moved to a force ``excess`` (N) higher: the open valve's squared speed is linear in the force
+    (``hydraulics.open_valve_speed_squared``, ``capacity_slope`` = K_v^2 / (A_A^3 + A_B^3), m^2 /
+    (s^2 N)), falling with it extending and rising retracting; infinite where the supply no
+    longer moves the rod that way."""
+    out = np.empty(2)
+    for i, (slope, sign) in enumerate(((extend_slope, -1.0), (retract_slope, 1.0))):
+        if not np.isfinite(slope):
+            out[i] = slope
+            continue
+        capacity = 1.0 / (slope * slope) + sign * capacity_slope * excess
+        out[i] = 1.0 / np.sqrt(capacity) if capacity > 0.0 else np.inf
+    return out[0], out[1]
+
+
+@njit(cache=True)
 def mass_and_bias(chain, q0, q1, q2, w0, w1, w2):
     """The chain's mass matrix (upper triangle m00, m01, m02, m11, m12, m22; kg m^2) and bias
     torques ``b = C(q, qd) qd + g(q)`` (N m) at angles ``q`` (rad) and rates ``w`` (rad/s), for
@@ -427,8 +444,11 @@ def run_samples(first, last, state, cache, totals, memory, pid, gains, ts, limit
     """Samples ``first`` to ``last`` (exclusive) of the closed loop: at each, the controller's
     command from the sampled rods (``pid_update`` then ``spool_command``, or the force loop),
     recorded with the state, then ``plant_steps`` to the next sample. Returns (next sample,
-    relief mask, diverged?)."""
-    desired, desired_velocity, hold_force, hold_mass, valve_velocity, slopes = reference
+    relief mask, diverged?). With load compensation (the reference's ``compensation`` > 0, the
+    filter's step share) the valve inverse's slopes are moved by the measured force's excess over
+    the planned one, both through the same first-order filter (memory rows 4 and 5)."""
+    (desired, desired_velocity, hold_force, hold_mass, valve_velocity, slopes, nominal,
+     compensation) = reference
     count = states.shape[0]
     command = np.zeros(3)
     relief = 0
@@ -446,8 +466,18 @@ def run_samples(first, last, state, cache, totals, memory, pid, gains, ts, limit
                     k == 0)
                 memory[2, j] = desired[k, j] - rod
             if hydraulic:
+                extend_slope, retract_slope = slopes[k, j, 0], slopes[k, j, 1]
+                if compensation[0] > 0.0:
+                    measured = nominal[j, 0] * state[6 + 2 * j] - nominal[j, 1] * state[7 + 2 * j]
+                    planned = hold_force[max(k - 1, 0), j]
+                    if k == 0:
+                        memory[4, j], memory[5, j] = measured, planned
+                    memory[4, j] += compensation[0] * (measured - memory[4, j])
+                    memory[5, j] += compensation[0] * (planned - memory[5, j])
+                    extend_slope, retract_slope = load_compensated_slopes(
+                        extend_slope, retract_slope, memory[4, j] - memory[5, j], nominal[j, 2])
                 command[j], memory[3, j] = spool_command(valve_velocity[k, j] + correction,
-                                                         slopes[k, j, 0], slopes[k, j, 1])
+                                                         extend_slope, retract_slope)
                 saturated[k, j] = memory[3, j] != 0.0
             else:
                 command[j] = hold_force[k, j] + hold_mass[k, j] * bandwidth * (

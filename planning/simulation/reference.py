@@ -105,18 +105,24 @@ class Reference:
     valve_velocity: np.ndarray | None = None
     valve_slope: np.ndarray | None = None
     planned_pressure: np.ndarray | None = None
+    nominal_valves: np.ndarray | None = None
+    """(3, 3) per cylinder the controller's piston and annulus areas (m^2) and the slope of the
+    open valve's squared speed in the force, K_v^2 / (A_A^3 + A_B^3) (m^2/(s^2 N)): what load
+    compensation reads the measured force and moves the valve inverse with (valves only)."""
 
     @property
     def arrays(self) -> tuple[np.ndarray, ...]:
         """What the compiled loop reads per sample: desired displacement and velocity, hold
-        force and mass, valve velocity and slopes ((K, 3, 2); zeros for the force actuator)."""
+        force and mass, valve velocity and slopes ((K, 3, 2); zeros for the force actuator), and
+        the nominal valves (``nominal_valves``; zeros for the force actuator)."""
         valve_velocity = (np.zeros_like(self.hold_force) if self.valve_velocity is None
                           else self.valve_velocity)
         slope = (np.zeros(self.hold_force.shape + (2,)) if self.valve_slope is None
                  else self.valve_slope)
+        nominal = np.zeros((3, 3)) if self.nominal_valves is None else self.nominal_valves
         return tuple(np.ascontiguousarray(a, dtype=float) for a in (
             self.displacement, self.velocity, self.hold_force, self.hold_mass, valve_velocity,
-            slope))
+            slope, nominal))
 
 
 def controller_times(plan: JointTrajectory, sample_time: float, hold_time: float) -> np.ndarray:
@@ -192,5 +198,9 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
         valve_velocity = np.where(command == 0, 0.0,
                                   np.where(np.isfinite(branch), command / branch,
                                            np.copysign(np.inf, command)))
+    nominal = np.array([[c.piston_area, c.annulus_area,
+                         c.valve_gain**2 / (c.piston_area**3 + c.annulus_area**3)]
+                        for c in cylinders])
     return Reference(t, q, qd, displacement, velocity, hold_velocity, hold_force,
-                     np.zeros_like(hold_force), command, valve_velocity, slope, pressure)
+                     np.zeros_like(hold_force), command, valve_velocity, slope, pressure,
+                     nominal)

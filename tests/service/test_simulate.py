@@ -90,6 +90,10 @@ def test_gain_sets_and_overrides_are_used(client):
     assert "overrides" in tuned["summary"]["controller"]
     force = simulate(client, actuator="force", controller={"kind": "none"})
     assert force["summary"]["actuator"] == "force"
+    compensated = simulate(client, controller={"kind": "pid", "load_compensation": True})
+    assert compensated["summary"]["controller"] == "pid:tuned+load_compensation"
+    assert compensated["cylinders"]["boom"]["command"] != simulate(client)["cylinders"]["boom"][
+        "command"]
 
 
 @pytest.mark.parametrize("body, status, field", [
@@ -100,6 +104,8 @@ def test_gain_sets_and_overrides_are_used(client):
     ({"payload": -1}, 422, "payload"),
     ({"plant_step": 0.01}, 422, "plant_step"),
     ({"supply": "accumulator"}, 422, "supply"),
+    ({"actuator": "force", "controller": {"kind": "pid", "load_compensation": True}}, 422,
+     "controller.load_compensation"),
     ({"controller": {"kind": "pid", "boom": {"n": 500.0}}}, 422, "controller.n.boom"),
     ({"plan": {"scenario": "paper-digging", "duration": 0.2}}, 422, "duration"),
     ({"plan": {"scenario": "nope"}}, 404, "scenario"),
