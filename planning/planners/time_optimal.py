@@ -53,6 +53,12 @@ END_GRADING = 0.9
 costs most time, is (1 - END_GRADING) of the mean; (1 + END_GRADING) in the middle."""
 REFINEMENTS = 4
 """Rounds of local grid refinement where the exact peak search finds an overshoot."""
+DYNAMIC_REFINE_ABOVE = 1e-3
+"""Relative excess of the duration a dynamic limit asks for on the dense check over the law's,
+above which the grid is refined there (a narrow notch in the outlet chamber's limit was crossed
+between the rows' points by 7 % of the duration; one round clears it). Below it the plan's
+uniform stretch costs less than a solve: the residual at a notch stays about 1e-4 however fine
+the grid, as the law presses into it."""
 
 
 
@@ -362,7 +368,7 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
                                    dense_times(law))
         breached = ratio.max() > 1.0
         if dynamic is not None:
-            dynamic_over = dynamic.over(grid, law.duration * (1.0 + TOPPRA_MARGIN))
+            dynamic_over = dynamic.over(grid, law.duration * (1.0 + DYNAMIC_REFINE_ABOVE))
             breached |= bool(dynamic_over.any())
             over |= dynamic_over
         if not breached or refinements == REFINEMENTS:
