@@ -94,12 +94,13 @@ class FrozenRows:
         s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
         stacked = self.rows_at(np.concatenate([s, np.minimum(s + SLOPE_STEP, 1.0),
                                                np.maximum(s - SLOPE_STEP, 0.0)]))
-        # each row divided by the length of its normal (a, b) at its own s: a row may be
-        # multiplied by any positive function of s, and this one keeps its coefficients smooth
-        # where a limit's character changes (the outlet tangent's slope grows 1000-fold within
-        # 0.02 of s near its zero-speed load), so that the first-order rows follow the points
-        norm = np.hypot(stacked.a, stacked.b)
-        norm = np.where(norm > 0, norm, 1.0)
+        # each row divided by the length of its normal (a, b) at the point's s (one factor per
+        # point and row, so the slopes are the row's own): Ipopt then sees each row's slack as a
+        # distance in the (u, x) plane, and the scale floor below no longer shrinks the rows of
+        # a limit whose raw coefficients span a thousandfold along the path (the outlet
+        # tangent's near its zero-speed load), which Ipopt held only to its absolute tolerance
+        norm = np.hypot(*(np.split(part, 3)[0] for part in (stacked.a, stacked.b)))
+        norm = np.tile(np.where(norm > 0, norm, 1.0), (3, 1))
         a, b, bound = (np.split(part / norm, 3)
                        for part in (stacked.a, stacked.b, stacked.bound))
         largest = np.max(np.abs(bound[0]), axis=0, keepdims=True)
@@ -118,8 +119,8 @@ class FrozenRows:
 
         values = np.stack([a[0], b[0], bound[0], slope(a), slope(b), slope(bound)])
         # nearness as the iterate's distance to each row in the (u, x) plane (the normals are
-        # unit vectors): relative to the bound, a row whose bound is small (the outlet
-        # tangent's near its zero-speed load) looked far while it was about to bind
+        # unit vectors at the point): relative to the bound, a row whose bound is small (the
+        # outlet tangent's near its zero-speed load) looked far while it was about to bind
         nearness = (values[0] * np.asarray(u)[:, None] + values[1] * np.asarray(x)[:, None]
                     - values[2])
         values = values / scale
