@@ -2,7 +2,9 @@
 
 The linkage equations (``linkage.py``) and the tip inverse kinematics (``tip.py``) are written
 once; evaluated on a ``Jet`` seeded with ``Jet.variable(x)`` they return the value with its exact
-first, second and (unless ``order=2``) third derivatives with respect to ``x``, vectorised over
+first, second and (unless ``order=2``) third derivatives with respect to ``x`` (and with
+``order=4`` the fourth too: what the exact search of a rod jerk's peak needs, its slope the rod
+snap), vectorised over
 arrays. CasADi's symbolic AD of the same equations gives the same numbers (the tests compare them)
 but is about ten times slower for plan-sized batches, so numerical work uses jets and the
 optimisers use CasADi.
@@ -38,16 +40,18 @@ def _packed_pair(u: "Jet", w) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 class Jet:
-    """A value ``v`` with derivatives ``d1``, ``d2``, ``d3`` with respect to one scalar variable.
+    """A value ``v`` with derivatives ``d1``, ``d2``, ``d3`` (and ``d4``) with respect to one
+    scalar variable.
 
-    ``d3`` is None in a second-order jet; every result is then second order too.
+    ``d3`` is None in a second-order jet, ``d4`` in a second- or third-order one; every result
+    is then of the lowest order of its operands. A fourth-order jet is never packed.
     """
 
-    __slots__ = ("_v", "_d1", "_d2", "_d3", "_packed")
+    __slots__ = ("_v", "_d1", "_d2", "_d3", "_d4", "_packed")
     __array_ufunc__ = None  # make numpy defer `array * jet` to Jet.__rmul__
 
-    def __init__(self, v, d1, d2, d3=None) -> None:
-        self._v, self._d1, self._d2, self._d3 = v, d1, d2, d3
+    def __init__(self, v, d1, d2, d3=None, d4=None) -> None:
+        self._v, self._d1, self._d2, self._d3, self._d4 = v, d1, d2, d3, d4
         self._packed = None
 
     # The parts: a packed jet's rows, else the values given.
@@ -56,22 +60,24 @@ class Jet:
     d2 = property(lambda self: self._d2 if self._packed is None else self._packed[2])
     d3 = property(lambda self: self._d3 if self._packed is None else
                   (self._packed[3] if self._packed.shape[0] > 3 else None))
+    d4 = property(lambda self: self._d4 if self._packed is None else None)
 
     @classmethod
     def variable(cls, x, order: int = 3) -> "Jet":
-        """The independent variable x: dx/dx = 1, higher derivatives 0. ``order`` 2 or 3."""
+        """The independent variable x: dx/dx = 1, higher derivatives 0. ``order`` 2, 3 or 4."""
         x = np.asarray(x, dtype=float)
-        if x.ndim == 1:
+        if x.ndim == 1 and order <= 3:
             packed = np.zeros((4 if order >= 3 else 3, x.size))
             packed[0], packed[1] = x, 1.0
             return _packed(packed)
         zeros = np.zeros_like(x)
-        return cls(x, np.ones_like(x), zeros, zeros if order >= 3 else None)
+        return cls(x, np.ones_like(x), zeros, zeros if order >= 3 else None,
+                   zeros if order >= 4 else None)
 
     @staticmethod
     def lift(value) -> "Jet":
         """``value`` as a Jet: constants have zero derivatives."""
-        return value if isinstance(value, Jet) else Jet(value, 0.0, 0.0, 0.0)
+        return value if isinstance(value, Jet) else Jet(value, 0.0, 0.0, 0.0, 0.0)
 
     def _sum(self, other, sign: float):
         """self + sign other on packed arrays, or None when they are not both packed alike."""
@@ -99,25 +105,27 @@ class Jet:
         if packed is not None:
             return packed
         if not isinstance(other, Jet):
-            return Jet(self.v + other, self.d1, self.d2, self.d3)
+            return Jet(self.v + other, self.d1, self.d2, self.d3, self.d4)
         return Jet(self.v + other.v, self.d1 + other.d1, self.d2 + other.d2,
-                   _third(self, other, lambda: self.d3 + other.d3))
+                   _third(self, other, lambda: self.d3 + other.d3),
+                   _fourth(self, other, lambda: self.d4 + other.d4))
 
     __radd__ = __add__
 
     def __neg__(self):
         if self._packed is not None:
             return _packed(-self._packed)
-        return Jet(-self.v, -self.d1, -self.d2, None if self.d3 is None else -self.d3)
+        return Jet(-self.v, -self.d1, -self.d2, _negated(self.d3), _negated(self.d4))
 
     def __sub__(self, other):
         packed = self._sum(other, -1.0)
         if packed is not None:
             return packed
         if not isinstance(other, Jet):
-            return Jet(self.v - other, self.d1, self.d2, self.d3)
+            return Jet(self.v - other, self.d1, self.d2, self.d3, self.d4)
         return Jet(self.v - other.v, self.d1 - other.d1, self.d2 - other.d2,
-                   _third(self, other, lambda: self.d3 - other.d3))
+                   _third(self, other, lambda: self.d3 - other.d3),
+                   _fourth(self, other, lambda: self.d4 - other.d4))
 
     def __rsub__(self, other):
         a = self._packed
@@ -125,7 +133,8 @@ class Jet:
             packed = -a
             packed[0] = other - a[0]
             return _packed(packed)
-        return Jet(other - self.v, -self.d1, -self.d2, None if self.d3 is None else -self.d3)
+        return Jet(other - self.v, -self.d1, -self.d2, _negated(self.d3),
+                   _negated(self.d4))
 
     def __mul__(self, other):
         a = self._packed
@@ -137,13 +146,16 @@ class Jet:
                 return _packed(kernels.multiply(*pair))
         if not isinstance(other, Jet):
             return Jet(self.v * other, self.d1 * other, self.d2 * other,
-                       None if self.d3 is None else self.d3 * other)
+                       None if self.d3 is None else self.d3 * other,
+                       None if self.d4 is None else self.d4 * other)
         u, w = self, other
         return Jet(u.v * w.v,
                    u.d1 * w.v + u.v * w.d1,
                    u.d2 * w.v + 2.0 * u.d1 * w.d1 + u.v * w.d2,
                    _third(u, w, lambda: u.d3 * w.v + 3.0 * (u.d2 * w.d1 + u.d1 * w.d2)
-                          + u.v * w.d3))
+                          + u.v * w.d3),
+                   _fourth(u, w, lambda: u.d4 * w.v + 4.0 * (u.d3 * w.d1 + u.d1 * w.d3)
+                           + 6.0 * u.d2 * w.d2 + u.v * w.d4))
 
     __rmul__ = __mul__
 
@@ -157,8 +169,11 @@ class Jet:
         q = u.v / w.v
         q1 = (u.d1 - q * w.d1) / w.v
         q2 = (u.d2 - 2.0 * q1 * w.d1 - q * w.d2) / w.v
-        return Jet(q, q1, q2,
-                   _third(u, w, lambda: (u.d3 - 3.0 * (q2 * w.d1 + q1 * w.d2) - q * w.d3) / w.v))
+        q3 = _third(u, w, lambda: (u.d3 - 3.0 * (q2 * w.d1 + q1 * w.d2) - q * w.d3) / w.v)
+        # (q w)^(4) = u^(4): Leibniz's rule solved for q^(4)
+        q4 = None if q3 is None else _fourth(u, w, lambda: (
+            u.d4 - 4.0 * (q3 * w.d1 + q1 * w.d3) - 6.0 * q2 * w.d2 - q * w.d4) / w.v)
+        return Jet(q, q1, q2, q3, q4)
 
     def __rtruediv__(self, other):
         if self._packed is not None and _scalar(other):    # the constant as a packed jet
@@ -167,12 +182,17 @@ class Jet:
             return _packed(kernels.divide(constant, self._packed))
         return Jet.lift(other) / self
 
-    def apply(self, f, df, ddf, dddf=None) -> "Jet":
+    def apply(self, f, df, ddf, dddf=None, ddddf=None) -> "Jet":
         """f(self) by the chain rule (Faa di Bruno), given f and its derivatives at the value."""
         u1, u2 = self.d1, self.d2
         third = None if self.d3 is None else (dddf * u1 * u1 * u1 + 3.0 * ddf * u1 * u2
                                               + df * self.d3)
-        return Jet(f, df * u1, ddf * u1 * u1 + df * u2, third)
+        fourth = None
+        if third is not None and self.d4 is not None:
+            u3 = self.d3
+            fourth = (ddddf * u1 * u1 * u1 * u1 + 6.0 * dddf * u1 * u1 * u2
+                      + ddf * (3.0 * u2 * u2 + 4.0 * u1 * u3) + df * self.d4)
+        return Jet(f, df * u1, ddf * u1 * u1 + df * u2, third, fourth)
 
 
 def _packed(packed: np.ndarray) -> Jet:
@@ -190,6 +210,16 @@ def _third(a: Jet, b: Jet, compute):
     return None if a.d3 is None or b.d3 is None else compute()
 
 
+def _fourth(a: Jet, b: Jet, compute):
+    """The fourth derivative of a binary result: None unless both operands are fourth order."""
+    return None if a.d4 is None or b.d4 is None else compute()
+
+
+def _negated(derivative):
+    """-``derivative``, or None for a derivative the jet does not carry."""
+    return None if derivative is None else -derivative
+
+
 class JetOps:
     """The backend functions of ``backend.py`` on jets (constants are lifted)."""
 
@@ -201,7 +231,8 @@ class JetOps:
         root = np.sqrt(x.v)
         d1 = 0.5 / root
         d2 = -0.5 * d1 / x.v
-        return x.apply(root, d1, d2, None if x.d3 is None else -1.5 * d2 / x.v)
+        d3 = None if x.d3 is None else -1.5 * d2 / x.v
+        return x.apply(root, d1, d2, d3, None if x.d4 is None else -2.5 * d3 / x.v)
 
     @staticmethod
     def sin(x) -> Jet:
@@ -210,7 +241,7 @@ class JetOps:
             v = x._packed[0]
             return _packed(kernels.sine(x._packed, np.sin(v), np.cos(v)))
         s, c = np.sin(x.v), np.cos(x.v)
-        return x.apply(s, c, -s, -c)
+        return x.apply(s, c, -s, -c, s)
 
     @staticmethod
     def cos(x) -> Jet:
@@ -219,7 +250,7 @@ class JetOps:
             v = x._packed[0]
             return _packed(kernels.cosine(x._packed, np.sin(v), np.cos(v)))
         s, c = np.sin(x.v), np.cos(x.v)
-        return x.apply(c, -s, -c, s)
+        return x.apply(c, -s, -c, s, c)
 
     @staticmethod
     def arccos(x) -> Jet:
@@ -230,11 +261,13 @@ class JetOps:
         w = 1.0 - u * u
         d1 = -1.0 / np.sqrt(w)
         d3 = None if x.d3 is None else d1 * (1.0 + 2.0 * u * u) / (w * w)
-        return x.apply(np.arccos(u), d1, d1 * u / w, d3)
+        d4 = None if x.d4 is None else d1 * u * (9.0 + 6.0 * u * u) / (w * w * w)
+        return x.apply(np.arccos(u), d1, d1 * u / w, d3, d4)
 
     @staticmethod
     def atan2(y, x) -> Jet:
-        """atan2(y, x): with r = x^2 + y^2 and n = x y' - y x', the derivative is n / r."""
+        """atan2(y, x): with r = x^2 + y^2 and n = x y' - y x', the derivative is n / r (each
+        higher one from r theta' = n differentiated by Leibniz's rule)."""
         y, x = Jet.lift(y), Jet.lift(x)
         pair = _packed_pair(y, x)
         if pair is not None:
@@ -250,4 +283,9 @@ class JetOps:
             r2 = 2.0 * (x.d1 * x.d1 + x.v * x.d2 + y.d1 * y.d1 + y.v * y.d2)
             n2 = x.d1 * y.d2 + x.v * y.d3 - y.d1 * x.d2 - y.v * x.d3
             d3 = (n2 - 2.0 * d2 * r1 - d1 * r2) / r
-        return Jet(np.arctan2(y.v, x.v), d1, d2, d3)
+        d4 = None
+        if d3 is not None and x.d4 is not None and y.d4 is not None:
+            r3 = 2.0 * (3.0 * (x.d1 * x.d2 + y.d1 * y.d2) + x.v * x.d3 + y.v * y.d3)
+            n3 = 2.0 * (x.d1 * y.d3 - y.d1 * x.d3) + x.v * y.d4 - y.v * x.d4
+            d4 = (n3 - 3.0 * (d3 * r1 + d2 * r2) - d1 * r3) / r
+        return Jet(np.arctan2(y.v, x.v), d1, d2, d3, d4)

@@ -54,7 +54,8 @@ class JointPathOfS(Protocol):
 
     def derivatives(self, s, order: int = 3) -> tuple[np.ndarray, ...]:
         """(q, dq/ds, d2q/ds2, d3q/ds3) at (N,) values of s: (N, 3) arrays (rad, rad per unit
-        s...); with ``order`` 2 the last may be None (not computed)."""
+        s...); with ``order`` 2 the last may be None (not computed); with ``order`` 4, d4q/ds4
+        after them."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,7 +71,8 @@ class StraightJointPath:
         s = np.asarray(s, dtype=float)[:, None]
         delta = np.asarray(self.end) - np.asarray(self.start)
         zeros = np.zeros((s.shape[0], 3))
-        return np.asarray(self.start) + s * delta, np.broadcast_to(delta, zeros.shape), zeros, zeros
+        return ((np.asarray(self.start) + s * delta, np.broadcast_to(delta, zeros.shape), zeros,
+                 zeros) + ((zeros,) if order >= 4 else ()))
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,7 +98,7 @@ class JointSplinePath:
 
     def derivatives(self, s, order: int = 3):
         s = np.asarray(s, dtype=float)
-        return tuple(self._spline(s, k) for k in range(4))
+        return tuple(self._spline(s, k) for k in range(max(order, 3) + 1))
 
 
 def _shaped(value, shape):
@@ -132,7 +134,7 @@ class TipFollowingPath:
 
     def derivatives(self, s, order: int = 3):
         jets = inverse_kinematics(self.machine, *self.tip_path.pose(Jet.variable(s, order)))
-        names = ("v", "d1", "d2", "d3") if order >= 3 else ("v", "d1", "d2")
+        names = ("v", "d1", "d2", "d3", "d4")[:order + 1]
         shape = np.shape(s)
         parts = [np.stack([_shaped(getattr(jet, name), shape) for jet in jets], axis=-1)
                  for name in names]

@@ -95,7 +95,7 @@ class SplinePath:
         spline = self._spline
         if isinstance(s, Jet):
             parts = [spline(s.v, order) if order <= spline.k else np.zeros(s.v.shape + (3,))
-                     for order in range(4)]
+                     for order in range(4 if s.d4 is None else 5)]
             columns = [s.apply(*(part[..., k] for part in parts)) for k in range(3)]
             return tuple(columns)
         if type(s).__module__.startswith("casadi"):

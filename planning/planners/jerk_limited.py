@@ -4,13 +4,14 @@ TOPP-RA's plans switch the rod accelerations in steps (infinite jerk), which a v
 cylinder cannot follow and which excites the oil column. Here each segment's time law s(t) has
 constant s''' on N intervals and least duration under |rod jerk| <= ``max_jerk`` as well
 (``planning.optimisation.jerk_limited``: CasADi and Ipopt, one solver built per interval count
-for every path). The law is then re-checked on the exact path, on a dense grid and both sides of
-every knot: from rest it is stretched uniformly by the exact factor that brings every peak within
-its limit (rates ~ 1/T, accelerations ~ 1/T^2, jerks ~ 1/T^3); from a moving state, where a
-stretch would change the boundary rates, it is solved again with a wider margin. Pump flow is
-met the same way (not a row of the NLP). A planned load's dynamic limits (cylinder force, valve
-capacity) are rows of the NLP, from ``planning.constraints`` (``frozen_rows``), and re-checked
-exactly on the dense grid like the others.
+for every path). The law is then re-checked on the exact path by its exact peaks
+(``peaks.motion_peaks``, the rod jerk's by a root of the rod snap between the knots and each
+side of every knot, where the jerk jumps): from rest it is stretched uniformly by the exact
+factor that brings every peak within its limit (rates ~ 1/T, accelerations ~ 1/T^2, jerks ~
+1/T^3); from a moving state, where a stretch would change the boundary rates, it is solved again
+with a wider margin. Pump flow is met the same way (not a row of the NLP). A planned load's
+dynamic limits (cylinder force, valve capacity) are rows of the NLP, from
+``planning.constraints`` (``frozen_rows``), and re-checked on the law's dense grid.
 
 A moving start or end (joint or rod rates, and a start jerk) becomes path rates
 (``boundary.path_rates``): the plan then starts in exactly that state, a replan from a previous
@@ -43,8 +44,6 @@ from planning.planners.sampling import rate_ratios, shortest_by_scaling
 NAME = "jerk_limited"
 MARGIN = 5e-3
 """Relative margin of the NLP's rows: they hold 99.5 % of each limit at knots and midpoints."""
-DENSE_PER_INTERVAL = 32
-"""Points per interval of the re-check on the exact path (plus both sides of every knot)."""
 ACCEPTED = 1.0 + 1e-9
 """Largest peak / limit returned."""
 RESOLVES = 4
@@ -64,6 +63,11 @@ class CubicTimeLaw:
         return tuple(column[:, 0] * self.duration**k
                      for k, column in enumerate(self.law.evaluate(t)))
 
+    def unit_snap(self, tau):
+        """d^4 s / dtau^4: 0, d^3 s / dtau^3 is constant between the knots (where the peak search of the
+        rod jerk takes each side's own)."""
+        return np.zeros(np.shape(tau))
+
 
 def _series(machine, path):
     """The path's rod coefficient series, kept with a prepared path (presets and repeated
@@ -72,37 +76,11 @@ def _series(machine, path):
     return derived(path, "rod series", lambda: RodSeries.of(machine, path))
 
 
-def _rod_motion(problem: PlanProblem, path, law, t) -> tuple[np.ndarray, ...]:
-    """Rod velocity, acceleration, jerk (N, 3) at times t of ``law`` on the exact path."""
-    from planning.optimisation.jerk_limited import rod_path_derivatives
-
-    s, sd, sdd, sddd = (c[:, :1] for c in law.evaluate(t))
-    _length, c1, c2, c3 = rod_path_derivatives(problem.machine, path, s[:, 0])
-    return c1 * sd, c2 * sd**2 + c1 * sdd, c3 * sd**3 + 3.0 * c2 * sd * sdd + c1 * sddd
-
-
-def _check_times(law) -> np.ndarray:
-    knots = law.knots
-    return np.unique(np.concatenate([law.dense_times(DENSE_PER_INTERVAL),
-                                     np.nextafter(knots[1:], 0.0)]))
-
-
-REFINE_POINTS = 201
-"""Points between the neighbours of each grid maximum where a peak is looked for again: a
-smooth peak is then found to about (grid step / 200)^2 of its curvature."""
-
-
-def dense_peaks(problem: PlanProblem, path, law) -> CylinderPeaks:
-    """Rod peaks of a ``PiecewiseCubic`` time law on the exact path: speeds, accelerations and
-    pump flow exactly (``unit_peaks``), the rod jerk on a dense grid and both sides of every
-    knot (where it jumps), then again finely between the neighbours of every grid maximum."""
-    t = _check_times(law)
-    jerk = np.abs(_rod_motion(problem, path, law, t)[2])
-    fine = [np.linspace(t[max(i - 1, 0)], t[min(i + 1, t.size - 1)], REFINE_POINTS)
-            for i in sorted({int(i) for i in np.argmax(jerk, axis=0)})]
-    more = np.abs(_rod_motion(problem, path, law, np.concatenate(fine))[2])
-    exact = unit_peaks(problem, path, CubicTimeLaw(law)).scaled(law.duration)
-    return replace(exact, jerk=np.maximum(jerk.max(axis=0), more.max(axis=0)))
+def exact_peaks(problem: PlanProblem, path, law) -> CylinderPeaks:
+    """Rod peaks of a ``PiecewiseCubic`` time law on the exact path, the rod jerk with them,
+    all found exactly (``unit_peaks`` with the jerk: each side of every knot, where the jerk
+    jumps, and a root of the rod snap between)."""
+    return unit_peaks(problem, path, CubicTimeLaw(law), jerk=True).scaled(law.duration)
 
 
 def _ratios(peaks: CylinderPeaks, limits) -> tuple[float, float, float, str]:
@@ -189,7 +167,7 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
                                f"status {solution.status} after {solution.iterations} "
                                "iterations", field="method", value=NAME)
         law = solution.law
-        peaks = dense_peaks(problem, path, law)
+        peaks = exact_peaks(problem, path, law)
         rate, acceleration, jerk, reason = _ratios(peaks, problem.limits)
         law_shape = CubicTimeLaw(law)
         dynamic = load_stretch(problem, path, law_shape, coefficients,
@@ -260,21 +238,18 @@ def plan(problem: PlanProblem) -> PlanResult:
                              f"jerk-limited plan from this state lasts {sum(fastest):.4f} s",
                              field="duration", value=problem.duration, limit=sum(fastest))
         shares = [problem.duration * d / sum(fastest) for d in fastest]
-    segments, jerk_peaks, reports = [], [], []
+    segments, reports = [], []
     for (path, tip_path), boundary, share in zip(paths, boundaries, shares):
         law, peaks, report = _segment(problem, path, tip_path, boundary, share, deadline)
         shape = CubicTimeLaw(law)
         segments.append(Segment(path, shape, law.duration, peaks.scaled(1.0 / law.duration),
                                 tip_path))
-        jerk_peaks.append(peaks)
         reports.append(JerkSolverReport(**report, duration=law.duration))
     if moving:      # the segments last their final durations already: no stretch
         problem = replace(problem, duration=None)
     result = plan_segments(problem, NAME, segments, PlanDiagnostics(solver=tuple(reports)))
-    stretch = result.duration / sum(seg.shortest for seg in segments)
     shortest = sum(fastest) if shares[0] is not None else result.shortest_duration
-    # The summary's peaks are the returned motion's exact ones (``plan_segments``); the dense
-    # grid's add only the rod jerk, which those do not hold.
-    jerk = CylinderPeaks.worst([p.scaled(stretch) for p in jerk_peaks]).jerk
-    return replace(result, peaks=replace(result.peaks, jerk=jerk), shortest_duration=shortest)
+    # the summary's peaks, the rod jerk's too, are the returned motion's exact ones: each
+    # segment's at 1 s scaled to its duration (``plan_segments``)
+    return replace(result, shortest_duration=shortest)
 

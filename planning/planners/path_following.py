@@ -139,6 +139,21 @@ class SegmentMotion:
         """The joint motion at times ``t`` (s from the segment's start)."""
         return JointStates(*_motion(self.path, self.law, self.duration, t)[1])
 
+    def with_snap(self, t) -> tuple[np.ndarray, ...]:
+        """(q and its first four time derivatives, rad ... rad/s^4) at times ``t`` (s from the segment's start),
+        for a law that gives its fourth derivative (``law.unit_snap``), by the chain rule on
+        the path's fourth-order derivatives."""
+        tau = np.clip(np.asarray(t) / self.duration, 0.0, 1.0)
+        T = self.duration
+        s, s1, s2, s3 = self.law.unit(tau)
+        sd, sdd, sddd = (s1 / T)[:, None], (s2 / T**2)[:, None], (s3 / T**3)[:, None]
+        sdddd = (self.law.unit_snap(tau) / T**4)[:, None]
+        q, qs, qss, qsss, qssss = self.path.derivatives(s, order=4)
+        return (q, qs * sd, qss * sd**2 + qs * sdd,
+                qsss * sd**3 + 3.0 * qss * sd * sdd + qs * sddd,
+                qssss * sd**4 + 6.0 * qsss * sd**2 * sdd
+                + qss * (3.0 * sdd**2 + 4.0 * sd * sddd) + qs * sdddd)
+
     def path_rates(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(s, s' (1/s), s'' (1/s^2)) at times ``t`` (s from the segment's start)."""
         s, s1, s2, _ = self.law.unit(np.clip(np.asarray(t) / self.duration, 0.0, 1.0))
@@ -168,23 +183,26 @@ def dense_times(law) -> np.ndarray:
 
 
 def law_peaks(problem: PlanProblem, path: JointPathOfS, law, floor=None, points=None,
-              steps: int = 2) -> Peaks:
-    """The exact maxima of the 13 rod signals (``peaks.rod_signals``) of a segment stretched to
-    1 s: the exact peak search of its motion (``peaks.motion_peaks``), smooth between the law's
-    switch times. ``floor`` (13,): also refine every local maximum that could reach it.
-    ``points`` per piece of the law; by default enough for ``DENSE_POINTS`` over the segment and
+              steps: int = 2, jerk: bool = False) -> Peaks:
+    """The exact maxima of the 13 rod signals (``peaks.rod_signals``; 19 with ``jerk``, the rod
+    jerk, for a law that gives its fourth derivative) of a segment stretched to 1 s: the exact
+    peak search of its motion (``peaks.motion_peaks``), smooth between the law's switch times.
+    ``floor`` (13,): also refine every local maximum that could reach it. ``points`` per piece
+    of the law; by default enough for ``DENSE_POINTS`` over the segment and
     ``PATH_POINTS_PER_INTERVAL`` per smooth interval of the path."""
     switches = np.asarray(law.switch_times, dtype=float)
     if points is None:
         wanted = max(DENSE_POINTS, PATH_POINTS_PER_INTERVAL * path_intervals(path))
         points = max(MIN_POINTS_PER_PIECE, -(-wanted // (switches.size + 1)))
     motion = PlanMotion.of_piece(SegmentMotion(path, law, 1.0), 1.0, switches)
-    return motion_peaks(problem.machine, motion, points, floor, steps).signals
+    return motion_peaks(problem.machine, motion, points, floor, steps, jerk=jerk).signals
 
 
-def unit_peaks(problem: PlanProblem, path: JointPathOfS, law) -> CylinderPeaks:
-    """Rod peaks of a segment stretched to 1 s, found exactly (``law_peaks``)."""
-    return cylinder_peaks(law_peaks(problem, path, law).value)
+def unit_peaks(problem: PlanProblem, path: JointPathOfS, law,
+               jerk: bool = False) -> CylinderPeaks:
+    """Rod peaks of a segment stretched to 1 s, found exactly (``law_peaks``; with ``jerk`` the
+    rod jerk too)."""
+    return cylinder_peaks(law_peaks(problem, path, law, jerk=jerk).value)
 
 
 def _peaks(segments: Sequence[Segment], durations) -> CylinderPeaks:

@@ -10,7 +10,9 @@ Both ends of every piece are evaluated from inside it (one-sided values at a swi
 
 Rod signals (``rod_signals``): rod velocity and acceleration of each cylinder in both directions
 and the pump flow, with their time derivatives, from the rod coefficients along a curve q(r)
-(``rod_coefficients``: dL/dr, d2L/dr2, d3L/dr3 by exact jets) and the rate r(t).
+(``rod_coefficients``: dL/dr, d2L/dr2, d3L/dr3 by exact jets) and the rate r(t); where a method
+bounds the rod jerk, the jerk both ways too, its derivative the rod snap (d4L/dr4, by
+fourth-order jets and the motion's own fourth derivative).
 """
 
 from __future__ import annotations
@@ -112,16 +114,24 @@ def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
     return Peaks(best, at, per_piece)
 
 
-def rod_coefficients(machine: Machine, q, q1, q2, q3):
+def rod_coefficients(machine: Machine, q, q1, q2, q3, q4=None):
     """(c1, c2, c3): dL/dr, d2L/dr2, d3L/dr3 of every cylinder along a curve q(r), (N, 3) each,
-    from the curve's (q, dq/dr, d2q/dr2, d3q/dr3) (N, 3) each, by exact jets of the linkage."""
+    from the curve's (q, dq/dr, d2q/dr2, d3q/dr3) (N, 3) each, by exact jets of the linkage; with
+    ``q4`` (d4q/dr4) also c4 = d4L/dr4 (fourth-order jets)."""
     k = machine.linkage_constants
-    jets = [f(k, Jet.variable(q[:, j], order=3)) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
+    order = 3 if q4 is None else 4
+    jets = [f(k, Jet.variable(q[:, j], order=order))
+            for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
     first = np.stack([jet.d1 for jet in jets], axis=-1)
     second = np.stack([jet.d2 for jet in jets], axis=-1)
     third = np.stack([jet.d3 for jet in jets], axis=-1)
-    return (first * q1, second * q1**2 + first * q2,
-            third * q1**3 + 3.0 * second * q1 * q2 + first * q3)
+    found = (first * q1, second * q1**2 + first * q2,
+             third * q1**3 + 3.0 * second * q1 * q2 + first * q3)
+    if q4 is None:
+        return found
+    fourth = np.stack([jet.d4 for jet in jets], axis=-1)
+    return found + (fourth * q1**4 + 6.0 * third * q1**2 * q2
+                    + second * (3.0 * q2**2 + 4.0 * q1 * q3) + first * q4,)
 
 
 def rod_motion(c1, c2, c3, rd, rdd, rddd):
@@ -132,10 +142,10 @@ def rod_motion(c1, c2, c3, rd, rdd, rddd):
             c3 * rd**3 + 3.0 * c2 * rd * rdd + c1 * rddd)
 
 
-def rod_signals(machine: Machine, velocity, acceleration, jerk):
+def rod_signals(machine: Machine, velocity, acceleration, jerk, snap=None):
     """(signals (N, 13), time derivatives (N, 13)): rod velocity (3), -velocity (3), acceleration
     (3), -acceleration (3) and pump flow (piston area x extend speed + annulus area x retract
-    speed, summed)."""
+    speed, summed); with the rod ``snap`` (N, 3) also jerk (3) and -jerk (3) (N, 19 each)."""
     pistons = np.array([c.piston_area for c in machine.cylinders])
     annuli = np.array([c.annulus_area for c in machine.cylinders])
     area = np.where(velocity >= 0, pistons, -annuli)
@@ -143,23 +153,28 @@ def rod_signals(machine: Machine, velocity, acceleration, jerk):
     flow_rate = np.sum(area * acceleration, axis=1, keepdims=True)
     signals = np.concatenate([velocity, -velocity, acceleration, -acceleration, flow], axis=1)
     slopes = np.concatenate([acceleration, -acceleration, jerk, -jerk, flow_rate], axis=1)
-    return signals, slopes
+    if snap is None:
+        return signals, slopes
+    return (np.concatenate([signals, jerk, -jerk], axis=1),
+            np.concatenate([slopes, snap, -snap], axis=1))
 
 
 def cylinder_peaks(signal_peaks: np.ndarray) -> CylinderPeaks:
-    """``CylinderPeaks`` from the 13 maxima of ``rod_signals``."""
+    """``CylinderPeaks`` from the 13 maxima of ``rod_signals`` (19 with the rod jerk)."""
     v = signal_peaks
     extend, retract = np.maximum(v[0:3], 0.0), np.maximum(v[3:6], 0.0)
+    jerk = None if v.size < 19 else np.maximum(np.maximum(v[13:16], v[16:19]), 0.0)
     return CylinderPeaks(np.maximum(extend, retract), np.maximum(v[6:9], v[9:12]), extend,
-                         retract, float(max(v[12], 0.0)))
+                         retract, float(max(v[12], 0.0)), jerk)
 
 
 @dataclass(frozen=True)
 class MotionPeaks:
     """The exact peaks of a ``PlanMotion``: ``rods`` (speeds by direction, accelerations, pump
-    flow), ``signals`` the 13 rod signals' ``Peaks`` (``rod_signals``; ``per_piece`` one row per
-    smooth piece between knots, in order), and with ``joints`` asked for, each joint's highest
-    and lowest angle (rad, (3,)) and when (s, from the motion's start)."""
+    flow, and the rod jerk when asked for), ``signals`` the 13 (19) rod signals' ``Peaks``
+    (``rod_signals``; ``per_piece`` one row per smooth piece between knots, in order), and with
+    ``joints`` asked for, each joint's highest and lowest angle (rad, (3,)) and when (s, from the
+    motion's start)."""
 
     rods: CylinderPeaks
     signals: Peaks
@@ -170,29 +185,34 @@ class MotionPeaks:
 
 
 def motion_peaks(machine: Machine, motion: PlanMotion, points: int, floor=None, steps: int = 2,
-                 joints: bool = False) -> MotionPeaks:
+                 joints: bool = False, jerk: bool = False) -> MotionPeaks:
     """The exact maxima of the rod signals (``rod_signals``) of ``motion``, and with ``joints``
     its joint-range extrema: each piece of the motion searched between its own knots in its own
     time (``points`` per smooth interval; ``floor``, ``steps``: see ``peaks_of``), with the
-    signals' time derivatives from the motion's own jerks (rod jerk from third-order jets). The
-    one-sided values at a knot are the piece's own: its pieces evaluate their laws in their own
-    time, so a time one float inside a knot stays on its side. A piece that knows its rod
-    signals at its knots without a jet pass gives them (``rod_grid(machine)``: the grid of
-    ``peaks_of``, TOPP-RA's from the path's kept coefficients); only refinements evaluate it."""
-    if joints and floor is not None:        # the joint extrema: no floor
-        floor = np.concatenate([np.asarray(floor, dtype=float), np.full(6, np.inf)])
+    signals' time derivatives from the motion's own jerks (rod jerk from third-order jets). With
+    ``jerk`` the rod jerk is searched too, its derivative from fourth-order jets and the motion's
+    fourth derivative (each piece's ``with_snap(t)``: q and its first four time derivatives). The one-sided
+    values at a knot are the piece's own: its pieces evaluate their laws in their own time, so a
+    time one float inside a knot stays on its side. A piece that knows its rod signals at its
+    knots without a jet pass gives them (``rod_grid(machine)``: the grid of ``peaks_of``,
+    TOPP-RA's from the path's kept coefficients); only refinements evaluate it."""
+    rods = 19 if jerk else 13
+    if floor is not None:       # the rod jerk and the joint extrema: no floor
+        floor = np.concatenate([np.asarray(floor, dtype=float),
+                                np.full(rods - 13 + (6 if joints else 0), np.inf)])
     found = []
     for start, piece, knots in zip(motion.starts, motion.pieces, motion.knots):
         def evaluate(t, piece=piece):
-            q, qd, qdd, qddd = piece(t)
-            signals, slopes = rod_signals(machine, *rod_coefficients(machine, q, qd, qdd, qddd))
+            states = piece.with_snap(t) if jerk else piece(t)
+            q, qd = states[0], states[1]
+            signals, slopes = rod_signals(machine, *rod_coefficients(machine, *states))
             if not joints:
                 return signals, slopes
             return (np.concatenate([signals, q, -q], axis=1),
                     np.concatenate([slopes, qd, -qd], axis=1))
 
         rod_grid = getattr(piece, "rod_grid", None)
-        grid = rod_grid(machine) if rod_grid is not None and not joints else None
+        grid = rod_grid(machine) if rod_grid is not None and not (joints or jerk) else None
         piece_peaks = peaks_of(evaluate, knots, points, floor, grid=grid, steps=steps)
         found.append(Peaks(piece_peaks.value, piece_peaks.at + start, piece_peaks.per_piece))
     if len(found) == 1:
@@ -202,8 +222,9 @@ def motion_peaks(machine: Machine, motion: PlanMotion, points: int, floor=None, 
         which = values.argmax(axis=0)
         best = Peaks(values.max(axis=0), np.stack([f.at for f in found])[which, np.arange(
             values.shape[1])], np.concatenate([f.per_piece for f in found]))
-    rods = Peaks(best.value[:13], best.at[:13], best.per_piece[:, :13])
+    signals = Peaks(best.value[:rods], best.at[:rods], best.per_piece[:, :rods])
     if not joints:
-        return MotionPeaks(cylinder_peaks(rods.value), rods)
-    return MotionPeaks(cylinder_peaks(rods.value), rods, best.value[13:16], -best.value[16:19],
-                       best.at[13:16], best.at[16:19])
+        return MotionPeaks(cylinder_peaks(signals.value), signals)
+    highest, lowest = slice(rods, rods + 3), slice(rods + 3, rods + 6)
+    return MotionPeaks(cylinder_peaks(signals.value), signals, best.value[highest],
+                       -best.value[lowest], best.at[highest], best.at[lowest])

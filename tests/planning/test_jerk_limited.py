@@ -60,6 +60,52 @@ def _rod_jerk_by_chain_rule(machine, q, qd, qdd, qddd, h=1e-3):
     return third * qd**3 + 3 * second * qd * qdd + first * qddd
 
 
+def _rod_jerk_of_motion(machine, motion, t, h=2e-3):
+    """|rod jerk| (N, 3) of the returned motion at times ``t``: L_ttt q'^3 + 3 L_tt q' q'' +
+    L_t q''' with the linkage's derivatives in each joint from central differences of
+    vector-geometry lengths in extended precision, Richardson-extrapolated from steps h and 2 h
+    (about 1e-12 relative; each length depends on its own joint)."""
+    q, qd, qdd, qddd = motion.at(t)
+    q = np.asarray(q, dtype=np.longdouble)
+
+    def differences(step):
+        m2, m1, l0, p1, p2 = (oracles.cylinder_lengths(machine, q + k * step)
+                              for k in (-2, -1, 0, 1, 2))
+        return ((p1 - m1) / (2 * step), (p1 - 2 * l0 + m1) / step**2,
+                (p2 - 2 * p1 + 2 * m1 - m2) / (2 * step**3))
+
+    fine, coarse = differences(np.longdouble(h)), differences(np.longdouble(2 * h))
+    first, second, third = ((4 * a - b) / 3 for a, b in zip(fine, coarse))
+    return np.abs((third * qd**3 + 3 * second * qd * qdd + first * qddd).astype(float))
+
+
+@pytest.mark.parametrize("path", [
+    CartesianPath((DIG,), "cartesian"), CartesianPath((LEVEL,), "cartesian"),
+    JointPath(np.array([[0.0, -1.5708, -1.0472], [0.2, -1.2, -0.6], [0.3491, -1.0472, -0.3491]]))],
+    ids=["digging", "levelling", "joint spline"])
+def test_the_summary_rod_jerk_is_the_exact_peak_of_the_motion(machine, path):
+    """The summary's rod jerk against brute force: the rod jerk of the returned motion from
+    vector geometry (``_rod_jerk_of_motion``) at 100,001 times and one float on each side of
+    every knot (where it jumps), then 2,001 more between the neighbours of each maximum. The
+    summary is that peak to 2e-11 relative, neither below nor above it (a grid of 32 points per
+    interval refined 201-fold, as before, was 1e-10 below it on digging)."""
+    result = plan(PlanProblem(machine, path, RodLimits.of(machine)), "jerk_limited")
+    duration = result.duration
+    knots = np.asarray(result.diagnostics.switch_times)
+    sides = np.concatenate([knots - 1e-12 * duration, knots + 1e-12 * duration])
+    t = np.unique(np.concatenate([np.linspace(0.0, duration, 100_001), sides]))
+    jerk = _rod_jerk_of_motion(machine, result.motion, t)
+    peak = jerk.max(axis=0)
+    for j in range(3):
+        i = int(np.argmax(jerk[:, j]))
+        low, high = t[max(i - 1, 0)], t[min(i + 1, t.size - 1)]
+        near = np.concatenate([np.linspace(low, high, 2001),
+                               sides[(sides > low) & (sides < high)]])
+        peak[j] = max(peak[j], _rod_jerk_of_motion(machine, result.motion, near)[:, j].max())
+    assert np.all(np.abs(result.peaks.jerk / peak - 1.0) < 2e-11), result.peaks.jerk / peak - 1
+    assert np.all(result.peaks.jerk <= machine.max_jerks * (1 + 1e-9))
+
+
 @pytest.mark.parametrize("joint, travel", [(1, 0.6), (1, 0.15), (0, 0.5), (2, 1.0)])
 def test_one_moving_joint_takes_the_s_curve_time_of_its_rod(machine, joint, travel):
     start = np.array([0.0, -1.5, -1.0])

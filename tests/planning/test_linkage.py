@@ -131,6 +131,45 @@ def test_forward_mode_derivatives_equal_casadi_automatic_differentiation(machine
         assert np.abs(ours - theirs).max() < 1e-12
 
 
+def test_fourth_order_jets_equal_casadi_automatic_differentiation(machine):
+    """The linkage and the tip inverse kinematics on fourth-order jets (the rod snap of the
+    jerk peak search) against CasADi's symbolic derivatives of the same equations."""
+    import casadi as ca
+
+    from planning.kinematics.jet import Jet
+    from planning.kinematics.tip import inverse_kinematics
+
+    theta = ca.SX.sym("theta", 3)
+    derivatives = [casadi_cylinder_lengths(machine, theta)]
+    for _ in range(4):
+        derivatives.append(ca.diag(ca.jacobian(derivatives[-1], theta)))
+    q = random_joints(machine, 2000, seed=5)
+    expected = [np.asarray(v).T for v in ca.Function("f", [theta], derivatives)(q.T)]
+    k = machine.linkage_constants
+    jets = [f(k, Jet.variable(q[:, j], order=4)) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
+    for part, theirs in zip(("v", "d1", "d2", "d3", "d4"), expected):
+        ours = np.stack([getattr(jet, part) for jet in jets], axis=-1)
+        assert np.abs(ours - theirs).max() < 1e-12 * max(1.0, np.abs(theirs).max()), part
+
+    # a curved tip path through the inverse kinematics (sqrt, arccos, atan2, division)
+    s = ca.SX.sym("s")
+
+    def pose(u):
+        return 3.0 + 0.5 * u + 0.3 * u * u, -1.1 - 0.4 * u + 0.2 * u * u * u, \
+            -2.4 + 0.7 * u - 0.1 * u * u * u * u
+
+    angles = [ca.vertcat(*inverse_kinematics(machine, *pose(s)))]
+    for _ in range(4):
+        angles.append(ca.jacobian(angles[-1], s))
+    at = np.linspace(0.0, 1.0, 41)
+    expected = np.asarray(ca.Function("g", [s], angles).map(at.size)(at[None, :]))
+    jets = inverse_kinematics(machine, *pose(Jet.variable(at, order=4)))
+    for i, part in enumerate(("v", "d1", "d2", "d3", "d4")):
+        ours = np.stack([np.broadcast_to(getattr(jet, part), at.shape) for jet in jets])
+        theirs = np.asarray(expected[i])
+        assert np.abs(ours - theirs).max() < 1e-12 * max(1.0, np.abs(theirs).max()), part
+
+
 def test_inverse_of_forward_is_identity(machine):
     q = random_joints(machine, 10_000, seed=3)
     q = np.vstack([q, machine.joint_limits.T])
