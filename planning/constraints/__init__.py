@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from planning.constraints.base import PathPoints, RodMotion, Rows, Stretch, shortest_stretch
+from planning.constraints.base import (PathPoints, RodMotion, Rows, Stretch, shortest_stretch,
+                                       stretch_needs)
 from planning.constraints.cylinder_force import FORCE_MARGIN, CylinderForce
 from planning.constraints.outlet_pressure import PRESSURE_MARGIN, OutletPressure
 from planning.constraints.pump_flow import PumpFlow
@@ -30,7 +31,7 @@ __all__ = ["CylinderForce", "FORCE_MARGIN", "OutletPressure", "PRESSURE_MARGIN",
            "PumpFlow", "RodAcceleration", "RodMotion", "RodSpeed", "Rows", "Stretch",
            "VALVE_MARGIN", "ValveCapacity",
            "dynamic_limits", "kinematic_limits", "motion_points", "path_forces", "rod_motion",
-           "shortest_stretch", "worst"]
+           "refined_maxima", "shortest_stretch", "stretch_needs", "worst"]
 
 
 def kinematic_limits(limits) -> tuple:
@@ -142,6 +143,45 @@ pass of the linkage and the inverse dynamics (about 1 ms a call, 2 us a point): 
 the signals' brackets part, so three rounds of 33 points cost less than two of 129."""
 
 
+def refined_maxima(signals_at, times, values,
+                   candidates: int = REFINE_CANDIDATES) -> tuple[np.ndarray, np.ndarray]:
+    """(the largest value (K,) of each of K signals of a continuous motion, when (K,) s):
+    ``values`` (N, K) at ``times`` (N,) s, then up to ``candidates`` local maxima there per
+    signal within ``REFINE_BAND`` of its largest, the highest, refined on ``REFINE_ROUNDS``
+    nested grids around each (``signals_at``: times (M,) -> (M, K)). No derivative is assumed
+    (a peak may be a corner, where an acceleration switches, or the side of a jump), so never
+    below a value given."""
+    best = values.max(axis=0)
+    at = times[values.argmax(axis=0)]
+    rises = np.zeros_like(values, dtype=bool)     # a local maximum: up to it, not after
+    rises[1:-1] = (values[1:-1] > values[:-2]) & (values[1:-1] >= values[2:])
+    rises[0], rises[-1] = values[0] > values[1], values[-1] > values[-2]
+    close = rises & (values >= best - REFINE_BAND * np.abs(best)) & (best > 0)
+    # at most ``candidates`` per signal, the highest
+    order = np.argsort(-np.where(close, values, -np.inf), axis=0)[:candidates]
+    keep = np.take_along_axis(close, order, axis=0)
+    index, signal = order[keep], np.nonzero(keep)[1]
+    low = times[np.maximum(index - 1, 0)]
+    high = times[np.minimum(index + 1, times.size - 1)]
+    columns = np.arange(index.size)
+    for _ in range(REFINE_ROUNDS if index.size else 0):
+        # signals whose brackets coincide (a force and its ratio) share one evaluation
+        brackets, which = np.unique(np.column_stack([low, high]), axis=0, return_inverse=True)
+        grid = brackets[:, :1] + np.diff(brackets, axis=1) * np.linspace(0.0, 1.0,
+                                                                           REFINE_POINTS)
+        found = signals_at(grid.ravel()).reshape(len(brackets), REFINE_POINTS, -1)
+        found = found[which.ravel(), :, signal]
+        k = np.argmax(found, axis=1)
+        centre = grid[which.ravel(), k]
+        for c in np.nonzero(found[columns, k] > best[signal])[0]:     # few: refined peaks
+            if found[c, k[c]] > best[signal[c]]:
+                best[signal[c]], at[signal[c]] = found[c, k[c]], centre[c]
+        step = (high - low) / (REFINE_POINTS - 1)
+        low = np.maximum(centre - step, low)
+        high = np.minimum(centre + step, high)
+    return best, at
+
+
 def _force_signals(hydraulics, motion: RodMotion) -> np.ndarray:
     """(N, 12): |required force| (N), force, valve and outlet ratios (-) per cylinder."""
     return np.concatenate([np.abs(motion.force),
@@ -180,9 +220,9 @@ class ForcePeaks:
     def of_motion(cls, machine, load: Load, motion, times,
                   sampled: RodMotion | None = None) -> "ForcePeaks":
         """The peaks of a continuous joint motion (``motion.at(t)`` -> q, q', q'', ...): on
-        ``times`` (s; ``sampled``: the caller's rod motion there, if it has it), then every local maximum there within ``REFINE_BAND`` of its signal's
-        largest refined on ``REFINE_ROUNDS`` nested grids around it (the largest value found;
-        a peak may be a corner, where an acceleration switches, so no derivative is assumed)."""
+        ``times`` (s; ``sampled``: the caller's rod motion there, if it has it), then the
+        highest local maximum there within ``REFINE_BAND`` of each signal's largest refined
+        around it (``refined_maxima``)."""
         hydraulics = circuit(machine)
 
         def signals_at(t):
@@ -191,33 +231,7 @@ class ForcePeaks:
 
         times = np.asarray(times, dtype=float)
         values = signals_at(times) if sampled is None else _force_signals(hydraulics, sampled)
-        best = values.max(axis=0)
-        rises = np.zeros_like(values, dtype=bool)     # a local maximum: up to it, not after
-        rises[1:-1] = (values[1:-1] > values[:-2]) & (values[1:-1] >= values[2:])
-        rises[0], rises[-1] = values[0] > values[1], values[-1] > values[-2]
-        close = rises & (values >= best - REFINE_BAND * np.abs(best)) & (best > 0)
-        # at most REFINE_CANDIDATES per signal, the highest
-        order = np.argsort(-np.where(close, values, -np.inf), axis=0)[:REFINE_CANDIDATES]
-        keep = np.take_along_axis(close, order, axis=0)
-        index, signal = order[keep], np.nonzero(keep)[1]
-        low = times[np.maximum(index - 1, 0)]
-        high = times[np.minimum(index + 1, times.size - 1)]
-        columns = np.arange(index.size)
-        for _ in range(REFINE_ROUNDS if index.size else 0):
-            # signals whose brackets coincide (a force and its ratio) share one evaluation
-            brackets, which = np.unique(np.column_stack([low, high]), axis=0,
-                                        return_inverse=True)
-            grid = brackets[:, :1] + np.diff(brackets, axis=1) * np.linspace(0.0, 1.0,
-                                                                               REFINE_POINTS)
-            found = signals_at(grid.ravel()).reshape(len(brackets), REFINE_POINTS, -1)
-            found = found[which.ravel(), :, signal]
-            k = np.argmax(found, axis=1)
-            np.maximum.at(best, signal, found[columns, k])
-            step = (high - low) / (REFINE_POINTS - 1)
-            centre = grid[which.ravel(), k]
-            low = np.maximum(centre - step, low)
-            high = np.minimum(centre + step, high)
-        return cls._of_signals(hydraulics, best)
+        return cls._of_signals(hydraulics, refined_maxima(signals_at, times, values)[0])
 
     @staticmethod
     def worst(peaks: list["ForcePeaks"]) -> "ForcePeaks":

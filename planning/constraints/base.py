@@ -88,6 +88,16 @@ class Stretch:
     impossible: tuple[int, int] | None
 
 
+def stretch_needs(rows: Rows, u, x) -> np.ndarray:
+    """(M, R): the least T^2 each row asks of a rest-to-rest law whose (u, x) at 1 s are ``u``,
+    ``x`` (M,) at the rows' points, (a u + b x) / bound where a u + b x > 0 (else 0; infinite
+    where the bound is not positive)."""
+    value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = np.where(value > 0, value / np.maximum(rows.bound, 0.0), 0.0)
+    return np.nan_to_num(need, nan=np.inf)
+
+
 def shortest_stretch(rows: Rows, u, x) -> Stretch:
     """The shortest duration (s) of a rest-to-rest law whose (u, x) at 1 s are ``u``, ``x``
     (M,) at the rows' points: T^2 >= (a u + b x) / bound wherever a u + b x > 0."""
@@ -96,7 +106,7 @@ def shortest_stretch(rows: Rows, u, x) -> Stretch:
     if short.any():
         point, row = np.unravel_index(int(np.argmin(rows.bound)), short.shape)
         impossible = (int(point), int(row))
-    need = _squared_need(rows, u, x)
+    need = stretch_needs(rows, u, x)
     index = int(np.argmax(need))
     point, row = np.unravel_index(index, need.shape)
     return Stretch(float(np.sqrt(need.flat[index])), int(point), int(row), impossible)
@@ -105,12 +115,5 @@ def shortest_stretch(rows: Rows, u, x) -> Stretch:
 def shortest_at_points(rows: Rows, u, x) -> np.ndarray:
     """(M,) the shortest duration (s) each point alone allows the law of ``shortest_stretch``
     (its ``factor`` is their largest)."""
-    return np.sqrt(np.max(_squared_need(rows, u, x), axis=1, initial=0.0))
+    return np.sqrt(np.max(stretch_needs(rows, u, x), axis=1, initial=0.0))
 
-
-def _squared_need(rows: Rows, u, x) -> np.ndarray:
-    """(M, R) T^2 each row asks of a law whose (u, x) at 1 s are ``u``, ``x`` (M,)."""
-    value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        need = np.where(value > 0, value / np.maximum(rows.bound, 0.0), 0.0)
-    return np.nan_to_num(need, nan=np.inf)

@@ -9,7 +9,8 @@ import dataclasses
 import numpy as np
 
 from planning.constraints import (ForcePeaks, PathPoints, load_limits, motion_points,
-                                  path_forces, rod_motion, rows_at, shortest_stretch, worst)
+                                  path_forces, refined_maxima, rod_motion, rows_at,
+                                  shortest_stretch, stretch_needs, worst)
 from planning.constraints.base import RodMotion, shortest_at_points
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible
@@ -85,29 +86,55 @@ def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoad
                           not np.any(rows.bound < 0))
 
 
-def motion_stretch(problem, q, qd, qdd, tip_path=None) -> float:
-    """The least time stretch (-) that would bring a sampled motion (q, qd, qdd) (N, 3) within
-    the dynamic limits when stretched rest to rest: <= 1 means it keeps them as it is; 0 without
-    dynamic limits. ``Infeasible`` when gravity and soil alone break one at a sample (with the
-    deepest feasible cut when ``tip_path``, the tip path the motion follows, is a dig)."""
+STRETCH_CANDIDATES = 8
+"""Local maxima of a motion's stretch refined at most (``motion_stretch``): the highest."""
+
+
+def motion_stretch(problem, motion, times, tip_path=None) -> float:
+    """The least time stretch (-) that would bring a continuous motion (``motion.at(t)`` -> q,
+    q', q'', ...: a ``PlanMotion``) within the dynamic limits when stretched rest to rest: <= 1
+    means it keeps them as it is; 0 without dynamic limits. Exact, not on a grid: the square
+    of the stretch each time asks for (the rows of ``motion_points`` at (u, x) = (0, 1)) at
+    ``times`` (s), and every local maximum of it near the largest refined between them
+    (``refined_maxima``), so a peak between two times is not missed. ``Infeasible`` when
+    gravity and soil alone break a limit somewhere (with the deepest feasible cut when
+    ``tip_path``, the tip path the motion follows, is a dig)."""
     limits = load_limits(problem)
     if not limits:
         return 0.0
-    points = motion_points(problem.machine, problem.load, q, qd, qdd)
-    rows = rows_at(limits, points)
-    stretch = shortest_stretch(rows, np.zeros(len(q)), np.ones(len(q)))
+
+    def rows_of(t):
+        q, qd, qdd = motion.at(t)[:3]
+        return q, rows_at(limits, motion_points(problem.machine, problem.load, q, qd, qdd))
+
+    def need(t):
+        _, rows = rows_of(t)
+        return stretch_needs(rows, np.zeros(t.size), np.ones(t.size)).max(axis=1,
+                                                                            keepdims=True)
+
+    times = np.asarray(times, dtype=float)
+    q, rows = rows_of(times)
+    stretch = shortest_stretch(rows, np.zeros(times.size), np.ones(times.size))
     if stretch.impossible is not None:
         point = stretch.impossible[0]
         raise _infeasible_at_any_speed(problem, q[point:point + 1], rows, stretch.impossible,
                                        tip_path)
-    return stretch.factor
+    values = stretch_needs(rows, np.zeros(times.size), np.ones(times.size)).max(axis=1,
+                                                                                keepdims=True)
+    best, at = refined_maxima(need, times, values, STRETCH_CANDIDATES)
+    if not np.isfinite(best[0]):        # a limit gravity and soil alone break between times
+        q, rows = rows_of(at)
+        raise _infeasible_at_any_speed(problem, q, rows,
+                                       (0, int(np.argmin(rows.bound[0]))), tip_path)
+    return float(np.sqrt(best[0]))
 
 
-def motion_force_peaks(problem, q, qd, qdd) -> ForcePeaks | None:
-    """Force and valve peaks of a sampled motion (None without a load)."""
+def motion_force_peaks(problem, motion, times) -> ForcePeaks | None:
+    """Force and valve peaks of a continuous motion (``ForcePeaks.of_motion`` on ``times``, s;
+    None without a load)."""
     if problem.load is None:
         return None
-    return ForcePeaks.of(problem.machine, rod_motion(problem.machine, problem.load, q, qd, qdd))
+    return ForcePeaks.of_motion(problem.machine, problem.load, motion, times)
 
 
 def check_feasible_at_some_speed(problem, path, coefficients, s, tip_path=None) -> None:
@@ -256,6 +283,7 @@ def segment_reason(problem, path, law, duration: float, coefficients, dense_time
                                                        coefficients, dense_times))[1]
 
 
-def motion_reason(problem, q, qd, qdd) -> str:
-    """A phrase naming the dynamic limit a sampled motion breaks most."""
+def motion_reason(problem, motion, times) -> str:
+    """A phrase naming the dynamic limit a continuous motion breaks most at ``times`` (s)."""
+    q, qd, qdd = motion.at(np.asarray(times, dtype=float))[:3]
     return worst(load_limits(problem), rod_motion(problem.machine, problem.load, q, qd, qdd))[1]

@@ -36,15 +36,16 @@ from planning.trajectory import JointTrajectory, PlanMotion
 
 NAME = "min_jerk"
 DENSE_PER_INTERVAL = 64
-"""Grid points per interval for the dynamic limits and the forces (checked on a grid)."""
+"""Grid points per interval that bracket the dynamic limits' and the forces' peaks before they
+are refined (``load_limits.motion_stretch``, ``ForcePeaks.of_motion``)."""
 EXACT_POINTS_PER_INTERVAL = 16
 """Grid points per interval that bracket the rod peaks before they are refined exactly."""
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=8)
 def _path_family(machine: Machine, kind: str):
     """q(s, p) for line or parabola tip paths with coefficients p: one function object per
-    (machine, kind), so that its built solver is reused.
+    (machine, kind), so that its built solver is reused (at most 8: four machines' two kinds).
 
     p = (x0, y0, x1, y1, psi0, psi1, depth, turns2, turns3, turns4): ends (m), bucket angles (rad),
     parabola depth (m) and the whole turns (rad) that bring the angles into their ranges.
@@ -140,14 +141,15 @@ def _solve(problem: PlanProblem, duration: float | None, kinematic_fallback: boo
     return solve_all([duration * d / sum(free) for d in free])
 
 
-def _dense_motion(result):
-    """(q, qd, qdd) of one optimised segment on a grid denser than the optimiser's own check:
-    ``DENSE_PER_INTERVAL`` points per interval and both sides of every knot."""
+def _dense_motion(result) -> tuple[PlanMotion, np.ndarray]:
+    """(the motion of one optimised segment, the times (s) that bracket its dynamic limits'
+    peaks: ``DENSE_PER_INTERVAL`` points per interval and both sides of every knot)."""
     knots = result.knots
     t = np.unique(np.concatenate([np.linspace(0.0, result.duration,
                                               DENSE_PER_INTERVAL * (knots.size - 1) + 1),
                                   np.nextafter(knots, 0.0), knots]))
-    return result.sample(np.clip(t, 0.0, result.duration))[:3]
+    return (PlanMotion.of_piece(result.sample, result.duration, knots),
+            np.clip(t, 0.0, result.duration))
 
 
 REST_CHECK_POINTS = 51
@@ -160,8 +162,8 @@ BOUNDARY_FIELDS = ("start_velocity", "start_acceleration", "end_velocity", "end_
 
 
 def _load_factor(problem: PlanProblem, results) -> float:
-    """The least uniform stretch (-) that brings the segments' dense motion within the dynamic
-    limits (``load_limits.motion_stretch``): <= 1 when it keeps them."""
+    """The least uniform stretch (-) that brings the segments' motion within the dynamic limits,
+    exactly (``load_limits.motion_stretch``): <= 1 when it keeps them."""
     tips = ([None] * len(results) if isinstance(problem.path, JointPath)
             else list(problem.path.segments))
     return max(motion_stretch(problem, *_dense_motion(r), tip) for r, tip in zip(results, tips))
@@ -172,7 +174,7 @@ def _within_load_limits(problem: PlanProblem, results, deadline: float):
 
     The optimiser holds the dynamic rows (``planning.constraints``) at its knots and interval
     middles only (through joint waypoints when the poses allow; the kinematic limits alone when
-    Ipopt finds no plan under them). The dense motion is checked against them; a plan over them
+    Ipopt finds no plan under them). The motion is checked against them exactly; a plan over them
     from rest is replaced by the free-duration plan stretched uniformly in time by the exact
     factor the rows ask for (rest to rest, so the stretched plan keeps its boundary states; its
     jerk and time costs are rescaled), and with a ``duration`` given, stretched on to it (a

@@ -47,7 +47,8 @@ NAME = "quintic"
 DENSE_POINTS_PER_SEGMENT = 200
 """Grid points per segment that bracket the peaks before they are refined exactly."""
 LOAD_POINTS_PER_SEGMENT = 1000
-"""Grid points per segment for the dynamic limits, still checked on a grid (``GRID_MARGIN``)."""
+"""Grid points per segment that bracket the dynamic limits' peaks before they are refined
+(``load_limits.motion_stretch``, ``ForcePeaks.of_motion``)."""
 SEARCH_POINTS_PER_SEGMENT = 40
 """Grid points per segment of a moving start's duration search (the rod peaks refined from
 them as the dense check's; the dynamic limits on them), before the dense check at its answer."""
@@ -99,21 +100,27 @@ def _range_violation(problem: PlanProblem, highest, lowest, t_highest,
 
 def _dense_check(problem: PlanProblem, spline: QuinticSpline,
                  points: int = DENSE_POINTS_PER_SEGMENT,
-                 load_points: int = LOAD_POINTS_PER_SEGMENT, reason: bool = True):
+                 load_points: int | None = None, reason: bool = True):
     """(peaks, ratio, reason, joint-range error or None), the peaks of the spline's motion found
-    exactly (``peaks.motion_peaks``: ``points`` per segment refined around each maximum), the
-    dynamic limits on ``load_points`` per segment; ``reason`` False: no phrase (None)."""
-    found = motion_peaks(problem.machine, spline_motion(spline), points, joints=True)
-    peaks = found.rods
+    exactly (``peaks.motion_peaks``: ``points`` per segment refined around each maximum), and
+    so the dynamic limits' (``load_limits.motion_stretch``: ``load_points`` per segment, by
+    default ``LOAD_POINTS_PER_SEGMENT``, refined around each maximum); ``reason`` False: no
+    phrase (None)."""
+    motion = spline_motion(spline)
+    peaks, range_error = _kinematic_check(problem, motion, points)
     ratio, phrase = limit_ratio(peaks, problem.limits)
-    t = np.linspace(0.0, spline.duration, load_points * (spline.knots.size - 1) + 1)
-    q, qd, qdd = spline(t), spline(t, 1), spline(t, 2)
-    load_ratio = motion_stretch(problem, q, qd, qdd) ** 2
-    if load_ratio > ratio:     # the dynamic limits' rows, on the grid (value over bound)
-        ratio, phrase = load_ratio, reason and motion_reason(problem, q, qd, qdd)
-    return (peaks, ratio, phrase if reason else None,
-            _range_violation(problem, found.highest, found.lowest, found.t_highest,
-                             found.t_lowest))
+    t = _load_times(spline, load_points)
+    load_ratio = motion_stretch(problem, motion, t) ** 2
+    if load_ratio > ratio:     # the dynamic limits' rows (value over bound), at their peak
+        ratio, phrase = load_ratio, reason and motion_reason(problem, motion, t)
+    return peaks, ratio, phrase if reason else None, range_error
+
+
+def _kinematic_check(problem: PlanProblem, motion: PlanMotion, points: int):
+    """(the rod peaks of ``motion``, found exactly, and its joint-range error or None)."""
+    found = motion_peaks(problem.machine, motion, points, joints=True)
+    return found.rods, _range_violation(problem, found.highest, found.lowest, found.t_highest,
+                                        found.t_lowest)
 
 
 def spline_motion(spline: QuinticSpline) -> PlanMotion:
@@ -121,19 +128,24 @@ def spline_motion(spline: QuinticSpline) -> PlanMotion:
     return PlanMotion.of_piece(spline.states, spline.duration, spline.knots)
 
 
+def _load_times(spline: QuinticSpline, points: int | None = None) -> np.ndarray:
+    """``points`` (default ``LOAD_POINTS_PER_SEGMENT``) evenly spaced times (s) per segment of
+    the spline, where the dynamic limits' peaks are bracketed."""
+    points = points or LOAD_POINTS_PER_SEGMENT
+    return np.linspace(0.0, spline.duration, points * (spline.knots.size - 1) + 1)
+
+
 def _dense_force_peaks(problem: PlanProblem, spline: QuinticSpline):
-    """Force and valve peaks on the dense grid of ``_dense_check`` (None without a load)."""
-    if problem.load is None:
-        return None
-    t = np.linspace(0.0, spline.duration, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
-    return motion_force_peaks(problem, spline(t), spline(t, 1), spline(t, 2))
+    """Force and valve peaks of the spline's motion, refined from the grid of ``_dense_check``
+    (None without a load)."""
+    return motion_force_peaks(problem, spline_motion(spline), _load_times(spline))
 
 
 def _unit_time_peaks(problem: PlanProblem, fractions: np.ndarray,
                      points: int = DENSE_POINTS_PER_SEGMENT) -> CylinderPeaks:
     """Rest-to-rest peaks of the plan stretched to 1 s; at duration T they are v/T and a/T^2."""
-    peaks, _ratio, _reason, range_error = _dense_check(problem, _spline(problem, fractions, 1.0),
-                                                       points, points, reason=False)
+    peaks, range_error = _kinematic_check(problem, spline_motion(_spline(problem, fractions, 1.0)),
+                                          points)
     if range_error is not None:
         raise range_error
     return peaks
@@ -197,12 +209,11 @@ def plan(problem: PlanProblem) -> PlanResult:
         duration = problem.duration if problem.duration is not None else shortest
         peaks = unit.scaled(duration)
         ratio, reason = limit_ratio(peaks, problem.limits)
-        load_ratio = (load_shortest / (1.0 + GRID_MARGIN) / duration) ** 2
+        load_ratio = (load_shortest / (1.0 + MARGIN) / duration) ** 2
         spline = _spline(problem, fractions, duration)
         if load_ratio > ratio:
-            t = np.linspace(0.0, duration, LOAD_POINTS_PER_SEGMENT * (spline.knots.size - 1) + 1)
-            ratio, reason = load_ratio, motion_reason(problem, spline(t), spline(t, 1),
-                                                      spline(t, 2))
+            ratio, reason = load_ratio, motion_reason(problem, spline_motion(spline),
+                                                      _load_times(spline))
     else:
         checked = {}
         shortest = _shortest_by_search(problem, fractions, deadline, checked)
@@ -227,12 +238,12 @@ def plan(problem: PlanProblem) -> PlanResult:
 
 
 def _load_shortest(problem: PlanProblem, fractions: np.ndarray,
-                   points: int = LOAD_POINTS_PER_SEGMENT) -> float:
-    """The shortest rest-to-rest duration (s) under the dynamic limits, from the rows on
-    ``points`` per segment of the plan stretched to 1 s (0 without them)."""
+                   points: int | None = None) -> float:
+    """The shortest rest-to-rest duration (s) under the dynamic limits: the exact stretch of the
+    plan at 1 s (``load_limits.motion_stretch``, from ``points`` per segment), 0 without them."""
     spline = _spline(problem, fractions, 1.0)
-    t = np.linspace(0.0, 1.0, points * (spline.knots.size - 1) + 1)
-    return motion_stretch(problem, spline(t), spline(t, 1), spline(t, 2)) * (1.0 + GRID_MARGIN)
+    return motion_stretch(problem, spline_motion(spline), _load_times(spline, points)) * (
+        1.0 + MARGIN)
 
 
 def _plan_cartesian(problem: PlanProblem, deadline: float) -> PlanResult:

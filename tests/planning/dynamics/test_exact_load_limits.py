@@ -1,0 +1,64 @@
+"""The quintic's and min_jerk's dynamic limits hold between grid points: the stretch a plan is
+given is the exact peak of what the limits' rows ask for along its motion
+(``load_limits.motion_stretch``), not the largest on a grid, so a grid that misses the peak no
+longer lets a plan over a limit. A coarse grid (4 points per segment or interval: it misses the
+cylinder-force peak, and with it, before, the plans broke the limit by 1-3 %) stands for a peak
+narrower than the planner's grid.
+
+Reference: Pinocchio's RNEA on the URDF at the returned motion, mapped to rod forces by
+vector-geometry levers, plus the seal friction (``test_force_peaks._forces``), on a grid of
+20,001 times and then nested grids around the largest ratio to the planned force limit
+(``FORCE_MARGIN`` x relief pressure x piston area extending, x annulus area retracting).
+"""
+
+import importlib
+
+import numpy as np
+import pytest
+
+from planning.constraints import FORCE_MARGIN
+from planning.dynamics.load import Load
+from planning.planners import plan
+from planning.planners.problem import JointPath, PlanProblem, RodLimits
+from tests.planning.dynamics.test_force_peaks import _forces
+from tests.planning.dynamics.urdf_model import urdf_model
+
+PAYLOAD = 450.0
+WAYPOINTS = np.array([[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]])
+"""A joint move whose boom force sets the shortest duration with a full bucket."""
+
+
+def _force_ratio_peak(machine, model, motion) -> float:
+    """The largest required force over the planned limit in its direction, by brute force."""
+    relief = machine.extras["relief_pressure_pa"]
+    extend = FORCE_MARGIN * relief * np.array([c.piston_area for c in machine.cylinders])
+    retract = FORCE_MARGIN * relief * np.array([c.annulus_area for c in machine.cylinders])
+
+    def ratios(t):
+        force = _forces(machine, model, motion, t)
+        return np.where(force >= 0, force / extend, -force / retract).max(axis=1)
+
+    t = np.linspace(0.0, motion.duration, 20_001)
+    for _ in range(4):
+        values = ratios(t)
+        k = int(np.argmax(values))
+        t = np.linspace(t[max(k - 1, 0)], t[min(k + 1, t.size - 1)], 201)
+    return float(values.max())
+
+
+@pytest.mark.parametrize("method, grid", [("quintic", "LOAD_POINTS_PER_SEGMENT"),
+                                          ("min_jerk", "DENSE_PER_INTERVAL")])
+def test_a_grid_that_misses_the_force_peak_lets_no_plan_over_the_limit(machine, monkeypatch,
+                                                                        method, grid):
+    monkeypatch.setattr(importlib.import_module(f"planning.planners.{method}"), grid, 4)
+    problem = PlanProblem(machine, JointPath(WAYPOINTS), RodLimits.of(machine),
+                          load=Load(PAYLOAD), budget_s=60.0)
+    result = plan(problem, method)
+    peak = _force_ratio_peak(machine, urdf_model(machine, PAYLOAD), result.motion)
+    assert peak <= 1.0 + 1e-9, peak
+    # the force limit sets the duration: the plan is not slowed down past it (the rows bound
+    # the seal friction from above, by up to 0.3 % of the relief force)
+    assert peak >= 1.0 - 5e-3, peak
+    # and the summary's force ratios are the motion's, to the reference's 1e-6
+    summary = (result.force_peaks.peak_force_ratio / FORCE_MARGIN).max()
+    assert summary == pytest.approx(peak, rel=1e-6)
