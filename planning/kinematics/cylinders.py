@@ -58,8 +58,10 @@ def cylinder_motion(machine: Machine, q, qd, qdd, derivatives=None):
     return lengths, first * qd, second * qd**2 + first * qdd
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=8)
 def _inverse_table(machine: Machine, points: int = 4001):
+    """(joint grid (points, 3) rad, cylinder lengths there (points, 3) m): the inverse's start,
+    kept per machine (a few machines: at most 8, about 200 kB each)."""
     grid = np.linspace(machine.joint_limits[:, 0], machine.joint_limits[:, 1], points)
     return grid, cylinder_lengths(machine, grid)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from functools import cache, lru_cache
+from functools import lru_cache
 
 import casadi as ca
 
@@ -35,7 +35,7 @@ def _derivatives(values, coordinate, diagonal: bool) -> list:
     return out
 
 
-@cache
+@lru_cache(maxsize=8)
 def cylinder_stack(machine: Machine) -> ca.Function:
     """``theta`` (3,) rad -> (3, 5) [L, dL/dth, ..., d4L/dth4]: row j is cylinder j against joint j.
 
