@@ -143,20 +143,22 @@ pass of the linkage and the inverse dynamics (about 1 ms a call, 2 us a point): 
 the signals' brackets part, so three rounds of 33 points cost less than two of 129."""
 
 
-def refined_maxima(signals_at, times, values,
-                   candidates: int = REFINE_CANDIDATES) -> tuple[np.ndarray, np.ndarray]:
+def refined_maxima(signals_at, times, values, candidates: int = REFINE_CANDIDATES,
+                   floor=None, band: float = REFINE_BAND) -> tuple[np.ndarray, np.ndarray]:
     """(the largest value (K,) of each of K signals of a continuous motion, when (K,) s):
     ``values`` (N, K) at ``times`` (N,) s, then up to ``candidates`` local maxima there per
-    signal within ``REFINE_BAND`` of its largest, the highest, refined on ``REFINE_ROUNDS``
+    signal within ``band`` of its largest, the highest, refined on ``REFINE_ROUNDS``
     nested grids around each (``signals_at``: times (M,) -> (M, K)). No derivative is assumed
     (a peak may be a corner, where an acceleration switches, or the side of a jump), so never
-    below a value given."""
+    below a value given. ``floor`` (K,): only maxima within ``band`` of it or above are refined
+    (a caller that needs the exact value only where it could reach the floor)."""
     best = values.max(axis=0)
     at = times[values.argmax(axis=0)]
     rises = np.zeros_like(values, dtype=bool)     # a local maximum: up to it, not after
     rises[1:-1] = (values[1:-1] > values[:-2]) & (values[1:-1] >= values[2:])
     rises[0], rises[-1] = values[0] > values[1], values[-1] > values[-2]
-    close = rises & (values >= best - REFINE_BAND * np.abs(best)) & (best > 0)
+    target = best if floor is None else np.maximum(best, floor)
+    close = rises & (values >= target - band * np.abs(target)) & (best > 0)
     # at most ``candidates`` per signal, the highest
     order = np.argsort(-np.where(close, values, -np.inf), axis=0)[:candidates]
     keep = np.take_along_axis(close, order, axis=0)

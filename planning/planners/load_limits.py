@@ -88,15 +88,22 @@ def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoad
 
 STRETCH_CANDIDATES = 8
 """Local maxima of a motion's stretch refined at most (``motion_stretch``): the highest."""
+STRETCH_BAND = 0.1
+"""Local maxima within this fraction of the largest (or of the caller's floor) are refined: a
+row's need can be sharp (an outlet chamber's, where the load nears the one at which it reaches
+its relief at rest; 4.8 % between two of 1,000 points a segment was seen), and a refinement
+costs about one evaluation of the rows a round, whatever its number of brackets."""
 
 
-def motion_stretch(problem, motion, times, tip_path=None) -> float:
+def motion_stretch(problem, motion, times, tip_path=None, floor: float | None = 0.0) -> float:
     """The least time stretch (-) that would bring a continuous motion (``motion.at(t)`` -> q,
     q', q'', ...: a ``PlanMotion``) within the dynamic limits when stretched rest to rest: <= 1
     means it keeps them as it is; 0 without dynamic limits. Exact, not on a grid: the square
     of the stretch each time asks for (the rows of ``motion_points`` at (u, x) = (0, 1)) at
     ``times`` (s), and every local maximum of it near the largest refined between them
-    (``refined_maxima``), so a peak between two times is not missed. ``Infeasible`` when
+    (``refined_maxima``), so a peak between two times is not missed; only those that could
+    reach ``floor`` (a stretch, -: what the caller compares it with), and none with ``floor``
+    None (the largest at ``times``, for a search that checks its answer). ``Infeasible`` when
     gravity and soil alone break a limit somewhere (with the deepest feasible cut when
     ``tip_path``, the tip path the motion follows, is a dig)."""
     limits = load_limits(problem)
@@ -121,7 +128,10 @@ def motion_stretch(problem, motion, times, tip_path=None) -> float:
                                        tip_path)
     values = stretch_needs(rows, np.zeros(times.size), np.ones(times.size)).max(axis=1,
                                                                                 keepdims=True)
-    best, at = refined_maxima(need, times, values, STRETCH_CANDIDATES)
+    if floor is None:
+        return stretch.factor
+    best, at = refined_maxima(need, times, values, STRETCH_CANDIDATES, np.array([floor**2]),
+                              STRETCH_BAND)
     if not np.isfinite(best[0]):        # a limit gravity and soil alone break between times
         q, rows = rows_of(at)
         raise _infeasible_at_any_speed(problem, q, rows,
@@ -130,11 +140,13 @@ def motion_stretch(problem, motion, times, tip_path=None) -> float:
 
 
 def motion_force_peaks(problem, motion, times) -> ForcePeaks | None:
-    """Force and valve peaks of a continuous motion (``ForcePeaks.of_motion`` on ``times``, s;
-    None without a load)."""
+    """Force and valve peaks of a continuous motion at ``times`` (s; None without a load): the
+    summary's take the largest of these and the motion's refined around its samples'
+    (``sampling.assemble_result``)."""
     if problem.load is None:
         return None
-    return ForcePeaks.of_motion(problem.machine, problem.load, motion, times)
+    q, qd, qdd = motion.at(np.asarray(times, dtype=float))[:3]
+    return ForcePeaks.of(problem.machine, rod_motion(problem.machine, problem.load, q, qd, qdd))
 
 
 def check_feasible_at_some_speed(problem, path, coefficients, s, tip_path=None) -> None:

@@ -100,17 +100,19 @@ def _range_violation(problem: PlanProblem, highest, lowest, t_highest,
 
 def _dense_check(problem: PlanProblem, spline: QuinticSpline,
                  points: int = DENSE_POINTS_PER_SEGMENT,
-                 load_points: int | None = None, reason: bool = True):
+                 load_points: int | None = None, reason: bool = True, exact: bool = True):
     """(peaks, ratio, reason, joint-range error or None), the peaks of the spline's motion found
     exactly (``peaks.motion_peaks``: ``points`` per segment refined around each maximum), and
     so the dynamic limits' (``load_limits.motion_stretch``: ``load_points`` per segment, by
-    default ``LOAD_POINTS_PER_SEGMENT``, refined around each maximum); ``reason`` False: no
-    phrase (None)."""
+    default ``LOAD_POINTS_PER_SEGMENT``, refined around each maximum that could set the ratio;
+    ``exact`` False: the grid's, for a search); ``reason`` False: no phrase (None)."""
     motion = spline_motion(spline)
     peaks, range_error = _kinematic_check(problem, motion, points)
     ratio, phrase = limit_ratio(peaks, problem.limits)
     t = _load_times(spline, load_points)
-    load_ratio = motion_stretch(problem, motion, t) ** 2
+    # exact where it could set the ratio (a coarse search's only at its answer: ``exact``)
+    load_ratio = motion_stretch(problem, motion, t,
+                                floor=math.sqrt(max(ratio, 0.0)) if exact else None) ** 2
     if load_ratio > ratio:     # the dynamic limits' rows (value over bound), at their peak
         ratio, phrase = load_ratio, reason and motion_reason(problem, motion, t)
     return peaks, ratio, phrase if reason else None, range_error
@@ -136,8 +138,8 @@ def _load_times(spline: QuinticSpline, points: int | None = None) -> np.ndarray:
 
 
 def _dense_force_peaks(problem: PlanProblem, spline: QuinticSpline):
-    """Force and valve peaks of the spline's motion, refined from the grid of ``_dense_check``
-    (None without a load)."""
+    """Force and valve peaks of the spline's motion on the grid of ``_dense_check`` (None
+    without a load)."""
     return motion_force_peaks(problem, spline_motion(spline), _load_times(spline))
 
 
@@ -175,7 +177,7 @@ def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray, deadline: f
         else:
             _peaks, ratio, _reason, range_error = _dense_check(
                 problem, spline, SEARCH_POINTS_PER_SEGMENT, SEARCH_POINTS_PER_SEGMENT,
-                reason=False)
+                reason=False, exact=False)
         if range_error is not None:
             return 1.0
         return ratio - (FEASIBLE_RATIO if dense else 1.0 - GRID_MARGIN)
@@ -183,7 +185,7 @@ def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray, deadline: f
     at_rest = replace(problem, boundary=BoundaryState())
     guess = shortest_by_scaling(_unit_time_peaks(at_rest, fractions, SEARCH_POINTS_PER_SEGMENT),
                                 problem.limits, MARGIN)
-    guess = max(guess, _load_shortest(at_rest, fractions, SEARCH_POINTS_PER_SEGMENT))
+    guess = max(guess, _load_shortest(at_rest, fractions, SEARCH_POINTS_PER_SEGMENT, None))
     what = "these boundary velocities and accelerations"
     shortest = shortest_by_root(excess, MAX_DURATION, what, problem.duration, guess=guess)
     if excess(shortest, dense=True) <= 0.0:
@@ -204,7 +206,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     if problem.boundary.at_rest:
         unit = _unit_time_peaks(problem, fractions)
         shortest = shortest_by_scaling(unit, problem.limits, MARGIN)
-        load_shortest = _load_shortest(problem, fractions)
+        load_shortest = _load_shortest(problem, fractions, floor=shortest)
         shortest = max(shortest, load_shortest)
         duration = problem.duration if problem.duration is not None else shortest
         peaks = unit.scaled(duration)
@@ -237,13 +239,15 @@ def plan(problem: PlanProblem) -> PlanResult:
         force_peaks=_dense_force_peaks(problem, spline))
 
 
-def _load_shortest(problem: PlanProblem, fractions: np.ndarray,
-                   points: int | None = None) -> float:
+def _load_shortest(problem: PlanProblem, fractions: np.ndarray, points: int | None = None,
+                   floor: float | None = 0.0) -> float:
     """The shortest rest-to-rest duration (s) under the dynamic limits: the exact stretch of the
-    plan at 1 s (``load_limits.motion_stretch``, from ``points`` per segment), 0 without them."""
+    plan at 1 s where it could reach ``floor`` (s: the kinematic shortest; None: the grid's,
+    for a search's guess) (``load_limits.motion_stretch``, from ``points`` per segment), 0
+    without them."""
     spline = _spline(problem, fractions, 1.0)
-    return motion_stretch(problem, spline_motion(spline), _load_times(spline, points)) * (
-        1.0 + MARGIN)
+    return motion_stretch(problem, spline_motion(spline), _load_times(spline, points),
+                          floor=floor) * (1.0 + MARGIN)
 
 
 def _plan_cartesian(problem: PlanProblem, deadline: float) -> PlanResult:
