@@ -163,10 +163,12 @@ BOUNDARY_FIELDS = ("start_velocity", "start_acceleration", "end_velocity", "end_
 
 def _load_factor(problem: PlanProblem, results) -> float:
     """The least uniform stretch (-) that brings the segments' motion within the dynamic limits,
-    exactly (``load_limits.motion_stretch``): <= 1 when it keeps them."""
+    exactly where it is near 1 or above (``load_limits.motion_stretch``): <= 1 when it keeps
+    them."""
     tips = ([None] * len(results) if isinstance(problem.path, JointPath)
             else list(problem.path.segments))
-    return max(motion_stretch(problem, *_dense_motion(r), tip) for r, tip in zip(results, tips))
+    return max(motion_stretch(problem, *_dense_motion(r), tip, floor=1.0)
+               for r, tip in zip(results, tips))
 
 
 def _within_load_limits(problem: PlanProblem, results, deadline: float):
@@ -189,7 +191,7 @@ def _within_load_limits(problem: PlanProblem, results, deadline: float):
         return _moving_within_load_limits(problem, results, factor, deadline)
     if problem.duration is not None:
         results = _solve(problem, None)
-        factor = max(motion_stretch(problem, *_dense_motion(r)) for r in results)
+        factor = max(motion_stretch(problem, *_dense_motion(r), floor=1.0) for r in results)
         total = sum(r.duration for r in results)
     shortest = total * max(factor, 1.0) * (1.0 + LOAD_STRETCH_MARGIN)
     if problem.duration is not None and problem.duration < shortest * (1.0 - 1e-9):
