@@ -48,7 +48,8 @@ DENSE_POINTS_PER_SEGMENT = 200
 """Grid points per segment that bracket the peaks before they are refined exactly."""
 LOAD_POINTS_PER_SEGMENT = 1000
 """Grid points per segment that bracket the dynamic limits' peaks before they are refined
-(``load_limits.motion_stretch``, ``ForcePeaks.of_motion``)."""
+(``load_limits.motion_stretch``), and where the summary's force peaks are taken besides the
+samples' refined ones."""
 SEARCH_POINTS_PER_SEGMENT = 40
 """Grid points per segment of a moving start's duration search (the rod peaks refined from
 them as the dense check's; the dynamic limits on them), before the dense check at its answer."""
