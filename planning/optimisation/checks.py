@@ -1,5 +1,5 @@
-"""After-the-solve checks of an optimised motion: rod limits and joint ranges on a dense grid,
-and the integrated squared jerk (numpy only).
+"""After-the-solve checks of an optimised motion: its rod peaks and joint-range extrema, found
+exactly, and the integrated squared jerk (numpy only).
 
 The optimiser enforces the rod limits at its knots only; these checks look between them, on the
 exact piecewise-polynomial motion, and find its peaks exactly (``planning.planners.peaks``).
@@ -27,7 +27,7 @@ GAUSS_POINTS = 6
 
 @dataclass(frozen=True)
 class DenseCheck:
-    """What the dense grid shows: rod peaks, their worst ratio to the limits, joint excursion."""
+    """What the re-check finds: rod peaks, their worst ratio to the limits, joint excursion."""
 
     peaks: CylinderPeaks
     ratio: float                 # largest peak / limit over every limit

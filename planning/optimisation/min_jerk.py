@@ -140,7 +140,8 @@ def solve_path_min_jerk(machine: Machine, q_of_s: Callable, limits: RodLimits | 
     the rod rows). With ``parameters`` (a (P,) array) it is called ``q_of_s(s, p)`` with p a (P,)
     SX, and the built solver is reused for any parameter values: pass the same function object
     with new parameters to plan a new path of the same family without a rebuild (a new function
-    object is a new structure). The time law s(t) has ``intervals`` constant-s''' intervals.
+    object is a new structure). The time law s(t) has ``intervals`` constant-s'''' intervals (a
+    C3 piecewise quartic, ``path_problem``).
     Other arguments and errors as ``solve_joint_min_jerk``; ``Unreachable`` if the path leaves a
     joint range. ``load``: s (M,) -> the rows of a planned load's dynamic limits along the path
     (``planning.constraints``), held at the knots and interval middles (``frozen_rows``).

@@ -193,7 +193,7 @@ class PlanResult:
     """A sampled plan and what the planner knows about it.
 
     ``shortest_duration`` (s) is the shortest the method allows on this path under the limits;
-    ``peaks`` are checked on a grid denser than the samples.
+    ``peaks`` are the exact peaks of the motion returned (``planning.planners.peaks``).
     """
 
     method: str

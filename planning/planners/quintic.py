@@ -56,7 +56,7 @@ them as the dense check's; the dynamic limits on them), before the dense check a
 MARGIN = 1e-9
 """Relative margin on the rod limits: the peaks are exact, so only round-off."""
 FEASIBLE_RATIO = 1.0 - MARGIN / 2
-"""Largest peak/limit ratio on the dense grid that counts as within the limits."""
+"""Largest peak/limit ratio (the exact peaks) that counts as within the limits."""
 
 
 def _segment_fractions(problem: PlanProblem) -> np.ndarray:
