@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from planning.planners.sampling import limit_ratio, rod_peaks, sample_times
+from planning.planners.sampling import LAST_INTERVAL_FLOOR, limit_ratio, rod_peaks, sample_times
 from planning.trajectory import CylinderTrajectory, JointTrajectory
 from tests import oracles
 
@@ -49,7 +49,8 @@ def assert_valid_plan(problem, result, method, dense_factor=20):
     # sampling: from 0 to the duration, every sample_time
     assert t[0] == 0.0 and np.isclose(t[-1], result.duration)
     assert np.allclose(np.diff(t)[:-1], problem.sample_time)
-    assert 0 < t[-1] - t[-2] <= problem.sample_time + 1e-12
+    assert (min(LAST_INTERVAL_FLOOR, t[-1]) <= t[-1] - t[-2]
+            <= problem.sample_time * (1 + 1e-9) + LAST_INTERVAL_FLOOR)
     # derivatives are derivatives (on the samples, and on the dense re-plan below, whose samples
     # also fall between a TOPP-RA law's switches, often closer than the sample time)
     checked = _assert_derivatives(problem, result)

@@ -16,9 +16,18 @@ from planning.planners.problem import (MAX_DURATION, CylinderPeaks, PlanProblem,
 from planning.trajectory import CylinderTrajectory, JointTrajectory
 
 
+LAST_INTERVAL_FLOOR = 2e-9
+"""s: a last sample interval shorter than this is merged into the one before it (the sample it
+would start at is dropped; the last interval is then up to ``sample_time`` plus this, plus
+1e-9 of ``sample_time``): the JointTrajectory answer counts time in whole nanoseconds, and two
+samples closer than that would share their ``time_from_start``, which ROS trajectory
+controllers refuse."""
+
+
 def sample_count(duration: float, sample_time: float) -> int:
-    """Samples from 0 to ``duration`` every ``sample_time``, the last one at the duration."""
-    return int(np.ceil(duration / sample_time - 1e-9)) + 1
+    """Samples from 0 to ``duration`` every ``sample_time``, the last one at the duration (at
+    least two; see ``LAST_INTERVAL_FLOOR``)."""
+    return max(int(np.ceil((duration - LAST_INTERVAL_FLOOR) / sample_time - 1e-9)) + 1, 2)
 
 
 def sample_times(problem: PlanProblem, duration: float) -> np.ndarray:

@@ -106,6 +106,23 @@ def test_plan_joint_trajectory_is_the_planned_motion(client, digging):
     assert all(p.effort == [] for p in trajectory.points)
 
 
+@pytest.mark.parametrize("duration", [1.0 + 4e-10, 1.0 + 1.9e-9, 1.0 + 2.1e-9, 1.0 - 1e-12])
+def test_joint_trajectory_times_strictly_increase_for_any_duration(client, duration):
+    """A duration just past a whole number of samples: the last sample is at the duration and
+    no two points share a time_from_start (ROS trajectory controllers refuse that), though it
+    counts whole nanoseconds; such a last interval used to be kept down to 1e-10 s long."""
+    body = {"path": {"kind": "joint", "waypoints": [[0.0, -1.5708, -1.0472], [0.01, -1.5, -1.0]]},
+            "duration": duration, "sample_time": 0.1}
+    plan = client.post("/plan", json=body).json()
+    t = np.array(plan["t"])
+    assert t[-1] == duration and np.all(np.diff(t) >= 2e-9)
+    assert np.all(np.diff(t) <= 0.1 * (1 + 1e-9) + 2e-9)
+    points = client.post("/plan", json={**body, "format": "joint_trajectory"}).json()["points"]
+    stamps = [(p["time_from_start"]["sec"], p["time_from_start"]["nanosec"]) for p in points]
+    assert len(stamps) == t.size and all(a < b for a, b in zip(stamps, stamps[1:]))
+    assert stamps[-1] == divmod(round(duration * 1e9), 1_000_000_000)
+
+
 def test_simulation_csv_matches_its_json(client, simulated):
     body, result = simulated
     header, data = table(client.post("/simulate", json=body, headers=CSV).text)
