@@ -269,9 +269,13 @@ class JointFormulation:
         jerk = spline(t, 3)
         snap = np.diff(jerk, axis=0) / steps[:, None]
         middle = 0.5 * (t[1:] + t[:-1])
-        x = np.concatenate([np.hstack([spline(t), spline(t, 1), spline(t, 2), jerk]).ravel(),
+        # the quintic may swing out of a joint range between waypoints, where the linkage (its
+        # bucket four-bar) may not close: rows of NaN, and Ipopt stops at once; inside, it does
+        low, high = self.machine.joint_limits[:, 0], self.machine.joint_limits[:, 1]
+        x = np.concatenate([np.hstack([np.clip(spline(t), low, high), spline(t, 1),
+                                       spline(t, 2), jerk]).ravel(),
                             snap.ravel(),
-                            np.hstack([spline(middle), spline(middle, 1),
+                            np.hstack([np.clip(spline(middle), low, high), spline(middle, 1),
                                        spline(middle, 2)]).ravel(), duration * fractions])
         return x, duration
 

@@ -60,3 +60,20 @@ def test_limits_too_tight_for_any_plan_are_refused_before_optimising(machine):
     with pytest.raises(Infeasible) as info:
         plan(PlanProblem(machine, PATHS[0], limits), "min_jerk")
     assert info.value.field == "limits" and info.value.value > 3600
+
+
+def test_a_guess_outside_the_ranges_still_plans(machine):
+    """The quintic through these waypoints, min_jerk's initial guess, swings 0.3 rad past the
+    stick's range (the quintic planner refuses them), where the bucket's four-bar does not
+    close: every rod row was NaN and Ipopt stopped at once (``SolverFailed``), though LSPB and
+    TOPP-RA plan the same waypoints. The guess is kept inside the ranges."""
+    from planning.errors import Unreachable
+
+    waypoints = np.array([[0.431, -1.461, -1.05], [0.417, -1.34, -1.117], [0.18, -0.757, 0.244],
+                          [0.171, -1.904, 0.131], [0.334, -2.101, -0.202]])
+    problem = PlanProblem(machine, JointPath(waypoints), RodLimits.of(machine), sample_time=0.002)
+    with pytest.raises(Unreachable):
+        plan(problem, "quintic")
+    result = plan(problem, "min_jerk")
+    assert_valid_plan(problem, result, "min_jerk")
+    assert np.abs(result.joints.q[[0, -1]] - waypoints[[0, -1]]).max() < 1e-9
