@@ -11,6 +11,8 @@ from planning.constraints.base import PathPoints, RodMotion, Rows
 
 class PumpFlow:
     name = "pump flow"
+    order = 1
+    """Its peak scales as 1 / T when a plan is stretched to last T."""
 
     def __init__(self, limits) -> None:
         self.limit = limits.max_pump_flow
@@ -34,6 +36,13 @@ class PumpFlow:
         if self.limit is None:
             return np.zeros((motion.velocity.shape[0], 0))
         return (self.flow_per_rate(motion.velocity) / self.limit)[:, None]
+
+    def peak_ratios(self, peaks) -> np.ndarray:
+        """(1,) a plan's peak pump flow over the limit (``CylinderPeaks``); (0,) without one."""
+        return np.zeros(0) if self.limit is None else np.array([peaks.pump_flow / self.limit])
+
+    def describe_peak(self, peaks, index: int) -> str:
+        return f"pump flow {peaks.pump_flow:.6f} m^3/s against {self.limit} m^3/s"
 
     def describe(self, motion: RodMotion, sample: int, column: int) -> str:
         flow = self.flow_per_rate(motion.velocity[sample:sample + 1])[0]

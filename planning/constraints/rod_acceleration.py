@@ -10,6 +10,8 @@ from planning.machine.model import JOINTS
 
 class RodAcceleration:
     name = "rod acceleration"
+    order = 2
+    """Its peak scales as 1 / T^2 when a plan is stretched to last T."""
 
     def __init__(self, limits) -> None:
         self.limit = limits.max_acceleration
@@ -24,6 +26,14 @@ class RodAcceleration:
 
     def ratios(self, motion: RodMotion) -> np.ndarray:
         return np.abs(motion.acceleration) / self.limit
+
+    def peak_ratios(self, peaks) -> np.ndarray:
+        """(3,) a plan's peak |rod acceleration| over its limit (``CylinderPeaks``)."""
+        return peaks.acceleration / self.limit
+
+    def describe_peak(self, peaks, index: int) -> str:
+        return (f"{JOINTS[index]} rod acceleration {peaks.acceleration[index]:.4f} m/s^2 "
+                f"against {self.limit[index]} m/s^2")
 
     def describe(self, motion: RodMotion, sample: int, column: int) -> str:
         return (f"{JOINTS[column]} rod acceleration {abs(motion.acceleration[sample, column]):.4f}"

@@ -12,6 +12,8 @@ from planning.machine.model import JOINTS
 
 class RodSpeed:
     name = "rod speed"
+    order = 1
+    """Its peak scales as 1 / T when a plan is stretched to last T (``planners.sampling``)."""
 
     def __init__(self, limits) -> None:
         self.extend, self.retract = limits.max_extend_speed, limits.max_retract_speed
@@ -24,6 +26,18 @@ class RodSpeed:
     def ratios(self, motion: RodMotion) -> np.ndarray:
         v = motion.velocity
         return np.where(v >= 0, v / self.extend, -v / self.retract)
+
+    def peak_ratios(self, peaks) -> np.ndarray:
+        """(6,) a plan's peak extend and retract speed over their limits (``CylinderPeaks``),
+        boom extend, boom retract, stick extend, ..."""
+        return np.column_stack([peaks.extend_speed / self.extend,
+                                peaks.retract_speed / self.retract]).ravel()
+
+    def describe_peak(self, peaks, index: int) -> str:
+        j, retracting = divmod(index, 2)
+        way, peak, limit = (("retract", peaks.retract_speed, self.retract) if retracting
+                            else ("extend", peaks.extend_speed, self.extend))
+        return f"{JOINTS[j]} rod {way} speed {peak[j]:.4f} m/s against {limit[j]} m/s"
 
     def describe(self, motion: RodMotion, sample: int, column: int) -> str:
         v = motion.velocity[sample, column]

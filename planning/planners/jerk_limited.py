@@ -26,9 +26,9 @@ from dataclasses import replace
 
 import numpy as np
 
+from planning.constraints.rod_jerk import RodJerk
 from planning.errors import Infeasible, SolverFailed
 from planning.interpolation.time_laws import QuinticLaw
-from planning.machine.model import JOINTS
 from planning.paths.prepared import derived
 from planning.planners.boundary import check_boundary_state, end_poses, path_rates
 from planning.planners.diagnostics import JerkSolverReport, PlanDiagnostics
@@ -39,7 +39,7 @@ from planning.planners.problem import MAX_DURATION, CylinderPeaks, PlanProblem, 
 # TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
 # waypoints, each Cartesian segment's checked inverse kinematics)
 from planning.planners.time_optimal import checked_paths
-from planning.planners.sampling import rate_ratios, shortest_by_scaling
+from planning.planners.sampling import rate_ratios, shortest_by_scaling, worst_peak
 
 NAME = "jerk_limited"
 MARGIN = 5e-3
@@ -86,13 +86,10 @@ def exact_peaks(problem: PlanProblem, path, law) -> CylinderPeaks:
 def _ratios(peaks: CylinderPeaks, limits) -> tuple[float, float, float, str]:
     """(rate, acceleration, jerk ratio to the limits, a phrase naming the worst)."""
     rate, acceleration, rate_reason, acceleration_reason = rate_ratios(peaks, limits)
-    jerks = peaks.jerk / limits.max_jerk
-    j = int(np.argmax(jerks))
-    jerk_reason = (f"{JOINTS[j]} rod jerk {peaks.jerk[j]:.4f} m/s^3 against "
-                   f"{limits.max_jerk[j]} m/s^3")
+    jerk, jerk_reason = worst_peak((RodJerk(limits),), peaks, 3)
     reason = max([(rate, rate_reason), (acceleration, acceleration_reason),
-                  (float(jerks[j]), jerk_reason)])[1]
-    return rate, acceleration, float(jerks[j]), reason
+                  (jerk, jerk_reason)])[1]
+    return rate, acceleration, jerk, reason
 
 
 def _guess_duration(problem: PlanProblem, path) -> float:

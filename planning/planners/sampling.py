@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 
+from planning.constraints import kinematic_limits
 from planning.errors import Infeasible, InvalidProblem
 from planning.kinematics.cylinders import cylinder_motion
 from planning.kinematics.tip import tip_pose
-from planning.machine.model import JOINTS, Machine
+from planning.machine.model import Machine
 from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.problem import (MAX_DURATION, CylinderPeaks, PlanProblem, PlanResult,
                                        RodLimits)
@@ -72,30 +73,30 @@ def column_max(values) -> np.ndarray:
     return np.asfortranarray(values).max(axis=0)
 
 
+def worst_peak(constraints, peaks: CylinderPeaks, order: int) -> tuple[float, str]:
+    """The largest peak/limit ratio of ``constraints`` (``planning.constraints``) that scale as
+    1 / T^``order`` under a stretch to T, and the phrase naming it (the first of equals)."""
+    ratio, worst, index = -math.inf, None, 0
+    for constraint in constraints:
+        if constraint.order != order:
+            continue
+        ratios = constraint.peak_ratios(peaks)
+        if ratios.size and ratios.max() > ratio:
+            index = int(np.argmax(ratios))
+            ratio, worst = float(ratios[index]), constraint
+    return ratio, worst.describe_peak(peaks, index)
+
+
 def rate_ratios(peaks: CylinderPeaks, limits: RodLimits) -> tuple[float, float, str, str]:
     """(largest rate ratio, largest acceleration ratio, the phrases naming each).
 
     Rate ratios (speeds and pump flow, which scale as 1/T when a plan is stretched to duration T)
     and acceleration ratios (1/T^2) are kept apart so that a shortest duration follows from them.
     """
-    rates = []
-    for j, name in enumerate(JOINTS):
-        rates.append((peaks.extend_speed[j] / limits.max_extend_speed[j],
-                      f"{name} rod extend speed {peaks.extend_speed[j]:.4f} m/s against "
-                      f"{limits.max_extend_speed[j]} m/s"))
-        rates.append((peaks.retract_speed[j] / limits.max_retract_speed[j],
-                      f"{name} rod retract speed {peaks.retract_speed[j]:.4f} m/s against "
-                      f"{limits.max_retract_speed[j]} m/s"))
-    if limits.max_pump_flow is not None:
-        rates.append((peaks.pump_flow / limits.max_pump_flow,
-                      f"pump flow {peaks.pump_flow:.6f} m^3/s against {limits.max_pump_flow} "
-                      "m^3/s"))
-    accelerations = [(peaks.acceleration[j] / limits.max_acceleration[j],
-                      f"{name} rod acceleration {peaks.acceleration[j]:.4f} m/s^2 against "
-                      f"{limits.max_acceleration[j]} m/s^2") for j, name in enumerate(JOINTS)]
-    rate, rate_reason = max(rates, key=lambda item: item[0])
-    acceleration, acceleration_reason = max(accelerations, key=lambda item: item[0])
-    return float(rate), float(acceleration), rate_reason, acceleration_reason
+    constraints = kinematic_limits(limits)
+    rate, rate_reason = worst_peak(constraints, peaks, 1)
+    acceleration, acceleration_reason = worst_peak(constraints, peaks, 2)
+    return rate, acceleration, rate_reason, acceleration_reason
 
 
 def limit_ratio(peaks: CylinderPeaks, limits: RodLimits) -> tuple[float, str]:
@@ -107,17 +108,10 @@ def limit_ratio(peaks: CylinderPeaks, limits: RodLimits) -> tuple[float, str]:
 def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
                         margin: float) -> float:
     """The shortest duration (s) of a rest-to-rest plan whose peaks when it lasts 1 s are given:
-    rates scale as 1/T and accelerations as 1/T^2, so T = max(rate ratio, sqrt(acc. ratio))."""
-    peaks, rates = peaks_at_one_second, []      # rate_ratios' numbers, without its phrases
-    for j in range(len(JOINTS)):
-        rates += [peaks.extend_speed[j] / limits.max_extend_speed[j],
-                  peaks.retract_speed[j] / limits.max_retract_speed[j]]
-    if limits.max_pump_flow is not None:
-        rates.append(peaks.pump_flow / limits.max_pump_flow)
-    rate = float(max(rates))
-    acceleration = float(max(peaks.acceleration[j] / limits.max_acceleration[j]
-                             for j in range(len(JOINTS))))
-    return max(rate, math.sqrt(acceleration)) * (1.0 + margin)
+    a peak that scales as 1/T^k asks T >= ratio^(1/k), so T = max(rate ratio, sqrt(acc. ratio))."""
+    stretch = max(float(constraint.peak_ratios(peaks_at_one_second).max(initial=0.0))
+                  ** (1.0 / constraint.order) for constraint in kinematic_limits(limits))
+    return stretch * (1.0 + margin)
 
 
 def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, *,
