@@ -76,15 +76,11 @@ def column_max(values) -> np.ndarray:
 def worst_peak(constraints, peaks: CylinderPeaks, order: int) -> tuple[float, str]:
     """The largest peak/limit ratio of ``constraints`` (``planning.constraints``) that scale as
     1 / T^``order`` under a stretch to T, and the phrase naming it (the first of equals)."""
-    ratio, worst, index = -math.inf, None, 0
-    for constraint in constraints:
-        if constraint.order != order:
-            continue
-        ratios = constraint.peak_ratios(peaks)
-        if ratios.size and ratios.max() > ratio:
-            index = int(np.argmax(ratios))
-            ratio, worst = float(ratios[index]), constraint
-    return ratio, worst.describe_peak(peaks, index)
+    ratios = [(ratio, constraint, index) for constraint in constraints
+              if constraint.order == order
+              for index, ratio in enumerate(constraint.peak_ratios(peaks).tolist())]
+    ratio, constraint, index = max(ratios, key=lambda item: item[0])
+    return float(ratio), constraint.describe_peak(peaks, index)
 
 
 def rate_ratios(peaks: CylinderPeaks, limits: RodLimits) -> tuple[float, float, str, str]:
@@ -108,10 +104,11 @@ def limit_ratio(peaks: CylinderPeaks, limits: RodLimits) -> tuple[float, str]:
 def shortest_by_scaling(peaks_at_one_second: CylinderPeaks, limits: RodLimits,
                         margin: float) -> float:
     """The shortest duration (s) of a rest-to-rest plan whose peaks when it lasts 1 s are given:
-    a peak that scales as 1/T^k asks T >= ratio^(1/k), so T = max(rate ratio, sqrt(acc. ratio))."""
-    stretch = max(float(constraint.peak_ratios(peaks_at_one_second).max(initial=0.0))
-                  ** (1.0 / constraint.order) for constraint in kinematic_limits(limits))
-    return stretch * (1.0 + margin)
+    rates scale as 1/T and accelerations as 1/T^2, so T = max(rate ratio, sqrt(acc. ratio))."""
+    ratios = {1: [], 2: []}         # worst_peak's numbers, without its phrases
+    for constraint in kinematic_limits(limits):
+        ratios[constraint.order] += constraint.peak_ratios(peaks_at_one_second).tolist()
+    return max(max(ratios[1]), math.sqrt(max(ratios[2]))) * (1.0 + margin)
 
 
 def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, *,
