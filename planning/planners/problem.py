@@ -110,13 +110,15 @@ class BoundaryState:
     """Joint velocity (rad/s) and acceleration (rad/s^2) at the path's start and end, and the
     joint jerk (rad/s^3) at the start (``jerk_limited`` only), (3,) each. ``start_jerk`` None:
     not given, free (the jerk may jump at the start, as at any knot of a time law); given, it
-    is held."""
+    is held. ``start_acceleration_given``: the request stated the start acceleration (zero
+    included), so a method that otherwise chooses it from a moving start (TOPP-RA) holds it."""
 
     start_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     start_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
     end_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     end_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
     start_jerk: np.ndarray | None = None
+    start_acceleration_given: bool = False
 
     @property
     def at_rest(self) -> bool:

@@ -420,7 +420,9 @@ def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float, float | 
                                  field=name, value=velocity.tolist(), limit=0.0)
         rates.append(rate)
     hold = None
-    if np.any(b.start_acceleration):      # held for START_HOLD, moving or at rest
+    # held for START_HOLD, moving or at rest; from a moving start a stated zero too (at rest a
+    # zero is the law's own start: it steps to the limits' acceleration as at any grid point)
+    if np.any(b.start_acceleration) or (b.start_acceleration_given and rates[0] > 0.0):
         hold = path_rates(paths[0][0], 0.0, b.start_velocity, b.start_acceleration)[1]
         if rates[0] == 0.0:
             forwards_from_rest(hold, b.start_acceleration)

@@ -144,3 +144,28 @@ def test_a_jerk_limited_replan_through_the_api_is_continuous_in_jerk(client):
     _first, _k, second = _replan(client, "jerk_limited", 3, ("velocity", "acceleration", "jerk"))
     for peak in second["summary"]["cylinders"].values():
         assert peak["peak_jerk"] <= peak["max_jerk"] * (1 + 1e-9)
+
+
+def test_toppra_holds_a_stated_zero_start_acceleration_from_a_moving_start(client):
+    """From a moving start TOPP-RA chooses the start acceleration when none is given (the law
+    steps to the limits' s''), and holds one stated, zero included, for ``START_HOLD``: over the
+    first sample interval, inside the hold, q(h) - q(0) - q'(0) h = q'' h^2 / 2 from the returned
+    angles and the requested start velocity (no planner code involved) is zero; without the
+    field it is the law's acceleration."""
+    h = 1e-4
+    velocity = {"boom": 0.15958658844202905, "stick": 0.22602227379505357,
+                "bucket": 0.28887030400847413}
+    body = {"method": "toppra", "sample_time": h, "start_velocity": velocity,
+            "path": {"kind": "joint", "waypoints": [[0.1, -1.4, -0.8], [0.3491, -1.0472, -0.3491]]}}
+
+    def start_acceleration(extra):
+        answer = client.post("/plan", json={**body, **extra})
+        assert answer.status_code == 200, answer.text
+        q = np.array([answer.json()["joints"][n]["angle"][:2] for n in ("boom", "stick", "bucket")])
+        v = np.array([velocity[n] for n in ("boom", "stick", "bucket")])
+        return 2 * (q[:, 1] - q[:, 0] - v * h) / h**2
+
+    free = start_acceleration({})
+    held = start_acceleration({"start_acceleration": {"boom": 0, "stick": 0, "bucket": 0}})
+    assert np.abs(free).max() > 0.5
+    assert np.abs(held).max() < 1e-3 * np.abs(free).max()
