@@ -44,7 +44,7 @@ from pathlib import Path
 
 import httpx
 
-from benchmarks.timing import percentile
+from benchmarks.timing import percentile, wait_until_idle
 from service.protocol import UVICORN_ARGS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -63,7 +63,7 @@ def free_port() -> int:
 @contextmanager
 def server(*uvicorn_args: str, **env: str):
     """uvicorn on a free port with more ``uvicorn_args`` and ``BACKHOE_*`` settings ``env``,
-    once ready; yields (url, process)."""
+    once ready and idle; yields (url, process)."""
     port = free_port()
     process = subprocess.Popen(
         [sys.executable, "-m", "uvicorn", "service.app:app", "--host", "127.0.0.1", "--port",
@@ -80,6 +80,9 @@ def server(*uvicorn_args: str, **env: str):
             except httpx.HTTPError:
                 pass
             time.sleep(0.2)
+        # /readyz answers while the workers still warm up and start their spares: timing then
+        # would measure that competition for the cores, not the traffic.
+        wait_until_idle()
         yield url, process
     finally:
         process.terminate()

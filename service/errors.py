@@ -152,16 +152,32 @@ async def _planning_error(_request: Request,
 
 
 
+# The bound a pydantic error broke, in its context (``le=5000`` → 5000, a literal's choices, ...).
+BOUND_KEYS = ("le", "lt", "ge", "gt", "max_length", "min_length", "expected", "pattern",
+              "multiple_of", "max_digits", "decimal_places")
+
+
+def bound_of(item: dict) -> Any:
+    """The bound a pydantic error names in its context, or None (a type error has none)."""
+    context = item.get("ctx") or {}
+    for key in BOUND_KEYS:
+        if key in context:
+            return context[key]
+    return None
+
+
 def validation_error_body(errors: list[dict], body: Any) -> dict:
     """The error format of pydantic's ``errors`` (FastAPI's, locations under ``body``)."""
     details = [{"field": safe_text(field_of(item, body), ECHO_CHARS),
-                "message": safe_text(item.get("msg", "")), "value": echo(item.get("input"))}
+                "message": safe_text(item.get("msg", "")), "value": echo(item.get("input")),
+                "limit": echo(bound_of(item))}
                for item in errors[:MOST_DETAILS]]
-    first = details[0] if details else {"field": None, "message": "invalid request", "value": None}
+    first = details[0] if details else {"field": None, "message": "invalid request", "value": None,
+                                        "limit": None}
     message = f"{first['field'] or 'request'}: {first['message']}"
     if len(errors) > 1:
         message += f" (and {len(errors) - 1} more)"
-    return error_body("invalid_request", message, first["field"], first["value"],
+    return error_body("invalid_request", message, first["field"], first["value"], first["limit"],
                       details=details)
 
 

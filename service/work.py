@@ -20,9 +20,10 @@ from service.responses import MEDIA_TYPES, negotiate
 from service.settings import Settings
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=2)
 def process_catalog(models_dir: Path) -> MachineCatalog:
-    """The machine catalog of a worker process, loaded once."""
+    """The machine catalog of a worker process, loaded once (a process serves one models
+    folder; the bound only keeps a test that swaps folders from growing the cache)."""
     return MachineCatalog(models_dir)
 
 

@@ -176,6 +176,9 @@ class ErrorDetail(Schema):
     field: str = Field(description="Dotted path of the input, e.g. `path.waypoints.1.2`.")
     message: str = Field(description="What is wrong with it.")
     value: Any = Field(None, description="The offending value, when there is one.")
+    limit: Any = Field(None, description="The bound it broke (SI units, as the schema states "
+                                         "it: a maximum, a minimum, a length, the allowed "
+                                         "values), when there is one.")
 
 
 class ErrorBody(Schema):

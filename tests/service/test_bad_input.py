@@ -133,3 +133,35 @@ def test_malformed_json_is_a_422(client):
 
 def test_the_table_is_long_enough():
     assert len(CASES) >= 30
+
+
+SPEC = json.loads((__import__("pathlib").Path(__file__).parents[2] / "openapi" /
+                   "openapi.json").read_text())
+
+
+def spec_property(schema: str, name: str) -> dict:
+    """A property of a request schema in the committed OpenAPI spec (the oracle of the bounds)."""
+    prop = SPEC["components"]["schemas"][schema]["properties"][name]
+    for variant in prop.get("anyOf", [prop]):
+        if variant.get("type") in ("number", "integer"):
+            return variant
+    return prop
+
+
+@pytest.mark.parametrize("url, body, schema, name, bound", [
+    ("/simulate", {"plan": {"scenario": "paper-digging"}, "payload": 6000},
+     "SimulateRequest", "payload", "maximum"),
+    ("/plan", {"path": JOINT, "duration": -2}, "PlanRequest", "duration", "minimum"),
+])
+def test_a_schema_bound_is_the_errors_limit(client, url, body, schema, name, bound):
+    """A value past a bound the schema states gets a 422 whose ``limit`` is that bound."""
+    error = client.post(url, json=body).json()["error"]
+    assert error["field"] == name and error["value"] == body[name]
+    assert error["limit"] == spec_property(schema, name)[bound]
+    assert error["details"][0]["limit"] == error["limit"]
+
+
+def test_an_unknown_choice_names_the_choices(client):
+    error = client.post("/plan", json={"method": "magic", "path": JOINT}).json()["error"]
+    for method in ("quintic", "lspb", "toppra", "min_jerk", "jerk_limited"):
+        assert method in error["limit"]
