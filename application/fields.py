@@ -1,5 +1,5 @@
-"""Where a validation error points, as the client wrote it (the service's error bodies and the
-command line's messages name fields this way)."""
+"""Where a validation error points, as the client wrote it, and the bound it broke (the
+service's error bodies and the command line's messages name fields and limits this way)."""
 
 from __future__ import annotations
 
@@ -31,3 +31,18 @@ def field_of(item: dict, body: Any) -> str:
         parts.append(str(item.get("ctx", {}).get("discriminator", "kind")).strip("'"))
     return ".".join(parts)
 
+
+
+# The context keys of pydantic's errors that carry the bound broken (``le=5000`` → 5000, a
+# literal's choices, a length, a pattern).
+BOUND_KEYS = ("le", "lt", "ge", "gt", "max_length", "min_length", "expected", "pattern",
+              "multiple_of", "max_digits", "decimal_places")
+
+
+def bound_of(item: dict) -> Any:
+    """The bound a pydantic error names in its context, or None (a type error has none)."""
+    context = item.get("ctx") or {}
+    for key in BOUND_KEYS:
+        if key in context:
+            return context[key]
+    return None

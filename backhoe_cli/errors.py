@@ -7,7 +7,7 @@ from typing import Any
 
 import pydantic
 
-from application.fields import field_of
+from application.fields import bound_of, field_of
 from planning.errors import PlanningError
 
 USAGE_ERROR = 2
@@ -29,21 +29,12 @@ def _short(value: Any) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def _limit_of(item: dict) -> Any:
-    """The bound a pydantic error item names (ge, le, gt, lt, lengths, expected literals)."""
-    ctx = item.get("ctx") or {}
-    for key in ("ge", "le", "gt", "lt", "min_length", "max_length", "expected"):
-        if key in ctx:
-            return ctx[key]
-    return None
-
-
 def _problem(item: dict, body: Any) -> str:
     """One pydantic error item: the field as written, the message, the value and the limit."""
     field = field_of(item, body) or "request"
     text = f"{field}: {str(item.get('msg', 'invalid')).removeprefix('Value error, ')}"
     if item.get("type") != "missing" and "input" in item and item["loc"]:
-        limit = _limit_of(item)
+        limit = bound_of(item)
         text += f" (value {_short(item['input'])}"
         text += f", limit {_short(limit)})" if limit is not None else ")"
     return text

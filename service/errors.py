@@ -11,7 +11,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from application.fields import field_of
+from application.fields import bound_of, field_of
 from application.scenarios import UnknownScenario
 from planning import errors as planning_errors
 from service.execution import Overloaded, WorkerLost
@@ -150,20 +150,6 @@ async def _planning_error(_request: Request,
                         status_code=status,
                         headers=None if retry is None else {"Retry-After": str(retry)})
 
-
-
-# The bound a pydantic error broke, in its context (``le=5000`` → 5000, a literal's choices, ...).
-BOUND_KEYS = ("le", "lt", "ge", "gt", "max_length", "min_length", "expected", "pattern",
-              "multiple_of", "max_digits", "decimal_places")
-
-
-def bound_of(item: dict) -> Any:
-    """The bound a pydantic error names in its context, or None (a type error has none)."""
-    context = item.get("ctx") or {}
-    for key in BOUND_KEYS:
-        if key in context:
-            return context[key]
-    return None
 
 
 def validation_error_body(errors: list[dict], body: Any) -> dict:
