@@ -130,7 +130,7 @@ class _Run:
         frozen = getattr(self.f, "frozen", None)
         repairable = hasattr(self.f, "dense_row_points")
         if frozen is not None and repairable:
-            frozen.keep[:] = 1.0
+            frozen.reset()
         passes = repairs = 0
         while True:
             if frozen is not None:

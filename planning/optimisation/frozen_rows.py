@@ -12,9 +12,14 @@ their slopes in s are taken at the s of each point of the iterate the solve star
 exact to O(d^2). When the rows taken again at the solution's own s do not hold there, the
 problem is solved again from the solution with the rows taken there (``PASSES`` at most). Where
 they hold at the points but not between them (a row whose coefficients change sharply in s, as
-the outlet chamber's tangent does where it meets the rod speed limit), the two points around
-each breach keep that much less of their bounds (``repair``) and the problem is solved again:
-a local slow-down, not a stretch of the whole plan. The
+the outlet chamber's tangent does where it meets the rod speed limit, a V-shaped notch in the
+speed it allows), the breached row is *anchored* where the breach is (``repair``): taken at
+that s, it is held as it is there by the two points on either side of it in every later pass,
+wherever those points have moved, and the problem is solved again: a local slow-down, not a
+stretch of the whole plan. (Lowering the bounds of the two points' own rows instead, tried
+first, tied the tightening to the points, not to the breach: the next pass moved them, the
+tightened rows sat elsewhere, and on the 0.3 m cut with 450 kg in soil I the passes did not
+settle, the dense check stretching jerk_limited's plan 1.19x.) The
 slopes are one-sided differences limited to the smaller of the two (zero where they disagree in
 sign), so that a row that jumps (where a rod reverses, the friction and the valve's side change)
 does not get a huge slope from the jump. The limits are never written here: ``rows_at`` is the
@@ -46,14 +51,26 @@ by the dense re-check."""
 SLOPE_STEP = 1e-4
 """Step in s of the one-sided differences that give the rows' slopes."""
 REPAIRS = 6
-"""Most re-solves with the bounds of the points around a breach between points tightened."""
+"""Most re-solves with rows anchored where a solution breached them between points."""
 REPAIR_PER_INTERVAL = 16
 """Points per interval of a time law at which its frozen rows are checked between points."""
 REPAIR_ABOVE = 1.01
 """Breach ratio above which a breach between points is repaired: a smaller one costs the plan's
 dense re-check's stretch less (its square root, under 0.5 %) than a re-solve costs time."""
 REPAIR_EXTRA = 1e-2
-"""Relative extra tightening of a repair, so the re-solved breach lands inside its limit."""
+"""Relative extra tightening of an anchor breached again, so the re-solved breach lands inside
+its limit."""
+
+
+@dataclass
+class Anchor:
+    """A row taken where a solution breached it between two points of the NLP: the row ``row``
+    of ``rows_at`` at ``s``, held unchanged (no slope) at the two points around ``s`` of every
+    later iterate, with ``keep`` of its bound."""
+
+    s: float
+    row: int
+    keep: float = 1.0
 
 
 @dataclass
@@ -69,12 +86,16 @@ class FrozenRows:
     """(6, P, R): a, b, bound and their slopes in s, each row scaled by its bound."""
 
     keep: np.ndarray = field(init=False)
-    """(P,): the share of its bounds each point keeps after the repairs (1: none)."""
+    """(P, R): the share of its bound each frozen row keeps (an anchor's ``keep``; 1 for a
+    point's own rows)."""
+    anchors: list = field(init=False)
+    """The ``Anchor`` rows the repairs found (``repair``), in s; ``reset`` forgets them."""
 
     def __post_init__(self) -> None:
         self.s0 = np.zeros(self.points)
         self.values = np.zeros((6, self.points, self.count))
-        self.keep = np.ones(self.points)
+        self.keep = np.ones((self.points, self.count))
+        self.anchors = []
 
     @classmethod
     def of(cls, rows_at: Callable[[np.ndarray], Rows], points: int,
@@ -88,25 +109,56 @@ class FrozenRows:
         """Solver parameters of ``points`` points with ``count`` rows each."""
         return points + 5 * points * count
 
+    def reset(self) -> None:
+        """Forget the repairs' anchors (a new problem, or a new solve of the same)."""
+        self.anchors = []
+
     def freeze(self, s: np.ndarray, u: np.ndarray, x: np.ndarray) -> None:
         """Take the rows and their slopes at the points' ``s`` (P,), each scaled by its bound:
-        at each point the ``count`` rows nearest to their bounds at (u, x) (P,) = (s'', s'^2)."""
+        at each point the ``count`` rows nearest to their bounds at (u, x) (P,) = (s'', s'^2),
+        the anchors' rows around it first (``repair``)."""
         s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-        stacked = self.rows_at(np.concatenate([s, np.minimum(s + SLOPE_STEP, 1.0),
-                                               np.maximum(s - SLOPE_STEP, 0.0)]))
+        n = s.size
+        values = self._linearised(np.concatenate([s, [anchor.s for anchor in self.anchors]]))
+        values, at_anchors = values[:, :n], values[:, n:]
+        largest = np.max(np.abs(values[2]), axis=0, keepdims=True)
+        floor = np.maximum(SCALE_FLOOR * largest, 1e-12)
+        u, x = np.asarray(u, dtype=float), np.asarray(x, dtype=float)
+        # nearness as the iterate's distance to each row in the (u, x) plane (the normals are
+        # unit vectors at the point): relative to the bound, a row whose bound is small (the
+        # outlet tangent's near its zero-speed load) looked far while it was about to bind
+        nearness = values[0] * u[:, None] + values[1] * x[:, None] - values[2]
+        keep = np.ones((n, values.shape[2]))
+        floor = np.broadcast_to(floor, keep.shape)
+        if self.anchors:
+            extra, near, share, which = self._anchored(s, at_anchors)
+            values = np.concatenate([values, extra], axis=2)
+            nearness = np.concatenate([nearness, near], axis=1)
+            keep = np.concatenate([keep, share], axis=1)
+            rows = np.array([anchor.row for anchor in self.anchors])
+            floor = np.concatenate([floor, floor[0, rows][which]], axis=1)
+        chosen = nearest(np.concatenate([values, keep[None], floor[None]]), nearness,
+                         self.count)
+        self.s0 = s
+        self.values = chosen[:6] / np.maximum(np.abs(chosen[2]), chosen[7])
+        self.keep = chosen[6]
+
+    def _linearised(self, s: np.ndarray) -> np.ndarray:
+        """(6, M, R): a, b, bound and their slopes in s of every row at (M,) values of ``s``,
+        each row divided by the length of its normal (a, b) there."""
+        up, down = np.minimum(s + SLOPE_STEP, 1.0), np.maximum(s - SLOPE_STEP, 0.0)
+        stacked = self.rows_at(np.concatenate([s, up, down]))
         # each row divided by the length of its normal (a, b) at the point's s (one factor per
         # point and row, so the slopes are the row's own): Ipopt then sees each row's slack as a
-        # distance in the (u, x) plane, and the scale floor below no longer shrinks the rows of
-        # a limit whose raw coefficients span a thousandfold along the path (the outlet
-        # tangent's near its zero-speed load), which Ipopt held only to its absolute tolerance
-        norm = np.hypot(*(np.split(part, 3)[0] for part in (stacked.a, stacked.b)))
+        # distance in the (u, x) plane, and the scale floor no longer shrinks the rows of a
+        # limit whose raw coefficients span a thousandfold along the path (the outlet tangent's
+        # near its zero-speed load), which Ipopt held only to its absolute tolerance
+        m = s.size
+        norm = np.hypot(stacked.a[:m], stacked.b[:m])
         norm = np.tile(np.where(norm > 0, norm, 1.0), (3, 1))
         a, b, bound = (np.split(part / norm, 3)
                        for part in (stacked.a, stacked.b, stacked.bound))
-        largest = np.max(np.abs(bound[0]), axis=0, keepdims=True)
-        scale = np.maximum(np.abs(bound[0]), np.maximum(SCALE_FLOOR * largest, 1e-12))
-        up = (np.minimum(s + SLOPE_STEP, 1.0) - s)[:, None]
-        down = (s - np.maximum(s - SLOPE_STEP, 0.0))[:, None]
+        up, down = (up - s)[:, None], (s - down)[:, None]
 
         def slope(values):
             ahead = np.where(up > 0, (values[1] - values[0]) / np.where(up > 0, up, 1.0), np.nan)
@@ -117,15 +169,38 @@ class FrozenRows:
             limited = np.where(np.abs(ahead) < np.abs(behind), ahead, behind)
             return np.where(ahead * behind > 0, limited, 0.0)
 
-        values = np.stack([a[0], b[0], bound[0], slope(a), slope(b), slope(bound)])
-        # nearness as the iterate's distance to each row in the (u, x) plane (the normals are
-        # unit vectors at the point): relative to the bound, a row whose bound is small (the
-        # outlet tangent's near its zero-speed load) looked far while it was about to bind
-        nearness = (values[0] * np.asarray(u)[:, None] + values[1] * np.asarray(x)[:, None]
-                    - values[2])
-        values = values / scale
-        self.s0 = s
-        self.values = nearest(values, nearness, self.count)
+        return np.stack([a[0], b[0], bound[0], slope(a), slope(b), slope(bound)])
+
+    def _anchored(self, s, rows):
+        """The anchors' rows (``rows``: ``_linearised`` at their s, (6, A, R)) as extra rows of
+        the two points around each anchor, as they are at the anchor's s (no slope: held at the
+        points on both sides, the row holds at the anchor wherever the motion's (u, x) there lies
+        between the points'; a slope taken at a row's kink, where a breach between points sits,
+        would not): (values (6, P, K), nearness (P, K), keep (P, K), anchor of each column (K,)
+        per point...), K the most anchors around one point. An anchor's row is always nearer
+        than the point's own (it was breached); a missing one is never chosen."""
+        rows = rows[:, np.arange(len(self.anchors)), [anchor.row for anchor in self.anchors]]
+        order = np.argsort(s, kind="stable")
+        after = np.clip(np.searchsorted(s[order], [anchor.s for anchor in self.anchors]),
+                        0, s.size - 1)
+        before = np.clip(after - 1, 0, s.size - 1)
+        around = [[] for _ in range(s.size)]
+        for k, (i, j) in enumerate(zip(order[before], order[after])):
+            for point in {int(i), int(j)}:
+                around[point].append(k)
+        width = max(len(items) for items in around)
+        values = np.zeros((6, s.size, width))
+        values[2] = 1.0
+        nearness = np.full((s.size, width), -np.inf)
+        keep = np.ones((s.size, width))
+        which = np.zeros((s.size, width), dtype=int)
+        for point, items in enumerate(around):
+            for column, k in enumerate(items):
+                values[:3, point, column] = rows[:3, k]
+                nearness[point, column] = np.inf
+                keep[point, column] = self.anchors[k].keep
+                which[point, column] = k
+        return values, nearness, keep, which
 
     def parameters(self) -> np.ndarray:
         """The solver parameters of the frozen rows: s0, then a, b, a_s, b_s, bound_s point by
@@ -135,29 +210,43 @@ class FrozenRows:
     def upper(self, keep: float) -> np.ndarray:
         """(P R,) upper bounds of the rows: each bound times ``keep`` (1 - margin)."""
         bound = self.values[2]
-        return (np.where(bound > 0, keep * self.keep[:, None], 1.0) * bound).ravel()
+        return (np.where(bound > 0, keep * self.keep, 1.0) * bound).ravel()
 
     def repair(self, points_s, s, u, x) -> bool:
-        """Tighten the points around each breach of a row between the points: ``points_s``
-        (P,) the points' s at the solution, (s, u, x) (M,) each the solution's law on a dense
-        grid. Each breach of ratio r = (a u + b x) / bound > 1 lowers the share ``keep`` of the
-        two points around it by r (and ``REPAIR_EXTRA``), when one is over ``REPAIR_ABOVE``. True
-        when something was tightened."""
+        """Anchor the rows a solution breaches between its points: ``points_s`` (P,) the
+        points' s at the solution, (s, u, x) (M,) each the solution's law on a dense grid. In
+        each interval between two points with a breach of ratio r = (a u + b x) / bound over
+        ``REPAIR_ABOVE`` somewhere, the worst point's breached rows become ``Anchor`` rows,
+        held by the two points around their s in every later solve; an anchor breached again
+        keeps 1 / r (and ``REPAIR_EXTRA``) less of its bound. True when something was
+        anchored."""
         rows = self.rows_at(np.clip(np.asarray(s, dtype=float), 0.0, 1.0))
         value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(value > 0, value / np.maximum(rows.bound, 0.0), 0.0)
-        ratio = np.nan_to_num(ratio, nan=np.inf, posinf=np.inf).max(axis=1)
-        breach = ratio > 1.0
-        if not np.any(ratio > REPAIR_ABOVE):
+        ratio = np.nan_to_num(ratio, nan=np.inf, posinf=np.inf)
+        worst = ratio.max(axis=1)
+        if not np.any(worst > REPAIR_ABOVE):
             return False
-        order = np.argsort(points_s, kind="stable")
-        after = np.clip(np.searchsorted(points_s[order], s[breach]), 0, len(order) - 1)
-        before = np.clip(after - 1, 0, len(order) - 1)
-        share = 1.0 / (np.minimum(ratio[breach], 1e3) * (1.0 + REPAIR_EXTRA))
-        for neighbour in (order[before], order[after]):
-            np.minimum.at(self.keep, neighbour, self.keep[neighbour] * share)
+        grid = np.sort(np.asarray(points_s, dtype=float))
+        interval = np.searchsorted(grid, s)
+        for gap in np.unique(interval[worst > REPAIR_ABOVE]):
+            inside = np.flatnonzero(interval == gap)
+            at = inside[np.argmax(worst[inside])]
+            for row in np.flatnonzero(ratio[at] > REPAIR_ABOVE):
+                self._anchor(float(s[at]), int(row), float(ratio[at, row]),
+                             grid[max(gap - 1, 0)], grid[min(gap, grid.size - 1)])
         return True
+
+    def _anchor(self, s: float, row: int, ratio: float, low: float, high: float) -> None:
+        """A new anchor of ``row`` at ``s``, or, where one of that row lies between the same
+        two points (``low``, ``high``: their s), that one tightened by the breach's ratio."""
+        share = 1.0 / (min(ratio, 1e3) * (1.0 + REPAIR_EXTRA))
+        for anchor in self.anchors:
+            if anchor.row == row and low <= anchor.s <= high:
+                anchor.keep *= share
+                return
+        self.anchors.append(Anchor(s, row))
 
     def holds(self, s, u, x) -> bool:
         """Whether every row taken at ``s`` holds at (u, x) (P,) each (within its limit; the

@@ -166,6 +166,8 @@ CASES = {
                                      (-1.9198621771937625, -np.pi)), 450.0, None),
     "digging, 450 kg, soil I": (ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5,
                                              (-1.9198621771937625, -np.pi)), 450.0, "I"),
+    "digging 0.3 m, 450 kg, soil I": (ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3,
+                                                   (-1.9198621771937625, -np.pi)), 450.0, "I"),
     "digging 0.3 m, 450 kg, soil II": (ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3,
                                                     (-1.9198621771937625, -np.pi)), 450.0, "II"),
     "levelling, 0 kg": (LinePath((3.5, -1.1), (1.0, -1.1), (-2.4435, -2.4435)), 0.0, None),
@@ -205,13 +207,31 @@ def test_optimisers_under_a_binding_outlet_limit_are_within_fifteen_percent_of_t
     stretched by the dense re-check), and within every dynamic limit on a grid 20 times denser
     than the samples by the oracles: Pinocchio's RNEA (``test_load_rows.oracle_ratios``) and the
     chamber balance (``outlet_oracle.outlet_speed``)."""
+    _check_against_the_optimum(machine, case, method, 1.15)
+
+
+def test_jerk_limited_on_the_shallower_cut_with_a_full_bucket_in_soil_i_settles(machine):
+    """The 0.3 m cut with 450 kg in soil I: the boom's outlet-speed row has a V-shaped notch
+    (the tangent at the load at rest meeting the one at the rod speed limit) that the NLP's
+    points stepped over. Lowering the bounds of the two points around the breach did not follow
+    the points as they moved: the passes did not settle and the dense re-check stretched the
+    plan 1.19x (2.004 s, +33.6 % over the optimum; 1.868 s, +24.5 %, before the rows' scale
+    changed). With the breached row anchored at the notch it plans 1.614 s (+7.6 %): within
+    10 % of the phase-plane optimum, within every limit by the oracles."""
+    _check_against_the_optimum(machine, "digging 0.3 m, 450 kg, soil I", "jerk_limited", 1.10)
+
+
+def _check_against_the_optimum(machine, case: str, method: str, within: float) -> None:
+    """``method``'s plan of ``case`` no shorter than the phase-plane optimum and at most
+    ``within`` times it, within every dynamic limit on a grid 20 times denser than its samples
+    by the oracles."""
     tip_path, payload, soil = CASES[case]
     load = Load(payload, SOILS[soil] if soil else None)
     problem = PlanProblem(machine, CartesianPath((tip_path,), "digging"), RodLimits.of(machine),
                           load=load, budget_s=120.0)
     result = plan(problem, method)
     oracle = _optimum(machine, case)
-    assert oracle <= result.duration <= 1.15 * oracle, (result.duration, oracle)
+    assert oracle <= result.duration <= within * oracle, (result.duration, oracle)
     dense = plan(dataclasses.replace(problem, sample_time=problem.sample_time / 20,
                                      max_samples=10**7), method)
     assert dense.duration == result.duration
