@@ -68,7 +68,9 @@ def pump_flow_limit(request: PlanRequest, machine: Machine) -> float | None:
         if "pump_flow_m3ps" not in machine.extras:
             raise InvalidProblem(f"machine {machine.id} states no pump flow",
                                  field="limits.use_machine_pump_flow", value=True)
-        limits.append(machine.extras["pump_flow_m3ps"])
+        from planning.simulation.hydraulics import usable_pump_flow
+
+        limits.append(usable_pump_flow(machine))
     limits = [value for value in limits if value is not None]
     return min(limits) if limits else None
 

@@ -152,9 +152,11 @@ class LimitOverrides(Schema):
                                           "x extend speed + annulus area x retract speed, summed. "
                                           "Omitted: no limit.")
     use_machine_pump_flow: bool = Field(
-        False, description="Limit the total oil flow to the machine's pump delivery "
-                           "(`pump_flow_m3ps` of its model, m^3/s); with max_pump_flow too, the "
-                           "smaller applies.")
+        False, description="Limit the total oil flow to what the machine's pump delivers "
+                           "(`pump_flow_m3ps` of its model, m^3/s) less what its circuit leaks "
+                           "from the supply at the main relief (both metering edges and the "
+                           "piston seal of each cylinder), so that the supply holds its "
+                           "pressure; with max_pump_flow too, the smaller applies.")
     dynamics: bool = Field(
         True, description="Plan within the dynamic limits for the `load`: each cylinder's "
                           "required force (rigid-body inverse dynamics, payload, soil, seal "

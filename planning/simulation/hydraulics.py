@@ -177,6 +177,27 @@ class PumpSupply:
                 params.relief_pressure_pa, self.relief_gain_m3pspa)
 
 
+def supply_leakage(params: HydraulicParameters) -> float:
+    """The most oil (m^3/s) one valve and its cylinder take from the supply beyond the rod's
+    displacement flow, in steady motion at the main relief's pressure: by ``chamber_flow``, the
+    supply draws A v + c_l (p_in - p_T) + c_l (p_S - p_out) + c_i (p_in - p_out) (both metering
+    edges' leakage and the piston seal's), at most (2 c_l + c_i)(p_S - p_T) with the chambers
+    between tank and supply pressure."""
+    return ((2.0 * params.valve_leakage_m3pspa + params.cylinder_leakage_m3pspa)
+            * (params.relief_pressure_pa - params.tank_pressure_pa))
+
+
+def usable_pump_flow(machine: Machine) -> float:
+    """The flow (m^3/s) the rods may draw from the machine's pump (``pump_flow_m3ps``) with its
+    supply held at the main relief: the delivery less the most every valve and cylinder leak
+    from the supply there (``supply_leakage``). A plan that draws the whole delivery leaves the
+    leaks to the supply line: its pressure sinks (a deficit of 2 % of the flow sinks the 1 l
+    line by about 1 MPa/s) and every valve passes less than the feedforward plans."""
+    params = HydraulicParameters.from_machine(machine)
+    return float(machine.extras["pump_flow_m3ps"]) - len(machine.cylinders) * supply_leakage(
+        params)
+
+
 def chamber_flows(params: HydraulicParameters, cyl: CylinderHydraulics, u: float,
                   p_piston: float, p_rod: float) -> tuple[float, float]:
     """Net flows (m^3/s) into the piston and rod chambers for spool command ``u`` and chamber

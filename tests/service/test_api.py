@@ -313,6 +313,8 @@ def test_the_machines_pump_flow_can_limit_a_plan(client):
     limited = client.post("/plan", json={"scenario": "paper-digging", "method": "lspb",
                                          "limits": {"use_machine_pump_flow": True}}).json()
     summary = limited["summary"]
-    assert summary["max_pump_flow"] == pytest.approx(2.2e-3)
-    assert summary["peak_pump_flow"] <= 2.2e-3 * (1 + 1e-9) < free["summary"]["peak_pump_flow"]
+    # the delivery (2.2e-3 m^3/s) less the leaks: 3 x (2 x 1e-12 + 1e-13) x (16 - 0.2) MPa
+    assert summary["max_pump_flow"] == pytest.approx(2.2e-3 - 3 * 2.1e-12 * 15.8e6)
+    assert (summary["peak_pump_flow"] <= summary["max_pump_flow"] * (1 + 1e-9)
+            < free["summary"]["peak_pump_flow"])
     assert summary["duration"] > free["summary"]["duration"]

@@ -114,3 +114,29 @@ def test_bad_simulations_name_the_field(client, body, status, field):
     response = client.post("/simulate", json={**DIGGING, **body})
     assert response.status_code == status, response.text
     assert response.json()["error"]["field"] == field
+
+
+@pytest.mark.parametrize("scenario", ["paper-levelling", "paper-digging"])
+def test_a_plan_within_the_machines_pump_flow_holds_on_the_pump_supply(client, scenario):
+    """TOPP-RA with ``use_machine_pump_flow`` and a full bucket, run on the flow-limited pump
+    supply: within 10 mm at the tip in x and y (the goal with the planned load simulated), as
+    on the constant supply. The plan draws at most the delivery less the circuit's leaks, here
+    from the machine file's own figures (both metering edges and the piston seal of each of
+    the three cylinders at the supply's pressure drop to tank); planned to the whole delivery,
+    the leaks sank the supply pressure and the tip missed by 35 / 70 mm on levelling."""
+    import tomllib
+    from pathlib import Path
+
+    import planning
+
+    with open(Path(planning.__file__).parent / "models" / "boreks2201.toml", "rb") as handle:
+        h = tomllib.load(handle)["hydraulics"]
+    leaks = 3 * (2 * h["valve_leakage_m3pspa"] + h["cylinder_leakage_m3pspa"]) * (
+        h["relief_pressure_pa"] - h["tank_pressure_pa"])
+    plan = {"scenario": scenario, "method": "toppra", "limits": {"use_machine_pump_flow": True}}
+    planned = client.post("/plan", json={**plan, "load": {"payload": 450}}).json()["summary"]
+    assert planned["max_pump_flow"] == pytest.approx(h["pump_flow_m3ps"] - leaks, rel=1e-12)
+    assert planned["peak_pump_flow"] <= planned["max_pump_flow"] * (1 + 1e-9)
+    summary = simulate(client, plan=plan, payload=450, supply="pump")["summary"]
+    assert not summary["saturated"]
+    assert summary["tip_max_abs_error_x"] <= 0.010 and summary["tip_max_abs_error_y"] <= 0.010
