@@ -14,10 +14,12 @@ correction of equation (22) on the rod displacement error (a rod velocity). Actu
   the correction added through the slope of the valve's steady flow gain at the planned force
   (``reference.py``), clipped to [-1, 1];
 - ``"force"``: an ideal force actuator (no oil, no valve, no stroke-end or pressure limit). It
-  applies the nominal inverse-dynamics force of the interval plus a rod-velocity loop
-  ``m_nominal * FORCE_LOOP_BANDWIDTH * (v_desired + correction - v)`` on the sampled rod
-  velocity (``m_nominal`` the rod-space inertia of the nominal model; ``v_desired`` the plan's
-  rod velocity at the sample, which the sampled ``v`` is compared with).
+  applies the planned force of the interval (the nominal inverse dynamics with the planned load
+  and the nominal seal friction, which the plant's cylinders have) plus a rod-velocity loop
+  ``M_rod * FORCE_LOOP_BANDWIDTH * (v_desired + correction - v)`` on the sampled rod
+  velocities (``M_rod`` the nominal model's rod-space inertia matrix, (3, 3), so that the loop
+  does not couple the rods; ``v_desired`` the plan's rod velocities at the sample, which the
+  sampled ``v`` are compared with).
 
 The controller knows the nominal machine: its masses, gravity, the circuit of the machine file
 (supply and tank pressures, bulk modulus, chamber volumes, the valve's orifice law), the

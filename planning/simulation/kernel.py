@@ -455,9 +455,11 @@ def run_samples(first, last, state, cache, totals, memory, pid, gains, ts, limit
     if cache[9] == 0.0:
         for j in range(3):
             cache[j], cache[3 + j] = table_lever(plant[1], plant[2], j, state[j])
+    speeds, corrections = np.zeros(3), np.zeros(3)
     for k in range(first, last):
         for j in range(3):
             rod, speed = cache[j] - plant[6][j], cache[3 + j] * state[3 + j]
+            speeds[j] = speed
             correction = 0.0
             if pid:
                 correction, memory[0, j], memory[1, j] = pid_update(
@@ -479,10 +481,15 @@ def run_samples(first, last, state, cache, totals, memory, pid, gains, ts, limit
                 command[j], memory[3, j] = spool_command(valve_velocity[k, j] + correction,
                                                          extend_slope, retract_slope)
                 saturated[k, j] = memory[3, j] != 0.0
-            else:
-                command[j] = hold_force[k, j] + hold_mass[k, j] * bandwidth * (
-                    desired_velocity[k, j] + correction - speed)
+            corrections[j] = correction
             rod_speeds[k, j] = speed
+        if not hydraulic:       # the velocity loop through the rod-space inertia matrix
+            for j in range(3):
+                command[j] = hold_force[k, j]
+                for i in range(3):
+                    command[j] += hold_mass[k, j, i] * bandwidth * (
+                        desired_velocity[k, i] + corrections[i] - speeds[i])
+        for j in range(3):
             commands[k, j] = command[j]
         states[k] = state
         if k == count - 1:

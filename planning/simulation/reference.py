@@ -15,8 +15,11 @@ Per hold interval [t_k, t_k + Ts] the feedforward uses:
   rigid-body inverse dynamics of the nominal machine with the planned payload, less the planned
   soil's force on the teeth along the planned motion, mapped to the rods by ``F_j = tau_j /
   (dL_j / dtheta_j)``, plus the nominal seal friction;
-- for the ideal force actuator, those forces and the nominal rod-space inertia
-  ``M_jj / (dL_j/dtheta_j)^2`` (kg) at mid-interval, for its velocity loop;
+- for the ideal force actuator, those forces at mid-interval (seal friction included, as the
+  plant's cylinders have it) and the nominal rod-space inertia matrix
+  ``M_ij / (dL_i/dtheta_i dL_j/dtheta_j)`` (kg) there, for its velocity loop: the whole
+  matrix, so that the loop's rods do not couple (with the diagonal alone a full bucket's
+  coupling put the loop's discrete pole at -1.8 on ``paper-digging``, and it diverged);
 - for the hydraulic actuator, the valve feedforward of ``feedforward.py``: the spool command
   ``u_k`` under which the controller's nominal chamber model delivers the planned force (inverse
   dynamics plus nominal seal friction) at the interval's end, compressibility and the valve gain
@@ -83,8 +86,9 @@ class Reference:
     """The plan at controller samples ``t`` (K,) and the feedforward per hold interval.
 
     ``q``, ``qd`` (K, 3) desired joints (rad, rad/s); ``displacement``, ``velocity`` (K, 3) desired
-    rod displacement (m) and rate (m/s); ``hold_velocity``, ``hold_force``, ``hold_mass`` (K, 3)
-    the feedforward of the interval starting at each sample (m/s, N, kg; see the module notes).
+    rod displacement (m) and rate (m/s); ``hold_velocity``, ``hold_force`` (K, 3) and
+    ``hold_mass`` (K, 3, 3) the feedforward of the interval starting at each sample (m/s, N, kg;
+    see the module notes).
     For the hydraulic actuator (else ``None``): ``valve_command`` (K, 3) the valve feedforward
     ``u_k``, ``valve_velocity`` (K, 3) it as a rod velocity ``v_ff`` (m/s), ``valve_slope``
     (K, 3, 2) the slopes ``s_+``, ``s_-`` (s/m; ``inf`` where the supply cannot move the rod
@@ -144,9 +148,9 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
     feedforward, come from the machine's linkage table (agreeing with the exact chain to
     ~1e-13). The forces are the planner's: ``dynamics.RodForceModel.required`` (rigid-body
     inverse dynamics with the planned payload, the planned soil's force at the planned motion,
-    seal friction). ``hydraulic`` asks for the valve feedforward (the seal friction in its forces
-    unless ``known`` has none); without it the force actuator's mid-interval forces (no friction)
-    and, with ``with_mass``, its rod-space inertia.
+    seal friction). ``hydraulic`` asks for the valve feedforward; without it the force actuator's
+    mid-interval forces and, with ``with_mass``, its rod-space inertia matrix (the seal friction
+    in the forces of both unless ``known`` has none).
     """
     t = controller_times(plan, sample_time, hold_time)
     knots = np.append(t, t[-1] + sample_time)
@@ -165,15 +169,17 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
     if not hydraulic:
         mid_q, mid_qd, mid_qdd = joint_state_at(plan, t + 0.5 * sample_time)
         mid_lever = table.levers(mid_q)[1]
-        force = (forces.required(mid_q, mid_qd, mid_qdd, mid_lever)
-                 - forces.friction(mid_lever * mid_qd))
+        force = forces.required(mid_q, mid_qd, mid_qdd, mid_lever)
+        if not known.friction:
+            force -= forces.friction(mid_lever * mid_qd)
+        inertia = np.zeros(mid_q.shape + (3,))
         if with_mass:
             data = known.model.createData()
-            inertia = np.array([np.diag(pin.crba(known.model, data, a)) for a in mid_q])
-        else:
-            inertia = np.zeros_like(mid_q)
+            for k, a in enumerate(mid_q):
+                pin.crba(known.model, data, a)
+                inertia[k] = np.triu(data.M) + np.triu(data.M, 1).T
         return Reference(t, q, qd, displacement, velocity, hold_velocity, force,
-                         inertia / mid_lever**2)
+                         inertia / (mid_lever[:, :, None] * mid_lever[:, None, :]))
     params, cylinders = known.params, known.cylinders
     force = forces.required(knot_q, knot_qd, knot_qdd, knot_lever)
     if not known.friction:
@@ -202,5 +208,5 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
                          c.valve_gain**2 / (c.piston_area**3 + c.annulus_area**3)]
                         for c in cylinders])
     return Reference(t, q, qd, displacement, velocity, hold_velocity, hold_force,
-                     np.zeros_like(hold_force), command, valve_velocity, slope, pressure,
-                     nominal)
+                     np.zeros(hold_force.shape + (3,)), command, valve_velocity, slope,
+                     pressure, nominal)

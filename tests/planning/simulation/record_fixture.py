@@ -1,9 +1,12 @@
 """Record the simulations ``test_recorded.py`` compares against (run once, before a change to the
 simulator's code that must keep its answers; commit the .npz).
 
-    python -m tests.planning.simulation.record_fixture
+    python -m tests.planning.simulation.record_fixture [case ...]
 
-Each case stores its plan (so planner changes do not move it) and, every ``STRIDE``-th controller
+With case names, only those cases are recorded again (their plans and the other cases kept):
+for a change of the maths of one case. ``digging_force`` was recorded again when the ideal force
+actuator took the seal friction into its forces and the whole rod-space inertia matrix into its
+velocity loop. Each case stores its plan (so planner changes do not move it) and, every ``STRIDE``-th controller
 sample, the plant state (q, qd, chamber pressures) and the held command. Recorded on the commit
 before the numba kernel (one valve model, one PID): the kernel must give the same numbers to 1e-9.
 """
@@ -44,14 +47,21 @@ def plans(machine) -> dict[str, JointTrajectory]:
             "levelling": through(machine, LEVELLING_POSES, duration=3.2)}
 
 
-def main() -> None:
+def main(cases: list[str]) -> None:
     machine = MachineCatalog().get("boreks2201")
     arrays = {}
-    for name, joints in plans(machine).items():
-        keep = np.unique(np.append(np.arange(0, joints.t.size, PLAN_STRIDE), joints.t.size - 1))
-        for field in ("t", "q", "qd", "qdd", "qddd"):
-            arrays[f"plan_{name}_{field}"] = getattr(joints, field)[keep]
+    if cases:
+        with np.load(FIXTURE) as data:
+            arrays = dict(data)
+    else:
+        for name, joints in plans(machine).items():
+            keep = np.unique(np.append(np.arange(0, joints.t.size, PLAN_STRIDE),
+                                       joints.t.size - 1))
+            for field in ("t", "q", "qd", "qdd", "qddd"):
+                arrays[f"plan_{name}_{field}"] = getattr(joints, field)[keep]
     for case, (plan_name, options) in CASES.items():
+        if cases and case not in cases:
+            continue
         joints = JointTrajectory(*(arrays[f"plan_{plan_name}_{f}"]
                                    for f in ("t", "q", "qd", "qdd", "qddd")))
         result = simulate(machine, joints, **options)
@@ -71,4 +81,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    main(sys.argv[1:])
