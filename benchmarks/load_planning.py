@@ -4,6 +4,7 @@ dynamic limits in TOPP-RA.
     python -m benchmarks.load_planning            # both tables
     python -m benchmarks.load_planning --speed    # only the planner timing
     python -m benchmarks.load_planning --stronger # only table 3
+    python -m benchmarks.load_planning --planned  # only table 1
     python -m benchmarks.load_planning --stronger --load-compensation   # the controller's
 
 Table 1, for `paper-digging` and a shallower cut (0.3 m deep, 2 m long, from x = 3.8 m), soils
@@ -168,11 +169,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--speed", action="store_true", help="only the planner timing")
     parser.add_argument("--stronger", action="store_true", help="only table 3")
+    parser.add_argument("--planned", action="store_true", help="only table 1")
     parser.add_argument("--calls", type=int, default=40, help="timed calls per case")
     parser.add_argument("--load-compensation", action="store_true",
                         help="simulate with the controller's load compensation on")
     args = parser.parse_args()
-    if not args.stronger:
+    if not (args.stronger or args.planned):
         speed(args.calls)
     if not args.speed:
         client = TestClient(create_app(Settings.from_environment().model_copy(
@@ -180,7 +182,8 @@ def main() -> None:
         with client:
             if not args.stronger:
                 table(client, args.load_compensation)
-            stronger_soil_table(client, compensation=args.load_compensation)
+            if not args.planned:
+                stronger_soil_table(client, compensation=args.load_compensation)
 
 
 if __name__ == "__main__":
