@@ -52,8 +52,11 @@ SLOPE_STEP = 1e-4
 """Step in s of the one-sided differences that give the rows' slopes."""
 REPAIRS = 6
 """Most re-solves with rows anchored where a solution breached them between points."""
-REPAIR_PER_INTERVAL = 16
-"""Points per interval of a time law at which its frozen rows are checked between points."""
+REPAIR_PER_INTERVAL = 32
+"""Points per interval of a time law at which its frozen rows are checked between points: at 16
+the outlet row's notch on ``paper-digging`` with 450 kg fell between them after an anchor moved
+the breach, and the dense re-check stretched jerk_limited's plan 4.7 % (1.808 s; 1.717 s at
+32)."""
 REPAIR_ABOVE = 1.01
 """Breach ratio above which a breach between points is repaired: a smaller one costs the plan's
 dense re-check's stretch less (its square root, under 0.5 %) than a re-solve costs time."""
