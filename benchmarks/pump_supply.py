@@ -8,6 +8,8 @@ the supply) and the load, then simulated through ``/simulate`` (in process) on `
 with that load, the controller planning for it: tip peak error x / y, whether a valve saturated
 or a relief opened, and the lowest supply pressure. The last rows plan TOPP-RA to the whole
 delivery (``max_pump_flow`` = ``pump_flow_m3ps``), as ``use_machine_pump_flow`` did before.
+On a loaded machine give the planners time: ``BACKHOE_PLAN_BUDGET_S=300`` (durations and errors,
+not timings, are what it prints).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ def _lowest_supply_pressure(machine, scenario, method, limits, payload) -> float
 
     body = PlanRequest.model_validate({"scenario": scenario, "method": method,
                                        "limits": limits})
-    problem = plan_problem(body, machine, ApplicationSettings(),
+    problem = plan_problem(body, machine, ApplicationSettings.from_environment(),
                            Load.of(machine, payload, None, field=""))
     result = simulate(machine, run_planner(problem, method).joints, payload_kg=payload,
                       supply="pump")
