@@ -49,11 +49,14 @@ _CASADI: CasadiOps | None = None
 
 
 def ops_for(*values):
-    """The backend for the arguments: jets if any is a ``Jet``, CasADi if any is a CasADi type,
-    numpy otherwise."""
+    """The backend for the arguments: a tape's if any is traced (``jet_tape.py``), jets if any
+    is a ``Jet``, CasADi if any is a CasADi type, numpy otherwise."""
     global _CASADI
     from planning.kinematics.jet import Jet, JetOps
+    from planning.kinematics.jet_tape import Traced, TracedOps
 
+    if any(isinstance(x, Traced) for x in values):
+        return TracedOps
     if any(isinstance(x, Jet) for x in values):
         return JetOps
     if any(type(x).__module__.startswith("casadi") for x in values):

@@ -15,7 +15,8 @@ import numpy as np
 from planning.errors import Unreachable
 from planning.kinematics.bounds import first_outside
 from planning.kinematics import linkage
-from planning.kinematics.jet import Jet
+from planning.kinematics.jet_tape import Tape, trace, variables
+from planning.kinematics.linkage import LinkageConstants
 from planning.machine.model import JOINTS, Machine
 
 def cylinder_lengths(machine: Machine, q) -> np.ndarray:
@@ -38,13 +39,25 @@ def casadi_cylinder_lengths(machine: Machine, theta):
     return ca.vertcat(*[f(k, theta[j]) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)])
 
 
+@lru_cache(maxsize=16)
+def _length_tape(constants: LinkageConstants) -> Tape:
+    """The three cylinder lengths as functions of their joints, traced once per linkage."""
+    return trace(lambda *q: tuple(f(constants, q[j])
+                                  for j, f in enumerate(linkage.LENGTH_FUNCTIONS)), 3)
+
+
+def length_jets(machine: Machine, q, order: int = 3) -> np.ndarray:
+    """(3, order + 1, N): each cylinder's length (m) and its first ``order`` (2 or 3)
+    derivatives with respect to its own joint (m/rad, m/rad^2, m/rad^3) at (N, 3) joint angles,
+    exact (the linkage's jets, replayed compiled: ``jet_tape.py``)."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    return _length_tape(machine.linkage_constants)(variables(q, order))
+
+
 def cylinder_derivatives(machine: Machine, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(L, dL/dtheta, d2L/dtheta2) for (N, 3) joint angles: each (N, 3), in m, m/rad, m/rad^2."""
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    k = machine.linkage_constants
-    jets = [f(k, Jet.variable(q[:, j], order=2)) for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
-    return tuple(np.stack([getattr(jet, part) for jet in jets], axis=-1)
-                 for part in ("v", "d1", "d2"))
+    jets = length_jets(machine, q, order=2)
+    return tuple(np.ascontiguousarray(jets[:, part].T) for part in range(3))
 
 
 def cylinder_motion(machine: Machine, q, qd, qdd, derivatives=None):

@@ -7,6 +7,7 @@ follow the tip path exactly; a ``StraightJointPath`` moves all joints in proport
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -15,6 +16,7 @@ from scipy.interpolate import make_interp_spline
 from planning.errors import InvalidProblem, Unreachable
 from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.jet import Jet
+from planning.kinematics.jet_tape import Tape, trace
 from planning.kinematics.bounds import first_outside
 from planning.kinematics.tip import (ANGLE_ROUND_OFF, check_joint_angles, inverse_kinematics,
                                      whole_turns, wrist_reach_error)
@@ -109,6 +111,13 @@ def _shaped(value, shape):
     return np.broadcast_to(value, shape)
 
 
+@lru_cache(maxsize=16)
+def _inverse_kinematics_tape(machine: Machine) -> Tape:
+    """The inverse kinematics' joint angles as functions of the tip pose (x, y, psi), traced
+    once per machine (``jet_tape.py``)."""
+    return trace(lambda x, y, psi: inverse_kinematics(machine, x, y, psi), 3)
+
+
 @dataclass(frozen=True, eq=False)
 class TipFollowingPath:
     """q(s) = inverse kinematics of ``tip_path.pose(s)`` on ``machine``'s elbow branch."""
@@ -133,6 +142,20 @@ class TipFollowingPath:
         return np.stack([np.broadcast_to(a, s.shape) for a in angles], axis=-1) - self._turns
 
     def derivatives(self, s, order: int = 3):
+        if np.ndim(s) == 1 and order <= 3:      # the inverse kinematics' jets, compiled
+            n = np.shape(s)[0]
+            pose = self.tip_path.pose(Jet.variable(np.asarray(s, dtype=float), order))
+            packed = np.zeros((3, order + 1, n))
+            for i, part in enumerate(pose):
+                if isinstance(part, Jet):
+                    for k, name in enumerate(("v", "d1", "d2", "d3")[:order + 1]):
+                        packed[i, k] = getattr(part, name)
+                else:               # a constant pose (a fixed bucket angle)
+                    packed[i, 0] = part
+            jets = _inverse_kinematics_tape(self.machine)(packed)
+            parts = [np.ascontiguousarray(jets[:, k].T) for k in range(order + 1)]
+            parts[0] = parts[0] - self._turns
+            return tuple(parts) + ((None,) if order < 3 else ())
         jets = inverse_kinematics(self.machine, *self.tip_path.pose(Jet.variable(s, order)))
         names = ("v", "d1", "d2", "d3", "d4")[:order + 1]
         shape = np.shape(s)

@@ -23,6 +23,7 @@ from typing import Callable
 import numpy as np
 
 from planning.kinematics import linkage
+from planning.kinematics.cylinders import length_jets
 from planning.kinematics.jet import Jet
 from planning.machine.model import Machine
 from planning.planners.problem import CylinderPeaks
@@ -118,17 +119,19 @@ def rod_coefficients(machine: Machine, q, q1, q2, q3, q4=None):
     """(c1, c2, c3): dL/dr, d2L/dr2, d3L/dr3 of every cylinder along a curve q(r), (N, 3) each,
     from the curve's (q, dq/dr, d2q/dr2, d3q/dr3) (N, 3) each, by exact jets of the linkage; with
     ``q4`` (d4q/dr4) also c4 = d4L/dr4 (fourth-order jets)."""
+    if q4 is None:          # third order: the linkage's jets replayed compiled
+        jets = length_jets(machine, q, order=3)
+        first, second, third = (np.ascontiguousarray(jets[:, part].T) for part in (1, 2, 3))
+        return (first * q1, second * q1**2 + first * q2,
+                third * q1**3 + 3.0 * second * q1 * q2 + first * q3)
     k = machine.linkage_constants
-    order = 3 if q4 is None else 4
-    jets = [f(k, Jet.variable(q[:, j], order=order))
+    jets = [f(k, Jet.variable(q[:, j], order=4))
             for j, f in enumerate(linkage.LENGTH_FUNCTIONS)]
     first = np.stack([jet.d1 for jet in jets], axis=-1)
     second = np.stack([jet.d2 for jet in jets], axis=-1)
     third = np.stack([jet.d3 for jet in jets], axis=-1)
     found = (first * q1, second * q1**2 + first * q2,
              third * q1**3 + 3.0 * second * q1 * q2 + first * q3)
-    if q4 is None:
-        return found
     fourth = np.stack([jet.d4 for jet in jets], axis=-1)
     return found + (fourth * q1**4 + 6.0 * third * q1**2 * q2
                     + second * (3.0 * q2**2 + 4.0 * q1 * q3) + first * q4,)

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.constraints import PathPoints, path_forces, planned_limits, rows_at
+from planning.constraints import (PathPoints, load_limits, path_forces, planned_limits,
+                                  rows_at)
 from planning.errors import Infeasible, InvalidProblem, SolverFailed
 from planning.paths.joint_paths import (checked_joint_path, checked_tip_following_path,
                                         path_intervals)
@@ -364,8 +365,8 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
         over = ratio > 1.0 - 0.5 * TOPPRA_MARGIN
         # the dynamic limits between the rows' points, on the dense check's own grid (a notch
         # in them, the outlet chamber's near its zero-speed load, is narrower than an interval)
-        dynamic = dense_load_check(problem, path, law, full_coefficients(problem.machine, path),
-                                   dense_times(law))
+        dynamic = (dense_load_check(problem, path, law, full_coefficients(problem.machine, path),
+                                    dense_times(law)) if load_limits(problem) else None)
         breached = ratio.max() > 1.0
         if dynamic is not None:
             dynamic_over = dynamic.over(grid, law.duration * (1.0 + DYNAMIC_REFINE_ABOVE))
