@@ -1,6 +1,6 @@
 """Every method on the paper's presets, side by side with toppra, Ruckig and jtraj.
 
-    python -m benchmarks.planner_comparison [--calls 30] [--toppra-only]
+    python -m benchmarks.planner_comparison [--calls 30] [--toppra-only] [--cpu]
 
 Table 1, per preset and method: `/plan` latency through the ASGI app (median of N calls, in
 process) and the planned (shortest) duration.
@@ -10,13 +10,16 @@ between the same end poses with constant joint limits made safe for the rod limi
 joint range, and roboticstoolbox-python's `jtraj` against our quintic for a joint move with the
 same samples. Ruckig and roboticstoolbox are optional: rows say when they are missing. Ours on a
 repeated path, ours on a new path and raw toppra are timed interleaved (``--toppra-only``: those
-rows alone).
+rows alone; ``--cpu``: their CPU time in this thread instead of wall time, for a machine loaded
+by other processes, whose share of the cores the wall times would measure too).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import argparse
+import os
+import time
 
 import numpy as np
 from fastapi.testclient import TestClient
@@ -65,6 +68,9 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=30)
     parser.add_argument("--toppra-only", action="store_true",
                         help="only the TOPP-RA rows of table 2 (ours against raw toppra)")
+    parser.add_argument("--cpu", action="store_true",
+                        help="time table 2's TOPP-RA rows in CPU time of this thread "
+                             "(time.thread_time), not wall time")
     args = parser.parse_args()
     app = create_app(Settings.from_environment(log_level="warning"))
     client = TestClient(app)
@@ -86,6 +92,8 @@ def main() -> None:
             print(f"{name:16s} {method:9s} {durations[name, method]:7.3f} {latency:15.2f}")
 
     print()
+    print(f"load average {os.getloadavg()[0]:.1f}; the TOPP-RA rows in "
+          + ("CPU time of this thread" if args.cpu else "wall time"))
     print(f"{'scenario':16s} {'comparison':44s} {'ours':>9s} {'theirs':>9s} {'ratio':>7s}")
     for name in scenarios:
         request = PlanRequest.model_validate(
@@ -114,7 +122,8 @@ def main() -> None:
 
         # interleaved, so that a busy machine slows the three alike
         ours_ms, new_ms, raw_ms = interleaved_ms(
-            [lambda: plan(problem, "toppra"), new_path, raw], args.calls)
+            [lambda: plan(problem, "toppra"), new_path, raw], args.calls,
+            time.thread_time if args.cpu else time.perf_counter)
         print(f"{name:16s} {'toppra planner vs raw toppra, ms':44s} {ours_ms:9.2f} "
               f"{raw_ms:9.2f} {ours_ms / raw_ms:7.2f}")
         print(f"{name:16s} {'  the same on a new path each call, ms':44s} {new_ms:9.2f} "

@@ -24,17 +24,20 @@ def median_ms(call: Callable[[], object], calls: int) -> float:
     return statistics.median(timed(call, calls)) * 1e3
 
 
-def interleaved_ms(calls: list[Callable[[], object]], rounds: int) -> list[float]:
-    """Median wall time (ms) of each call over ``rounds`` rounds that run every call once in
-    turn (after one warm-up round): a busy machine slows them alike."""
+def interleaved_ms(calls: list[Callable[[], object]], rounds: int,
+                   clock: Callable[[], float] = time.perf_counter) -> list[float]:
+    """Median time (ms) of each call over ``rounds`` rounds that run every call once in turn
+    (after one warm-up round): a busy machine slows them alike. ``clock``: wall time by
+    default; ``time.thread_time`` for this thread's CPU time, which the other processes on a
+    loaded machine do not add to."""
     for call in calls:
         call()
     samples = [[] for _ in calls]
     for _ in range(rounds):
         for call, times in zip(calls, samples):
-            started = time.perf_counter()
+            started = clock()
             call()
-            times.append(time.perf_counter() - started)
+            times.append(clock() - started)
     return [statistics.median(times) * 1e3 for times in samples]
 
 

@@ -168,7 +168,9 @@ def refined_maxima(signals_at, times, values, candidates: int = REFINE_CANDIDATE
     columns = np.arange(index.size)
     for _ in range(REFINE_ROUNDS if index.size else 0):
         # signals whose brackets coincide (a force and its ratio) share one evaluation
-        brackets, which = np.unique(np.column_stack([low, high]), axis=0, return_inverse=True)
+        # (one key per bracket: numpy's unique of rows is several times slower)
+        keys, which = np.unique(low + 1j * high, return_inverse=True)
+        brackets = np.column_stack([keys.real, keys.imag])
         grid = brackets[:, :1] + np.diff(brackets, axis=1) * np.linspace(0.0, 1.0,
                                                                            REFINE_POINTS)
         found = signals_at(grid.ravel()).reshape(len(brackets), REFINE_POINTS, -1)
@@ -184,12 +186,20 @@ def refined_maxima(signals_at, times, values, candidates: int = REFINE_CANDIDATE
     return best, at
 
 
-def _force_signals(hydraulics, motion: RodMotion) -> np.ndarray:
-    """(N, 12): |required force| (N), force, valve and outlet ratios (-) per cylinder."""
-    return np.concatenate([np.abs(motion.force),
-                           CylinderForce(hydraulics, None, margin=1.0).ratios(motion),
-                           ValveCapacity(hydraulics, None, margin=1.0).ratios(motion),
-                           OutletPressure(hydraulics, None).ratios(motion)], axis=1)
+def _force_limits(hydraulics) -> tuple:
+    """The cylinder force, valve capacity and outlet pressure limits whose ratios
+    ``_force_signals`` reports (force and valve at their full values)."""
+    return (CylinderForce(hydraulics, None, margin=1.0), ValveCapacity(hydraulics, None,
+                                                                       margin=1.0),
+            OutletPressure(hydraulics, None))
+
+
+def _force_signals(hydraulics, motion: RodMotion, limits: tuple | None = None) -> np.ndarray:
+    """(N, 12): |required force| (N), force, valve and outlet ratios (-) per cylinder
+    (``limits``: ``_force_limits(hydraulics)``, if the caller has them)."""
+    limits = _force_limits(hydraulics) if limits is None else limits
+    return np.concatenate([np.abs(motion.force)] + [limit.ratios(motion) for limit in limits],
+                          axis=1)
 
 
 @dataclass(frozen=True)
@@ -226,13 +236,15 @@ class ForcePeaks:
         highest local maximum there within ``REFINE_BAND`` of each signal's largest refined
         around it (``refined_maxima``)."""
         hydraulics = circuit(machine)
+        limits = _force_limits(hydraulics)
 
         def signals_at(t):
             q, qd, qdd = motion.at(t)[:3]
-            return _force_signals(hydraulics, rod_motion(machine, load, q, qd, qdd))
+            return _force_signals(hydraulics, rod_motion(machine, load, q, qd, qdd), limits)
 
         times = np.asarray(times, dtype=float)
-        values = signals_at(times) if sampled is None else _force_signals(hydraulics, sampled)
+        values = (signals_at(times) if sampled is None
+                  else _force_signals(hydraulics, sampled, limits))
         return cls._of_signals(hydraulics, refined_maxima(signals_at, times, values)[0])
 
     @staticmethod

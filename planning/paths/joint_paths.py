@@ -202,7 +202,8 @@ def range_exit(machine: Machine, path: JointPathOfS) -> tuple[float, int, np.nda
         q, qs = path.derivatives(s, order=2)[:2]
         return np.concatenate([q, -q], axis=1), np.concatenate([qs, -qs], axis=1)
 
-    found = peaks_of(evaluate, [0.0, 1.0], points, floor=np.concatenate([high, -low]))
+    found = peaks_of(evaluate, [0.0, 1.0], points, floor=np.concatenate([high, -low]),
+                     floor_only=True)
     over = found.value - np.concatenate([high, -low]) > ANGLE_ROUND_OFF
     if not over.any():
         return None

@@ -57,7 +57,7 @@ def piece_grid(edges, points: int) -> np.ndarray:
 
 
 def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
-             steps: int = 2) -> Peaks:
+             steps: int = 2, floor_only: bool = False) -> Peaks:
     """Exact maxima of ``evaluate``'s signals over [edges[0], edges[-1]].
 
     ``points`` (>= 2) grid points per piece. Every local maximum inside a piece that could reach
@@ -66,6 +66,8 @@ def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
     the value within about h^4 of the peak for a grid step h, two within h^8). ``grid``: the
     caller's own (r (P, n), values (P, n, K), slopes (P, n, K)) instead of ``edges`` and
     ``points`` (one-sided values at the pieces' ends); ``evaluate`` then only refines.
+    ``floor_only``: only maxima that could reach ``floor`` are refined, the others' values are
+    the grid's (for a caller that asks only whether a signal exceeds its floor, and where).
     """
     if grid is None:
         edges = np.asarray(edges, dtype=float)
@@ -90,7 +92,8 @@ def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
     rising = (left > 0) & (right <= 0)
     step = np.diff(grid, axis=1)[:, :, None]
     bound = np.maximum(values[:, :-1], values[:, 1:]) + 0.5 * step * np.maximum(left, -right)
-    target = best if floor is None else np.minimum(best, np.asarray(floor, dtype=float))
+    target = best if floor is None else np.asarray(floor, dtype=float) if floor_only else \
+        np.minimum(best, np.asarray(floor, dtype=float))
     rising &= bound >= target - 1e-12 * np.abs(target)
     p, i, signal = np.nonzero(rising)
     if p.size == 0:
