@@ -1,17 +1,18 @@
-"""Jet functions recorded once and replayed compiled: one call per evaluation, not one per operation.
+"""Jet functions recorded once and replayed compiled: a few calls per evaluation, not one per
+operation.
 
 A function written against the backend operations (``backend.py``: the linkage's lengths, the
 tip inverse kinematics) is traced once on ``Traced`` placeholders: every arithmetic operation and
 every elementary function is recorded on a ``Tape`` with its constants (the linkage's lengths and
 angles folded in as numbers). ``Tape.__call__`` then evaluates the recorded jets on packed inputs
 ((K, N) arrays, K = 3 or 4: the value and its first K - 1 derivatives, as ``jet.py`` packs them)
-in one compiled pass (``run``, numba), where the same function on ``Jet`` values makes a Python
-call per operation (about 3 us each, a few hundred microseconds per evaluation of the linkage,
-whatever N). The formulas are ``jet.py``'s packed ones (``jet_kernels.py``) term by term; the
-values of arccos and arctan2 are libm's here and numpy's (SIMD) there, which may differ in the
-last bit, so the two agree to round-off, not always to the bit (``tests/planning/
-test_jet_tape.py``). The linkage and the inverse kinematics stay written once: the tape is
-derived from them, never edited.
+in a few compiled passes (``run``, numba), where the same function on ``Jet`` values makes a
+Python call per operation (about 3 us each: a few hundred microseconds per evaluation of the
+linkage, whatever N). The formulas are ``jet.py``'s packed ones (``jet_kernels.py``) term by
+term, and the values of sin, cos, arccos and arctan2 are numpy's, computed between two passes
+(``_Stage``): the numbers are the jets' own to the bit (``tests/planning/test_jet_tape.py``).
+The linkage and the inverse kinematics stay written once: the tape is derived from them, never
+edited.
 
 Only what those functions use is recorded: +, -, *, / between placeholders and scalars, negation,
 sqrt, sin, cos, arccos (of its argument clipped to [-1, 1]) and atan2. Anything else (an array
@@ -143,49 +144,128 @@ class _Recorder:
         return self.record(CONSTANT, -1, constant=float(value))
 
 
+TRANSCENDENTAL = (SIN, COS, ARCCOS, ATAN2)
+"""Operations whose values come from numpy (``_Stage.values``), as ``jet.py`` takes them."""
+
+
+class _Stage:
+    """The operations run in one compiled call, and the numpy values of the elementary
+    functions among them, taken from registers filled by earlier stages."""
+
+    def __init__(self, code, constants, trig, atan_y, atan_x, acos) -> None:
+        self.code = np.array(code, dtype=np.int64).reshape(-1, 6)
+        self.constants = np.array(constants, dtype=float)
+        self.trig, self.atan_y, self.atan_x, self.acos = (np.array(v, dtype=np.int64)
+                                                          for v in (trig, atan_y, atan_x, acos))
+
+    def values(self, r: np.ndarray) -> np.ndarray:
+        """(rows, N): sin, then cos, of the ``trig`` registers' values, arctan2 of the
+        ``atan_y`` over the ``atan_x`` ones, arccos of the ``acos`` ones clipped to [-1, 1]."""
+        parts = []
+        if self.trig.size:
+            angles = r[self.trig, 0]
+            parts += [np.sin(angles), np.cos(angles)]
+        if self.atan_y.size:
+            parts.append(np.arctan2(r[self.atan_y, 0], r[self.atan_x, 0]))
+        if self.acos.size:
+            parts.append(np.arccos(np.clip(r[self.acos, 0], -1.0, 1.0)))
+        if not parts:
+            return np.empty((0, r.shape[2]))
+        return np.ascontiguousarray(np.concatenate(parts))
+
+
 class Tape:
-    """A function of ``inputs`` jets traced once (``trace``), replayed on packed jets."""
+    """A function of ``inputs`` jets traced once (``trace``), replayed on packed jets.
+
+    The operations run in stages: an elementary function's value (sin, cos, arccos, arctan2)
+    is numpy's, computed between two compiled calls from the registers its argument is in (as
+    ``jet.py`` does, so that the numbers are its own to the bit), and each operation runs in
+    the first stage after those values are known."""
 
     def __init__(self, recorder: _Recorder, outputs: list[int]) -> None:
-        # Registers: each slot's value lives from its operation to its last use; a register
-        # is reused after that (outputs are kept to the end), so the pass stays in cache.
+        operations = recorder.operations
+        origin = {op[1]: op for op in operations}
+        # what the outputs need, and each slot's stage: one more after an elementary function
+        live, stack = set(), list(outputs)
+        while stack:
+            slot = stack.pop()
+            if slot in live or slot < recorder.inputs:
+                continue
+            live.add(slot)
+            stack += [v for v in origin[slot][2:4] if v >= 0]
+        level = {slot: 0 for slot in range(recorder.inputs)}
+        for code, out, a, b, _ in operations:
+            before = max([level[v] for v in (a, b) if v >= 0], default=0)
+            level[out] = before + (code in TRANSCENDENTAL)
+        order = sorted((op for op in operations if op[1] in live),
+                       key=lambda op: level[op[1]])        # stable: a valid order still
+        # registers: a slot's value lives from its operation to its last use, then its
+        # register is reused (outputs are kept to the end), so a pass stays in cache
         last_use = {}
-        for index, (_, _, a, b, _) in enumerate(recorder.operations):
+        for index, (_, _, a, b, _) in enumerate(order):
             for slot in (a, b):
                 if slot >= 0:
                     last_use[slot] = index
         for slot in outputs:
-            last_use[slot] = len(recorder.operations)
+            last_use[slot] = len(order)
         register = {slot: slot for slot in range(recorder.inputs)}
         free, count = [], recorder.inputs
-        code, constants = [], []
-        for index, (op, out, a, b, constant) in enumerate(recorder.operations):
-            if out not in last_use:     # never used: not run
-                continue
-            if free:
-                target = free.pop()
-            else:
-                target, count = count, count + 1
-            code.append((op, target, register.get(a, -1), register.get(b, -1)))
-            constants.append(constant)
+        stages = {}
+        for index, (op, out, a, b, constant) in enumerate(order):
+            stage = stages.setdefault(level[out], {"code": [], "constants": [], "trig": {},
+                                                   "atan": [], "acos": []})
+            first = second = -1
+            if op in (SIN, COS):    # sin and cos of one slot share their values
+                first = stage["trig"].setdefault(a, len(stage["trig"]))
+            elif op == ATAN2:
+                stage["atan"].append((register[a], register[b]))
+                first = len(stage["atan"]) - 1
+            elif op == ARCCOS:
+                stage["acos"].append(register[a])
+                first = len(stage["acos"]) - 1
+            target = free.pop() if free else count
+            count = max(count, target + 1)
+            stage["code"].append([op, target, register.get(a, -1), register.get(b, -1), first,
+                                  second])
+            stage["constants"].append(constant)
             register[out] = target
-            for slot in {a, b}:         # free what this operation used for the last time
+            for slot in {a, b}:     # free what this operation used for the last time
                 if slot >= 0 and last_use.get(slot) == index:
                     free.append(register[slot])
+        self.stages = []
+        for key in sorted(stages):
+            stage = stages[key]
+            trig = sorted(stage["trig"], key=stage["trig"].get)
+            n_trig, n_atan = len(trig), len(stage["atan"])
+            for row in stage["code"]:           # rows of ``_Stage.values``
+                if row[0] in (SIN, COS):
+                    row[5] = n_trig + row[4]        # the cosines after every sine
+                elif row[0] == ATAN2:
+                    row[4] += 2 * n_trig
+                elif row[0] == ARCCOS:
+                    row[4] += 2 * n_trig + n_atan
+            # an argument's register still holds it when its stage starts (it is freed after
+            # its last use only)
+            self.stages.append(_Stage(stage["code"], stage["constants"],
+                                      [register[slot] for slot in trig],
+                                      [y for y, _ in stage["atan"]],
+                                      [x for _, x in stage["atan"]], stage["acos"]))
         self.inputs = recorder.inputs
         self.registers = count
-        self.code = np.array(code, dtype=np.int64).reshape(-1, 4)
-        self.constants = np.array(constants, dtype=float)
         self.outputs = np.array([register[slot] for slot in outputs], dtype=np.int64)
 
     def __call__(self, packed: np.ndarray) -> np.ndarray:
         """The outputs (outputs, K, N) at the packed input jets ``packed`` (inputs, K, N),
         K = 3 or 4."""
-        packed = np.ascontiguousarray(packed, dtype=float)
-        if packed.shape[0] != self.inputs or packed.shape[1] not in (3, 4):
+        packed = np.asarray(packed, dtype=float)
+        if packed.ndim != 3 or packed.shape[0] != self.inputs or packed.shape[1] not in (3, 4):
             raise ValueError(f"a tape of {self.inputs} inputs takes (inputs, 3 or 4, N) jets, "
                              f"got {packed.shape}")
-        return run(self.code, self.constants, packed, self.registers, self.outputs)
+        r = np.empty((self.registers,) + packed.shape[1:])
+        r[:self.inputs] = packed
+        for stage in self.stages:
+            run(stage.code, stage.constants, r, stage.values(r))
+        return r[self.outputs]
 
 
 def trace(function, inputs: int) -> Tape:
@@ -208,16 +288,16 @@ def variables(x: np.ndarray, order: int = 3) -> np.ndarray:
 
 
 # compiled when imported (explicit signature, cached on disk), so that no request pays for it
-@njit("float64[:, :, ::1](int64[:, ::1], float64[::1], float64[:, :, ::1], int64, int64[::1])",
-      cache=True, error_model="numpy")
-def run(code, constants, inputs, registers, outputs):  # pragma: no cover - compiled
-    """Every operation of ``code`` on the packed ``inputs`` (inputs, K, N), in order; the
-    ``outputs`` registers (outputs, K, N). Each formula as ``jet_kernels.py`` states it."""
-    k, n = inputs.shape[1], inputs.shape[2]
-    r = np.empty((registers, k, n))
-    r[:inputs.shape[0]] = inputs
+@njit("void(int64[:, ::1], float64[::1], float64[:, :, ::1], float64[:, ::1])", cache=True,
+      error_model="numpy")
+def run(code, constants, r, values):  # pragma: no cover - compiled
+    """The operations of one stage (``code``: operation, output, a, b and its rows of
+    ``values``) on the registers ``r`` (registers, K, N), in place. Each formula as
+    ``jet_kernels.py`` states it; the elementary functions' values are numpy's (``values``)."""
+    k, n = r.shape[1], r.shape[2]
     for row in range(code.shape[0]):
         op, out, a, b = code[row, 0], code[row, 1], code[row, 2], code[row, 3]
+        first, second = code[row, 4], code[row, 5]
         c = constants[row]
         o = r[out]
         if op == CONSTANT:
@@ -266,57 +346,58 @@ def run(code, constants, inputs, registers, outputs):  # pragma: no cover - comp
             for i in range(n):
                 w0, w1, w2 = r[a, 0, i], r[a, 1, i], r[a, 2, i]
                 u0, u1, u2, u3 = c, 0.0, 0.0, 0.0       # CONSTANT_OVER: c / w
+                w3 = r[a, 3, i] if k > 3 else 0.0
                 if op == DIVIDE:
+                    u0, u1, u2 = w0, w1, w2
+                    u3 = w3
                     w0, w1, w2 = r[b, 0, i], r[b, 1, i], r[b, 2, i]
-                    u0, u1, u2 = r[a, 0, i], r[a, 1, i], r[a, 2, i]
-                    if k > 3:
-                        u3 = r[a, 3, i]
-                w3 = (r[b, 3, i] if op == DIVIDE else r[a, 3, i]) if k > 3 else 0.0
+                    w3 = r[b, 3, i] if k > 3 else 0.0
                 q = u0 / w0
                 q1 = (u1 - q * w1) / w0
                 q2 = (u2 - 2.0 * q1 * w1 - q * w2) / w0
+                third = (u3 - 3.0 * (q2 * w1 + q1 * w2) - q * w3) / w0 if k > 3 else 0.0
                 o[0, i], o[1, i], o[2, i] = q, q1, q2
                 if k > 3:
-                    o[3, i] = (u3 - 3.0 * (q2 * w1 + q1 * w2) - q * w3) / w0
+                    o[3, i] = third
+        elif op == ATAN2:
+            for i in range(n):
+                x0, x1, x2 = r[b, 0, i], r[b, 1, i], r[b, 2, i]
+                y0, y1, y2 = r[a, 0, i], r[a, 1, i], r[a, 2, i]
+                rr = x0 * x0 + y0 * y0
+                r1 = 2.0 * (x0 * x1 + y0 * y1)
+                n0 = x0 * y1 - y0 * x1
+                n1 = x0 * y2 - y0 * x2
+                d1 = n0 / rr
+                d2 = (n1 - d1 * r1) / rr
+                third = 0.0
+                if k > 3:
+                    r2 = 2.0 * (x1 * x1 + x0 * x2 + y1 * y1 + y0 * y2)
+                    n2 = x1 * y2 + x0 * r[a, 3, i] - y1 * x2 - y0 * r[b, 3, i]
+                    third = (n2 - 2.0 * d2 * r1 - d1 * r2) / rr
+                o[0, i], o[1, i], o[2, i] = values[first, i], d1, d2
+                if k > 3:
+                    o[3, i] = third
         else:       # f(x) by the chain rule from f and its derivatives at x's value
             for i in range(n):
                 v = r[a, 0, i]
-                if op == ATAN2:
-                    x0, x1, x2 = r[b, 0, i], r[b, 1, i], r[b, 2, i]
-                    y0, y1, y2 = v, r[a, 1, i], r[a, 2, i]
-                    rr = x0 * x0 + y0 * y0
-                    r1 = 2.0 * (x0 * x1 + y0 * y1)
-                    n0 = x0 * y1 - y0 * x1
-                    n1 = x0 * y2 - y0 * x2
-                    d1 = n0 / rr
-                    d2 = (n1 - d1 * r1) / rr
-                    third = 0.0
-                    if k > 3:
-                        r2 = 2.0 * (x1 * x1 + x0 * x2 + y1 * y1 + y0 * y2)
-                        n2 = x1 * y2 + x0 * r[a, 3, i] - y1 * x2 - y0 * r[b, 3, i]
-                        third = (n2 - 2.0 * d2 * r1 - d1 * r2) / rr
-                    o[0, i], o[1, i], o[2, i] = np.arctan2(y0, x0), d1, d2
-                    if k > 3:
-                        o[3, i] = third
-                    continue
                 if op == SQRT:
                     f = np.sqrt(v)
                     df = 0.5 / f
                     ddf = -0.5 * df / v
                     dddf = -1.5 * ddf / v
                 elif op == SIN:
-                    s, co = np.sin(v), np.cos(v)
-                    f, df, ddf, dddf = s, co, -s, -co
+                    sine, cosine = values[first, i], values[second, i]
+                    f, df, ddf, dddf = sine, cosine, -sine, -cosine
                 elif op == COS:
-                    s, co = np.sin(v), np.cos(v)
-                    f, df, ddf, dddf = co, -s, -co, s
+                    sine, cosine = values[first, i], values[second, i]
+                    f, df, ddf, dddf = cosine, -sine, -cosine, sine
                 else:       # ARCCOS
                     u = min(max(v, -1.0), 1.0)
                     w = 1.0 - u * u
                     df = -1.0 / np.sqrt(w)
                     ddf = df * u / w
                     dddf = df * (1.0 + 2.0 * u * u) / (w * w) if k > 3 else 0.0
-                    f = np.arccos(u)
+                    f = values[first, i]
                 u1, u2 = r[a, 1, i], r[a, 2, i]
                 third = dddf * u1 * u1 * u1 + 3.0 * ddf * u1 * u2 + df * r[a, 3, i] \
                     if k > 3 else 0.0
@@ -325,7 +406,3 @@ def run(code, constants, inputs, registers, outputs):  # pragma: no cover - comp
                 o[2, i] = ddf * u1 * u1 + df * u2
                 if k > 3:
                     o[3, i] = third
-    result = np.empty((outputs.size, k, n))
-    for j in range(outputs.size):
-        result[j] = r[outputs[j]]
-    return result

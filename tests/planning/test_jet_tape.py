@@ -1,5 +1,7 @@
 """The linkage's and the inverse kinematics' jets replayed compiled (``jet_tape.py``) against
-CasADi's automatic differentiation of the same equations, and against the jets themselves."""
+CasADi's automatic differentiation of the same equations, and against the jets themselves (the
+same numbers to the bit: the answers recorded before the tape are compared bit for bit,
+``tests/service/test_recorded_answers.py``)."""
 
 import numpy as np
 import pytest
@@ -40,22 +42,23 @@ def test_length_jets_equal_casadi_to_third_order(machine, order):
         assert np.all(np.abs(found[:, k].T - expected[k]).max(axis=0) < 1e-10 * scale), k
 
 
-def test_length_jets_equal_the_python_jets_to_round_off(machine):
-    rng = np.random.default_rng(4)
-    q = rng.uniform(machine.joint_limits[:, 0], machine.joint_limits[:, 1], size=(3000, 3))
-    found = length_jets(machine, q, 3)
+@pytest.mark.parametrize("points", [1, 2, 7, 64, 65, 401, 3000])
+@pytest.mark.parametrize("order", [2, 3])
+def test_length_jets_equal_the_python_jets_to_the_bit(machine, points, order):
+    rng = np.random.default_rng(points)
+    q = rng.uniform(machine.joint_limits[:, 0], machine.joint_limits[:, 1], size=(points, 3))
+    found = length_jets(machine, q, order)
     for j, length in enumerate(linkage.LENGTH_FUNCTIONS):
-        jet = length(machine.linkage_constants, Jet.variable(q[:, j]))
-        for k, part in enumerate(("v", "d1", "d2", "d3")):
-            ours, theirs = found[j, k], getattr(jet, part)
-            assert np.abs(ours - theirs).max() <= 1e-14 * np.abs(theirs).max(), (j, part)
+        jet = length(machine.linkage_constants, Jet.variable(q[:, j], order))
+        for k, part in enumerate(("v", "d1", "d2", "d3")[:order + 1]):
+            np.testing.assert_array_equal(found[j, k], getattr(jet, part), err_msg=(j, part))
 
 
 def test_tip_path_derivatives_equal_casadi_of_the_inverse_kinematics(machine):
-    """A digging parabola and a tip spline (a fixed and a turning bucket angle): q(s) and its
-    first three derivatives along s from the compiled tape, against CasADi's AD of the
-    inverse kinematics of the parabola written as a CasADi expression (the spline: against the
-    Python jets, its pose being a scipy spline)."""
+    """A digging parabola: q(s) and its first three derivatives along s from the compiled tape
+    against CasADi's AD of the inverse kinematics of the parabola written as a CasADi
+    expression; a tip spline (its pose a scipy spline, not CasADi's) against the Python jets,
+    to the bit."""
     import casadi as ca
 
     parabola = ParabolaPath((3.6, -1.1), (1.6, -1.1), 0.5, (-1.92, -3.14))   # paper-digging
@@ -84,7 +87,7 @@ def test_tip_path_derivatives_equal_casadi_of_the_inverse_kinematics(machine):
         theirs = np.stack([getattr(jet, part) for jet in jets], axis=-1)
         if k == 0:
             theirs = theirs - path._turns
-        assert np.abs(found[k] - theirs).max() <= 1e-13 * np.abs(theirs).max(), part
+        np.testing.assert_array_equal(found[k], theirs, err_msg=part)
 
 
 def test_second_order_inputs_give_second_order_outputs_and_constants_fold():
