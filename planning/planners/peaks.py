@@ -4,8 +4,9 @@ checked against.
 A motion is split into pieces at the instants where a derivative may jump (a time law's switches,
 spline knots); inside a piece every signal is smooth. Each signal comes with its derivative, so
 a maximum inside a piece is a root of that derivative: the grid brackets it (a sign change from
-+ to -), and two secant steps on the derivative locate it to about h^4 of the grid step h, which
-puts the value within about h^8 of the true peak (far below 1e-12 relative on the grids used).
++ to -); a first step to the maximum of the cubic through the bracket's values and slopes
+(``_hermite_maximum``), then secant steps on the derivative, locate it (on TOPP-RA's presets the
+first step alone puts the value within 1e-16 of the peak, a secant step first within 3e-9).
 Both ends of every piece are evaluated from inside it (one-sided values at a switch).
 
 Rod signals (``rod_signals``): rod velocity and acceleration of each cylinder in both directions
@@ -62,8 +63,9 @@ def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
 
     ``points`` (>= 2) grid points per piece. Every local maximum inside a piece that could reach
     the signal's largest grid value, or ``floor`` (K,) when given (e.g. a limit, to find every
-    place that exceeds it), is refined by ``steps`` secant steps on the derivative (one puts
-    the value within about h^4 of the peak for a grid step h, two within h^8). ``grid``: the
+    place that exceeds it), is refined by ``steps`` steps: the first to the maximum of the
+    cubic through the bracket's ends (values and slopes), then secant steps on the derivative,
+    each keeping the bracket. ``grid``: the
     caller's own (r (P, n), values (P, n, K), slopes (P, n, K)) instead of ``edges`` and
     ``points`` (one-sided values at the pieces' ends); ``evaluate`` then only refines.
     ``floor_only``: only maxima that could reach ``floor`` are refined, the others' values are
@@ -101,8 +103,14 @@ def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
     low, high = grid[p, i], grid[p, i + 1]
     d_low, d_high = left[p, i, signal], right[p, i, signal]
     candidates = np.arange(p.size)
-    for _ in range(steps):
-        r = low + d_low * (high - low) / (d_low - d_high)
+    for k in range(steps):
+        if k == 0:      # the maximum of the cubic through both ends' values and slopes
+            r = low + (high - low) * _hermite_maximum(values[p, i, signal],
+                                                      values[p, i + 1, signal],
+                                                      d_low * (high - low),
+                                                      d_high * (high - low))
+        else:           # a secant step on the derivative
+            r = low + d_low * (high - low) / (d_low - d_high)
         r = np.clip(r, low, high)
         found, slope = evaluate(r)
         value, slope = found[candidates, signal], slope[candidates, signal]
@@ -116,6 +124,22 @@ def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
         low, d_low = np.where(ahead, r, low), np.where(ahead, slope, d_low)
         high, d_high = np.where(ahead, high, r), np.where(ahead, d_high, slope)
     return Peaks(best, at, per_piece)
+
+
+def _hermite_maximum(v0, v1, m0, m1) -> np.ndarray:
+    """Where in [0, 1] the cubic with values ``v0``, ``v1`` and slopes ``m0`` > 0 >= ``m1`` at
+    0 and 1 has its maximum: the root of its derivative, a quadratic A t^2 + B t + C whose
+    sign changes there (the secant's t = m0 / (m0 - m1) where the quadratic is degenerate).
+    Its error in t is of the order of h^3 for a grid step h, the secant's of h^2."""
+    a = 6.0 * (v0 - v1) + 3.0 * (m0 + m1)
+    b = 6.0 * (v1 - v0) - 4.0 * m0 - 2.0 * m1
+    secant = m0 / (m0 - m1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        q = -0.5 * (b + np.copysign(np.sqrt(np.maximum(b * b - 4.0 * a * m0, 0.0)), b))
+        roots = np.stack([q / a, m0 / q])
+    inside = (roots >= 0.0) & (roots <= 1.0)
+    t = np.where(inside[0], roots[0], np.where(inside[1], roots[1], secant))
+    return np.where(np.isfinite(t), t, secant)
 
 
 def rod_coefficients(machine: Machine, q, q1, q2, q3, q4=None):

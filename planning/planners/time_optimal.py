@@ -228,14 +228,15 @@ def _exact_peaks(problem, path, coefficients: _Coefficients, law: "ConstantAccel
     stretched to 1 s, per interval too (``peaks.Peaks``): the exact peak search of the segment's
     motion (``peaks.motion_peaks``) with its grid from the kept coefficients
     (``ToppraSegment.rod_grid``), and the limits in that time: rates times the law's duration,
-    accelerations times its square. s' changes fast along an interval near rest, so three
-    secant steps."""
+    accelerations times its square. Two steps (``peaks.peaks_of``: the bracket's cubic, then a
+    secant step): the value within 5e-16 of the peak on the presets, where three secant steps
+    left 6e-14 on digging."""
     d = law.duration
     unit_limits = _signal_limits(problem.limits) * np.concatenate(
         [np.full(6, d), np.full(6, d * d), [d]])
     piece = ToppraSegment(path, law, 1.0, coefficients)
     motion = PlanMotion.of_piece(piece, 1.0, law.switch_times)
-    return motion_peaks(problem.machine, motion, 3, floor=unit_limits, steps=3).signals, \
+    return motion_peaks(problem.machine, motion, 3, floor=unit_limits, steps=2).signals, \
         unit_limits
 
 
