@@ -327,13 +327,15 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
     from_rest = shortest_by_scaling(_grid_peaks(problem, path, QuinticLaw()), problem.limits,
                                     PATH_MARGIN)
 
-    def kinematic(duration: float, exact: bool = False) -> float:
+    def kinematic(duration: float, exact: bool = False, peaks: bool = True) -> float:
         """The largest peak over its limit, minus the allowed ratio (<= 0: feasible); 1 for a
-        law that would move backwards."""
+        law that would move backwards. Without ``peaks``, -1 for one that moves forwards."""
         _within_budget(problem, deadline)
         law = MovingQuinticLaw(duration, start, end)
         if not _moves_forward(law):
             return 1.0
+        if not peaks:
+            return -1.0
         if exact:
             peaks = exact_peaks[duration] = unit_peaks(problem, path, law)
         else:
@@ -352,15 +354,19 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
         return stretched[duration] * (1.0 + GRID_MARGIN) / duration - 1.0
 
     # The search on the path's kept rod coefficients at a grid margin, then with the planned
-    # load's limits (on the law's grid too) from its answer; the exact peaks (dearest) once at
-    # the answer, and on from there only when they bind. Each by a root of the excess over
-    # the limits (Brent's method).
+    # load's limits (on the law's grid too) from its answer, longer: there the law's rod peaks
+    # are not searched again (they fell below the limits as the duration grew; the exact check
+    # below catches a law whose peaks rise again); the exact peaks (dearest) once at the
+    # answer, and on from there only when they bind. Each by a root of the excess over the
+    # limits (Brent's method).
     what = "this moving start or end along the path"
     longest = MAX_DURATION
     shortest = shortest_by_root(kinematic, longest, what, problem.duration, guess=from_rest)
     if dynamic(shortest) > 0.0:
-        shortest = shortest_by_root(lambda duration: max(kinematic(duration), dynamic(duration)),
-                                    longest, what, problem.duration, guess=shortest)
+        shortest = shortest_by_root(
+            lambda duration: max(kinematic(duration, peaks=duration < shortest),
+                                 dynamic(duration)),
+            longest, what, problem.duration, guess=shortest)
     if kinematic(shortest, exact=True) <= 0.0:
         return shortest
     return shortest_by_root(lambda duration: max(kinematic(duration, exact=True),
