@@ -49,8 +49,9 @@ they hold 99.5 % of each limit."""
 ACCEPTED_RATIO = 1.0 - 1e-5
 """Largest dense peak / limit accepted (room for a peak between dense points, as the quintic
 planner leaves)."""
-RANGE_TOLERANCE = 1e-9
-"""rad: joint-range excursion on the dense grid that counts as inside."""
+RANGE_TOLERANCE = 1e-12
+"""rad: joint-range excursion of the motion (its exact extrema) that counts as inside: rounding
+(a waypoint on a range's end); anything more narrows the ranges and solves again."""
 WAYPOINT_TOLERANCE = 1e-6
 """Largest miss (rad, rad/s, rad/s^2) of a waypoint or end state by the integrated motion."""
 STRETCH_SLACK = 1e-9
@@ -85,7 +86,8 @@ class Formulation(Protocol):
     def spec(self) -> NlpSpec: ...
     def bounds(self, duration: float | None, margin: float, range_shrink: float) -> Bounds: ...
     def parameters(self, time_weight: float, scale: float) -> np.ndarray: ...
-    def guess(self, duration: float | None) -> tuple[np.ndarray, float]: ...
+    def guess(self, duration: float | None, time_weight: float = 0.0
+              ) -> tuple[np.ndarray, float]: ...
     def duration_lower_bound(self) -> float: ...
     def quintic_duration(self) -> float: ...
     def motion(self, x: np.ndarray) -> JointMotion | PathMotion: ...
@@ -220,7 +222,7 @@ class _Run:
                             f"{outcome.status} after {outcome.iterations} iterations")
 
     def free(self, weight: float, what: str = "plan of any duration") -> _Verified:
-        x0, guess_duration = self.f.guess(None)
+        x0, guess_duration = self.f.guess(None, weight)
         plan, outcome = self.verified(x0, None, weight, self.scale(x0, weight, guess_duration))
         if plan is None:
             raise self._failure(outcome, what)

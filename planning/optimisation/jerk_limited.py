@@ -171,6 +171,8 @@ def _build(layout: Layout):
     g, kinds = [], []
 
     def rows(point, jerks, kinematic=True, first_interval=False):
+        """Rows at ``point``; ``jerks`` [(interval, its jerk u)]; ``first_interval``: the point
+        is in the first interval (its ends included), whose jerk a moving start may hold."""
         s, sd, sdd = point
         c1, c2, c3 = coefficients(s)
         if kinematic:
@@ -178,9 +180,12 @@ def _build(layout: Layout):
             g.append(c2 * sd**2 + c1 * sdd)
             kinds.extend([("speed", j, first_interval) for j in range(3)]
                          + [("acceleration", j, first_interval) for j in range(3)])
-        for u in jerks:
+        for interval, u in jerks:
             g.append(c3 * sd**3 + 3 * c2 * sd * sdd + c1 * u)
-            kinds.extend(("jerk", j, first_interval) for j in range(3))
+            # only the held interval's own jerk may ride the limit: the next interval's, at
+            # the held interval's end, keeps the margin like every other row (else it may
+            # leave the knot at the limit and cross it before the next row)
+            kinds.extend(("jerk", j, first_interval and interval == 0) for j in range(3))
 
     for k in range(n):
         s, sd, sdd = state(k)
@@ -191,10 +196,10 @@ def _build(layout: Layout):
             sdd + h * u))
         kinds.extend([("dynamics", -1, False)] * 3)
     for k in range(n + 1):
-        around = [x[layout.controls + i] for i in (k - 1, k) if 0 <= i < n]
+        around = [(i, control(i)) for i in (k - 1, k) if 0 <= i < n]
         rows(state(k), around, kinematic=0 < k < n, first_interval=k <= 1)
     for k in range(n):
-        rows(_middle(state(k), control(k), (first if k == 0 else rest) / 2), [control(k)],
+        rows(_middle(state(k), control(k), (first if k == 0 else rest) / 2), [(k, control(k))],
              first_interval=k == 0)
     if layout.load_rows:
         start = 9 * width

@@ -103,6 +103,16 @@ def pump_limited(machine: Machine, limits: RodLimits) -> bool:
     return True
 
 
+def _quintic_jerk_integral(spline: QuinticSpline) -> float:
+    """Integral of the summed squared jerk of ``spline`` (rad^2/s^5): its jerk is a quadratic
+    on each piece, integrated exactly by three-point Gauss-Legendre."""
+    nodes, weights = np.polynomial.legendre.leggauss(3)
+    knots = np.asarray(spline.knots, dtype=float)
+    half = np.diff(knots)[:, None] / 2
+    t = (knots[:-1, None] + half * (nodes + 1)).ravel()
+    return float(np.sum((half * weights).ravel() * np.sum(spline(t, 3) ** 2, axis=1)))
+
+
 class JointFormulation:
     """The NLP for one request: waypoints (M, 3) rad, boundary state, limits, ``n`` intervals per
     segment."""
@@ -257,11 +267,22 @@ class JointFormulation:
         peaks = rod_peaks(self.machine, spline(t), spline(t, 1), spline(t, 2))
         return shortest_by_scaling(peaks, self.limits, 0.0)
 
-    def guess(self, duration: float | None) -> tuple[np.ndarray, float]:
-        """Initial point (the quintic through the waypoints, ``duration`` or its own shortest) and
-        its duration (s)."""
-        duration = duration if duration is not None else self.quintic_duration()
+    def guess(self, duration: float | None, time_weight: float = 0.0
+              ) -> tuple[np.ndarray, float]:
+        """Initial point (the quintic through the waypoints) and its duration (s): ``duration``,
+        or with the duration free the longest of the quintic's own shortest, the duration at
+        which it best trades its jerk against ``time_weight`` (rad^2/s^6) and ``MIN_DURATION``
+        per segment."""
         fractions = self._fractions()
+        if duration is None:
+            duration = max(self.quintic_duration(), MIN_DURATION * self.segments)
+            if self.rest_to_rest and time_weight > 0:
+                # J(T) = J(1) / T^5 for the quintic through the waypoints stretched to T: the
+                # least J(T) + w T is at T = (5 J(1) / w)^(1/6). For a tiny move that, not the
+                # rod limits, sets the pace (a 1e-9 rad move: 0.84 ms, the quintic's shortest
+                # 0.05 ms), and a guess far from it left Ipopt on a flat objective.
+                jerk = _quintic_jerk_integral(self._quintic(fractions, 1.0))
+                duration = max(duration, (5.0 * jerk / time_weight) ** (1 / 6))
         spline = self._quintic(fractions, duration)
         steps = np.repeat(duration * fractions / self.n, self.n)
         t = np.concatenate([[0.0], np.cumsum(steps)])
@@ -300,9 +321,16 @@ class JointFormulation:
         state)."""
         states = x[:self._u0].reshape(-1, STATE)
         snap = x[self._u0:self._m0].reshape(-1, 3)
-        steps = np.repeat(x[self._d0:] / self.n, self.n)
-        return JointMotion(PiecewiseQuartic.integrate(steps, states[0, :3], states[0, 3:6],
-                                                      states[0, 6:9], states[0, 9:], snap))
+        # Ipopt relaxes its bounds by 1e-8: the segments last at least the library's shortest
+        durations = np.clip(x[self._d0:], MIN_DURATION, MAX_DURATION)
+        steps = np.repeat(durations / self.n, self.n)
+        joints = PiecewiseQuartic.integrate(steps, states[0, :3], states[0, 3:6],
+                                            states[0, 6:9], states[0, 9:], snap)
+        # the waypoints and the end state exactly, not to Ipopt's tolerance
+        b = self.boundary
+        return JointMotion(joints.meeting(
+            {k * self.n: self.waypoints[k] for k in range(1, self.segments + 1)},
+            b.end_velocity, b.end_acceleration))
 
     def decision(self, motion: JointMotion) -> np.ndarray:
         """The decision vector of a motion with this structure (to warm-start from it)."""

@@ -27,8 +27,8 @@ IPOPT_OPTIONS = {
     "acceptable_constr_viol_tol": 1e-7,
 }
 
-CALLBACK_STEP = 3
-"""Iterations between deadline checks."""
+CALLBACK_STEP = 1
+"""Iterations between deadline checks (a check costs about 60 us)."""
 
 
 @dataclass(frozen=True)

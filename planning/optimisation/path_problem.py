@@ -289,10 +289,15 @@ class PathFormulation:
                               extend.max(axis=0), retract.max(axis=0), float(flow.max()))
         return max(shortest_by_scaling(peaks, self.limits, 0.0), MIN_DURATION)
 
-    def guess(self, duration: float | None) -> tuple[np.ndarray, float]:
-        """Initial point (the quintic time law over ``duration`` or its own shortest) and its
-        duration (s)."""
-        duration = duration if duration is not None else self.quintic_duration()
+    def guess(self, duration: float | None, time_weight: float = 0.0
+              ) -> tuple[np.ndarray, float]:
+        """Initial point (the quintic time law) and its duration (s): ``duration``, or with the
+        duration free the longer of the quintic law's own shortest and the duration at which it
+        best trades its jerk against ``time_weight`` (rad^2/s^6; see ``JointFormulation``)."""
+        if duration is None:
+            duration = self.quintic_duration()
+            if time_weight > 0:
+                duration = max(duration, (5.0 * self._quintic_jerk() / time_weight) ** (1 / 6))
         n = self.intervals
         tau = np.arange(n + 1) / n
         s, s1, s2, s3 = _quintic_profile(tau)
@@ -301,6 +306,18 @@ class PathFormulation:
         law = PiecewiseQuartic.integrate(np.full(n, duration / n), [0.0], [0.0], [0.0],
                                          states[0, 3:], snap[:, None])
         return np.concatenate([states.ravel(), snap, self._middles(law), [duration]]), duration
+
+    def _quintic_jerk(self) -> float:
+        """Integral of the summed squared joint jerk (rad^2/s^5) of the path followed by the
+        quintic time law in 1 s (Gauss-Legendre, 6 points on each of 24 pieces)."""
+        nodes, weights = np.polynomial.legendre.leggauss(6)
+        edges = np.linspace(0.0, 1.0, 25)
+        half = np.diff(edges)[:, None] / 2
+        tau = (edges[:-1, None] + half * (nodes + 1)).ravel()
+        s, s1, s2, s3 = (a[:, None] for a in _quintic_profile(tau))
+        _q, q_s, q_ss, q_sss = self.path(s[:, 0])
+        jerk = q_s * s3 + 3.0 * q_ss * s1 * s2 + q_sss * s1**3
+        return float(np.sum((half * weights).ravel() * np.sum(jerk**2, axis=1)))
 
     @staticmethod
     def _middles(law: PiecewiseQuartic) -> np.ndarray:
@@ -319,10 +336,12 @@ class PathFormulation:
 
     def motion(self, x: np.ndarray) -> PathMotion:
         """The exact motion of a decision vector: the time law integrated from rest at s = 0."""
-        steps = np.full(self.intervals, x[-1] / self.intervals)
+        duration = min(max(x[-1], MIN_DURATION), MAX_DURATION)   # Ipopt relaxes bounds by 1e-8
+        steps = np.full(self.intervals, duration / self.intervals)
         law = PiecewiseQuartic.integrate(steps, [0.0], [0.0], [0.0], [x[3]],
                                          x[self._u0:self._u0 + self.intervals, None])
-        return PathMotion(law, self.path)
+        # at rest at s = 1 exactly, not to Ipopt's tolerance
+        return PathMotion(law.meeting({self.intervals: [1.0]}, [0.0], [0.0]), self.path)
 
     def decision(self, motion: PathMotion) -> np.ndarray:
         """The decision vector of a motion with this structure (to warm-start from it)."""

@@ -168,4 +168,30 @@ class PiecewiseQuartic(_Knotted):
                                           self.acceleration[0] / factor**2,
                                           self.jerk[0] / factor**3, self.snap / factor**4)
 
+    def meeting(self, positions: dict, end_velocity, end_acceleration) -> PiecewiseQuartic:
+        """The same law with the least change of its snaps (in the integral of the squared
+        change) that makes it meet exactly (to rounding) the ``positions`` {knot index: (D,)}
+        and, at its last knot, ``end_velocity`` and ``end_acceleration`` (D,): an optimiser
+        meets them only to its tolerance (1e-9 to 2e-8 in the end velocity of a motion
+        integrated from its start), and what is returned must meet them. Every state at a knot
+        is linear in the snaps, so this is one least-norm solve, the same for every column."""
+        count = self.snap.shape[0]
+        unit = PiecewiseQuartic.integrate(self.steps, np.zeros(count), np.zeros(count),
+                                          np.zeros(count), np.zeros(count), np.eye(count))
+        knots = sorted(positions)
+        rows = np.vstack([unit.position[knots], unit.velocity[-1:], unit.acceleration[-1:]])
+        wanted = np.vstack([np.atleast_2d(np.asarray([positions[k] for k in knots], dtype=float))
+                            .reshape(len(knots), -1),
+                            np.reshape(end_velocity, (1, -1)),
+                            np.reshape(end_acceleration, (1, -1))])
+        miss = wanted - np.vstack([self.position[knots], self.velocity[-1:],
+                                   self.acceleration[-1:]])
+        scale = np.linalg.norm(rows, axis=1, keepdims=True)     # rows of one size (T^4..T^2)
+        rows, miss = rows / scale, miss / scale
+        weighted = rows / self.steps          # the change minimises sum h du^2
+        change = weighted.T @ np.linalg.solve(weighted @ rows.T, miss)
+        return PiecewiseQuartic.integrate(self.steps, self.position[0], self.velocity[0],
+                                          self.acceleration[0], self.jerk[0],
+                                          self.snap + change)
+
     dense_times = PiecewiseCubic.dense_times

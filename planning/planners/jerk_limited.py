@@ -87,8 +87,9 @@ def _ratios(peaks: CylinderPeaks, limits) -> tuple[float, float, float, str]:
     """(rate, acceleration, jerk ratio to the limits, a phrase naming the worst)."""
     rate, acceleration, rate_reason, acceleration_reason = rate_ratios(peaks, limits)
     jerk, jerk_reason = worst_peak((RodJerk(limits),), peaks, 3)
-    reason = max([(rate, rate_reason), (acceleration, acceleration_reason),
-                  (jerk, jerk_reason)])[1]
+    # the worst is the one a uniform slow-down must bring down most: ratios ~ 1/T, 1/T^2, 1/T^3
+    reason = max([(rate, rate_reason), (math.sqrt(acceleration), acceleration_reason),
+                  (jerk ** (1 / 3), jerk_reason)])[1]
     return rate, acceleration, jerk, reason
 
 
@@ -170,14 +171,17 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
         dynamic = load_stretch(problem, path, law_shape, coefficients,
                                dense_times(law_shape), tip_path) / law.duration
         factor = max(rate, math.sqrt(acceleration), jerk ** (1 / 3), dynamic)
+        if boundary.at_rest:
+            # From rest, every uniform scaling of the law in time is a plan with the same
+            # boundary states: the law at the exact factor that brings its binding peak onto its
+            # limit, faster than the rows' margin left it (below 1) or slower where a peak
+            # between the rows crossed one (above).
+            factor *= 1.0 + 1e-9
+            report["stretch"], report["margin"] = factor, margin
+            return law.stretched(factor), peaks.scaled(factor), report
         if factor <= ACCEPTED:
             report["stretch"], report["margin"] = 1.0, margin
             return law, peaks, report
-        if boundary.at_rest:
-            factor *= 1.0 + 1e-9
-            report["stretch"] = factor
-            law = law.stretched(factor)
-            return law, peaks.scaled(factor), report
         if boundary.holds_jerk and jerk > ACCEPTED and jerk >= max(rate, acceleration):
             # the held start jerk was at its limit already (a previous plan's, within 1e-9)
             raise _start_jerk_not_held(problem, reason)
@@ -187,6 +191,30 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
         margin = 1.0 - (1.0 - margin) / (worst * (1.0 + 1e-3)) + 1e-4
     raise SolverFailed(f"after {RESOLVES} re-solves at wider margins the jerk-limited plan from "
                        f"this moving state still finds {reason}", field="method", value=NAME)
+
+
+def _refuse_too_short(problem: PlanProblem, segments) -> None:
+    """``Infeasible`` when the ``duration`` asked for (from rest) is shorter than the shortest
+    plan, naming the limit the plan squeezed into it would break first (the rod jerk's too) and
+    the shortest duration as the ``limit``."""
+    shortest = sum(seg.shortest for seg in segments)
+    if problem.duration >= shortest * (1.0 - 1e-12):
+        return
+    squeeze = problem.duration / shortest
+    worst = (0.0, "")
+    for seg in segments:
+        duration = seg.shortest * squeeze
+        rate, acceleration, jerk, reason = _ratios(seg.peaks.scaled(duration), problem.limits)
+        worst = max(worst, (max(rate, math.sqrt(acceleration), jerk ** (1 / 3)), reason))
+        dynamic = load_stretch(problem, seg.path, seg.law, path_coefficients(problem, seg.path),
+                               dense_times(seg.law), seg.tip_path) / duration
+        if dynamic > worst[0]:
+            worst = (dynamic, f"the planned load's cylinder force or valve capacity needs "
+                              f"{dynamic:.4f} x that segment's {duration:.4f} s")
+    raise Infeasible(
+        f"duration {problem.duration:.4f} s is too short: {worst[1]}; the shortest feasible "
+        f"duration is {math.ceil(shortest * 1e4) / 1e4:.4f} s", field="duration",
+        value=problem.duration, limit=shortest)
 
 
 def _lower_bound(problem: PlanProblem, paths) -> float:
@@ -221,11 +249,6 @@ def plan(problem: PlanProblem) -> PlanResult:
             raise Infeasible(f"the rod limits make any plan last at least {bound:.4g} s, longer "
                              f"than the {MAX_DURATION:.0f} s a plan may", field="limits",
                              value=bound, limit=MAX_DURATION)
-        if problem.duration is not None and problem.duration < bound:
-            raise Infeasible(f"duration {problem.duration:.4f} s is too short: the rods' travel "
-                             f"within their speed, acceleration and jerk limits needs at least "
-                             f"{bound:.4f} s (plan without a duration for the shortest)",
-                             field="duration", value=problem.duration, limit=bound)
     shares = [None] * len(paths)
     if moving and problem.duration is not None:
         fastest = [_segment(problem, path, tip, b, None, deadline)[0].duration
@@ -244,6 +267,8 @@ def plan(problem: PlanProblem) -> PlanResult:
         reports.append(JerkSolverReport(**report, duration=law.duration))
     if moving:      # the segments last their final durations already: no stretch
         problem = replace(problem, duration=None)
+    elif problem.duration is not None:
+        _refuse_too_short(problem, segments)
     result = plan_segments(problem, NAME, segments, PlanDiagnostics(solver=tuple(reports)))
     shortest = sum(fastest) if shares[0] is not None else result.shortest_duration
     # the summary's peaks, the rod jerk's too, are the returned motion's exact ones: each

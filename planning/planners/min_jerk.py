@@ -84,8 +84,20 @@ def _load_rows(problem: PlanProblem, tip_path):
     return path_rows(problem, path, path_coefficients(problem, path), tip_path)
 
 
-def _solve(problem: PlanProblem, duration: float | None, kinematic_fallback: bool = True):
-    """One optimiser result per rest-to-rest segment. Through joint waypoints with dynamic
+def _left(problem: PlanProblem, deadline: float) -> float:
+    """Seconds left of the plan's budget before ``deadline`` (perf_counter), for the next solve:
+    every solve of a plan shares one budget. ``BudgetExceeded`` when none is left."""
+    left = deadline - time.perf_counter()
+    if left <= 0.0:
+        raise BudgetExceeded(f"min_jerk ran past its {problem.budget_s:g} s budget",
+                             field="budget_s", value=problem.budget_s)
+    return left
+
+
+def _solve(problem: PlanProblem, duration: float | None, deadline: float,
+           kinematic_fallback: bool = True):
+    """One optimiser result per rest-to-rest segment, every solve within what is left of the
+    plan's budget before ``deadline`` (perf_counter, s). Through joint waypoints with dynamic
     limits, the kinematic plan when Ipopt finds none under their rows (``kinematic_fallback``;
     else its ``Infeasible`` or ``SolverFailed``)."""
     # Imported here: planning.optimisation builds on planning.planners.problem, and casadi loads
@@ -102,7 +114,7 @@ def _solve(problem: PlanProblem, duration: float | None, kinematic_fallback: boo
         def solve_joint(load):
             return [solve_joint_min_jerk(problem.machine, problem.path.waypoints, problem.limits,
                                          problem.boundary, duration, time_weight=weight,
-                                         budget_s=problem.budget_s, load=load)]
+                                         budget_s=_left(problem, deadline), load=load)]
 
         load = motion_rows(problem)
         waypoints = problem.path.waypoints
@@ -131,7 +143,7 @@ def _solve(problem: PlanProblem, duration: float | None, kinematic_fallback: boo
         return [solve_path_min_jerk(problem.machine, _path_family(problem.machine, kind),
                                     problem.limits, segment_duration, parameters=parameters,
                                     time_weight=weight, intervals=DEFAULT_PATH_INTERVALS,
-                                    budget_s=problem.budget_s, load=load)
+                                    budget_s=_left(problem, deadline), load=load)
                 for (kind, parameters), segment_duration, load
                 in zip(families, durations, loads)]
 
@@ -190,7 +202,7 @@ def _within_load_limits(problem: PlanProblem, results, deadline: float):
     if not problem.boundary.at_rest:
         return _moving_within_load_limits(problem, results, factor, deadline)
     if problem.duration is not None:
-        results = _solve(problem, None)
+        results = _solve(problem, None, deadline)
         factor = max(motion_stretch(problem, *_dense_motion(r), floor=1.0) for r in results)
         total = sum(r.duration for r in results)
     shortest = total * max(factor, 1.0) * (1.0 + LOAD_STRETCH_MARGIN)
@@ -228,14 +240,8 @@ def _moving_within_load_limits(problem: PlanProblem, results, factor: float, dea
             limit=total * factor)
     for _ in range(LOAD_ATTEMPTS):
         total *= factor * (1.0 + LOAD_STRETCH_MARGIN)
-        left = deadline - time.perf_counter()
-        if left <= 0.0:
-            raise BudgetExceeded(f"min_jerk ran past its {problem.budget_s:g} s budget bringing "
-                                 f"a moving start or end within the dynamic limits",
-                                 field="budget_s", value=problem.budget_s)
         try:
-            results = _solve(dataclasses.replace(problem, budget_s=left), total,
-                             kinematic_fallback=False)
+            results = _solve(problem, total, deadline, kinematic_fallback=False)
         except Infeasible as error:     # shorter than the fastest plan the optimiser finds
             if error.field != "duration" or not error.limit or error.limit <= total:
                 break
@@ -276,8 +282,8 @@ def plan(problem: PlanProblem) -> PlanResult:
     """Minimum-jerk plan along ``problem.path``."""
     deadline = time.perf_counter() + problem.budget_s
     _check_reasonable(problem)
-    results, load_factor = _within_load_limits(problem, _solve(problem, problem.duration),
-                                               deadline)
+    results, load_factor = _within_load_limits(
+        problem, _solve(problem, problem.duration, deadline), deadline)
     durations = [result.duration for result in results]
     duration = sum(durations)
     starts = np.concatenate([[0.0], np.cumsum(durations)])

@@ -61,10 +61,16 @@ def _rod_jerk_by_chain_rule(machine, q, qd, qdd, qddd, h=1e-3):
 
 
 def _rod_jerk_of_motion(machine, motion, t, h=2e-3):
-    """|rod jerk| (N, 3) of the returned motion at times ``t``: L_ttt q'^3 + 3 L_tt q' q'' +
-    L_t q''' with the linkage's derivatives in each joint from central differences of
-    vector-geometry lengths in extended precision, Richardson-extrapolated from steps h and 2 h
-    (about 1e-12 relative; each length depends on its own joint)."""
+    """|rod jerk| (N, 3) of the returned motion at times ``t`` (``_rod_rates_of_motion``)."""
+    return np.abs(_rod_rates_of_motion(machine, motion, t, h)[2])
+
+
+def _rod_rates_of_motion(machine, motion, t, h=2e-3):
+    """Rod velocity L_t q', acceleration L_tt q'^2 + L_t q'' and jerk L_ttt q'^3 + 3 L_tt q' q''
+    + L_t q''' (N, 3) each of the returned motion at times ``t``, with the linkage's derivatives
+    in each joint from central differences of vector-geometry lengths in extended precision,
+    Richardson-extrapolated from steps h and 2 h (about 1e-12 relative; each length depends on
+    its own joint)."""
     q, qd, qdd, qddd = motion.at(t)
     q = np.asarray(q, dtype=np.longdouble)
 
@@ -76,7 +82,9 @@ def _rod_jerk_of_motion(machine, motion, t, h=2e-3):
 
     fine, coarse = differences(np.longdouble(h)), differences(np.longdouble(2 * h))
     first, second, third = ((4 * a - b) / 3 for a, b in zip(fine, coarse))
-    return np.abs((third * qd**3 + 3 * second * qd * qdd + first * qddd).astype(float))
+    return tuple(rate.astype(float) for rate in (
+        first * qd, second * qd**2 + first * qdd,
+        third * qd**3 + 3 * second * qd * qdd + first * qddd))
 
 
 @pytest.mark.parametrize("path", [
@@ -280,3 +288,59 @@ def test_a_given_start_jerk_is_held_or_refused_naming_it(machine):
     with pytest.raises((Infeasible, InvalidProblem)) as refused:
         plan(problem, "jerk_limited")
     assert refused.value.field == "start_jerk"
+
+
+@pytest.mark.parametrize("path", [
+    CartesianPath((DIG,), "cartesian"), CartesianPath((LEVEL,), "cartesian"),
+    JointPath(np.array([[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]]))],
+    ids=["digging", "levelling", "joint"])
+def test_the_shortest_plan_from_rest_reaches_the_limit_that_binds(machine, path):
+    """No uniformly faster plan is within the limits: the rod speed, acceleration or jerk of
+    the returned motion (vector geometry, 20,001 times and both sides of every knot) reaches
+    its limit to 1e-6, rates ~ 1/T, accelerations ~ 1/T^2 and jerks ~ 1/T^3 (the plans used to
+    stop at the rows' 99.5 %: a duration 0.1 % shorter was refused naming a limit it kept)."""
+    limits = RodLimits.of(machine)
+    result = plan(PlanProblem(machine, path, limits), "jerk_limited")
+    duration = result.duration
+    knots = np.asarray(result.diagnostics.switch_times)
+    t = np.unique(np.concatenate([np.linspace(0.0, duration, 20_001),
+                                  knots - 1e-12 * duration, knots + 1e-12 * duration]))
+    velocity, acceleration, jerk = _rod_rates_of_motion(machine, result.motion, t)
+    squeeze = max(np.max(np.maximum(velocity, 0.0) / limits.max_extend_speed),
+                  np.max(np.maximum(-velocity, 0.0) / limits.max_retract_speed),
+                  np.sqrt(np.max(np.abs(acceleration) / limits.max_acceleration)),
+                  np.cbrt(np.max(np.abs(jerk) / limits.max_jerk)))
+    assert 1.0 - 1e-6 <= squeeze <= 1.0 + 1e-9, squeeze
+
+
+def test_a_duration_under_the_shortest_is_refused_naming_the_shortest_and_a_broken_limit(
+        machine):
+    """From rest: a duration 1e-6 under the shortest plan's names the rod jerk or the
+    acceleration that the plan squeezed into it breaks (by the returned shortest plan's
+    peaks, from vector geometry), and a far shorter one the shortest plan's duration as its
+    ``limit``, not a lower bound (1 ms used to give the 7-phase bound, 1.20 s against
+    1.36 s on digging)."""
+    from planning.errors import Infeasible
+
+    limits = RodLimits.of(machine)
+    problem = PlanProblem(machine, CartesianPath((DIG,), "cartesian"), limits)
+    shortest = plan(problem, "jerk_limited")
+    t = np.linspace(0.0, shortest.duration, 20_001)
+    velocity, acceleration, jerk = _rod_rates_of_motion(machine, shortest.motion, t)
+    for duration in (shortest.duration * (1 - 1e-6), 1e-3):
+        with pytest.raises(Infeasible) as info:
+            plan(replace(problem, duration=duration), "jerk_limited")
+        error = info.value
+        assert error.field == "duration" and error.value == duration
+        assert error.limit == pytest.approx(shortest.duration, rel=1e-9)
+        squeeze = shortest.duration / duration
+        for j, cylinder in enumerate(("boom", "stick", "bucket")):
+            if f"{cylinder} rod jerk" in error.message:
+                assert np.abs(jerk[:, j]).max() * squeeze**3 > limits.max_jerk[j]
+                break
+            if f"{cylinder} rod acceleration" in error.message:
+                assert (np.abs(acceleration[:, j]).max() * squeeze**2
+                        > limits.max_acceleration[j])
+                break
+        else:
+            pytest.fail(f"names no rod jerk or acceleration: {error.message}")

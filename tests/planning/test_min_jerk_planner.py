@@ -71,9 +71,52 @@ def test_a_guess_outside_the_ranges_still_plans(machine):
 
     waypoints = np.array([[0.431, -1.461, -1.05], [0.417, -1.34, -1.117], [0.18, -0.757, 0.244],
                           [0.171, -1.904, 0.131], [0.334, -2.101, -0.202]])
-    problem = PlanProblem(machine, JointPath(waypoints), RodLimits.of(machine), sample_time=0.002)
+    # a budget a loaded machine's first build of a five-waypoint solver does not exhaust
+    problem = PlanProblem(machine, JointPath(waypoints), RodLimits.of(machine), sample_time=0.002,
+                          budget_s=60.0)
     with pytest.raises(Unreachable):
         plan(problem, "quintic")
     result = plan(problem, "min_jerk")
     assert_valid_plan(problem, result, "min_jerk")
     assert np.abs(result.joints.q[[0, -1]] - waypoints[[0, -1]]).max() < 1e-9
+
+
+def test_every_solve_of_a_plan_shares_its_budget(machine):
+    """A Cartesian path of three segments with a duration takes six solves (each segment free,
+    then each at its share of the duration): given a third of the whole plan's time as its
+    budget, the plan runs out of it (each solve used to get the whole budget afresh, so the plan
+    finished past it)."""
+    import time
+
+    from planning.errors import BudgetExceeded
+    from planning.paths.tip_paths import LinePath
+
+    corners = [(3.5, -1.1), (2.8, -1.1), (2.1, -1.1), (1.4, -1.1)]
+    segments = tuple(LinePath(a, b, (-2.4435, -2.4435)) for a, b in zip(corners, corners[1:]))
+    problem = PlanProblem(machine, CartesianPath(segments), RodLimits.of(machine), duration=4.0,
+                          sample_time=0.05)
+    times = []
+    for _ in range(3):      # warm: the solver is built once, then the fastest of the runs
+        start = time.perf_counter()
+        plan(problem, "min_jerk")
+        times.append(time.perf_counter() - start)
+    budget = min(times) / 3
+    with pytest.raises(BudgetExceeded) as info:
+        plan(dataclasses.replace(problem, budget_s=budget), "min_jerk")
+    assert info.value.field == "budget_s"
+
+
+@pytest.mark.parametrize("path", PATHS + ["range to range"],
+                         ids=["digging", "levelling", "joint", "range to range"])
+def test_the_returned_plan_ends_at_rest_and_within_the_ranges_exactly(machine, path):
+    """The samples end at rest to rounding (they came back 1e-9 to 2e-8 rad/s off: the motion
+    integrated from its start met its end only to Ipopt's tolerance) and stay within the
+    joint ranges to rounding at every sample, from every range's lower end to its upper."""
+    if path == "range to range":
+        path = JointPath(machine.joint_limits.T.copy())
+    problem = PlanProblem(machine, path, RodLimits.of(machine), sample_time=1e-3)
+    result = plan(problem, "min_jerk")
+    assert np.abs(result.joints.qd[[0, -1]]).max() < 1e-12
+    assert np.abs(result.joints.qdd[[0, -1]]).max() < 1e-12
+    low, high = machine.joint_limits[:, 0], machine.joint_limits[:, 1]
+    assert np.all(result.joints.q >= low - 1e-12) and np.all(result.joints.q <= high + 1e-12)

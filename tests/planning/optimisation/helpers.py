@@ -69,8 +69,8 @@ def assert_within_limits(machine, result):
         assert np.all(found <= reported * (1 + 5e-7) + 1e-12), (reported, found)
         assert np.all(reported <= found * (1 + 1e-5) + 1e-12), (reported, found)
     q = result.sample(t).q
-    assert np.all(q >= machine.joint_limits[:, 0] - 1e-9)
-    assert np.all(q <= machine.joint_limits[:, 1] + 1e-9)
+    assert np.all(q >= machine.joint_limits[:, 0] - 1e-12)      # rounding only
+    assert np.all(q <= machine.joint_limits[:, 1] + 1e-12)
     assert_derivatives_integrate(result, t)
     return peak_speed, peak_acceleration
 

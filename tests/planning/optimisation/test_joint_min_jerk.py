@@ -107,12 +107,13 @@ def test_waypoints_and_boundary_states_are_met(machine):
         assert result.waypoint_times[0] == 0 and result.waypoint_times[-1] == result.duration
         assert np.all(np.diff(result.waypoint_times) > 0)
         samples = result.sample(result.waypoint_times)
-        assert np.abs(samples.q - THREE).max() < 1e-9
-        assert samples.qd[0] == pytest.approx(boundary.start_velocity, abs=1e-12)
-        assert samples.qdd[0] == pytest.approx(boundary.start_acceleration, abs=1e-12)
-        assert samples.qd[-1] == pytest.approx(boundary.end_velocity, abs=1e-8)
-        assert samples.qdd[-1] == pytest.approx(boundary.end_acceleration, abs=1e-8)
-        assert result.waypoint_error < 1e-8
+        # exactly, to rounding: not to Ipopt's tolerance (the end velocity was 1e-9 to 2e-8 off)
+        assert np.abs(samples.q - THREE).max() < 1e-12
+        assert samples.qd[0] == pytest.approx(boundary.start_velocity, abs=1e-14)
+        assert samples.qdd[0] == pytest.approx(boundary.start_acceleration, abs=1e-14)
+        assert samples.qd[-1] == pytest.approx(boundary.end_velocity, abs=1e-12)
+        assert samples.qdd[-1] == pytest.approx(boundary.end_acceleration, abs=1e-12)
+        assert result.waypoint_error < 1e-12
         assert_within_limits(machine, result)
 
 
@@ -251,3 +252,20 @@ def test_a_waypoint_a_quarter_milliradian_inside_a_range_plans(machine, joint, s
     result = solve_joint_min_jerk(machine, waypoints)
     assert_within_limits(machine, result)
     assert result.sample(result.waypoint_times).q == pytest.approx(waypoints, abs=1e-8)
+
+
+@pytest.mark.parametrize("move", [1e-9, 1e-6, 1e-4])
+def test_a_tiny_move_takes_the_time_its_jerk_asks_for(machine, move):
+    """With no limit binding, the least 720 d^2 / T^5 + w T of the rest-to-rest quintic (the
+    exact minimum-jerk motion) is at T = (3600 d^2 / w)^(1/6), no less than the library's 1 ms:
+    0.84 ms for a 1e-9 rad move (which took 2.5 s, Ipopt stopping on a flat objective), 8.4 ms
+    for 1e-6, 39 ms for 1e-4."""
+    from planning.planners.problem import MIN_DURATION
+
+    start = DIG[0]
+    end = start + np.array([move, 0.0, 0.0])
+    result = solve_joint_min_jerk(machine, np.stack([start, end]))
+    weight = result.time_weight
+    best = max((3600.0 * move**2 / weight) ** (1 / 6), MIN_DURATION)
+    assert result.duration == pytest.approx(best, rel=2e-3), (result.duration, best)
+    assert result.duration >= MIN_DURATION * (1 - 1e-12)
