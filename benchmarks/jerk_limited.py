@@ -58,7 +58,8 @@ def _jerk_by_differences(machine, result) -> np.ndarray:
 
 def plans_table(settings, machine, calls: int) -> dict:
     print("| path | TOPP-RA T (s) | jerk-limited T (s) | longer by | peak rod jerk / limit, "
-          "boom / stick / bucket | warm planner p50 (ms) | Ipopt p50 (ms) | iterations |")
+          "boom / stick / bucket | warm planner p50 (ms) | Ipopt p50 (ms) | iterations, first "
+          "call / warm |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     durations = {}
     for name, body in PATHS.items():
@@ -74,7 +75,8 @@ def plans_table(settings, machine, calls: int) -> dict:
             again = plan(problem, "jerk_limited")
             walls.append(time.perf_counter() - started)
             solves.append(sum(r.solve_time for r in again.diagnostics.solver))
-        iterations = sum(r.iterations for r in result.diagnostics.solver)
+        iterations = (f"{sum(r.iterations for r in result.diagnostics.solver)} / "
+                      f"{sum(r.iterations for r in again.diagnostics.solver)}")
         durations[name] = result.duration
         print(f"| {name} | {toppra.duration:.3f} | {result.duration:.3f} | "
               f"{result.duration / toppra.duration - 1:.1%} | "

@@ -40,7 +40,7 @@ from planning.optimisation.frozen_rows import PASSES, REPAIRS
 from planning.optimisation.motion import JointMotion, PathMotion
 from planning.optimisation.nlp import NlpSpec
 from planning.optimisation.result import MinJerkResult
-from planning.optimisation.solver import SOLVERS, Bounds, BuiltSolver, SolveOutcome
+from planning.optimisation.solver import SOLVERS, Bounds, BuiltSolver, Multipliers, SolveOutcome
 from planning.planners.problem import RodLimits
 
 CONSTRAINT_MARGIN = 5e-3
@@ -125,10 +125,11 @@ class _Run:
         self.unverified = ""        # what the last failed dense re-check found
         self.margin = getattr(formulation, "constraint_margin", CONSTRAINT_MARGIN)
 
-    def _solve(self, x0, duration, weight, scale, margin, shrink) -> SolveOutcome:
-        """One solve from ``x0``; with a planned load's dynamic limits (the formulation's
-        ``frozen`` rows), solved again from the solution, with the rows taken at its own points,
-        until they hold there (``frozen_rows``)."""
+    def _solve(self, x0, duration, weight, scale, margin, shrink,
+               multipliers: Multipliers | None = None) -> SolveOutcome:
+        """One solve from ``x0`` (with ``multipliers``: warm); with a planned load's dynamic
+        limits (the formulation's ``frozen`` rows), solved again from the solution, warm, with
+        the rows taken at its own points, until they hold there (``frozen_rows``)."""
         frozen = getattr(self.f, "frozen", None)
         repairable = hasattr(self.f, "dense_row_points")
         if frozen is not None and repairable:
@@ -139,7 +140,8 @@ class _Run:
                 frozen.freeze(*self.f.row_points(x0))
             try:
                 outcome = self.solver.solve(x0, self.f.bounds(duration, margin, shrink),
-                                            self.f.parameters(weight, scale), self.deadline)
+                                            self.f.parameters(weight, scale), self.deadline,
+                                            multipliers)
             except BudgetExceeded as error:
                 raise BudgetExceeded(f"minimum jerk exceeded its {self.budget_s:g} s time "
                                      f"budget: {error.message}", field="budget_s",
@@ -159,7 +161,7 @@ class _Run:
                 repairs += 1
             else:
                 break
-            x0 = outcome.x
+            x0, multipliers = outcome.x, outcome.multipliers
         return outcome
 
     def check(self, motion) -> DenseCheck:
@@ -172,15 +174,17 @@ class _Run:
         return max(squared_jerk_integral(self.f.motion(x0)) + weight * duration, 1e-9)
 
     def verified(self, x0, duration: float | None, weight: float, scale: float,
-                 margin: float | None = None, tightenings: int = MAX_TIGHTENINGS
+                 margin: float | None = None, tightenings: int = MAX_TIGHTENINGS,
+                 multipliers: Multipliers | None = None
                  ) -> tuple[_Verified | None, SolveOutcome]:
-        """Solve, re-check densely, stretch or tighten; (None, outcome) if Ipopt fails or the
-        re-check still fails after ``tightenings`` re-solves. ``margin`` defaults to
-        the formulation's ``constraint_margin``."""
+        """Solve (warm with ``multipliers``), re-check densely, stretch or tighten (warm from
+        the last solution); (None, outcome) if Ipopt fails or the re-check still fails after
+        ``tightenings`` re-solves. ``margin`` defaults to the formulation's
+        ``constraint_margin``."""
         margin = self.margin if margin is None else margin
         shrink = 0.0
         for attempt in range(tightenings + 1):
-            outcome = self._solve(x0, duration, weight, scale, margin, shrink)
+            outcome = self._solve(x0, duration, weight, scale, margin, shrink, multipliers)
             if not outcome.success:
                 return None, outcome
             motion = self.f.motion(outcome.x)
@@ -207,7 +211,7 @@ class _Run:
                 margin += 1.5 * (check.ratio - (1.0 - margin)) + 1e-4
             if not range_ok:
                 shrink += 2.0 * check.range_excess + 1e-9
-            x0 = outcome.x
+            x0, multipliers = outcome.x, outcome.multipliers
         self.unverified = check.range_reason or check.reason
         return None, outcome
 

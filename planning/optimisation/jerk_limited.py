@@ -31,7 +31,7 @@ from planning.kinematics.jet import Jet
 from planning.optimisation.frozen_rows import (PASSES, REPAIR_PER_INTERVAL, REPAIRS,
                                                ROWS_PER_POINT, FrozenRows,
                                                symbolic_rows)
-from planning.optimisation.nlp import IPOPT_OPTIONS
+from planning.optimisation.nlp import CALLBACK_STEP, IPOPT_OPTIONS, WARM_START_OPTIONS
 from planning.optimisation.solver import SOLVERS, BuiltSolver, DeadlineCallback, Bounds
 from planning.optimisation.timelaw import PiecewiseCubic
 from planning.planners.problem import MAX_DURATION, MIN_DURATION
@@ -221,9 +221,18 @@ class JerkSolver(BuiltSolver):
         self._callback = DeadlineCallback(x.shape[0], g.shape[0], p.shape[0])
         options = {"ipopt": {**IPOPT_OPTIONS, "mu_init": 1e-2}, "print_time": False,
                    "calc_lam_p": False, "iteration_callback": self._callback,
-                   "iteration_callback_step": 3}
-        self._function = ca.nlpsol("jerk_limited", "ipopt", {"x": x, "p": p, "f": f, "g": g},
-                                   options)
+                   "iteration_callback_step": CALLBACK_STEP}
+        nlp = {"x": x, "p": p, "f": f, "g": g}
+        self._function = ca.nlpsol("jerk_limited", "ipopt", nlp, options)
+        # the warm variant (``BuiltSolver.solve`` with multipliers) takes the cold one's
+        # derivatives instead of differentiating the problem again
+        derivatives = {name: self._function.get_function(f"nlp_{name}")
+                       for name in ("jac_g", "hess_l", "grad_f")}
+        self._warm_function = ca.nlpsol(
+            "jerk_limited_warm", "ipopt", nlp,
+            {**options, "ipopt": {**IPOPT_OPTIONS, **WARM_START_OPTIONS},
+             "jac_g": derivatives["jac_g"], "hess_lag": derivatives["hess_l"],
+             "grad_f": derivatives["grad_f"]})
         self.build_time = time.perf_counter() - start
         self.size = x.shape[0] + g.shape[0]      # what the solver cache bounds (solver.py)
 
@@ -349,7 +358,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
     iterations, wall, passes = 0, 0.0, 0
     with pool.checkout() as (solver, build_time):
         deadline += build_time      # a one-time build does not count against the plan's budget
-        x0 = guess_law(duration or guess_duration, boundary, layout)
+        x0, multipliers = guess_law(duration or guess_duration, boundary, layout), None
         repairs = 0
         for passes in range(1, PASSES + REPAIRS + 2):
             extra = np.zeros(0)
@@ -360,7 +369,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
                                 [boundary.first_step, 1.0 / guess_duration]])
             outcome = solver.solve(x0, _bounds(layout, limits, boundary, duration, margin,
                                                solver.kinds, frozen if load else None),
-                                   p, deadline)
+                                   p, deadline, multipliers)
             iterations += outcome.iterations
             wall += outcome.wall_time
             if load is None or not outcome.success:
@@ -374,7 +383,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
                 repairs += 1
             else:
                 break
-            x0 = outcome.x
+            x0, multipliers = outcome.x, outcome.multipliers     # the next pass: warm
     return Solution(_law(outcome.x, layout, boundary), outcome.status, iterations, wall,
                     build_time, passes)
 

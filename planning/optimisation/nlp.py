@@ -27,6 +27,17 @@ IPOPT_OPTIONS = {
     "acceptable_constr_viol_tol": 1e-7,
 }
 
+WARM_START_OPTIONS = {
+    # From a solution's primal and dual point (the same problem again, or the next pass of the
+    # frozen dynamic rows): kept nearly where it is, at a barrier parameter near the end of a
+    # solve. A two-waypoint plan's second solve took 16 iterations from its own solution
+    # without its multipliers, 3 with them.
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+    "mu_init": 1e-6,
+}
+
 CALLBACK_STEP = 1
 """Iterations between deadline checks (a check costs about 60 us)."""
 
@@ -108,14 +119,26 @@ def derivative_functions(spec: NlpSpec) -> tuple[ca.SX, ca.Function, ca.Function
 def ipopt_solver(name: str, spec: NlpSpec, iteration_callback: ca.Function | None = None,
                  ipopt_options: dict | None = None) -> ca.Function:
     """An ``nlpsol`` Ipopt function for ``spec`` with explicit Jacobian and Lagrangian Hessian."""
+    return ipopt_solvers(name, spec, iteration_callback, (ipopt_options or {},))[0]
+
+
+def ipopt_solvers(name: str, spec: NlpSpec, iteration_callback: ca.Function | None = None,
+                  variants: tuple = ({}, WARM_START_OPTIONS)) -> list[ca.Function]:
+    """One ``nlpsol`` Ipopt function for ``spec`` per dict of Ipopt options in ``variants`` (over
+    ``IPOPT_OPTIONS``), sharing one set of derivative functions (the costly part of a build):
+    by default a cold one and one that starts from a given primal-dual point."""
     g, jac_g, hess_lag = derivative_functions(spec)
-    options = {"ipopt": {**IPOPT_OPTIONS, **(ipopt_options or {})}, "print_time": False,
-               "jac_g": jac_g, "hess_lag": hess_lag, "calc_lam_p": False}
     grad_f = gradient_function(spec)
-    if grad_f is not None:
-        options["grad_f"] = grad_f
-    if iteration_callback is not None:
-        # A Python callback costs ~60 us a call; every few iterations is enough for a deadline.
-        options["iteration_callback"] = iteration_callback
-        options["iteration_callback_step"] = CALLBACK_STEP
-    return ca.nlpsol(name, "ipopt", {"x": spec.x, "p": spec.p, "f": spec.f, "g": g}, options)
+    functions = []
+    for variant in variants:
+        options = {"ipopt": {**IPOPT_OPTIONS, **variant}, "print_time": False,
+                   "jac_g": jac_g, "hess_lag": hess_lag, "calc_lam_p": False}
+        if grad_f is not None:
+            options["grad_f"] = grad_f
+        if iteration_callback is not None:
+            # A Python callback costs ~60 us a call: every iteration, for a deadline.
+            options["iteration_callback"] = iteration_callback
+            options["iteration_callback_step"] = CALLBACK_STEP
+        functions.append(ca.nlpsol(name, "ipopt", {"x": spec.x, "p": spec.p, "f": spec.f,
+                                                   "g": g}, options))
+    return functions

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from planning.errors import BudgetExceeded
-from planning.optimisation.nlp import NlpSpec, ipopt_solver
+from planning.optimisation.nlp import NlpSpec, ipopt_solvers
 from planning.optimisation.stacks import BUILD_LOCK
 
 SUCCESS = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
@@ -79,14 +79,25 @@ class Bounds:
 
 
 @dataclass(frozen=True)
+class Multipliers:
+    """Ipopt's multipliers of the bounds on x and of the rows at a solution: with it, the
+    primal-dual point a solve can start from (``BuiltSolver.solve``)."""
+
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+
+@dataclass(frozen=True)
 class SolveOutcome:
-    """One Ipopt run: final iterate ``x``, objective, Ipopt's return status and effort."""
+    """One Ipopt run: final iterate ``x``, objective, Ipopt's return status and effort, and the
+    multipliers there."""
 
     x: np.ndarray
     objective: float
     status: str
     iterations: int
     wall_time: float     # s
+    multipliers: Multipliers | None = None
 
     @property
     def success(self) -> bool:
@@ -99,24 +110,35 @@ class BuiltSolver:
     def __init__(self, name: str, spec: NlpSpec) -> None:
         start = time.perf_counter()
         self._callback = DeadlineCallback(spec.x.shape[0], spec.rows, spec.p.shape[0])
-        self._function = ipopt_solver(name, spec, self._callback)
+        self._function, self._warm_function = ipopt_solvers(name, spec, self._callback)
         self.build_time = time.perf_counter() - start
         self.size = spec.x.shape[0] + spec.rows
         """Size units (decision variables + constraint rows): what the cache bounds."""
 
-    def solve(self, x0, bounds: Bounds, p, deadline: float) -> SolveOutcome:
-        """Run Ipopt from ``x0``; ``BudgetExceeded`` if ``deadline`` passes first."""
+    _warm_function = None
+    """The Ipopt function that starts from a primal-dual point (``WARM_START_OPTIONS``); None:
+    every solve is cold."""
+
+    def solve(self, x0, bounds: Bounds, p, deadline: float,
+              multipliers: Multipliers | None = None) -> SolveOutcome:
+        """Run Ipopt from ``x0`` (and ``multipliers``, from a solution of the same or a nearby
+        problem: a warm start); ``BudgetExceeded`` if ``deadline`` passes first."""
         if time.perf_counter() >= deadline:
             raise BudgetExceeded("the optimisation time budget ran out before the solve started",
                                  field="budget_s")
         self._callback.deadline = deadline
         start = time.perf_counter()
-        result = self._function(x0=x0, p=p, lbx=bounds.lbx, ubx=bounds.ubx, lbg=bounds.lbg,
-                                ubg=bounds.ubg)
+        warm = multipliers is not None and self._warm_function is not None
+        function = self._warm_function if warm else self._function
+        extra = {"lam_x0": multipliers.lam_x, "lam_g0": multipliers.lam_g} if warm else {}
+        result = function(x0=x0, p=p, lbx=bounds.lbx, ubx=bounds.ubx, lbg=bounds.lbg,
+                          ubg=bounds.ubg, **extra)
         wall = time.perf_counter() - start
-        stats = self._function.stats()
+        stats = function.stats()
         outcome = SolveOutcome(np.array(result["x"]).ravel(), float(result["f"]),
-                               str(stats["return_status"]), int(stats["iter_count"]), wall)
+                               str(stats["return_status"]), int(stats["iter_count"]), wall,
+                               Multipliers(np.array(result["lam_x"]).ravel(),
+                                           np.array(result["lam_g"]).ravel()))
         if outcome.status in OUT_OF_TIME:
             raise BudgetExceeded(
                 f"the optimiser ran out of its time budget after {outcome.iterations} "

@@ -27,8 +27,7 @@ from planning.planners.diagnostics import OptimiserReport, PlanDiagnostics
 from planning.planners.load_limits import (held_at_rest, motion_force_peaks, motion_rows,
                                            motion_stretch, path_rows)
 from planning.planners.path_following import path_coefficients
-from planning.planners.peaks import motion_peaks
-from planning.planners.problem import (MAX_DURATION, JointPath, PlanProblem,
+from planning.planners.problem import (MAX_DURATION, CylinderPeaks, JointPath, PlanProblem,
                                        PlanResult)
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import assemble_result, sample_times
@@ -38,8 +37,6 @@ NAME = "min_jerk"
 DENSE_PER_INTERVAL = 64
 """Grid points per interval that bracket the dynamic limits' and the forces' peaks before they
 are refined (``load_limits.motion_stretch``, ``ForcePeaks.of_motion``)."""
-EXACT_POINTS_PER_INTERVAL = 16
-"""Grid points per interval that bracket the rod peaks before they are refined exactly."""
 
 
 @lru_cache(maxsize=8)
@@ -213,6 +210,7 @@ def _within_load_limits(problem: PlanProblem, results, deadline: float):
             field="duration", value=problem.duration, limit=shortest)
     factor = (problem.duration if problem.duration is not None else shortest) / total
     return [dataclasses.replace(r, motion=r.motion.stretched(factor),
+                                peaks=r.peaks.scaled(factor),
                                 time_stretch=r.time_stretch * factor,
                                 jerk_cost=r.jerk_cost * factor**-5,
                                 time_cost=r.time_cost * factor,
@@ -318,5 +316,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     return assemble_result(
         NAME, problem, joints,
         shortest_duration=sum(shortest) if all(s is not None for s in shortest) else None,
-        peaks=motion_peaks(problem.machine, motion, EXACT_POINTS_PER_INTERVAL).rods,
+        # each segment's exact peaks, from its dense re-check (``optimisation.checks``), scaled
+        # exactly where it was stretched uniformly since
+        peaks=CylinderPeaks.worst([r.peaks for r in results]),
         diagnostics=diagnostics, force_peaks=force_peaks)
