@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from planning.kinematics import jet_kernels as kernels
+
 # operation codes: (code, output, a, b, constant)
 CONSTANT, ADD, SUBTRACT, MULTIPLY, DIVIDE = 0, 1, 2, 3, 4
 ADD_CONSTANT, SUBTRACT_CONSTANT, CONSTANT_MINUS, SCALE, NEGATE, CONSTANT_OVER = 5, 6, 7, 8, 9, 10
@@ -292,117 +294,58 @@ def variables(x: np.ndarray, order: int = 3) -> np.ndarray:
       error_model="numpy")
 def run(code, constants, r, values):  # pragma: no cover - compiled
     """The operations of one stage (``code``: operation, output, a, b and its rows of
-    ``values``) on the registers ``r`` (registers, K, N), in place. Each formula as
-    ``jet_kernels.py`` states it; the elementary functions' values are numpy's (``values``)."""
+    ``values``) on the registers ``r`` (registers, K, N), in place: the jets' products,
+    quotients and elementary functions by ``jet_kernels.py`` (the elementary functions' values
+    numpy's, ``values``), sums and scalings as ``Jet`` does them."""
     k, n = r.shape[1], r.shape[2]
     for row in range(code.shape[0]):
         op, out, a, b = code[row, 0], code[row, 1], code[row, 2], code[row, 3]
         first, second = code[row, 4], code[row, 5]
         c = constants[row]
         o = r[out]
-        if op == CONSTANT:
-            o[:] = 0.0
-            o[0] = c
-        elif op == ADD:
-            for j in range(k):
-                for i in range(n):
-                    o[j, i] = r[a, j, i] + r[b, j, i]
-        elif op == SUBTRACT:
-            for j in range(k):
-                for i in range(n):
-                    o[j, i] = r[a, j, i] - r[b, j, i]
-        elif op == ADD_CONSTANT or op == SUBTRACT_CONSTANT:
-            for j in range(1, k):
-                for i in range(n):
-                    o[j, i] = r[a, j, i]
-            for i in range(n):
-                o[0, i] = r[a, 0, i] + c if op == ADD_CONSTANT else r[a, 0, i] - c
-        elif op == CONSTANT_MINUS:
-            for j in range(1, k):
-                for i in range(n):
-                    o[j, i] = -r[a, j, i]
-            for i in range(n):
-                o[0, i] = c - r[a, 0, i]
-        elif op == SCALE:
-            for j in range(k):
-                for i in range(n):
-                    o[j, i] = r[a, j, i] * c
-        elif op == NEGATE:
-            for j in range(k):
-                for i in range(n):
-                    o[j, i] = -r[a, j, i]
-        elif op == MULTIPLY:
-            for i in range(n):
-                u0, u1, u2 = r[a, 0, i], r[a, 1, i], r[a, 2, i]
-                w0, w1, w2 = r[b, 0, i], r[b, 1, i], r[b, 2, i]
-                third = r[a, 3, i] * w0 + 3.0 * (u2 * w1 + u1 * w2) + u0 * r[b, 3, i] \
-                    if k > 3 else 0.0
-                o[0, i] = u0 * w0
-                o[1, i] = u1 * w0 + u0 * w1
-                o[2, i] = u2 * w0 + 2.0 * u1 * w1 + u0 * w2
-                if k > 3:
-                    o[3, i] = third
-        elif op == DIVIDE or op == CONSTANT_OVER:
-            for i in range(n):
-                w0, w1, w2 = r[a, 0, i], r[a, 1, i], r[a, 2, i]
-                u0, u1, u2, u3 = c, 0.0, 0.0, 0.0       # CONSTANT_OVER: c / w
-                w3 = r[a, 3, i] if k > 3 else 0.0
-                if op == DIVIDE:
-                    u0, u1, u2 = w0, w1, w2
-                    u3 = w3
-                    w0, w1, w2 = r[b, 0, i], r[b, 1, i], r[b, 2, i]
-                    w3 = r[b, 3, i] if k > 3 else 0.0
-                q = u0 / w0
-                q1 = (u1 - q * w1) / w0
-                q2 = (u2 - 2.0 * q1 * w1 - q * w2) / w0
-                third = (u3 - 3.0 * (q2 * w1 + q1 * w2) - q * w3) / w0 if k > 3 else 0.0
-                o[0, i], o[1, i], o[2, i] = q, q1, q2
-                if k > 3:
-                    o[3, i] = third
+        if op == MULTIPLY:
+            o[:] = kernels.multiply(r[a], r[b])
+        elif op == DIVIDE:
+            o[:] = kernels.divide(r[a], r[b])
+        elif op == CONSTANT_OVER:       # the constant as a jet, as ``Jet.__rtruediv__``
+            constant = np.zeros((k, n))
+            constant[0] = c
+            o[:] = kernels.divide(constant, r[a])
+        elif op == SQRT:
+            o[:] = kernels.sqrt(r[a])
+        elif op == SIN:
+            o[:] = kernels.sine(r[a], values[first], values[second])
+        elif op == COS:
+            o[:] = kernels.cosine(r[a], values[first], values[second])
         elif op == ATAN2:
-            for i in range(n):
-                x0, x1, x2 = r[b, 0, i], r[b, 1, i], r[b, 2, i]
-                y0, y1, y2 = r[a, 0, i], r[a, 1, i], r[a, 2, i]
-                rr = x0 * x0 + y0 * y0
-                r1 = 2.0 * (x0 * x1 + y0 * y1)
-                n0 = x0 * y1 - y0 * x1
-                n1 = x0 * y2 - y0 * x2
-                d1 = n0 / rr
-                d2 = (n1 - d1 * r1) / rr
-                third = 0.0
-                if k > 3:
-                    r2 = 2.0 * (x1 * x1 + x0 * x2 + y1 * y1 + y0 * y2)
-                    n2 = x1 * y2 + x0 * r[a, 3, i] - y1 * x2 - y0 * r[b, 3, i]
-                    third = (n2 - 2.0 * d2 * r1 - d1 * r2) / rr
-                o[0, i], o[1, i], o[2, i] = values[first, i], d1, d2
-                if k > 3:
-                    o[3, i] = third
-        else:       # f(x) by the chain rule from f and its derivatives at x's value
+            o[:] = kernels.arctan2(r[a], r[b], values[first])
+        elif op == ARCCOS:              # its argument clipped to [-1, 1], as ``np.clip``
+            clipped = np.empty(n)
             for i in range(n):
                 v = r[a, 0, i]
-                if op == SQRT:
-                    f = np.sqrt(v)
-                    df = 0.5 / f
-                    ddf = -0.5 * df / v
-                    dddf = -1.5 * ddf / v
-                elif op == SIN:
-                    sine, cosine = values[first, i], values[second, i]
-                    f, df, ddf, dddf = sine, cosine, -sine, -cosine
-                elif op == COS:
-                    sine, cosine = values[first, i], values[second, i]
-                    f, df, ddf, dddf = cosine, -sine, -cosine, sine
-                else:       # ARCCOS
-                    u = min(max(v, -1.0), 1.0)
-                    w = 1.0 - u * u
-                    df = -1.0 / np.sqrt(w)
-                    ddf = df * u / w
-                    dddf = df * (1.0 + 2.0 * u * u) / (w * w) if k > 3 else 0.0
-                    f = values[first, i]
-                u1, u2 = r[a, 1, i], r[a, 2, i]
-                third = dddf * u1 * u1 * u1 + 3.0 * ddf * u1 * u2 + df * r[a, 3, i] \
-                    if k > 3 else 0.0
-                o[0, i] = f
-                o[1, i] = df * u1
-                o[2, i] = ddf * u1 * u1 + df * u2
-                if k > 3:
-                    o[3, i] = third
+                clipped[i] = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
+            o[:] = kernels.arccos(r[a], clipped, values[first])
+        elif op == CONSTANT:
+            o[:] = 0.0
+            o[0] = c
+        else:
+            for j in range(k):
+                for i in range(n):
+                    v = r[a, j, i]
+                    if op == ADD:
+                        o[j, i] = v + r[b, j, i]
+                    elif op == SUBTRACT:
+                        o[j, i] = v - r[b, j, i]
+                    elif op == SCALE:
+                        o[j, i] = v * c
+                    elif op == NEGATE or op == CONSTANT_MINUS:
+                        o[j, i] = -v
+                    else:                   # ADD_CONSTANT, SUBTRACT_CONSTANT: the value only
+                        o[j, i] = v
+            for i in range(n):              # the value of a sum or difference with a constant
+                if op == ADD_CONSTANT:
+                    o[0, i] = r[a, 0, i] + c
+                elif op == SUBTRACT_CONSTANT:
+                    o[0, i] = r[a, 0, i] - c
+                elif op == CONSTANT_MINUS:
+                    o[0, i] = c - r[a, 0, i]
