@@ -8,9 +8,10 @@ angles folded in as numbers). ``Tape.__call__`` then evaluates the recorded jets
 ((K, N) arrays, K = 3 or 4: the value and its first K - 1 derivatives, as ``jet.py`` packs them)
 in a few compiled passes (``run``, numba), where the same function on ``Jet`` values makes a
 Python call per operation (about 3 us each: a few hundred microseconds per evaluation of the
-linkage, whatever N). The formulas are ``jet.py``'s packed ones (``jet_kernels.py``) term by
-term, and the values of sin, cos, arccos and arctan2 are numpy's, computed between two passes
-(``_Stage``): the numbers are the jets' own to the bit (``tests/planning/test_jet_tape.py``).
+linkage, whatever N). Products, quotients and the elementary functions' chain rules are
+``jet_kernels.py``'s own compiled functions, sums and scalings as ``Jet`` does them, and the
+values of sin, cos, arccos and arctan2 are numpy's, computed between two passes (``_Stage``):
+the numbers are the jets' own to the bit (``tests/planning/test_jet_tape.py``).
 The linkage and the inverse kinematics stay written once: the tape is derived from them, never
 edited.
 
