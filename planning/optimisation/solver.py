@@ -32,12 +32,14 @@ OUT_OF_TIME = frozenset({"User_Requested_Stop", "Maximum_WallTime_Exceeded",
                          "Maximum_CpuTime_Exceeded"})
 CACHE_SIZE = 32
 """Most problem structures kept built (least recently used dropped first)."""
-CACHE_UNITS = 40_000
+CACHE_UNITS = 30_000
 """Most size units (decision variables + constraint rows, summed over every built instance) the
-cache keeps built; least recently used structures are dropped past it. A unit costs about 14 kB
-of resident memory once built (joint problems of 2 to 12 waypoints, 24 constant-jerk intervals
-per segment: measured before the constant-snap formulation), so the cache holds about 0.55 GB at most. (Dropped solvers' memory is not always returned to the OS:
-the service also replaces a worker process whose memory passes a limit, see its settings.)"""
+cache keeps built; least recently used structures are dropped past it. A unit costs about 18 kB
+of resident memory once built with its warm-start variant (14 kB without it: the resident
+growth of building the joint problems of 3, 4 and 5 waypoints, 145 against 111 MB), so the
+cache holds about 0.55 GB at most, as it did with 40,000 units before the warm variant. (Dropped
+solvers' memory is not always returned to the OS: the service also replaces a worker process
+whose memory passes a limit, see its settings.)"""
 
 
 class DeadlineCallback(ca.Callback):
