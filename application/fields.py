@@ -34,9 +34,9 @@ def field_of(item: dict, body: Any) -> str:
 
 
 # The context keys of pydantic's errors that carry the bound broken (``le=5000`` → 5000, a
-# literal's choices, a length, a pattern).
+# literal's choices, a length, a pattern; ``limit``: a validator's own, e.g. a range).
 BOUND_KEYS = ("le", "lt", "ge", "gt", "max_length", "min_length", "expected", "pattern",
-              "multiple_of", "max_digits", "decimal_places")
+              "multiple_of", "max_digits", "decimal_places", "limit")
 
 
 def bound_of(item: dict) -> Any:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated, Any, ClassVar, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
+from pydantic_core import PydanticCustomError
 
 from planning.machine.model import JOINTS
 
@@ -151,8 +152,9 @@ class OptionalCylinderVector(Schema):
         if isinstance(data, (int, float)) and not isinstance(data, bool):
             low, high = OVERRIDE_RANGE
             if not low <= data <= high:
-                raise ValueError(f"one number for all three cylinders must lie in [{low:g}, "
-                                 f"{high:g}]; got {data!r}")
+                raise PydanticCustomError(      # a ValueError's, with the range as its limit
+                    "value_error", f"Value error, one number for all three cylinders must lie in "
+                    f"[{low:g}, {high:g}]; got {data!r}", {"limit": [low, high]})
             return {"boom": data, "stick": data, "bucket": data}
         return data
 

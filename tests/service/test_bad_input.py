@@ -165,3 +165,12 @@ def test_an_unknown_choice_names_the_choices(client):
     error = client.post("/plan", json={"method": "magic", "path": JOINT}).json()["error"]
     for method in ("quintic", "lspb", "toppra", "min_jerk", "jerk_limited"):
         assert method in error["limit"]
+
+
+@pytest.mark.parametrize("limit", ["max_speed", "max_acceleration", "max_jerk"])
+def test_one_override_for_all_three_outside_its_range_names_the_range(client, limit):
+    # found by the attack on a live server: the one-number form's own validator left "limit" null
+    error = client.post("/plan", json={"path": JOINT, "method": "jerk_limited",
+                                       "limits": {limit: 1e-9}}).json()["error"]
+    assert error["field"] == f"limits.{limit}" and error["value"] == 1e-9
+    assert error["limit"] == [1e-6, 1e3] and error["details"][0]["limit"] == [1e-6, 1e3]
