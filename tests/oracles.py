@@ -171,3 +171,34 @@ def time_optimal_duration(s, c1, c2, max_acceleration, max_extend_speed, max_ret
     root = np.sqrt(x)
     duration = float(np.sum(2.0 * delta / (root[:-1] + root[1:])))
     return (duration, x, limit) if profile else duration
+
+
+def symbolic_cylinder_lengths(machine, q):
+    """The cylinder lengths of ``cylinder_lengths`` as CasADi expressions of the joint angles ``q``
+    (a 3-vector of symbols): the same rotations of the pins and the same circle intersection, for
+    references that optimise (``tests/planning/optimisation/test_min_jerk_accuracy.py``)."""
+    import casadi as ca
+
+    pins = machine.pins
+
+    def placed(origin, angle, point):
+        c, s = ca.cos(angle), ca.sin(angle)
+        return ca.vertcat(origin[0] + c * point[0] - s * point[1],
+                          origin[1] + s * point[0] + c * point[1])
+
+    a2 = q[0]
+    a3 = a2 + q[1]
+    origin = ca.DM([0.0, 0.0])
+    a1 = ca.DM(pins["base"]["A1"])
+    boom = {name: placed(origin, a2, p) for name, p in pins["boom"].items()}
+    stick = {name: placed(boom["O2"], a3, p) for name, p in pins["stick"].items()}
+    c4 = placed(stick["O3"], a3 + q[2], pins["bucket"]["C4"])
+    d = c4 - stick["C3"]
+    dist = ca.norm_2(d)
+    along = (machine.rocker**2 - machine.link**2 + dist**2) / (2 * dist)
+    height = ca.sqrt(machine.rocker**2 - along**2)
+    unit = d / dist
+    normal = ca.vertcat(-unit[1], unit[0])
+    c2 = stick["C3"] + along * unit + machine.assembly_sign * height * normal
+    return ca.vertcat(ca.norm_2(boom["A2"] - a1), ca.norm_2(stick["B2"] - boom["B1"]),
+                      ca.norm_2(c2 - stick["C1"]))

@@ -1,6 +1,7 @@
-"""min_jerk is the least jerk to within 0.5 %: against the exact quintic (no limit binding) and a
+"""min_jerk is the least jerk to within 0.5 %: against the exact quintic (no limit binding), a
 fine CasADi reference written here (200 intervals of the time law along the presets' paths, rod
-limits at every knot without margin), not the optimisation package's formulation."""
+limits at every knot without margin), not the optimisation package's formulation, and, in joint
+space with a rod limit binding, a reference on the oracles' own vector geometry."""
 
 import casadi as ca
 import numpy as np
@@ -12,6 +13,7 @@ from planning.paths.joint_paths import checked_tip_following_path
 from planning.optimisation import DEFAULT_PATH_INTERVALS, solve_joint_min_jerk, solve_path_min_jerk
 from planning.planners import min_jerk as planner
 from planning.planners.problem import CartesianPath, PlanProblem, RodLimits
+from tests import oracles
 from tests.planning.optimisation.helpers import DIG, THREE, assert_within_limits
 from tests.planning.test_paths import DIGGING, LEVELLING
 
@@ -117,3 +119,69 @@ def test_path_min_jerk_within_half_a_percent_of_a_fine_reference(machine, tip_pa
     # optimum; the plan may not be more than 0.5 % above it
     print(f"objective {objective:.6g} reference {reference:.6g} ratio {objective / reference:.6f}")
     assert reference * (1 - 1e-3) <= objective <= reference * 1.005, objective / reference
+
+
+def _joint_reference(machine, start, end, duration, limits, intervals):
+    """The least integral of squared joint jerk (rad^2/s^5) from rest at ``start`` to rest at
+    ``end`` (rad) in ``duration`` (s), the joint jerk constant on each of ``intervals`` equal
+    intervals (exact steps of a triple integrator), rod speeds by direction and accelerations
+    within ``limits`` and the joints within their ranges at every knot and interval middle; rod
+    rates from ``oracles.symbolic_cylinder_lengths`` (the pins' rotations and the circle
+    intersection), nothing of the planner's linkage, jets or formulation."""
+    q, qd, qdd, jerk = (ca.SX.sym(name, 3) for name in ("q", "qd", "qdd", "jerk"))
+    gradient = ca.jacobian(oracles.symbolic_cylinder_lengths(machine, q), q)
+    speed = gradient @ qd
+    checked = ca.Function("checked", [q, qd, qdd],
+                          [ca.vertcat(speed, ca.jacobian(speed, q) @ qd + gradient @ qdd, q)])
+    step = duration / intervals
+
+    def advance(t):
+        return ca.Function("advance", [q, qd, qdd, jerk], [ca.vertcat(
+            q + t * qd + t**2 / 2 * qdd + t**3 / 6 * jerk, qd + t * qdd + t**2 / 2 * jerk,
+            qdd + t * jerk)])
+
+    x, u = ca.MX.sym("x", 9, intervals + 1), ca.MX.sym("u", 3, intervals)
+    now = (x[0:3, :-1], x[3:6, :-1], x[6:9, :-1], u)
+    middle = advance(step / 2).map(intervals)(*now)
+    rows = ca.horzcat(checked.map(intervals)(*now[:3]),
+                      checked.map(intervals)(middle[0:3, :], middle[3:6, :], middle[6:9, :]))
+    low = np.concatenate([-limits.max_retract_speed, -limits.max_acceleration,
+                          machine.joint_limits[:, 0]])
+    high = np.concatenate([limits.max_extend_speed, limits.max_acceleration,
+                           machine.joint_limits[:, 1]])
+    steps = 9 * intervals
+    variables = ca.vertcat(ca.vec(x), ca.vec(u))
+    solver = ca.nlpsol("reference", "ipopt", {
+        "x": variables, "f": step * ca.sumsqr(u),
+        "g": ca.vertcat(ca.vec(x[:, 1:] - advance(step).map(intervals)(*now)), ca.vec(rows))},
+        {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-10}})
+    lbx, ubx = np.full(variables.shape[0], -np.inf), np.full(variables.shape[0], np.inf)
+    lbx[:9] = ubx[:9] = np.concatenate([start, np.zeros(6)])          # at rest at both ends
+    lbx[steps:steps + 9] = ubx[steps:steps + 9] = np.concatenate([end, np.zeros(6)])
+    tau = np.linspace(0.0, 1.0, intervals + 1)
+    guess = np.zeros((intervals + 1, 9))
+    guess[:, :3] = start + np.outer(10 * tau**3 - 15 * tau**4 + 6 * tau**5, end - start)
+    answer = solver(x0=np.concatenate([guess.ravel(), np.zeros(3 * intervals)]), lbx=lbx,
+                    ubx=ubx, lbg=np.concatenate([np.zeros(steps), np.tile(low, 2 * intervals)]),
+                    ubg=np.concatenate([np.zeros(steps), np.tile(high, 2 * intervals)]))
+    assert solver.stats()["success"], solver.stats()["return_status"]
+    return float(answer["f"])
+
+
+@pytest.mark.parametrize("duration, overrides",
+                         [(1.15, {}), (1.7, {"max_speed": [None, 0.25, None]})],
+                         ids=["stick and bucket accelerations binding",
+                              "a tighter stick speed binding"])
+def test_joint_min_jerk_with_a_binding_rod_limit_within_half_a_percent_of_a_reference(
+        machine, duration, overrides):
+    # the reference at 30 and 60 intervals, extrapolated (its error falls as 1 / n^2: 60 are
+    # 0.14 % above the optimum, the extrapolation within 1e-4 of 240 intervals extrapolated)
+    limits = RodLimits.of(machine, **overrides)
+    result = solve_joint_min_jerk(machine, DIG, limits, duration=duration)
+    assert_within_limits(machine, result)
+    assert result.peak_ratio > 0.99                           # a limit does bind
+    coarse, fine = (_joint_reference(machine, DIG[0], DIG[1], duration, limits, n)
+                    for n in (30, 60))
+    reference = (4 * fine - coarse) / 3
+    assert reference * (1 - 1e-3) <= result.jerk_cost <= reference * 1.005, \
+        result.jerk_cost / reference
