@@ -23,7 +23,7 @@ def path_of(spec, machine: Machine):
         return JointPath(np.array(spec.waypoints, dtype=float))
     if spec.kind == "cylinders":
         return JointPath(joint_angles(machine, np.array(spec.waypoints, dtype=float),
-                                      field="path.waypoints"))
+                                      field="path.waypoints", rows=True))
     if spec.kind == "levelling":
         psi = spec.bucket_angle
         return CartesianPath((LinePath(tuple(spec.start), tuple(spec.end), (psi, psi)),),

@@ -83,8 +83,13 @@ ROUND_OFF = 1e-12
 """m: lengths this close outside a stroke end count as at it (the limits are solved to ~1e-15)."""
 
 
-def check_cylinder_lengths(machine: Machine, lengths, field: str = "cylinders") -> None:
-    """Raise ``Unreachable`` naming the first length outside its cylinder's stroke."""
+def check_cylinder_lengths(machine: Machine, lengths, field: str = "cylinders",
+                           rows: bool = False) -> None:
+    """Raise ``Unreachable`` naming the first length outside its cylinder's stroke.
+
+    The error's field is ``{field}.{cylinder}.{sample}``, or ``{field}.{waypoint}.{column}`` with
+    ``rows`` (for lists of [L_boom, L_stick, L_bucket] rows such as waypoints).
+    """
     lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
     low, high = machine.min_lengths, machine.max_lengths
     outside = first_outside(lengths, low, high, ROUND_OFF)
@@ -92,19 +97,22 @@ def check_cylinder_lengths(machine: Machine, lengths, field: str = "cylinders") 
         i, j = outside
         value = float(lengths[i, j])
         raise Unreachable(
-            f"{JOINTS[j]} cylinder length {value:.6f} m at sample {i} is outside its stroke "
-            f"[{low[j]:.4f}, {high[j]:.4f}] m",
-            field=f"{field}.{JOINTS[j]}.{i}", value=value, limit=[float(low[j]), float(high[j])])
+            f"{JOINTS[j]} cylinder length {value:.6f} m at {'waypoint' if rows else 'sample'} "
+            f"{i} is outside its stroke [{low[j]:.4f}, {high[j]:.4f}] m",
+            field=f"{field}.{i}.{j}" if rows else f"{field}.{JOINTS[j]}.{i}", value=value,
+            limit=[float(low[j]), float(high[j])])
 
 
-def joint_angles(machine: Machine, lengths, field: str = "cylinders") -> np.ndarray:
-    """Joint angles (rad) that give the (N, 3) cylinder lengths (m), to about 1e-12 rad.
+def joint_angles(machine: Machine, lengths, field: str = "cylinders",
+                 rows: bool = False) -> np.ndarray:
+    """Joint angles (rad) that give the (N, 3) cylinder lengths (m), to about 1e-12 rad; a length
+    outside its stroke is named as ``check_cylinder_lengths`` names it.
 
     Each length is monotonic in its joint over the joint range (checked when the model loads), so
     a table lookup followed by Newton's method on the linkage equations converges.
     """
     lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
-    check_cylinder_lengths(machine, lengths, field)
+    check_cylinder_lengths(machine, lengths, field, rows)
     grid, table = _inverse_table(machine)
     q = np.empty_like(lengths)
     for j in range(3):

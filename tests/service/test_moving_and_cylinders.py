@@ -43,7 +43,10 @@ def test_an_out_of_stroke_length_names_the_cylinder_and_its_stroke(client, machi
     error = assert_error(client.post("/plan", json={"path": {"kind": "cylinders",
                                                              "waypoints": lengths}}),
                          422, "unreachable")
-    assert "stick" in error["field"] and "stick" in error["message"]
+    assert "stick" in error["message"] and "waypoint 1" in error["message"]
+    # where the client wrote it: waypoint 1, column 1 (was "path.waypoints.stick.1", a field
+    # the request has no such shape for; found by the attack on a live server)
+    assert error["field"] == "path.waypoints.1.1" and error["value"] == lengths[1][1]
     assert error["limit"] == [machine.cylinders[1].min_length, machine.cylinders[1].max_length]
 
 
