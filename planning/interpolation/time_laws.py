@@ -34,40 +34,51 @@ _UNIT_QUINTIC = QuinticSpline([0.0, 1.0], [[0.0], [1.0]], 0.0, 0.0, 0.0, 0.0)
 @dataclass(frozen=True)
 class TrapezoidLaw:
     """LSPB from s = 0 to 1 in 1 s: constant acceleration for ``blend`` (fraction of the duration),
-    cruise, constant deceleration for ``blend``. 0 < blend <= 1/2 (1/2 is a triangle).
+    cruise, constant deceleration for ``brake`` (the same as ``blend`` when None: the paper's
+    symmetric trapezoid). 0 < blend, brake and blend + brake <= 1 (= 1: a triangle).
 
-    The cruise rate is 1 / (1 - blend) and the blend acceleration 1 / (blend (1 - blend)), per
-    unit time. Jerk is zero between the switches and impulsive at them.
+    The cruise rate is 1 / (1 - (blend + brake) / 2) per unit time, reached at accelerations
+    rate / blend and rate / brake. Jerk is zero between the switches and impulsive at them.
     """
 
     blend: float
+    brake: float | None = None
 
     @classmethod
     def from_rates(cls, cruise: float, acceleration: float) -> tuple["TrapezoidLaw", float]:
-        """The law and its duration (s) for a cruise rate (1/s) and blend acceleration (1/s^2)
-        on s in [0, 1]; a triangle when the cruise rate cannot be reached."""
+        """The symmetric law and its duration (s) for a cruise rate (1/s) and blend acceleration
+        (1/s^2) on s in [0, 1]; a triangle when the cruise rate cannot be reached."""
         if cruise * cruise >= acceleration:
             return cls(0.5), 2.0 / math.sqrt(acceleration)
         duration = 1.0 / cruise + cruise / acceleration
         return cls((cruise / acceleration) / duration), duration
 
     @property
+    def fall(self) -> float:
+        """The braking phase's fraction of the duration."""
+        return self.blend if self.brake is None else self.brake
+
+    @property
+    def rate(self) -> float:
+        """The cruise rate per unit normalised time."""
+        return 1.0 / (1.0 - 0.5 * (self.blend + self.fall))
+
+    @property
     def switch_times(self) -> tuple[float, float]:
         """Normalised times where the acceleration jumps."""
-        return (self.blend, 1.0 - self.blend)
+        return (self.blend, 1.0 - self.fall)
 
     def unit(self, tau):
         tau = np.asarray(tau, dtype=float)
-        b = self.blend
-        rate = 1.0 / (1.0 - b)
-        acceleration = rate / b
-        rising, falling = tau < b, tau > 1.0 - b
+        b, f, rate = self.blend, self.fall, self.rate
+        rise, brake = rate / b, rate / f
+        rising, falling = tau < b, tau > 1.0 - f
         late = 1.0 - tau
-        s = np.where(rising, 0.5 * acceleration * tau**2,
-                     np.where(falling, 1.0 - 0.5 * acceleration * late**2,
-                              0.5 * acceleration * b**2 + rate * (tau - b)))
-        ds = np.where(rising, acceleration * tau, np.where(falling, acceleration * late, rate))
-        dds = np.where(rising, acceleration, np.where(falling, -acceleration, 0.0))
+        s = np.where(rising, 0.5 * rise * tau**2,
+                     np.where(falling, 1.0 - 0.5 * brake * late**2,
+                              0.5 * rate * b + rate * (tau - b)))
+        ds = np.where(rising, rise * tau, np.where(falling, brake * late, rate))
+        dds = np.where(rising, rise, np.where(falling, -brake, 0.0))
         return s, ds, dds, np.zeros_like(tau)
 
 

@@ -4,26 +4,26 @@ On a Cartesian path the trapezoid is in s along the exact path; on joint waypoin
 the straight joint-space line between two waypoints with a trapezoid in s, which is each joint's
 trapezoid synchronised to start and finish together; the motion stops at every waypoint.
 
-With the rod coefficients of ``PathCoefficients`` (rod velocity c1 s', rod acceleration
-c2 s'^2 + c1 s''), a trapezoid of cruise rate v (1/s) and blend acceleration a (1/s^2) whose blends
-end at s = x = v^2 / (2 a) has three phases, and each limit counts only where it can bind:
+Every planned limit is a row ``a u + b x <= bound`` in (u, x) = (s'', s'^2) at points of the path
+(``planning.constraints``: rod speed by direction, rod acceleration, pump flow, and with a load
+cylinder force, outlet pressure and valve capacity). A trapezoid that accelerates at a1 to s = x,
+cruises at v to s = y and brakes at a2 to rest (v^2 = 2 a1 x = 2 a2 (1 - y)) has three phases,
+and each row counts only where it can bind:
 
-- accelerating, s in [0, x]: s'^2 = 2 a s, s'' = a; rod velocity c1 sqrt(2 a s), rod acceleration
-  a (2 c2 s + c1);
-- cruising, s in [x, 1 - x]: s' = v = sqrt(2 a x), s'' = 0; rod velocity c1 v, acceleration c2 v^2;
-- braking, s in [1 - x, 1]: s'^2 = 2 a (1 - s), s'' = -a; acceleration a (2 c2 (1 - s) - c1).
+- accelerating, s in [0, x]: (u, x) = (a1, 2 a1 s): a range of a1 at each s;
+- cruising, s in [x, y]: (0, v^2): a range of v^2 at each s;
+- braking, s in [y, 1]: (-a2, 2 a2 (1 - s)): a range of a2 at each s.
 
-For a given x every limit (rod speed by direction, pump flow, rod acceleration) is a bound a <= ...
-on the blend acceleration, and the duration 1/v + v/a = (1/sqrt(2 x) + sqrt(2 x)) / sqrt(a) falls
-as a grows, so the search is over x alone: the largest a for every x of a grid at once (prefix,
-suffix and middle-out minima of per-point bounds), the best x, then the same on a grid refined
-around it, twice. The trapezoid's shape is then fixed (blend fraction of the duration
-2 x / (1 + 2 x), whatever a), and its duration is set from its peaks in time at 1 s
-(``unit_peaks``; rates scale as 1/T, accelerations as 1/T^2), so no limit is crossed between grid
-points.
+Its duration is (2 + x - y) / v, so for each pair (x, y) the largest v^2 every phase allows is
+the best (``_RestSearch``): the pairs of a coarse grid of the path's, then every pair near the
+best, then grids refined around both ends, twice. The trapezoid's shape is then fixed (its phases'
+fractions of the duration, whatever v), and its duration is set from its peaks in time at 1 s
+(``unit_peaks``; rates scale as 1/T, accelerations as 1/T^2), so no kinematic limit is crossed
+between grid points; the dynamic ones are held exactly by ``plan_segments``.
 
-The motion starts and ends at rest with the blend acceleration (a trapezoid's acceleration
-steps): boundary velocities or accelerations are refused, not ignored.
+The motion starts at rest with a step to a1 and ends at rest from a step at -a2, or starts from a
+moving state along the path (``moving_trapezoid``); end velocities or accelerations are refused,
+not ignored.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ from planning.constraints import PathPoints, path_forces, planned_limits, rows_a
 from planning.planners.diagnostics import PlanDiagnostics, TrapezoidRates
 from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import (GRID_MARGIN, MARGIN, Segment, dense_times,
-                                              full_coefficients, path_coefficients,
+                                              full_coefficients,
                                               plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
@@ -49,117 +49,167 @@ from planning.planners.boundary import START_HOLD, forwards_from_rest, path_rate
 from planning.planners.sampling import limit_ratio, shortest_by_scaling
 
 NAME = "lspb"
-SEARCH_POINTS = 1001
-"""Grid points in s for the first round of the blend search (odd: symmetric about s = 1/2)."""
-REFINE_POINTS = 64
-"""Points added between the best blend end's neighbours (and at their mirror images) per round."""
-REFINE_ROUNDS = 2
-"""Rounds of refinement: the blend end is found to 1/1000 / 63^2 of s, about 2.5e-7."""
+COARSE_STRIDES = (16, 4, 1)
+"""The first round pairs every 16th point of the path's grid (of its 1,001) as blend end and brake
+start, the next every 4th within 16 points of the best pairs', then every point within 4 of the
+best."""
+COARSE_CANDIDATES = 4
+"""The first round's best pairs searched further (its grid can rank two close minima wrongly)."""
+END_REFINE_POINTS = 16
+"""Points added between the best blend end's neighbours and the best brake start's per round."""
+END_REFINE_ROUNDS = 2
+"""Rounds of refinement: both ends found to 2/1000 / 17^2 of s, about 7e-6."""
 
 
-def _row_min(values: np.ndarray) -> np.ndarray:
-    """``np.min(values, axis=1)`` of (N, 3) values, the same numbers, several times faster."""
-    return np.minimum(np.minimum(values[:, 0], values[:, 1]), values[:, 2])
+def _rows(problem, path, s, c1, c2, factor: float = 1.0):
+    """(a, b, bound) (M, R) of every planned limit's rows (``planning.constraints``: the
+    dynamic ones too with a load) at points s (M,) of ``path`` with rod coefficients c1, c2,
+    positive bounds times ``factor``."""
+    constraints = planned_limits(problem)
+    forces = None
+    if len(constraints) > 3:
+        forces = path_forces(problem.machine, path, problem.load, s)
+    rows = rows_at(constraints, PathPoints(c1, c2, forces))
+    return rows.a, rows.b, rows.bound * np.where(rows.bound > 0, factor, 1.0)
 
 
-def _row_sum(values: np.ndarray) -> np.ndarray:
-    """``np.sum(values, axis=1)`` of (N, 3) values, added in the same order."""
-    return values[:, 0] + values[:, 1] + values[:, 2]
-
-
-def largest_accelerations(limits, s: np.ndarray, velocity: np.ndarray,
-                          curvature: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(x, a): blend ends x (the grid points in (0, 1/2]) and the largest blend acceleration a
-    (1/s^2) a trapezoid ending its blends there may have, at every point of the grid.
-
-    ``s`` (N,) is a grid of [0, 1] symmetric about 1/2 (N odd; s[i] + s[N-1-i] = 1), ``velocity``
-    and ``curvature`` (N, 3) the rod coefficients c1, c2 on it. 0 where no acceleration is allowed.
-    """
-    n = s.size
-    middle = n // 2
-    extending = velocity >= 0
-    speed_limit = np.where(extending, limits.max_extend_speed, limits.max_retract_speed)
-    rate = np.abs(velocity)
+def _phase_ranges(a, b, bound, s) -> np.ndarray:
+    """(6, M): the ranges [low, high] at points s (M,) with rows ``a u + b x <= bound`` (M, R)
+    of the acceleration a1 of a phase from rest through s (u = a1, x = 2 a1 s), of v^2 cruising
+    through s (u = 0, x = v^2) and of the deceleration a2 of a brake to rest at s = 1 through s
+    (u = -a2, x = 2 a2 (1 - s)), in that order, low before high (high < low: none; low >= 0:
+    they are rates and accelerations of a forward motion)."""
+    column = s[:, None]
+    k = np.stack([a + 2.0 * b * column, b, 2.0 * b * (1.0 - column) - a])      # (3, M, R)
     with np.errstate(divide="ignore", invalid="ignore"):
-        # the largest s' each point allows: rod speeds by direction and the pump flow
-        ceiling = _row_min(speed_limit / rate)
-        if limits.max_pump_flow is not None:
-            area = np.where(extending, limits.piston_area, limits.annulus_area)
-            ceiling = np.minimum(ceiling, limits.max_pump_flow / _row_sum(area * rate))
-        square = ceiling * ceiling
-        # accelerating at s (s'^2 = 2 a s, s'' = a), braking at s (s'^2 = 2 a (1 - s), s'' = -a)
-        rising = np.minimum(square / (2.0 * s),
-                            _row_min(limits.max_acceleration
-                                     / np.abs(2.0 * curvature * s[:, None] + velocity)))
-        falling = np.minimum(square / (2.0 * (1.0 - s)),
-                             _row_min(limits.max_acceleration
-                                      / np.abs(2.0 * curvature * (1.0 - s[:, None]) - velocity)))
-        # cruising at s with v^2 = 2 a x: x a <= cruise[s]
-        cruise = 0.5 * np.minimum(square, _row_min(limits.max_acceleration / np.abs(curvature)))
-    k = np.arange(1, middle + 1)
-    rise = np.minimum.accumulate(rising)[k]                       # s[0..k]
-    fall = np.minimum.accumulate(falling[::-1])[k]                # s[n-1-k..n-1]
-    pair = np.minimum(cruise[:middle + 1], cruise[::-1][:middle + 1])
-    between = np.minimum.accumulate(pair[::-1])[::-1][k]          # s[k..n-1-k]
-    x = s[k]
-    a = np.minimum(np.minimum(rise, fall), between / x)
-    return x, np.where(np.isfinite(a), a, 0.0)    # unbounded: the path moves no rod
+        if np.all(bound > 0):        # the kinematic rows: only upper bounds (k > 0) bind
+            high = np.fmin.reduce(bound / np.where(k > 0, k, 0.0), axis=2)   # k <= 0: inf
+            low = np.zeros_like(high)
+        else:
+            ratio = bound / k
+            high = np.min(np.where(k > 0, ratio, np.inf), axis=2)
+            low = np.max(np.where(k < 0, ratio, 0.0), axis=2)
+            # gravity or soil alone break a row: no motion keeps it
+            high = np.where(np.any((k == 0) & (bound < 0), axis=2), -np.inf, high)
+    return np.stack([low, high], axis=1).reshape(6, -1)
 
 
-def _trapezoid_durations(x: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """Durations (s) of trapezoids with blend ends x and blend accelerations a; inf for a = 0."""
-    with np.errstate(divide="ignore"):
-        root = np.sqrt(2.0 * x)
-        return np.where(a > 0, (1.0 / root + root) / np.sqrt(a), np.inf)
+def _range_extremes(values: np.ndarray, points: np.ndarray, reduce) -> np.ndarray:
+    """(K, K): ``reduce`` (np.minimum or np.maximum) of ``values`` (N,) over the index range
+    [points[k], points[l]] for k <= l (``points`` (K,) sorted indices; below the diagonal:
+    meaningless), from the extremes of the gaps between the points."""
+    gaps = reduce.reduceat(values, points)            # [points[k], points[k + 1]), the last: to N
+    k = points.size
+    later = np.arange(k)[None, :] >= np.arange(k)[:, None]
+    identity = np.inf if reduce is np.minimum else -np.inf
+    running = reduce.accumulate(np.where(later, gaps[None, :], identity), axis=1)
+    before = np.concatenate([np.full((k, 1), identity), running[:, :-1]], axis=1)
+    return reduce(before, values[points][None, :])
 
 
-def _symmetric(points: np.ndarray) -> np.ndarray:
-    """Points of (0, 1/2) and their mirror images 1 - p."""
-    return np.concatenate([points, 1.0 - points])
+class _RestSearch:
+    """The shortest trapezoid from rest to rest on a grid of s: accelerate at a1 to s = x, cruise
+    at v to s = y, brake at a2 to rest, x and y points of the grid, x <= y. Its duration is
+    (2 + x - y) / v with v^2 = 2 a1 x = 2 a2 (1 - y), so for each pair (x, y) the largest v^2
+    that every row allows over each phase is the best: the least of the accelerating rows' over
+    [0, x] (prefix extremes), the cruise's over [x, y] (``_range_extremes``) and the brake's over
+    [y, 1] (suffix extremes). ``ranges``: ``_phase_ranges`` at the points ``s``, (6, N)."""
+
+    def __init__(self, s: np.ndarray, ranges: np.ndarray) -> None:
+        self.s, self.ranges = s, ranges
+        acc_low, acc_high, self.cruise_low, self.cruise_high, brake_low, brake_high = ranges
+        self.acc = (2.0 * s * np.maximum.accumulate(acc_low),
+                    2.0 * s * np.minimum.accumulate(acc_high))
+        room = 2.0 * (1.0 - s)
+        self.brake = (room * np.maximum.accumulate(brake_low[::-1])[::-1],
+                      room * np.minimum.accumulate(brake_high[::-1])[::-1])
+
+    @classmethod
+    def of_rows(cls, s, a, b, bound) -> "_RestSearch":
+        return cls(s, _phase_ranges(a, b, bound, s))
+
+    def with_points(self, s: np.ndarray, a, b, bound) -> "_RestSearch":
+        """The same search with the points s (not already in it) and their rows added."""
+        order = np.argsort(np.concatenate([self.s, s]), kind="stable")
+        added = _phase_ranges(a, b, bound, s)
+        return _RestSearch(np.concatenate([self.s, s])[order],
+                           np.concatenate([self.ranges, added], axis=1)[:, order])
+
+    def best(self, ends: np.ndarray, starts: np.ndarray,
+             count: int = 1) -> list[tuple[int, int, float]]:
+        """[(i, m, duration (s)), ...]: the ``count`` shortest trapezoids, the shortest first,
+        whose blend ends at s[i], i of ``ends``, and whose brake starts at s[m], m of
+        ``starts`` (duration inf: none keeps the rows)."""
+        points = np.union1d(ends, starts)
+        low = _range_extremes(self.cruise_low, points, np.maximum)
+        high = _range_extremes(self.cruise_high, points, np.minimum)
+        i, m = points[:, None], points[None, :]
+        high = np.minimum(np.minimum(self.acc[1][i], self.brake[1][m]), high)
+        low = np.maximum(np.maximum(self.acc[0][i], self.brake[0][m]), low)
+        good = ((high >= low) & (high > 0) & (i > 0) & (m < self.s.size - 1) & (i <= m)
+                & np.isin(points, ends)[:, None] & np.isin(points, starts)[None, :])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            durations = np.where(good, (2.0 + self.s[i] - self.s[m]) / np.sqrt(high),
+                                 np.inf).ravel()
+        order = (np.argsort(durations)[:count] if count > 1
+                 else [int(np.argmin(durations))])
+        return [(int(points[k // points.size]), int(points[k % points.size]),
+                 float(durations[k])) for k in order]
 
 
-def best_blend_end(problem: PlanProblem, path) -> float:
-    """The blend end x in (0, 1/2] in s of the shortest trapezoid along ``path`` (1/2: a
-    triangle)."""
-    k = path_coefficients(problem, path, SEARCH_POINTS)
-    s, velocity, curvature = k.s, k.velocity, k.curvature
-    full = None
-    for round_ in range(REFINE_ROUNDS + 1):
-        x, a = largest_accelerations(problem.limits, s, velocity, curvature)
-        durations = _trapezoid_durations(x, a)
-        i = int(np.argmin(durations))
-        if not math.isfinite(durations[i]):
+def _window(index: int, size: int, width: int, stride: int = 1) -> np.ndarray:
+    """Indices within ``width`` of ``index`` (every ``stride``-th) of a grid of ``size``."""
+    return np.unique(np.clip(np.arange(index - width, index + width + 1, stride), 0, size - 1))
+
+
+def best_trapezoid(problem: PlanProblem, path) -> tuple[float, float]:
+    """(x, y): the blend end and brake start in s of the shortest trapezoid from rest to rest
+    along ``path`` (x = y: a triangle), every planned limit counted where it can bind: the
+    accelerating rows over [0, x], the cruise's over [x, y], the braking rows over [y, 1]."""
+    full = full_coefficients(problem.machine, path)
+    s, velocity = full.s, full.velocity
+    search = _RestSearch.of_rows(s, *_rows(problem, path, s, velocity, full.curvature))
+    coarse = np.unique(np.concatenate([np.arange(0, s.size, COARSE_STRIDES[0]), [s.size - 1]]))
+    found = search.best(coarse, coarse, COARSE_CANDIDATES)
+    if not math.isfinite(found[0][2]):
+        if np.all(velocity == 0):
             raise Infeasible("the path does not move any cylinder", field="path")
-        if round_ == REFINE_ROUNDS:
-            return float(x[i])
-        low, high = (x[i - 1] if i > 0 else s[0]), x[min(i + 1, x.size - 1)]
-        added = np.linspace(low, high, REFINE_POINTS + 2)[1:-1]
-        added = _symmetric(added[added < 0.5])
-        if full is None:
-            full = full_coefficients(problem.machine, path)
-        extra_velocity, extra_curvature = full.at(added)
-        order = np.argsort(np.concatenate([s, added]), kind="stable")
-        s = np.concatenate([s, added])[order]
-        velocity = np.concatenate([velocity, extra_velocity])[order]
-        curvature = np.concatenate([curvature, extra_curvature])[order]
+        raise Infeasible("no trapezoid keeps the limits along the path", field="path")
+    for wide, stride in zip(COARSE_STRIDES, COARSE_STRIDES[1:]):
+        ends, starts = (np.unique(np.concatenate([_window(pair[k], s.size, wide, stride)
+                                                  for pair in found])) for k in (0, 1))
+        found = search.best(ends, starts)
+    i, m, _ = found[0]
+    for _ in range(END_REFINE_ROUNDS):
+        s = search.s
+        added = np.concatenate([
+            np.linspace(s[max(k - 1, 0)], s[min(k + 1, s.size - 1)], END_REFINE_POINTS + 2)[1:-1]
+            for k in (i, m)])
+        added = np.setdiff1d(added, s)
+        x, y = s[i], s[m]
+        search = search.with_points(added, *_rows(problem, path, added, *full.at(added)))
+        s = search.s
+        i, m = int(np.searchsorted(s, x)), int(np.searchsorted(s, y))
+        width = END_REFINE_POINTS // 2 + 2          # the bracket refined, and its ends
+        i, m, _ = search.best(_window(i, s.size, width), _window(m, s.size, width))[0]
+    return float(search.s[i]), float(search.s[m])
 
 
 def _fastest(problem: PlanProblem, path, tip_path=None) -> tuple[Segment, TrapezoidRates]:
-    """The shortest trapezoid along ``path`` as a segment, and its rates."""
-    x = best_blend_end(problem, path)
-    law = TrapezoidLaw(2.0 * x / (1.0 + 2.0 * x))
+    """The shortest trapezoid along ``path`` as a segment, and its rates: the shape of
+    ``best_trapezoid``, its duration set from its exact peaks in time (``unit_peaks``; rates
+    scale as 1/T, accelerations as 1/T^2), so no limit is crossed between grid points (the
+    dynamic ones are held by ``plan_segments``)."""
+    x, y = best_trapezoid(problem, path)
+    whole = 2.0 + x - y                      # the duration at v = 1
+    law = TrapezoidLaw(2.0 * x / whole, 2.0 * (1.0 - y) / whole)
     peaks = unit_peaks(problem, path, law)
     shortest = shortest_by_scaling(peaks, problem.limits, MARGIN)
-    cruise = 1.0 / (shortest * (1.0 - law.blend))           # ds/dt, 1/s
+    cruise = law.rate / shortest                         # ds/dt, 1/s
     rates = TrapezoidRates(cruise_rate=cruise, blend_acceleration=cruise / (law.blend * shortest),
-                           blend_end=x, blend_fraction=law.blend)
+                           blend_end=x, blend_fraction=law.blend, brake_start=y,
+                           brake_acceleration=cruise / (law.fall * shortest))
     return Segment(path, law, shortest, peaks, tip_path), rates
-
-
-def fastest_trapezoid(problem: PlanProblem, path) -> tuple[TrapezoidLaw, float, TrapezoidRates]:
-    """(law, shortest duration s, the trapezoid's rates) for one segment."""
-    segment, rates = _fastest(problem, path)
-    return segment.law, segment.shortest, rates
 
 
 ROUND_OFF_ACCELERATION = 1e-9
@@ -231,31 +281,15 @@ def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: floa
 
 def _moving_bounds(problem, path, s, c1, c2, v0: float, a1: float, factor: float):
     """At points s (M,) of ``path`` with rod coefficients c1, c2: whether the first phase
-    (u = a1, x = v0^2 + 2 a1 s) keeps every planned limit's rows (``planning.constraints``,
-    bounds times ``factor``), and the range [low, high] of v^2 a cruise (u = 0, x = v^2) and of
-    a a brake (u = -a, x = 2 a (1 - s)) may have there (M,) each."""
-    forces = None
-    constraints = planned_limits(problem)
-    if len(constraints) > 3:
-        forces = path_forces(problem.machine, path, problem.load, s)
-    rows = rows_at(constraints, PathPoints(c1, c2, forces))
-    a, b, bound = rows.a, rows.b, rows.bound * np.where(rows.bound > 0, factor, 1.0)
+    (u = a1, x = v0^2 + 2 a1 s) keeps every planned limit's rows (``_rows``, bounds times
+    ``factor``), and the range [low, high] of v^2 a cruise (u = 0, x = v^2) and of a a brake
+    (u = -a, x = 2 a (1 - s)) may have there (M,) each."""
+    a, b, bound = _rows(problem, path, s, c1, c2, factor)
     x = v0 * v0 + 2.0 * a1 * s
     moves = (x > 0) | ((x == 0) & (a1 > 0))    # at rest only where it starts accelerating
     first = moves & np.all(a * a1 + b * x[:, None] <= bound, axis=1)
-
-    def interval(k):
-        """[low, high] of z with k z <= bound on every row (high < low: none)."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = bound / k
-        high = np.min(np.where(k > 0, ratio, np.inf), axis=1)
-        low = np.max(np.where(k < 0, ratio, 0.0), axis=1)
-        impossible = np.any((k == 0) & (bound < 0), axis=1)
-        return low, np.where(impossible, -np.inf, high)
-
-    cruise = interval(b)
-    brake = interval(2.0 * b * (1.0 - s)[:, None] - a)
-    return first, cruise, brake
+    ranges = _phase_ranges(a, b, bound, s)
+    return first, (ranges[2], ranges[3]), (ranges[4], ranges[5])
 
 
 def _moving_search(problem, path, full, v0: float, a1: float, factor: float):

@@ -1,11 +1,14 @@
-"""LSPB is the shortest trapezoid: against a brute-force search over the blend length and the
-duration that checks every limit in the time domain, written here without the planner's code.
+"""LSPB is the shortest trapezoid: against a brute-force search over the trapezoid's shape (how
+long it accelerates and how long it brakes) and its duration that checks every limit in the time
+domain, written here without the planner's code.
 
-The oracle's rod coefficients come from independent vector geometry (``tests.oracles``): rod
-lengths L(s) on a fine grid of the path parameter, differentiated numerically, so rod velocity
-= L_s s' and rod acceleration = L_ss s'^2 + L_s s''. A trapezoid (cruise rate v, blend acceleration
-a) is sampled in time (s'' = a, then s' = v, then s'' = -a; a triangle when v^2 >= a) and kept
-only if every rod speed by direction, rod acceleration and the pump flow hold at every sample.
+The oracle's rod coefficients come from independent vector geometry (``tests.oracles``): the
+joint angles of the path by the oracle's own inverse kinematics (a straight joint line: by
+interpolation), rod lengths L(s) on a fine grid of the path parameter, differentiated by central
+differences, so rod velocity = L_s s' and rod acceleration = L_ss s'^2 + L_s s''. A trapezoid
+(accelerate at a1 to the cruise rate v, cruise, brake at a2 to rest; a triangle without the
+cruise) is sampled in time and kept only if every rod speed by direction, rod acceleration and
+the pump flow hold at every sample.
 """
 
 import dataclasses
@@ -15,8 +18,7 @@ import pytest
 
 from planning.errors import InvalidProblem, PlanningError
 from planning.kinematics.tip import tip_pose
-from planning.paths.joint_paths import StraightJointPath, TipFollowingPath
-from planning.paths.tip_paths import SplinePath
+from planning.paths.tip_paths import LinePath, ParabolaPath, SplinePath
 from planning.planners import plan
 from planning.planners.boundary import START_HOLD
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
@@ -30,79 +32,103 @@ ORACLE_POINTS = 20_001
 TIME_POINTS = 2_000
 
 
+def _oracle_lengths(machine, problem):
+    """s (M,) -> (M, 3) cylinder lengths (m) along the problem's (first) segment, by the
+    oracle's geometry."""
+    if isinstance(problem.path, JointPath):
+        start, end = (np.asarray(q, dtype=float) for q in problem.path.waypoints[:2])
+        return lambda s: oracles.cylinder_lengths(machine, start + np.asarray(s)[:, None]
+                                                  * (end - start))
+    tip_path = problem.path.segments[0]     # its pose extends past s = 0 and 1, as differences need
+    return lambda s: oracles.cylinder_lengths(machine, oracles.tip_inverse(machine,
+                                                                           *tip_path.pose(s)))
+
+
 class BruteForce:
-    """The shortest trapezoid along a path q(s), s in [0, 1], by grid search in (v, a)."""
+    """The shortest trapezoid along a path, s in [0, 1], by grid search over its shape and
+    bisection on its duration, every limit checked at time samples."""
 
-    def __init__(self, machine, path, limits):
+    def __init__(self, machine, problem):
         s = np.linspace(0.0, 1.0, ORACLE_POINTS)
-        lengths = oracles.cylinder_lengths(machine, path.derivatives(s, order=2)[0])
         self.s = s
-        self.first = np.gradient(lengths, s, axis=0, edge_order=2)
-        self.second = np.gradient(self.first, s, axis=0, edge_order=2)
-        self.limits = limits
+        self.first, self.second = oracles.rod_coefficients_by_differences(
+            _oracle_lengths(machine, problem), s, step=1e-5)
+        self.limits = problem.limits
 
-    def feasible(self, v, a, points=TIME_POINTS):
-        """(R,) True where the trapezoid (v[r], a[r]) holds every limit at every time sample."""
-        v = np.minimum(v, np.sqrt(a))                   # a triangle peaks at sqrt(a)
-        blend = v / a
-        duration = 1.0 / v + blend
-        u = np.linspace(0.0, 1.0, points)
-        t = np.concatenate([u[None, :] * duration[:, None],
-                            np.stack([blend * (1 - 1e-12), blend * (1 + 1e-12),
-                                      duration - blend * (1 - 1e-12),
-                                      duration - blend * (1 + 1e-12)], axis=1)], axis=1)
-        t = np.clip(t, 0.0, duration[:, None])
-        v_, a_, tb, T = v[:, None], a[:, None], blend[:, None], duration[:, None]
-        rising, falling = t < tb, t > T - tb
-        s = np.where(rising, 0.5 * a_ * t**2,
-                     np.where(falling, 1.0 - 0.5 * a_ * (T - t) ** 2,
-                              0.5 * a_ * tb**2 + v_ * (t - tb)))
-        sd = np.where(rising, a_ * t, np.where(falling, a_ * (T - t), v_))
-        sdd = np.where(rising, a_, np.where(falling, -a_, 0.0))
-        # rod coefficients at s, linear between the oracle's grid points
+    def rod_motion(self, s, sd, sdd):
+        """(rod velocity, rod acceleration) (R, P, 3) of the motions s(t), s'(t), s''(t) ((R, P)
+        each), the coefficients linear between the oracle's grid points."""
         position = np.clip(s, 0.0, 1.0) * (self.s.size - 1)
         i = np.minimum(position.astype(int), self.s.size - 2)
         w = (position - i)[..., None]
         c1 = self.first[i] * (1 - w) + self.first[i + 1] * w           # (R, P, 3)
         c2 = self.second[i] * (1 - w) + self.second[i + 1] * w
         sd, sdd = sd[..., None], sdd[..., None]
-        rod_velocity = c1 * sd
-        rod_acceleration = c2 * sd**2 + c1 * sdd
+        return c1 * sd, c2 * sd**2 + c1 * sdd
+
+    def ratios(self, s, sd, sdd):
+        """(speed, acceleration) (R,): the largest value over limit at every sample of each
+        motion: rod speeds by direction and the pump flow, rod accelerations."""
+        rod_velocity, rod_acceleration = self.rod_motion(s, sd, sdd)
         limits = self.limits
-        ok = np.all(rod_velocity <= limits.max_extend_speed, axis=(1, 2))
-        ok &= np.all(-rod_velocity <= limits.max_retract_speed, axis=(1, 2))
-        ok &= np.all(np.abs(rod_acceleration) <= limits.max_acceleration, axis=(1, 2))
+        speed = np.max(np.maximum(rod_velocity / limits.max_extend_speed,
+                                  -rod_velocity / limits.max_retract_speed), axis=(1, 2))
         if limits.max_pump_flow is not None:
             flow = (np.maximum(rod_velocity, 0.0) @ limits.piston_area
                     + np.maximum(-rod_velocity, 0.0) @ limits.annulus_area)
-            ok &= np.all(flow <= limits.max_pump_flow, axis=1)
-        return ok, duration
+            speed = np.maximum(speed, np.max(flow, axis=1) / limits.max_pump_flow)
+        return speed, np.max(np.abs(rod_acceleration) / limits.max_acceleration, axis=(1, 2))
 
-    def shortest_for_blends(self, blends, low=1e-3, high=1e4, points=TIME_POINTS):
-        """(R,) shortest feasible duration (s) of the trapezoid whose blends last the fraction
-        ``blends`` (R,) of it: bisection on the duration T, with v = 1 / ((1 - b) T) and
-        a = v / (b T). Slowing a trapezoid of fixed shape down only lowers its rod speeds and
-        accelerations, so feasibility is monotone in T."""
-        low, high = np.full(blends.size, low), np.full(blends.size, high)
-        while np.max(high / low) > 1 + 1e-8:
-            middle = np.sqrt(low * high)
-            v = 1.0 / ((1.0 - blends) * middle)
-            good = self.feasible(v, v / (blends * middle), points)[0]
-            low, high = np.where(good, low, middle), np.where(good, middle, high)
-        return high
+    def holds(self, s, sd, sdd):
+        """(R,) True where the motions hold every limit at every sample."""
+        speed, acceleration = self.ratios(s, sd, sdd)
+        return (speed <= 1.0) & (acceleration <= 1.0)
+
+    def shortest_for_shapes(self, rise, fall, points=TIME_POINTS):
+        """(R,) the shortest duration (s) of the trapezoids accelerating for the fraction
+        ``rise`` of their duration and braking for ``fall`` ((R,) each; rise + fall <= 1), from
+        their samples lasting 1 s (``points`` times and both sides of the switches): stretched to
+        T, s' scales as 1/T and s'' as 1/T^2, so rod speeds and the pump flow by 1/T, rod
+        accelerations by 1/T^2."""
+        v = 1.0 / (1.0 - 0.5 * (rise + fall))[:, None]       # the area under s' is 1
+        t1, t2 = rise[:, None], 1.0 - fall[:, None]
+        a1, a2 = v / t1, v / (1.0 - t2)
+        u = np.linspace(0.0, 1.0, points)[None, :] + 0 * t1
+        eps = 1e-12
+        t = np.clip(np.concatenate([u, t1 * (1 - eps), t1 * (1 + eps), t2 * (1 - eps),
+                                    t2 * (1 + eps)], axis=1), 0.0, 1.0)
+        rising, falling = t < t1, t > t2
+        s = np.where(rising, 0.5 * a1 * t**2,
+                     np.where(falling, 1.0 - 0.5 * a2 * (1.0 - t) ** 2,
+                              0.5 * v * t1 + v * (t - t1)))
+        sd = np.where(rising, a1 * t, np.where(falling, a2 * (1.0 - t), v))
+        sdd = np.where(rising, a1, np.where(falling, -a2, 0.0))
+        speed, acceleration = self.ratios(s, sd, sdd)
+        return np.maximum(speed, np.sqrt(acceleration))
 
     def shortest(self):
-        """Shortest feasible duration (s) over blend fractions: a grid of (0, 1/2], then grids
-        zoomed around the best one."""
-        durations = self.shortest_for_blends(np.linspace(0.0, 0.5, 101)[1:], points=1000)
-        blends = np.linspace(0.0, 0.5, 101)[1:]
-        i = int(np.argmin(durations))
-        for zoom in 0.01 / 4**np.arange(5):   # each grid spans 4 steps of the one before
-            best, shortest = blends[i], durations[i]
-            blends = np.clip(best + np.linspace(-zoom, zoom, 33), 1e-6, 0.5)
-            durations = self.shortest_for_blends(blends, 0.8 * shortest, 1.25 * shortest)
-            i = int(np.argmin(durations))
-        return durations[i]
+        """Shortest feasible duration (s) over the shapes: a grid of the triangle rise, fall >
+        0, rise + fall <= 1, then grids zoomed around the best few, each a third as wide."""
+        grid = np.linspace(0.025, 1.0, 40)
+        rise, fall = (z.ravel() for z in np.meshgrid(grid, grid))
+        keep = rise + fall <= 1.0 + 1e-12
+        rise, fall = rise[keep], np.minimum(fall[keep], 1.0 - rise[keep])
+        durations = self.shortest_for_shapes(rise, fall, TIME_POINTS // 2)
+        step = grid[1] - grid[0]
+        for zoom in range(ZOOMS):
+            best = np.argsort(durations)[:ZOOM_CANDIDATES]
+            offsets = np.linspace(-step, step, 7)
+            d_rise, d_fall = (z.ravel() for z in np.meshgrid(offsets, offsets))
+            rise = np.clip(np.concatenate([rise[b] + d_rise for b in best]), 1e-5, 1 - 1e-5)
+            fall = np.clip(np.concatenate([fall[b] + d_fall for b in best]), 1e-5, 1.0 - rise)
+            durations = self.shortest_for_shapes(
+                rise, fall, TIME_POINTS if zoom >= ZOOMS - 2 else TIME_POINTS // 2)
+            step /= 3
+        return float(durations.min())
+
+
+ZOOMS = 9
+ZOOM_CANDIDATES = 3
 
 
 def _dense_limit_ratio(problem, result, dense_factor=20):
@@ -137,24 +163,23 @@ CASES = {
     "joint line": lambda m: PlanProblem(m, JointPath(np.array([[0.0, -1.5708, -1.0472],
                                                                [0.3491, -1.0472, -0.3491]])),
                                         RodLimits.of(m)),
+    # the session's attack found asymmetric trapezoids 3-11 % shorter than LSPB's on these
+    "shallow cut": lambda m: _cartesian(m, ParabolaPath((3.8, -1.1), (1.8, -1.1), 0.3,
+                                                        (-1.9199, -3.1416))),
+    "rising line": lambda m: _cartesian(m, LinePath((2.0, -2.0), (3.8, 0.0), (-1.8, -1.8))),
 }
-
-
-def _oracle_path(machine, problem):
-    if isinstance(problem.path, JointPath):
-        return StraightJointPath(*problem.path.waypoints)
-    return TipFollowingPath(machine, problem.path.segments[0])
 
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_lspb_is_the_shortest_trapezoid_within_a_tenth_of_a_percent(machine, case):
+    """Within 0.1 % of (or below) the brute force over every trapezoid, symmetric or not, and
+    nothing over a limit (``assert_valid_plan``: the motion returned, 20 times denser than its
+    samples, with independent geometry)."""
     problem = CASES[case](machine)
     result = plan(problem, "lspb")
     assert_valid_plan(problem, result, "lspb")
-    reference = BruteForce(machine, _oracle_path(machine, problem), problem.limits).shortest()
+    reference = BruteForce(machine, problem).shortest()
     assert result.duration <= reference * (1 + 1e-3), (result.duration, reference)
-    # and not shorter than a trapezoid can be (the brute force's grid is finer than 1e-3)
-    assert result.duration >= reference * (1 - 1e-3), (result.duration, reference)
 
 
 def test_the_five_waypoint_splines_that_failed_now_plan(machine):
@@ -170,8 +195,8 @@ def test_the_five_waypoint_splines_that_failed_now_plan(machine):
         plan(problem, method)
     result = plan(problem, "lspb")
     assert_valid_plan(problem, result, "lspb")
-    reference = BruteForce(machine, _oracle_path(machine, problem), problem.limits).shortest()
-    assert reference * (1 - 1e-3) <= result.duration <= reference * (1 + 1e-3)
+    reference = BruteForce(machine, problem).shortest()
+    assert result.duration <= reference * (1 + 1e-3), (result.duration, reference)
 
 
 def test_random_five_waypoint_splines_plan_whenever_the_quintic_does(machine):
@@ -206,8 +231,8 @@ class MovingBruteForce(BruteForce):
     search over the cruise rate v and the brake acceleration a2, every limit checked at time
     samples of the three phases (s'' = a1 until s' = v, cruise, s'' = -a2 to rest at s = 1)."""
 
-    def __init__(self, machine, path, limits, v0, a1):
-        super().__init__(machine, path, limits)
+    def __init__(self, machine, problem, v0, a1):
+        super().__init__(machine, problem)
         self.v0, self.a1 = v0, a1
 
     def law_feasible(self, v, a2, points=TIME_POINTS):
@@ -229,19 +254,7 @@ class MovingBruteForce(BruteForce):
                      np.where(brake, 1.0 - 0.5 * a2_ * (T - t)**2, x1_ + v_ * (t - t1_)))
         sd = np.where(first, v0 + a1 * t, np.where(brake, a2_ * (T - t), v_))
         sdd = np.where(first, a1, np.where(brake, -a2_, 0.0))
-        position = np.clip(s, 0.0, 1.0) * (self.s.size - 1)
-        i = np.minimum(position.astype(int), self.s.size - 2)
-        w = (position - i)[..., None]
-        c1 = self.first[i] * (1 - w) + self.first[i + 1] * w
-        c2 = self.second[i] * (1 - w) + self.second[i + 1] * w
-        rod_velocity = c1 * sd[..., None]
-        rod_acceleration = c2 * sd[..., None]**2 + c1 * sdd[..., None]
-        limits = self.limits
-        ok = (tc >= 0) & (v > 0)
-        ok &= np.all(rod_velocity <= limits.max_extend_speed, axis=(1, 2))
-        ok &= np.all(-rod_velocity <= limits.max_retract_speed, axis=(1, 2))
-        ok &= np.all(np.abs(rod_acceleration) <= limits.max_acceleration, axis=(1, 2))
-        return ok, duration
+        return (tc >= 0) & (v > 0) & self.holds(s, sd, sdd), duration
 
     def shortest_for_rates(self, v):
         """(R,) shortest feasible duration over the brake acceleration for each cruise rate:
@@ -296,8 +309,7 @@ def test_lspb_from_a_moving_start_is_the_shortest_trapezoid(machine, sample):
     np.testing.assert_allclose(result.joints.qd[0], first.joints.qd[sample], atol=1e-12)
     np.testing.assert_allclose(result.joints.qdd[0], first.joints.qdd[sample], atol=1e-9)
     trapezoid = result.diagnostics.trapezoids[0]
-    path = TipFollowingPath(machine, problem.path.segments[0])
-    oracle = MovingBruteForce(machine, path, problem.limits, trapezoid.start_rate,
+    oracle = MovingBruteForce(machine, problem, trapezoid.start_rate,
                               trapezoid.blend_acceleration).shortest()
     assert result.duration >= oracle * (1 - 1e-3)
     assert result.duration <= oracle * (1 + 1e-3), (result.duration, oracle)

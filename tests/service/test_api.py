@@ -299,9 +299,16 @@ def test_every_method_reports_its_own_typed_diagnostics(ready_client, method, ow
         assert isinstance(trapezoid, TrapezoidDiagnostics)
         # the path parameter covers 0..1: the area under the trapezoid of s' is 1
         blend = trapezoid.blend_fraction * summary.duration
-        assert trapezoid.cruise_rate * (summary.duration - blend) == pytest.approx(1.0, rel=1e-9)
+        brake = trapezoid.cruise_rate / trapezoid.brake_acceleration
+        assert trapezoid.cruise_rate * (summary.duration - 0.5 * (blend + brake)) == (
+            pytest.approx(1.0, rel=1e-9))
         assert trapezoid.blend_acceleration * blend == pytest.approx(trapezoid.cruise_rate,
                                                                      rel=1e-9)
+        # the blend ends and the brake starts where the phases' areas say
+        assert trapezoid.blend_end == pytest.approx(0.5 * trapezoid.cruise_rate * blend,
+                                                    rel=1e-9)
+        assert 1.0 - trapezoid.brake_start == pytest.approx(
+            0.5 * trapezoid.cruise_rate * brake, rel=1e-9)
     if method == "jerk_limited":
         (solve,) = diagnostics.solver
         assert isinstance(solve, JerkSolverDiagnostics)
