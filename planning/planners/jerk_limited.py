@@ -32,8 +32,8 @@ from planning.interpolation.time_laws import QuinticLaw
 from planning.paths.prepared import derived
 from planning.planners.boundary import check_boundary_state, end_poses, path_rates
 from planning.planners.diagnostics import JerkSolverReport, PlanDiagnostics
-from planning.planners.load_limits import load_stretch, path_rows
-from planning.planners.path_following import (Segment, dense_times, path_coefficients,
+from planning.planners.load_limits import path_rows
+from planning.planners.path_following import (Segment, law_stretch, path_coefficients,
                                               plan_segments, unit_peaks)
 from planning.planners.problem import MAX_DURATION, CylinderPeaks, PlanProblem, PlanResult
 # TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
@@ -168,8 +168,7 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
         peaks = exact_peaks(problem, path, law)
         rate, acceleration, jerk, reason = _ratios(peaks, problem.limits)
         law_shape = CubicTimeLaw(law)
-        dynamic = load_stretch(problem, path, law_shape, coefficients,
-                               dense_times(law_shape), tip_path) / law.duration
+        dynamic = law_stretch(problem, path, law_shape, tip_path, law.duration) / law.duration
         factor = max(rate, math.sqrt(acceleration), jerk ** (1 / 3), dynamic)
         if boundary.at_rest:
             # From rest, every uniform scaling of the law in time is a plan with the same

@@ -39,9 +39,8 @@ from planning.paths.joint_paths import checked_tip_following_path, straight_join
 from planning.machine.model import JOINTS
 from planning.constraints import PathPoints, path_forces, planned_limits, rows_at
 from planning.planners.diagnostics import PlanDiagnostics, TrapezoidRates
-from planning.planners.load_limits import load_stretch
-from planning.planners.path_following import (GRID_MARGIN, MARGIN, Segment, dense_times,
-                                              full_coefficients,
+from planning.planners.load_limits import check_feasible_at_some_speed
+from planning.planners.path_following import (MARGIN, Segment, full_coefficients, law_stretch,
                                               plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
@@ -162,7 +161,7 @@ def _window(index: int, size: int, width: int, stride: int = 1) -> np.ndarray:
     return np.unique(np.clip(np.arange(index - width, index + width + 1, stride), 0, size - 1))
 
 
-def best_trapezoid(problem: PlanProblem, path) -> tuple[float, float]:
+def best_trapezoid(problem: PlanProblem, path, tip_path=None) -> tuple[float, float]:
     """(x, y): the blend end and brake start in s of the shortest trapezoid from rest to rest
     along ``path`` (x = y: a triangle), every planned limit counted where it can bind: the
     accelerating rows over [0, x], the cruise's over [x, y], the braking rows over [y, 1]."""
@@ -174,6 +173,8 @@ def best_trapezoid(problem: PlanProblem, path) -> tuple[float, float]:
     if not math.isfinite(found[0][2]):
         if np.all(velocity == 0):
             raise Infeasible("the path does not move any cylinder", field="path")
+        # gravity, payload or soil alone break a dynamic limit somewhere: that, named
+        check_feasible_at_some_speed(problem, path, full, s, tip_path)
         raise Infeasible("no trapezoid keeps the limits along the path", field="path")
     for wide, stride in zip(COARSE_STRIDES, COARSE_STRIDES[1:]):
         ends, starts = (np.unique(np.concatenate([_window(pair[k], s.size, wide, stride)
@@ -200,7 +201,7 @@ def _fastest(problem: PlanProblem, path, tip_path=None) -> tuple[Segment, Trapez
     ``best_trapezoid``, its duration set from its exact peaks in time (``unit_peaks``; rates
     scale as 1/T, accelerations as 1/T^2), so no limit is crossed between grid points (the
     dynamic ones are held by ``plan_segments``)."""
-    x, y = best_trapezoid(problem, path)
+    x, y = best_trapezoid(problem, path, tip_path)
     whole = 2.0 + x - y                      # the duration at v = 1
     law = TrapezoidLaw(2.0 * x / whole, 2.0 * (1.0 - y) / whole)
     peaks = unit_peaks(problem, path, law)
@@ -265,8 +266,8 @@ def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: floa
         law = ConstantAccelerationLaw(np.array(grid), np.array(rates))
         peaks = unit_peaks(problem, path, law)
         ratio, _ = limit_ratio(peaks.scaled(law.duration), problem.limits)
-        dynamic = load_stretch(problem, path, law, full, dense_times(law), tip_path)
-        if ratio <= 1.0 + MARGIN and dynamic * (1.0 + GRID_MARGIN) <= law.duration:
+        dynamic = law_stretch(problem, path, law, tip_path, law.duration)
+        if ratio <= 1.0 + MARGIN and dynamic * (1.0 + MARGIN) <= law.duration:
             break
     else:
         raise Infeasible("no trapezoid from this start_velocity keeps the rod limits along the "

@@ -59,7 +59,7 @@ class Segment:
     peaks: CylinderPeaks
     tip_path: object = None   # the tip path it follows, for the path error; None in joint space
     moving: bool = False      # it starts or ends moving: its law cannot be stretched in time
-    load_stretch: float | None = None   # the law's ``load_limits.load_stretch``, if known
+    load_stretch: float | None = None   # the law's ``law_stretch``, if known
     dense_points: tuple | None = None   # the law's ``load_limits.dense_points``, if known
 
 
@@ -170,16 +170,43 @@ _EVENLY_SPACED = np.linspace(0.0, 1.0, DENSE_POINTS)
 _EVENLY_SPACED.setflags(write=False)
 
 
-def dense_times(law) -> np.ndarray:
-    """Normalised times of a law's dense check: ``DENSE_POINTS`` evenly spaced plus both sides
-    of its switch times, where a trapezoid's acceleration jumps (read-only: a law without
-    switches, searched for its duration, asks for them at every step)."""
+def dense_times(law, points: int | None = None) -> np.ndarray:
+    """Normalised times of a law's dense check: ``points`` (default ``DENSE_POINTS``) evenly
+    spaced plus both sides of its switch times, where a trapezoid's acceleration jumps
+    (read-only: a law without switches, searched for its duration, asks for them at every
+    step)."""
     switches = np.asarray(law.switch_times, dtype=float)
-    if switches.size == 0:
-        return _EVENLY_SPACED
-    return np.unique(np.concatenate([np.linspace(0.0, 1.0, DENSE_POINTS),
+    if points is None or points == DENSE_POINTS:
+        if switches.size == 0:
+            return _EVENLY_SPACED
+        points = DENSE_POINTS
+    return np.unique(np.concatenate([np.linspace(0.0, 1.0, points),
                                      np.nextafter(switches, 0.0),
                                      np.nextafter(switches, 1.0)]))
+
+
+STRETCH_POINTS = DENSE_POINTS
+"""Times of a law at which ``law_stretch`` brackets the local maxima it refines."""
+
+
+def unit_motion(path: JointPathOfS, law) -> PlanMotion:
+    """A segment's motion with ``law`` stretched to 1 s, smooth between the law's switches."""
+    return PlanMotion.of_piece(SegmentMotion(path, law, 1.0), 1.0,
+                               np.asarray(law.switch_times, dtype=float))
+
+
+def law_stretch(problem: PlanProblem, path: JointPathOfS, law, tip_path=None,
+                floor: float | None = 0.0) -> float:
+    """The shortest duration (s) of ``law``'s shape along ``path`` under the dynamic limits (0
+    without them), exact: the least stretch of its motion at 1 s (``load_limits.motion_stretch``
+    at ``STRETCH_POINTS`` times, every local maximum that could reach ``floor`` (s, the
+    duration the caller compares it with) refined between them). ``Infeasible`` naming the
+    cylinder, the point and the forces when gravity and soil alone break a limit."""
+    if not load_limits(problem):
+        return 0.0
+    from planning.planners.load_limits import motion_stretch
+    return motion_stretch(problem, unit_motion(path, law), dense_times(law, STRETCH_POINTS),
+                          tip_path, floor)
 
 
 def law_peaks(problem: PlanProblem, path: JointPathOfS, law, floor=None, points=None,
@@ -194,8 +221,8 @@ def law_peaks(problem: PlanProblem, path: JointPathOfS, law, floor=None, points=
     if points is None:
         wanted = max(DENSE_POINTS, PATH_POINTS_PER_INTERVAL * path_intervals(path))
         points = max(MIN_POINTS_PER_PIECE, -(-wanted // (switches.size + 1)))
-    motion = PlanMotion.of_piece(SegmentMotion(path, law, 1.0), 1.0, switches)
-    return motion_peaks(problem.machine, motion, points, floor, steps, jerk=jerk).signals
+    return motion_peaks(problem.machine, unit_motion(path, law), points, floor, steps,
+                        jerk=jerk).signals
 
 
 def unit_peaks(problem: PlanProblem, path: JointPathOfS, law,
@@ -214,7 +241,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
     """Sample a chain of rest-to-rest segments at the problem's duration (or the shortest).
 
     With a load planned, each segment's shortest duration is also held to the dynamic limits
-    (``load_limits``: closed form for the law's shape, on its dense grid)."""
+    (``law_stretch``: the exact least stretch of the law's shape)."""
     segments, load_reason, dense = _load_limited(problem, segments)
     shortest = sum(seg.shortest for seg in segments)
     duration = problem.duration if problem.duration is not None else shortest
@@ -285,32 +312,31 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
 
 
 def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
-    """(segments with their shortest durations held to the dynamic limits too, the index of the
-    last segment whose shortest a dynamic limit sets, or None, and each segment's
-    ``load_limits.dense_points`` of that check (None each without dynamic limits))."""
+    """(segments with their shortest durations held to the dynamic limits too, exactly
+    (``law_stretch``), the index of the last segment whose shortest a dynamic limit sets, or
+    None, and each segment's ``load_limits.dense_points`` for its force peaks (None each without
+    dynamic limits))."""
     if not load_limits(problem):
         return segments, None, [None] * len(segments)
-    from planning.planners.load_limits import dense_points, load_stretch
+    from planning.planners.load_limits import dense_points
     out, reason, dense = [], None, []
     for i, seg in enumerate(segments):
         coefficients = full_coefficients(problem.machine, seg.path)
-        times = dense_times(seg.law)
         dense.append(seg.dense_points if seg.dense_points is not None
-                     else dense_points(problem, seg.path, seg.law, coefficients, times))
-        found = seg.load_stretch       # the planner's, from the same law on the same grid
+                     else dense_points(problem, seg.path, seg.law, coefficients,
+                                       dense_times(seg.law)))
+        found = seg.load_stretch       # the planner's, from the same exact check
         if found is None:
-            found = load_stretch(problem, seg.path, seg.law, coefficients, times, seg.tip_path,
-                                 dense[-1])
-        factor = found * (1.0 + GRID_MARGIN)
+            found = law_stretch(problem, seg.path, seg.law, seg.tip_path, seg.shortest)
+        factor = found * (1.0 + MARGIN)
         if factor > seg.shortest and seg.moving:
-            # within the grid check's own margin it is kept (stretching would change its
-            # boundary rates); beyond it the planner broke a dynamic limit
-            if factor > seg.shortest * (1.0 + 2.0 * GRID_MARGIN):
+            # stretching would change its boundary rates: the planner broke a dynamic limit
+            if factor > seg.shortest * (1.0 + 2.0 * MARGIN):
                 from planning.planners.load_limits import segment_reason
                 raise SolverFailed(
                     "a plan from a moving state is over a dynamic limit ("
                     + segment_reason(problem, seg.path, seg.law, seg.shortest,
-                                     coefficients, times) + "); please report it",
+                                     coefficients, dense_times(seg.law)) + "); please report it",
                     field="method")
         elif factor > seg.shortest:
             seg = dataclasses.replace(seg, shortest=factor)

@@ -34,8 +34,8 @@ from planning.planners.load_limits import motion_force_peaks, motion_reason, mot
 from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import GRID_MARGIN
 from planning.planners.path_following import MARGIN as PATH_MARGIN
-from planning.planners.path_following import (Segment, dense_times, path_coefficients,
-                                              plan_segments, unit_peaks)
+from planning.planners.path_following import (Segment, dense_times, law_stretch,
+                                              path_coefficients, plan_segments, unit_peaks)
 from planning.planners.peaks import motion_peaks
 from planning.planners.problem import (MAX_DURATION, BoundaryState, CartesianPath, CylinderPeaks,
                                        PlanProblem, PlanResult)
@@ -343,15 +343,20 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
         ratio, _reason = limit_ratio(peaks.scaled(duration), problem.limits)
         return ratio - (FEASIBLE_RATIO if exact else 1.0 - GRID_MARGIN)
 
-    def dynamic(duration: float) -> float:
-        """The planned load's least stretch over the duration, minus 1 (<= 0: feasible)."""
-        if duration not in stretched:
+    grid_stretched: dict = {}
+
+    def dynamic(duration: float, exact: bool = False) -> float:
+        """The planned load's least stretch over the duration, minus 1 (<= 0: feasible): on
+        the law's grid for a search, or exact (``law_stretch``, kept for the plan)."""
+        found = stretched if exact else grid_stretched
+        if duration not in found:
             _within_budget(problem, deadline)
             law = MovingQuinticLaw(duration, start, end)
-            stretched[duration] = load_stretch(problem, path, law,
-                                               path_coefficients(problem, path),
-                                               dense_times(law), tip_path)
-        return stretched[duration] * (1.0 + GRID_MARGIN) / duration - 1.0
+            found[duration] = (law_stretch(problem, path, law, tip_path, duration) if exact
+                               else load_stretch(problem, path, law,
+                                                 path_coefficients(problem, path),
+                                                 dense_times(law), tip_path))
+        return found[duration] * (1.0 + (MARGIN if exact else GRID_MARGIN)) / duration - 1.0
 
     # The search on the path's kept rod coefficients at a grid margin, then with the planned
     # load's limits (on the law's grid too) from its answer, longer: there the law's rod peaks
@@ -367,10 +372,10 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
             lambda duration: max(kinematic(duration, peaks=duration < shortest),
                                  dynamic(duration)),
             longest, what, problem.duration, guess=shortest)
-    if kinematic(shortest, exact=True) <= 0.0:
+    if kinematic(shortest, exact=True) <= 0.0 and dynamic(shortest, exact=True) <= 0.0:
         return shortest
     return shortest_by_root(lambda duration: max(kinematic(duration, exact=True),
-                                                 dynamic(duration)),
+                                                 dynamic(duration, exact=True)),
                             longest, what, problem.duration, guess=shortest)
 
 

@@ -18,8 +18,9 @@ import pytest
 
 from planning.constraints import FORCE_MARGIN
 from planning.dynamics.load import Load
-from planning.planners import plan
-from planning.planners.problem import JointPath, PlanProblem, RodLimits
+from planning.planners import path_following, plan
+from planning.planners.load_limits import motion_stretch
+from planning.planners.problem import CartesianPath, JointPath, PlanProblem, RodLimits
 from tests.planning.dynamics.test_force_peaks import _forces
 from tests.planning.dynamics.urdf_model import urdf_model
 
@@ -62,3 +63,40 @@ def test_a_grid_that_misses_the_force_peak_lets_no_plan_over_the_limit(machine, 
     # and the summary's force ratios are the motion's, to the reference's 1e-6
     summary = (result.force_peaks.peak_force_ratio / FORCE_MARGIN).max()
     assert summary == pytest.approx(peak, rel=1e-6)
+
+
+def _lift(machine):
+    """A vertical Cartesian lift of 1.2 m from the tip pose at ``WAYPOINTS[0]``, the bucket
+    angle held: with 900 kg the boom's extending force sets the shortest duration."""
+    from planning.kinematics.tip import tip_pose
+    from planning.paths.tip_paths import LinePath
+
+    x, y, psi = tip_pose(machine, WAYPOINTS[:1])[0]
+    return CartesianPath((LinePath((x, y), (x, y + 1.2), (psi, psi)),))
+
+
+@pytest.mark.parametrize("method, path, payload, missed", [
+    ("lspb", "joint", PAYLOAD, False), ("lspb", "lift", 900.0, False),
+    ("quintic", "lift", 900.0, True), ("jerk_limited", "lift", 900.0, False)])
+def test_a_path_following_grid_that_misses_the_force_peak_lets_no_plan_over_the_limit(
+        machine, monkeypatch, method, path, payload, missed):
+    """The same for the methods that follow a path with a time law (LSPB, the Cartesian
+    quintic, jerk_limited: ``path_following.law_stretch``): 4 times of the law (and both sides
+    of its switches) bracket the dynamic limits' maxima, which are refined between them. On the
+    lift the quintic's largest need on those times alone is 6 % short of the peak (``missed``:
+    checked); LSPB's force peaks lie at its switches, where its acceleration jumps."""
+    monkeypatch.setattr(path_following, "STRETCH_POINTS", 4)
+    geometry = JointPath(WAYPOINTS) if path == "joint" else _lift(machine)
+    problem = PlanProblem(machine, geometry, RodLimits.of(machine), load=Load(payload),
+                          budget_s=60.0)
+    result = plan(problem, method)
+    peak = _force_ratio_peak(machine, urdf_model(machine, payload), result.motion)
+    assert peak <= 1.0 + 1e-9, peak
+    assert peak >= 1.0 - 5e-3, peak
+    summary = (result.force_peaks.peak_force_ratio / FORCE_MARGIN).max()
+    assert summary == pytest.approx(peak, rel=1e-6)
+    if missed:      # the grid alone would have let the plan over the limit
+        (piece,) = result.motion.pieces
+        grid = motion_stretch(problem, path_following.unit_motion(piece.path, piece.law),
+                              path_following.dense_times(piece.law, 4), floor=None)
+        assert grid < result.duration * (1.0 - 1e-2), (grid, result.duration)
