@@ -93,17 +93,20 @@ def _phase_ranges(a, b, bound, s) -> np.ndarray:
     return np.stack([low, high], axis=1).reshape(6, -1)
 
 
-def _range_extremes(values: np.ndarray, points: np.ndarray, reduce) -> np.ndarray:
-    """(K, K): ``reduce`` (np.minimum or np.maximum) of ``values`` (N,) over the index range
-    [points[k], points[l]] for k <= l (``points`` (K,) sorted indices; below the diagonal:
-    meaningless), from the extremes of the gaps between the points."""
+def _range_extremes(values: np.ndarray, points: np.ndarray, reduce, rows: np.ndarray,
+                    columns: np.ndarray) -> np.ndarray:
+    """(R, C): ``reduce`` (np.minimum or np.maximum) of ``values`` (N,) over the index range
+    [points[rows[r]], points[columns[c]]] (``points`` sorted indices; ``rows``, ``columns``
+    positions in it; meaningless where the row's is after the column's), from the extremes of
+    the gaps between the points."""
     gaps = reduce.reduceat(values, points)            # [points[k], points[k + 1]), the last: to N
-    k = points.size
-    later = np.arange(k)[None, :] >= np.arange(k)[:, None]
     identity = np.inf if reduce is np.minimum else -np.inf
+    later = np.arange(points.size)[None, :] >= rows[:, None]
     running = reduce.accumulate(np.where(later, gaps[None, :], identity), axis=1)
-    before = np.concatenate([np.full((k, 1), identity), running[:, :-1]], axis=1)
-    return reduce(before, values[points][None, :])
+    before = columns - 1                              # the gaps up to the column's point
+    inside = np.where(before[None, :] >= rows[:, None], running[:, np.maximum(before, 0)],
+                      identity)
+    return reduce(inside, values[points[columns]][None, :])
 
 
 class _RestSearch:
@@ -122,6 +125,8 @@ class _RestSearch:
         room = 2.0 * (1.0 - s)
         self.brake = (room * np.maximum.accumulate(brake_low[::-1])[::-1],
                       room * np.minimum.accumulate(brake_high[::-1])[::-1])
+        # lower bounds come only from rows gravity or soil push against (a load)
+        self.bounded_below = bool(np.any(ranges[0::2] > 0))
 
     @classmethod
     def of_rows(cls, s, a, b, bound) -> "_RestSearch":
@@ -138,21 +143,27 @@ class _RestSearch:
              count: int = 1) -> list[tuple[int, int, float]]:
         """[(i, m, duration (s)), ...]: the ``count`` shortest trapezoids, the shortest first,
         whose blend ends at s[i], i of ``ends``, and whose brake starts at s[m], m of
-        ``starts`` (duration inf: none keeps the rows)."""
+        ``starts`` (sorted indices; duration inf: none keeps the rows)."""
         points = np.union1d(ends, starts)
-        low = _range_extremes(self.cruise_low, points, np.maximum)
-        high = _range_extremes(self.cruise_high, points, np.minimum)
-        i, m = points[:, None], points[None, :]
-        high = np.minimum(np.minimum(self.acc[1][i], self.brake[1][m]), high)
-        low = np.maximum(np.maximum(self.acc[0][i], self.brake[0][m]), low)
-        good = ((high >= low) & (high > 0) & (i > 0) & (m < self.s.size - 1) & (i <= m)
-                & np.isin(points, ends)[:, None] & np.isin(points, starts)[None, :])
+        rows, columns = np.searchsorted(points, ends), np.searchsorted(points, starts)
+        i, m = ends[:, None], starts[None, :]
+        high = np.minimum(np.minimum(self.acc[1][i], self.brake[1][m]),
+                          _range_extremes(self.cruise_high, points, np.minimum, rows, columns))
+        good = (high > 0) & (i > 0) & (m < self.s.size - 1) & (i <= m)
+        if self.bounded_below:
+            low = np.maximum(np.maximum(self.acc[0][i], self.brake[0][m]),
+                             _range_extremes(self.cruise_low, points, np.maximum, rows,
+                                             columns))
+            good &= high >= low
         with np.errstate(divide="ignore", invalid="ignore"):
             durations = np.where(good, (2.0 + self.s[i] - self.s[m]) / np.sqrt(high),
                                  np.inf).ravel()
-        order = (np.argsort(durations)[:count] if count > 1
-                 else [int(np.argmin(durations))])
-        return [(int(points[k // points.size]), int(points[k % points.size]),
+        if count > 1 and durations.size > count:
+            order = np.argpartition(durations, count)[:count]
+            order = order[np.argsort(durations[order])]
+        else:
+            order = [int(np.argmin(durations))]
+        return [(int(ends[k // starts.size]), int(starts[k % starts.size]),
                  float(durations[k])) for k in order]
 
 
