@@ -54,8 +54,13 @@ def test_a_grid_that_misses_the_force_peak_lets_no_plan_over_the_limit(machine, 
     monkeypatch.setattr(importlib.import_module(f"planning.planners.{method}"), grid, 4)
     problem = PlanProblem(machine, JointPath(WAYPOINTS), RodLimits.of(machine),
                           load=Load(PAYLOAD), budget_s=60.0)
-    result = plan(problem, method)
-    peak = _force_ratio_peak(machine, urdf_model(machine, PAYLOAD), result.motion)
+    _assert_at_the_force_limit(machine, plan(problem, method), PAYLOAD)
+
+
+def _assert_at_the_force_limit(machine, result, payload):
+    """The plan's force ratio peak, by the RNEA reference, within the limit (to 1e-9) and
+    within 0.5 % of it, and the summary's the same to 1e-6."""
+    peak = _force_ratio_peak(machine, urdf_model(machine, payload), result.motion)
     assert peak <= 1.0 + 1e-9, peak
     # the force limit sets the duration: the plan is not slowed down past it (the rows bound
     # the seal friction from above, by up to 0.3 % of the relief force)
@@ -90,11 +95,7 @@ def test_a_path_following_grid_that_misses_the_force_peak_lets_no_plan_over_the_
     problem = PlanProblem(machine, geometry, RodLimits.of(machine), load=Load(payload),
                           budget_s=60.0)
     result = plan(problem, method)
-    peak = _force_ratio_peak(machine, urdf_model(machine, payload), result.motion)
-    assert peak <= 1.0 + 1e-9, peak
-    assert peak >= 1.0 - 5e-3, peak
-    summary = (result.force_peaks.peak_force_ratio / FORCE_MARGIN).max()
-    assert summary == pytest.approx(peak, rel=1e-6)
+    _assert_at_the_force_limit(machine, result, payload)
     if missed:      # the grid alone would have let the plan over the limit
         (piece,) = result.motion.pieces
         grid = motion_stretch(problem, path_following.unit_motion(piece.path, piece.law),
