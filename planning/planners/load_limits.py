@@ -35,24 +35,6 @@ def dense_points(problem, path, law, coefficients, dense_times):
     return s, s1, s2, _points(problem, path, coefficients, s)
 
 
-def load_stretch(problem, path, law, coefficients, dense_times, tip_path=None,
-                 points=None) -> float:
-    """The shortest duration (s) of ``law``'s shape along ``path`` under the dynamic limits (0
-    without them); ``Infeasible`` naming the cylinder, the point and the forces when gravity and
-    soil alone break a limit. ``points``: ``dense_points`` there, if the caller has them."""
-    limits = load_limits(problem)
-    if not limits:
-        return 0.0
-    s, s1, s2, points = points or dense_points(problem, path, law, coefficients, dense_times)
-    rows = rows_at(limits, points)
-    stretch = shortest_stretch(rows, s2, s1 * s1)
-    if stretch.impossible is not None:
-        point = stretch.impossible[0]
-        q = path.derivatives(s[point:point + 1], order=2)[0]
-        raise _infeasible_at_any_speed(problem, q, rows, stretch.impossible, tip_path)
-    return stretch.factor
-
-
 @dataclasses.dataclass(frozen=True)
 class DenseLoadCheck:
     """The dynamic limits of a law's shape on its dense grid: ``points`` (``dense_points``
@@ -74,7 +56,7 @@ class DenseLoadCheck:
 
 def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoadCheck | None:
     """``DenseLoadCheck`` of ``law`` along ``path`` at ``dense_times`` (None without dynamic
-    limits): what ``load_stretch`` finds, point by point, for a planner that refines where a
+    limits): what ``law_stretch`` finds on a grid, point by point, for a planner that refines where a
     limit is crossed between its own points."""
     limits = load_limits(problem)
     if not limits:
@@ -110,31 +92,56 @@ def motion_stretch(problem, motion, times, tip_path=None, floor: float | None = 
     if not limits:
         return 0.0
 
-    def rows_of(t):
+    def at(t):
         q, qd, qdd = motion.at(t)[:3]
-        return q, rows_at(limits, motion_points(problem.machine, problem.load, q, qd, qdd))
+        rows = rows_at(limits, motion_points(problem.machine, problem.load, q, qd, qdd))
+        return rows, np.zeros(t.size), np.ones(t.size), lambda k: q[k:k + 1]
 
+    return _refined_stretch(problem, at, times, tip_path, floor)
+
+
+def law_stretch(problem, path, law, coefficients, times, tip_path=None,
+                floor: float | None = 0.0) -> float:
+    """The shortest duration (s) of ``law``'s shape along ``path`` under the dynamic limits (0
+    without them), as ``motion_stretch`` finds it for a motion: the rows at the law's points
+    (``dense_points``: the path's kept rod coefficients and force terms, interpolated) with its
+    (u, x) = (s'', s'^2) at 1 s, at ``times`` (normalised) and refined between them where a
+    local maximum could reach ``floor`` (s)."""
+    limits = load_limits(problem)
+    if not limits:
+        return 0.0
+
+    def at(t):
+        s, s1, s2, points = dense_points(problem, path, law, coefficients, t)
+        return (rows_at(limits, points), s2, s1 * s1,
+                lambda k: path.derivatives(s[k:k + 1], order=2)[0])
+
+    return _refined_stretch(problem, at, times, tip_path, floor)
+
+
+def _refined_stretch(problem, at, times, tip_path, floor: float | None) -> float:
+    """The least stretch of a law or motion whose rows and (u, x) at times t are ``at(t)`` ->
+    (rows, u, x, pose: point -> its joint angles (1, 3)): the largest at ``times``, every local
+    maximum there that could reach ``floor`` refined (``refined_maxima``; ``floor`` None: none);
+    ``Infeasible`` where gravity and soil alone break a limit."""
     def need(t):
-        _, rows = rows_of(t)
-        return stretch_needs(rows, np.zeros(t.size), np.ones(t.size)).max(axis=1,
-                                                                            keepdims=True)
+        rows, u, x, _ = at(t)
+        return stretch_needs(rows, u, x).max(axis=1, keepdims=True)
 
     times = np.asarray(times, dtype=float)
-    q, rows = rows_of(times)
-    stretch = shortest_stretch(rows, np.zeros(times.size), np.ones(times.size))
+    rows, u, x, pose = at(times)
+    stretch = shortest_stretch(rows, u, x)
     if stretch.impossible is not None:
-        point = stretch.impossible[0]
-        raise _infeasible_at_any_speed(problem, q[point:point + 1], rows, stretch.impossible,
-                                       tip_path)
-    values = stretch_needs(rows, np.zeros(times.size), np.ones(times.size)).max(axis=1,
-                                                                                keepdims=True)
+        raise _infeasible_at_any_speed(problem, pose(stretch.impossible[0]), rows,
+                                       stretch.impossible, tip_path)
     if floor is None:
         return stretch.factor
-    best, at = refined_maxima(need, times, values, STRETCH_CANDIDATES, np.array([floor**2]),
-                              STRETCH_BAND)
+    values = stretch_needs(rows, u, x).max(axis=1, keepdims=True)
+    best, where = refined_maxima(need, times, values, STRETCH_CANDIDATES, np.array([floor**2]),
+                                 STRETCH_BAND)
     if not np.isfinite(best[0]):        # a limit gravity and soil alone break between times
-        q, rows = rows_of(at)
-        raise _infeasible_at_any_speed(problem, q, rows,
+        rows, _, _, pose = at(where)
+        raise _infeasible_at_any_speed(problem, pose(0), rows,
                                        (0, int(np.argmin(rows.bound[0]))), tip_path)
     return float(np.sqrt(best[0]))
 
@@ -150,7 +157,7 @@ def motion_force_peaks(problem, motion, times) -> ForcePeaks | None:
 
 
 def check_feasible_at_some_speed(problem, path, coefficients, s, tip_path=None) -> None:
-    """``Infeasible`` (as ``load_stretch``) when gravity and soil alone break a dynamic limit at
+    """``Infeasible`` (as ``law_stretch``) when gravity and soil alone break a dynamic limit at
     one of the (M,) points ``s`` of ``path``."""
     limits = load_limits(problem)
     if not limits:
@@ -169,7 +176,7 @@ FEASIBLE_POINTS = 201
 def path_rows(problem, path, coefficients, tip_path=None):
     """For an optimiser's NLP (``planning.optimisation.frozen_rows``): s (M,) -> the dynamic
     limits' rows at those points of ``path``, or None without dynamic limits. ``Infeasible``
-    first (as ``load_stretch``) when gravity and soil alone break a limit on the path."""
+    first (as ``law_stretch``) when gravity and soil alone break a limit on the path."""
     limits = load_limits(problem)
     if not limits:
         return None

@@ -72,14 +72,10 @@ def _rows(problem, path, s, c1, c2, factor: float = 1.0):
     return rows.a, rows.b, rows.bound * np.where(rows.bound > 0, factor, 1.0)
 
 
-def _phase_ranges(a, b, bound, s) -> np.ndarray:
-    """(6, M): the ranges [low, high] at points s (M,) with rows ``a u + b x <= bound`` (M, R)
-    of the acceleration a1 of a phase from rest through s (u = a1, x = 2 a1 s), of v^2 cruising
-    through s (u = 0, x = v^2) and of the deceleration a2 of a brake to rest at s = 1 through s
-    (u = -a2, x = 2 a2 (1 - s)), in that order, low before high (high < low: none; low >= 0:
-    they are rates and accelerations of a forward motion)."""
-    column = s[:, None]
-    k = np.stack([a + 2.0 * b * column, b, 2.0 * b * (1.0 - column) - a])      # (3, M, R)
+def _ranges(k: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """(2 P, M): for P phases, the range [low, high] of z with ``k z <= bound`` on every row,
+    ``k`` (P, M, R), ``bound`` (M, R); each phase's low before its high (high < low: none;
+    low >= 0: the variables are rates and accelerations of a forward motion)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         if np.all(bound > 0):        # the kinematic rows: only upper bounds (k > 0) bind
             high = np.fmin.reduce(bound / np.where(k > 0, k, 0.0), axis=2)   # k <= 0: inf
@@ -90,7 +86,16 @@ def _phase_ranges(a, b, bound, s) -> np.ndarray:
             low = np.max(np.where(k < 0, ratio, 0.0), axis=2)
             # gravity or soil alone break a row: no motion keeps it
             high = np.where(np.any((k == 0) & (bound < 0), axis=2), -np.inf, high)
-    return np.stack([low, high], axis=1).reshape(6, -1)
+    return np.stack([low, high], axis=1).reshape(2 * k.shape[0], -1)
+
+
+def _phase_ranges(a, b, bound, s) -> np.ndarray:
+    """(6, M): the ranges [low, high] (``_ranges``) at points s (M,) with rows ``a u + b x <=
+    bound`` (M, R) of the acceleration a1 of a phase from rest through s (u = a1, x = 2 a1 s),
+    of v^2 cruising through s (u = 0, x = v^2) and of the deceleration a2 of a brake to rest at
+    s = 1 through s (u = -a2, x = 2 a2 (1 - s)), in that order."""
+    column = s[:, None]
+    return _ranges(np.stack([a + 2.0 * b * column, b, 2.0 * b * (1.0 - column) - a]), bound)
 
 
 def _range_extremes(values: np.ndarray, points: np.ndarray, reduce, rows: np.ndarray,
@@ -227,7 +232,7 @@ def _fastest(problem: PlanProblem, path, tip_path=None) -> tuple[Segment, Trapez
 ROUND_OFF_ACCELERATION = 1e-9
 """A start path acceleration below this times s'^2 is a cruise (a previous plan's samples carry
 round-off of ~1e-16)."""
-MOVING_TIGHTENING = (1e-9, 1e-6, 1e-4, 1e-3, 1e-2, 3e-2, 1e-1)
+MOVING_TIGHTENING = (1e-6, 1e-4, 1e-3, 1e-2, 3e-2, 1e-1)
 """Relative tightenings of the limits in the moving-start search, tried in turn until the exact
 peaks of its trapezoid are within the limits (a grid search can cross them between points)."""
 
@@ -300,8 +305,8 @@ def _moving_bounds(problem, path, s, c1, c2, v0: float, a1: float, factor: float
     x = v0 * v0 + 2.0 * a1 * s
     moves = (x > 0) | ((x == 0) & (a1 > 0))    # at rest only where it starts accelerating
     first = moves & np.all(a * a1 + b * x[:, None] <= bound, axis=1)
-    ranges = _phase_ranges(a, b, bound, s)
-    return first, (ranges[2], ranges[3]), (ranges[4], ranges[5])
+    ranges = _ranges(np.stack([b, 2.0 * b * (1.0 - s[:, None]) - a]), bound)
+    return first, (ranges[0], ranges[1]), (ranges[2], ranges[3])
 
 
 def _moving_search(problem, path, full, v0: float, a1: float, factor: float):

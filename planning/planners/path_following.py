@@ -198,15 +198,16 @@ def unit_motion(path: JointPathOfS, law) -> PlanMotion:
 def law_stretch(problem: PlanProblem, path: JointPathOfS, law, tip_path=None,
                 floor: float | None = 0.0) -> float:
     """The shortest duration (s) of ``law``'s shape along ``path`` under the dynamic limits (0
-    without them), exact: the least stretch of its motion at 1 s (``load_limits.motion_stretch``
-    at ``STRETCH_POINTS`` times, every local maximum that could reach ``floor`` (s, the
-    duration the caller compares it with) refined between them). ``Infeasible`` naming the
-    cylinder, the point and the forces when gravity and soil alone break a limit."""
+    without them), exact: the least stretch of the law at 1 s under the rows at its points
+    (``load_limits.law_stretch``), at ``STRETCH_POINTS`` times and both sides of its switches,
+    every local maximum that could reach ``floor`` (s, the duration the caller compares it
+    with) refined between them. ``Infeasible`` naming the cylinder, the point and the forces
+    when gravity and soil alone break a limit."""
     if not load_limits(problem):
         return 0.0
-    from planning.planners.load_limits import motion_stretch
-    return motion_stretch(problem, unit_motion(path, law), dense_times(law, STRETCH_POINTS),
-                          tip_path, floor)
+    from planning.planners.load_limits import law_stretch as stretch
+    return stretch(problem, path, law, full_coefficients(problem.machine, path),
+                   dense_times(law, STRETCH_POINTS), tip_path, floor)
 
 
 def law_peaks(problem: PlanProblem, path: JointPathOfS, law, floor=None, points=None,

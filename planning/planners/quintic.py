@@ -31,7 +31,6 @@ from planning.paths.joint_paths import check_joint_waypoints, checked_tip_follow
 from planning.planners.boundary import check_boundary_state, path_rates, shortest_by_root
 from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.load_limits import motion_force_peaks, motion_reason, motion_stretch
-from planning.planners.load_limits import load_stretch
 from planning.planners.path_following import GRID_MARGIN
 from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.path_following import (Segment, dense_times, law_stretch,
@@ -317,7 +316,7 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
     load included: ``plan_segments`` would stretch a segment that breaks them, and a moving
     law cannot be stretched), within the plan's budget (``deadline``, perf_counter s).
     ``exact``: filled with the exact unit peaks of the moving laws checked, by duration (s), for
-    the plan to reuse; ``stretches`` likewise with their ``load_stretch``."""
+    the plan to reuse; ``stretches`` likewise with their exact ``law_stretch``."""
     if start == (0.0, 0.0) and end == (0.0, 0.0):
         return shortest_by_scaling(unit_peaks(problem, path, QuinticLaw()), problem.limits,
                                    PATH_MARGIN)
@@ -352,10 +351,8 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
         if duration not in found:
             _within_budget(problem, deadline)
             law = MovingQuinticLaw(duration, start, end)
-            found[duration] = (law_stretch(problem, path, law, tip_path, duration) if exact
-                               else load_stretch(problem, path, law,
-                                                 path_coefficients(problem, path),
-                                                 dense_times(law), tip_path))
+            found[duration] = law_stretch(problem, path, law, tip_path,
+                                          duration if exact else None)
         return found[duration] * (1.0 + (MARGIN if exact else GRID_MARGIN)) / duration - 1.0
 
     # The search on the path's kept rod coefficients at a grid margin, then with the planned
