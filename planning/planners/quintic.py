@@ -358,9 +358,9 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
     # The search on the path's kept rod coefficients at a grid margin, then with the planned
     # load's limits (on the law's grid too) from its answer, longer: there the law's rod peaks
     # are not searched again (they fell below the limits as the duration grew; the exact check
-    # below catches a law whose peaks rise again); the exact peaks (dearest) once at the
-    # answer, and on from there only when they bind. Each by a root of the excess over the
-    # limits (Brent's method).
+    # below catches a law whose peaks rise again); the exact peaks and the exact dynamic
+    # stretch (dearest) once at the answer, and on from there only when they bind. Each by a
+    # root of the excess over the limits (Brent's method).
     what = "this moving start or end along the path"
     longest = MAX_DURATION
     shortest = shortest_by_root(kinematic, longest, what, problem.duration, guess=from_rest)
@@ -369,11 +369,15 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
             lambda duration: max(kinematic(duration, peaks=duration < shortest),
                                  dynamic(duration)),
             longest, what, problem.duration, guess=shortest)
-    if kinematic(shortest, exact=True) <= 0.0 and dynamic(shortest, exact=True) <= 0.0:
-        return shortest
-    return shortest_by_root(lambda duration: max(kinematic(duration, exact=True),
-                                                 dynamic(duration, exact=True)),
-                            longest, what, problem.duration, guess=shortest)
+    for exact in (False, True):     # the dynamic limits exact once the grid's answer breaks them
+        if kinematic(shortest, exact=True) <= 0.0 and dynamic(shortest, exact=exact) <= 0.0:
+            if exact or dynamic(shortest, exact=True) <= 0.0:
+                return shortest
+            continue
+        shortest = shortest_by_root(
+            lambda duration: max(kinematic(duration, exact=True), dynamic(duration, exact)),
+            longest, what, problem.duration, guess=shortest)
+    return shortest
 
 
 def _grid_peaks(problem: PlanProblem, path, law) -> CylinderPeaks:
