@@ -205,8 +205,7 @@ def _refuse_too_short(problem: PlanProblem, segments) -> None:
         duration = seg.shortest * squeeze
         rate, acceleration, jerk, reason = _ratios(seg.peaks.scaled(duration), problem.limits)
         worst = max(worst, (max(rate, math.sqrt(acceleration), jerk ** (1 / 3)), reason))
-        dynamic = load_stretch(problem, seg.path, seg.law, path_coefficients(problem, seg.path),
-                               dense_times(seg.law), seg.tip_path) / duration
+        dynamic = law_stretch(problem, seg.path, seg.law, seg.tip_path, duration) / duration
         if dynamic > worst[0]:
             worst = (dynamic, f"the planned load's cylinder force or valve capacity needs "
                               f"{dynamic:.4f} x that segment's {duration:.4f} s")
