@@ -134,7 +134,7 @@ class FrozenRows:
         keep = np.ones((n, values.shape[2]))
         floor = np.broadcast_to(floor, keep.shape)
         if self.anchors:
-            extra, near, share, which = self._anchored(s, at_anchors)
+            extra, near, share, which = self._anchored(s, u, x, at_anchors)
             values = np.concatenate([values, extra], axis=2)
             nearness = np.concatenate([nearness, near], axis=1)
             keep = np.concatenate([keep, share], axis=1)
@@ -174,14 +174,16 @@ class FrozenRows:
 
         return np.stack([a[0], b[0], bound[0], slope(a), slope(b), slope(bound)])
 
-    def _anchored(self, s, rows):
+    def _anchored(self, s, u, x, rows):
         """The anchors' rows (``rows``: ``_linearised`` at their s, (6, A, R)) as extra rows of
         the two points around each anchor, as they are at the anchor's s (no slope: held at the
         points on both sides, the row holds at the anchor wherever the motion's (u, x) there lies
         between the points'; a slope taken at a row's kink, where a breach between points sits,
-        would not): (values (6, P, K), nearness (P, K), keep (P, K), anchor of each column (K,)
-        per point...), K the most anchors around one point. An anchor's row is always nearer
-        than the point's own (it was breached); a missing one is never chosen."""
+        would not): (values (6, P, K), nearness (P, K), keep (P, K), the anchor of each
+        (P, K)), K the most anchors around one point. Up to ``count - 1`` anchors per point, the
+        nearest at its (u, x), are chosen before the point's own rows (they were breached), so
+        that its nearest own row stays held; any others compete with the own rows by nearness;
+        a missing one is never chosen."""
         rows = rows[:, np.arange(len(self.anchors)), [anchor.row for anchor in self.anchors]]
         order = np.argsort(s, kind="stable")
         after = np.clip(np.searchsorted(s[order], [anchor.s for anchor in self.anchors]),
@@ -198,9 +200,11 @@ class FrozenRows:
         keep = np.ones((s.size, width))
         which = np.zeros((s.size, width), dtype=int)
         for point, items in enumerate(around):
+            distance = rows[0, items] * u[point] + rows[1, items] * x[point] - rows[2, items]
+            first = set(np.argsort(-distance, kind="stable")[:max(self.count - 1, 1)].tolist())
             for column, k in enumerate(items):
                 values[:3, point, column] = rows[:3, k]
-                nearness[point, column] = np.inf
+                nearness[point, column] = np.inf if column in first else distance[column]
                 keep[point, column] = self.anchors[k].keep
                 which[point, column] = k
         return values, nearness, keep, which
