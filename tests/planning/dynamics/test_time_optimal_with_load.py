@@ -216,7 +216,7 @@ def test_jerk_limited_on_the_shallower_cut_with_a_full_bucket_in_soil_i_settles(
     points stepped over. Lowering the bounds of the two points around the breach did not follow
     the points as they moved: the passes did not settle and the dense re-check stretched the
     plan 1.19x (2.004 s, +33.6 % over the optimum; 1.868 s, +24.5 %, before the rows' scale
-    changed). With the breached row anchored at the notch it plans 1.614 s (+7.6 %): within
+    changed). With the breached row anchored at the notch it plans 1.613 s (+7.6 %): within
     10 % of the phase-plane optimum, within every limit by the oracles."""
     _check_against_the_optimum(machine, "digging 0.3 m, 450 kg, soil I", "jerk_limited", 1.10)
 
