@@ -99,10 +99,10 @@ def boundary_state(request: PlanRequest, machine: Machine, path) -> BoundaryStat
                 *(None if rod is None else rod.as_list() for rod in rods))
         rates += [velocity, acceleration]
     given = "start_jerk" in request.model_fields_set     # else free at the start
-    acceleration_given = bool({"start_acceleration", "start_rod_acceleration"}
-                              & request.model_fields_set)
+    stated = [bool({f"{end}_acceleration", f"{end}_rod_acceleration"} & request.model_fields_set)
+              for end in ("start", "end")]
     return BoundaryState(*rates, np.array(request.start_jerk.as_list()) if given else None,
-                         start_acceleration_given=acceleration_given)
+                         start_acceleration_given=stated[0], end_acceleration_given=stated[1])
 
 
 def plan_problem(request: PlanRequest, machine: Machine, settings: ApplicationSettings,

@@ -126,16 +126,23 @@ def forwards_from_rest(sdd: float, acceleration) -> None:
 def path_rates(path, s: float, velocity, acceleration, jerk=None,
                end: str = "start") -> tuple[float, float, float]:
     """(s', s'', s''') at ``s`` of ``path`` (``derivatives(s)``) for the joint velocity (rad/s),
-    acceleration (rad/s^2) and jerk (rad/s^3, None: 0); ``end`` names the fields (``start`` or
-    ``end``). A path followed forwards: s' < 0 is refused too."""
+    acceleration (rad/s^2; None: not stated, s'' = 0) and jerk (rad/s^3, None: 0); ``end``
+    names the fields (``start`` or ``end``). A path followed forwards: s' < 0 is refused too.
+
+    An unstated acceleration is s'' = 0 rather than the joint acceleration 0: along a curved
+    path a moving state's joint acceleration is q_ss s'^2 at least, so 0 would be refused."""
     q, q_s, q_ss, q_sss = (a[0] for a in path.derivatives(np.array([float(s)])))
-    qd, qdd = np.asarray(velocity, dtype=float), np.asarray(acceleration, dtype=float)
+    qd = np.asarray(velocity, dtype=float)
     sd = rate_along(q_s, qd, f"{end}_velocity", "rad/s")
     if sd < 0.0:
         raise InvalidProblem(f"{end}_velocity points backwards along the path (s' = {sd:.6g} "
                              "1/s): a path is followed from its start to its end",
                              field=f"{end}_velocity", value=qd.tolist(), limit=0.0)
-    sdd = rate_along(q_s, qdd - q_ss * sd**2, f"{end}_acceleration", "rad/s^2")
+    if acceleration is None:
+        sdd = 0.0
+    else:
+        qdd = np.asarray(acceleration, dtype=float)
+        sdd = rate_along(q_s, qdd - q_ss * sd**2, f"{end}_acceleration", "rad/s^2")
     if jerk is None:
         return sd, sdd, 0.0
     qddd = np.asarray(jerk, dtype=float)

@@ -112,8 +112,9 @@ def _boundaries(problem: PlanProblem, paths) -> list:
     from planning.optimisation.jerk_limited import Boundary
 
     b = problem.boundary
-    start = path_rates(paths[0][0], 0.0, b.start_velocity, b.start_acceleration, b.start_jerk)
-    end = path_rates(paths[-1][0], 1.0, b.end_velocity, b.end_acceleration, end="end")
+    start = path_rates(paths[0][0], 0.0, b.start_velocity, b.stated_acceleration("start"),
+                       b.start_jerk)
+    end = path_rates(paths[-1][0], 1.0, b.end_velocity, b.stated_acceleration("end"), end="end")
     held = b.start_jerk is not None     # not given: free at the start, as at any knot
     out = []
     for i in range(len(paths)):

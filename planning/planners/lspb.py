@@ -415,7 +415,8 @@ def plan(problem: PlanProblem) -> PlanResult:
     segments, rates = [], []
     for k, (path, tip_path) in enumerate(paths):
         if moving and k == 0:
-            rate, acceleration, _ = path_rates(path, 0.0, b.start_velocity, b.start_acceleration)
+            rate, acceleration, _ = path_rates(path, 0.0, b.start_velocity,
+                                               b.stated_acceleration("start"))
             if abs(acceleration) <= ROUND_OFF_ACCELERATION * rate * rate:
                 acceleration = 0.0          # a cruising state, printed with round-off
             if rate == 0.0:

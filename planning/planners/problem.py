@@ -110,8 +110,10 @@ class BoundaryState:
     """Joint velocity (rad/s) and acceleration (rad/s^2) at the path's start and end, and the
     joint jerk (rad/s^3) at the start (``jerk_limited`` only), (3,) each. ``start_jerk`` None:
     not given, free (the jerk may jump at the start, as at any knot of a time law); given, it
-    is held. ``start_acceleration_given``: the request stated the start acceleration (zero
-    included), so a method that otherwise chooses it from a moving start (TOPP-RA) holds it."""
+    is held. ``start_acceleration_given`` / ``end_acceleration_given``: the request stated
+    that acceleration (zero included), so a method that otherwise chooses it from a moving
+    start (TOPP-RA) holds it, and along a curved path an unstated one is s'' = 0 there (not the
+    joint acceleration 0, which a curved path cannot have while it moves: ``stated``)."""
 
     start_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     start_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -119,6 +121,16 @@ class BoundaryState:
     end_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
     start_jerk: np.ndarray | None = None
     start_acceleration_given: bool = False
+    end_acceleration_given: bool = False
+
+    def stated_acceleration(self, end: str) -> np.ndarray | None:
+        """The joint acceleration (rad/s^2) at ``end`` (``start`` or ``end``), or None when it is
+        unstated from a moving state: zero and not given (a non-zero one is always stated)."""
+        acceleration = getattr(self, f"{end}_acceleration")
+        if (getattr(self, f"{end}_acceleration_given") or np.any(acceleration)
+                or not np.any(getattr(self, f"{end}_velocity"))):
+            return acceleration
+        return None
 
     @property
     def at_rest(self) -> bool:

@@ -266,8 +266,9 @@ def _plan_cartesian(problem: PlanProblem, deadline: float) -> PlanResult:
             segments.append(Segment(path, law, shortest_by_scaling(peaks, problem.limits,
                                                                    PATH_MARGIN), peaks, tip_path))
         return plan_segments(problem, NAME, segments)
-    start = path_rates(paths[0][0], 0.0, b.start_velocity, b.start_acceleration)[:2]
-    end = path_rates(paths[-1][0], 1.0, b.end_velocity, b.end_acceleration, end="end")[:2]
+    start = path_rates(paths[0][0], 0.0, b.start_velocity, b.stated_acceleration("start"))[:2]
+    end = path_rates(paths[-1][0], 1.0, b.end_velocity, b.stated_acceleration("end"),
+                     end="end")[:2]
     ends = [(start if i == 0 else (0.0, 0.0), end if i == len(paths) - 1 else (0.0, 0.0))
             for i in range(len(paths))]
     exact = [{} for _ in paths]     # each segment's exact unit peaks by duration, as searched

@@ -172,3 +172,34 @@ def test_toppra_holds_a_stated_zero_start_acceleration_from_a_moving_start(clien
     held = start_acceleration({"start_acceleration": {"boom": 0, "stick": 0, "bucket": 0}})
     assert np.abs(free).max() > 0.5
     assert np.abs(held).max() < 1e-3 * np.abs(free).max()
+
+
+@pytest.mark.parametrize("method", ["quintic", "lspb", "jerk_limited"])
+def test_a_moving_start_on_a_tip_line_without_an_acceleration_keeps_its_path_speed(client,
+                                                                                  machine,
+                                                                                  method):
+    """From a moving state on a levelling line with no start acceleration given, the plan starts
+    at s'' = 0 (the joint acceleration a curved joint path needs at that speed, not 0, which no
+    motion along the line has while it moves): the tooth tip, placed from the returned angles by
+    the tests' own pin geometry, starts along y = -1.1 at the requested velocity with no
+    acceleration. It was refused as an acceleration off the path the client never sent."""
+    h = 5e-4
+    velocity = {"boom": 0.33656742289879327, "stick": -1.1122694444299361,
+                "bucket": 0.7757020215311431}
+    body = {"method": method, "sample_time": h, "limits": {"dynamics": False},
+            "start_velocity": velocity,
+            "path": {"kind": "levelling", "start": [2.8351572609971174, -1.1], "end": [1.0, -1.1],
+                     "bucket_angle": -2.4435}}
+    answer = client.post("/plan", json=body)
+    assert answer.status_code == 200, answer.text
+    q = np.array([answer.json()["joints"][n]["angle"][:3] for n in ("boom", "stick", "bucket")]).T
+    tip = oracles.world_pins(machine, q)["tip"]
+    assert np.abs(tip[:, 1] + 1.1).max() < 1e-6
+    speed = (tip[1, 0] - tip[0, 0]) / h
+    acceleration = (tip[2, 0] - 2 * tip[1, 0] + tip[0, 0]) / h**2
+    qd = np.array([velocity[n] for n in ("boom", "stick", "bucket")])
+    eps = 1e-7      # the tip's own start speed, by differences of the geometry at q0 +- eps qd
+    ahead, behind = (oracles.world_pins(machine, q[:1] + sign * eps * qd)["tip"][0, 0]
+                     for sign in (1, -1))
+    assert speed == pytest.approx((ahead - behind) / (2 * eps), rel=2e-3)
+    assert abs(acceleration) < 0.05, acceleration   # |jerk| h, the joint-zero start gives ~1
