@@ -171,13 +171,19 @@ def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray, deadline: f
     def excess(duration: float, dense: bool = False) -> float:
         _within_budget(problem, deadline)
         spline = _spline(problem, fractions, duration)
-        if dense:
-            checked[duration] = _dense_check(problem, spline)
-            _peaks, ratio, _reason, range_error = checked[duration]
-        else:
-            _peaks, ratio, _reason, range_error = _dense_check(
-                problem, spline, SEARCH_POINTS_PER_SEGMENT, SEARCH_POINTS_PER_SEGMENT,
-                reason=False, exact=False)
+        try:
+            if dense:
+                checked[duration] = _dense_check(problem, spline)
+                _peaks, ratio, _reason, range_error = checked[duration]
+            else:
+                _peaks, ratio, _reason, range_error = _dense_check(
+                    problem, spline, SEARCH_POINTS_PER_SEGMENT, SEARCH_POINTS_PER_SEGMENT,
+                    reason=False, exact=False)
+        except Infeasible:
+            # gravity and soil alone break a limit at a pose this duration's spline visits:
+            # from a moving state the spline's shape changes with its duration, so another
+            # duration may avoid that pose (none does: ``shortest_by_root`` says so)
+            return 1.0
         if range_error is not None:
             return 1.0
         return ratio - (FEASIBLE_RATIO if dense else 1.0 - GRID_MARGIN)
@@ -221,13 +227,19 @@ def plan(problem: PlanProblem) -> PlanResult:
         shortest = _shortest_by_search(problem, fractions, deadline, checked)
         duration = problem.duration if problem.duration is not None else shortest
         spline = _spline(problem, fractions, duration)
-        peaks, ratio, reason, range_error = (checked.get(duration)
-                                             or _dense_check(problem, spline))
+        try:
+            peaks, ratio, reason, range_error = (checked.get(duration)
+                                                 or _dense_check(problem, spline))
+        except Infeasible as error:     # a pose only this duration's spline visits
+            ratio, reason, range_error = math.inf, error.message, None
         if range_error is not None:
             raise range_error
     if ratio > FEASIBLE_RATIO:
+        # from a moving state the spline's shape changes with its duration: a longer one may
+        # overshoot more, so a duration over the shortest can fail too
+        what = "is too short" if duration < shortest else "breaks a limit from this moving state"
         raise Infeasible(
-            f"duration {duration:.4f} s is too short: {reason}; the shortest feasible duration "
+            f"duration {duration:.4f} s {what}: {reason}; the shortest feasible duration "
             f"is {math.ceil(shortest * 1e4) / 1e4:.4f} s", field="duration", value=duration,
             limit=shortest)
 

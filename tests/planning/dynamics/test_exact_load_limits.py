@@ -101,3 +101,40 @@ def test_a_path_following_grid_that_misses_the_force_peak_lets_no_plan_over_the_
         grid = motion_stretch(problem, path_following.unit_motion(piece.path, piece.law),
                               path_following.dense_times(piece.law, 4), floor=None)
         assert grid < result.duration * (1.0 - 1e-2), (grid, result.duration)
+
+
+def test_a_moving_start_quintic_is_not_refused_for_a_pose_only_a_trial_duration_visits(machine):
+    """From a moving state the quintic's spline changes shape with its duration, and trial
+    durations of its search overshoot to poses where gravity alone breaks the boom's relief
+    force. Such a trial fails; it does not end the search: the plan (a case of the attack, with
+    tightened limits) is found, and by RNEA on the URDF its forces keep well within the limit,
+    so its duration is the kinematic one. It was refused, "no speed makes this path feasible",
+    at a pose the plan never visits."""
+    from application.convert import plan_problem
+    from application.schemas.plan import PlanRequest
+    from application.settings import ApplicationSettings
+
+    body = {"method": "quintic", "path": {"kind": "joint", "waypoints": [
+        [-0.8771660468839977, -1.9587368698325855, -2.2348493006622725],
+        [-0.7228038579927984, -2.0679299896732095, -2.2772207645884386],
+        [0.2977813759028465, -1.2919004113082506, -0.610621251161432],
+        [-1.2159479538120372, -1.7656600518812562, -0.352846425413218]]},
+        "limits": {"max_speed": {"boom": 0.10793365818797476, "stick": 0.18658143199962157,
+                                 "bucket": 0.28529601451495196},
+                   "max_acceleration": 0.8609786774169321,
+                   "max_pump_flow": 0.0006394879889933425},
+        "start_velocity": {"boom": 0.08775295966453676, "stick": -0.10087378419859512,
+                           "bucket": -0.06547189582389527},
+        "start_acceleration": {"boom": 0.029130324114216753, "stick": 0.023114226778998857,
+                               "bucket": 0.03839524357624402}}
+    settings = ApplicationSettings(plan_budget_s=60.0)
+
+    def planned(dynamics: bool):
+        request = PlanRequest.model_validate({**body, "limits": {**body["limits"],
+                                                                 "dynamics": dynamics}})
+        return plan(plan_problem(request, machine, settings), "quintic")
+
+    loaded, kinematic = planned(True), planned(False)
+    peak = _force_ratio_peak(machine, urdf_model(machine, 0.0), loaded.motion)
+    assert peak < 0.6, peak
+    assert loaded.motion.duration == pytest.approx(kinematic.motion.duration, rel=1e-6)
