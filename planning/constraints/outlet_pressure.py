@@ -9,8 +9,13 @@ reaches it below a load L_free (the orifices alone split the pressures by the ar
 stay below), every speed at or above L_zero, and in between only a rod faster than w(L)
 (``hydraulics.outlet_limited_speed``: the valve's leakage carries part of a slow rod's flow).
 ``w(L)^2`` is convex and falling there, so a tangent to it lies under it: at each point of the
-path the plan keeps ``v^2 <= g0 + m (L - L0)``, the tangent at the point's load at rest L0 (at
-least the load where ``w`` is the rod speed limit), and ``L <= L_zero``. With L bounded by
+path the plan keeps ``v^2 <= g0 + m (L - L0)``, the tangent at the point's load at rest L0, and
+``L <= L_zero``. Every tangent is safe; the best is the one at the load where ``w`` is the
+fastest the rod can move at that point, ``v_reach = |c1| s'_max`` (s'_max: the path speed the
+rod speed limits allow there): for every speed up to it, that tangent allows more load than
+one at a smaller load. So L0 is at least that load; where the rod barely moves (it reverses)
+it is close to L_zero, and the load its inertia adds is not cut off at the rod speed limit's
+tangent. With L bounded by
 ``cylinder_force.force_bounds`` from the tightening side both rows are linear in (u, x). A rod
 at rest along the path (c1 = 0) has neither.
 """
@@ -30,6 +35,10 @@ PRESSURE_MARGIN = 0.97
 (17.07 MPa on the Boreks: the rest absorbs the controller's transients)."""
 SLOPE_STEP = 10.0
 """N: the central difference step of the tangent's slope (w^2 varies over kN)."""
+TABLE_POINTS = 257
+"""Loads at which ``w`` is tabulated per rod and direction, from where it is the rod speed limit
+to where it is 0, to find the load where it is a point's ``v_reach`` by linear interpolation
+(continuous along the path; its error only moves the tangent point, and every tangent is safe)."""
 
 
 class OutletPressure:
@@ -47,17 +56,49 @@ class OutletPressure:
                                          tuple(circuit.annulus_area), self.pressure, extending,
                                          tuple(float(v) for v in vmax))
             self.zero[extending], self.fast[extending] = np.array(zero), np.array(fast)
+        self.table = {extending: self._table(extending) for extending in (True, False)}
+
+    def _table(self, extending: bool):
+        """(loads, w) (K, 3) each, from the load where w is the rod speed limit to where it is
+        0 (w falling), or None without finite rod speed limits."""
+        fast, zero = self.fast[extending], self.zero[extending]
+        if self.limits is None or not np.all(np.isfinite(fast) & np.isfinite(zero)):
+            return None
+        loads = fast + np.linspace(0.0, 1.0, TABLE_POINTS)[:, None] * (zero - fast)
+        speeds = self.circuit.outlet_speed(np.full(loads.shape, extending),
+                                           -loads if extending else loads, self.pressure)
+        return loads, np.minimum.accumulate(speeds, axis=0)   # falling, round-off aside
+
+    def _reach_load(self, extending: np.ndarray, c1: np.ndarray) -> np.ndarray:
+        """(M, 3) the load (N) at which w is the fastest the rod can move at each point,
+        ``|c1| s'_max`` (m/s), for each rod in its direction (interpolated in the table)."""
+        lowest = self._critical(extending, self.fast)
+        if self.table[True] is None or self.table[False] is None:
+            return lowest
+        vmax = np.where(extending, self.limits.max_extend_speed, self.limits.max_retract_speed)
+        magnitude = np.abs(c1)
+        with np.errstate(divide="ignore"):
+            path_speed = np.min(np.where(magnitude > 0, vmax / magnitude, np.inf), axis=1,
+                                keepdims=True)
+        # a point where no rod moves (path_speed inf) has no rod to reach anything
+        reach = np.minimum(magnitude * np.where(np.isfinite(path_speed), path_speed, 0.0), vmax)
+        out = lowest.copy()
+        for way in (True, False):
+            loads, speeds = self.table[way]
+            for j in range(3):
+                rows = extending[:, j] == way
+                out[rows, j] = np.interp(-reach[rows, j], -speeds[:, j], loads[:, j])
+        return out
 
     def _critical(self, extending: np.ndarray, loads: dict) -> np.ndarray:
         """``loads[direction]`` (3,) picked per rod by ``extending`` (bool, (M, 3))."""
         return np.where(extending, loads[True], loads[False])
 
-    def _tangent(self, extending: np.ndarray, load_at_rest: np.ndarray):
-        """(g0, m, L0, valid) of the tangent to w^2 at the points' loads, (M, 3) each, for each
-        rod in its direction (``extending``, bool (M, 3)); not valid where w is infinite there
-        (w then drops straight to 0: the force row holds it)."""
-        l0 = np.clip(load_at_rest, self._critical(extending, self.fast),
-                     self._critical(extending, self.zero))
+    def _tangent(self, extending: np.ndarray, load_at_rest: np.ndarray, lowest: np.ndarray):
+        """(g0, m, L0, valid) of the tangent to w^2 at the points' loads, at least ``lowest``,
+        (M, 3) each, for each rod in its direction (``extending``, bool (M, 3)); not valid
+        where w is infinite there (w then drops straight to 0: the force row holds it)."""
+        l0 = np.clip(load_at_rest, lowest, self._critical(extending, self.zero))
         loads = np.stack([l0, l0 + SLOPE_STEP, l0 - SLOPE_STEP])
         force = np.where(extending, -loads, loads)
         g0, up, down = self.circuit.outlet_speed(extending, force, self.pressure) ** 2
@@ -73,7 +114,8 @@ class OutletPressure:
         retracting, extending = points.c1 < 0, points.c1 > 0
         # the load against the motion at rest, from the tightening side: retracting L = F <=
         # upper, extending L = -F <= -lower; one tangent per rod, in its direction
-        g, m, l0, valid = self._tangent(extending, np.where(extending, -lower.c, upper.c))
+        g, m, l0, valid = self._tangent(extending, np.where(extending, -lower.c, upper.c),
+                                        self._reach_load(extending, points.c1))
         c1sq = points.c1**2
         retracting_row, extending_row = retracting & valid, extending & valid
         speed_a = np.where(retracting_row, -m * upper.a,

@@ -33,20 +33,21 @@ def outlet_speed(cyl, params, load, retracting):
     return np.inf if split < p_out else 0.0
 
 
-def _last_true(holds, low, high):
+def _last_true(holds, low, high, steps=100):
     """The largest load in [low, high] where ``holds`` (true below some load, false above)."""
     if holds(high):
         return high
-    for _ in range(100):
+    for _ in range(steps):
         middle = 0.5 * (low + high)
         low, high = (middle, high) if holds(middle) else (low, middle)
     return low
 
 
-def outlet_rows(cyl, params, vmax, retracting, bound, moving):
+def outlet_rows(cyl, params, vmax, retracting, bound, moving, reach=None):
     """The two outlet rows of the constraint's docstring at the points where ``moving``:
     load <= L_zero, and v^2 <= g0 + m (load - L0), the tangent to w^2 at the load at rest L0
-    clipped to [load at v_max, L_zero]; ``bound`` the (a, b, c) of the load's upper bound,
+    clipped to [load at ``reach``, L_zero], ``reach`` (M,) the fastest the rod can move at each
+    point (m/s; None: v_max everywhere); ``bound`` the (a, b, c) of the load's upper bound,
     (M,) each. Returns two lists of (a, b, rest, speed weight) per point."""
     def w2(load):
         return outlet_speed(cyl, params, load, retracting) ** 2
@@ -57,7 +58,11 @@ def outlet_rows(cyl, params, vmax, retracting, bound, moving):
     a, b, c = bound
     force_rows, speed_rows = [], []
     for k in range(a.size):
-        l0 = min(max(c[k], fast), zero)
+        lowest = fast
+        if reach is not None and moving[k] and reach[k] < vmax:
+            lowest = _last_true(lambda load, r=reach[k]: w2(load) >= r * r, fast, zero,
+                                steps=50)
+        l0 = min(max(c[k], lowest), zero)
         g0 = w2(l0)
         if not moving[k]:
             force_rows.append((0.0, 0.0, 1.0, 0.0))

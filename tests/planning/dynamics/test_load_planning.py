@@ -94,10 +94,11 @@ def test_every_plan_keeps_its_forces_and_valves_within_limits_on_a_dense_grid(
         assert path == "joint" and LOADS[load].soil is not None, error
         assert error.field == "load" and error.value > error.limit
         return
-    dense = plan(dataclasses.replace(problem, duration=result.duration,
-                                     sample_time=problem.sample_time / 20, max_samples=10**7),
-                 method)
-    motion = rod_motion(machine, problem.load, dense.joints.q, dense.joints.qd, dense.joints.qdd)
+    # the motion returned, 20 times denser than its samples (not a plan made again: at a given
+    # duration an optimiser may find another local optimum)
+    t = np.linspace(0.0, result.duration, 20 * result.joints.t.size + 1)
+    q, qd, qdd = result.motion.at(t)[:3]
+    motion = rod_motion(machine, problem.load, q, qd, qdd)
     peaks = ForcePeaks.of(machine, motion)
     assert np.all(peaks.peak_force_ratio <= FORCE_MARGIN * (1 + 1e-4)), peaks.peak_force_ratio
     assert np.all(peaks.peak_valve_ratio <= VALVE_MARGIN * (1 + 1e-4)), peaks.peak_valve_ratio

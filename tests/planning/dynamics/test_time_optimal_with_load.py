@@ -74,6 +74,13 @@ def _rows(machine, tip_path, payload, soil):
     params = HydraulicParameters.from_machine(machine)
     cylinders = machine_cylinders(machine)
     limits = RodLimits.of(machine)
+    # the fastest each rod can move at each point: its share of the path speed the rod speed
+    # limits allow there (the outlet row's tangent point)
+    speed_limits = np.where(c1 >= 0, limits.max_extend_speed, limits.max_retract_speed)
+    with np.errstate(divide="ignore"):
+        path_speed = np.min(np.where(c1 != 0, speed_limits / np.abs(c1), np.inf), axis=1)
+    reach = np.minimum(np.abs(c1) * np.where(np.isfinite(path_speed), path_speed, 0.0)[:, None],
+                       speed_limits)
     rows = []
     for j, cyl in enumerate(cylinders):
         ext = c1[:, j] >= 0
@@ -111,7 +118,7 @@ def _rows(machine, tip_path, payload, soil):
         for retracting, moving, load in ((True, moving_down, up),
                                          (False, moving_up, tuple(-v for v in down))):
             vmax = limits.max_retract_speed[j] if retracting else limits.max_extend_speed[j]
-            for found in outlet_rows(cyl, params, vmax, retracting, load, moving):
+            for found in outlet_rows(cyl, params, vmax, retracting, load, moving, reach[:, j]):
                 ra, rb, rest, weight = (np.array(v) for v in zip(*found))
                 rows.append((np.where(moving, ra, 0.0),
                              np.where(moving, rb + weight * c1[:, j]**2, 0.0),
