@@ -418,7 +418,10 @@ class CylinderSummary(Schema):
                                                 "direction the force acts, -.")
     peak_valve_ratio: float = Field(description="Largest rod speed over the speed the fully "
                                                 "open valve passes against that force, - "
-                                                "(plans keep it at most 0.9 with dynamics on).")
+                                                "(plans keep it at most 0.9 with dynamics on; "
+                                                "where the open valve cannot move the rod at "
+                                                "all, the force over the force at which its "
+                                                "speed falls to 0, at least 1).")
     peak_outlet_ratio: float = Field(description="Largest rod speed over the steady speed at "
                                                  "which its outlet chamber reaches 0.97 x the "
                                                  "port relief against that force (a load "
@@ -427,7 +430,8 @@ class CylinderSummary(Schema):
                                                  "with dynamics on; 0 where no speed reaches "
                                                  "it).")
     peak_jerk: Optional[float] = Field(
-        None, description="Largest |rod jerk| on a dense grid, m/s^3: `jerk_limited` plans "
+        None, description="Largest |rod jerk| of the motion returned (found exactly), m/s^3: "
+                          "`jerk_limited` plans "
                           "(null for methods that do not bound it).")
     max_jerk: float = Field(description="Rod jerk limit, m/s^3 (bounded by `jerk_limited`).")
 

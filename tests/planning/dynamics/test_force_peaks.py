@@ -66,3 +66,31 @@ def test_force_peaks_are_the_motions_and_never_below_a_sample(machine, method, p
     for column in range(3):
         assert peaks.peak_force[column] == pytest.approx(
             _peak(machine, model, result.motion, column), rel=1e-6)
+
+
+def test_a_valve_that_cannot_move_the_rod_has_a_finite_ratio_over_one(machine):
+    """A plan made without dynamic limits whose boom needs 11 x its relief force: the open
+    valve cannot move that rod at all (its speed is 0), and the summary says so with the force
+    over the force at which the open valve's speed falls to 0 (found here from the simulator's
+    valve law by root search): at least 1 and finite. It was 1.8e308 (numpy's largest float)."""
+    from scipy.optimize import brentq
+
+    from planning.planners.problem import JointPath
+    from planning.simulation.hydraulics import HydraulicParameters, open_valve_speed_squared
+    from planning.simulation.soil import SOILS
+
+    problem = PlanProblem(machine, JointPath(np.array([
+        [-0.6532595844568877, -1.6439409963706022, 0.5382849458048393],
+        [0.6965430211231729, -1.1691300462890144, -0.831052635944534]])), RodLimits.of(machine),
+        load=Load(450.0, SOILS["II"]), dynamic_limits=False)
+    result = plan(problem, "toppra")
+    peaks = result.force_peaks
+    params = HydraulicParameters.from_machine(machine)
+    boom = machine_cylinders(machine)[0]
+    force = result.forces[:, 0]
+    k = int(np.argmax(np.abs(force)))
+    extending = result.cylinders.velocity[k, 0] >= 0
+    zero = brentq(lambda f: open_valve_speed_squared(boom, params, f, extending),
+                  0.0, 1e7 if extending else -1e7)
+    assert 1.0 <= peaks.peak_valve_ratio[0] < 1e3
+    assert peaks.peak_valve_ratio[0] >= 0.999 * force[k] / zero
