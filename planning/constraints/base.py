@@ -37,6 +37,11 @@ class PathPoints:
     known: list = field(default_factory=list, compare=False, repr=False)
     """What the limits derive from these points, kept while they live (``(key, value)``: the
     force bounds every dynamic limit's rows start from, ``cylinder_force.force_bounds``)."""
+    tangent_at_speed_limit: bool = False
+    """The outlet rows' tangent at the load where the outlet speed is the rod speed limit, not
+    the point's reachable speed's (``outlet_pressure``): what an NLP's frozen rows take, as
+    safe and smoother along the path (the reachable speed's load moves sharply where the rod
+    that limits the path speed changes, which the rows frozen at an NLP's nodes do not follow)."""
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,8 @@ fastest the rod can move at that point, ``v_reach = |c1| s'_max`` (s'_max: the p
 rod speed limits allow there): for every speed up to it, that tangent allows more load than
 one at a smaller load. So L0 is at least that load; where the rod barely moves (it reverses)
 it is close to L_zero, and the load its inertia adds is not cut off at the rod speed limit's
-tangent. With L bounded by
+tangent. An optimiser's frozen rows keep the tangent at the rod speed limit's load
+(``PathPoints.tangent_at_speed_limit``); its dense re-check takes the reachable speed's. With L bounded by
 ``cylinder_force.force_bounds`` from the tightening side both rows are linear in (u, x). A rod
 at rest along the path (c1 = 0) has neither.
 """
@@ -69,11 +70,12 @@ class OutletPressure:
                                            -loads if extending else loads, self.pressure)
         return loads, np.minimum.accumulate(speeds, axis=0)   # falling, round-off aside
 
-    def _reach_load(self, extending: np.ndarray, c1: np.ndarray) -> np.ndarray:
+    def _reach_load(self, extending: np.ndarray, c1: np.ndarray,
+                    tangent_at_speed_limit: bool = False) -> np.ndarray:
         """(M, 3) the load (N) at which w is the fastest the rod can move at each point,
         ``|c1| s'_max`` (m/s), for each rod in its direction (interpolated in the table)."""
         lowest = self._critical(extending, self.fast)
-        if self.table[True] is None or self.table[False] is None:
+        if self.table[True] is None or self.table[False] is None or tangent_at_speed_limit:
             return lowest
         vmax = np.where(extending, self.limits.max_extend_speed, self.limits.max_retract_speed)
         magnitude = np.abs(c1)
@@ -115,7 +117,8 @@ class OutletPressure:
         # the load against the motion at rest, from the tightening side: retracting L = F <=
         # upper, extending L = -F <= -lower; one tangent per rod, in its direction
         g, m, l0, valid = self._tangent(extending, np.where(extending, -lower.c, upper.c),
-                                        self._reach_load(extending, points.c1))
+                                        self._reach_load(extending, points.c1,
+                                                         points.tangent_at_speed_limit))
         c1sq = points.c1**2
         retracting_row, extending_row = retracting & valid, extending & valid
         speed_a = np.where(retracting_row, -m * upper.a,

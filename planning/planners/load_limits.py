@@ -182,7 +182,8 @@ def path_rows(problem, path, coefficients, tip_path=None):
         return None
     check_feasible_at_some_speed(problem, path, coefficients,
                                  np.linspace(0.0, 1.0, FEASIBLE_POINTS), tip_path)
-    return lambda s: rows_at(limits, _points(problem, path, coefficients, s))
+    return lambda s: rows_at(limits, dataclasses.replace(_points(problem, path, coefficients, s),
+                                                         tangent_at_speed_limit=True))
 
 
 def held_at_rest(problem, q) -> bool:
@@ -202,8 +203,8 @@ def motion_rows(problem):
     limits = load_limits(problem)
     if not limits:
         return None
-    return lambda q, qd, qdd: rows_at(limits, motion_points(problem.machine, problem.load, q,
-                                                             qd, qdd))
+    return lambda q, qd, qdd: rows_at(limits, dataclasses.replace(
+        motion_points(problem.machine, problem.load, q, qd, qdd), tangent_at_speed_limit=True))
 
 
 def _infeasible_at_any_speed(problem, q, rows, where, tip_path=None) -> Infeasible:

@@ -46,8 +46,10 @@ def _model(machine, payload):
     return model
 
 
-def _rows(machine, tip_path, payload, soil):
-    """a u + b x <= bound at POINTS points, (M, R) each."""
+def _rows(machine, tip_path, payload, soil, tangent_at_speed_limit=False):
+    """a u + b x <= bound at POINTS points, (M, R) each; the outlet rows' tangent at the load
+    where the outlet speed is the fastest each rod can move at each point, or, with
+    ``tangent_at_speed_limit``, its speed limit (as the optimisers' frozen rows take it)."""
     s = np.linspace(0.0, 1.0, POINTS)
     q, qs, qss, _ = TipFollowingPath(machine, tip_path).derivatives(s, order=2)
     _, lever, second = cylinder_derivatives(machine, q)
@@ -118,7 +120,8 @@ def _rows(machine, tip_path, payload, soil):
         for retracting, moving, load in ((True, moving_down, up),
                                          (False, moving_up, tuple(-v for v in down))):
             vmax = limits.max_retract_speed[j] if retracting else limits.max_extend_speed[j]
-            for found in outlet_rows(cyl, params, vmax, retracting, load, moving, reach[:, j]):
+            for found in outlet_rows(cyl, params, vmax, retracting, load, moving,
+                                     None if tangent_at_speed_limit else reach[:, j]):
                 ra, rb, rest, weight = (np.array(v) for v in zip(*found))
                 rows.append((np.where(moving, ra, 0.0),
                              np.where(moving, rb + weight * c1[:, j]**2, 0.0),
@@ -182,11 +185,11 @@ CASES = {
 
 
 @functools.lru_cache(maxsize=None)
-def _optimum(machine, case: str) -> float:
-    """The phase-plane optimum (s) of one of ``CASES``, once per session."""
+def _optimum(machine, case: str, tangent_at_speed_limit: bool = False) -> float:
+    """The phase-plane optimum (s) of one of ``CASES``, once per session (``_rows``)."""
     tip_path, payload, soil = CASES[case]
     return phase_plane_duration(*_rows(machine, tip_path, payload,
-                                       SOILS[soil] if soil else None))
+                                       SOILS[soil] if soil else None, tangent_at_speed_limit))
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -237,8 +240,11 @@ def _check_against_the_optimum(machine, case: str, method: str, within: float) -
     problem = PlanProblem(machine, CartesianPath((tip_path,), "digging"), RodLimits.of(machine),
                           load=load, budget_s=120.0)
     result = plan(problem, method)
-    oracle = _optimum(machine, case)
-    assert oracle <= result.duration <= within * oracle, (result.duration, oracle)
+    # the NLP's rows take the outlet tangent at the rod speed limit's load: within ``within``
+    # of the optimum under those, never below the optimum under the planner's exact-tangent rows
+    oracle = _optimum(machine, case, tangent_at_speed_limit=True)
+    assert _optimum(machine, case) <= result.duration <= within * oracle, (result.duration,
+                                                                          oracle)
     dense = plan(dataclasses.replace(problem, sample_time=problem.sample_time / 20,
                                      max_samples=10**7), method)
     assert dense.duration == result.duration
