@@ -38,7 +38,7 @@ from planning.planners.path_following import (Segment, law_stretch, path_coeffic
 from planning.planners.problem import MAX_DURATION, CylinderPeaks, PlanProblem, PlanResult
 # TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
 # waypoints, each Cartesian segment's checked inverse kinematics)
-from planning.planners.time_optimal import checked_paths
+from planning.planners.time_optimal import checked_paths, fastest_start_rate, start_too_fast
 from planning.planners.sampling import rate_ratios, shortest_by_scaling, worst_peak
 
 NAME = "jerk_limited"
@@ -122,6 +122,22 @@ def _boundaries(problem: PlanProblem, paths) -> list:
         out.append(Boundary(start[:2] if first else (0.0, 0.0), end[:2] if last else (0.0, 0.0),
                             start[2] if first else 0.0, hold=held or not first))
     return out
+
+
+START_RATE_SLACK = 1e-2
+"""Relative slack over TOPP-RA's fastest start rate before a jerk-limited start is refused
+there: its controllable set is taken on a grid, and a start within the slack is Ipopt's to
+decide."""
+
+
+def _check_start_rate(problem: PlanProblem, paths, boundaries) -> None:
+    """``Infeasible`` naming ``start_velocity`` when the start path rate is over the fastest
+    one from which the first segment can be followed at all (``fastest_start_rate``: the
+    jerk-limited plan has every limit TOPP-RA has, and the jerk's besides)."""
+    rate = boundaries[0].start[0]
+    fastest = fastest_start_rate(problem, paths[0][0], boundaries[0].end[0])
+    if rate > fastest * (1.0 + START_RATE_SLACK):
+        raise start_too_fast(rate, fastest)
 
 
 def _start_jerk_not_held(problem: PlanProblem, why: str) -> Infeasible:
@@ -242,6 +258,8 @@ def plan(problem: PlanProblem) -> PlanResult:
     moving = not all(b.at_rest for b in boundaries)
     check_boundary_state(problem.machine, np.stack(end_poses(problem.machine, problem.path)),
                          problem.boundary, problem.limits, 1.0)
+    if boundaries[0].start[0] > 0.0:     # as fast a start as no motion can follow: refused
+        _check_start_rate(problem, paths, boundaries)     # before Ipopt wanders to its budget
     if not moving:      # refuse before any optimisation what no plan can do (Ipopt would wander)
         bound = _lower_bound(problem, paths)
         if bound > MAX_DURATION:

@@ -265,11 +265,32 @@ def _toppra_rates(grid, rows, sd_start: float, sd_end: float) -> np.ndarray:
                          field="end_velocity" if sd_end > 0 else "path")
     fastest = float(np.sqrt(max(controllable[0, 1], 0.0)))
     if sd_start > fastest * (1.0 + 1e-9) + 1e-12:
-        raise Infeasible(f"start_velocity is too fast for the rod limits: the path rate "
-                         f"{sd_start:.4g} 1/s at the start against at most {fastest:.4g} 1/s "
-                         "from which the rest of the path can be followed within them",
-                         field="start_velocity", value=sd_start, limit=fastest)
+        raise start_too_fast(sd_start, fastest)
     return np.sqrt(_forward_pass(grid, rows, controllable, sd_start**2))
+
+
+def start_too_fast(sd_start: float, fastest: float) -> Infeasible:
+    """The answer to a start path rate (1/s) over the ``fastest`` one the limits can follow."""
+    return Infeasible(f"start_velocity is too fast for the rod limits: the path rate "
+                      f"{sd_start:.4g} 1/s at the start against at most {fastest:.4g} 1/s "
+                      "from which the rest of the path can be followed within them",
+                      field="start_velocity", value=sd_start, limit=fastest)
+
+
+def fastest_start_rate(problem: PlanProblem, path, sd_end: float = 0.0) -> float:
+    """The fastest path rate s' (1/s) at the start of ``path`` from which the rest of it can be
+    followed to ``sd_end`` within the limits: TOPP-RA's controllable set at s = 0 on the path's
+    first grid (its backward pass alone), a bound no method's moving start can beat (0 when
+    no motion along the path keeps the limits)."""
+    grid = initial_grid(path)
+    rows = toppra_rows(held_problem(problem), path, _Coefficients(problem.machine, path, grid))
+    a, b, c, x_max = scaled_rows(rows)
+    controllable = controllable_sets(2.0 * np.diff(grid), a, b, c,
+                                     np.ascontiguousarray(x_max, dtype=float),
+                                     sd_end**2, sd_end**2)
+    if np.isnan(controllable).any():
+        return 0.0
+    return float(np.sqrt(max(controllable[0, 1], 0.0)))
 
 
 def _forward_pass(grid, rows, controllable, x_start: float) -> np.ndarray:

@@ -7,8 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from planning.errors import InvalidProblem
-
+from planning.errors import Infeasible, InvalidProblem
+from planning.paths.joint_paths import TipFollowingPath
 from planning.paths.tip_paths import LinePath, ParabolaPath
 from planning.planners import plan
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
@@ -344,3 +344,52 @@ def test_a_duration_under_the_shortest_is_refused_naming_the_shortest_and_a_brok
                 break
         else:
             pytest.fail(f"names no rod jerk or acceleration: {error.message}")
+
+
+def _fastest_start_rate_by_the_phase_plane(machine, tip_path, limits) -> float:
+    """The largest s' at the start of ``tip_path`` from which the path can be followed to rest
+    within the rod limits: the oracles' phase-plane integration (its backward pass refuses a
+    faster start), bisected on the start rate, at 5,001 points of the oracles' geometry."""
+    s = np.linspace(0.0, 1.0, 5001)
+    c1, c2 = oracles.rod_coefficients_by_differences(
+        lambda s: oracles.cylinder_lengths(machine, oracles.tip_inverse(machine,
+                                                                        *tip_path.pose(s))), s)
+
+    def followed(rate):
+        try:
+            oracles.time_optimal_duration(s, c1, c2, limits.max_acceleration,
+                                          limits.max_extend_speed, limits.max_retract_speed,
+                                          sd_start=rate)
+        except ValueError:
+            return False
+        return True
+
+    low, high = 0.0, 10.0
+    for _ in range(30):
+        low, high = ((low + high) / 2, high) if followed((low + high) / 2) else (low,
+                                                                               (low + high) / 2)
+    return low
+
+
+def test_a_start_too_fast_for_any_motion_is_refused_naming_start_velocity(machine):
+    """A moving start on a short levelling line faster than any motion can follow within the
+    rod limits (the phase plane's bound, by the oracles; within the rod speed limits at the
+    start itself: it is the braking that cannot be done): refused naming ``start_velocity``,
+    the fastest start rate as limit, before the NLP (which ran to its budget and answered
+    solver_failed); a start at half that rate plans."""
+    short = LinePath((3.5, -1.1), (3.3, -1.1), (-2.4435, -2.4435))
+    limits = RodLimits.of(machine)
+    fastest = _fastest_start_rate_by_the_phase_plane(machine, short, limits)
+    path = TipFollowingPath(machine, short)
+    tangent = path.derivatives(np.array([0.0]), order=2)[1][0]
+
+    def problem(rate):
+        return PlanProblem(machine, CartesianPath((short,), "levelling"), limits,
+                           boundary=BoundaryState(rate * tangent, np.zeros(3)),
+                           budget_s=60.0)
+
+    with pytest.raises(Infeasible) as refused:
+        plan(problem(1.1 * fastest), "jerk_limited")
+    assert refused.value.field == "start_velocity"
+    assert refused.value.limit == pytest.approx(fastest, rel=0.02)
+    assert plan(problem(0.5 * fastest), "jerk_limited").duration > 0
