@@ -202,8 +202,9 @@ space and in cylinder space (``start_velocity`` and ``start_rod_velocity``...). 
 def _what_a_method_refuses() -> dict:
     """JSON-schema fragment (a ``not`` of ``anyOf`` rules, for ``_refused``) of what a method
     alone refuses: ``min_jerk`` past ``MIN_JERK_WAYPOINTS`` joint (or cylinder) waypoints, and
-    boundary rates (README "Boundary fields by method"), each when one of its fields, in joint or
-    cylinder space, has a non-zero entry: ``lspb`` ends at rest; ``toppra``'s end acceleration is
+    a ``time_weight`` (``min_jerk``'s without a duration only), and boundary rates (README
+    "Boundary fields by method"), each when one of its fields, in joint or cylinder space, has
+    a non-zero entry: ``lspb`` ends at rest; ``toppra``'s end acceleration is
     whatever its limits give; ``min_jerk`` plans a Cartesian path (a scenario's presets are
     Cartesian paths) from rest to rest. (A rate is zero in joint space exactly when it is in
     cylinder space, but for an acceleration at a moving end: there the linkage's curvature makes
@@ -222,6 +223,7 @@ def _what_a_method_refuses() -> dict:
     joint_path = {"required": ["path"], "properties": {"path": {
         "type": "object", "required": ["kind"], "properties": {"kind": {"const": "joint"}}}}}
     every_rate = ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration")
+    weighted = {"required": ["time_weight"], "properties": {"time_weight": {"type": "number"}}}
     many_waypoints = {"required": ["path"], "properties": {"path": {
         "type": "object", "required": ["kind", "waypoints"],
         "properties": {"kind": {"enum": ["joint", "cylinders"]},
@@ -230,7 +232,10 @@ def _what_a_method_refuses() -> dict:
         {"allOf": [method("lspb"), non_zero("end_velocity", "end_acceleration")]},
         {"allOf": [method("toppra"), non_zero("end_acceleration")]},
         {"allOf": [method("min_jerk"), {"not": joint_path}, non_zero(*every_rate)]},
-        {"allOf": [method("min_jerk"), many_waypoints]}]}}
+        {"allOf": [method("min_jerk"), many_waypoints]},
+        {"allOf": [weighted, {"not": method("min_jerk")}]},
+        {"allOf": [weighted, {"required": ["duration"],
+                              "properties": {"duration": {"type": "number"}}}]}]}}
 
 
 WHAT_A_METHOD_REFUSES = _what_a_method_refuses()
@@ -298,7 +303,8 @@ class PlanRequest(Schema):
     time_weight: Optional[float] = Field(
         None, ge=1e-3, le=1e9,
         description="`min_jerk` without a duration: the weight on T in time_weight T + integral "
-                    "of squared jerk, rad^2/s^6 (default 1e4: near the fastest plan, smooth).")
+                    "of squared jerk, rad^2/s^6 (default 1e4: near the fastest plan, smooth). "
+                    "Refused (422 naming it) by the other methods and with a `duration`.")
 
     model_config = {
         "json_schema_extra": {**_refused(one_of_given("path", "scenario", exactly_one=False),

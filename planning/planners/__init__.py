@@ -26,11 +26,14 @@ PLANNERS: dict[str, Planner] = {
 
 JERK_BOUNDING = frozenset({jerk_limited.NAME})
 """Methods that bound rod jerk and take a start jerk; the others refuse both."""
+TIME_WEIGHTED = frozenset({min_jerk.NAME})
+"""Methods whose free duration trades a ``time_weight`` against the jerk; the others refuse it,
+and so do they with a ``duration`` given (no duration left to weigh)."""
 
 
 def plan(problem: PlanProblem, method: str) -> PlanResult:
     """Plan ``problem`` with the named method; ``InvalidProblem`` for an unknown name, and for a
-    jerk limit or start jerk given to a method that cannot honour them."""
+    jerk limit, start jerk or time weight given to a method that cannot honour them."""
     try:
         planner = PLANNERS[method]
     except KeyError:
@@ -38,6 +41,15 @@ def plan(problem: PlanProblem, method: str) -> PlanResult:
                              field="method", value=method, limit=sorted(PLANNERS)) from None
     if method not in JERK_BOUNDING:
         _refuse_jerk_inputs(problem, method)
+    if problem.time_weight is not None and (method not in TIME_WEIGHTED
+                                            or problem.duration is not None):
+        why = (f"method {method} does not trade time against jerk: time_weight needs method "
+               "min_jerk" if method not in TIME_WEIGHTED else
+               "time_weight weighs the duration of a free min_jerk plan; with a duration given "
+               "there is none to weigh")
+        raise InvalidProblem(why, field="time_weight", value=problem.time_weight,
+                             limit=sorted(TIME_WEIGHTED) if method not in TIME_WEIGHTED
+                             else "no duration")
     return planner(problem)
 
 

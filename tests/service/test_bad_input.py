@@ -174,3 +174,19 @@ def test_one_override_for_all_three_outside_its_range_names_the_range(client, li
                                        "limits": {limit: 1e-9}}).json()["error"]
     assert error["field"] == f"limits.{limit}" and error["value"] == 1e-9
     assert error["limit"] == [1e-6, 1e3] and error["details"][0]["limit"] == [1e-6, 1e3]
+
+
+@pytest.mark.parametrize("body", [
+    {"scenario": "paper-levelling", "method": "toppra", "time_weight": 1e6},
+    {"scenario": "paper-levelling", "method": "quintic", "time_weight": 1.0},
+    {"scenario": "paper-levelling", "method": "lspb", "time_weight": 1.0},
+    {"scenario": "paper-levelling", "method": "jerk_limited", "time_weight": 1.0},
+    {"scenario": "paper-levelling", "method": "min_jerk", "duration": 3.0, "time_weight": 1.0},
+])
+def test_a_time_weight_no_plan_can_honour_is_refused_naming_it(client, body):
+    """``time_weight`` trades a free min_jerk plan's duration against its jerk: every other
+    method, and min_jerk with a duration, used to answer 200 as if it had not been sent (or,
+    min_jerk, refuse a feasible duration with the free plan's as limit)."""
+    error = client.post("/plan", json=body).json()["error"]
+    assert error["code"] == "invalid_request" and error["field"] == "time_weight", error
+    assert error["value"] == body["time_weight"]
