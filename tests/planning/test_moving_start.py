@@ -230,3 +230,31 @@ def test_toppra_from_rest_with_a_start_acceleration_holds_it(machine, tip_path, 
     with pytest.raises(InvalidProblem) as refused:
         plan(replace(problem, duration=held.duration * 1.2), "toppra")
     assert refused.value.field == "duration"
+
+
+@pytest.mark.parametrize("fraction", [0.2, 0.5, 0.8])
+def test_a_toppra_replan_with_dynamic_limits_plans_within_the_machines_limits(machine,
+                                                                           fraction):
+    """From its own state on paper-levelling with the dynamic limits of an empty bucket, onto
+    the rest of the line: a plan (every such replan answered solver_failed, "please report it",
+    once the path-following re-check became exact: the valve row is left 5e-6 of the duration
+    between TOPP-RA's grid points, and a moving plan cannot be stretched), and by RNEA on the
+    URDF (``test_load_rows.oracle_ratios``) within the planned margins to ``MOVING_RESIDUAL``,
+    so within the machine's limits."""
+    from planning.dynamics.load import Load
+    from planning.planners.path_following import MOVING_RESIDUAL
+    from tests.planning.optimisation.test_load_rows import oracle_ratios
+
+    first = plan(_problem(machine, LEVEL, load=Load()), "toppra")
+    k = int(fraction * first.joints.t.size)
+    x, y, psi = first.tip[k]
+    state = BoundaryState(first.joints.qd[k], first.joints.qdd[k], np.zeros(3), np.zeros(3),
+                          start_acceleration_given=True)
+    problem = _problem(machine, replace(LEVEL, start=(x, y)), boundary=state, load=Load(),
+                       sample_time=1e-3)
+    second = plan(problem, "toppra")
+    assert np.abs(second.joints.qd[0] - first.joints.qd[k]).max() < 1e-9
+    j = second.joints
+    force, valve = oracle_ratios(machine, Load(), j.q, j.qd, j.qdd)
+    assert force.max() <= 1 + 2 * MOVING_RESIDUAL and valve.max() <= 1 + 2 * MOVING_RESIDUAL, (
+        force.max(), valve.max())
