@@ -23,12 +23,13 @@ from backhoe_cli.errors import USAGE_ERROR, CliError, describe
 from backhoe_cli.output import FORMATS
 from backhoe_cli.progress import Progress
 from planning.errors import PlanningError
+from planning.planners import PLANNERS
 
 
 def _add_plan_flags(parser: argparse.ArgumentParser, request_help: str,
                     outputs: bool = True) -> None:
     parser.add_argument("--scenario", help="a named request (paper-digging, paper-levelling)")
-    parser.add_argument("--method", help="quintic, lspb, toppra or min_jerk" + (
+    parser.add_argument("--method", help=", ".join(PLANNERS) + (
         "; several comma-separated, or all, to compare" if parser.prog.endswith("plan") else ""))
     parser.add_argument("--request", metavar="FILE.json", help=request_help)
     parser.add_argument("--duration", type=float, metavar="S", help="plan duration, s "
