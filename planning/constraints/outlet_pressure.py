@@ -16,9 +16,9 @@ rod speed limits allow there): for every speed up to it, that tangent allows mor
 one at a smaller load. So L0 is at least that load; where the rod barely moves (it reverses)
 it is close to L_zero, and the load its inertia adds is not cut off at the rod speed limit's
 tangent. An optimiser's frozen rows keep the tangent at the rod speed limit's load
-(``PathPoints.tangent_at_speed_limit``); its dense re-check takes the reachable speed's. With L bounded by
-``cylinder_force.force_bounds`` from the tightening side both rows are linear in (u, x). A rod
-at rest along the path (c1 = 0) has neither.
+(``PathPoints.tangent_at_speed_limit``); its dense re-check takes the reachable speed's. With L
+bounded by ``cylinder_force.force_bounds`` from the tightening side both rows are linear in
+(u, x). A rod at rest along the path (c1 = 0) has neither.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ class OutletPressure:
         """(M, 3) the load (N) at which w is the fastest the rod can move at each point,
         ``|c1| s'_max`` (m/s), for each rod in its direction (interpolated in the table)."""
         lowest = self._critical(extending, self.fast)
-        if self.table[True] is None or self.table[False] is None or tangent_at_speed_limit:
+        if tangent_at_speed_limit or None in self.table.values():
             return lowest
         vmax = np.where(extending, self.limits.max_extend_speed, self.limits.max_retract_speed)
         magnitude = np.abs(c1)
