@@ -41,10 +41,15 @@ def kinematic_limits(limits) -> tuple:
 
 def dynamic_limits(machine, limits) -> tuple:
     """Cylinder force, outlet pressure and valve capacity of ``machine``'s circuit (with
-    ``limits``' rod speeds, where the friction bound is tangent)."""
-    hydraulics = circuit(machine)
-    return (CylinderForce(hydraulics, limits), OutletPressure(hydraulics, limits),
-            ValveCapacity(hydraulics, limits))
+    ``limits``' rod speeds, where the friction bound is tangent), made once per machine and
+    ``RodLimits`` object and kept with it (the outlet pressure's tables cost about 0.2 ms, and a
+    plan asks for its limits a dozen times)."""
+    kept = limits.__dict__.setdefault("_dynamic_limits", {}) if limits is not None else {}
+    if machine not in kept:
+        hydraulics = circuit(machine)
+        kept[machine] = (CylinderForce(hydraulics, limits), OutletPressure(hydraulics, limits),
+                         ValveCapacity(hydraulics, limits))
+    return kept[machine]
 
 
 def rows_at(constraints, points: PathPoints) -> Rows:

@@ -106,3 +106,30 @@ class MovingQuinticLaw:
         """(s, ds/dtau, d2s/dtau2, d3s/dtau3) at normalised times tau in [0, 1]."""
         tau = np.asarray(tau, dtype=float)
         return tuple(np.polyval(c, tau) for c in self._polynomials)
+
+    def passing(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(tau, ds/dtau, d2s/dtau2) where a law that moves forwards (ds/dtau >= 0) passes the
+        positions ``s`` (M,) in [0, 1]: tau by ``PASSING_STEPS`` Newton steps on s(tau) - s
+        from the linear interpolation of ``PASSING_POINTS`` evenly spaced times, kept within
+        the interval of them that holds it (near machine precision where ds/dtau is not ~0;
+        where it is, the rates there are ~0 too)."""
+        s = np.asarray(s, dtype=float)
+        position, rate, curvature = self._polynomials[:3]
+        grid = np.linspace(0.0, 1.0, PASSING_POINTS)
+        along = np.polyval(position, grid)
+        k = np.clip(np.searchsorted(along, s, side="right") - 1, 0, grid.size - 2)
+        low, high = grid[k], grid[k + 1]
+        tau = np.clip(np.interp(s, along, grid), low, high)
+        for _ in range(PASSING_STEPS):
+            slope = np.polyval(rate, tau)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = (np.polyval(position, tau) - s) / slope
+            tau = np.clip(np.where(slope > 0, tau - step, tau), low, high)
+        return tau, np.polyval(rate, tau), np.polyval(curvature, tau)
+
+
+PASSING_POINTS = 1001
+"""Times at which ``MovingQuinticLaw.passing`` interpolates a law's positions."""
+PASSING_STEPS = 2
+"""Newton steps of ``MovingQuinticLaw.passing`` from its interpolation (1e-3 / steps: about
+1e-12 of tau where the law moves at a rate of order 1)."""

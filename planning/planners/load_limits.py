@@ -68,6 +68,36 @@ def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoad
                           not np.any(rows.bound < 0))
 
 
+@dataclasses.dataclass(frozen=True)
+class GridRows:
+    """The dynamic limits' rows at the points ``s`` (M,) of a path's kept grid (``rows``): a
+    row depends on the point of the path alone, not on the time law that passes it, so a search
+    over laws takes them once and each law only at its rates there (``stretch``)."""
+
+    s: np.ndarray
+    rows: object
+
+    def stretch(self, u, x) -> float:
+        """The least stretch (s) of a law whose (u, x) = (s'', s'^2) at 1 s are ``u``, ``x``
+        (M,) at the grid's points: what ``law_stretch`` finds on its grid, here on the path's."""
+        return float(np.sqrt(stretch_needs(self.rows, u, x).max(initial=0.0)))
+
+
+def grid_rows(problem, path, coefficients) -> GridRows | None:
+    """``GridRows`` of ``path`` on its coefficients' grid (``coefficients.s``, the kept rod
+    coefficients and force terms there, not interpolated); None without dynamic limits, or
+    where gravity and soil alone break one on the grid (``law_stretch`` then says where)."""
+    limits = load_limits(problem)
+    if not limits:
+        return None
+    s = coefficients.s
+    rows = rows_at(limits, PathPoints(coefficients.velocity, coefficients.curvature,
+                                      path_forces(problem.machine, path, problem.load, s)))
+    if np.any(rows.bound < 0):
+        return None
+    return GridRows(s, rows)
+
+
 STRETCH_CANDIDATES = 8
 """Local maxima of a motion's stretch refined at most (``motion_stretch``): the highest."""
 STRETCH_BAND = 0.1

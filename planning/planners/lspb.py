@@ -45,6 +45,7 @@ from planning.planners.path_following import (MARGIN, Segment, full_coefficients
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.boundary import START_HOLD, forwards_from_rest, path_rates
+from planning.planners.brake_starts import latest_brake_starts
 from planning.planners.sampling import limit_ratio, shortest_by_scaling
 
 NAME = "lspb"
@@ -335,18 +336,15 @@ def _moving_search(problem, path, full, v0: float, a1: float, factor: float):
     reach_high = room * np.minimum.accumulate(brake_high[::-1])[::-1]
     reach_low = room * np.maximum.accumulate(brake_low[::-1])[::-1]
     n = s.size
-    index = np.arange(n)
-    after = index[None, :] >= ends[:, None]
-    ok = after & (reach_high[None, :] >= v2[:, None]) & (reach_low[None, :] <= v2[:, None])
-    broken = after & ((cruise_high[None, :] < v2[:, None]) | (cruise_low[None, :] > v2[:, None]))
-    first_break = np.where(broken.any(axis=1), np.argmax(broken, axis=1), n)
-    ok &= index[None, :] < first_break[:, None]
-    has = ok.any(axis=1)
+    latest = latest_brake_starts(*(np.ascontiguousarray(a, dtype=dtype) for a, dtype in (
+        (ends, np.int64), (v2, float), (reach_low, float), (reach_high, float),
+        (cruise_low, float), (cruise_high, float))))
+    has = latest >= 0
     if not has.any():
         raise Infeasible("no trapezoid from this start_velocity keeps the limits along the "
                          "path: it cannot brake to rest by the path's end",
                          field="start_velocity")
-    latest = n - 1 - np.argmax(ok[:, ::-1], axis=1)
+    latest = np.where(has, latest, n - 1)
     v = np.sqrt(v2)
     y = np.maximum(s[latest], x)
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -30,11 +30,13 @@ from planning.machine.model import JOINTS
 from planning.paths.joint_paths import check_joint_waypoints, checked_tip_following_path
 from planning.planners.boundary import check_boundary_state, path_rates, shortest_by_root
 from planning.planners.diagnostics import PlanDiagnostics
-from planning.planners.load_limits import motion_force_peaks, motion_reason, motion_stretch
+from planning.planners.load_limits import (grid_rows, motion_force_peaks, motion_reason,
+                                           motion_stretch)
 from planning.planners.path_following import GRID_MARGIN
 from planning.planners.path_following import MARGIN as PATH_MARGIN
-from planning.planners.path_following import (Segment, dense_times, law_stretch,
-                                              path_coefficients, plan_segments, unit_peaks)
+from planning.planners.path_following import (Segment, dense_times, full_coefficients,
+                                              law_stretch, path_coefficients, plan_segments,
+                                              unit_peaks)
 from planning.planners.peaks import motion_peaks
 from planning.planners.problem import (MAX_DURATION, BoundaryState, CartesianPath, CylinderPeaks,
                                        PlanProblem, PlanResult)
@@ -356,16 +358,24 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
         return ratio - (FEASIBLE_RATIO if exact else 1.0 - GRID_MARGIN)
 
     grid_stretched: dict = {}
+    rows = grid_rows(problem, path, full_coefficients(problem.machine, path))
 
     def dynamic(duration: float, exact: bool = False) -> float:
-        """The planned load's least stretch over the duration, minus 1 (<= 0: feasible): on
-        the law's grid for a search, or exact (``law_stretch``, kept for the plan)."""
+        """The planned load's least stretch over the duration, minus 1 (<= 0: feasible): for a
+        search on the path's grid (the rows there taken once, ``grid_rows``; on the law's grid
+        where they are not), or exact (``law_stretch``, kept for the plan)."""
         found = stretched if exact else grid_stretched
         if duration not in found:
             _within_budget(problem, deadline)
             law = MovingQuinticLaw(duration, start, end)
-            found[duration] = law_stretch(problem, path, law, tip_path,
-                                          duration if exact else None)
+            if exact or rows is None:
+                found[duration] = law_stretch(problem, path, law, tip_path,
+                                              duration if exact else None)
+            elif _moves_forward(law):
+                _, rate, curvature = law.passing(rows.s)
+                found[duration] = rows.stretch(curvature, rate * rate)
+            else:
+                found[duration] = 2.0 * duration     # (so is its kinematic excess)
         return found[duration] * (1.0 + (MARGIN if exact else GRID_MARGIN)) / duration - 1.0
 
     # The search on the path's kept rod coefficients at a grid margin, then with the planned

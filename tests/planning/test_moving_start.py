@@ -258,3 +258,48 @@ def test_a_toppra_replan_with_dynamic_limits_plans_within_the_machines_limits(ma
     force, valve = oracle_ratios(machine, Load(), j.q, j.qd, j.qdd)
     assert force.max() <= 1 + 2 * MOVING_RESIDUAL and valve.max() <= 1 + 2 * MOVING_RESIDUAL, (
         force.max(), valve.max())
+
+
+@pytest.mark.parametrize("method", ["quintic", "lspb"])
+@pytest.mark.parametrize("fraction", [0.15, 0.3])
+def test_a_replan_with_dynamic_limits_onto_a_new_line_keeps_them(machine, method, fraction):
+    """``benchmarks.replan``'s replans (an empty bucket's dynamic limits, from the state of a
+    levelling plan onto a new line to x = 0.8 m), where those limits set the quintic's
+    duration (its search takes their rows on the path's grid, once): continuous, and by RNEA on
+    the URDF (``test_load_rows.oracle_ratios``) within the planned force and valve margins
+    at 1 ms samples, to 1e-9, and tight (the stick's valve at 0.999 of its margin)."""
+    from planning.dynamics.load import Load
+    from tests.planning.optimisation.test_load_rows import oracle_ratios
+
+    first = plan(_problem(machine, LEVEL, load=Load()), method)
+    k = int(fraction * first.joints.t.size)
+    x, y, psi = first.tip[k]
+    state = BoundaryState(first.joints.qd[k], first.joints.qdd[k], np.zeros(3), np.zeros(3),
+                          start_acceleration_given=True)
+    problem = _problem(machine, LinePath((x, y), (0.8, y), (psi, psi)), boundary=state,
+                       load=Load(), sample_time=1e-3)
+    second = plan(problem, method)
+    for before, after in ((first.joints.qd, second.joints.qd),
+                          (first.joints.qdd, second.joints.qdd)):
+        assert np.abs(after[0] - before[k]).max() < 1e-9
+    j = second.joints
+    force, valve = oracle_ratios(machine, Load(), j.q, j.qd, j.qdd)
+    assert force.max() <= 1 + 1e-9 and valve.max() <= 1 + 1e-9, (force.max(), valve.max())
+    assert valve.max() > 0.99       # the stick's valve sets the duration: the rows are tight
+
+
+def test_a_moving_quintic_law_is_passed_where_its_positions_say():
+    """``MovingQuinticLaw.passing``: the times found give back the positions asked for (its own
+    polynomial, evaluated by numpy's polyval), and its rates are the law's at those times."""
+    from planning.interpolation.time_laws import MovingQuinticLaw
+
+    law = MovingQuinticLaw(1.7, (0.6, -0.4))
+    s = np.linspace(0.0, 1.0, 1001)
+    tau, rate, curvature = law.passing(s)
+    position, first, second, _ = law.unit(tau)
+    moving = first > 1e-3
+    assert np.abs(position - s)[moving].max() < 1e-13
+    assert np.abs(position - s).max() < 1e-9          # where it creeps to rest, too
+    assert np.all(np.diff(tau) >= 0) and tau[0] == 0.0
+    np.testing.assert_array_equal(rate, first)
+    np.testing.assert_array_equal(curvature, second)
