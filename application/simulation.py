@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from application.encoding import columns
-from planning.errors import InvalidProblem
 from planning.kinematics.cylinders import cylinder_derivatives
 from planning.machine.model import JOINTS
 from planning.simulation.controller import GAIN_SETS, Controller, PidGains
@@ -28,11 +27,8 @@ def soil_of(spec) -> Soil | None:
     """The library's soil for a soil schema (a category, or a resistance of one's own)."""
     if spec is None:
         return None
-    if spec.specific_cutting_resistance is not None:
+    if spec.specific_cutting_resistance is not None:     # the schema gives exactly one
         return Soil("custom", spec.specific_cutting_resistance, spec.normal_ratio)
-    if spec.category is None:
-        raise InvalidProblem("soil needs a category or a specific_cutting_resistance",
-                             field="soil.category", limit=sorted(SOILS))
     base = SOILS[spec.category]
     return Soil(base.name, base.specific_cutting_resistance_pa, spec.normal_ratio,
                 base.description)

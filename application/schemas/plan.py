@@ -13,7 +13,7 @@ from application.schemas.common import (Bounded, CylinderVector, JointVector,
 from application.schemas.diagnostics import MethodDiagnostics
 from planning.errors import InvalidProblem
 from planning.machine.model import JOINTS
-from planning.planners import JERK_BOUNDING, PLANNERS
+from planning.planners import JERK_BOUNDING, PLANNERS, STEPPING_AT_REST
 from planning.planners.problem import MAX_DURATION, MIN_DURATION, MIN_JERK_WAYPOINTS
 
 MethodName = Literal[tuple(PLANNERS)]  # type: ignore[valid-type]
@@ -116,7 +116,17 @@ class SoilSpec(Schema):
     normal_ratio: float = Field(0.2, ge=0, le=1, description="Normal over tangential force, -.")
 
     model_config = {"json_schema_extra": one_of_given("category", "specific_cutting_resistance",
-                                                      exactly_one=False)}
+                                                      exactly_one=True)}
+
+    @model_validator(mode="after")
+    def _one_resistance(self):
+        given = [name for name in ("category", "specific_cutting_resistance")
+                 if getattr(self, name) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give a category ({', '.join(SOIL_CATEGORIES)}) or a "
+                             f"specific_cutting_resistance (Pa), exactly one (got "
+                             f"{' and '.join(given) or 'neither'})")
+        return self
 
 
 class LoadSpec(Schema):
@@ -204,9 +214,10 @@ def _what_a_method_refuses() -> dict:
     alone refuses: ``min_jerk`` past ``MIN_JERK_WAYPOINTS`` joint (or cylinder) waypoints, and
     a ``time_weight`` (``min_jerk``'s without a duration only), and boundary rates (README
     "Boundary fields by method"), each when one of its fields, in joint or cylinder space, has
-    a non-zero entry: ``lspb`` ends at rest; ``toppra``'s end acceleration is
-    whatever its limits give; ``min_jerk`` plans a Cartesian path (a scenario's presets are
-    Cartesian paths) from rest to rest. (A rate is zero in joint space exactly when it is in
+    a non-zero entry: ``lspb`` ends at rest; ``toppra``'s end acceleration is whatever its
+    limits give; ``min_jerk`` plans a Cartesian path (a scenario's presets are Cartesian paths)
+    from rest to rest; and a zero acceleration stated where ``lspb`` or ``toppra`` starts from
+    rest or stops (``planners.STEPPING_AT_REST``: their laws step there). (A rate is zero in joint space exactly when it is in
     cylinder space, but for an acceleration at a moving end: there the linkage's curvature makes
     a zero rod acceleration a non-zero joint one, which ``toppra`` refuses with its rule's
     message.)"""
@@ -220,6 +231,12 @@ def _what_a_method_refuses() -> dict:
     def method(name: str) -> dict:
         return {"required": ["method"], "properties": {"method": {"const": name}}}
 
+    def stated(name: str) -> dict:
+        end, rate = name.split("_")
+        return {"anyOf": [{"required": [f"{end}_{rate}"]}, {"required": [f"{end}_rod_{rate}"]}]}
+
+    stepping_at_rest = {"required": ["method"],
+                        "properties": {"method": {"enum": sorted(STEPPING_AT_REST)}}}
     joint_path = {"required": ["path"], "properties": {"path": {
         "type": "object", "required": ["kind"], "properties": {"kind": {"const": "joint"}}}}}
     every_rate = ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration")
@@ -231,6 +248,9 @@ def _what_a_method_refuses() -> dict:
     return {"not": {"anyOf": [
         {"allOf": [method("lspb"), non_zero("end_velocity", "end_acceleration")]},
         {"allOf": [method("toppra"), non_zero("end_acceleration")]},
+        {"allOf": [stepping_at_rest, stated("end_acceleration")]},
+        {"allOf": [stepping_at_rest, stated("start_acceleration"),
+                   {"not": non_zero("start_acceleration")}, {"not": non_zero("start_velocity")}]},
         {"allOf": [method("min_jerk"), {"not": joint_path}, non_zero(*every_rate)]},
         {"allOf": [method("min_jerk"), many_waypoints]},
         {"allOf": [weighted, {"not": method("min_jerk")}]},

@@ -31,6 +31,12 @@ TIME_WEIGHTED = frozenset({min_jerk.NAME})
 and so do they with a ``duration`` given (no duration left to weigh)."""
 
 
+STEPPING_AT_REST = frozenset({lspb.NAME, time_optimal.NAME})
+"""Methods whose laws step in acceleration where they start or stop at rest (a trapezoid's blend,
+the time-optimal law's bang-bang): a zero acceleration stated there cannot be held, so it is
+refused (omitted, the law chooses it); the methods that hold it are the others."""
+
+
 def plan(problem: PlanProblem, method: str) -> PlanResult:
     """Plan ``problem`` with the named method; ``InvalidProblem`` for an unknown name, and for a
     jerk limit, start jerk or time weight given to a method that cannot honour them."""
@@ -41,6 +47,8 @@ def plan(problem: PlanProblem, method: str) -> PlanResult:
                              field="method", value=method, limit=sorted(PLANNERS)) from None
     if method not in JERK_BOUNDING:
         _refuse_jerk_inputs(problem, method)
+    if method in STEPPING_AT_REST:
+        _refuse_a_zero_acceleration_at_rest(problem, method)
     if problem.time_weight is not None and (method not in TIME_WEIGHTED
                                             or problem.duration is not None):
         why = (f"method {method} does not trade time against jerk: time_weight needs method "
@@ -51,6 +59,24 @@ def plan(problem: PlanProblem, method: str) -> PlanResult:
                              limit=sorted(TIME_WEIGHTED) if method not in TIME_WEIGHTED
                              else "no duration")
     return planner(problem)
+
+
+def _refuse_a_zero_acceleration_at_rest(problem: PlanProblem, method: str) -> None:
+    """``InvalidProblem`` for a stated zero ``start_acceleration`` at a start at rest or a stated
+    zero ``end_acceleration`` (a non-zero one is each planner's own rule: held, or refused)."""
+    b = problem.boundary
+    holding = sorted(set(PLANNERS) - STEPPING_AT_REST)
+    for end in ("start", "end"):
+        acceleration = getattr(b, f"{end}_acceleration")
+        if (not getattr(b, f"{end}_acceleration_given") or np.any(acceleration)
+                or (end == "start" and np.any(b.start_velocity))):
+            continue
+        raise InvalidProblem(
+            f"method {method} steps to its limits' acceleration where it "
+            f"{'starts from' if end == 'start' else 'stops at'} rest, so a stated "
+            f"{end}_acceleration (or {end}_rod_acceleration) of 0 cannot be held: omit it, or "
+            f"use {', '.join(holding)} for a smooth {end}", field=f"{end}_acceleration",
+            value=acceleration.tolist(), limit=holding)
 
 
 def _refuse_jerk_inputs(problem: PlanProblem, method: str) -> None:

@@ -610,6 +610,17 @@ VALIDATOR_RULES = [   # (a body the spec allows, the same body breaking one rule
      {"path": {"kind": "levelling", "start": [3.5, -1.1], "end": [1.0, -1.1],
                "bucket_angle": -2.44}, "method": "min_jerk",
       "end_rod_acceleration": {"boom": 0.0, "stick": 0.0, "bucket": -0.02}}),
+    # a zero acceleration stated where lspb or toppra starts from or stops at rest (F14)
+    ({"path": JOINT, "method": "quintic", "start_acceleration": {"boom": 0.0}},
+     {"path": JOINT, "method": "toppra", "start_acceleration": {"boom": 0.0}}),
+    ({"path": JOINT, "method": "jerk_limited", "end_rod_acceleration": {"stick": 0.0}},
+     {"path": JOINT, "method": "lspb", "end_rod_acceleration": {"stick": 0.0}}),
+    ({"path": JOINT, "method": "toppra", "start_acceleration": {"boom": 0.37143, "stick": 0.55709,
+                                                               "bucket": 0.74276}},
+     {"path": JOINT, "method": "lspb", "start_rod_acceleration": {}}),
+    # a soil is a category or a resistance, not both (F15)
+    ({"path": JOINT, "load": {"soil": {"specific_cutting_resistance": 1e5}}},
+     {"path": JOINT, "load": {"soil": {"category": "II", "specific_cutting_resistance": 1e5}}}),
     ({"method": "min_jerk", "path": {"kind": "joint", "waypoints": random_waypoints(3)}},
      {"method": "min_jerk", "path": {"kind": "joint", "waypoints": random_waypoints(9)}}),
 ]
