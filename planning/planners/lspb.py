@@ -272,7 +272,16 @@ def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: floa
 
     full = full_coefficients(problem.machine, path)
     for tightening in MOVING_TIGHTENING:
-        x, y, v = _moving_search(problem, path, full, rate, acceleration, 1.0 - tightening)
+        try:
+            x, y, v = _moving_search(problem, path, full, rate, acceleration, 1.0 - tightening)
+        except Infeasible as refused:
+            if tightening != MOVING_TIGHTENING[0]:
+                raise
+            try:    # a start on a limit (a replan of a plan's own brake) has no room for the
+                    # tightening: the untightened rows, held exactly by the check below
+                x, y, v = _moving_search(problem, path, full, rate, acceleration, 1.0)
+            except Infeasible:
+                raise _too_fast(refused, problem, path, full, rate, acceleration) from None
         grid, rates = [0.0], [rate]
         for point, value in ((x, v), (y, v)):
             if point > grid[-1]:
@@ -295,6 +304,33 @@ def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: floa
                            brake_acceleration=v * v / (2.0 * (1.0 - y)) if y < 1.0 else 0.0)
     return Segment(path, law, law.duration, peaks, tip_path, moving=True,
                    load_stretch=dynamic), rates
+
+
+def _too_fast(refused: Infeasible, problem, path, full, rate: float,
+              acceleration: float) -> Infeasible:
+    """``refused`` (a start the search cannot plan) with its value and limit: the start path
+    rate (1/s) and the fastest one from which a trapezoid with the same first-phase
+    ``acceleration`` keeps the limits (0 when none does), found by a scan of 16 rates below
+    ``rate`` and bisection above the fastest that plans."""
+    def plans(r: float) -> bool:
+        try:
+            _moving_search(problem, path, full, r, acceleration, 1.0)
+        except Infeasible:
+            return False
+        return True
+
+    low = next((r for r in rate * np.arange(15, 0, -1) / 16 if plans(r)), None)
+    if low is None:
+        fastest = 0.0
+    else:
+        high = low + rate / 16
+        for _ in range(24):
+            middle = 0.5 * (low + high)
+            low, high = (middle, high) if plans(middle) else (low, middle)
+        fastest = low
+    return Infeasible(f"{refused.message}: the path rate {rate:.6g} 1/s at the start against at "
+                      f"most {fastest:.6g} 1/s with this start_acceleration",
+                      field=refused.field, value=rate, limit=fastest)
 
 
 def _moving_bounds(problem, path, s, c1, c2, v0: float, a1: float, factor: float):

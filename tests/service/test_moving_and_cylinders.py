@@ -203,3 +203,81 @@ def test_a_moving_start_on_a_tip_line_without_an_acceleration_keeps_its_path_spe
                      for sign in (1, -1))
     assert speed == pytest.approx((ahead - behind) / (2 * eps), rel=2e-3)
     assert abs(acceleration) < 0.05, acceleration   # |jerk| h, the joint-zero start gives ~1
+
+
+BRAKING_LIMITS = {"dynamics": False,
+                  "max_extend_speed": {"stick": 0.3443271937288598, "bucket": 0.1735809155925216},
+                  "max_retract_speed": {"boom": 0.3188622834436372},
+                  "max_acceleration": {"stick": 0.7136767183457463}}
+BRAKING_LINE = [[0.07232008476004959, -1.7833955323597925, -0.7686954872582943],
+                [0.652465873170391, -1.2622959338482178, 0.06810116413739298]]
+
+
+def _rod_rates_by_differences(machine, body: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Rod velocities and accelerations (m/s, m/s^2) of an answer's joint angles, by central
+    differences of the oracles' cylinder lengths (no derivative the service returns)."""
+    q = np.array([body["joints"][name]["angle"] for name in ("boom", "stick", "bucket")]).T
+    lengths, t = oracles.cylinder_lengths(machine, q), np.array(body["t"])
+    h = np.diff(t)[0]
+    inner = lengths[1:-2]                   # away from the last step, which may be shorter
+    velocity = (lengths[2:-1] - lengths[:-3]) / (2 * h)
+    acceleration = (lengths[2:-1] - 2 * inner + lengths[:-3]) / h**2
+    return velocity, acceleration
+
+
+@pytest.mark.parametrize("at", [0.628, 0.816])
+def test_lspb_replans_from_its_own_brake_onto_the_rest_of_its_path(client, machine, at):
+    """From a state of its own plan while it brakes at the stick's acceleration limit, LSPB onto
+    the rest of the same line takes at most the time that plan had left (its remaining brake is
+    a trapezoid that holds every limit: a witness), and holds the limits on the samples by
+    finite differences of the oracles' geometry (F16: it answered "cannot brake to rest")."""
+    source = {"path": {"kind": "joint", "waypoints": BRAKING_LINE}, "method": "lspb",
+              "sample_time": 0.002, "limits": BRAKING_LIMITS}
+    first = client.post("/plan", json=source).json()
+    k = int(round(at / 0.002))
+    names = ("boom", "stick", "bucket")
+    state = {rate: {n: first["joints"][n][rate][k] for n in names}
+             for rate in ("velocity", "acceleration")}
+    replan = client.post("/plan", json={
+        **source, "path": {"kind": "joint", "waypoints": [
+            [first["joints"][n]["angle"][k] for n in names], BRAKING_LINE[1]]},
+        "start_velocity": state["velocity"], "start_acceleration": state["acceleration"]})
+    assert replan.status_code == 200, replan.text
+    body = replan.json()
+    left = first["summary"]["duration"] - first["t"][k]
+    assert body["summary"]["duration"] <= left * (1 + 1e-6), (body["summary"]["duration"], left)
+    velocity, acceleration = _rod_rates_by_differences(machine, body)
+    extend = np.array([machine.max_speeds[0], *(BRAKING_LIMITS["max_extend_speed"][n]
+                                                for n in names[1:])])
+    retract = np.array([BRAKING_LIMITS["max_retract_speed"]["boom"], *machine.max_speeds[1:]])
+    limit = np.where(velocity >= 0, extend, retract)
+    assert np.all(np.abs(velocity) <= limit * (1 + 1e-4)), np.abs(velocity / limit).max()
+    assert np.abs(acceleration[:, 1]).max() <= BRAKING_LIMITS["max_acceleration"]["stick"] * (
+        1 + 1e-3)
+
+
+def test_an_lspb_start_too_fast_to_brake_names_the_fastest_rate(client):
+    """A start rate no trapezoid can brake from by the path's end (the last 0.12 s of a plan,
+    1.6 times as fast) is a 422 naming start_velocity with the path rate and the fastest one
+    that plans with the same start acceleration: just under it plans, just over it does not."""
+    source = {"path": {"kind": "joint", "waypoints": BRAKING_LINE}, "method": "lspb",
+              "sample_time": 0.002, "limits": BRAKING_LIMITS}
+    first = client.post("/plan", json=source).json()
+    names, k = ("boom", "stick", "bucket"), int(round(1.048 / 0.002))
+    start = [first["joints"][n]["angle"][k] for n in names]
+    tangent = np.subtract(BRAKING_LINE[1], start)
+    speed = 1.6 * first["joints"]["stick"]["velocity"][k] / tangent[1]
+
+    def from_rate(rate):
+        return client.post("/plan", json={
+            **source, "path": {"kind": "joint", "waypoints": [start, BRAKING_LINE[1]]},
+            "start_velocity": dict(zip(names, (rate * tangent).tolist())),
+            "start_acceleration": {n: first["joints"][n]["acceleration"][k] for n in names}})
+
+    refused = from_rate(speed)
+    assert refused.status_code == 422, refused.text
+    error = refused.json()["error"]
+    assert error["field"] == "start_velocity" and error["value"] == pytest.approx(speed)
+    assert 0 < error["limit"] < speed
+    assert from_rate(error["limit"] * (1 - 1e-4)).status_code == 200
+    assert from_rate(error["limit"] * (1 + 1e-3)).status_code == 422
