@@ -51,8 +51,9 @@ def test_swagger_ui_renders_every_operation_offline(offline, open_server):
     page, elsewhere, errors = offline
     page.goto(open_server + "/docs")
     operations = _operations(open_server)
-    page.wait_for_function(f"document.querySelectorAll('.opblock').length >= {len(operations)}",
-                           timeout=30_000)
+    # a locator, not wait_for_function: its polling evaluates with eval, which the docs' CSP
+    # forbids once the first check fails (a loaded machine)
+    page.locator(".opblock").nth(len(operations) - 1).wait_for(state="attached", timeout=30_000)
     shown = page.evaluate("""() => [...document.querySelectorAll('.opblock')].map((b) => [
         b.querySelector('.opblock-summary-method').textContent.trim(),
         b.querySelector('.opblock-summary-path').getAttribute('data-path')])""")
