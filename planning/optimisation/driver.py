@@ -143,9 +143,10 @@ class _Run:
                                             self.f.parameters(weight, scale), self.deadline,
                                             multipliers)
             except BudgetExceeded as error:
+                spent = time.perf_counter() - (self.deadline - self.budget_s)
                 raise BudgetExceeded(f"minimum jerk exceeded its {self.budget_s:g} s time "
                                      f"budget: {error.message}", field="budget_s",
-                                     value=self.budget_s) from None
+                                     value=spent, limit=self.budget_s) from None
             self.iterations += outcome.iterations
             self.solve_time += outcome.wall_time
             self.passes += 1

@@ -32,10 +32,11 @@ from planning.interpolation.time_laws import QuinticLaw
 from planning.paths.prepared import derived
 from planning.planners.boundary import check_boundary_state, end_poses, path_rates
 from planning.planners.diagnostics import JerkSolverReport, PlanDiagnostics
+from planning.planners.duration_floor import refuse_beyond_max_duration
 from planning.planners.load_limits import path_rows
 from planning.planners.path_following import (Segment, law_stretch, path_coefficients,
                                               plan_segments, unit_peaks)
-from planning.planners.problem import MAX_DURATION, CylinderPeaks, PlanProblem, PlanResult
+from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 # TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
 # waypoints, each Cartesian segment's checked inverse kinematics)
 from planning.planners.time_optimal import checked_paths, fastest_start_rate, start_too_fast
@@ -232,21 +233,13 @@ def _refuse_too_short(problem: PlanProblem, segments) -> None:
         value=problem.duration, limit=shortest)
 
 
-def _lower_bound(problem: PlanProblem, paths) -> float:
-    """A duration (s) no plan from rest can beat: every rod covers its net travel along each
-    segment at best as a free S-curve would, within each of its limits alone (v t >= d,
-    a t^2 / 4 >= d, j t^3 / 32 >= d)."""
+def _travels(problem: PlanProblem, paths) -> np.ndarray:
+    """Each segment's net rod travel (m, (K, 3)): every segment starts and ends at rest."""
     from planning.optimisation.jerk_limited import rod_path_derivatives
 
-    limits, total = problem.limits, 0.0
-    for path, _tip in paths:
-        lengths = rod_path_derivatives(problem.machine, path, np.array([0.0, 1.0]))[0]
-        travel = np.abs(lengths[1] - lengths[0])
-        total += float(np.max(np.maximum.reduce([
-            travel / np.maximum(limits.max_extend_speed, limits.max_retract_speed),
-            2.0 * np.sqrt(travel / limits.max_acceleration),
-            np.cbrt(32.0 * travel / limits.max_jerk)])))
-    return total
+    return np.array([np.diff(rod_path_derivatives(problem.machine, path,
+                                                  np.array([0.0, 1.0]))[0], axis=0)[0]
+                     for path, _tip in paths])
 
 
 def plan(problem: PlanProblem) -> PlanResult:
@@ -261,11 +254,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     if boundaries[0].start[0] > 0.0:     # as fast a start as no motion can follow: refused
         _check_start_rate(problem, paths, boundaries)     # before Ipopt wanders to its budget
     if not moving:      # refuse before any optimisation what no plan can do (Ipopt would wander)
-        bound = _lower_bound(problem, paths)
-        if bound > MAX_DURATION:
-            raise Infeasible(f"the rod limits make any plan last at least {bound:.4g} s, longer "
-                             f"than the {MAX_DURATION:.0f} s a plan may", field="limits",
-                             value=bound, limit=MAX_DURATION)
+        refuse_beyond_max_duration(problem.limits, _travels(problem, paths), jerk=True)
     shares = [None] * len(paths)
     if moving and problem.duration is not None:
         fastest = [_segment(problem, path, tip, b, None, deadline)[0].duration

@@ -24,10 +24,11 @@ from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
 from planning.planners.diagnostics import OptimiserReport, PlanDiagnostics
+from planning.planners.duration_floor import refuse_beyond_max_duration
 from planning.planners.load_limits import (held_at_rest, motion_force_peaks, motion_rows,
                                            motion_stretch, path_rows)
 from planning.planners.path_following import path_coefficients
-from planning.planners.problem import (MAX_DURATION, CylinderPeaks, JointPath, PlanProblem,
+from planning.planners.problem import (CylinderPeaks, JointPath, PlanProblem,
                                        PlanResult)
 from planning.planners.quintic import validate_joint_waypoints
 from planning.planners.sampling import assemble_result, sample_times
@@ -259,21 +260,16 @@ def _moving_within_load_limits(problem: PlanProblem, results, factor: float, dea
 
 def _check_reasonable(problem: PlanProblem) -> None:
     """Refuse, before any optimisation, limits so tight that no plan of at most ``MAX_DURATION``
-    exists: each rod must cover its net travel at no more than its speed limit, and in no less
-    than 2 sqrt(travel / acceleration limit). Ipopt would only wander on such problems."""
+    exists (``duration_floor``, of the rods' net travel between the path's ends). Ipopt would
+    only wander on such problems."""
     if problem.boundary.at_rest:
         if isinstance(problem.path, JointPath):
             ends = problem.path.waypoints[[0, -1]]
         else:
             ends = np.stack([TipFollowingPath(problem.machine, problem.path.segments[i])
                              .positions(np.array([s]))[0] for i, s in ((0, 0.0), (-1, 1.0))])
-        travel = np.abs(np.diff(cylinder_lengths(problem.machine, ends), axis=0))[0]
-        bound = max(np.max(travel / problem.limits.max_speed),
-                    np.max(2.0 * np.sqrt(travel / problem.limits.max_acceleration)))
-        if bound > MAX_DURATION:
-            raise Infeasible(f"the rod limits make any plan last at least {bound:.4g} s, longer "
-                             f"than the {MAX_DURATION:.0f} s a plan may", field="limits",
-                             value=bound, limit=MAX_DURATION)
+        refuse_beyond_max_duration(problem.limits,
+                                   np.diff(cylinder_lengths(problem.machine, ends), axis=0))
 
 
 def plan(problem: PlanProblem) -> PlanResult:
