@@ -33,7 +33,7 @@ from typing import Protocol
 
 import numpy as np
 
-from planning.errors import BudgetExceeded, Infeasible, SolverFailed
+from planning.errors import Infeasible, SolverFailed
 from planning.optimisation.checks import (DENSE_POINTS_PER_INTERVAL, DenseCheck, dense_check,
                                           squared_jerk_integral)
 from planning.optimisation.frozen_rows import PASSES, REPAIRS
@@ -138,15 +138,10 @@ class _Run:
         while True:
             if frozen is not None:
                 frozen.freeze(*self.f.row_points(x0))
-            try:
-                outcome = self.solver.solve(x0, self.f.bounds(duration, margin, shrink),
-                                            self.f.parameters(weight, scale), self.deadline,
-                                            multipliers)
-            except BudgetExceeded as error:
-                spent = time.perf_counter() - (self.deadline - self.budget_s)
-                raise BudgetExceeded(f"minimum jerk exceeded its {self.budget_s:g} s time "
-                                     f"budget: {error.message}", field="budget_s",
-                                     value=spent, limit=self.budget_s) from None
+            # past the deadline: BudgetExceeded, given the plan's time and budget by plan()
+            outcome = self.solver.solve(x0, self.f.bounds(duration, margin, shrink),
+                                        self.f.parameters(weight, scale), self.deadline,
+                                        multipliers)
             self.iterations += outcome.iterations
             self.solve_time += outcome.wall_time
             self.passes += 1

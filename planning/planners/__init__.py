@@ -5,11 +5,12 @@ A new method is one module with a ``plan(problem) -> PlanResult`` function and o
 
 from __future__ import annotations
 
+import time
 from typing import Callable
 
 import numpy as np
 
-from planning.errors import InvalidProblem
+from planning.errors import BudgetExceeded, InvalidProblem
 from planning.planners import jerk_limited, lspb, min_jerk, quintic, time_optimal
 from planning.planners.problem import PlanProblem, PlanResult
 
@@ -58,7 +59,14 @@ def plan(problem: PlanProblem, method: str) -> PlanResult:
         raise InvalidProblem(why, field="time_weight", value=problem.time_weight,
                              limit=sorted(TIME_WEIGHTED) if method not in TIME_WEIGHTED
                              else "no duration")
-    return planner(problem)
+    started = time.perf_counter()
+    try:
+        return planner(problem)
+    except BudgetExceeded as error:     # one form for every method: the time spent, the budget
+        spent = time.perf_counter() - started
+        raise BudgetExceeded(f"method {method} ran past its {problem.budget_s:g} s budget "
+                             f"({spent:.3g} s): {error.message}", field="budget_s",
+                             value=spent, limit=problem.budget_s) from None
 
 
 def _refuse_a_zero_acceleration_at_rest(problem: PlanProblem, method: str) -> None:

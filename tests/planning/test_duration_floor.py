@@ -42,7 +42,9 @@ def test_a_pump_flow_no_plan_of_an_hour_can_keep_is_refused_at_once(machine, met
     assert refused.value.value == pytest.approx(floor, rel=1e-6)
 
 
-def test_min_jerk_out_of_budget_names_the_time_spent_and_the_budget(machine):
+@pytest.mark.parametrize("method", ["min_jerk", "jerk_limited"])
+def test_a_plan_out_of_budget_names_the_time_spent_and_the_budget(machine, method):
+    """One form for every method (F20): ``value`` the seconds spent, ``limit`` the budget."""
     from planning.errors import BudgetExceeded
     from planning.planners.problem import JointPath
 
@@ -50,7 +52,7 @@ def test_min_jerk_out_of_budget_names_the_time_spent_and_the_budget(machine):
     problem = PlanProblem(machine, JointPath(waypoints),
                           RodLimits.of(machine, max_pump_flow=1e-6), budget_s=0.3)
     with pytest.raises(BudgetExceeded) as out:
-        plan(problem, "min_jerk")
+        plan(problem, method)
     error = out.value
-    assert error.field == "budget_s" and 0 < error.limit <= 0.3
+    assert error.field == "budget_s" and error.limit == 0.3
     assert error.value >= error.limit * 0.99, (error.value, error.limit)

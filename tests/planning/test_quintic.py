@@ -162,7 +162,8 @@ def test_a_moving_start_search_stops_at_the_plan_budget(machine):
                 boundary=BoundaryState(first.joints.qd[k], first.joints.qdd[k]), budget_s=1e-6)
         with pytest.raises(BudgetExceeded) as info:
             plan(problem, "quintic")
-        assert info.value.field == "budget_s" and info.value.value == 1e-6
+        assert info.value.field == "budget_s" and info.value.limit == 1e-6
+        assert info.value.value >= 1e-6             # the time spent
 
 
 def test_a_boundary_velocity_over_the_rod_limit_is_infeasible_at_any_duration(machine):

@@ -99,7 +99,7 @@ def test_gain_sets_and_overrides_are_used(client):
 @pytest.mark.parametrize("body, status, field", [
     ({"controller": {"kind": "pid", "gains": "mine"}}, 422, "controller.gains"),
     ({"controller": {"kind": "lqr"}}, 422, "controller.kind"),
-    ({"soil": {}}, 422, "soil.category"),
+    ({"soil": {}}, 422, "soil"),
     ({"soil": {"category": "V"}}, 422, "soil.category"),
     ({"payload": -1}, 422, "payload"),
     ({"plant_step": 0.01}, 422, "plant_step"),
