@@ -67,6 +67,18 @@ def check_boundary_state(machine: Machine, waypoints: np.ndarray, boundary: Boun
                     field=f"{name}_velocity", value=float(flow), limit=limits.max_pump_flow)
 
 
+def refuse_non_zero(boundary: BoundaryState, names, why: str) -> None:
+    """``InvalidProblem`` naming the first joint of the first of the boundary fields ``names``
+    (``start_velocity``...) that is not zero, its value and the limit 0; ``why``: what the
+    method plans instead, for the message."""
+    for name in names:
+        value = np.asarray(getattr(boundary, name), dtype=float)
+        if np.any(value != 0):
+            j = int(np.argmax(value != 0))
+            raise InvalidProblem(f"{name}.{JOINTS[j]} = {value[j]}: {why}",
+                                 field=f"{name}.{JOINTS[j]}", value=float(value[j]), limit=0.0)
+
+
 START_HOLD = 1e-4
 """s: the least time a moving start's path acceleration is held by the methods whose laws step
 in acceleration (LSPB, TOPP-RA), as ``jerk_limited`` holds a start jerk; after it the law may

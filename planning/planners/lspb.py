@@ -36,7 +36,6 @@ import numpy as np
 from planning.errors import Infeasible, InvalidProblem
 from planning.interpolation.time_laws import TrapezoidLaw
 from planning.paths.joint_paths import checked_tip_following_path, straight_joint_path
-from planning.machine.model import JOINTS
 from planning.constraints import PathPoints, path_forces, planned_limits, rows_at
 from planning.planners.diagnostics import PlanDiagnostics, TrapezoidRates
 from planning.planners.load_limits import check_feasible_at_some_speed
@@ -44,7 +43,8 @@ from planning.planners.path_following import (MARGIN, Segment, full_coefficients
                                               plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
 from planning.planners.quintic import validate_joint_waypoints
-from planning.planners.boundary import START_HOLD, forwards_from_rest, path_rates
+from planning.planners.boundary import (START_HOLD, forwards_from_rest, path_rates,
+                                       refuse_non_zero)
 from planning.planners.brake_starts import latest_brake_starts
 from planning.planners.sampling import limit_ratio, shortest_by_scaling
 
@@ -245,15 +245,9 @@ def _refuse_boundary_rates(problem: PlanProblem, moving_start: bool) -> None:
     names = ["end_velocity", "end_acceleration"]
     if not moving_start:
         names.insert(0, "start_acceleration")
-    for name in names:
-        value = np.asarray(getattr(b, name), dtype=float)
-        if np.any(value != 0):
-            j = int(np.argmax(value != 0))
-            raise InvalidProblem(
-                f"{name}.{JOINTS[j]} = {value[j]}: LSPB plans end at rest and start either at "
-                f"rest (with a step in acceleration) or from a moving start_velocity along the "
-                f"path; for this boundary state use quintic or min_jerk",
-                field=f"{name}.{JOINTS[j]}", value=float(value[j]), limit=0.0)
+    refuse_non_zero(b, names, "LSPB plans end at rest and start either at rest (with a step in "
+                              "acceleration) or from a moving start_velocity along the path; "
+                              "for this boundary state use quintic or min_jerk")
 
 
 def moving_trapezoid(problem: PlanProblem, path, rate: float, acceleration: float,

@@ -24,6 +24,7 @@ from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
 from planning.planners.diagnostics import OptimiserReport, PlanDiagnostics
+from planning.planners.boundary import refuse_non_zero
 from planning.planners.duration_floor import refuse_beyond_max_duration
 from planning.planners.load_limits import (held_at_rest, motion_force_peaks, motion_rows,
                                            motion_stretch, path_rows)
@@ -131,9 +132,10 @@ def _solve(problem: PlanProblem, duration: float | None, deadline: float,
             # No plan under the dynamic rows: the kinematic plan, then ``_within_load_limits``
             # names what no speed helps (gravity or soil beyond a relief), or slows it down.
             return solve_joint(None)
-    if not problem.boundary.at_rest:
-        raise InvalidProblem("Cartesian paths are planned from rest to rest: boundary velocities "
-                             "and accelerations must be zero", field="start_velocity")
+    refuse_non_zero(problem.boundary, ("start_velocity", "start_acceleration", "end_velocity",
+                                       "end_acceleration"),
+                    "min_jerk plans Cartesian paths from rest to rest (quintic, lspb, toppra and "
+                    "jerk_limited plan them from a moving state)")
     families = [_path_parameters(problem, tip_path) for tip_path in problem.path.segments]
     loads = [_load_rows(problem, tip_path) for tip_path in problem.path.segments]
 
