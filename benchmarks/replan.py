@@ -169,7 +169,10 @@ def cpu_table(replans: int, sample_time: float | None = None, methods: tuple = M
     """Print each method's replan CPU time in this process, no server: the same bodies, each
     timed ``runs`` times (``time.thread_time``, which other processes on the cores do not add
     to), its fastest kept, the median over the bodies. For comparing trees on a loaded machine,
-    where wall times say little."""
+    where wall times say little. Every run plans its path afresh (the prepared paths are
+    forgotten first), as the server does a replan's new path."""
+    from planning.paths.joint_paths import PREPARED_TIP_PATHS
+
     settings = Settings.from_environment()
     catalog = MachineCatalog(settings.models_dir)
     print(f"load average {os.getloadavg()[0]:.1f} at the start\n")
@@ -184,6 +187,7 @@ def cpu_table(replans: int, sample_time: float | None = None, methods: tuple = M
         for data, _ in bodies:
             times = []
             for _ in range(runs):
+                PREPARED_TIP_PATHS.clear()
                 started = time.thread_time()
                 stage_times(data, catalog, settings)
                 times.append(time.thread_time() - started)

@@ -102,10 +102,11 @@ class MovingQuinticLaw:
                       0.5 * a0, v0, 0.0])
         self._polynomials = [c] + [np.polyder(c, k) for k in (1, 2, 3)]
 
-    def unit(self, tau) -> tuple[np.ndarray, ...]:
-        """(s, ds/dtau, d2s/dtau2, d3s/dtau3) at normalised times tau in [0, 1]."""
+    def unit(self, tau, order: int = 3) -> tuple[np.ndarray, ...]:
+        """(s, ds/dtau, d2s/dtau2, d3s/dtau3) at normalised times tau in [0, 1] (up to the
+        derivative of ``order``)."""
         tau = np.asarray(tau, dtype=float)
-        return tuple(np.polyval(c, tau) for c in self._polynomials)
+        return tuple(np.polyval(c, tau) for c in self._polynomials[:order + 1])
 
     def passing(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(tau, ds/dtau, d2s/dtau2) where a law that moves forwards (ds/dtau >= 0) passes the

@@ -131,12 +131,13 @@ def motion_stretch(problem, motion, times, tip_path=None, floor: float | None = 
 
 
 def law_stretch(problem, path, law, coefficients, times, tip_path=None,
-                floor: float | None = 0.0) -> float:
+                floor: float | None = 0.0, known: tuple | None = None) -> float:
     """The shortest duration (s) of ``law``'s shape along ``path`` under the dynamic limits (0
     without them), as ``motion_stretch`` finds it for a motion: the rows at the law's points
     (``dense_points``: the path's kept rod coefficients and force terms, interpolated) with its
     (u, x) = (s'', s'^2) at 1 s, at ``times`` (normalised) and refined between them where a
-    local maximum could reach ``floor`` (s)."""
+    local maximum could reach ``floor`` (s). ``known``: (rows, u, x) at ``times``, if the
+    caller has them (the times where the law passes a ``GridRows``' points)."""
     limits = load_limits(problem)
     if not limits:
         return 0.0
@@ -146,20 +147,25 @@ def law_stretch(problem, path, law, coefficients, times, tip_path=None,
         return (rows_at(limits, points), s2, s1 * s1,
                 lambda k: path.derivatives(s[k:k + 1], order=2)[0])
 
-    return _refined_stretch(problem, at, times, tip_path, floor)
+    return _refined_stretch(problem, at, times, tip_path, floor, known)
 
 
-def _refined_stretch(problem, at, times, tip_path, floor: float | None) -> float:
+def _refined_stretch(problem, at, times, tip_path, floor: float | None,
+                     known: tuple | None = None) -> float:
     """The least stretch of a law or motion whose rows and (u, x) at times t are ``at(t)`` ->
-    (rows, u, x, pose: point -> its joint angles (1, 3)): the largest at ``times``, every local
-    maximum there that could reach ``floor`` refined (``refined_maxima``; ``floor`` None: none);
-    ``Infeasible`` where gravity and soil alone break a limit."""
+    (rows, u, x, pose: point -> its joint angles (1, 3)): the largest at ``times`` (``known``:
+    their (rows, u, x) there, if the caller has them), every local maximum there that could
+    reach ``floor`` refined (``refined_maxima``; ``floor`` None: none); ``Infeasible`` where
+    gravity and soil alone break a limit."""
     def need(t):
         rows, u, x, _ = at(t)
         return stretch_needs(rows, u, x).max(axis=1, keepdims=True)
 
     times = np.asarray(times, dtype=float)
-    rows, u, x, pose = at(times)
+    if known is None:
+        rows, u, x, pose = at(times)
+    else:
+        (rows, u, x), pose = known, lambda k: at(times[k:k + 1])[3](0)
     stretch = shortest_stretch(rows, u, x)
     if stretch.impossible is not None:
         raise _infeasible_at_any_speed(problem, pose(stretch.impossible[0]), rows,

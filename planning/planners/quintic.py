@@ -32,6 +32,7 @@ from planning.planners.boundary import check_boundary_state, path_rates, shortes
 from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.load_limits import (grid_rows, motion_force_peaks, motion_reason,
                                            motion_stretch)
+from planning.planners.load_limits import law_stretch as exact_law_stretch
 from planning.planners.path_following import GRID_MARGIN
 from planning.planners.path_following import MARGIN as PATH_MARGIN
 from planning.planners.path_following import (Segment, dense_times, full_coefficients,
@@ -320,7 +321,7 @@ def _plan_cartesian(problem: PlanProblem, deadline: float) -> PlanResult:
 
 def _moves_forward(law) -> bool:
     """s' >= 0 and s within [0, 1] throughout (to round-off), on a dense grid."""
-    s, rate, _, _ = law.unit(np.linspace(0.0, 1.0, LOAD_POINTS_PER_SEGMENT + 1))
+    s, rate = law.unit(np.linspace(0.0, 1.0, LOAD_POINTS_PER_SEGMENT + 1), order=1)
     return bool(np.all(rate >= -1e-12) and s.min() >= -1e-12 and s.max() <= 1.0 + 1e-12)
 
 
@@ -358,24 +359,29 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
         return ratio - (FEASIBLE_RATIO if exact else 1.0 - GRID_MARGIN)
 
     grid_stretched: dict = {}
-    rows = grid_rows(problem, path, full_coefficients(problem.machine, path))
+    coefficients = full_coefficients(problem.machine, path)
+    rows = grid_rows(problem, path, coefficients)
 
     def dynamic(duration: float, exact: bool = False) -> float:
         """The planned load's least stretch over the duration, minus 1 (<= 0: feasible): for a
         search on the path's grid (the rows there taken once, ``grid_rows``; on the law's grid
-        where they are not), or exact (``law_stretch``, kept for the plan)."""
+        where they are not), or exact (kept for the plan): the same grid's local maxima that
+        could reach the duration refined between its points (``load_limits.law_stretch``)."""
         found = stretched if exact else grid_stretched
         if duration not in found:
             _within_budget(problem, deadline)
             law = MovingQuinticLaw(duration, start, end)
-            if exact or rows is None:
+            if rows is None:
                 found[duration] = law_stretch(problem, path, law, tip_path,
                                               duration if exact else None)
-            elif _moves_forward(law):
-                _, rate, curvature = law.passing(rows.s)
-                found[duration] = rows.stretch(curvature, rate * rate)
-            else:
+            elif not _moves_forward(law):
                 found[duration] = 2.0 * duration     # (so is its kinematic excess)
+            else:
+                tau, rate, curvature = law.passing(rows.s)
+                found[duration] = (rows.stretch(curvature, rate * rate) if not exact else
+                                   exact_law_stretch(problem, path, law, coefficients, tau,
+                                                     tip_path, duration,
+                                                     (rows.rows, curvature, rate * rate)))
         return found[duration] * (1.0 + (MARGIN if exact else GRID_MARGIN)) / duration - 1.0
 
     # The search on the path's kept rod coefficients at a grid margin, then with the planned
