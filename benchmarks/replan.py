@@ -62,7 +62,9 @@ def replan_bodies(first: dict, method: str, replans: int, sample_time: float | N
 
 
 class Client:
-    """One keep-alive connection to the server."""
+    """One keep-alive connection to the server (opened again when the server has closed it:
+    uvicorn closes one idle for 5 s, as it is while this process times a slow method's body
+    on a loaded machine)."""
 
     def __init__(self, url: str) -> None:
         host, port = url.removeprefix("http://").split(":")
@@ -71,9 +73,17 @@ class Client:
     def post(self, data: bytes) -> tuple[int, dict, float, dict]:
         """(status, answer, seconds to the answer's end, the server's ``Server-Timing`` in
         s by name)."""
-        started = time.perf_counter()
-        self.connection.request("POST", "/plan", data, {"content-type": "application/json"})
-        response = self.connection.getresponse()
+        for attempt in range(2):
+            started = time.perf_counter()
+            try:
+                self.connection.request("POST", "/plan", data,
+                                        {"content-type": "application/json"})
+                response = self.connection.getresponse()
+                break
+            except (http.client.RemoteDisconnected, BrokenPipeError, ConnectionResetError):
+                self.connection.close()     # closed while idle: the next attempt reconnects
+                if attempt:
+                    raise
         content = response.read()
         elapsed = time.perf_counter() - started
         timing = {}

@@ -342,12 +342,20 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
     from_rest = shortest_by_scaling(_grid_peaks(problem, path, QuinticLaw()), problem.limits,
                                     PATH_MARGIN)
 
+    forwards: dict = {}
+
+    def moves_forward(law) -> bool:
+        """``_moves_forward(law)``, once per duration (both excesses ask)."""
+        if law.duration not in forwards:
+            forwards[law.duration] = _moves_forward(law)
+        return forwards[law.duration]
+
     def kinematic(duration: float, exact: bool = False, peaks: bool = True) -> float:
         """The largest peak over its limit, minus the allowed ratio (<= 0: feasible); 1 for a
         law that would move backwards. Without ``peaks``, -1 for one that moves forwards."""
         _within_budget(problem, deadline)
         law = MovingQuinticLaw(duration, start, end)
-        if not _moves_forward(law):
+        if not moves_forward(law):
             return 1.0
         if not peaks:
             return -1.0
@@ -374,7 +382,7 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
             if rows is None:
                 found[duration] = law_stretch(problem, path, law, tip_path,
                                               duration if exact else None)
-            elif not _moves_forward(law):
+            elif not moves_forward(law):
                 found[duration] = 2.0 * duration     # (so is its kinematic excess)
             else:
                 tau, rate, curvature = law.passing(rows.s)
