@@ -193,10 +193,20 @@ def refined_maxima(signals_at, times, values, candidates: int = REFINE_CANDIDATE
 
 def _force_limits(hydraulics) -> tuple:
     """The cylinder force, valve capacity and outlet pressure limits whose ratios
-    ``_force_signals`` reports (force and valve at their full values)."""
-    return (CylinderForce(hydraulics, None, margin=1.0), ValveCapacity(hydraulics, None,
-                                                                       margin=1.0),
-            OutletPressure(hydraulics, None))
+    ``_force_signals`` reports (force and valve at their full values), made once per circuit
+    (about 60 us; a plan's force peaks ask a few times)."""
+    kept = _FORCE_LIMITS.get(id(hydraulics))
+    if kept is None or kept[0] is not hydraulics:
+        if len(_FORCE_LIMITS) >= 8:
+            _FORCE_LIMITS.clear()
+        kept = _FORCE_LIMITS[id(hydraulics)] = (hydraulics, (
+            CylinderForce(hydraulics, None, margin=1.0),
+            ValveCapacity(hydraulics, None, margin=1.0), OutletPressure(hydraulics, None)))
+    return kept[1]
+
+
+_FORCE_LIMITS: dict = {}
+"""``_force_limits`` by the circuit's id, each with its circuit (so the id is not reused)."""
 
 
 def _force_signals(hydraulics, motion: RodMotion, limits: tuple | None = None) -> np.ndarray:
