@@ -132,5 +132,5 @@ class MovingQuinticLaw:
 PASSING_POINTS = 1001
 """Times at which ``MovingQuinticLaw.passing`` interpolates a law's positions."""
 PASSING_STEPS = 2
-"""Newton steps of ``MovingQuinticLaw.passing`` from its interpolation (1e-3 / steps: about
-1e-12 of tau where the law moves at a rate of order 1)."""
+"""Newton steps of ``MovingQuinticLaw.passing`` from its interpolation (off by about 1e-7 of
+tau between times 1e-3 apart; two quadratic steps leave round-off where ds/dtau is of order 1)."""
