@@ -33,7 +33,7 @@ from typing import Protocol
 
 import numpy as np
 
-from planning.errors import Infeasible, SolverFailed
+from planning.errors import BudgetExceeded, Infeasible, SolverFailed
 from planning.optimisation.checks import (DENSE_POINTS_PER_INTERVAL, DenseCheck, dense_check,
                                           squared_jerk_integral)
 from planning.optimisation.frozen_rows import PASSES, REPAIRS
@@ -282,11 +282,18 @@ def solve(formulation: Formulation, machine, duration: float | None, time_weight
           budget_s: float) -> MinJerkResult:
     """Minimum jerk for ``formulation``: in ``duration`` (s), or trading time at ``time_weight``,
     within ``budget_s`` (s) counted from now: a solver build for a new structure included."""
-    deadline = time.perf_counter() + budget_s
+    started = time.perf_counter()
+    deadline = started + budget_s
     pool = SOLVERS.pool(formulation.key, lambda: BuiltSolver("min_jerk", formulation.spec()))
     with pool.checkout() as (solver, build_time):
         run = _Run(formulation, solver, machine, budget_s, deadline)
-        plan = run.free(time_weight) if duration is None else run.fixed(duration)
+        try:
+            plan = run.free(time_weight) if duration is None else run.fixed(duration)
+        except BudgetExceeded as error:     # the form planners.plan gives every method's
+            spent = time.perf_counter() - started
+            raise BudgetExceeded(f"minimum jerk ran past its {budget_s:g} s time budget "
+                                 f"({spent:.3g} s): {error.message}", field="budget_s",
+                                 value=spent, limit=budget_s) from None
     weight = time_weight if duration is None else 0.0
     return MinJerkResult(
         motion=plan.motion, jerk_cost=squared_jerk_integral(plan.motion),

@@ -155,7 +155,9 @@ def test_a_tiny_budget_raises_budget_exceeded(machine):
     solve_joint_min_jerk(machine, THREE)            # built and warm: the budget is all solving
     with pytest.raises(BudgetExceeded) as info:
         solve_joint_min_jerk(machine, THREE, budget_s=1e-6)
-    assert info.value.field == "budget_s" and info.value.value == 1e-6
+    # the form planners.plan gives every method's: the seconds spent, the budget as limit
+    assert info.value.field == "budget_s" and info.value.limit == 1e-6
+    assert info.value.value >= 1e-6
     with pytest.raises(BudgetExceeded) as info:      # stopped by Ipopt's iteration callback
         solve_joint_min_jerk(machine, THREE, budget_s=2e-3)
     # the budget may run out before Ipopt's first iteration or after some: both say so
