@@ -172,21 +172,49 @@ def rod_motion(c1, c2, c3, rd, rdd, rddd):
             c3 * rd**3 + 3.0 * c2 * rd * rdd + c1 * rddd)
 
 
+FLOW_BRANCHES = np.array([[(k >> j) & 1 for j in range(3)] for k in range(8)], dtype=bool)
+"""(8, 3) every choice of direction for the three rods (True: extending, the piston area).
+The pump flow sum_j max(A_piston,j v_j, -A_annulus,j v_j) is the largest of the eight smooth
+flows sum_j (A_piston,j v_j or -A_annulus,j v_j): its derivative jumps where a rod changes
+direction, so its maximum is searched as theirs (``rod_signals``), each smooth."""
+SEARCHED_FLOW = slice(12, 12 + len(FLOW_BRANCHES))
+"""Where the branches of the pump flow are among the searched rod signals."""
+
+
 def rod_signals(machine: Machine, velocity, acceleration, jerk, snap=None):
-    """(signals (N, 13), time derivatives (N, 13)): rod velocity (3), -velocity (3), acceleration
-    (3), -acceleration (3) and pump flow (piston area x extend speed + annulus area x retract
-    speed, summed); with the rod ``snap`` (N, 3) also jerk (3) and -jerk (3) (N, 19 each)."""
+    """(signals (N, 20), time derivatives (N, 20)), each smooth wherever the motion is: rod
+    velocity (3), -velocity (3), acceleration (3), -acceleration (3) and the pump flow's eight
+    branches (``FLOW_BRANCHES``: piston area x extend speed or annulus area x retract speed per
+    rod, summed); with the rod ``snap`` (N, 3) also jerk (3) and -jerk (3) (N, 26 each). Their
+    maxima are reported as 13 (19) signals, the flow the largest branch's (``reported``)."""
     pistons = np.array([c.piston_area for c in machine.cylinders])
     annuli = np.array([c.annulus_area for c in machine.cylinders])
-    area = np.where(velocity >= 0, pistons, -annuli)
-    flow = np.sum(area * velocity, axis=1, keepdims=True)
-    flow_rate = np.sum(area * acceleration, axis=1, keepdims=True)
+    area = np.where(FLOW_BRANCHES, pistons, -annuli).T          # (3, 8)
+    flow, flow_rate = velocity @ area, acceleration @ area
     signals = np.concatenate([velocity, -velocity, acceleration, -acceleration, flow], axis=1)
     slopes = np.concatenate([acceleration, -acceleration, jerk, -jerk, flow_rate], axis=1)
     if snap is None:
         return signals, slopes
     return (np.concatenate([signals, jerk, -jerk], axis=1),
             np.concatenate([slopes, snap, -snap], axis=1))
+
+
+def searched_floor(floor) -> np.ndarray:
+    """A floor of the 13 (19) reported rod signals for the searched ones (``rod_signals``): the
+    flow's for each of its branches."""
+    floor = np.asarray(floor, dtype=float)
+    return np.concatenate([floor[:12], np.repeat(floor[12:13], len(FLOW_BRANCHES)),
+                           floor[13:]])
+
+
+def reported(peaks: "Peaks") -> "Peaks":
+    """The searched rod signals' ``Peaks`` (``rod_signals``, and any after them) as the 13 (19)
+    reported: the pump flow's the largest of its branches'."""
+    branch = SEARCHED_FLOW.start + np.argmax(peaks.value[SEARCHED_FLOW])
+    keep = np.r_[0:12, branch, SEARCHED_FLOW.stop:peaks.value.size]
+    per_piece = peaks.per_piece[:, keep]
+    per_piece[:, 12] = peaks.per_piece[:, SEARCHED_FLOW].max(axis=1)
+    return Peaks(peaks.value[keep], peaks.at[keep], per_piece)
 
 
 def cylinder_peaks(signal_peaks: np.ndarray) -> CylinderPeaks:
@@ -228,8 +256,9 @@ def motion_peaks(machine: Machine, motion: PlanMotion, points: int, floor=None, 
     TOPP-RA's from the path's kept coefficients); only refinements evaluate it."""
     rods = 19 if jerk else 13
     if floor is not None:       # the rod jerk and the joint extrema: no floor
-        floor = np.concatenate([np.asarray(floor, dtype=float),
-                                np.full(rods - 13 + (6 if joints else 0), np.inf)])
+        floor = searched_floor(np.concatenate([np.asarray(floor, dtype=float),
+                                               np.full(rods - 13 + (6 if joints else 0),
+                                                       np.inf)]))
     found = []
     for start, piece, knots in zip(motion.starts, motion.pieces, motion.knots):
         def evaluate(t, piece=piece):
@@ -252,6 +281,7 @@ def motion_peaks(machine: Machine, motion: PlanMotion, points: int, floor=None, 
         which = values.argmax(axis=0)
         best = Peaks(values.max(axis=0), np.stack([f.at for f in found])[which, np.arange(
             values.shape[1])], np.concatenate([f.per_piece for f in found]))
+    best = reported(best)
     signals = Peaks(best.value[:rods], best.at[:rods], best.per_piece[:, :rods])
     if not joints:
         return MotionPeaks(cylinder_peaks(signals.value), signals)

@@ -23,8 +23,7 @@ import numpy as np
 from planning.constraints import (PathPoints, load_limits, path_forces, planned_limits,
                                   rows_at)
 from planning.errors import Infeasible, InvalidProblem, SolverFailed
-from planning.paths.joint_paths import (checked_joint_path, checked_tip_following_path,
-                                        path_intervals)
+from planning.paths.joint_paths import checked_joint_path, checked_tip_following_path
 from planning.paths.prepared import derived
 from planning.planners.boundary import START_HOLD, forwards_from_rest, path_rates, rate_along
 from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
@@ -44,8 +43,12 @@ from planning.trajectory import PlanMotion
 NAME = "toppra"
 GRID_POINTS = 201
 """toppra grid points along s, at least."""
-GRID_POINTS_PER_INTERVAL = 8
-"""toppra grid points per smooth interval of the path (a spline's waypoint interval)."""
+GRID_POINTS_PER_INTERVAL = 32
+"""toppra grid points per smooth interval of the path (a spline's waypoint interval), at least.
+TOPP-RA's constant s'' per interval costs time in proportion to the interval's length where an
+acceleration limit binds (the law's s'' must meet it at both ends): on random joint walks of
+12-100 waypoints 8 per interval were 0.66-0.81 % above the phase-plane optimum, 32 are within
+0.4 % (``benchmarks.toppra_optimality``)."""
 TOPPRA_MARGIN = 1e-4
 """Relative margin toppra's rows keep below every limit, for what happens between the three
 points of each interval where they are held (it costs at most about 1e-4 of the duration)."""
@@ -82,13 +85,19 @@ def interval_rows(grid, rows_at_points, rows_at_middles):
     becomes (a + 2 (s - s_i) b) u + b x_i <= c: toppra's interpolation discretisation
     (``canlinear_colloc_to_interpolate``) with the middle of each interval added. Rows on x alone
     (rod speeds, pump flow) are toppra's x bounds at the grid points, which also hold them at
-    every interval's end; at its middle they are rows in u too. The last point keeps its own rows.
+    every interval's end; at its middle they are rows in u too. Where their bound bends up
+    between the points (``x_bound_bends``) they are held that much tighter at the interval's
+    three points, so that x, linear in s, stays under the bound between them too. The last
+    point keeps its own rows.
     """
     (a, b, c), (am, bm, cm) = rows_at_points, rows_at_middles
     on_x = np.all(a == 0, axis=0) & np.all(b >= 0, axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         x_max = np.min(np.where(b[:, on_x] > 0, c[:, on_x] / b[:, on_x], np.inf), axis=1,
                        initial=X_CAP)
+    tighter = 1.0 - 2.0 * x_bound_bends(x_max, bm[:, on_x], cm[:, on_x])
+    x_max = x_max * np.minimum(np.append(tighter, 1.0), np.insert(tighter, 0, 1.0))
+    cm = np.where(on_x, cm * tighter[:, None], cm)
     delta = np.diff(grid)[:, None]
     a, b, c = a[:, ~on_x], b[:, ~on_x], c[:, ~on_x]
     a_end = a[1:] + 2.0 * delta * b[1:]
@@ -99,6 +108,21 @@ def interval_rows(grid, rows_at_points, rows_at_middles):
     return (np.hstack([a, mid_last(a_mid, own_a), last(a_end, a)]),
             np.hstack([b, mid_last(bm, own_b), last(b[1:], b)]),
             np.hstack([c, mid_last(cm, own_c), last(c[1:], c)]), x_max)
+
+
+def x_bound_bends(bound, b_middle, c_middle) -> np.ndarray:
+    """(N-1,) how far x = s'^2, linear in s along an interval, could cross the bound the rows on
+    x alone (rod speeds, pump flow: ``bound`` (N,) at the grid points, rows ``b x <= c`` (N-1, K)
+    at the middles) put on it between the interval's ends and its middle, where it is held,
+    relative to the bound: where the bound bends up (convex, below its chords, as the flow's
+    Q^2 / (sum_j A_j |c1_j|)^2 does where the rods' rates change fast) a chord from an end to
+    the middle crosses it by an eighth of its second difference over the interval (the
+    quadratic through its three values); 0 where it bends down."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        middle = np.min(np.where(b_middle > 0, c_middle / b_middle, np.inf), axis=1,
+                        initial=X_CAP)
+        bend = (bound[:-1] + bound[1:] - 2.0 * middle) / (8.0 * middle)
+    return np.where(np.isfinite(bend), np.clip(bend, 0.0, 0.25), 0.0)
 
 
 X_CAP = 1e12
@@ -206,7 +230,7 @@ class ToppraSegment(SegmentMotion):
     coefficients: _Coefficients | None = None
 
     def rod_grid(self, machine):
-        """(t (P, 3), the 13 rod signals (P, 3, 13), their time derivatives (P, 3, 13)): at each
+        """(t (P, 3), the searched rod signals (P, 3, 20), their time derivatives (P, 3, 20)): at each
         grid interval's start, where s reaches its middle, and its end (s), one-sided (the
         interval's own s''), from the kept coefficients (``peaks.peaks_of``'s ``grid``)."""
         law, c = self.law, self.coefficients
@@ -316,11 +340,34 @@ def _refine(grid: np.ndarray, over: np.ndarray) -> np.ndarray:
 
 
 def initial_grid(path) -> np.ndarray:
-    """toppra's first grid along ``path``: ``GRID_POINTS`` or ``GRID_POINTS_PER_INTERVAL`` per
-    smooth interval, graded to the ends (``END_GRADING``)."""
-    points = max(GRID_POINTS, GRID_POINTS_PER_INTERVAL * path_intervals(path) + 1)
-    sigma = np.linspace(0.0, 1.0, points)
-    return sigma - END_GRADING * np.sin(2.0 * np.pi * sigma) / (2.0 * np.pi)
+    """toppra's first grid along ``path``: ``GRID_POINTS`` graded to the ends (``END_GRADING``),
+    where the motion starts and stops; on a spline (joint or tip waypoints) evenly spaced in
+    each waypoint interval, ``GRID_POINTS_PER_INTERVAL`` or more (``GRID_POINTS`` in all at
+    least), the first and the last interval's graded instead where that grading has more
+    points there."""
+    sigma = np.linspace(0.0, 1.0, GRID_POINTS)
+    graded = sigma - END_GRADING * np.sin(2.0 * np.pi * sigma) / (2.0 * np.pi)
+    knots = path_knots(path)
+    if knots is None or knots.size < 3:
+        return graded
+    intervals = knots.size - 1
+    per = max(GRID_POINTS_PER_INTERVAL, -(-(GRID_POINTS - 1) // intervals))
+    pieces = [knots[:-1, None] + np.diff(knots)[:, None] * np.linspace(0.0, 1.0, per + 1)[:-1]]
+    for k, inside in ((0, graded < knots[1]), (intervals - 1, graded > knots[-2])):
+        if inside.sum() > per:
+            pieces[0][k] = np.nan             # this end's interval: graded
+            pieces.append(graded[inside])
+    grid = np.concatenate([p.ravel() for p in pieces] + [[0.0, 1.0]])
+    return np.unique(grid[np.isfinite(grid)])
+
+
+def path_knots(path) -> np.ndarray | None:
+    """The waypoints' values of s along a spline path (joint waypoints, or a tip path's), None
+    along a line or a parabola."""
+    knots = getattr(path, "knots", None)
+    if knots is None:
+        knots = getattr(getattr(path, "tip_path", None), "knots", None)
+    return None if knots is None else np.asarray(knots, dtype=float)
 
 
 def held_problem(problem: PlanProblem) -> PlanProblem:

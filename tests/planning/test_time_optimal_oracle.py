@@ -122,3 +122,40 @@ def test_random_joint_paths_stay_in_range_and_within_limits_or_are_refused(machi
         assert np.all(np.abs(speed) <= problem.limits.max_speed * 1.01)
         assert np.all(result.peaks.speed <= problem.limits.max_speed * (1 + 1e-9))
         assert np.all(result.peaks.acceleration <= problem.limits.max_acceleration * (1 + 1e-9))
+
+
+def oracle_rod_velocities(machine, result, step=1e-6):
+    """(N, 3) rod velocities (m/s) of the returned motion at its sample times: central differences
+    (``step`` s) of the oracles' cylinder lengths of ``result.motion`` (about 1e-9 m/s of error
+    away from the law's knots and the ends)."""
+    t = np.clip(result.joints.t, step, result.duration - step)
+    ahead, behind = (oracles.cylinder_lengths(machine, result.motion.at(t + d)[0])
+                     for d in (step, -step))
+    return (ahead - behind) / (2.0 * step)
+
+
+def pump_flow(machine, velocity):
+    """(N,) the pump flow (m^3/s) of rod velocities (N, 3): piston area extending, annulus area
+    retracting."""
+    pistons = np.array([c.piston_area for c in machine.cylinders])
+    annuli = np.array([c.annulus_area for c in machine.cylinders])
+    return np.sum(np.where(velocity >= 0, pistons * velocity, -annuli * velocity), axis=1)
+
+
+@pytest.mark.parametrize("method", ["toppra", "quintic"])
+def test_the_pump_flow_holds_where_a_rod_changes_direction(machine, method):
+    """FINDINGS F12: where the boom rod changes direction (0.0035 m/s at the peak) the flow's
+    area switches and its slope jumps; TOPP-RA returned 7 samples 0.16 % over the flow limit, its
+    summary 1e-9 below the limit. The flow is the largest of eight smooth flows (one area per rod
+    each), searched as such (``peaks.FLOW_BRANCHES``)."""
+    limit = 1.2e-3
+    problem = PlanProblem(machine, JointPath(random_walk(machine, 40, seed=4)),
+                          RodLimits.of(machine, max_pump_flow=limit), sample_time=0.002)
+    result = plan(problem, method)
+    by_geometry = pump_flow(machine, oracle_rod_velocities(machine, result))
+    assert by_geometry.max() <= limit * (1 + 1e-7), by_geometry.max() / limit - 1
+    own = pump_flow(machine, result.cylinders.velocity)
+    assert np.abs(own - by_geometry)[1:-1].max() <= 1e-7 * limit
+    assert own.max() <= result.peaks.pump_flow <= limit * (1 + 1e-9)
+    if method == "toppra":
+        assert result.diagnostics.toppra[0].retimed_by == 1.0     # never stretched
