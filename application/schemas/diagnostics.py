@@ -20,6 +20,9 @@ class ToppraDiagnostics(Schema):
     grid_points: int = Field(description="Points of the path grid (in s) of the last solve.")
     refinements: int = Field(description="Local grid refinements made after the exact peak "
                                          "search found a limit exceeded between grid points.")
+    tightenings: int = Field(description="Rounds in which a plan from a moving state, which "
+                                         "cannot be stretched, had its rows held tighter where "
+                                         "a dynamic limit was crossed between grid points.")
     worst_ratio: float = Field(description="Largest peak over its limit of toppra's law (1: "
                                            "at a limit), dimensionless.")
     solve_time: float = Field(description="Time taken by the segment's solves, s.")

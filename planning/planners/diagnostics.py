@@ -18,6 +18,8 @@ class ToppraReport:
     toppra_duration: float      # s: the time law toppra found, before any retiming
     grid_points: int            # path grid points of the last solve
     refinements: int            # local grid refinements after an exact peak search overshot
+    tightenings: int            # rounds a moving law's rows were held tighter where a dynamic
+                                # limit was crossed between grid points
     worst_ratio: float          # -: largest peak over limit of toppra's law
     solve_time: float           # s
     retimed_by: float           # -: the segment's shortest duration over toppra's (1: never)

@@ -54,6 +54,12 @@ class DenseLoadCheck:
         return out
 
 
+    def near(self, grid: np.ndarray, duration: float, band: float) -> np.ndarray:
+        """(N-1,) 1.0 for the intervals of ``grid`` with a point that asks for more than
+        (1 - ``band``) ``duration`` (s), 0.0 for the others."""
+        return self.over(grid, duration * (1.0 - band)).astype(float)
+
+
 def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoadCheck | None:
     """``DenseLoadCheck`` of ``law`` along ``path`` at ``dense_times`` (None without dynamic
     limits): what ``law_stretch`` finds on a grid, point by point, for a planner that refines where a

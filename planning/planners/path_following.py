@@ -312,15 +312,6 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
                            force_peaks=force_peaks, forces=forces)
 
 
-MOVING_RESIDUAL = 2e-5
-"""Relative stretch a plan from a moving state may still ask of the dynamic limits, which it
-cannot be given (stretching would change its start rates): TOPP-RA's rows hold at its grid
-points, and between them, where a law presses into a notch of a limit, about 5e-6 of the
-duration remains however fine the grid. The limits planned are FORCE_MARGIN, VALVE_MARGIN and
-PRESSURE_MARGIN (0.9, 0.9, 0.97) of the machine's, so this is within the machine's limits by
-3-10 %, not within the planned margin by 1e-9. From rest the stretch is taken exactly."""
-
-
 def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
     """(segments with their shortest durations held to the dynamic limits too, exactly
     (``law_stretch``), the index of the last segment whose shortest a dynamic limit sets, or
@@ -341,14 +332,13 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
         factor = found * (1.0 + MARGIN)
         if factor > seg.shortest and seg.moving:
             # stretching would change its boundary rates: the planner broke a dynamic limit
-            if factor > seg.shortest * (1.0 + MOVING_RESIDUAL):
-                from planning.planners.load_limits import segment_reason
-                raise SolverFailed(
-                    "a plan from a moving state is over a dynamic limit ("
-                    + segment_reason(problem, seg.path, seg.law, seg.shortest,
-                                     coefficients, dense_times(seg.law)) + "); please report it",
-                    field="method")
-        elif factor > seg.shortest:
+            from planning.planners.load_limits import segment_reason
+            raise SolverFailed(
+                "a plan from a moving state is over a dynamic limit ("
+                + segment_reason(problem, seg.path, seg.law, seg.shortest,
+                                 coefficients, dense_times(seg.law)) + "); please report it",
+                field="method")
+        if factor > seg.shortest:
             seg = dataclasses.replace(seg, shortest=factor)
             reason = i
         out.append(seg)

@@ -207,7 +207,7 @@ def searched_floor(floor) -> np.ndarray:
                            floor[13:]])
 
 
-def reported(peaks: "Peaks") -> "Peaks":
+def reported(peaks: Peaks) -> Peaks:
     """The searched rod signals' ``Peaks`` (``rod_signals``, and any after them) as the 13 (19)
     reported: the pump flow's the largest of its branches'."""
     branch = SEARCHED_FLOW.start + np.argmax(peaks.value[SEARCHED_FLOW])

@@ -32,7 +32,7 @@ from planning.planners.forward_pass import greedy_steps
 from planning.planners.load_limits import check_feasible_at_some_speed, dense_load_check
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
                                               SegmentMotion, dense_times, full_coefficients,
-                                              path_coefficients, plan_segments)
+                                              law_stretch, path_coefficients, plan_segments)
 from planning.planners.peaks import (cylinder_peaks, motion_peaks, rod_coefficients, rod_motion,
                                      rod_signals)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
@@ -57,6 +57,15 @@ END_GRADING = 0.9
 costs most time, is (1 - END_GRADING) of the mean; (1 + END_GRADING) in the middle."""
 REFINEMENTS = 4
 """Rounds of local grid refinement where the exact peak search finds an overshoot."""
+TIGHTENINGS = 3
+"""Rounds in which a law from a moving state, which cannot be stretched, has its rows held
+tighter where a dynamic limit is crossed between its grid points (``_solve``)."""
+TIGHTENING_BAND = 1e-6
+"""Intervals whose dense check asks for more than (1 - this) of the law's duration are held
+tighter: those on a dynamic limit at their grid points, where it can be crossed between them."""
+TIGHTENING_FLOOR = 1e-9
+"""Relative room a tightened law leaves below a dynamic limit between its points: the plan's
+check accepts a stretch of MARGIN (1e-9) over it, the least one the rows can be asked for."""
 DYNAMIC_REFINE_ABOVE = 1e-3
 """Relative excess of the duration a dynamic limit asks for on the dense check over the law's,
 above which the grid is refined there (a narrow notch in the outlet chamber's limit was crossed
@@ -77,7 +86,7 @@ def seam_rows(problem: PlanProblem, path, s, c1, c2) -> tuple[np.ndarray, ...]:
     return rows.a, rows.b, rows.bound
 
 
-def interval_rows(grid, rows_at_points, rows_at_middles):
+def interval_rows(grid, rows_at_points, rows_at_middles, tighter=None):
     """Rows in (u_i, x_i) of every grid interval [s_i, s_i+1] held at its start, its middle and
     its end, and the bound on x at each grid point: (a, b, c) (N, R) and x_max (N,).
 
@@ -87,27 +96,39 @@ def interval_rows(grid, rows_at_points, rows_at_middles):
     (rod speeds, pump flow) are toppra's x bounds at the grid points, which also hold them at
     every interval's end; at its middle they are rows in u too. Where their bound bends up
     between the points (``x_bound_bends``) they are held that much tighter at the interval's
-    three points, so that x, linear in s, stays under the bound between them too. The last
-    point keeps its own rows.
+    middle and end (and at its start but for the path's first point, where a start rate on the
+    bound must stay feasible), so that x, linear in s, stays under the bound between them too
+    (the middle's tightening alone covers the first half of an interval to second order). The last
+    point keeps its own rows. ``tighter`` (N-1,): every row of each interval held that much
+    tighter (relative to its bound), where a dynamic limit was crossed between its points
+    (``_solve``), except at the first point: the start's own rows and the bound on its x stay
+    as they are, so that the fastest start rate does not fall.
     """
     (a, b, c), (am, bm, cm) = rows_at_points, rows_at_middles
     on_x = np.all(a == 0, axis=0) & np.all(b >= 0, axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         x_max = np.min(np.where(b[:, on_x] > 0, c[:, on_x] / b[:, on_x], np.inf), axis=1,
                        initial=X_CAP)
-    tighter = 1.0 - 2.0 * x_bound_bends(x_max, bm[:, on_x], cm[:, on_x])
-    x_max = x_max * np.minimum(np.append(tighter, 1.0), np.insert(tighter, 0, 1.0))
-    cm = np.where(on_x, cm * tighter[:, None], cm)
+    bends = 2.0 * x_bound_bends(x_max, bm[:, on_x], cm[:, on_x])
+    cm = np.where(on_x, cm * (1.0 - bends)[:, None], cm)
+    each = np.zeros(grid.size - 1) if tighter is None else np.asarray(tighter, dtype=float)
+    around = np.maximum(np.append(bends + each, 0.0), np.insert(bends + each, 0, 0.0))
+    around[0] = 0.0         # the start's bound as it is (its middle's holds the first bend)
+    x_max = x_max * (1.0 - around)
     delta = np.diff(grid)[:, None]
     a, b, c = a[:, ~on_x], b[:, ~on_x], c[:, ~on_x]
     a_end = a[1:] + 2.0 * delta * b[1:]
     a_mid = am + delta * bm
+    c_end = c[1:]
+    if tighter is not None:
+        t = each[:, None]
+        cm, c_end = cm - t * np.abs(cm), c_end - t * np.abs(c_end)
+        c = np.vstack([c[:1], c[1:-1] - t[1:] * np.abs(c[1:-1]), c[-1:]])
     last = lambda x, y: np.vstack([x, y[-1:]])     # the last point: its own rows again
-    mid_last = lambda x, y: np.vstack([x, y[-1:]])
     own_a, own_b, own_c = (np.pad(v, ((0, 0), (0, am.shape[1] - v.shape[1]))) for v in (a, b, c))
-    return (np.hstack([a, mid_last(a_mid, own_a), last(a_end, a)]),
-            np.hstack([b, mid_last(bm, own_b), last(b[1:], b)]),
-            np.hstack([c, mid_last(cm, own_c), last(c[1:], c)]), x_max)
+    return (np.hstack([a, last(a_mid, own_a), last(a_end, a)]),
+            np.hstack([b, last(bm, own_b), last(b[1:], b)]),
+            np.hstack([c, last(cm, own_c), last(c_end, c)]), x_max)
 
 
 def x_bound_bends(bound, b_middle, c_middle) -> np.ndarray:
@@ -375,15 +396,16 @@ def held_problem(problem: PlanProblem) -> PlanProblem:
     return dataclasses.replace(problem, limits=_tightened(problem.limits, 1.0 - TOPPRA_MARGIN))
 
 
-def toppra_rows(problem: PlanProblem, path, coefficients: "_Coefficients"):
-    """The seam's rows of every grid interval (``interval_rows``) at ``coefficients.grid``."""
+def toppra_rows(problem: PlanProblem, path, coefficients: "_Coefficients", tighter=None):
+    """The seam's rows of every grid interval (``interval_rows``, ``tighter`` there) at
+    ``coefficients.grid``."""
     grid = coefficients.grid
     middles = 0.5 * (grid[:-1] + grid[1:])
     both = seam_rows(problem, path, np.concatenate([grid, middles]),       # in one evaluation
                      *(np.concatenate([p, m]) for p, m in zip(coefficients.points[:2],
                                                               coefficients.middles[:2])))
     return interval_rows(grid, tuple(r[:grid.size] for r in both),
-                         tuple(r[grid.size:] for r in both))
+                         tuple(r[grid.size:] for r in both), tighter)
 
 
 def _held_rows(rows, grid, until: float, acceleration: float):
@@ -422,9 +444,11 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
         values = derived(path, "toppra coefficients", evaluated)
     coefficients = _Coefficients(problem.machine, path, grid, values)
     held = held_problem(problem)
-    refinements = 0
+    refinements = tightenings = 0
+    moving = sd_start > 0.0 or sd_end > 0.0 or hold is not None
+    tighter, load_stretch = np.zeros(grid.size - 1), None
     while True:
-        rows = toppra_rows(held, path, coefficients)
+        rows = toppra_rows(held, path, coefficients, tighter)
         if held_until is not None:
             rows = _held_rows(rows, grid, held_until, hold)
         rates = _toppra_rates(grid, rows, sd_start, sd_end)
@@ -441,9 +465,20 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
             dynamic_over = dynamic.over(grid, law.duration * (1.0 + DYNAMIC_REFINE_ABOVE))
             breached |= bool(dynamic_over.any())
             over |= dynamic_over
+            load_stretch = float(dynamic.shortest.max()) if dynamic.feasible else None
+        if not breached and moving and load_stretch is not None:
+            # a law that cannot be stretched: its dynamic rows must hold between its points
+            load_stretch = law_stretch(problem, path, law, floor=law.duration)
+            excess = (load_stretch / law.duration) ** 2 - 1.0 + 2.0 * TIGHTENING_FLOOR
+            if excess > 0.0 and tightenings < TIGHTENINGS:
+                tighter = tighter + 2.0 * excess * dynamic.near(grid, law.duration,
+                                                                TIGHTENING_BAND)
+                tightenings += 1
+                continue
         if not breached or refinements == REFINEMENTS:
             break
-        grid = _refine(grid, over)
+        grid, old_grid = _refine(grid, over), grid
+        tighter = tighter[np.searchsorted(old_grid, 0.5 * (grid[:-1] + grid[1:])) - 1]
         coefficients = coefficients.refined(grid)
         refinements += 1
     if held_until is not None:
@@ -457,8 +492,9 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
                              value=hold, limit=float(u[first][0]))
     peaks = cylinder_peaks(found.value)
     return law, peaks, {"toppra_duration": law.duration, "grid_points": int(grid.size),
-                        "refinements": refinements, "worst_ratio": float(ratio.max()),
-                        "solve_time": time.perf_counter() - started}, dynamic
+                        "refinements": refinements, "tightenings": tightenings,
+                        "worst_ratio": float(ratio.max()),
+                        "solve_time": time.perf_counter() - started}, dynamic, load_stretch
 
 
 def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float, float | None]:
@@ -513,9 +549,9 @@ def plan(problem: PlanProblem) -> PlanResult:
     segments, reports = [], []
     for k, (path, tip_path) in enumerate(paths):
         try:
-            law, peaks, report, dynamic = _solve(problem, path, sd_start if k == 0 else 0.0,
-                                                 sd_end if k == len(paths) - 1 else 0.0,
-                                                 hold if k == 0 else None)
+            law, peaks, report, dynamic, load_stretch = _solve(
+                problem, path, sd_start if k == 0 else 0.0,
+                sd_end if k == len(paths) - 1 else 0.0, hold if k == 0 else None)
         except (Infeasible, SolverFailed):
             # no motion at all where gravity and soil alone break a limit: say where and why
             check_feasible_at_some_speed(problem, path, path_coefficients(problem, path),
@@ -528,8 +564,8 @@ def plan(problem: PlanProblem) -> PlanResult:
         moving = ((k == 0 and (sd_start > 0 or hold is not None))
                   or (k == len(paths) - 1 and sd_end > 0))
         known = {} if dynamic is None else {"dense_points": dynamic.points}
-        if dynamic is not None and dynamic.feasible:    # else the plan's check names it
-            known["load_stretch"] = float(dynamic.shortest.max())
+        if load_stretch is not None:      # else the plan's check names it
+            known["load_stretch"] = load_stretch
         segments.append(Segment(path, law, shortest, peaks, tip_path, moving, **known))
         reports.append(ToppraReport(**report))
     if (sd_start or sd_end or hold is not None) and problem.duration is not None:

@@ -232,17 +232,17 @@ def test_toppra_from_rest_with_a_start_acceleration_holds_it(machine, tip_path, 
     assert refused.value.field == "duration"
 
 
-@pytest.mark.parametrize("fraction", [0.2, 0.5, 0.8])
-def test_a_toppra_replan_with_dynamic_limits_plans_within_the_machines_limits(machine,
-                                                                           fraction):
+@pytest.mark.parametrize("fraction", [0.1, 0.2, 0.5, 0.8])
+def test_a_toppra_replan_with_dynamic_limits_plans_within_them(machine, fraction):
     """From its own state on paper-levelling with the dynamic limits of an empty bucket, onto
-    the rest of the line: a plan (every such replan answered solver_failed, "please report it",
-    once the path-following re-check became exact: the valve row is left 5e-6 of the duration
-    between TOPP-RA's grid points, and a moving plan cannot be stretched), and by RNEA on the
-    URDF (``test_load_rows.oracle_ratios``) within the planned margins to ``MOVING_RESIDUAL``,
-    so within the machine's limits."""
+    the rest of the line, cruising on the stick's valve limit (0.1 ... 0.5): a plan (every such
+    replan answered solver_failed, "please report it", once the path-following re-check became
+    exact: the valve row was left 5e-6 of the duration between TOPP-RA's grid points, which a
+    moving plan cannot be stretched to cover; then a residual of 2e-5 was allowed), its rows
+    held tighter there (``tightenings``), not at its start, and by RNEA on the URDF
+    (``test_load_rows.oracle_ratios``) within the planned margins on a grid 40 times denser
+    than its samples and both sides of every grid point of its law."""
     from planning.dynamics.load import Load
-    from planning.planners.path_following import MOVING_RESIDUAL
     from tests.planning.optimisation.test_load_rows import oracle_ratios
 
     first = plan(_problem(machine, LEVEL, load=Load()), "toppra")
@@ -254,10 +254,38 @@ def test_a_toppra_replan_with_dynamic_limits_plans_within_the_machines_limits(ma
                        sample_time=1e-3)
     second = plan(problem, "toppra")
     assert np.abs(second.joints.qd[0] - first.joints.qd[k]).max() < 1e-9
-    j = second.joints
-    force, valve = oracle_ratios(machine, Load(), j.q, j.qd, j.qdd)
-    assert force.max() <= 1 + 2 * MOVING_RESIDUAL and valve.max() <= 1 + 2 * MOVING_RESIDUAL, (
-        force.max(), valve.max())
+    assert second.diagnostics.toppra[0].retimed_by == 1.0
+    knots = np.asarray(second.diagnostics.switch_times)
+    t = np.unique(np.concatenate([np.linspace(0.0, second.duration, 40 * second.joints.t.size),
+                                  np.nextafter(knots, 0.0), np.nextafter(knots, np.inf)]))
+    force, valve = oracle_ratios(machine, Load(), *second.motion.at(t)[:3])
+    assert force.max() <= 1 + 1e-9 and valve.max() <= 1 + 1e-9, (force.max(), valve.max())
+
+
+@pytest.mark.parametrize("start_x", [3.45, 3.4])
+def test_a_toppra_start_at_its_fastest_rate_with_dynamic_limits_still_plans(machine, start_x):
+    """A replan whose start sits on a limit: along paper-levelling's line from x = ``start_x``
+    with the dynamic limits of an empty bucket, at the fastest start rate TOPP-RA's controllable
+    set allows (``fastest_start_rate``), where its rows are held tighter between grid points
+    (``tightenings``: the stick's valve limit): a plan, holding the rate, within the planned
+    margins by RNEA on a dense grid (holding the rows tighter everywhere had refused these)."""
+    from planning.dynamics.load import Load
+    from planning.planners.time_optimal import fastest_start_rate
+    from tests.planning.optimisation.test_load_rows import oracle_ratios
+
+    tip_path = replace(LEVEL, start=(start_x, -1.1))
+    path = TipFollowingPath(machine, tip_path)
+    problem = _problem(machine, tip_path, load=Load())
+    rate = fastest_start_rate(problem, path)
+    velocity = path.derivatives(np.array([0.0]))[1][0] * rate
+    result = plan(replace(problem, boundary=BoundaryState(velocity, np.zeros(3), np.zeros(3),
+                                                          np.zeros(3))), "toppra")
+    assert result.diagnostics.toppra[0].tightenings >= 1
+    assert np.abs(result.joints.qd[0] - velocity).max() < 1e-9
+    t = np.linspace(0.0, result.duration, 40001)
+    force, valve = oracle_ratios(machine, Load(), *result.motion.at(t)[:3])
+    assert force.max() <= 1 + 1e-9 and valve.max() <= 1 + 1e-9, (force.max(), valve.max())
+
 
 
 @pytest.mark.parametrize("method", ["quintic", "lspb"])

@@ -44,8 +44,8 @@ def oracle_lengths(machine, path):
         machine, *segment.pose(s)))
 
 
-def oracle_duration(machine, path, limits):
-    s = np.linspace(0.0, 1.0, ORACLE_POINTS)
+def oracle_duration(machine, path, limits, points=ORACLE_POINTS):
+    s = np.linspace(0.0, 1.0, points)
     c1, c2 = oracles.rod_coefficients_by_differences(oracle_lengths(machine, path), s)
     return oracles.time_optimal_duration(
         s, c1, c2, limits.max_acceleration, limits.max_extend_speed, limits.max_retract_speed,
@@ -88,6 +88,29 @@ def random_walk(machine, count, seed):
     while len(points) < count:
         points.append(np.clip(points[-1] + rng.uniform(-0.15, 0.15, 3), low, high))
     return np.array(points)
+
+
+WALKS = {"12 waypoints": (12, 1, {}, 40001),
+         "12, extend speeds": (12, 2, {"max_extend_speed": [0.2, None, 0.3]}, 40001),
+         "40 waypoints": (40, 3, {}, 80001),
+         "40, pump flow": (40, 4, {"max_pump_flow": 1.2e-3}, 80001),
+         "100 waypoints": (100, 5, {}, 100001)}
+"""Random joint walks (``random_walk``: waypoints, seed), their limits and the oracle's points
+(the phase plane's error falls as 1 / points: it needs more the longer the path)."""
+
+
+@pytest.mark.parametrize("walk", sorted(WALKS))
+def test_toppra_on_random_joint_walks_is_within_half_a_percent_of_the_optimum(machine, walk):
+    """FINDINGS F13: 8 grid points per waypoint interval were 0.66-0.81 % above the optimum on
+    these walks (TOPP-RA's constant s'' per interval costs time in proportion to its length where
+    an acceleration limit binds)."""
+    count, seed, limits, points = WALKS[walk]
+    path = JointPath(random_walk(machine, count, seed))
+    limits = RodLimits.of(machine, **limits)
+    result = plan(PlanProblem(machine, path, limits), "toppra")
+    optimum = oracle_duration(machine, path, limits, points)
+    assert optimum * (1 - 1e-3) <= result.duration <= optimum * 1.005, (result.duration, optimum)
+    assert result.diagnostics.toppra[0].retimed_by == 1.0     # never stretched
 
 
 @pytest.mark.parametrize("method", ["toppra", "quintic", "lspb"])
