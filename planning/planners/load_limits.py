@@ -44,6 +44,7 @@ class DenseLoadCheck:
     points: tuple
     shortest: np.ndarray
     feasible: bool
+    times: np.ndarray | None = None     # the law's normalised times of ``points``
 
     def over(self, grid: np.ndarray, duration: float) -> np.ndarray:
         """(N-1,) bool: the intervals of ``grid`` (in s) with a point that asks for more than
@@ -53,11 +54,26 @@ class DenseLoadCheck:
         out[np.clip(np.searchsorted(grid, s, side="right") - 1, 0, grid.size - 2)] = True
         return out
 
-
     def near(self, grid: np.ndarray, duration: float, band: float) -> np.ndarray:
         """(N-1,) 1.0 for the intervals of ``grid`` with a point that asks for more than
         (1 - ``band``) ``duration`` (s), 0.0 for the others."""
         return self.over(grid, duration * (1.0 - band)).astype(float)
+
+    def exact(self, problem, path, law, coefficients, floor: float) -> float:
+        """The law's shortest duration (s) under the dynamic limits exactly, as ``law_stretch``
+        finds it, from this check's values at its times: every local maximum that could reach
+        ``floor`` (s) refined between them (inf where gravity and soil alone break a limit
+        between them: the plan's check names it)."""
+        limits = load_limits(problem)
+
+        def need(t):
+            _, s1, s2, points = dense_points(problem, path, law, coefficients, t)
+            return stretch_needs(rows_at(limits, points), s2, s1 * s1).max(axis=1,
+                                                                            keepdims=True)
+
+        best, _ = refined_maxima(need, self.times, self.shortest[:, None] ** 2,
+                                 STRETCH_CANDIDATES, np.array([floor**2]), STRETCH_BAND)
+        return float(np.sqrt(best[0])) if np.isfinite(best[0]) else np.inf
 
 
 def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoadCheck | None:
@@ -71,7 +87,7 @@ def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoad
     s, s1, s2, at = points
     rows = rows_at(limits, at)
     return DenseLoadCheck(points, shortest_at_points(rows, s2, s1 * s1),
-                          not np.any(rows.bound < 0))
+                          not np.any(rows.bound < 0), np.asarray(dense_times, dtype=float))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -29,10 +29,11 @@ from planning.planners.boundary import START_HOLD, forwards_from_rest, path_rate
 from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
 from planning.planners.controllable_sets import controllable_sets
 from planning.planners.forward_pass import greedy_steps
-from planning.planners.load_limits import check_feasible_at_some_speed, dense_load_check
+from planning.planners.load_limits import (STRETCH_BAND, check_feasible_at_some_speed,
+                                           dense_load_check)
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
                                               SegmentMotion, dense_times, full_coefficients,
-                                              law_stretch, path_coefficients, plan_segments)
+                                              path_coefficients, plan_segments)
 from planning.planners.peaks import (cylinder_peaks, motion_peaks, rod_coefficients, rod_motion,
                                      rod_signals)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
@@ -63,6 +64,11 @@ tighter where a dynamic limit is crossed between its grid points (``_solve``).""
 TIGHTENING_BAND = 1e-6
 """Intervals whose dense check asks for more than (1 - this) of the law's duration are held
 tighter: those on a dynamic limit at their grid points, where it can be crossed between them."""
+MOVING_TIGHTENING = 2e-5
+"""Relative tightening of the rows of a law from a moving state from its first solve, but for
+its first point: between its grid points a law on a dynamic limit crosses it by up to about 1e-5
+(relative, the row's; 5e-6 of the duration on paper-levelling's replans), which a second solve
+held tighter where it does would cost twice the time of a replan."""
 TIGHTENING_FLOOR = 1e-9
 """Relative room a tightened law leaves below a dynamic limit between its points: the plan's
 check accepts a stretch of MARGIN (1e-9) over it, the least one the rows can be asked for."""
@@ -100,9 +106,9 @@ def interval_rows(grid, rows_at_points, rows_at_middles, tighter=None):
     bound must stay feasible), so that x, linear in s, stays under the bound between them too
     (the middle's tightening alone covers the first half of an interval to second order). The last
     point keeps its own rows. ``tighter`` (N-1,): every row of each interval held that much
-    tighter (relative to its bound), where a dynamic limit was crossed between its points
-    (``_solve``), except at the first point: the start's own rows and the bound on its x stay
-    as they are, so that the fastest start rate does not fall.
+    tighter (relative to its bound), for a law from a moving state, which cannot be stretched
+    to cover a dynamic limit crossed between its points (``_solve``), except at the first
+    point: the start's own rows and the bound on its x stay as they are.
     """
     (a, b, c), (am, bm, cm) = rows_at_points, rows_at_middles
     on_x = np.all(a == 0, axis=0) & np.all(b >= 0, axis=0)
@@ -399,13 +405,18 @@ def held_problem(problem: PlanProblem) -> PlanProblem:
 def toppra_rows(problem: PlanProblem, path, coefficients: "_Coefficients", tighter=None):
     """The seam's rows of every grid interval (``interval_rows``, ``tighter`` there) at
     ``coefficients.grid``."""
+    return interval_rows(coefficients.grid, *point_rows(problem, path, coefficients), tighter)
+
+
+def point_rows(problem: PlanProblem, path, coefficients: "_Coefficients"):
+    """The seam's rows (a, b, c) at the points of ``coefficients.grid`` and at the middles of its
+    intervals, from one evaluation."""
     grid = coefficients.grid
     middles = 0.5 * (grid[:-1] + grid[1:])
-    both = seam_rows(problem, path, np.concatenate([grid, middles]),       # in one evaluation
+    both = seam_rows(problem, path, np.concatenate([grid, middles]),
                      *(np.concatenate([p, m]) for p, m in zip(coefficients.points[:2],
                                                               coefficients.middles[:2])))
-    return interval_rows(grid, tuple(r[:grid.size] for r in both),
-                         tuple(r[grid.size:] for r in both), tighter)
+    return tuple(r[:grid.size] for r in both), tuple(r[grid.size:] for r in both)
 
 
 def _held_rows(rows, grid, until: float, acceleration: float):
@@ -445,13 +456,28 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
     coefficients = _Coefficients(problem.machine, path, grid, values)
     held = held_problem(problem)
     refinements = tightenings = 0
-    moving = sd_start > 0.0 or sd_end > 0.0 or hold is not None
-    tighter, load_stretch = np.zeros(grid.size - 1), None
+    # a law from a moving state cannot be stretched: held within the dynamic limits between
+    # its grid points too, its rows a little tighter from the start (not at its first point)
+    moving = (sd_start > 0.0 or sd_end > 0.0 or hold is not None) and bool(load_limits(problem))
+    tighter = np.full(grid.size - 1, MOVING_TIGHTENING if moving else 0.0)
+    load_stretch = at_points = None
     while True:
-        rows = toppra_rows(held, path, coefficients, tighter)
+        if at_points is None:       # a new grid (a tightening keeps it, and its rows)
+            at_points = point_rows(held, path, coefficients)
+        rows = interval_rows(grid, *at_points, tighter)
         if held_until is not None:
             rows = _held_rows(rows, grid, held_until, hold)
-        rates = _toppra_rates(grid, rows, sd_start, sd_end)
+        try:
+            rates = _toppra_rates(grid, rows, sd_start, sd_end)
+        except Infeasible:
+            if not tighter.any():
+                raise
+            # the tightening lowered the fastest start rate below the one given (a start on a
+            # limit): never that. The first intervals are left as they are, twice as many each
+            # time, and the law has them to reach the tighter rows after them.
+            free = 2 * max(1, int(np.argmax(tighter > 0.0)))
+            tighter = np.where(np.arange(tighter.size) < free, 0.0, tighter)
+            continue
         law = ConstantAccelerationLaw(grid, rates)
         found, limits = _exact_peaks(problem, path, coefficients, law)
         ratio = np.max(found.per_piece / limits, axis=1)
@@ -467,8 +493,11 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
             over |= dynamic_over
             load_stretch = float(dynamic.shortest.max()) if dynamic.feasible else None
         if not breached and moving and load_stretch is not None:
-            # a law that cannot be stretched: its dynamic rows must hold between its points
-            load_stretch = law_stretch(problem, path, law, floor=law.duration)
+            # checked exactly: the dense check's local maxima that could reach the duration
+            # refined (none when they are all below it by more than the band refined)
+            if (1.0 - STRETCH_BAND) * law.duration <= load_stretch <= law.duration:
+                load_stretch = dynamic.exact(problem, path, law, full_coefficients(
+                    problem.machine, path), law.duration)
             excess = (load_stretch / law.duration) ** 2 - 1.0 + 2.0 * TIGHTENING_FLOOR
             if excess > 0.0 and tightenings < TIGHTENINGS:
                 tighter = tighter + 2.0 * excess * dynamic.near(grid, law.duration,
@@ -477,7 +506,7 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
                 continue
         if not breached or refinements == REFINEMENTS:
             break
-        grid, old_grid = _refine(grid, over), grid
+        grid, old_grid, at_points = _refine(grid, over), grid, None
         tighter = tighter[np.searchsorted(old_grid, 0.5 * (grid[:-1] + grid[1:])) - 1]
         coefficients = coefficients.refined(grid)
         refinements += 1

@@ -239,9 +239,9 @@ def test_a_toppra_replan_with_dynamic_limits_plans_within_them(machine, fraction
     replan answered solver_failed, "please report it", once the path-following re-check became
     exact: the valve row was left 5e-6 of the duration between TOPP-RA's grid points, which a
     moving plan cannot be stretched to cover; then a residual of 2e-5 was allowed), its rows
-    held tighter there (``tightenings``), not at its start, and by RNEA on the URDF
-    (``test_load_rows.oracle_ratios``) within the planned margins on a grid 40 times denser
-    than its samples and both sides of every grid point of its law."""
+    held tighter (not at its start, where that would refuse the start rate), and by RNEA on
+    the URDF (``test_load_rows.oracle_ratios``) within the planned margins on a grid 40 times
+    denser than its samples and both sides of every grid point of its law."""
     from planning.dynamics.load import Load
     from tests.planning.optimisation.test_load_rows import oracle_ratios
 
@@ -266,9 +266,10 @@ def test_a_toppra_replan_with_dynamic_limits_plans_within_them(machine, fraction
 def test_a_toppra_start_at_its_fastest_rate_with_dynamic_limits_still_plans(machine, start_x):
     """A replan whose start sits on a limit: along paper-levelling's line from x = ``start_x``
     with the dynamic limits of an empty bucket, at the fastest start rate TOPP-RA's controllable
-    set allows (``fastest_start_rate``), where its rows are held tighter between grid points
-    (``tightenings``: the stick's valve limit): a plan, holding the rate, within the planned
-    margins by RNEA on a dense grid (holding the rows tighter everywhere had refused these)."""
+    set allows (``fastest_start_rate``): a plan, holding the rate, within the planned margins by
+    RNEA on a dense grid (its rows are held tighter from a moving start, but not where that
+    would lower the fastest start rate: holding every row tighter had refused these), and a
+    start 1e-6 faster refused, naming start_velocity."""
     from planning.dynamics.load import Load
     from planning.planners.time_optimal import fastest_start_rate
     from tests.planning.optimisation.test_load_rows import oracle_ratios
@@ -280,12 +281,14 @@ def test_a_toppra_start_at_its_fastest_rate_with_dynamic_limits_still_plans(mach
     velocity = path.derivatives(np.array([0.0]))[1][0] * rate
     result = plan(replace(problem, boundary=BoundaryState(velocity, np.zeros(3), np.zeros(3),
                                                           np.zeros(3))), "toppra")
-    assert result.diagnostics.toppra[0].tightenings >= 1
     assert np.abs(result.joints.qd[0] - velocity).max() < 1e-9
     t = np.linspace(0.0, result.duration, 40001)
     force, valve = oracle_ratios(machine, Load(), *result.motion.at(t)[:3])
     assert force.max() <= 1 + 1e-9 and valve.max() <= 1 + 1e-9, (force.max(), valve.max())
-
+    with pytest.raises(Infeasible) as refused:
+        plan(replace(problem, boundary=BoundaryState(velocity * (1 + 1e-6), np.zeros(3),
+                                                     np.zeros(3), np.zeros(3))), "toppra")
+    assert refused.value.field == "start_velocity"
 
 
 @pytest.mark.parametrize("method", ["quintic", "lspb"])
