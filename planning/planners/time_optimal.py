@@ -104,8 +104,8 @@ def interval_rows(grid, rows_at_points, rows_at_middles, tighter=None):
     between the points (``x_bound_bends``) they are held that much tighter at the interval's
     middle and end (and at its start but for the path's first point, where a start rate on the
     bound must stay feasible), so that x, linear in s, stays under the bound between them too
-    (the middle's tightening alone covers the first half of an interval to second order). The last
-    point keeps its own rows. ``tighter`` (N-1,): every row of each interval held that much
+    (the middle's tightening alone covers the first half of an interval to second order). The
+    last point keeps its own rows. ``tighter`` (N-1,): every row of each interval held that much
     tighter (relative to its bound), for a law from a moving state, which cannot be stretched
     to cover a dynamic limit crossed between its points (``_solve``), except at the first
     point: the start's own rows and the bound on its x stay as they are.
@@ -257,9 +257,9 @@ class ToppraSegment(SegmentMotion):
     coefficients: _Coefficients | None = None
 
     def rod_grid(self, machine):
-        """(t (P, 3), the searched rod signals (P, 3, 20), their time derivatives (P, 3, 20)): at each
-        grid interval's start, where s reaches its middle, and its end (s), one-sided (the
-        interval's own s''), from the kept coefficients (``peaks.peaks_of``'s ``grid``)."""
+        """(t (P, 3), the searched rod signals (P, 3, 20), their time derivatives (P, 3, 20)):
+        at each grid interval's start, where s reaches its middle, and its end (s), one-sided
+        (the interval's own s''), from the kept coefficients (``peaks.peaks_of``'s ``grid``)."""
         law, c = self.law, self.coefficients
         r, u, tau = law.rates, law.accelerations, law.starts
         x = r**2
