@@ -79,6 +79,17 @@ def refuse_non_zero(boundary: BoundaryState, names, why: str) -> None:
                                  field=f"{name}.{JOINTS[j]}", value=float(value[j]), limit=0.0)
 
 
+def moving_field(boundary: BoundaryState) -> tuple[str, list[float]]:
+    """The first boundary rate field that is not zero (``start_velocity``, ``start_acceleration``,
+    ``end_velocity``, ``end_acceleration``) and its value (rad/s or rad/s^2): what a refusal of
+    a moving start or end names."""
+    for name in ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration"):
+        value = np.asarray(getattr(boundary, name), dtype=float)
+        if np.any(value != 0):
+            return name, value.tolist()
+    return "start_velocity", [0.0, 0.0, 0.0]
+
+
 START_HOLD = 1e-4
 """s: the least time a moving start's path acceleration is held by the methods whose laws step
 in acceleration (LSPB, TOPP-RA), as ``jerk_limited`` holds a start jerk; after it the law may
@@ -163,11 +174,12 @@ def path_rates(path, s: float, velocity, acceleration, jerk=None,
 
 
 def shortest_feasible(feasible, longest: float, what: str, value=None,
-                      guess: float | None = None) -> float:
+                      guess: float | None = None, field: str = "duration") -> float:
     """The shortest duration (s) up to ``longest`` for which ``feasible(duration)`` holds, to
     1e-6 relative, for plans whose shape changes with the duration (no scaling law gives it).
     From ``guess``, steps of 1.25 down (or up) bracket it, else a geometric scan of [1e-2,
-    ``longest``] does; then bisection. ``Infeasible`` naming ``what`` when none is found."""
+    ``longest``] does; then bisection. ``Infeasible`` naming ``what`` when none is found, with
+    ``field`` and ``value`` (what the plan was asked that no duration fits)."""
     low = high = None
     if guess is not None:
         step = 1.25
@@ -197,7 +209,7 @@ def shortest_feasible(feasible, longest: float, what: str, value=None,
                 break
     if high is None:
         raise Infeasible(f"no duration up to {longest:.0f} s keeps the rods within their limits "
-                         f"and the joints within their ranges with {what}", field="duration",
+                         f"and the joints within their ranges with {what}", field=field,
                          value=value)
     while high - low > 1e-6 * high:
         middle = 0.5 * (low + high)
@@ -206,7 +218,7 @@ def shortest_feasible(feasible, longest: float, what: str, value=None,
 
 
 def shortest_by_root(excess, longest: float, what: str, value=None,
-                     guess: float | None = None) -> float:
+                     guess: float | None = None, field: str = "duration") -> float:
     """As ``shortest_feasible``, for ``feasible(duration) = excess(duration) <= 0`` with
     ``excess`` continuous where it changes sign (a peak over its limit, minus 1): the bracket
     as there, then Brent's method to 1e-7 relative instead of bisection (a handful of
@@ -241,10 +253,10 @@ def shortest_by_root(excess, longest: float, what: str, value=None,
                 break
             low *= 1.25
     if high is None:
-        return shortest_feasible(feasible, longest, what, value)
+        return shortest_feasible(feasible, longest, what, value, field=field)
     excess_low, excess_high = at(low), at(high)
     if not (np.isfinite(excess_low) and np.isfinite(excess_high)) or excess_high == 0.0:
-        return shortest_feasible(feasible, longest, what, value, guess=high)
+        return shortest_feasible(feasible, longest, what, value, guess=high, field=field)
     root = brentq(at, low, high, xtol=1e-7 * high, rtol=1e-12)
     for candidate in (root, root * (1.0 + 2e-7)):
         if candidate < high and feasible(candidate):

@@ -28,7 +28,8 @@ from planning.kinematics.cylinders import cylinder_lengths
 from planning.kinematics.tip import ANGLE_ROUND_OFF
 from planning.machine.model import JOINTS
 from planning.paths.joint_paths import check_joint_waypoints, checked_tip_following_path
-from planning.planners.boundary import check_boundary_state, path_rates, shortest_by_root
+from planning.planners.boundary import (check_boundary_state, moving_field, path_rates,
+                                       shortest_by_root)
 from planning.planners.diagnostics import PlanDiagnostics
 from planning.planners.load_limits import (grid_rows, motion_force_peaks, motion_reason,
                                            motion_stretch)
@@ -196,11 +197,12 @@ def _shortest_by_search(problem: PlanProblem, fractions: np.ndarray, deadline: f
                                 problem.limits, MARGIN)
     guess = max(guess, _load_shortest(at_rest, fractions, SEARCH_POINTS_PER_SEGMENT, None))
     what = "these boundary velocities and accelerations"
-    shortest = shortest_by_root(excess, MAX_DURATION, what, problem.duration, guess=guess)
+    name, given = moving_field(problem.boundary)     # what no duration fits
+    shortest = shortest_by_root(excess, MAX_DURATION, what, given, field=name, guess=guess)
     if excess(shortest, dense=True) <= 0.0:
         return shortest
     return shortest_by_root(lambda duration: excess(duration, dense=True), MAX_DURATION, what,
-                            problem.duration, guess=shortest)
+                            given, field=name, guess=shortest)
 
 
 def plan(problem: PlanProblem) -> PlanResult:
@@ -399,13 +401,14 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
     # stretch (dearest) once at the answer, and on from there only when they bind. Each by a
     # root of the excess over the limits (Brent's method).
     what = "this moving start or end along the path"
+    name, given = moving_field(problem.boundary)     # what no duration fits
     longest = MAX_DURATION
-    shortest = shortest_by_root(kinematic, longest, what, problem.duration, guess=from_rest)
+    shortest = shortest_by_root(kinematic, longest, what, given, field=name, guess=from_rest)
     if dynamic(shortest) > 0.0:
         shortest = shortest_by_root(
             lambda duration: max(kinematic(duration, peaks=duration < shortest),
                                  dynamic(duration)),
-            longest, what, problem.duration, guess=shortest)
+            longest, what, given, field=name, guess=shortest)
     for exact in (False, True):     # the dynamic limits exact once the grid's answer breaks them
         if kinematic(shortest, exact=True) <= 0.0 and dynamic(shortest, exact=exact) <= 0.0:
             if exact or dynamic(shortest, exact=True) <= 0.0:
@@ -413,7 +416,7 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
             continue
         shortest = shortest_by_root(
             lambda duration: max(kinematic(duration, exact=True), dynamic(duration, exact)),
-            longest, what, problem.duration, guess=shortest)
+            longest, what, given, field=name, guess=shortest)
     return shortest
 
 
