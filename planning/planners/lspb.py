@@ -304,8 +304,8 @@ def _too_fast(refused: Infeasible, problem, path, full, rate: float,
               acceleration: float) -> Infeasible:
     """``refused`` (a start the search cannot plan) with its value and limit: the start path
     rate (1/s) and the fastest one from which a trapezoid with the same first-phase
-    ``acceleration`` keeps the limits (0 when none does), found by a scan of 16 rates below
-    ``rate`` and bisection above the fastest that plans."""
+    ``acceleration`` keeps the limits, found by a scan of 16 rates below ``rate`` and bisection
+    above the fastest that plans; naming ``start_acceleration`` when no rate plans with it."""
     def plans(r: float) -> bool:
         try:
             _moving_search(problem, path, full, r, acceleration, 1.0)
@@ -313,18 +313,20 @@ def _too_fast(refused: Infeasible, problem, path, full, rate: float,
             return False
         return True
 
+    held = (f"the start's path acceleration s'' = {acceleration:.6g} 1/s^2 (held by the first "
+            "phase)")
     low = next((r for r in rate * np.arange(15, 0, -1) / 16 if plans(r)), None)
-    if low is None:
-        fastest = 0.0
-    else:
-        high = low + rate / 16
-        for _ in range(24):
-            middle = 0.5 * (low + high)
-            low, high = (middle, high) if plans(middle) else (low, middle)
-        fastest = low
+    if low is None:     # no rate plans with it: the acceleration is what no trapezoid can hold
+        return Infeasible(f"{refused.message}: no start rate up to {rate:.6g} 1/s plans with "
+                          f"{held}; toppra, quintic or jerk_limited may plan this state",
+                          field="start_acceleration", value=acceleration, limit=None)
+    high = low + rate / 16
+    for _ in range(24):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if plans(middle) else (low, middle)
     return Infeasible(f"{refused.message}: the path rate {rate:.6g} 1/s at the start against at "
-                      f"most {fastest:.6g} 1/s with this start_acceleration",
-                      field=refused.field, value=rate, limit=fastest)
+                      f"most {low:.6g} 1/s with {held}", field=refused.field, value=rate,
+                      limit=low)
 
 
 def _moving_bounds(problem, path, s, c1, c2, v0: float, a1: float, factor: float):
