@@ -44,6 +44,7 @@ def _waypoint_count(body: PlanRequest) -> int:
 
 
 @router.get("/scenarios", operation_id="list_scenarios", response_model=list[Scenario],
+            response_model_exclude_unset=True,   # the preset's own fields, as a client sends them
             summary="Preset /plan requests: the paper's digging and levelling cases")
 def list_scenarios() -> list[dict]:
     return [{"name": name, "description": entry["description"], "request": entry["request"]}

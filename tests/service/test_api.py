@@ -211,6 +211,13 @@ def test_scenarios_list_and_plan_by_name(client, machine):
         assert by_name.status_code == 200, by_name.text
         by_body = client.post("/plan", json={**entry["request"], "sample_time": 0.02})
         assert by_name.json()["t"] == by_body.json()["t"]
+        # the request as listed is the preset's own fields: any method plans it (a full dump
+        # stated start_acceleration 0, which toppra and lspb refuse)
+        assert set(entry["request"]) == {"machine", "method", "path"}
+        for method in ("toppra", "lspb"):
+            other = client.post("/plan", json={**entry["request"], "method": method,
+                                               "sample_time": 0.02})
+            assert other.status_code == 200, other.text
         summary = by_name.json()["summary"]
         assert summary["scenario"] == entry["name"] and summary["max_path_error"] < 1e-8
     lspb = client.post("/plan", json={"scenario": "paper-digging", "method": "lspb"}).json()
