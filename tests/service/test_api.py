@@ -202,7 +202,8 @@ def test_every_schema_field_is_described(client):
     assert not missing, missing
 
 
-def test_scenarios_list_and_plan_by_name(client, machine):
+def test_scenarios_list_and_plan_by_name(ready_client, machine):
+    client = ready_client
     listing = client.get("/scenarios").json()
     names = {entry["name"] for entry in listing}
     assert {"paper-digging", "paper-levelling"} <= names
