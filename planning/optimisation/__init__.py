@@ -3,7 +3,7 @@
 Entry points (``min_jerk.py``)::
 
     solve_joint_min_jerk(machine, waypoints, limits=None, boundary=None, duration=None, *,
-                         time_weight=1e4, intervals_per_segment=12, budget_s=10.0)
+                         time_weight=1e4, intervals_per_segment=None, budget_s=10.0)
     solve_path_min_jerk(machine, q_of_s, limits=None, duration=None, *, parameters=None,
                         time_weight=1e4, intervals=24, budget_s=10.0)
 

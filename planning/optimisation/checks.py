@@ -11,8 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planning.kinematics.cylinders import cylinder_motion
 from planning.machine.model import JOINTS, Machine
 from planning.optimisation.motion import JointMotion, PathMotion
+from planning.optimisation.rod_rows import flow_coefficients
 from planning.planners.problem import CylinderPeaks, RodLimits
 from planning.planners.peaks import motion_peaks
 from planning.planners.sampling import rate_ratios
@@ -73,3 +75,22 @@ def squared_jerk_integral(motion: JointMotion | PathMotion) -> float:
     t = (knots[:-1, None] + half * (nodes + 1)).ravel()
     jerk = motion.sample(t).qddd
     return float(np.sum((half * weights).ravel() * np.sum(jerk**2, axis=1)))
+
+
+def row_ratios(machine: Machine, motion: JointMotion | PathMotion, limits: RodLimits,
+               per_interval: int = DENSE_POINTS_PER_INTERVAL) -> tuple[np.ndarray, np.ndarray]:
+    """(t (M,) s, ratios (M, R)): on a grid of ``per_interval`` points per interval, each rod
+    row's value over its limit, in the rod rows' order at a point (``rod_rows.rod_bounds``):
+    speed by direction, |acceleration|, then (with a pump-flow limit) the eight flow rows."""
+    knots = motion.knots
+    t = np.unique(np.concatenate([np.linspace(knots[i], knots[i + 1], per_interval + 1)
+                                  for i in range(knots.size - 1)]))
+    states = motion.sample(t)
+    _lengths, velocity, acceleration = cylinder_motion(machine, states.q, states.qd, states.qdd)
+    ratios = [np.where(velocity > 0, velocity / limits.max_extend_speed,
+                       -velocity / limits.max_retract_speed),
+              np.abs(acceleration) / limits.max_acceleration]
+    if limits.max_pump_flow is not None:
+        ratios.append(velocity @ flow_coefficients(limits.piston_area, limits.annulus_area).T
+                      / limits.max_pump_flow)
+    return t, np.hstack(ratios)

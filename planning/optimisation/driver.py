@@ -35,7 +35,7 @@ import numpy as np
 
 from planning.errors import BudgetExceeded, Infeasible, SolverFailed
 from planning.optimisation.checks import (DENSE_POINTS_PER_INTERVAL, DenseCheck, dense_check,
-                                          squared_jerk_integral)
+                                          row_ratios, squared_jerk_integral)
 from planning.optimisation.frozen_rows import PASSES, REPAIRS
 from planning.optimisation.motion import JointMotion, PathMotion
 from planning.optimisation.nlp import NlpSpec
@@ -59,6 +59,10 @@ STRETCH_SLACK = 1e-9
 ``ACCEPTED_RATIO`` and rounding puts it above about half the time (0.99999000000000002 on
 paper-levelling), which threw away a good plan for a re-solve at a needlessly tight margin."""
 MAX_TIGHTENINGS = 2
+TIGHTENING = 1.5
+"""A row's margin grows by this times what the motion crossed its limit by near it (-)..."""
+TIGHTENING_EXTRA = 1e-4
+"""... and by this (-): a re-solved crossing lands inside its limit."""
 SHORTEST_TIME_WEIGHT = 1e6
 """rad^2/s^6: time weight of the fastest-plan solve. From 1e6 to 1e7 the fastest plans of the test
 problems agree to 1e-4 s: the rod limits, not the jerk, stop the plan there."""
@@ -171,12 +175,12 @@ class _Run:
 
     def verified(self, x0, duration: float | None, weight: float, scale: float,
                  margin: float | None = None, tightenings: int = MAX_TIGHTENINGS,
-                 multipliers: Multipliers | None = None
+                 multipliers: Multipliers | None = None, max_margin: float = 1.0
                  ) -> tuple[_Verified | None, SolveOutcome]:
         """Solve (warm with ``multipliers``), re-check densely, stretch or tighten (warm from
-        the last solution); (None, outcome) if Ipopt fails or the re-check still fails after
-        ``tightenings`` re-solves. ``margin`` defaults to the formulation's
-        ``constraint_margin``."""
+        the last solution, the margin at most ``max_margin``); (None, outcome) if Ipopt fails or
+        the re-check still fails after ``tightenings`` re-solves. ``margin`` defaults to the
+        formulation's ``constraint_margin``."""
         margin = self.margin if margin is None else margin
         shrink = 0.0
         for attempt in range(tightenings + 1):
@@ -204,12 +208,39 @@ class _Run:
             if attempt == tightenings:
                 break
             if not rods_ok:
-                margin += 1.5 * (check.ratio - (1.0 - margin)) + 1e-4
+                tightened = self.tightened(motion, margin, check, max_margin)
+                if tightened is None:
+                    break
+                margin = tightened
             if not range_ok:
                 shrink += 2.0 * check.range_excess + 1e-9
             x0, multipliers = outcome.x, outcome.multipliers
         self.unverified = check.range_reason or check.reason
         return None, outcome
+
+    def tightened(self, motion, margin, check: DenseCheck, max_margin: float):
+        """The rod rows' margins (one per row of every rod point) tightened where ``motion``
+        crosses a limit between them: each point's row by what the row crosses between its two
+        neighbouring points, at most ``max_margin``; None when nothing can be tightened.
+
+        A uniform tightening of every row by the worst crossing (as before) cost the plan far
+        from the crossing too: at 1.08 s on the README's joint move (its shortest 1.026 s) the
+        stick's acceleration crossing its limit by 0.27 % between rows took every row to 98.3 %,
+        and the jerk 1.6 % over a converged reference (0.1 % with the local tightening)."""
+        times = self.f.rod_point_times(motion)
+        t, ratios = row_ratios(self.machine, motion, self.limits,
+                               getattr(self.f, "check_points", DENSE_POINTS_PER_INTERVAL))
+        before = np.broadcast_to(np.asarray(margin, dtype=float), (times.size, ratios.shape[1]))
+        after = before.copy()
+        edges = np.concatenate([[0.0], np.sort(times), [motion.duration]])
+        for i, r in enumerate(np.argsort(np.argsort(times))):
+            window = (t >= edges[r]) & (t <= edges[r + 2])
+            excess = ratios[window].max(axis=0) - (1.0 - before[i])
+            after[i] += np.where(excess > 0.0, TIGHTENING * excess + TIGHTENING_EXTRA, 0.0)
+        if not np.any(after > before):      # crossed between grid points: every row
+            after += TIGHTENING * (check.ratio - (1.0 - before.min())) + TIGHTENING_EXTRA
+        after = np.minimum(after, max_margin)
+        return after if np.any(after > before) else None
 
     def _failure(self, outcome: SolveOutcome, what: str) -> Exception:
         if outcome.success:
@@ -228,10 +259,14 @@ class _Run:
             raise self._failure(outcome, what)
         return plan
 
-    def fastest(self) -> tuple[float, _Verified]:
-        """(shortest duration to report, s, rounded up to 0.1 ms; the fastest verified plan)."""
+    def fastest(self, wanted: float = 0.0) -> tuple[float, _Verified]:
+        """(shortest duration to report, s, rounded up to 0.1 ms; the fastest verified plan).
+        A plan of the retry weight is tried too when the first needed slowing down, or is longer
+        than the ``wanted`` duration (s): the frozen dynamic rows' passes may settle elsewhere at
+        one weight than at another (a 450 kg cut: 1.3764 s at the fastest weight, 1.3726 s at
+        the default one, whose duration was then refused)."""
         plan = self.free(SHORTEST_TIME_WEIGHT, "plan of any duration")
-        if plan.stretch > 1.0 + self.margin:
+        if plan.stretch > 1.0 + self.margin or plan.motion.duration > wanted:
             other = self.free(SHORTEST_RETRY_WEIGHT, "plan of any duration")
             if other.motion.duration < plan.motion.duration:
                 plan = other
@@ -255,7 +290,7 @@ class _Run:
             plan, _outcome = self.verified(x0, duration, 0.0, scale)
             if plan is not None:
                 return plan
-        shortest, fastest = self.fastest()
+        shortest, fastest = self.fastest(duration)
         if duration < fastest.motion.duration:
             raise self._too_short(duration, shortest, fastest)
         return self._from_fastest(duration, fastest, scale)
@@ -263,19 +298,26 @@ class _Run:
     def _from_fastest(self, duration: float, fastest: _Verified, scale: float) -> _Verified:
         """Minimum jerk in ``duration`` (>= the fastest plan's) warm-started from that plan."""
         start = fastest.motion
-        if self.f.rest_to_rest:
-            start = start.stretched(duration / start.duration)
-        plan, outcome = self.verified(self.f.decision(start), duration, 0.0, scale,
-                                      margin=fastest.margin, tightenings=0)
+        if not self.f.rest_to_rest:
+            plan, outcome = self.verified(self.f.decision(start), duration, 0.0, scale,
+                                          margin=fastest.margin, tightenings=0)
+            if plan is not None:
+                return plan
+            raise SolverFailed(f"the optimiser found no plan of {duration:.4f} s (Ipopt status "
+                               f"{outcome.status} from the fastest plan, "
+                               f"{fastest.motion.duration:.4f} s)", field="duration",
+                               value=duration)
+        start = start.stretched(duration / start.duration)
+        slowed = self.check(start)
+        # the slowed-down fastest plan keeps every row at any margin up to 1 - its peak ratio:
+        # a tightening within that has a feasible start, however close to the shortest duration
+        plan, _outcome = self.verified(self.f.decision(start), duration, 0.0, scale,
+                                       margin=fastest.margin, max_margin=1.0 - slowed.ratio)
         if plan is not None:
             return plan
-        if self.f.rest_to_rest:
-            factor = duration / fastest.motion.duration
-            return _Verified(start, self.check(start),
-                             fastest.margin, fastest.stretch * factor, FALLBACK_STATUS)
-        raise SolverFailed(f"the optimiser found no plan of {duration:.4f} s (Ipopt status "
-                           f"{outcome.status} from the fastest plan, "
-                           f"{fastest.motion.duration:.4f} s)", field="duration", value=duration)
+        factor = duration / fastest.motion.duration
+        return _Verified(start, slowed, fastest.margin, fastest.stretch * factor,
+                         FALLBACK_STATUS)
 
 
 def solve(formulation: Formulation, machine, duration: float | None, time_weight: float,

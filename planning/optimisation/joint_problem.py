@@ -136,11 +136,12 @@ class JointFormulation:
         """A planned load's dynamic limits (``frozen_rows``) at the interior knots and the
         interval middles: ``load`` is (q, qd, qdd) -> their rows (``planning.constraints``)."""
 
-    constraint_margin = 5e-3
-    """Relative margin of the rod rows: they hold 99.5 % of each limit. Between knots the rod
-    acceleration of a plan at its limits rises above the knot values by up to 0.3 % at 24
-    intervals per segment (0.6 % at 16) on the test problems, so the dense re-check rarely needs a
-    tightening; the cost is a fastest plan about 0.25 % slower than with exact limits."""
+    constraint_margin = 1e-3
+    """Relative margin of the rod rows: they hold 99.9 % of each limit. Where the motion crosses
+    a limit between them (its rod acceleration bulges between knots), the rows around the
+    crossing are tightened and the problem solved again (``driver``). The 0.5 % margin kept
+    before, on every row, cost 0.3-1.2 % of jerk at a given duration near the shortest (the
+    README's joint move at 1.08 and 1.10 s) against a converged reference."""
 
     check_points = 32
     """Dense re-check points per interval: the intervals are twice as long as the constant-jerk
@@ -197,7 +198,8 @@ class JointFormulation:
 
     def bounds(self, duration: float | None, margin: float, range_shrink: float) -> Bounds:
         """Bounds for a fixed ``duration`` (s) or free time (None); rod limits scaled by
-        (1 - margin); joint ranges narrowed by ``range_shrink`` (rad) at non-waypoint knots."""
+        (1 - margin: one number, or one per rod row, ``rod_bounds``); joint ranges narrowed by
+        ``range_shrink`` (rad) at non-waypoint knots."""
         low = self.machine.joint_limits[:, 0] + range_shrink
         high = self.machine.joint_limits[:, 1] - range_shrink
         lbx = np.full(self.size, -np.inf)
@@ -217,7 +219,8 @@ class JointFormulation:
         total = [duration, duration] if duration is not None else [-np.inf, np.inf]
         zeros = np.zeros((STATE + MIDDLE) * self.intervals)
         rows = self.intervals * len(RANGE_ROW_POINTS)
-        load_upper = self.frozen.upper(1.0 - margin) if self.frozen else np.zeros(0)
+        load_upper = (self.frozen.upper(1.0 - float(np.min(margin))) if self.frozen
+                      else np.zeros(0))
         return Bounds(lbx, ubx,
                       np.concatenate([zeros, total[:1], np.tile(low, rows),
                                       np.full(load_upper.size, -np.inf), rod_lower]),
@@ -341,6 +344,13 @@ class JointFormulation:
         return np.concatenate([states.ravel(), c.snap.ravel(),
                                np.hstack([middles.q, middles.qd, middles.qdd]).ravel(),
                                durations])
+
+    @staticmethod
+    def rod_point_times(motion: JointMotion) -> np.ndarray:
+        """(2 N - 1,) s: where the rod rows are, in their order (interior knots, then interval
+        middles)."""
+        knots = motion.knots
+        return np.concatenate([knots[1:-1], (knots[:-1] + knots[1:]) / 2])
 
     def waypoint_times(self, motion: JointMotion) -> np.ndarray:
         """(M,) s: when the motion passes the waypoints."""

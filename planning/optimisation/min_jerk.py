@@ -20,9 +20,13 @@ adds (-10, -100, -90) deg, SMALL = (0, -90, -60) -> (2, -88, -58) deg):
   (DIG: 788 against 954 rad^2/s^5). SMALL takes 0.332 s (fastest 0.261 s, quintic 0.299 s): for
   small moves the jerk term, not the rods, sets the pace. At 1e3 DIG is slower than the quintic
   planner (1.214 s); at 1e5 plans are practically the fastest, at 1.2 to 3.8 times the jerk.
-- ``intervals_per_segment`` 12 (joint): the plan is a C3 piecewise quartic, constant snap on
-  each interval (``joint_problem``), and rest to rest its jerk integral is 0.005 % above the exact
-  quintic's (8: 0.024 %, 24: 0.0003 %: about 1 / n^4). The constant jerk on 24 intervals it
+- ``intervals_per_segment`` 24 for one or two segments, 16 for three, 12 from four or with a
+  pump-flow limit (joint; ``default_intervals_per_segment``): the plan is a C3 piecewise quartic,
+  constant snap on each interval (``joint_problem``), and rest to rest its jerk integral is
+  0.005 % above the exact quintic's at 12 (8: 0.024 %, 24: 0.0003 %: about 1 / n^4). Where a
+  rod limit binds, 12 were not enough: DIG at 1.03 / 1.08 s was 1.2 / 0.8 % above a converged
+  reference (24: 0.30 / 0.12 %), and its shortest 1.0264 s (24: 0.992 s; the reference plans
+  1.00 s). The constant jerk on 24 intervals it
   replaces was 0.87 % above (about 5 / n^2), and 36 intervals (0.39 %) let the waypoints of the
   motion integrated from its start drift past 1e-9 rad: more intervals, more Ipopt rounding
   integrated; 12 quartics integrate it over half as many steps (3e-11 rad on the tests).
@@ -60,10 +64,27 @@ from planning.planners.problem import MIN_JERK_WAYPOINTS, BoundaryState, RodLimi
 DEFAULT_TIME_WEIGHT = 1e4
 """rad^2/s^6: weight of the duration against the integrated squared jerk (see the module doc)."""
 DEFAULT_INTERVALS_PER_SEGMENT = 12
+"""Constant-snap intervals per segment through many waypoints
+(``default_intervals_per_segment``)."""
+DEFAULT_JOINT_INTERVALS = 48
+"""Intervals through joint waypoints shared by their segments, at most 24 per segment and at
+least ``DEFAULT_INTERVALS_PER_SEGMENT``."""
 DEFAULT_PATH_INTERVALS = 24
 DEFAULT_BUDGET_S = 10.0
 MIN_INTERVALS = 4
 MAX_WAYPOINTS = MIN_JERK_WAYPOINTS      # (planning.planners.problem: the API's spec states it)
+
+
+def default_intervals_per_segment(segments: int, pump_flow: bool) -> int:
+    """Default constant-snap intervals per segment for ``segments`` segments: 24 for one or two,
+    16 for three, 12 from four on or with the pump flow limited. The solver's size, its build
+    time and memory grow with the intervals (eight waypoints at 24 each ran past the 10 s budget
+    on this machine), and the eight flow rows per point make its problems far harder (three
+    waypoints' fastest plan under a pump-flow limit: 77 Ipopt iterations at 12 intervals, not
+    converged after 155 at 24)."""
+    if pump_flow:
+        return DEFAULT_INTERVALS_PER_SEGMENT
+    return max(DEFAULT_INTERVALS_PER_SEGMENT, min(24, DEFAULT_JOINT_INTERVALS // segments))
 
 
 def _positive(value, name: str, allow_none: bool = False):
@@ -100,7 +121,7 @@ def _waypoints(machine: Machine, waypoints) -> np.ndarray:
 def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None = None,
                          boundary: BoundaryState | None = None, duration: float | None = None, *,
                          time_weight: float = DEFAULT_TIME_WEIGHT,
-                         intervals_per_segment: int = DEFAULT_INTERVALS_PER_SEGMENT,
+                         intervals_per_segment: int | None = None,
                          budget_s: float = DEFAULT_BUDGET_S, load=None) -> MinJerkResult:
     """Minimum joint jerk through ``waypoints`` (M, 3) rad, visited in order.
 
@@ -122,7 +143,9 @@ def solve_joint_min_jerk(machine: Machine, waypoints, limits: RodLimits | None =
     duration = _positive(duration, "duration", allow_none=True)
     time_weight = _positive(time_weight, "time_weight")
     budget_s = _positive(budget_s, "budget_s")
-    n = _count(intervals_per_segment, "intervals_per_segment", MIN_INTERVALS)
+    n = (default_intervals_per_segment(waypoints.shape[0] - 1, limits.max_pump_flow is not None)
+         if intervals_per_segment is None
+         else _count(intervals_per_segment, "intervals_per_segment", MIN_INTERVALS))
     check_boundary_state(machine, waypoints, boundary, limits, driver.ACCEPTED_RATIO)
     formulation = JointFormulation(machine, waypoints, boundary, limits, n, load)
     return driver.solve(formulation, machine, duration, time_weight, budget_s)

@@ -232,7 +232,8 @@ class PathFormulation:
 
     def bounds(self, duration: float | None, margin: float, range_shrink: float) -> Bounds:
         """Bounds for a fixed ``duration`` (s) or free time (None); rod limits scaled by
-        (1 - margin). ``range_shrink`` is unused: the path's joint ranges are checked up front."""
+        (1 - margin: one number, or one per rod row, ``rod_bounds``). ``range_shrink`` is unused:
+        the path's joint ranges are checked up front."""
         lbx = np.full(self.size, -np.inf)
         ubx = np.full(self.size, np.inf)
         states_lb = lbx[:self._u0].reshape(-1, STATE)
@@ -248,7 +249,8 @@ class PathFormulation:
         rod_lower, rod_upper = rod_bounds(self.limits, margin, 2 * self.intervals - 1, 0,
                                           self.flow)
         zeros = np.zeros((STATE + MIDDLE) * self.intervals)
-        load_upper = self.frozen.upper(1.0 - margin) if self.frozen else np.zeros(0)
+        load_upper = (self.frozen.upper(1.0 - float(np.min(margin))) if self.frozen
+                      else np.zeros(0))
         return Bounds(lbx, ubx, np.concatenate([zeros, np.full(load_upper.size, -np.inf),
                                                 rod_lower]),
                       np.concatenate([zeros, load_upper, rod_upper]))
@@ -349,6 +351,13 @@ class PathFormulation:
         states = np.hstack([law.position, law.velocity, law.acceleration, law.jerk])
         return np.concatenate([states.ravel(), law.snap[:, 0], self._middles(law),
                                [law.duration]])
+
+    @staticmethod
+    def rod_point_times(motion: PathMotion) -> np.ndarray:
+        """(2 N - 1,) s: where the rod rows are, in their order (interval middles, then interior
+        knots)."""
+        knots = motion.knots
+        return np.concatenate([(knots[:-1] + knots[1:]) / 2, knots[1:-1]])
 
     @staticmethod
     def waypoint_times(motion: PathMotion) -> np.ndarray:

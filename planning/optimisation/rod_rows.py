@@ -216,20 +216,26 @@ def rod_rows(layout: RodLayout, x: ca.SX, lam: ca.SX) -> RodRows:
                    _sparse(hessian, nx, nx))
 
 
-def rod_bounds(limits, margin: float, knots: int, midpoints: int,
+def rod_bounds(limits, margin, knots: int, midpoints: int,
                flow: bool) -> tuple[np.ndarray, np.ndarray]:
     """(lower, upper) bounds of the rows of a layout with ``knots`` knots with rows and
-    ``midpoints`` midpoints: each limit times (1 - margin).
+    ``midpoints`` midpoints: each limit times (1 - margin). ``margin`` is one number, or one per
+    row of every knot ((knots, point rows): speeds, accelerations, then the flow rows).
 
     Speeds within [-max_retract_speed, max_extend_speed] (m/s), accelerations within
     +-max_acceleration (m/s^2), flow rows at most max_pump_flow (m^3/s).
     """
-    keep = 1.0 - margin
-    speed = (-keep * limits.max_retract_speed, keep * limits.max_extend_speed)
-    acceleration = (-keep * limits.max_acceleration, keep * limits.max_acceleration)
-    pump = [(np.full(FLOW_ROWS, -np.inf), np.full(FLOW_ROWS, keep * limits.max_pump_flow))] \
+    pump = [(np.full(FLOW_ROWS, -np.inf), np.full(FLOW_ROWS, limits.max_pump_flow))] \
         if flow else []
-    point, middle = [speed, acceleration] + pump, [speed] + pump
-    return tuple(np.concatenate([np.tile(np.concatenate([b[side] for b in point]), knots),
-                                 np.tile(np.concatenate([b[side] for b in middle]), midpoints)])
-                 for side in (0, 1))
+    point = [(-limits.max_retract_speed, limits.max_extend_speed),
+             (-limits.max_acceleration, limits.max_acceleration)] + pump
+    middle = [point[0]] + pump
+    margin = np.asarray(margin, dtype=float)
+    bounds = []
+    for side in (0, 1):
+        at_point = np.concatenate([b[side] for b in point])
+        at_middle = np.concatenate([b[side] for b in middle])
+        keep = np.broadcast_to(1.0 - margin, (knots, at_point.size))
+        bounds.append(np.concatenate([(keep * at_point).ravel(),
+                                      np.tile((1.0 - margin.max()) * at_middle, midpoints)]))
+    return tuple(bounds)

@@ -7,7 +7,8 @@ import pytest
 
 from planning.errors import BudgetExceeded, Infeasible, InvalidProblem, Unreachable
 from planning.interpolation.quintic import QuinticSpline
-from planning.optimisation import DEFAULT_INTERVALS_PER_SEGMENT, solve_joint_min_jerk
+from planning.optimisation import solve_joint_min_jerk
+from planning.optimisation.min_jerk import default_intervals_per_segment
 from planning.optimisation.joint_problem import JointFormulation
 from planning.planners import plan
 from planning.planners.problem import BoundaryState, JointPath, PlanProblem, RodLimits
@@ -198,7 +199,7 @@ def test_concurrent_calls_agree_with_sequential_ones(machine):
 def test_sampling_is_exact_and_clipped(machine):
     result = solve_joint_min_jerk(machine, THREE, duration=3.0)
     knots = result.knots
-    n = DEFAULT_INTERVALS_PER_SEGMENT
+    n = default_intervals_per_segment(2, pump_flow=False)
     assert knots[0] == 0 and knots[-1] == pytest.approx(3.0) and knots.size == 2 * n + 1
     # constant snap per interval: the jerk is linear inside an interval
     inside = knots[5] + np.array([0.1, 0.5, 0.9]) * (knots[6] - knots[5])

@@ -169,8 +169,11 @@ def _joint_reference(machine, start, end, duration, limits, intervals):
 
 
 @pytest.mark.parametrize("duration, overrides",
-                         [(1.15, {}), (1.7, {"max_speed": [None, 0.25, None]})],
+                         [(1.15, {}), (1.08, {}), (1.03, {}),
+                          (1.7, {"max_speed": [None, 0.25, None]})],
                          ids=["stick and bucket accelerations binding",
+                              "1.08 s, just above the shortest (attack F8)",
+                              "1.03 s, nearer the shortest",
                               "a tighter stick speed binding"])
 def test_joint_min_jerk_with_a_binding_rod_limit_within_half_a_percent_of_a_reference(
         machine, duration, overrides):
