@@ -161,8 +161,10 @@ def test_min_jerk_from_a_moving_state_plans_within_the_load_limits(machine, boun
     """Boundary rates with the dynamic limits on (they were refused, naming start_velocity,
     when the optimiser's plan broke the rows between its points by 0.02 %): honoured exactly,
     the rods within their limits and the forces and valves within theirs on a dense grid."""
+    # samples 2 ms apart: the plan's snap near its moving end (24 intervals) leaves a 5 ms
+    # grid's finite differences of the joint acceleration 2.2e-3 off, over their 2e-3 tolerance
     problem = PlanProblem(machine, PATHS["joint"], RodLimits.of(machine), boundary=boundary,
-                          load=Load(), budget_s=60.0)
+                          load=Load(), budget_s=60.0, sample_time=0.002)
     result = plan(problem, "min_jerk")
     q, qd, qdd, _ = result.motion.at(np.array([0.0, result.duration]))
     assert np.abs(qd[0] - boundary.start_velocity).max() < 1e-9
