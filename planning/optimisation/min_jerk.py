@@ -20,8 +20,8 @@ adds (-10, -100, -90) deg, SMALL = (0, -90, -60) -> (2, -88, -58) deg):
   (DIG: 788 against 954 rad^2/s^5). SMALL takes 0.332 s (fastest 0.261 s, quintic 0.299 s): for
   small moves the jerk term, not the rods, sets the pace. At 1e3 DIG is slower than the quintic
   planner (1.214 s); at 1e5 plans are practically the fastest, at 1.2 to 3.8 times the jerk.
-- ``intervals_per_segment`` 24 for one or two segments, 16 for three, 12 from four or with a
-  pump-flow limit (joint; ``default_intervals_per_segment``): the plan is a C3 piecewise quartic,
+- ``intervals_per_segment`` 24 for one segment, 12 from two or with a pump-flow limit (joint;
+  ``default_intervals_per_segment``): the plan is a C3 piecewise quartic,
   constant snap on each interval (``joint_problem``), and rest to rest its jerk integral is
   0.005 % above the exact quintic's at 12 (8: 0.024 %, 24: 0.0003 %: about 1 / n^4). Where a
   rod limit binds, 12 were not enough: DIG at 1.03 / 1.08 s was 1.2 / 0.8 % above a converged
@@ -66,9 +66,9 @@ DEFAULT_TIME_WEIGHT = 1e4
 DEFAULT_INTERVALS_PER_SEGMENT = 12
 """Constant-snap intervals per segment through many waypoints
 (``default_intervals_per_segment``)."""
-DEFAULT_JOINT_INTERVALS = 48
-"""Intervals through joint waypoints shared by their segments, at most 24 per segment and at
-least ``DEFAULT_INTERVALS_PER_SEGMENT``."""
+DEFAULT_JOINT_INTERVALS = 24
+"""Intervals through joint waypoints shared by their segments, at least
+``DEFAULT_INTERVALS_PER_SEGMENT`` per segment."""
 DEFAULT_PATH_INTERVALS = 24
 DEFAULT_BUDGET_S = 10.0
 MIN_INTERVALS = 4
@@ -76,15 +76,15 @@ MAX_WAYPOINTS = MIN_JERK_WAYPOINTS      # (planning.planners.problem: the API's 
 
 
 def default_intervals_per_segment(segments: int, pump_flow: bool) -> int:
-    """Default constant-snap intervals per segment for ``segments`` segments: 24 for one or two,
-    16 for three, 12 from four on or with the pump flow limited. The solver's size, its build
-    time and memory grow with the intervals (eight waypoints at 24 each ran past the 10 s budget
-    on this machine), and the eight flow rows per point make its problems far harder (three
-    waypoints' fastest plan under a pump-flow limit: 77 Ipopt iterations at 12 intervals, not
-    converged after 155 at 24)."""
+    """Default constant-snap intervals per segment for ``segments`` segments: 24 for one, 12
+    from two on or with the pump flow limited. No solver is larger than two segments' were: its
+    build, which cannot be interrupted and counts against a plan's budget, grows with the
+    intervals (three waypoints at 24 each ran past the 10 s budget on a loaded machine), and the
+    eight flow rows per point make its problems far harder (three waypoints' fastest plan under
+    a pump-flow limit: 77 Ipopt iterations at 12 intervals, not converged after 155 at 24)."""
     if pump_flow:
         return DEFAULT_INTERVALS_PER_SEGMENT
-    return max(DEFAULT_INTERVALS_PER_SEGMENT, min(24, DEFAULT_JOINT_INTERVALS // segments))
+    return max(DEFAULT_INTERVALS_PER_SEGMENT, DEFAULT_JOINT_INTERVALS // segments)
 
 
 def _positive(value, name: str, allow_none: bool = False):
