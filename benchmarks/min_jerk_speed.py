@@ -1,12 +1,13 @@
 """Minimum-jerk solve times: the first (cold) call with its one-time solver build, then warm calls.
 
-    python -m benchmarks.min_jerk_speed [--calls 20]
+    python -m benchmarks.min_jerk_speed [--calls 20] [--cpu]
 
 Prints a table: case, duration mode, planned T, Ipopt iterations, the cold call and its build
 time, and the median / p90 / fastest of ``--calls`` warm calls (the same problem again, the built
 solver reused), for joint waypoints, a joint-space path and the presets' Cartesian paths (through
 the planner, as `/plan` runs them). Everything in one process; the first row also pays for the
-linkage's derivative stack, built once per machine.
+linkage's derivative stack, built once per machine. ``--cpu``: the process's CPU time
+(``time.process_time``) instead of wall time, steadier on a machine loaded by other jobs.
 """
 
 from __future__ import annotations
@@ -83,19 +84,21 @@ class _PlanRow:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--calls", type=int, default=20)
+    parser.add_argument("--cpu", action="store_true", help="CPU time, not wall time")
     args = parser.parse_args()
+    clock = time.process_time if args.cpu else time.perf_counter
     machine = MachineCatalog().get("boreks2201")
     print(f"{'case':24s} {'duration':>9s} {'T (s)':>7s} {'iter':>5s} {'cold (ms)':>10s} "
           f"{'build (ms)':>11s} {'warm p50 (ms)':>14s} {'p90 (ms)':>9s} {'min (ms)':>9s}")
     for name, mode, call in cases(machine) + preset_cases(machine):
-        start = time.perf_counter()
+        start = clock()
         first = call()
-        cold = time.perf_counter() - start
+        cold = clock() - start
         warm = []
         for _ in range(args.calls):
-            start = time.perf_counter()
+            start = clock()
             result = call()
-            warm.append(time.perf_counter() - start)
+            warm.append(clock() - start)
         warm.sort()
         print(f"{name:24s} {mode:>9s} {result.duration:7.3f} {result.iterations:5d} "
               f"{cold * 1e3:10.0f} {first.build_time * 1e3:11.0f} "
