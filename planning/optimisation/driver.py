@@ -5,8 +5,9 @@
    ``time_weight * T + integral of jerk^2`` with the duration free.
 3. Re-check the exact motion on a dense grid. The rod rows hold (1 - margin) of each limit at the
    knots; if a limit is still crossed between knots, a free-time rest-to-rest plan is slowed down
-   uniformly (rod speeds scale with 1/factor, accelerations with 1/factor^2: exact), otherwise the
-   margin (or the joint range) is tightened by what was seen and the problem solved again, warm.
+   uniformly (rod speeds scale with 1/factor, accelerations with 1/factor^2: exact), otherwise
+   the rows around each crossing are tightened by what the motion crossed there (``tightened``;
+   the joint ranges by their excursion) and the problem solved again, warm.
 4. A given duration: Ipopt is slow to prove a problem infeasible, so feasibility comes first.
    When the duration is below what a quintic through the waypoints needs (a cheap estimate), the
    fastest plan is solved for first (free time with a time weight that makes jerk negligible,
@@ -15,10 +16,10 @@
    (slowed down to the duration when the motion is rest to rest). Above the estimate the solve
    starts from the quintic, and falls back to the same diagnosis if it fails. Rest to rest, every
    duration from the fastest plan's up is feasible by construction, since slowing a plan down
-   uniformly only lowers its rod peaks; if the solve from it still fails, or its plan crosses a
-   limit between rows (a re-solve at a tighter margin so close to the shortest duration was
-   mostly infeasible, after a hundred Ipopt iterations), that slowed-down fastest plan is
-   returned, with a status that says so. Otherwise ``SolverFailed``.
+   uniformly only lowers its rod peaks; the rows are tightened at most to what that slowed-down
+   plan keeps, so every re-solve has a feasible start. If the solve from it still fails, or its
+   plan still crosses a limit between rows after the tightenings, that slowed-down fastest plan
+   is returned, with a status that says so. Otherwise ``SolverFailed``.
 
 The formulation (``joint_problem.JointFormulation``, ``path_problem.PathFormulation``) supplies the
 symbolic problem, bounds, guesses and the motion of a solution; nothing here knows which it is.
