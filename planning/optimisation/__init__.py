@@ -16,6 +16,7 @@ Both return a ``MinJerkResult`` (``result.py``): ``sample(t)`` -> (q, qd, qdd, q
 - ``checks``       dense re-check of rod limits and joint ranges; the jerk integral (numpy)
 - ``result``       the result dataclass (numpy)
 - ``stacks``       derivative stacks of the linkage (and of paths) as CasADi functions
+- ``compiled``     CasADi functions compiled with the machine's C compiler, cached on disk
 - ``rod_rows``     rod speed/acceleration rows with hand-written Jacobian and Hessian
 - ``nlp``          an NLP spec into an Ipopt ``nlpsol`` with those derivatives
 - ``solver``       the thread-safe cache of built solvers, deadlines, outcomes

@@ -40,7 +40,7 @@ from planning.optimisation.motion import PathMotion
 from planning.optimisation.nlp import NlpSpec
 from planning.optimisation.rod_rows import RodLayout, RodPoint, rod_bounds
 from planning.optimisation.solver import Bounds
-from planning.optimisation.stacks import path_stacks
+from planning.optimisation.stacks import compiled_path_stacks, path_stacks
 from planning.optimisation.timelaw import PiecewiseQuartic
 from planning.planners.problem import MAX_DURATION, MIN_DURATION, CylinderPeaks, RodLimits
 from planning.planners.sampling import shortest_by_scaling
@@ -57,7 +57,8 @@ EXACT_HESSIAN_INSTRUCTIONS = 200
 """A path whose fourth-derivative stack costs at most this many instructions (a joint-space
 curve) gets the exact Hessian of the jerk integral: its fifth derivative is cheap, and Ipopt
 needs fewer iterations than with Gauss-Newton (curved test path: 12 against 16). A Cartesian
-path's stack (inverse kinematics, ~670) gets the Gauss-Newton one."""
+path's stack (inverse kinematics, ~670) gets the Gauss-Newton one, and its stacks compiled
+(``stacks.compiled_path_stacks``): the Gauss-Newton Hessian needs no derivative through them."""
 
 
 def _quintic_profile(tau: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -100,7 +101,7 @@ class PathFormulation:
         self._u0 = STATE * (intervals + 1)
         self._m0 = self._u0 + intervals
         self.size = self._m0 + MIDDLE * intervals + 1
-        functions = path_stacks(machine, q_of_s, self.path_parameters.size)
+        functions = self._stacks()
         self.path = PathEvaluator(functions.path_stack, self.path_parameters)
         self._path_values = PathEvaluator(functions.path_values, self.path_parameters)
         self._rod_motion = PathEvaluator(functions.rod_motion, self.path_parameters)
@@ -154,9 +155,21 @@ class PathFormulation:
 
     # -- the symbolic problem (depends on ``key`` only) ----------------------------------------
 
+    @property
+    def exact_hessian(self) -> bool:
+        """Whether the jerk integral's Hessian is exact (a cheap path), not Gauss-Newton."""
+        stacks = path_stacks(self.machine, self.q_of_s, self.path_parameters.size)
+        return stacks.jerk_stack.n_instructions() <= EXACT_HESSIAN_INSTRUCTIONS
+
+    def _stacks(self):
+        """The path's stacks: as built for an exact Hessian (differentiated again), else
+        compiled."""
+        build = path_stacks if self.exact_hessian else compiled_path_stacks
+        return build(self.machine, self.q_of_s, self.path_parameters.size)
+
     def spec(self) -> NlpSpec:
         steps = self.intervals
-        functions = path_stacks(self.machine, self.q_of_s, self.path_parameters.size)
+        functions = self._stacks()
         jerk_stack, rod_stack = functions.jerk_stack, functions.rod_stack
         x = ca.SX.sym("x", self.size)
         load_parameters = (FrozenRows.parameter_count(2 * steps - 1, self.frozen.count)
@@ -221,7 +234,7 @@ class PathFormulation:
             g.append(symbolic_rows(p[2 + self.path_parameters.size:],
                                    self._load_points(lambda i: x[i]), self.frozen.count))
         residuals = ca.vertcat(*residuals)
-        if jerk_stack.n_instructions() <= EXACT_HESSIAN_INSTRUCTIONS:
+        if self.exact_hessian:
             return NlpSpec(x, p, p[1] * ca.sumsqr(residuals) + p[0] * duration, ca.vertcat(*g),
                            layout)
         return NlpSpec(x, p, p[1] * ca.sumsqr(residuals) + p[0] * duration, ca.vertcat(*g),

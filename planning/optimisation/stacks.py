@@ -90,3 +90,17 @@ def path_stacks(machine: Machine, q_of_s, parameter_count: int) -> PathFunctions
         return PathFunctions(function("path_stack", path), function("rod_stack", rod),
                              function("path_values", q), function("rod_motion", rod[:, :3]),
                              function("jerk_stack", ca.horzcat(*path_derivatives)))
+
+
+@lru_cache(maxsize=PATH_CACHE_SIZE)
+def compiled_path_stacks(machine: Machine, q_of_s, parameter_count: int) -> PathFunctions:
+    """``path_stacks`` compiled to machine code (``compiled.compiled``: the same numbers, several
+    times faster). A compiled function is called, not inlined, by the expressions built on it,
+    and CasADi differentiates it only by finite differences: for formulations that take every
+    derivative from the stacks themselves."""
+    from planning.optimisation.compiled import compiled
+
+    functions = path_stacks(machine, q_of_s, parameter_count)
+    with BUILD_LOCK:
+        return PathFunctions(*(compiled(getattr(functions, name))
+                               for name in PathFunctions.__dataclass_fields__))

@@ -132,16 +132,23 @@ class PiecewiseQuartic(_Knotted):
         snap = np.atleast_2d(np.asarray(snap, dtype=float))
         if steps.ndim != 1 or steps.size != snap.shape[0] or not np.all(steps > 0):
             raise ValueError("steps must be (N,) positive interval lengths, one per snap row")
-        state = np.empty((4, snap.shape[0] + 1, snap.shape[1]))
-        state[:, 0] = position, velocity, acceleration, jerk
-        for i, (h, u) in enumerate(zip(steps, snap)):
-            p, v, a, j = state[:, i]
-            state[:, i + 1] = (p + h * (v + h * (a / 2 + h * (j / 6 + h * u / 24))),
-                               v + h * (a + h * (j / 2 + h * u / 6)),
-                               a + h * (j + h * u / 2),
-                               j + h * u)
+        # each state at a knot is the one before plus its interval's increment: cumulative sums,
+        # the highest derivative first (one numpy pass each, not a Python loop over intervals)
+        h = steps[:, None]
+        u = snap
+
+        def accumulated(start, increments):
+            return np.concatenate([np.broadcast_to(np.asarray(start, dtype=float),
+                                                   (1, snap.shape[1])),
+                                   np.asarray(start, dtype=float) + np.cumsum(increments, axis=0)])
+
+        j = accumulated(jerk, h * u)
+        a = accumulated(acceleration, h * (j[:-1] + h * u / 2))
+        v = accumulated(velocity, h * (a[:-1] + h * (j[:-1] / 2 + h * u / 6)))
+        p = accumulated(position, h * (v[:-1] + h * (a[:-1] / 2 + h * (j[:-1] / 6 + h * u / 24))))
         knots = np.concatenate([[0.0], np.cumsum(steps)])
-        return cls(_read_only(knots), *(_read_only(part) for part in state), _read_only(snap))
+        return cls(_read_only(knots), *(_read_only(part) for part in (p, v, a, j)),
+                   _read_only(snap))
 
     def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(value, 1st, 2nd, 3rd derivative) at times ``t`` (M,) s, each (M, D), exact; times

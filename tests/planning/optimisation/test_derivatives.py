@@ -68,9 +68,15 @@ def test_path_rows(machine, pump):
 
 
 @pytest.mark.parametrize("kind", ["line", "parabola"])
-def test_cartesian_path_rows_and_the_written_out_jerk_derivatives(machine, kind):
+def test_cartesian_path_rows_and_the_written_out_jerk_derivatives(machine, kind, monkeypatch):
     """A Cartesian path takes the Gauss-Newton branch: its hand-written residual Jacobian (from
-    the d4q/ds4 stack) and objective gradient against CasADi's AD of the same expressions."""
+    the d4q/ds4 stack) and objective gradient against CasADi's AD of the same expressions (the
+    stacks interpreted, which AD can go through: ``test_compiled`` holds the compiled ones to
+    the same numbers)."""
+    from planning.optimisation import path_problem
+    from planning.optimisation.stacks import path_stacks
+
+    monkeypatch.setattr(path_problem, "compiled_path_stacks", path_stacks)
     from planning.paths.tip_paths import LinePath, ParabolaPath
     from planning.planners.min_jerk import _path_family, _path_parameters
     from planning.planners.problem import PlanProblem
