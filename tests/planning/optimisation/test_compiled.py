@@ -17,6 +17,12 @@ def stacks(machine):
     return path_stacks(machine, _path_family(machine, "parabola"), PARAMETERS.size)
 
 
+@pytest.fixture(autouse=True)
+def nothing_loaded(monkeypatch):
+    """A process that loaded nothing yet (other tests may have loaded the same libraries)."""
+    monkeypatch.setattr(compiled_module, "_LOADED", {})
+
+
 def test_a_compiled_stack_gives_the_interpreted_numbers(stacks, tmp_path, monkeypatch):
     monkeypatch.setenv(compiled_module.CACHE_ENVIRONMENT, str(tmp_path))
     s = np.linspace(0.0, 1.0, 101)[None, :]
@@ -27,7 +33,8 @@ def test_a_compiled_stack_gives_the_interpreted_numbers(stacks, tmp_path, monkey
         expected, found = (np.array(f(s, PARAMETERS)) for f in (function, fast))
         assert np.abs(found - expected).max() <= 1e-12 * np.abs(expected).max()
     assert len(list(tmp_path.glob("*.so"))) == 3
-    # a library already built is loaded, not built again
+    # a library already built is loaded, not built again (by a process that loaded nothing)
+    compiled_module._LOADED.clear()
     again = compiled(stacks.rod_stack)
     assert again.class_name() == "External" and len(list(tmp_path.glob("*.so"))) == 3
 
