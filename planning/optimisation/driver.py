@@ -209,7 +209,8 @@ class _Run:
             if attempt == tightenings:
                 break
             if not rods_ok:
-                tightened = self.tightened(motion, margin, check, max_margin)
+                tightened = self.tightened(motion, margin, check, max_margin,
+                                           everywhere=attempt > 0)
                 if tightened is None:
                     break
                 margin = tightened
@@ -219,10 +220,14 @@ class _Run:
         self.unverified = check.range_reason or check.reason
         return None, outcome
 
-    def tightened(self, motion, margin, check: DenseCheck, max_margin: float):
+    def tightened(self, motion, margin, check: DenseCheck, max_margin: float,
+                  everywhere: bool = False):
         """The rod rows' margins (one per row of every rod point) tightened where ``motion``
         crosses a limit between them: each point's row by what the row crosses between its two
-        neighbouring points, at most ``max_margin``; None when nothing can be tightened.
+        neighbouring points, and with ``everywhere`` every row at least by the worst crossing
+        (a crossing the local tightening did not clear: a moving start under a pump-flow limit,
+        crossed again 1.5 % beside the rows tightened); at most ``max_margin``; None when
+        nothing can be tightened.
 
         A uniform tightening of every row by the worst crossing (as before) cost the plan far
         from the crossing too: at 1.08 s on the README's joint move (its shortest 1.026 s) the
@@ -238,8 +243,10 @@ class _Run:
             window = (t >= edges[r]) & (t <= edges[r + 2])
             excess = ratios[window].max(axis=0) - (1.0 - before[i])
             after[i] += np.where(excess > 0.0, TIGHTENING * excess + TIGHTENING_EXTRA, 0.0)
-        if not np.any(after > before):      # crossed between grid points: every row
-            after += TIGHTENING * (check.ratio - (1.0 - before.min())) + TIGHTENING_EXTRA
+        if everywhere or not np.any(after > before):     # (not at a grid point: every row)
+            base = before.min()
+            after = np.maximum(after, base + TIGHTENING * (check.ratio - (1.0 - base))
+                               + TIGHTENING_EXTRA)
         after = np.minimum(after, max_margin)
         return after if np.any(after > before) else None
 

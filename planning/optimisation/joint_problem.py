@@ -136,12 +136,16 @@ class JointFormulation:
         """A planned load's dynamic limits (``frozen_rows``) at the interior knots and the
         interval middles: ``load`` is (q, qd, qdd) -> their rows (``planning.constraints``)."""
 
-    constraint_margin = 1e-3
-    """Relative margin of the rod rows: they hold 99.9 % of each limit. Where the motion crosses
-    a limit between them (its rod acceleration bulges between knots), the rows around the
-    crossing are tightened and the problem solved again (``driver``). The 0.5 % margin kept
-    before, on every row, cost 0.3-1.2 % of jerk at a given duration near the shortest (the
-    README's joint move at 1.08 and 1.10 s) against a converged reference."""
+    @property
+    def constraint_margin(self) -> float:
+        """Relative margin of the rod rows: 99.9 % of each limit at 24 intervals per segment, 99.5 %
+        at fewer. Where the motion crosses a limit between them (its rod acceleration bulges
+        between knots, by about 4x less at 24 intervals than at 12), the rows around the crossing
+        are tightened and the problem solved again (``driver``). The 0.5 % margin on every row at
+        24 intervals cost 0.3-1.2 % of jerk at a given duration near the shortest (the README's
+        joint move at 1.08 and 1.10 s) against a converged reference; at 12, 0.1 % let a moving
+        start under a pump-flow limit cross it by 1.5 % between rows, past two tightenings."""
+        return 1e-3 if self.n >= 24 else 5e-3
 
     check_points = 32
     """Dense re-check points per interval: the intervals are twice as long as the constant-jerk
