@@ -123,7 +123,7 @@ def gap_table(settings, machine) -> None:
             limits = dataclasses.replace(problem.limits, max_jerk=problem.limits.max_jerk * factor)
             cells = []
             for intervals in (32, 128):
-                defaults = (nlp.Layout(intervals, nlp.DEGREE), *nlp.solve.__defaults__[1:])
+                defaults = (intervals, *nlp.solve.__defaults__[1:])
                 with mock.patch.object(nlp.solve, "__defaults__", defaults):
                     duration = plan(dataclasses.replace(problem, limits=limits, budget_s=120.0),
                                     "jerk_limited").duration

@@ -70,7 +70,8 @@ def warm_up_steps(settings: Settings) -> Iterator[str]:
     min-jerk solvers of the commonest problem structures by planning the presets once (a new
     structure costs 0.2-0.7 s to build; a built one is reused), load the simulator's compiled
     kernel by simulating a short move (about 1 s from numba's cache, several without it), and
-    build the jerk-limited solver (about 1.4 s) by planning a preset. Each yields what it did."""
+    build the jerk-limited solvers (about 1.7 s each) by planning the presets. Each yields what it
+    did."""
     import planning.simulation  # noqa: F401
     from application.scenarios import scenarios
 
@@ -90,6 +91,7 @@ def warm_up_steps(settings: Settings) -> Iterator[str]:
     simulate_response(catalog, settings, SimulateRequest.model_validate(
         {"plan": {"path": joint}}))
     yield "simulation kernel"
-    plan_response(catalog, settings, PlanRequest.model_validate(
-        {"scenario": next(iter(scenarios())), "method": "jerk_limited", "sample_time": 0.1}))
-    yield "jerk_limited"
+    for name in scenarios():    # the presets' series take different degrees: one solver each
+        plan_response(catalog, settings, PlanRequest.model_validate(
+            {"scenario": name, "method": "jerk_limited", "sample_time": 0.1}))
+        yield f"jerk_limited {name}"

@@ -37,9 +37,21 @@ from planning.optimisation.timelaw import PiecewiseCubic
 from planning.planners.problem import MAX_DURATION, MIN_DURATION
 
 STATE = 3
-DEGREE = 24
-"""Degree of the Chebyshev series of each rod coefficient: on the presets' paths c1, c2, c3 are
-interpolated to about 1e-9, 1e-8 and 1e-6 of their largest values (``benchmarks.jerk_limited``)."""
+SERIES = 27
+"""Chebyshev series among the parameters: c1, c2, c3 and their first and second derivatives in
+s, for each of the three cylinders."""
+DEGREES = (12, 24)
+"""Degrees of the Chebyshev series of the rod coefficients, one solver each: a path's series
+take the lowest whose c1, c2 and c3 are within ``SERIES_TOLERANCE`` of the linkage jets (the
+highest otherwise). A series' cost in every evaluation of the NLP is about proportional to its
+degree. ``paper-digging``, the joint move and the Cartesian spline of ``benchmarks.jerk_limited``
+are within 5e-7 at 12 (the joint line exactly), ``paper-levelling`` within 3e-6 at 24 only
+(3.5e-3 at 12)."""
+DEGREE = DEGREES[-1]
+SERIES_TOLERANCE = 1e-6
+"""Largest error of a series of a rod coefficient, relative to its largest value on the path,
+at which a lower degree is taken (checked at ``SERIES_CHECKS`` points)."""
+SERIES_CHECKS = 101
 INTERVALS = 32
 """Constant-jerk intervals of a segment's time law."""
 HELD_JERK_TIME = 1e-4
@@ -47,6 +59,11 @@ HELD_JERK_TIME = 1e-4
 previous plan's state is continuous in jerk. Short, since the previous plan may have been about
 to change it: over 0.1 ms a rod acceleration at its limit's margin, rising at the jerk limit,
 stays within the limit."""
+COLD_OPTIONS = {"mu_init": 1e-4}
+"""Ipopt's options of a solve from the guess (over ``nlp.IPOPT_OPTIONS``): the quintic guess lies
+inside every row, and a small initial barrier parameter saves iterations: 97 against 119 over the
+presets, the joint move and the Cartesian spline of ``benchmarks.jerk_limited`` from cold (1e-2:
+119, 1e-3: 106), the same plans."""
 
 
 def rod_path_derivatives(machine, path, s) -> tuple[np.ndarray, ...]:
@@ -69,15 +86,39 @@ class RodSeries:
     c3: np.ndarray
 
     @classmethod
-    def of(cls, machine, path, degree: int = DEGREE) -> "RodSeries":
-        x = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))   # Chebyshev nodes
-        _length, c1, c2, c3 = rod_path_derivatives(machine, path, (x + 1.0) / 2.0)
-        fit = [np.polynomial.chebyshev.chebfit(x, c, degree).T for c in (c1, c2, c3)]
-        return cls(*fit)
+    def of(cls, machine, path, degrees=DEGREES) -> "RodSeries":
+        """The series of the lowest of ``degrees`` within ``SERIES_TOLERANCE`` (the highest
+        otherwise)."""
+        s = np.linspace(0.0, 1.0, SERIES_CHECKS)
+        exact = rod_path_derivatives(machine, path, s)[1:]
+        for degree in degrees:
+            x = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))   # Chebyshev nodes
+            _length, c1, c2, c3 = rod_path_derivatives(machine, path, (x + 1.0) / 2.0)
+            series = cls(*(np.polynomial.chebyshev.chebfit(x, c, degree).T
+                           for c in (c1, c2, c3)))
+            if all(np.max(np.abs(fit - c)) <= SERIES_TOLERANCE * max(np.max(np.abs(c)), 1e-12)
+                   for fit, c in zip(series.at(s), exact)):
+                break
+        return series
+
+    @property
+    def degree(self) -> int:
+        return self.c1.shape[1] - 1
 
     @property
     def parameters(self) -> np.ndarray:
-        return np.concatenate([self.c1.ravel(), self.c2.ravel(), self.c3.ravel()])
+        """The solver parameters: the series of c1, c2, c3, then of their first and second
+        derivatives in s (each padded to the same width), cylinder by cylinder."""
+        width = self.c1.shape[1]
+
+        def derivative(c, order):
+            if order == 0:
+                return c
+            d = np.polynomial.chebyshev.chebder(c.T, m=order, scl=2.0).T   # d/ds = 2 d/dx
+            return np.pad(d, ((0, 0), (0, width - d.shape[1])))
+
+        return np.concatenate([derivative(c, order).ravel() for order in range(3)
+                               for c in (self.c1, self.c2, self.c3)])
 
     def at(self, s) -> tuple[np.ndarray, ...]:
         """(c1, c2, c3) at (M,) values of s, (M, 3) each."""
@@ -125,7 +166,7 @@ class Layout:
 
     @property
     def parameter_count(self) -> int:
-        return 9 * (self.degree + 1) + self.load_parameters + 2
+        return SERIES * (self.degree + 1) + self.load_parameters + 2
 
 
 def _middle(state, u, half):
@@ -144,16 +185,26 @@ def _load_points(layout: Layout, state, control, first, rest) -> list:
 
 
 def _build(layout: Layout):
-    """(x, p, f, g, row kinds): the symbolic NLP. p = (series, first step, 1 / duration scale):
-    a first step > 0 (s) makes the first interval that long (the start jerk is held over it),
-    the others share the rest of T; 0 makes all N equal. Each row kind is 'dynamics', 'speed',
-    'acceleration' or 'jerk' with its cylinder; the ends' speed and acceleration are the
-    boundary state's, so they have jerk rows only."""
+    """(x, p, f, g, row kinds, ``nlp_jac_g``, ``nlp_hess_l``): the symbolic NLP and its
+    derivatives. p = (series, first step, 1 / duration scale): a first step > 0 (s) makes the
+    first interval that long (the start jerk is held over it), the others share the rest of T; 0
+    makes all N equal. Each row kind is 'dynamics', 'speed', 'acceleration' or 'jerk' with its
+    cylinder; the ends' speed and acceleration are the boundary state's, so they have jerk rows
+    only.
+
+    The rows are differentiated through a quadratic stand-in for each point's rod coefficients,
+    c(s0) + c'(s0) (s - s0) + c''(s0) (s - s0)^2 / 2, with s0, c, c', c'' symbols replaced by
+    the point's s and the series (and their derivatives' series) there afterwards: at s0 = s it
+    has the series' value, slope and curvature, so the Jacobian and the Hessian are exact, but
+    the automatic differentiation never runs through the degree-``DEGREE`` Chebyshev recursion
+    (which made the Hessian 320,000 instructions, against about 100,000 this way)."""
     n, d = layout.intervals, layout.degree
     x = ca.SX.sym("x", layout.size)
     p = ca.SX.sym("p", layout.parameter_count)
     width = d + 1
-    series = [ca.reshape(p[i * 3 * width:(i + 1) * 3 * width], width, 3).T for i in range(3)]
+    # (3, width) each: c1, c2, c3, then their first and second derivatives in s
+    series = [ca.reshape(p[i * 3 * width:(i + 1) * 3 * width], width, 3).T
+              for i in range(SERIES // 3)]
     duration = x[-1]
     first = ca.if_else(p[-2] > 0, p[-2], duration / n)
     rest = (duration - first) / (n - 1)
@@ -164,9 +215,18 @@ def _build(layout: Layout):
     def control(k):
         return x[layout.controls + k]
 
+    stand_ins, values = [], []
+
     def coefficients(s):
+        """c1, c2, c3 (3, 1) each at ``s``: the quadratic stand-in (see above)."""
+        s0 = ca.SX.sym("s0")
+        c, c_s, c_ss = (ca.SX.sym(name, 3, 3) for name in ("c", "c_s", "c_ss"))
         basis = ca.vertcat(*_chebyshev_basis(s, d))
-        return [ca.mtimes(c, basis) for c in series]      # c1, c2, c3: (3, 1) each
+        stand_ins.extend([s0, ca.vec(c), ca.vec(c_s), ca.vec(c_ss)])
+        values.extend([s] + [ca.vec(ca.horzcat(*(ca.mtimes(series[3 * order + k], basis)
+                                                 for k in range(3)))) for order in range(3)])
+        step = s - s0
+        return [c[:, k] + c_s[:, k] * step + c_ss[:, k] * (step * step / 2) for k in range(3)]
 
     g, kinds = [], []
 
@@ -202,37 +262,42 @@ def _build(layout: Layout):
         rows(_middle(state(k), control(k), (first if k == 0 else rest) / 2), [(k, control(k))],
              first_interval=k == 0)
     if layout.load_rows:
-        start = 9 * width
+        start = SERIES * width
         points = _load_points(layout, state, control, first, rest)
         g.append(symbolic_rows(p[start:start + layout.load_parameters],
                                points, layout.load_rows))
         kinds.extend([("load", r, False) for _ in points for r in range(layout.load_rows)])
-    return x, p, duration * p[-1], ca.vertcat(*g), kinds
+    g = ca.vertcat(*g)
+    f = duration * p[-1]
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
+    jacobian = ca.jacobian(g, x)
+    hessian = ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0])
+    g, jacobian, hessian = ca.substitute([g, jacobian, hessian], stand_ins, values)
+    jac_g = ca.Function("nlp_jac_g", [x, p], [g, jacobian], ["x", "p"], ["g", "jac_g_x"])
+    hess_lag = ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hessian],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+    return x, p, f, g, kinds, jac_g, hess_lag
 
 
 class JerkSolver(BuiltSolver):
-    """An Ipopt function for one ``Layout`` (exact Hessian by CasADi's AD), with the deadline
+    """An Ipopt function for one ``Layout`` (exact Hessian, ``_build``'s), with the deadline
     callback and ``solve`` of every built solver."""
 
     def __init__(self, layout: Layout) -> None:
         start = time.perf_counter()
-        x, p, f, g, kinds = _build(layout)
+        x, p, f, g, kinds, jac_g, hess_lag = _build(layout)
         self.layout, self.kinds = layout, kinds
         self._callback = DeadlineCallback(x.shape[0], g.shape[0], p.shape[0])
-        options = {"ipopt": {**IPOPT_OPTIONS, "mu_init": 1e-2}, "print_time": False,
-                   "calc_lam_p": False, "iteration_callback": self._callback,
+        options = {"print_time": False, "calc_lam_p": False, "jac_g": jac_g,
+                   "hess_lag": hess_lag, "iteration_callback": self._callback,
                    "iteration_callback_step": CALLBACK_STEP}
         nlp = {"x": x, "p": p, "f": f, "g": g}
-        self._function = ca.nlpsol("jerk_limited", "ipopt", nlp, options)
-        # the warm variant (``BuiltSolver.solve`` with multipliers) takes the cold one's
-        # derivatives instead of differentiating the problem again
-        derivatives = {name: self._function.get_function(f"nlp_{name}")
-                       for name in ("jac_g", "hess_l", "grad_f")}
+        self._function = ca.nlpsol("jerk_limited", "ipopt", nlp,
+                                   {**options, "ipopt": {**IPOPT_OPTIONS, **COLD_OPTIONS}})
+        # the warm variant (``BuiltSolver.solve`` with multipliers) shares the derivatives
         self._warm_function = ca.nlpsol(
             "jerk_limited_warm", "ipopt", nlp,
-            {**options, "ipopt": {**IPOPT_OPTIONS, **WARM_START_OPTIONS},
-             "jac_g": derivatives["jac_g"], "hess_lag": derivatives["hess_l"],
-             "grad_f": derivatives["grad_f"]})
+            {**options, "ipopt": {**IPOPT_OPTIONS, **WARM_START_OPTIONS}})
         self.build_time = time.perf_counter() - start
         self.size = x.shape[0] + g.shape[0]      # what the solver cache bounds (solver.py)
 
@@ -272,6 +337,8 @@ class Solution:
     build_time: float          # s
     passes: int = 1
     """Solves run (more than one: the dynamic limits' rows were taken again at the solution)."""
+    x: np.ndarray | None = None
+    """The decision vector (an ``initial`` point for a nearby problem's ``solve``)."""
 
 
 def _bounds(layout: Layout, limits, boundary: Boundary, duration, margin: float,
@@ -345,12 +412,15 @@ def _points_of(x: np.ndarray, layout: Layout, boundary: Boundary) -> tuple[np.nd
 
 def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
           duration: float | None, margin: float, deadline: float,
-          layout: Layout = Layout(INTERVALS, DEGREE), load=None,
-          rows: int = ROWS_PER_POINT) -> Solution:
+          intervals: int = INTERVALS, load=None,
+          rows: int = ROWS_PER_POINT, initial: np.ndarray | None = None) -> Solution:
     """The shortest (or, with ``duration``, a feasible) time law; ``SolveOutcome`` status in the
     solution. ``BudgetExceeded`` past ``deadline`` (perf_counter, s). ``load``: s (M,) -> the
     rows of a planned load's dynamic limits (``planning.constraints``), planned as frozen rows
-    (``frozen_rows``: re-solved from the solution while they do not hold at its own points)."""
+    (``frozen_rows``: re-solved from the solution while they do not hold at its own points).
+    ``initial``: the decision vector to start from (a nearby problem's ``Solution.x``), instead
+    of the quintic guess."""
+    layout = Layout(intervals, series.degree)
     if load is not None:
         frozen = FrozenRows.of(load, 2 * layout.intervals - 1, rows)
         layout = Layout(layout.intervals, layout.degree, frozen.count)
@@ -358,7 +428,9 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
     iterations, wall, passes = 0, 0.0, 0
     with pool.checkout() as (solver, build_time):
         deadline += build_time      # a one-time build does not count against the plan's budget
-        x0, multipliers = guess_law(duration or guess_duration, boundary, layout), None
+        x0 = (guess_law(duration or guess_duration, boundary, layout) if initial is None
+              else initial)
+        multipliers = None
         repairs = 0
         for passes in range(1, PASSES + REPAIRS + 2):
             extra = np.zeros(0)
@@ -385,7 +457,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
                 break
             x0, multipliers = outcome.x, outcome.multipliers     # the next pass: warm
     return Solution(_law(outcome.x, layout, boundary), outcome.status, iterations, wall,
-                    build_time, passes)
+                    build_time, passes, outcome.x)
 
 
 def _law(x: np.ndarray, layout: Layout, boundary: Boundary) -> PiecewiseCubic:

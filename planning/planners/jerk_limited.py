@@ -40,7 +40,7 @@ from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 # TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
 # waypoints, each Cartesian segment's checked inverse kinematics)
 from planning.planners.time_optimal import checked_paths, fastest_start_rate, start_too_fast
-from planning.planners.sampling import rate_ratios, shortest_by_scaling, worst_peak
+from planning.planners.sampling import rate_ratios, worst_peak
 
 NAME = "jerk_limited"
 MARGIN = 5e-3
@@ -94,19 +94,23 @@ def _ratios(peaks: CylinderPeaks, limits) -> tuple[float, float, float, str]:
     return rate, acceleration, jerk, reason
 
 
-def _guess_duration(problem: PlanProblem, path) -> float:
-    """The rest-to-rest quintic's shortest duration (s) with the jerk limit too: the solver's
-    initial guess and the scale of its objective."""
-    from planning.optimisation.jerk_limited import rod_path_derivatives
+GUESS_POINTS = 201
+"""Points of the rest-to-rest quintic at which its rod peaks are taken for the initial guess."""
 
-    law = QuinticLaw()
-    speed_and_acceleration = shortest_by_scaling(unit_peaks(problem, path, law), problem.limits,
-                                                 0.0)
-    tau = np.linspace(0.0, 1.0, 201)
-    s, s1, s2, s3 = (a[:, None] for a in law.unit(tau))
-    _length, c1, c2, c3 = rod_path_derivatives(problem.machine, path, s[:, 0])
-    jerk = np.abs(c3 * s1**3 + 3.0 * c2 * s1 * s2 + c1 * s3).max(axis=0)
-    return max(speed_and_acceleration, float(np.max(jerk / problem.limits.max_jerk)) ** (1 / 3))
+
+def _guess_duration(problem: PlanProblem, series) -> float:
+    """The rest-to-rest quintic's shortest duration (s) within the rod speed, acceleration and
+    jerk limits, on ``GUESS_POINTS`` points of the path's rod series (a guess: the plan's
+    peaks are searched exactly): the solver's initial guess and the scale of its objective."""
+    limits = problem.limits
+    s, s1, s2, s3 = (a[:, None] for a in QuinticLaw().unit(np.linspace(0.0, 1.0, GUESS_POINTS)))
+    c1, c2, c3 = series.at(s[:, 0])
+    speed = c1 * s1
+    speed = np.maximum(speed / limits.max_extend_speed, -speed / limits.max_retract_speed)
+    acceleration = np.abs(c2 * s1**2 + c1 * s2) / limits.max_acceleration
+    jerk = np.abs(c3 * s1**3 + 3.0 * c2 * s1 * s2 + c1 * s3) / limits.max_jerk
+    return max(float(np.max(speed)), float(np.max(acceleration)) ** 0.5,
+               float(np.max(jerk)) ** (1 / 3), 1e-3)
 
 
 def _boundaries(problem: PlanProblem, paths) -> list:
@@ -153,24 +157,93 @@ def _start_jerk_not_held(problem: PlanProblem, why: str) -> Infeasible:
         field="start_jerk", value=jerk.tolist(), limit=problem.limits.max_jerk.tolist())
 
 
+TIGHT_MARGIN = 1e-4
+"""Relative margin of the rows of a moving start's plan when none was found at ``MARGIN`` (the
+exact re-check widens it again where a peak between the rows crosses a limit)."""
+SHARES = (0.0, 0.5, 0.75, 0.9, 1.0)
+"""Shares of a moving start's path acceleration through which its plan is continued, each solve
+starting from the last one's solution, when none was found from the start itself."""
+ACCELERATION_STEPS = 2
+"""Bisection steps between the last share planned and the first not, for the ``limit`` of the
+422 when the start's own acceleration cannot be planned from."""
+
+
+def _continued(problem: PlanProblem, path, series, guess, boundary, duration, deadline, load,
+               report, status):
+    """The solution from a moving start that Ipopt found no plan from, continued from the same
+    start without its path acceleration through ``SHARES`` of it (each solve from the last
+    one's solution), at ``TIGHT_MARGIN``: near the edge of what the jerk limits can still turn
+    round and stop by the path's end the rows' margin alone may leave no plan (F2: a start at
+    95 % of a rod's acceleration limit), and the quintic guess lies far from the one there is.
+    ``Infeasible`` naming ``start_acceleration``, the largest share of it found as the
+    ``limit`` (``start_velocity`` when none is found even without it), when none reaches it."""
+    from planning.optimisation.jerk_limited import solve
+
+    rate, path_acceleration = boundary.start
+
+    def attempt(share, initial):
+        trial = replace(boundary, start=(rate, path_acceleration * share))
+        found = solve(series, problem.limits, trial, guess, duration, TIGHT_MARGIN, deadline,
+                      load=load, initial=initial)
+        report["iterations"] += found.iterations
+        report["solve_time"] += found.solve_time
+        return found if found.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") \
+            else None
+
+    why = (f"no jerk-limited plan was found from this state that keeps every rod within its "
+           f"speed, acceleration and jerk limits to the path's end (Ipopt: {status}): the rod "
+           "jerk limits cannot turn the motion round in time")
+    last, low = None, 0.0
+    for share in SHARES if path_acceleration else (0.0,):
+        found = attempt(share, None if last is None else last.x)
+        if found is None:
+            break
+        last, low = found, share
+    else:
+        return last
+    if last is None:
+        raise Infeasible(f"start_velocity: {why}", field="start_velocity",
+                         value=problem.boundary.start_velocity.tolist())
+    high = share
+    for _ in range(ACCELERATION_STEPS):
+        middle = (low + high) / 2.0
+        found = attempt(middle, last.x)
+        last, low, high = (found, middle, high) if found is not None else (last, low, middle)
+    _q, q_s, q_ss = (d[0] for d in path.derivatives(np.array([0.0]), order=2)[:3])
+    largest = q_ss * rate**2 + q_s * path_acceleration * low     # rad/s^2, along the path
+    raise Infeasible(
+        f"start_acceleration: {why}; one is found from {low:.4g} of this start's acceleration "
+        f"along the path, {np.round(largest, 6).tolist()} rad/s^2 (the limit)",
+        field="start_acceleration", value=problem.boundary.start_acceleration.tolist(),
+        limit=largest.tolist())
+
+
 def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline) -> tuple:
-    """(time law, its dense peaks, report) of one segment: the shortest, or one lasting
-    ``duration`` (s, a moving segment with a given total duration)."""
+    """(time law, its exact peaks, report, its shape's shortest duration (s) under the dynamic
+    limits: ``law_stretch``) of one segment: the shortest, or one lasting ``duration`` (s, a
+    moving segment with a given total duration)."""
     from planning.optimisation.jerk_limited import solve
 
     series = _series(problem.machine, path)
-    guess = _guess_duration(problem, path)
+    guess = _guess_duration(problem, series)
     coefficients = path_coefficients(problem, path)
     load = path_rows(problem, path, coefficients, tip_path)
     margin, report = MARGIN, {"iterations": 0, "solve_time": 0.0, "build_time": 0.0,
                               "start_jerk_held": boundary.holds_jerk}
+    initial = None
     for attempt in range(RESOLVES + 1):
         solution = solve(series, problem.limits, boundary, guess, duration, margin, deadline,
-                         load=load)
+                         load=load, initial=initial)
         report["iterations"] += solution.iterations
         report["solve_time"] += solution.solve_time
         report["build_time"] += solution.build_time
         report["status"] = solution.status
+        if (solution.status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+                and not boundary.at_rest and not boundary.holds_jerk and initial is None):
+            solution = _continued(problem, path, series, guess, boundary, duration, deadline,
+                                  load, report, solution.status)
+            margin, initial = TIGHT_MARGIN, solution.x
+            report["status"] = solution.status
         if solution.status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
             if boundary.holds_jerk:     # a given start jerk (only a given one is held)
                 # a start at a limit with the jerk pushing past it cannot hold that jerk
@@ -185,9 +258,13 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
         law = solution.law
         peaks = exact_peaks(problem, path, law)
         rate, acceleration, jerk, reason = _ratios(peaks, problem.limits)
-        law_shape = CubicTimeLaw(law)
-        dynamic = law_stretch(problem, path, law_shape, tip_path, law.duration) / law.duration
-        factor = max(rate, math.sqrt(acceleration), jerk ** (1 / 3), dynamic)
+        kinematic = max(rate, math.sqrt(acceleration), jerk ** (1 / 3))
+        # every local maximum of the dynamic limits that could set a duration over the
+        # kinematic one refined: the value holds for the law at any duration from there on
+        load_stretch = law_stretch(problem, path, CubicTimeLaw(law), tip_path,
+                                   law.duration * kinematic)
+        dynamic = load_stretch / law.duration
+        factor = max(kinematic, dynamic)
         if boundary.at_rest:
             # From rest, every uniform scaling of the law in time is a plan with the same
             # boundary states: the law at the exact factor that brings its binding peak onto its
@@ -195,10 +272,10 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
             # between the rows crossed one (above).
             factor *= 1.0 + 1e-9
             report["stretch"], report["margin"] = factor, margin
-            return law.stretched(factor), peaks.scaled(factor), report
+            return law.stretched(factor), peaks.scaled(factor), report, load_stretch
         if factor <= ACCEPTED:
             report["stretch"], report["margin"] = 1.0, margin
-            return law, peaks, report
+            return law, peaks, report, load_stretch
         if boundary.holds_jerk and jerk > ACCEPTED and jerk >= max(rate, acceleration):
             # the held start jerk was at its limit already (a previous plan's, within 1e-9)
             raise _start_jerk_not_held(problem, reason)
@@ -266,10 +343,11 @@ def plan(problem: PlanProblem) -> PlanResult:
         shares = [problem.duration * d / sum(fastest) for d in fastest]
     segments, reports = [], []
     for (path, tip_path), boundary, share in zip(paths, boundaries, shares):
-        law, peaks, report = _segment(problem, path, tip_path, boundary, share, deadline)
+        law, peaks, report, load_stretch = _segment(problem, path, tip_path, boundary, share,
+                                                    deadline)
         shape = CubicTimeLaw(law)
         segments.append(Segment(path, shape, law.duration, peaks.scaled(1.0 / law.duration),
-                                tip_path))
+                                tip_path, load_stretch=load_stretch))
         reports.append(JerkSolverReport(**report, duration=law.duration))
     if moving:      # the segments last their final durations already: no stretch
         problem = replace(problem, duration=None)

@@ -393,3 +393,57 @@ def test_a_start_too_fast_for_any_motion_is_refused_naming_start_velocity(machin
     assert refused.value.field == "start_velocity"
     assert refused.value.limit == pytest.approx(fastest, rel=0.02)
     assert plan(problem(0.5 * fastest), "jerk_limited").duration > 0
+
+
+# FINDINGS F2: the toppra plan of the joint move [[0, -1.5708, -1.0472], [0.3491, -1.0472,
+# -0.3491]] at 40 % of its samples, replanned to the same end (a joint line, so a start
+# acceleration scaled by any factor still lies along it): its stick rod accelerates at 0.9996
+# of its limit, the bucket's at 0.987
+F2_LINE = np.array([[0.11115258831800093, -1.4040870374010161, -0.824926663120033],
+                    [0.3491, -1.0472, -0.3491]])
+F2_VELOCITY = np.array([0.5721454030076235, 0.8581361587361549, 1.144126914464686])
+F2_ACCELERATION = np.array([1.4693509836978116, 2.20381602711021, 2.9382810705226072])
+
+
+def _f2_problem(machine, acceleration):
+    return PlanProblem(machine, JointPath(F2_LINE), RodLimits.of(machine),
+                       boundary=BoundaryState(F2_VELOCITY, acceleration), budget_s=60.0)
+
+
+def test_a_start_near_its_rod_acceleration_limit_plans_from_its_own_state(machine):
+    """F2: at 95 % of that start acceleration (the stick rod at 0.95 of its limit) the answer
+    was solver_failed (the rows' 0.5 % margin left no plan, and Ipopt ran into a far local
+    point from the quintic guess); it is a plan that starts in that state to 1e-9 and keeps
+    every rod's speed, acceleration and jerk within its limits on a dense grid, by the
+    independent geometry's derivatives of the returned motion."""
+    problem = _f2_problem(machine, 0.95 * F2_ACCELERATION)
+    result = plan(problem, "jerk_limited")
+    assert np.abs(result.joints.q[0] - F2_LINE[0]).max() < 1e-9
+    assert np.abs(result.joints.qd[0] - F2_VELOCITY).max() < 1e-9
+    assert np.abs(result.joints.qdd[0] - 0.95 * F2_ACCELERATION).max() < 1e-9
+    limits = problem.limits
+    knots = np.asarray(result.diagnostics.switch_times)
+    t = np.unique(np.concatenate([np.linspace(0.0, result.duration, 20_001),
+                                  knots - 1e-12, knots + 1e-12]))
+    velocity, acceleration, jerk = _rod_rates_of_motion(machine, result.motion,
+                                                        np.clip(t, 0.0, result.duration))
+    keep = 1.0 + 1e-9
+    assert np.all(velocity <= limits.max_extend_speed * keep)
+    assert np.all(-velocity <= limits.max_retract_speed * keep)
+    assert np.all(np.abs(acceleration) <= limits.max_acceleration * keep)
+    assert np.all(np.abs(jerk) <= limits.max_jerk * keep)
+    assert_valid_plan(problem, result, "jerk_limited")
+
+
+def test_a_start_no_plan_is_found_from_is_refused_naming_start_acceleration(machine):
+    """F2: at the full start acceleration no jerk-limited plan is found (it was solver_failed
+    naming ``method``): a 422 naming ``start_acceleration``, its limit a smaller acceleration
+    along the same line from which a plan is found and starts in that state."""
+    with pytest.raises(Infeasible) as refused:
+        plan(_f2_problem(machine, F2_ACCELERATION), "jerk_limited")
+    assert refused.value.field == "start_acceleration"
+    limit = np.asarray(refused.value.limit)
+    share = limit / F2_ACCELERATION          # a joint line: the limit is the start's, scaled
+    assert np.allclose(share, share[0], rtol=1e-9) and 0.5 < share[0] < 1.0
+    result = plan(_f2_problem(machine, limit), "jerk_limited")
+    assert np.abs(result.joints.qdd[0] - limit).max() < 1e-9
