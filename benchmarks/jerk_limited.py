@@ -8,8 +8,9 @@
    lengths of its own samples at 0.2 ms (vector geometry, ``tests/oracles.py``), and its warm
    planner and Ipopt times (median of ``--calls``).
 2. Simulated, same controller, same duration: the jerk-limited plan and the TOPP-RA plan
-   stretched to the jerk-limited duration; peak rod and tip errors under the tuned PID with the
-   valve feedforward, the paper's Table 1 gains with it, and the feedforward alone.
+   stretched to the jerk-limited duration; peak rod and tip errors (and when the tip's happen)
+   under the tuned PID with the valve feedforward, the paper's Table 1 gains with it, and the
+   feedforward alone.
 3. Replans on a real uvicorn: ``benchmarks.replan``'s table (a levelling plan's state at
    ``--replans`` samples sent as the start of a new line, request to answer per method, and
    where the time goes).
@@ -93,18 +94,23 @@ CONTROLLERS = ("tuned", "paper_table1", "none")
 
 def simulation_table(settings, machine, durations: dict) -> None:
     print("\n| path | plan (same duration) | T (s) | controller | rod peak error boom / stick / "
-          "bucket (mm) | tip peak error x / y (mm) |")
-    print("| --- | --- | --- | --- | --- | --- |")
+          "bucket (mm) | tip peak error x / y (mm) | tip peaks at t, x / y (s) |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for name, body in PATHS.items():
         duration = durations[name]
         for label, method in (("TOPP-RA stretched", "toppra"), ("jerk-limited", "jerk_limited")):
             result = plan(_problem(body, settings, machine, method=method, duration=duration),
                           method)
             for controller in CONTROLLERS:
-                s = simulate(machine, result.joints, controller=controller).summary
+                run = simulate(machine, result.joints, controller=controller)
+                s = run.summary
                 rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)
+                # when the peaks happen: at the ends (the plan's start and stop) or in between
+                at = " / ".join(f"{run.t[np.argmax(np.abs(e))]:.2f}"
+                                for e in (run.tip.error_x, run.tip.error_y))
                 print(f"| {name} | {label} | {result.duration:.3f} | {controller} | {rods} | "
-                      f"{s.tip_max_abs_error_x * 1e3:.2f} / {s.tip_max_abs_error_y * 1e3:.2f} |")
+                      f"{s.tip_max_abs_error_x * 1e3:.2f} / {s.tip_max_abs_error_y * 1e3:.2f} | "
+                      f"{at} |")
 
 
 def gap_table(settings, machine) -> None:

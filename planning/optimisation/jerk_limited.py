@@ -40,17 +40,21 @@ STATE = 3
 SERIES = 27
 """Chebyshev series among the parameters: c1, c2, c3 and their first and second derivatives in
 s, for each of the three cylinders."""
-DEGREES = (12, 24)
+DEGREES = (12, 16, 24)
 """Degrees of the Chebyshev series of the rod coefficients, one solver each: a path's series
 take the lowest whose c1, c2 and c3 are within ``SERIES_TOLERANCE`` of the linkage jets (the
 highest otherwise). A series' cost in every evaluation of the NLP is about proportional to its
-degree. ``paper-digging``, the joint move and the Cartesian spline of ``benchmarks.jerk_limited``
-are within 5e-7 at 12 (the joint line exactly), ``paper-levelling`` within 3e-6 at 24 only
-(3.5e-3 at 12)."""
+degree. The series are the NLP's model only: the plan is re-checked on the exact path and, from
+rest, scaled onto its binding limit, so their error costs the plan's shape a little optimality,
+never a limit. ``paper-digging``, the joint move and the Cartesian spline of
+``benchmarks.jerk_limited`` are within 5e-7 at 12 (the joint line exactly); ``paper-levelling``
+is within 3.5e-4 at 16 (3.5e-3 at 12, 3e-6 at 24), and its plan at 16 lasts what it does at 24
+to within 5e-7 (at 12: 3e-5 longer)."""
 DEGREE = DEGREES[-1]
-SERIES_TOLERANCE = 1e-6
+SERIES_TOLERANCE = 1e-3
 """Largest error of a series of a rod coefficient, relative to its largest value on the path,
-at which a lower degree is taken (checked at ``SERIES_CHECKS`` points)."""
+at which a lower degree is taken (checked at ``SERIES_CHECKS`` points): well inside the rows'
+0.5 % margin."""
 SERIES_CHECKS = 101
 INTERVALS = 32
 """Constant-jerk intervals of a segment's time law."""
