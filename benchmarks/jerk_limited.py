@@ -6,7 +6,9 @@
    waypoints): TOPP-RA's and the jerk-limited durations at the machine file's limits, the
    jerk-limited plan's peak rod jerk over its limit from third differences of the cylinder
    lengths of its own samples at 0.2 ms (vector geometry, ``tests/oracles.py``), and its warm
-   planner and Ipopt times (median of ``--calls``).
+   planner and Ipopt times (median of ``--calls``) and the planner's least CPU time over them
+   (the process's, which other processes on a loaded machine add less to than to the wall
+   time).
 2. Simulated, same controller, same duration: the jerk-limited plan and the TOPP-RA plan
    stretched to the jerk-limited duration; peak rod and tip errors (and when the tip's happen)
    under the tuned PID with the valve feedforward, the paper's Table 1 gains with it, and the
@@ -59,9 +61,9 @@ def _jerk_by_differences(machine, result) -> np.ndarray:
 
 def plans_table(settings, machine, calls: int) -> dict:
     print("| path | TOPP-RA T (s) | jerk-limited T (s) | longer by | peak rod jerk / limit, "
-          "boom / stick / bucket | warm planner p50 (ms) | Ipopt p50 (ms) | iterations, first "
-          "call / warm |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+          "boom / stick / bucket | warm planner p50 (ms) | warm planner CPU, least (ms) | "
+          "Ipopt p50 (ms) | iterations, first call / warm |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     durations = {}
     for name, body in PATHS.items():
         problem = _problem(body, settings, machine, method="jerk_limited")
@@ -70,11 +72,12 @@ def plans_table(settings, machine, calls: int) -> dict:
         dense = plan(_problem(body, settings, machine, method="jerk_limited",
                               sample_time=2e-4), "jerk_limited")
         ratio = _jerk_by_differences(machine, dense) / problem.limits.max_jerk
-        walls, solves = [], []
+        walls, cpus, solves = [], [], []
         for _ in range(calls):
-            started = time.perf_counter()
+            started, cpu = time.perf_counter(), time.process_time()
             again = plan(problem, "jerk_limited")
             walls.append(time.perf_counter() - started)
+            cpus.append(time.process_time() - cpu)
             solves.append(sum(r.solve_time for r in again.diagnostics.solver))
         iterations = (f"{sum(r.iterations for r in result.diagnostics.solver)} / "
                       f"{sum(r.iterations for r in again.diagnostics.solver)}")
@@ -82,7 +85,7 @@ def plans_table(settings, machine, calls: int) -> dict:
         print(f"| {name} | {toppra.duration:.3f} | {result.duration:.3f} | "
               f"{result.duration / toppra.duration - 1:.1%} | "
               f"{' / '.join(f'{r:.4f}' for r in ratio)} | {statistics.median(walls) * 1e3:.0f} | "
-              f"{statistics.median(solves) * 1e3:.0f} | {iterations} |")
+              f"{min(cpus) * 1e3:.0f} | {statistics.median(solves) * 1e3:.0f} | {iterations} |")
     return durations
 
 
