@@ -176,7 +176,7 @@ def _continued(problem: PlanProblem, path, series, guess, boundary, duration, de
     round and stop by the path's end the rows' margin alone may leave no plan (F2: a start at
     95 % of a rod's acceleration limit), and the quintic guess lies far from the one there is.
     ``Infeasible`` naming ``start_acceleration``, the largest share of it found as the
-    ``limit`` (``start_velocity`` when none is found even without it), when none reaches it."""
+    ``limit``, when none reaches it; ``SolverFailed`` when none is found even without it."""
     from planning.optimisation.jerk_limited import solve
 
     rate, path_acceleration = boundary.start
@@ -201,9 +201,11 @@ def _continued(problem: PlanProblem, path, series, guess, boundary, duration, de
         last, low = found, share
     else:
         return last
-    if last is None:
-        raise Infeasible(f"start_velocity: {why}", field="start_velocity",
-                         value=problem.boundary.start_velocity.tolist())
+    if last is None:    # not even from less acceleration: the optimiser's failure, no claim
+        # (a braking start is harder with less of it: FINDINGS F17)
+        raise SolverFailed(f"the jerk-limited optimiser stopped without a plan from this moving "
+                           f"state (Ipopt: {status}), also with none of its path acceleration",
+                           field="method", value=NAME)
     high = share
     for _ in range(ACCELERATION_STEPS):
         middle = (low + high) / 2.0
