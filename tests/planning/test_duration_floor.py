@@ -42,17 +42,19 @@ def test_a_pump_flow_no_plan_of_an_hour_can_keep_is_refused_at_once(machine, met
     assert refused.value.value == pytest.approx(floor, rel=1e-6)
 
 
-@pytest.mark.parametrize("method", ["min_jerk", "jerk_limited"])
-def test_a_plan_out_of_budget_names_the_time_spent_and_the_budget(machine, method):
+# jerk_limited plans this body well within 0.3 s (a 6909 s plan, refused naming ``limits``):
+# a budget its solve cannot meet
+@pytest.mark.parametrize("method, budget", [("min_jerk", 0.3), ("jerk_limited", 0.005)])
+def test_a_plan_out_of_budget_names_the_time_spent_and_the_budget(machine, method, budget):
     """One form for every method (F20): ``value`` the seconds spent, ``limit`` the budget."""
     from planning.errors import BudgetExceeded
     from planning.planners.problem import JointPath
 
     waypoints = np.array([[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]])
     problem = PlanProblem(machine, JointPath(waypoints),
-                          RodLimits.of(machine, max_pump_flow=1e-6), budget_s=0.3)
+                          RodLimits.of(machine, max_pump_flow=1e-6), budget_s=budget)
     with pytest.raises(BudgetExceeded) as out:
         plan(problem, method)
     error = out.value
-    assert error.field == "budget_s" and error.limit == 0.3
+    assert error.field == "budget_s" and error.limit == budget
     assert error.value >= error.limit * 0.99, (error.value, error.limit)
