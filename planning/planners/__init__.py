@@ -63,10 +63,9 @@ def plan(problem: PlanProblem, method: str) -> PlanResult:
     try:
         return planner(problem)
     except BudgetExceeded as error:     # one form for every method: the time spent, the budget
-        spent = time.perf_counter() - started
-        raise BudgetExceeded(f"method {method} ran past its {problem.budget_s:g} s budget "
-                             f"({spent:.3g} s): {error.message}", field="budget_s",
-                             value=spent, limit=problem.budget_s) from None
+        raise BudgetExceeded(error.message, field="budget_s",
+                             value=time.perf_counter() - started,
+                             limit=problem.budget_s) from None
 
 
 def _refuse_a_zero_acceleration_at_rest(problem: PlanProblem, method: str) -> None:

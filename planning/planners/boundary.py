@@ -67,27 +67,37 @@ def check_boundary_state(machine: Machine, waypoints: np.ndarray, boundary: Boun
                     field=f"{name}_velocity", value=float(flow), limit=limits.max_pump_flow)
 
 
-def refuse_non_zero(boundary: BoundaryState, names, why: str) -> None:
-    """``InvalidProblem`` naming the first joint of the first of the boundary fields ``names``
-    (``start_velocity``...) that is not zero, its value and the limit 0; ``why``: what the
-    method plans instead, for the message."""
+RATE_FIELDS = ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration")
+"""The boundary rate fields of a ``BoundaryState``, in the order a refusal names them."""
+
+
+def first_non_zero(boundary: BoundaryState, names=RATE_FIELDS) -> tuple[str, np.ndarray] | None:
+    """The first of the boundary fields ``names`` that is not zero and its value (rad/s or
+    rad/s^2, (3,)), or None when all are zero."""
     for name in names:
         value = np.asarray(getattr(boundary, name), dtype=float)
         if np.any(value != 0):
-            j = int(np.argmax(value != 0))
-            raise InvalidProblem(f"{name}.{JOINTS[j]} = {value[j]}: {why}",
-                                 field=f"{name}.{JOINTS[j]}", value=float(value[j]), limit=0.0)
+            return name, value
+    return None
+
+
+def refuse_non_zero(boundary: BoundaryState, names, why: str) -> None:
+    """``InvalidProblem`` naming the first joint of the first of the boundary fields ``names``
+    that is not zero, its value and the limit 0; ``why``: what the method plans instead, for
+    the message."""
+    found = first_non_zero(boundary, names)
+    if found is not None:
+        name, value = found
+        j = int(np.argmax(value != 0))
+        raise InvalidProblem(f"{name}.{JOINTS[j]} = {value[j]}: {why}",
+                             field=f"{name}.{JOINTS[j]}", value=float(value[j]), limit=0.0)
 
 
 def moving_field(boundary: BoundaryState) -> tuple[str, list[float]]:
-    """The first boundary rate field that is not zero (``start_velocity``, ``start_acceleration``,
-    ``end_velocity``, ``end_acceleration``) and its value (rad/s or rad/s^2): what a refusal of
-    a moving start or end names."""
-    for name in ("start_velocity", "start_acceleration", "end_velocity", "end_acceleration"):
-        value = np.asarray(getattr(boundary, name), dtype=float)
-        if np.any(value != 0):
-            return name, value.tolist()
-    return "start_velocity", [0.0, 0.0, 0.0]
+    """The first boundary rate field that is not zero and its value: what a refusal of a moving
+    start or end names."""
+    name, value = first_non_zero(boundary) or ("start_velocity", np.zeros(3))
+    return name, value.tolist()
 
 
 START_HOLD = 1e-4

@@ -24,7 +24,7 @@ from planning.machine.model import Machine
 from planning.paths.joint_paths import TipFollowingPath, checked_tip_following_path
 from planning.paths.tip_paths import LinePath, ParabolaPath
 from planning.planners.diagnostics import OptimiserReport, PlanDiagnostics
-from planning.planners.boundary import refuse_non_zero
+from planning.planners.boundary import RATE_FIELDS, refuse_non_zero
 from planning.planners.duration_floor import refuse_beyond_max_duration
 from planning.planners.load_limits import (held_at_rest, motion_force_peaks, motion_rows,
                                            motion_stretch, path_rows)
@@ -132,8 +132,7 @@ def _solve(problem: PlanProblem, duration: float | None, deadline: float,
             # No plan under the dynamic rows: the kinematic plan, then ``_within_load_limits``
             # names what no speed helps (gravity or soil beyond a relief), or slows it down.
             return solve_joint(None)
-    refuse_non_zero(problem.boundary, ("start_velocity", "start_acceleration", "end_velocity",
-                                       "end_acceleration"),
+    refuse_non_zero(problem.boundary, RATE_FIELDS,
                     "min_jerk plans Cartesian paths from rest to rest (quintic, lspb, toppra and "
                     "jerk_limited plan them from a moving state)")
     families = [_path_parameters(problem, tip_path) for tip_path in problem.path.segments]

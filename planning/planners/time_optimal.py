@@ -492,12 +492,14 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
             breached |= bool(dynamic_over.any())
             over |= dynamic_over
             load_stretch = float(dynamic.shortest.max()) if dynamic.feasible else None
-        if not breached and moving and load_stretch is not None:
-            # checked exactly: the dense check's local maxima that could reach the duration
-            # refined (none when they are all below it by more than the band refined)
+        if not breached and load_stretch is not None:
+            # checked exactly, from rest too (the plan takes it as the exact stretch): the
+            # dense check's local maxima that could reach the duration refined (none when
+            # they are all below it by more than the band refined)
             if (1.0 - STRETCH_BAND) * law.duration <= load_stretch <= law.duration:
                 load_stretch = dynamic.exact(problem, path, law, full_coefficients(
                     problem.machine, path), law.duration)
+        if not breached and moving and load_stretch is not None:
             excess = (load_stretch / law.duration) ** 2 - 1.0 + 2.0 * TIGHTENING_FLOOR
             if excess > 0.0 and tightenings < TIGHTENINGS:
                 tighter = tighter + 2.0 * excess * dynamic.near(grid, law.duration,
