@@ -17,6 +17,7 @@ function as it is: the same numbers, interpreted.
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
@@ -64,12 +65,13 @@ def compiled(function: ca.Function) -> ca.Function:
     with _LOCK:
         if name in _LOADED:
             return _LOADED[name]
-        library = cache_directory() / f"{name}.so"
-        try:
+        try:    # any failure (no home directory, a compiler error...) only costs the speed
+            library = cache_directory() / f"{name}.so"
             if not library.exists():
                 _build(cc, source, library)
             loaded = ca.external(function.name(), str(library), {"enable_fd": True})
-        except (OSError, RuntimeError, subprocess.SubprocessError):
+        except Exception as error:
+            logging.getLogger(__name__).warning("%s runs interpreted: %s", name, error)
             return function
         _LOADED[name] = loaded
         return loaded
@@ -82,5 +84,5 @@ def _build(cc: str, source: str, library: Path) -> None:
         c_file.write_text(source)
         built = Path(scratch) / library.name
         subprocess.run([cc, *FLAGS, str(c_file), "-o", str(built), "-lm"], check=True,
-                       capture_output=True, timeout=300)
+                       capture_output=True, timeout=60)
         os.replace(built, library)

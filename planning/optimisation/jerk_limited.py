@@ -50,7 +50,6 @@ never a limit. ``paper-digging``, the joint move and the Cartesian spline of
 ``benchmarks.jerk_limited`` are within 5e-7 at 12 (the joint line exactly); ``paper-levelling``
 is within 3.5e-4 at 16 (3.5e-3 at 12, 3e-6 at 24), and its plan at 16 lasts what it does at 24
 to within 5e-7 (at 12: 3e-5 longer)."""
-DEGREE = DEGREES[-1]
 SERIES_TOLERANCE = 1e-3
 """Largest error of a series of a rod coefficient, relative to its largest value on the path,
 at which a lower degree is taken (checked at ``SERIES_CHECKS`` points): well inside the rows'
@@ -200,7 +199,7 @@ def _build(layout: Layout):
     c(s0) + c'(s0) (s - s0) + c''(s0) (s - s0)^2 / 2, with s0, c, c', c'' symbols replaced by
     the point's s and the series (and their derivatives' series) there afterwards: at s0 = s it
     has the series' value, slope and curvature, so the Jacobian and the Hessian are exact, but
-    the automatic differentiation never runs through the degree-``DEGREE`` Chebyshev recursion
+    the automatic differentiation never runs through the degree-``DEGREES[-1]`` Chebyshev recursion
     (which made the Hessian 320,000 instructions, against about 100,000 this way)."""
     n, d = layout.intervals, layout.degree
     x = ca.SX.sym("x", layout.size)
@@ -477,14 +476,3 @@ def _dense(law: PiecewiseCubic) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(s, s'', s'^2) (M,) each of ``law`` on a dense grid."""
     s, sd, sdd, _ = (c[:, 0] for c in law.evaluate(law.dense_times(REPAIR_PER_INTERVAL)))
     return s, sdd, sd * sd
-
-
-def warm_up(layout: Layout = Layout(INTERVALS, DEGREE)) -> float:
-    """Build the solver of ``layout`` now (s spent); for a service's start-up."""
-    start = time.perf_counter()
-    pool = SOLVERS.pool(("jerk_limited", layout), lambda: JerkSolver(layout))
-    with pool.checkout():
-        pass
-    return time.perf_counter() - start
-
-

@@ -116,12 +116,6 @@ def derivative_functions(spec: NlpSpec) -> tuple[ca.SX, ca.Function, ca.Function
     return g, jac_g, hess_lag
 
 
-def ipopt_solver(name: str, spec: NlpSpec, iteration_callback: ca.Function | None = None,
-                 ipopt_options: dict | None = None) -> ca.Function:
-    """An ``nlpsol`` Ipopt function for ``spec`` with explicit Jacobian and Lagrangian Hessian."""
-    return ipopt_solvers(name, spec, iteration_callback, (ipopt_options or {},))[0]
-
-
 def ipopt_solvers(name: str, spec: NlpSpec, iteration_callback: ca.Function | None = None,
                   variants: tuple = ({}, WARM_START_OPTIONS)) -> list[ca.Function]:
     """One ``nlpsol`` Ipopt function for ``spec`` per dict of Ipopt options in ``variants`` (over

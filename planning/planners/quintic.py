@@ -362,7 +362,9 @@ def _shortest_on_path(problem: PlanProblem, path, tip_path, start, end, deadline
         if not peaks:
             return -1.0
         if exact:
-            peaks = exact_peaks[duration] = unit_peaks(problem, path, law)
+            if duration not in exact_peaks:
+                exact_peaks[duration] = unit_peaks(problem, path, law)
+            peaks = exact_peaks[duration]
         else:
             peaks = _grid_peaks(problem, path, law)
         ratio, _reason = limit_ratio(peaks.scaled(duration), problem.limits)

@@ -306,11 +306,8 @@ def _toppra_rates(grid, rows, sd_start: float, sd_end: float) -> np.ndarray:
     (the largest u each step that the rows and the next controllable set allow, a closed-form
     1-D LP). Both compiled; toppra's own forward pass lowers every x by 1e-4 after choosing u,
     which makes the law's real u on that interval break a braking limit on fine grids."""
-    a, b, c, x_max = scaled_rows(rows)
-    controllable = controllable_sets(2.0 * np.diff(grid), a, b, c,
-                                     np.ascontiguousarray(x_max, dtype=float),
-                                     sd_end**2, sd_end**2)
-    if np.isnan(controllable).any():
+    controllable = _controllable(grid, rows, sd_end)
+    if controllable is None:
         raise Infeasible("no motion along the path keeps the rod limits"
                          + (" and reaches the end velocity" if sd_end > 0 else ""),
                          field="end_velocity" if sd_end > 0 else "path")
@@ -335,13 +332,18 @@ def fastest_start_rate(problem: PlanProblem, path, sd_end: float = 0.0) -> float
     no motion along the path keeps the limits)."""
     grid = initial_grid(path)
     rows = toppra_rows(held_problem(problem), path, _Coefficients(problem.machine, path, grid))
+    controllable = _controllable(grid, rows, sd_end)
+    return 0.0 if controllable is None else float(np.sqrt(max(controllable[0, 1], 0.0)))
+
+
+def _controllable(grid, rows, sd_end: float) -> np.ndarray | None:
+    """TOPP-RA's controllable sets of x = s'^2 at the grid points (its backward pass, compiled)
+    to ``sd_end``, (N, 2); None when no motion along the path keeps the rows."""
     a, b, c, x_max = scaled_rows(rows)
     controllable = controllable_sets(2.0 * np.diff(grid), a, b, c,
                                      np.ascontiguousarray(x_max, dtype=float),
                                      sd_end**2, sd_end**2)
-    if np.isnan(controllable).any():
-        return 0.0
-    return float(np.sqrt(max(controllable[0, 1], 0.0)))
+    return None if np.isnan(controllable).any() else controllable
 
 
 def _forward_pass(grid, rows, controllable, x_start: float) -> np.ndarray:
