@@ -10,13 +10,13 @@ from __future__ import annotations
 import math
 
 from application import exports
-from application.convert import plan_payload, plan_problem
+from application.convert import as_given, plan_payload, plan_problem
 from application.encoding import json_bytes
 from application.schemas.plan import PlanRequest, PlanResponse
 from application.schemas.simulate import SimulateRequest, SimulateResponse
 from application.settings import ApplicationSettings
 from planning.dynamics.load import Load
-from planning.errors import InvalidProblem
+from planning.errors import InvalidProblem, PlanningError
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan as run_planner
 
@@ -24,7 +24,11 @@ from planning.planners import plan as run_planner
 def make_plan(catalog: MachineCatalog, settings: ApplicationSettings, body: PlanRequest) -> dict:
     """The /plan payload (``PlanResponse`` shape, numpy arrays) for a validated request."""
     machine = catalog.get(body.machine or settings.default_machine)
-    result = run_planner(plan_problem(body, machine, settings), body.method)
+    problem = plan_problem(body, machine, settings)
+    try:
+        result = run_planner(problem, body.method)
+    except PlanningError as error:
+        raise as_given(error, body, problem) from None
     return plan_payload(machine, result, body)
 
 
@@ -40,7 +44,10 @@ def make_simulation(catalog: MachineCatalog, settings: ApplicationSettings,
     soil = soil_of(body.soil)
     simulated_load = Load.of(machine, body.payload, soil, field="")
     problem = plan_problem(plan_request, machine, settings, simulated_load)
-    planned = run_planner(problem, plan_request.method)
+    try:
+        planned = run_planner(problem, plan_request.method)
+    except PlanningError as error:
+        raise as_given(error, plan_request, problem) from None
     planned_load = problem.load or simulated_load
     _check_simulation_samples(planned.duration + body.hold_time, body.controller.sample_time,
                               settings.max_samples)

@@ -8,8 +8,8 @@ from application.encoding import columns
 from application.schemas.plan import PlanRequest
 from application.settings import ApplicationSettings
 from planning.dynamics.load import Load
-from planning.errors import InvalidProblem
-from planning.kinematics.cylinders import joint_angles
+from planning.errors import InvalidProblem, PlanningError
+from planning.kinematics.cylinders import cylinder_derivatives, joint_angles
 from planning.machine.model import JOINTS, Machine
 from planning.paths.tip_paths import LinePath, ParabolaPath, SplinePath
 from planning.planners.boundary import end_poses, joint_rates_from_rods
@@ -103,6 +103,41 @@ def boundary_state(request: PlanRequest, machine: Machine, path) -> BoundaryStat
               for end in ("start", "end")]
     return BoundaryState(*rates, np.array(request.start_jerk.as_list()) if given else None,
                          start_acceleration_given=stated[0], end_acceleration_given=stated[1])
+
+
+def as_given(error: PlanningError, request: PlanRequest, problem: PlanProblem) -> PlanningError:
+    """``error`` as the client wrote the request: when it names a joint boundary rate
+    (``start_velocity.boom``...) that the request gave as the rod rate (``start_rod_velocity``),
+    it names the rod field, and a joint rate it refuses (``InvalidProblem``: a rate that must be
+    zero, or that misses the path) becomes the rod rate (m/s, m/s^2), its limit too. Any other
+    error is returned as it is."""
+    base, _, joint = (error.field or "").partition(".")
+    end, _, rate = base.partition("_")
+    rod_field = f"{end}_rod_{rate}"
+    if rate not in ("velocity", "acceleration") or getattr(request, rod_field, None) is None:
+        return error
+    renamed = rod_field + (f".{joint}" if joint else "")
+    value, limit = error.value, error.limit
+    if isinstance(error, InvalidProblem):
+        q = end_poses(problem.machine, problem.path)[0 if end == "start" else 1]
+        _length, first, second = (a[0] for a in cylinder_derivatives(problem.machine, q[None]))
+        qd = getattr(problem.boundary, f"{end}_velocity")
+        offset = second * qd**2 if rate == "acceleration" else np.zeros(3)
+        j = JOINTS.index(joint) if joint else None
+
+        def rod(joint_rate):
+            numbers = np.asarray(joint_rate if joint_rate is not None else [], dtype=object)
+            if numbers.size not in (1, 3) or not all(isinstance(x, (int, float))
+                                                     for x in numbers.ravel()):
+                return joint_rate          # not a rate (None, the methods that can hold it...)
+            rods = first * np.asarray(joint_rate, dtype=float) + offset
+            return float(rods[j]) if j is not None else rods.tolist()
+
+        sent = getattr(request, rod_field).as_list()
+        value, limit = (sent[j] if j is not None else sent), rod(limit)
+    return type(error)(f"{renamed} (converted to the joint rate {error.field} at the path's "
+                       f"{'first' if end == 'start' else 'last'} pose): {error.message}",
+                       field=renamed, value=value, limit=limit, details=error.details)
 
 
 def plan_problem(request: PlanRequest, machine: Machine, settings: ApplicationSettings,

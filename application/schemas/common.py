@@ -68,7 +68,7 @@ def describe(value: Any) -> str:
     """A short description of a JSON value for an error message: its kind and its text."""
     kind = {str: "a string", bool: "a boolean", int: "a number", float: "a number",
             list: "a list", type(None): "null"}.get(type(value), type(value).__name__)
-    return f"{kind} {brief(value)}"
+    return kind if value is None else f"{kind} {brief(value)}"
 
 
 BOUND = 1e4

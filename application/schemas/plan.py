@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated, Any, ClassVar, Literal, Optional, Union
 
 from pydantic import Field, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 from application.scenarios import scenario_request
 from application.schemas.common import (Bounded, CylinderVector, JointVector,
@@ -123,9 +124,11 @@ class SoilSpec(Schema):
         given = [name for name in ("category", "specific_cutting_resistance")
                  if getattr(self, name) is not None]
         if len(given) != 1:
-            raise ValueError(f"give a category ({', '.join(SOIL_CATEGORIES)}) or a "
-                             f"specific_cutting_resistance (Pa), exactly one (got "
-                             f"{' and '.join(given) or 'neither'})")
+            raise PydanticCustomError(      # a ValueError's, with the rule as its limit
+                "value_error", f"Value error, give a category ({', '.join(SOIL_CATEGORIES)}) "
+                f"or a specific_cutting_resistance (Pa), exactly one (got "
+                f"{' and '.join(given) or 'neither'})",
+                {"limit": "exactly one of category, specific_cutting_resistance"})
         return self
 
 

@@ -98,7 +98,7 @@ CASES = [
      "invalid_request", "start_acceleration"),
     ("lspb told to stop at zero rod acceleration", "POST", "/plan",
      {"path": LEVEL, "method": "lspb", "end_rod_acceleration": {"boom": 0}}, 422,
-     "invalid_request", "end_acceleration"),
+     "invalid_request", "end_rod_acceleration"),
     ("min_jerk told to stop accelerating on a Cartesian path", "POST", "/plan",
      {"path": LEVEL, "method": "min_jerk", "end_acceleration": {"bucket": 0.01}}, 422,
      "invalid_request", "end_acceleration.bucket"),

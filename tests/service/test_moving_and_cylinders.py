@@ -81,6 +81,39 @@ def test_rates_off_a_cartesian_path_are_a_422_naming_the_field(client):
     assert "along the path" in error["message"]
 
 
+@pytest.mark.parametrize("method, field", [("min_jerk", "start_rod_velocity"),
+                                           ("lspb", "end_rod_acceleration")])
+def test_a_refused_rod_rate_is_named_as_the_client_gave_it(client, machine, method, field):
+    """A rod rate that must be zero is refused as the rod field, with the rod value sent and
+    the limit 0 (it used to be named as the joint rate it converts to, with that value)."""
+    error = assert_error(client.post("/plan", json={
+        "scenario": "paper-levelling", "method": method, field: {"stick": 0.01}}),
+        422, "invalid_request", f"{field}.stick")
+    assert error["value"] == 0.01 and error["limit"] == 0.0
+
+
+def test_rod_rates_off_a_cartesian_path_are_refused_in_rod_space(client, machine):
+    """The closest rate along the path (the 422's limit) is given as rod rates: the tests'
+    own linkage turns it back into a joint rate along the path's tangent."""
+    sent = {"boom": 0.02, "stick": 0.0, "bucket": 0.0}
+    error = assert_error(client.post("/plan", json={
+        "scenario": "paper-levelling", "method": "quintic", "start_rod_velocity": sent}),
+        422, "invalid_request", "start_rod_velocity")
+    assert error["value"] == [0.02, 0.0, 0.0] and "along the path" in error["message"]
+    joints = client.post("/plan", json={"scenario": "paper-levelling",
+                                        "sample_time": 0.001}).json()["joints"]
+    q0 = np.array([joints[name]["angle"][0] for name in ("boom", "stick", "bucket")])
+    tangent = np.array([joints[name]["velocity"][1] for name in ("boom", "stick", "bucket")])
+    step = 1e-6
+    rates = np.array([(oracles.cylinder_lengths(machine, (q0 + step * e)[None])[0]
+                       - oracles.cylinder_lengths(machine, (q0 - step * e)[None])[0])[j]
+                      / (2 * step) for j, e in enumerate(np.eye(3))])      # dL_j/dtheta_j
+    closest = np.array(error["limit"]) / rates
+    sent_joint = np.array([0.02, 0.0, 0.0]) / rates
+    along = tangent * (tangent @ sent_joint) / (tangent @ tangent)
+    assert np.allclose(closest, along, rtol=1e-3, atol=1e-9)
+
+
 @pytest.mark.parametrize("method", ["quintic", "lspb", "toppra", "min_jerk"])
 def test_jerk_fields_are_refused_by_methods_that_cannot_honour_them(client, method):
     path = {"kind": "joint", "waypoints": JOINTS[:2]}
