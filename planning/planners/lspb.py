@@ -115,6 +115,16 @@ def _range_extremes(values: np.ndarray, points: np.ndarray, reduce, rows: np.nda
     return reduce(inside, values[points[columns]][None, :])
 
 
+def _brake_reach(s: np.ndarray, brake_low: np.ndarray,
+                 brake_high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The range of the cruise's v^2 from which a brake starting at each point s (N,) reaches
+    rest at s = 1 within the brake's rows: v^2 = 2 a (1 - s), a within the brake's range at
+    every point from s on (suffix extremes of ``brake_low``, ``brake_high``, 1/s^2)."""
+    room = 2.0 * (1.0 - s)
+    return (room * np.maximum.accumulate(brake_low[::-1])[::-1],
+            room * np.minimum.accumulate(brake_high[::-1])[::-1])
+
+
 class _RestSearch:
     """The shortest trapezoid from rest to rest on a grid of s: accelerate at a1 to s = x, cruise
     at v to s = y, brake at a2 to rest, x and y points of the grid, x <= y. Its duration is
@@ -128,9 +138,7 @@ class _RestSearch:
         acc_low, acc_high, self.cruise_low, self.cruise_high, brake_low, brake_high = ranges
         self.acc = (2.0 * s * np.maximum.accumulate(acc_low),
                     2.0 * s * np.minimum.accumulate(acc_high))
-        room = 2.0 * (1.0 - s)
-        self.brake = (room * np.maximum.accumulate(brake_low[::-1])[::-1],
-                      room * np.minimum.accumulate(brake_high[::-1])[::-1])
+        self.brake = _brake_reach(s, brake_low, brake_high)
         # lower bounds come only from rows gravity or soil push against (a load)
         self.bounded_below = bool(np.any(ranges[0::2] > 0))
 
@@ -364,9 +372,7 @@ def _moving_search(problem, path, full, v0: float, a1: float, factor: float):
     ends = np.searchsorted(s, x)               # the first grid point at or after each x
     # the latest brake start y >= x for each x: the cruise's v^2 within its range on [x, y],
     # and the brake from y, a = v^2 / (2 (1 - y)), within the brake's range on [y, 1]
-    room = 2.0 * (1.0 - s)
-    reach_high = room * np.minimum.accumulate(brake_high[::-1])[::-1]
-    reach_low = room * np.maximum.accumulate(brake_low[::-1])[::-1]
+    reach_low, reach_high = _brake_reach(s, brake_low, brake_high)
     n = s.size
     latest = latest_brake_starts(*(np.ascontiguousarray(a, dtype=dtype) for a, dtype in (
         (ends, np.int64), (v2, float), (reach_low, float), (reach_high, float),
