@@ -1,6 +1,7 @@
 """The jerk-limited method side by side with TOPP-RA, in one run (three tables).
 
     python -m benchmarks.jerk_limited [--calls 10] [--replans 30] [--no-replans] [--gap]
+                                      [--own-replans]
 
 1. Plans: the presets and two paths of ours (a joint move, a Cartesian spline through three tip
    waypoints): TOPP-RA's and the jerk-limited durations at the machine file's limits, the
@@ -19,6 +20,11 @@
 4. With ``--gap`` only: where the jerk-limited plan's extra time over TOPP-RA comes from, on our
    two paths: the same NLP at 32 and 128 intervals (discretisation) with the machine file's jerk
    limits times 1, 2, 4, 16 and 100 (the jerk limit itself).
+5. With ``--own-replans`` only: replans from the jerk-limited plan's own states (FINDINGS F17):
+   the joint move, a levelling line and a digging parabola planned from rest, then from their
+   states at 5 ... 98 % of the way (q', q'', and q''' as ``start_jerk`` or not) onto the rest of
+   the same path, in process: each replan's duration against the time the first plan had left,
+   its Ipopt iterations, or the refusal.
 """
 
 from __future__ import annotations
@@ -140,11 +146,64 @@ def gap_table(settings, machine) -> None:
             print(f"| {name} | {toppra:.4f} | x{factor} | {' | '.join(cells)} |", flush=True)
 
 
+OWN_FRACTIONS = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95,
+                 0.98)
+
+
+def own_replans_table(machine) -> None:
+    from planning.paths.tip_paths import LinePath, ParabolaPath
+    from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
+                                           RodLimits)
+
+    line = np.array(PATHS["joint, 2 waypoints"]["path"]["waypoints"])
+    level = LinePath((3.4, -1.1), (1.4, -1.1), (-2.4435, -2.4435))
+    dig = ParabolaPath((3.2, -1.1), (1.2, -1.1), 0.5, (-1.9199, -3.1416))
+
+    def rest(kind, first, k):
+        """The rest of the first plan's path from its sample k."""
+        if kind == "joint move":
+            return JointPath(np.array([first.joints.q[k], line[1]]))
+        x, y, psi = first.tip[k]
+        if kind == "levelling line":
+            return CartesianPath((LinePath((x, y), level.end, (psi, psi)),), "cartesian")
+        u = (x - dig.start[0]) / (dig.end[0] - dig.start[0])
+        return CartesianPath((ParabolaPath((x, y), dig.end, dig.depth * (1 - u) ** 2,
+                                           (psi, dig.bucket_angle[1])),), "cartesian")
+
+    limits = RodLimits.of(machine)
+    print("| path | at | time left (s) | replan T (s), no start_jerk | longer by | iterations | "
+          "replan T (s), start_jerk | longer by | iterations |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for kind, path in (("joint move", JointPath(line)),
+                       ("levelling line", CartesianPath((level,), "cartesian")),
+                       ("digging parabola", CartesianPath((dig,), "cartesian"))):
+        first = plan(PlanProblem(machine, path, limits, sample_time=1e-3), "jerk_limited")
+        for fraction in OWN_FRACTIONS:
+            k = int(round(fraction * (first.joints.t.size - 1)))
+            left = first.duration - first.joints.t[k]
+            cells = []
+            for jerk in (None, first.joints.qddd[k]):
+                state = BoundaryState(first.joints.qd[k], first.joints.qdd[k], np.zeros(3),
+                                      np.zeros(3), jerk)
+                try:
+                    second = plan(PlanProblem(machine, rest(kind, first, k), limits,
+                                              sample_time=1e-3, boundary=state, budget_s=60.0),
+                                  "jerk_limited")
+                except Exception as error:          # the refusal is the figure
+                    cells.append(f"{type(error).__name__} ({getattr(error, 'field', '')}) | | ")
+                    continue
+                cells.append(f"{second.duration:.6f} | {second.duration / left - 1:+.3%} | "
+                             f"{sum(r.iterations for r in second.diagnostics.solver)}")
+            print(f"| {kind} | {fraction:.0%} | {left:.6f} | {' | '.join(cells)} |", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=10)
     parser.add_argument("--replans", type=int, default=30)
     parser.add_argument("--gap", action="store_true", help="only the duration-gap table")
+    parser.add_argument("--own-replans", action="store_true",
+                        help="only the table of replans from the plan's own states")
     parser.add_argument("--no-replans", action="store_true",
                         help="tables 1 and 2 only (benchmarks.replan prints table 3 alone)")
     arguments = parser.parse_args()
@@ -152,6 +211,9 @@ def main() -> None:
     machine = MachineCatalog(settings.models_dir).get(settings.default_machine)
     if arguments.gap:
         gap_table(settings, machine)
+        return
+    if arguments.own_replans:
+        own_replans_table(machine)
         return
     durations = plans_table(settings, machine, arguments.calls)
     simulation_table(settings, machine, durations)

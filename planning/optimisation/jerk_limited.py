@@ -191,9 +191,10 @@ def _build(layout: Layout):
     """(x, p, f, g, row kinds, ``nlp_jac_g``, ``nlp_hess_l``): the symbolic NLP and its
     derivatives. p = (series, first step, 1 / duration scale): a first step > 0 (s) makes the
     first interval that long (the start jerk is held over it), the others share the rest of T; 0
-    makes all N equal. Each row kind is 'dynamics', 'speed', 'acceleration' or 'jerk' with its
-    cylinder; the ends' speed and acceleration are the boundary state's, so they have jerk rows
-    only.
+    makes all N equal. Each row kind is 'dynamics', 'speed', 'acceleration', 'jerk' or 'load'
+    with its cylinder (or load row), whether it is in the first interval, and the intervals
+    whose motion it bounds (a knot's speed and acceleration both sides', a jerk its interval's);
+    the ends' speed and acceleration are the boundary state's, so they have jerk rows only.
 
     The rows are differentiated through a quadratic stand-in for each point's rod coefficients,
     c(s0) + c'(s0) (s - s0) + c''(s0) (s - s0)^2 / 2, with s0, c, c', c'' symbols replaced by
@@ -241,14 +242,16 @@ def _build(layout: Layout):
         if kinematic:
             g.append(c1 * sd)
             g.append(c2 * sd**2 + c1 * sdd)
-            kinds.extend([("speed", j, first_interval) for j in range(3)]
-                         + [("acceleration", j, first_interval) for j in range(3)])
+            touching = tuple(interval for interval, _u in jerks)
+            kinds.extend([("speed", j, first_interval, touching) for j in range(3)]
+                         + [("acceleration", j, first_interval, touching) for j in range(3)])
         for interval, u in jerks:
             g.append(c3 * sd**3 + 3 * c2 * sd * sdd + c1 * u)
             # only the held interval's own jerk may ride the limit: the next interval's, at
             # the held interval's end, keeps the margin like every other row (else it may
             # leave the knot at the limit and cross it before the next row)
-            kinds.extend(("jerk", j, first_interval and interval == 0) for j in range(3))
+            kinds.extend(("jerk", j, first_interval and interval == 0, (interval,))
+                         for j in range(3))
 
     for k in range(n):
         s, sd, sdd = state(k)
@@ -257,7 +260,7 @@ def _build(layout: Layout):
         g.append(ca.vertcat(*state(k + 1)) - ca.vertcat(
             s + h * sd + h * h / 2 * sdd + h**3 / 6 * u, sd + h * sdd + h * h / 2 * u,
             sdd + h * u))
-        kinds.extend([("dynamics", -1, False)] * 3)
+        kinds.extend([("dynamics", -1, False, ())] * 3)
     for k in range(n + 1):
         around = [(i, control(i)) for i in (k - 1, k) if 0 <= i < n]
         rows(state(k), around, kinematic=0 < k < n, first_interval=k <= 1)
@@ -269,7 +272,7 @@ def _build(layout: Layout):
         points = _load_points(layout, state, control, first, rest)
         g.append(symbolic_rows(p[start:start + layout.load_parameters],
                                points, layout.load_rows))
-        kinds.extend([("load", r, False) for _ in points for r in range(layout.load_rows)])
+        kinds.extend([("load", r, False, ()) for _ in points for r in range(layout.load_rows)])
     g = ca.vertcat(*g)
     f = duration * p[-1]
     lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
@@ -344,8 +347,15 @@ class Solution:
     """The decision vector (an ``initial`` point for a nearby problem's ``solve``)."""
 
 
+KINDS = ("speed", "acceleration", "jerk")
+"""The kinematic row kinds, in the order of a ``tightening``'s second axis."""
+
+
 def _bounds(layout: Layout, limits, boundary: Boundary, duration, margin: float,
-            kinds, load: FrozenRows | None = None) -> Bounds:
+            kinds, load: FrozenRows | None = None, tightening=None) -> Bounds:
+    """Bounds of the decision and the rows: each kinematic row at 1 - ``margin`` of its limit
+    (the held first interval's at the limit), times the least ``tightening`` (intervals, 3
+    kinds, 3 cylinders; factors <= 1) of the intervals it bounds."""
     lbx = np.full(layout.size, -np.inf)
     ubx = np.full(layout.size, np.inf)
     states_lb = lbx[:layout.controls].reshape(-1, STATE)
@@ -367,11 +377,16 @@ def _bounds(layout: Layout, limits, boundary: Boundary, duration, margin: float,
     # The held start (a previous plan's state, within its limits but perhaps above this plan's
     # margin) is bounded by the limits themselves over its short first interval.
     kinds = [item for item in kinds if item[0] != "load"]   # the last rows: bounds from ``load``
-    keep = [1.0 if first and boundary.holds_jerk else 1.0 - margin for _kind, _j, first in kinds]
+    keep = [1.0 if first and boundary.holds_jerk else 1.0 - margin
+            for _kind, _j, first, _intervals in kinds]
+    if tightening is not None:
+        keep = [f * min((tightening[i, KINDS.index(kind), j] for i in intervals), default=1.0)
+                if kind != "dynamics" else f
+                for (kind, j, _first, intervals), f in zip(kinds, keep)]
     lbg = np.array([0.0 if kind == "dynamics" else lower[kind][j] * f
-                    for (kind, j, _first), f in zip(kinds, keep)])
+                    for (kind, j, _first, _i), f in zip(kinds, keep)])
     ubg = np.array([0.0 if kind == "dynamics" else upper[kind][j] * f
-                    for (kind, j, _first), f in zip(kinds, keep)])
+                    for (kind, j, _first, _i), f in zip(kinds, keep)])
     if load is not None:
         upper_load = load.upper(1.0 - margin)
         if boundary.holds_jerk:     # the held first interval: its knot and middle (load points
@@ -416,13 +431,14 @@ def _points_of(x: np.ndarray, layout: Layout, boundary: Boundary) -> tuple[np.nd
 def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
           duration: float | None, margin: float, deadline: float,
           intervals: int = INTERVALS, load=None,
-          rows: int = ROWS_PER_POINT, initial: np.ndarray | None = None) -> Solution:
+          rows: int = ROWS_PER_POINT, initial: np.ndarray | None = None,
+          tightening: np.ndarray | None = None) -> Solution:
     """The shortest (or, with ``duration``, a feasible) time law; ``SolveOutcome`` status in the
     solution. ``BudgetExceeded`` past ``deadline`` (perf_counter, s). ``load``: s (M,) -> the
     rows of a planned load's dynamic limits (``planning.constraints``), planned as frozen rows
     (``frozen_rows``: re-solved from the solution while they do not hold at its own points).
     ``initial``: the decision vector to start from (a nearby problem's ``Solution.x``), instead
-    of the quintic guess."""
+    of the quintic guess. ``tightening``: factors of the kinematic rows' bounds (``_bounds``)."""
     layout = Layout(intervals, series.degree)
     if load is not None:
         frozen = FrozenRows.of(load, 2 * layout.intervals - 1, rows)
@@ -443,7 +459,8 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
             p = np.concatenate([series.parameters, extra,
                                 [boundary.first_step, 1.0 / guess_duration]])
             outcome = solver.solve(x0, _bounds(layout, limits, boundary, duration, margin,
-                                               solver.kinds, frozen if load else None),
+                                               solver.kinds, frozen if load else None,
+                                               tightening),
                                    p, deadline, multipliers)
             iterations += outcome.iterations
             wall += outcome.wall_time

@@ -8,8 +8,12 @@ for every path). The law is then re-checked on the exact path by its exact peaks
 (``peaks.motion_peaks``, the rod jerk's by a root of the rod snap between the knots and each
 side of every knot, where the jerk jumps): from rest it is stretched uniformly by the exact
 factor that brings every peak within its limit (rates ~ 1/T, accelerations ~ 1/T^2, jerks ~
-1/T^3); from a moving state, where a stretch would change the boundary rates, it is solved again
-with a wider margin. Pump flow is met the same way (not a row of the NLP). A planned load's
+1/T^3); from a moving state, where a stretch would change the boundary rates, its rows sit at
+nearly the limits (the state may be a previous plan's, braking on a limit to stop by the path's
+end) and it is solved again with the rows of each interval where a peak crossed its limit
+tightened by what was seen, from a guess as long as TOPP-RA's law from that state allows. Pump
+flow is met by the stretch from rest and by a wider margin from a moving state (not a row of
+the NLP). A planned load's
 dynamic limits (cylinder force, valve capacity) are rows of the NLP, from
 ``planning.constraints`` (``frozen_rows``), and re-checked on the law's dense grid.
 
@@ -34,8 +38,9 @@ from planning.planners.boundary import check_boundary_state, end_poses, path_rat
 from planning.planners.diagnostics import JerkSolverReport, PlanDiagnostics
 from planning.planners.duration_floor import refuse_beyond_max_duration
 from planning.planners.load_limits import path_rows
-from planning.planners.path_following import (Segment, law_stretch, path_coefficients,
-                                              plan_segments, unit_peaks)
+from planning.planners.path_following import (Segment, law_peaks, law_stretch,
+                                              path_coefficients, plan_segments, unit_peaks)
+from planning.planners.peaks import cylinder_peaks
 from planning.planners.problem import CylinderPeaks, PlanProblem, PlanResult
 # TOPP-RA's geometric paths, the same for the same problem (the line or C4 spline through joint
 # waypoints, each Cartesian segment's checked inverse kinematics)
@@ -48,6 +53,10 @@ MARGIN = 5e-3
 ACCEPTED = 1.0 + 1e-9
 """Largest peak / limit returned."""
 RESOLVES = 4
+TIGHTENING_EXTRA = 2e-5
+"""Relative: a moving start's rows of an interval where an exact peak crossed its limit are
+tightened by that peak's ratio and this much more (``_segment``)."""
+SUCCEEDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 class CubicTimeLaw:
@@ -82,6 +91,21 @@ def exact_peaks(problem: PlanProblem, path, law) -> CylinderPeaks:
     all found exactly (``unit_peaks`` with the jerk: each side of every knot, where the jerk
     jumps, and a root of the rod snap between)."""
     return unit_peaks(problem, path, CubicTimeLaw(law), jerk=True).scaled(law.duration)
+
+
+def _peaks_by_interval(problem: PlanProblem, path, law) -> tuple[CylinderPeaks, np.ndarray]:
+    """(``exact_peaks``, the exact peak / limit of each interval of ``law`` (N, 3, 3): rod
+    speed (by direction), acceleration and jerk (``optimisation.jerk_limited.KINDS``) of each
+    cylinder), from the same exact search (its maxima per piece: the law's intervals)."""
+    found = law_peaks(problem, path, CubicTimeLaw(law), jerk=True)
+    limits, duration = problem.limits, law.duration
+    v = found.per_piece       # (N, 19) at 1 s: rod_signals' order, the flow reported once
+    ratios = np.stack([np.maximum(v[:, 0:3] / limits.max_extend_speed,
+                                  v[:, 3:6] / limits.max_retract_speed) / duration,
+                       np.maximum(v[:, 6:9], v[:, 9:12]) / limits.max_acceleration / duration**2,
+                       np.maximum(v[:, 13:16], v[:, 16:19]) / limits.max_jerk / duration**3],
+                      axis=1)
+    return cylinder_peaks(found.value).scaled(duration), ratios
 
 
 def _ratios(peaks: CylinderPeaks, limits) -> tuple[float, float, float, str]:
@@ -129,6 +153,29 @@ def _boundaries(problem: PlanProblem, paths) -> list:
     return out
 
 
+MOVING_GUESS_STRETCH = 1.2
+"""The initial guess's duration from a moving state over TOPP-RA's from it (``kinematic_law``):
+the jerk-limited plan is longer. Over 90 replans from jerk-limited plans' own states onto the
+rest of their paths (the joint move, levelling, digging; 5-98 % of the way; without and with
+the start jerk), every one planned, no more than 0.035 % longer than the time left, in 1,698 /
+1,769 iterations (1.0: 2,204 / 2,203, one 6 % too long). From the rest-to-rest quintic's
+duration (the guess from rest: its start rate carries the quintic far past the path's end)
+three found no plan and the others took 3,618 / 3,438 iterations, up to 6 % too long."""
+
+
+def _moving_guess_duration(problem: PlanProblem, path, series, boundary) -> float:
+    """The initial guess's duration (s) from a moving state: ``MOVING_GUESS_STRETCH`` times
+    TOPP-RA's time-optimal law from it (the rest-to-rest quintic's when TOPP-RA's grid finds the
+    start rate too fast, within ``START_RATE_SLACK``: Ipopt decides those)."""
+    from planning.planners.time_optimal import kinematic_law
+
+    try:
+        law = kinematic_law(problem, path, boundary.start[0], boundary.end[0])
+    except Infeasible:
+        return _guess_duration(problem, series)
+    return MOVING_GUESS_STRETCH * law.duration
+
+
 START_RATE_SLACK = 1e-2
 """Relative slack over TOPP-RA's fastest start rate before a jerk-limited start is refused
 there: its controllable set is taken on a grid, and a start within the slack is Ipopt's to
@@ -157,9 +204,27 @@ def _start_jerk_not_held(problem: PlanProblem, why: str) -> Infeasible:
         field="start_jerk", value=jerk.tolist(), limit=problem.limits.max_jerk.tolist())
 
 
+HELD_POINTS = 5
+"""Points of the held first interval (0.1 ms) at which its rod jerk is compared with the limit."""
+
+
+def _held_jerk_ratio(problem: PlanProblem, path, law) -> float:
+    """The largest rod jerk / limit over the held first interval of ``law`` (its jerk the given
+    start jerk), by the exact jets at ``HELD_POINTS`` times: over 0.1 ms the rod jerk is all but
+    linear in time."""
+    from planning.optimisation.jerk_limited import rod_path_derivatives
+
+    t = np.linspace(law.knots[0], law.knots[1], HELD_POINTS)
+    s, sd, sdd, sddd = (c[:, 0] for c in law.evaluate(t))
+    sddd = np.full_like(s, law.jerk[0, 0])      # the held interval's own, at its end too
+    _length, c1, c2, c3 = rod_path_derivatives(problem.machine, path, s)
+    jerk = c3 * sd[:, None]**3 + 3.0 * c2 * (sd * sdd)[:, None] + c1 * sddd[:, None]
+    return float(np.max(np.abs(jerk) / problem.limits.max_jerk))
+
+
 TIGHT_MARGIN = 1e-4
-"""Relative margin of the rows of a moving start's plan when none was found at ``MARGIN`` (the
-exact re-check widens it again where a peak between the rows crosses a limit)."""
+"""Relative margin of the rows of a moving start's plan (the exact re-check tightens the rows of
+an interval where a peak between them crosses a limit)."""
 SHARES = (0.0, 0.5, 0.75, 0.9, 1.0)
 """Shares of a moving start's path acceleration through which its plan is continued, each solve
 starting from the last one's solution, when none was found from the start itself."""
@@ -187,8 +252,7 @@ def _continued(problem: PlanProblem, path, series, guess, boundary, duration, de
                       load=load, initial=initial)
         report["iterations"] += found.iterations
         report["solve_time"] += found.solve_time
-        return found if found.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") \
-            else None
+        return found if found.status in SUCCEEDED else None
 
     why = (f"no jerk-limited plan was found from this state that keeps every rod within its "
            f"speed, acceleration and jerk limits to the path's end (Ipopt: {status}): the rod "
@@ -227,26 +291,32 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
     from planning.optimisation.jerk_limited import solve
 
     series = _series(problem.machine, path)
-    guess = _guess_duration(problem, series)
+    guess = _guess_duration(problem, series) if boundary.at_rest else \
+        _moving_guess_duration(problem, path, series, boundary)
     coefficients = path_coefficients(problem, path)
     load = path_rows(problem, path, coefficients, tip_path)
-    margin, report = MARGIN, {"iterations": 0, "solve_time": 0.0, "build_time": 0.0,
-                              "start_jerk_held": boundary.holds_jerk}
-    initial = None
+    # From rest the plan is scaled onto its binding limit afterwards, so its rows keep a margin
+    # for the peaks between them. From a moving state no scaling is available, and the state
+    # may be a previous plan's, riding a limit to brake by the path's end (FINDINGS F17): the
+    # rows at nearly the limits, tightened only where the exact peaks cross one.
+    margin = MARGIN if boundary.at_rest else TIGHT_MARGIN
+    report = {"iterations": 0, "solve_time": 0.0, "build_time": 0.0,
+              "start_jerk_held": boundary.holds_jerk}
+    initial, tightening = None, None
     for attempt in range(RESOLVES + 1):
         solution = solve(series, problem.limits, boundary, guess, duration, margin, deadline,
-                         load=load, initial=initial)
+                         load=load, initial=initial, tightening=tightening)
         report["iterations"] += solution.iterations
         report["solve_time"] += solution.solve_time
         report["build_time"] += solution.build_time
         report["status"] = solution.status
-        if (solution.status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-                and not boundary.at_rest and not boundary.holds_jerk and initial is None):
+        if (solution.status not in SUCCEEDED and not boundary.at_rest
+                and not boundary.holds_jerk and initial is None):
             solution = _continued(problem, path, series, guess, boundary, duration, deadline,
                                   load, report, solution.status)
-            margin, initial = TIGHT_MARGIN, solution.x
+            margin = TIGHT_MARGIN
             report["status"] = solution.status
-        if solution.status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        if solution.status not in SUCCEEDED:
             if boundary.holds_jerk:     # a given start jerk (only a given one is held)
                 # a start at a limit with the jerk pushing past it cannot hold that jerk
                 raise _start_jerk_not_held(problem, f"Ipopt: {solution.status}")
@@ -258,7 +328,7 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
                                f"status {solution.status} after {solution.iterations} "
                                "iterations", field="method", value=NAME)
         law = solution.law
-        peaks = exact_peaks(problem, path, law)
+        peaks, by_interval = _peaks_by_interval(problem, path, law)
         rate, acceleration, jerk, reason = _ratios(peaks, problem.limits)
         kinematic = max(rate, math.sqrt(acceleration), jerk ** (1 / 3))
         # every local maximum of the dynamic limits that could set a duration over the
@@ -275,17 +345,26 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
             factor *= 1.0 + 1e-9
             report["stretch"], report["margin"] = factor, margin
             return law.stretched(factor), peaks.scaled(factor), report, load_stretch
+        report["stretch"], report["margin"] = 1.0, margin
         if factor <= ACCEPTED:
-            report["stretch"], report["margin"] = 1.0, margin
             return law, peaks, report, load_stretch
-        if boundary.holds_jerk and jerk > ACCEPTED and jerk >= max(rate, acceleration):
-            # the held start jerk was at its limit already (a previous plan's, within 1e-9)
+        if boundary.holds_jerk and _held_jerk_ratio(problem, path, law) > ACCEPTED:
+            # the held start jerk is over its limit within the held interval itself (a jerk
+            # at its limit pushed past it by the path): no margin elsewhere changes that
             raise _start_jerk_not_held(problem, reason)
-        # Ratios over 1 between the rows (or a planned load's dynamic limits where their rows'
-        # points did not settle): widen the margin of every row by what was seen.
-        worst = max(rate, acceleration, jerk, dynamic)
-        margin = 1.0 - (1.0 - margin) / (worst * (1.0 + 1e-3)) + 1e-4
-    raise SolverFailed(f"after {RESOLVES} re-solves at wider margins the jerk-limited plan from "
+        # A rod peak over its limit between the rows: the rows of that interval, kind and
+        # cylinder tightened by what was seen (the peak between them moves down with them).
+        over = by_interval > ACCEPTED
+        tightening = np.ones(by_interval.shape) if tightening is None else tightening
+        tightening[over] /= by_interval[over] * (1.0 + TIGHTENING_EXTRA)
+        # The pump flow (not a row) or a planned load's dynamic limits (where their rows' points
+        # did not settle) over: every row's margin widened by what was seen.
+        flow = (peaks.pump_flow / problem.limits.max_pump_flow
+                if problem.limits.max_pump_flow is not None else 0.0)
+        if max(flow, dynamic) > ACCEPTED:
+            margin = 1.0 - (1.0 - margin) / (max(flow, dynamic) * (1.0 + 1e-3)) + 1e-4
+        initial = solution.x      # the next solve from this one: it differs by the bounds
+    raise SolverFailed(f"after {RESOLVES} re-solves at tighter rows the jerk-limited plan from "
                        f"this moving state still finds {reason}", field="method", value=NAME)
 
 

@@ -336,6 +336,16 @@ def fastest_start_rate(problem: PlanProblem, path, sd_end: float = 0.0) -> float
     return 0.0 if controllable is None else float(np.sqrt(max(controllable[0, 1], 0.0)))
 
 
+def kinematic_law(problem: PlanProblem, path, sd_start: float = 0.0,
+                  sd_end: float = 0.0) -> ConstantAccelerationLaw:
+    """TOPP-RA's time-optimal law along ``path`` from the path rate ``sd_start`` to ``sd_end``
+    (1/s) within the rod limits on the path's first grid, unrefined and without the held start:
+    a guess for methods that plan more (the jerk-limited one's from a moving state)."""
+    grid = initial_grid(path)
+    rows = toppra_rows(held_problem(problem), path, _Coefficients(problem.machine, path, grid))
+    return ConstantAccelerationLaw(grid, _toppra_rates(grid, rows, sd_start, sd_end))
+
+
 def _controllable(grid, rows, sd_end: float) -> np.ndarray | None:
     """TOPP-RA's controllable sets of x = s'^2 at the grid points (its backward pass, compiled)
     to ``sd_end``, (N, 2); None when no motion along the path keeps the rows."""

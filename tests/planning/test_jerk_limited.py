@@ -447,3 +447,95 @@ def test_a_start_no_plan_is_found_from_is_refused_naming_start_acceleration(mach
     assert np.allclose(share, share[0], rtol=1e-9) and 0.5 < share[0] < 1.0
     result = plan(_f2_problem(machine, limit), "jerk_limited")
     assert np.abs(result.joints.qdd[0] - limit).max() < 1e-9
+
+
+JOINT_MOVE = np.array([[0.0, -1.5708, -1.0472], [0.3491, -1.0472, -0.3491]])
+"""The README's joint move (FINDINGS F17's source plan)."""
+REPLAN_SOURCES = {"joint": JointPath(JOINT_MOVE), "levelling": CartesianPath((LEVEL,), "levelling"),
+                  "digging": CartesianPath((DIG,), "digging")}
+_sources = {}
+
+
+def _source(machine, kind):
+    """The jerk-limited plan from rest along ``REPLAN_SOURCES[kind]`` (1 ms samples), once."""
+    if kind not in _sources:
+        _sources[kind] = plan(PlanProblem(machine, REPLAN_SOURCES[kind], RodLimits.of(machine),
+                                          sample_time=1e-3), "jerk_limited")
+    return _sources[kind]
+
+
+def _rest_of(kind, source, k):
+    """The rest of the source's path from its sample k: the same line in joint space, the same
+    tooth line, the same parabola (its chord, sag and bucket angles from the tooth's point on)."""
+    if kind == "joint":
+        return JointPath(np.array([source.joints.q[k], JOINT_MOVE[1]]))
+    x, y, psi = source.tip[k]
+    if kind == "levelling":
+        return CartesianPath((LinePath((x, y), LEVEL.end, (psi, LEVEL.bucket_angle[1])),),
+                             "levelling")
+    (x0, _y0), (x1, _y1) = DIG.start, DIG.end
+    u = (x - x0) / (x1 - x0)
+    return CartesianPath((ParabolaPath((x, y), DIG.end, DIG.depth * (1 - u) ** 2,
+                                       (psi, DIG.bucket_angle[1])),), "digging")
+
+
+def _off_the_source_path(machine, kind, q) -> float:
+    """How far (rad or m) joint states (N, 3) are from the source's path, by independent
+    geometry: off the joint line (the part of q - q0 across it), or the tooth (vector geometry
+    of the pins) off the tooth line y = -1.1 or off the digging parabola over its own x."""
+    if kind == "joint":
+        along = (JOINT_MOVE[1] - JOINT_MOVE[0]) / np.linalg.norm(JOINT_MOVE[1] - JOINT_MOVE[0])
+        offset = q - JOINT_MOVE[0]
+        return float(np.abs(offset - np.outer(offset @ along, along)).max())
+    x, y = oracles.world_pins(machine, q)["tip"].T
+    if kind == "levelling":
+        return float(np.abs(y - LEVEL.start[1]).max())
+    (x0, y0), (x1, y1) = DIG.start, DIG.end
+    u = (x - x0) / (x1 - x0)
+    return float(np.abs(y - (y0 + (y1 - y0) * u - 4.0 * DIG.depth * u * (1.0 - u))).max())
+
+
+@pytest.mark.parametrize("kind, fraction", [
+    ("joint", 0.6), ("joint", 0.8), ("joint", 0.95), ("levelling", 0.3), ("levelling", 0.8),
+    ("digging", 0.3), ("digging", 0.7), ("digging", 0.95)])
+def test_a_replan_from_its_own_state_onto_the_rest_of_its_path_takes_what_was_left(
+        machine, kind, fraction):
+    """FINDINGS F17: from a jerk-limited plan's own state at t (q, q', q'' and q''' given) onto
+    the rest of the same path, the rest of that plan is a feasible answer, so a replan is found
+    (it was solver_failed from 60-80 % and 95 % of the joint move, digging at 30 % and 95 %
+    with the start jerk) and lasts no longer than the time left (+77 % at 85 % of the joint
+    move). Checked against independent references: the state at the switch to 1e-9 (the rod
+    jerk by the chain rule on vector geometry), the tooth on the source's own line or parabola
+    (vector geometry of the pins), every rod's speed, acceleration and jerk within its limit on
+    a dense grid and both sides of every knot (the vector geometry's derivatives of the motion)
+    and by third differences of the returned samples' cylinder lengths."""
+    source = _source(machine, kind)
+    k = int(round(fraction * (source.joints.t.size - 1)))
+    state = BoundaryState(source.joints.qd[k], source.joints.qdd[k], np.zeros(3), np.zeros(3),
+                          source.joints.qddd[k])
+    problem = PlanProblem(machine, _rest_of(kind, source, k), RodLimits.of(machine),
+                          sample_time=1e-3, boundary=state, budget_s=60.0)
+    second = plan(problem, "jerk_limited")
+    left = source.duration - source.joints.t[k]
+    assert second.duration <= left * (1.0 + 1e-3), (second.duration, left)
+    for before, after in ((source.joints.q, second.joints.q), (source.joints.qd, second.joints.qd),
+                          (source.joints.qdd, second.joints.qdd),
+                          (source.joints.qddd, second.joints.qddd)):
+        assert np.abs(after[0] - before[k]).max() < 1e-9
+    jerk_after = _rod_rates_of_motion(machine, second.motion, np.array([0.0]))[2][0]
+    jerk_before = _rod_jerk_by_chain_rule(machine, source.joints.q[k], source.joints.qd[k],
+                                          source.joints.qdd[k], source.joints.qddd[k])
+    assert np.allclose(jerk_after, jerk_before, atol=1e-3 * machine.max_jerks.max())
+    assert _off_the_source_path(machine, kind, second.joints.q) < 1e-7
+    limits = problem.limits
+    knots = np.asarray(second.diagnostics.switch_times)
+    t = np.unique(np.clip(np.concatenate([np.linspace(0.0, second.duration, 20_001),
+                                          knots - 1e-12, knots + 1e-12]), 0.0, second.duration))
+    velocity, acceleration, jerk = _rod_rates_of_motion(machine, second.motion, t)
+    keep = 1.0 + 1e-9
+    assert np.all(velocity <= limits.max_extend_speed * keep)
+    assert np.all(-velocity <= limits.max_retract_speed * keep)
+    assert np.all(np.abs(acceleration) <= limits.max_acceleration * keep)
+    assert np.all(np.abs(jerk) <= limits.max_jerk * keep)
+    assert np.all(_rod_jerk_by_differences(machine, second) <= limits.max_jerk * keep)
+    assert_valid_plan(problem, second, "jerk_limited")
