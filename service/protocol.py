@@ -240,6 +240,9 @@ class ServiceProtocol(HttpToolsProtocol):
         if self.transport.is_closing():     # a request pipelined behind one answered here
             self.cycle = _Answered
             return
+        if self._head_size() > MAX_HEAD_BYTES:      # a head that arrived within one read
+            self._answer_and_close(HEAD_TOO_LARGE)
+            return
         gate = gates.active
         if (gate is not None and gate.protocol_shed is not None and gate.full()
                 and self.parser.get_method() == b"POST"):
@@ -249,6 +252,15 @@ class ServiceProtocol(HttpToolsProtocol):
                 self._answer_and_close(answer)
                 return
         super().on_headers_complete()
+
+    def _head_size(self) -> int:
+        """Bytes of the head just parsed, from what the parser kept of it: the request line
+        ("METHOD URL HTTP/1.1" and CRLF), each header line ("name: value" and CRLF) and the
+        blank line (the optional whitespace around a value, which the parser drops, is not
+        counted). ``data_received`` counts the heads that span reads as their bytes arrive;
+        this one also sees a head that began and ended within one read (up to 64 kB)."""
+        return (len(self.parser.get_method()) + len(self.url) + len(" HTTP/1.1\r\n") + 1
+                + sum(len(name) + len(value) + 4 for name, value in self.headers) + 2)
 
     def send_400_response(self, msg: str) -> None:
         """uvicorn's answer to a parser error (called where it is caught), in the API's form."""

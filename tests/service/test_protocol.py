@@ -172,6 +172,30 @@ def test_request_heads_are_bounded_but_bodies_are_not_counted_as_heads(monkeypat
     assert status == 422        # the body read and refused by the app, not cut as a head
 
 
+@pytest.mark.parametrize("extra", [MAX_HEAD_BYTES, 40_000, 60_000])
+def test_a_long_head_arriving_in_one_read_is_a_431(monkeypatch, extra):
+    """A head over the limit that begins and ends within one read (the event loop reads up to
+    64 kB) is refused as one arriving in pieces is; one just under the limit is served."""
+    _app, connect = _served(monkeypatch)
+
+    def answer(header_bytes: int):
+        async def main():
+            protocol, transport, state = connect()
+            protocol.data_received(b"GET /healthz HTTP/1.1\r\nHost: x\r\nX-Long: "
+                                   + b"a" * header_bytes + b"\r\n\r\n")
+            await asyncio.gather(*state.tasks)
+            return transport
+        return asyncio.run(main())
+
+    refused = answer(extra)
+    status, _headers, body = _answer(refused.written)
+    assert status == 431 and refused.closed
+    assert json.loads(body)["error"]["limit"] == MAX_HEAD_BYTES
+    fitting = MAX_HEAD_BYTES - len(b"GET /healthz HTTP/1.1\r\nHost: x\r\nX-Long: \r\n\r\n")
+    status, _headers, _body = _answer(answer(fitting).written)
+    assert status == 200
+
+
 @pytest.mark.parametrize("head, field, value", [
     (b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Length: -5\r\n\r\n", "Content-Length", ["-5"]),
     (b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\ncontent-length: 6\r\n\r\n",
