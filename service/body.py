@@ -37,6 +37,9 @@ from service.refusals import InvalidBody, UnsupportedMediaType
 
 JSON_MEDIA = re.compile(r"^\s*application/([a-z0-9.+-]*\+)?json\s*(;.*)?$", re.IGNORECASE)
 UNPARSED = frozenset({"json_invalid", "json_type", "string_unicode"})
+MAX_NESTING = 200
+"""Levels of arrays and objects inside the body's outermost value that pydantic's JSON parser
+reads (its recursion limit); deeper is a 422 naming it."""
 """pydantic error types that mean the body is not readable JSON at all."""
 
 STRINGS = re.compile(rb'"([^"]*)"(\s*:)?')
@@ -73,14 +76,17 @@ def validated(model: type[BaseModel], body: bytes) -> BaseModel:
         errors = error.errors(include_url=False)
         if errors and errors[0]["type"] in UNPARSED:
             reason = errors[0].get("ctx", {}).get("error") or errors[0]["msg"]
-            raise InvalidProblem(f"the body is not readable JSON: {reason}", field="body",
-                                 value=reason) from None
+            nested = "recursion limit" in str(reason)
+            raise InvalidProblem(f"the body is not readable JSON: {reason}"
+                                 + (f" (at most {MAX_NESTING} levels of nesting inside the body)"
+                                    if nested else ""), field="body", value=reason,
+                                 limit=MAX_NESTING if nested else None) from None
         try:
             data: Any = json.loads(body)   # only to name the fields as the client wrote them
         except (ValueError, RecursionError):
             data = None
         raise InvalidBody(validation_error_body(
-            [{**item, "loc": ("body", *item["loc"])} for item in errors], data)) from None
+            [{**item, "loc": ("body", *item["loc"])} for item in errors], data, model)) from None
     repeated = repeated_key(body)
     if repeated is not None:
         field, key = repeated

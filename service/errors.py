@@ -152,11 +152,12 @@ async def _planning_error(_request: Request,
 
 
 
-def validation_error_body(errors: list[dict], body: Any) -> dict:
-    """The error format of pydantic's ``errors`` (FastAPI's, locations under ``body``)."""
+def validation_error_body(errors: list[dict], body: Any, model=None) -> dict:
+    """The error format of pydantic's ``errors`` (FastAPI's, locations under ``body``);
+    ``model``: the schema validated, for the limits its errors' contexts do not carry."""
     details = [{"field": safe_text(field_of(item, body), ECHO_CHARS),
                 "message": safe_text(item.get("msg", "")), "value": echo(item.get("input")),
-                "limit": echo(bound_of(item))}
+                "limit": echo(bound_of(item, model))}
                for item in errors[:MOST_DETAILS]]
     first = details[0] if details else {"field": None, "message": "invalid request", "value": None,
                                         "limit": None}

@@ -8,12 +8,14 @@ process loads its own machine catalog once.
 from __future__ import annotations
 
 from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
 
 from application.answers import plan_response, simulate_response
 from application.schemas.plan import PlanRequest
 from application.schemas.simulate import SimulateRequest
+from planning.errors import BudgetExceeded
 from planning.machine.catalog import MachineCatalog
 from service.body import validated
 from service.responses import MEDIA_TYPES, negotiate
@@ -27,10 +29,25 @@ def process_catalog(models_dir: Path) -> MachineCatalog:
     return MachineCatalog(models_dir)
 
 
+@contextmanager
+def _the_requests_budget(budget_s: float, left_s: float):
+    """A ``BudgetExceeded`` raised with what was ``left_s`` of the request's ``budget_s`` (s)
+    names the request's: the limit ``budget_s``, the value the seconds spent since the request
+    arrived (the time before the work began counted)."""
+    try:
+        yield
+    except BudgetExceeded as error:
+        spent = error.value if isinstance(error.value, (int, float)) else left_s
+        raise BudgetExceeded(error.message, field=error.field or "budget_s",
+                             value=float(spent) + max(budget_s - left_s, 0.0),
+                             limit=budget_s) from None
+
+
 def plan_in_process(settings: Settings, body: PlanRequest, media: str, budget_s: float) -> bytes:
     """``plan_response`` in a worker process, within what is left of the budget (s)."""
-    settings = settings.model_copy(update={"plan_budget_s": budget_s})
-    return plan_response(process_catalog(settings.models_dir), settings, body, media)
+    with _the_requests_budget(settings.plan_budget_s, budget_s):
+        settings = settings.model_copy(update={"plan_budget_s": budget_s})
+        return plan_response(process_catalog(settings.models_dir), settings, body, media)
 
 
 def simulate_in_process(settings: Settings, body: SimulateRequest, media: str,

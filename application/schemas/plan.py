@@ -391,12 +391,13 @@ def check_moves(spec) -> None:
             raise InvalidProblem(
                 f"the {spec.kind} path has zero length: start and end are the same point "
                 f"{list(spec.start)} and the bucket angle does not change", field="path.end",
-                value=list(spec.end))
+                value=list(spec.end), limit=f"different from path.start {list(spec.start)}")
     elif spec.kind == "cartesian":
         for i, (a, b) in enumerate(zip(spec.waypoints[:-1], spec.waypoints[1:])):
             if list(a) == list(b):
                 raise InvalidProblem(f"tip waypoints {i} and {i + 1} are equal: every segment "
-                                     "must move", field=f"path.waypoints.{i + 1}", value=list(b))
+                                     "must move", field=f"path.waypoints.{i + 1}", value=list(b),
+                                     limit=f"different from path.waypoints.{i}")
 
 
 class JointSeries(Schema):

@@ -47,7 +47,8 @@ def check_joint_waypoints(machine: Machine, waypoints) -> np.ndarray:
     if still.any():
         i = int(np.argmax(still))
         raise InvalidProblem(f"waypoints {i} and {i + 1} are equal: every segment must move",
-                             field=f"path.waypoints.{i + 1}", value=array[i + 1].tolist())
+                             field=f"path.waypoints.{i + 1}", value=array[i + 1].tolist(),
+                             limit=f"different from path.waypoints.{i} by 1e-12 rad or more")
     return array
 
 

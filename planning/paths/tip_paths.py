@@ -77,7 +77,8 @@ class SplinePath:
         if np.any(chords < 1e-9):
             i = int(np.argmax(chords < 1e-9))
             raise InvalidProblem(f"tip waypoints {i} and {i + 1} are equal: every segment must move",
-                                 field=f"path.waypoints.{i + 1}", value=points[i + 1].tolist())
+                                 field=f"path.waypoints.{i + 1}", value=points[i + 1].tolist(),
+                                 limit=f"different from path.waypoints.{i}")
         knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
         if len(points) == 2:      # a natural quintic through two points is a straight line
             spline = make_interp_spline(knots, points, k=1)

@@ -221,3 +221,52 @@ def test_a_time_weight_no_plan_can_honour_is_refused_naming_it(client, body):
     error = client.post("/plan", json=body).json()["error"]
     assert error["code"] == "invalid_request" and error["field"] == "time_weight", error
     assert error["value"] == body["time_weight"]
+
+
+@pytest.mark.parametrize("text, field, schema, name", [
+    ('{"path": {"kind": "joint", "waypoints": [[0, -1.5, NaN], [0.3, -1.2, -1.0]]}}',
+     "path.waypoints.0.2", None, None),
+    ('{"path": {"kind": "joint", "waypoints": [[0, -1.5, -1], [0.3, -1.2, -1]]}, '
+     '"duration": -Infinity}', "duration", "PlanRequest", "duration"),
+    ('{"path": {"kind": "joint", "waypoints": [[0, -1.5, -1], [0.3, -1.2, -1]]}, '
+     '"load": {"payload": 1e400}}', "load.payload", "LoadSpec", "payload"),
+])
+def test_a_number_that_is_not_finite_gets_the_fields_range_as_limit(client, text, field, schema,
+                                                                    name):
+    """NaN and infinities carry no bound in pydantic's error: the limit is the field's range as
+    the committed spec states it (the waypoints: the request numbers' +-1e4)."""
+    error = client.post("/plan", content=text,
+                        headers={"content-type": "application/json"}).json()["error"]
+    assert error["field"] == field and "finite" in error["message"]
+    if schema is None:
+        assert error["limit"] == [-1e4, 1e4]
+    else:
+        prop = spec_property(schema, name)
+        assert error["limit"] == [prop.get("minimum", prop.get("exclusiveMinimum")),
+                                  prop.get("maximum", prop.get("exclusiveMaximum"))]
+
+
+def test_a_field_the_schema_lacks_gets_the_names_it_has_as_limit(client):
+    error = client.post("/plan", json={"path": JOINT, "limits": {"max_sped": 0.1}}).json()["error"]
+    assert error["field"] == "limits.max_sped" and error["value"] == 0.1
+    assert set(error["limit"]) == set(SPEC["components"]["schemas"]["LimitOverrides"]["properties"])
+
+
+def test_nesting_past_the_parsers_limit_names_it(client):
+    accepted = '{"path": ' + "[" * 199 + "]" * 199 + "}"
+    refused = '{"path": ' + "[" * 201 + "]" * 201 + "}"
+    answers = [client.post("/plan", content=text, headers={"content-type": "application/json"})
+               for text in (accepted, refused)]
+    assert "recursion" not in answers[0].json()["error"]["message"]    # read, then refused
+    error = answers[1].json()["error"]
+    assert answers[1].status_code == 422 and error["field"] == "body" and error["limit"] == 200
+
+
+@pytest.mark.parametrize("path", [
+    {"kind": "joint", "waypoints": [[0.0, -1.5, -1.5], [0.0, -1.5, -1.5], [0.3, -1.2, -1.0]]},
+    {"kind": "cartesian", "waypoints": [[3.0, -1.0, -2.4], [3.0, -1.0, -2.4]]},
+])
+def test_equal_consecutive_waypoints_name_the_one_they_must_differ_from(client, path):
+    error = client.post("/plan", json={"path": path}).json()["error"]
+    assert error["field"] == "path.waypoints.1" and error["value"] == path["waypoints"][1]
+    assert error["limit"].startswith("different from path.waypoints.0")

@@ -57,6 +57,9 @@ def test_an_overrunning_plan_ends_and_stops_computing_within_budget_plus_one_sec
         elapsed = time.perf_counter() - started
         assert answer.status_code == 503 and answer.json()["error"]["code"] == "budget_exceeded"
         assert elapsed < 1.0 + 1.0, elapsed
+        error = answer.json()["error"]     # the request's budget, and the time spent on it
+        assert error["field"] == "budget_s" and error["limit"] == 1.0
+        assert 1.0 <= error["value"] <= elapsed
         cpu = time.process_time()
         time.sleep(1.5)
         assert time.process_time() - cpu < 0.3     # the work is not going on in this process
