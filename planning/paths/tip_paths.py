@@ -80,6 +80,7 @@ class SplinePath:
                                  field=f"path.waypoints.{i + 1}", value=points[i + 1].tolist(),
                                  limit=f"different from path.waypoints.{i}")
         knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
+        object.__setattr__(self, "knots", knots)
         if len(points) == 2:      # a natural quintic through two points is a straight line
             spline = make_interp_spline(knots, points, k=1)
         else:

@@ -211,7 +211,7 @@ def law_stretch(problem: PlanProblem, path: JointPathOfS, law, tip_path=None,
 
 
 def law_peaks(problem: PlanProblem, path: JointPathOfS, law, floor=None, points=None,
-              steps: int = 2, jerk: bool = False) -> Peaks:
+              jerk: bool = False) -> Peaks:
     """The exact maxima of the 13 rod signals (``peaks.rod_signals``; 19 with ``jerk``, the rod
     jerk, for a law that gives its fourth derivative) of a segment stretched to 1 s: the exact
     peak search of its motion (``peaks.motion_peaks``), smooth between the law's switch times.
@@ -222,7 +222,7 @@ def law_peaks(problem: PlanProblem, path: JointPathOfS, law, floor=None, points=
     if points is None:
         wanted = max(DENSE_POINTS, PATH_POINTS_PER_INTERVAL * path_intervals(path))
         points = max(MIN_POINTS_PER_PIECE, -(-wanted // (switches.size + 1)))
-    return motion_peaks(problem.machine, unit_motion(path, law), points, floor, steps,
+    return motion_peaks(problem.machine, unit_motion(path, law), points, floor,
                         jerk=jerk).signals
 
 

@@ -4,10 +4,11 @@ checked against.
 A motion is split into pieces at the instants where a derivative may jump (a time law's switches,
 spline knots); inside a piece every signal is smooth. Each signal comes with its derivative, so
 a maximum inside a piece is a root of that derivative: the grid brackets it (a sign change from
-+ to -); a first step to the maximum of the cubic through the bracket's values and slopes
-(``_hermite_maximum``), then secant steps on the derivative, locate it (on TOPP-RA's presets the
-first step alone puts the value within 1e-16 of the peak, a secant step first within 3e-9).
-Both ends of every piece are evaluated from inside it (one-sided values at a switch).
++ to -), and steps to the maximum of the cubic through the bracket's values and slopes
+(``_hermite_maximum``) locate it until what it can still rise is below 1e-15 of it (on
+TOPP-RA's presets the first step alone puts the value within 1e-16 of the peak). Both ends of
+every piece are evaluated from inside it (one-sided values at a switch), so a maximum just
+before a knot is bracketed by the piece's last grid points and refined like any other.
 
 Rod signals (``rod_signals``): rod velocity and acceleration of each cylinder in both directions
 and the pump flow, with their time derivatives, from the rod coefficients along a curve q(r)
@@ -57,19 +58,31 @@ def piece_grid(edges, points: int) -> np.ndarray:
     return grid
 
 
+PEAK_TOLERANCE = 1e-15
+"""Relative rise left above a refined maximum at which its search stops (``peaks_of``)."""
+MAX_STEPS = 60
+"""Steps of one maximum's search at most; from the ``BISECT_AFTER``-th on, halvings of its
+bracket (a bracket across a point where the derivative is not smooth, e.g. a knot of a law the
+caller did not split at, converges that way too)."""
+BISECT_AFTER = 8
+
+
 def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
-             steps: int = 2, floor_only: bool = False) -> Peaks:
+             floor_only: bool = False) -> Peaks:
     """Exact maxima of ``evaluate``'s signals over [edges[0], edges[-1]].
 
-    ``points`` (>= 2) grid points per piece. Every local maximum inside a piece that could reach
-    the signal's largest grid value, or ``floor`` (K,) when given (e.g. a limit, to find every
-    place that exceeds it), is refined by ``steps`` steps: the first to the maximum of the
-    cubic through the bracket's ends (values and slopes), then secant steps on the derivative,
-    each keeping the bracket. ``grid``: the
-    caller's own (r (P, n), values (P, n, K), slopes (P, n, K)) instead of ``edges`` and
-    ``points`` (one-sided values at the pieces' ends); ``evaluate`` then only refines.
-    ``floor_only``: only maxima that could reach ``floor`` are refined, the others' values are
-    the grid's (for a caller that asks only whether a signal exceeds its floor, and where).
+    ``points`` (>= 2) grid points per piece, its ends one float inside it. Every local maximum
+    inside a piece (a bracket of grid points where the derivative goes from + to -, the last
+    one ending at the piece's end) that could reach the signal's largest grid value, or
+    ``floor`` (K,) when given (e.g. a limit, to find every place that exceeds it), is refined
+    until what it can still rise is below ``PEAK_TOLERANCE`` of it: each step to the maximum of
+    the cubic through the bracket's ends (values and slopes), keeping the bracket; the rise
+    left is estimated from the derivative at the new point and the bracket's curvature
+    (quadratic near a smooth maximum). ``grid``: the caller's own (r (P, n), values (P, n, K),
+    slopes (P, n, K)) instead of ``edges`` and ``points`` (one-sided values at the pieces'
+    ends); ``evaluate`` then only refines. ``floor_only``: only maxima that could reach
+    ``floor`` are refined, the others' values are the grid's (for a caller that asks only
+    whether a signal exceeds its floor, and where).
     """
     if grid is None:
         edges = np.asarray(edges, dtype=float)
@@ -92,27 +105,23 @@ def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
     # Brackets [grid i, grid i+1] inside a piece where the derivative goes from + to -.
     left, right = slopes[:, :-1], slopes[:, 1:]
     rising = (left > 0) & (right <= 0)
-    step = np.diff(grid, axis=1)[:, :, None]
-    bound = np.maximum(values[:, :-1], values[:, 1:]) + 0.5 * step * np.maximum(left, -right)
     target = best if floor is None else np.asarray(floor, dtype=float) if floor_only else \
         np.minimum(best, np.asarray(floor, dtype=float))
-    rising &= bound >= target - 1e-12 * np.abs(target)
-    p, i, signal = np.nonzero(rising)
-    if p.size == 0:
-        return Peaks(best, at, per_piece)
+    p, i, signal = np.nonzero(rising & (_reach(values[:, :-1], values[:, 1:], left, right,
+                                               np.diff(grid, axis=1)[:, :, None])
+                                        >= target - 1e-12 * np.abs(target)))
     low, high = grid[p, i], grid[p, i + 1]
+    v_low, v_high = values[p, i, signal], values[p, i + 1, signal]
     d_low, d_high = left[p, i, signal], right[p, i, signal]
-    candidates = np.arange(p.size)
-    for k in range(steps):
-        if k == 0:      # the maximum of the cubic through both ends' values and slopes
-            r = low + (high - low) * _hermite_maximum(values[p, i, signal],
-                                                      values[p, i + 1, signal],
-                                                      d_low * (high - low),
-                                                      d_high * (high - low))
-        else:           # a secant step on the derivative
-            r = low + d_low * (high - low) / (d_low - d_high)
-        r = np.clip(r, low, high)
+    for step in range(MAX_STEPS):
+        if p.size == 0:
+            break
+        width = high - low
+        t = 0.5 if step >= BISECT_AFTER else _hermite_maximum(v_low, v_high, d_low * width,
+                                                              d_high * width)
+        r = np.clip(low + width * t, low, high)
         found, slope = evaluate(r)
+        candidates = np.arange(p.size)
         value, slope = found[candidates, signal], slope[candidates, signal]
         np.maximum.at(per_piece, (p, signal), value)
         better = value > best[signal]
@@ -121,9 +130,28 @@ def peaks_of(evaluate: Evaluate, edges, points: int, floor=None, grid=None,
                 if value[c] > best[signal[c]]:
                     best[signal[c]], at[signal[c]] = value[c], r[c]
         ahead = slope > 0                        # the root lies above r
-        low, d_low = np.where(ahead, r, low), np.where(ahead, slope, d_low)
-        high, d_high = np.where(ahead, high, r), np.where(ahead, d_high, slope)
+        low, v_low, d_low = (np.where(ahead, r, low), np.where(ahead, value, v_low),
+                             np.where(ahead, slope, d_low))
+        high, v_high, d_high = (np.where(ahead, high, r), np.where(ahead, v_high, value),
+                                np.where(ahead, d_high, slope))
+        # the rise left above r: slope^2 / (2 curvature), the bracket's curvature
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rise = slope * slope * (high - low) / (2.0 * (d_low - d_high))
+        scale = np.maximum(np.abs(value), np.abs(best[signal]))
+        open_ = ((rise > PEAK_TOLERANCE * scale) & (slope != 0.0)
+                 & (high - low > 4.0 * np.spacing(np.abs(r)))
+                 & (_reach(v_low, v_high, d_low, d_high, high - low)
+                    >= target[signal] - 1e-12 * np.abs(target[signal])))
+        p, signal = p[open_], signal[open_]
+        low, high, v_low, v_high = low[open_], high[open_], v_low[open_], v_high[open_]
+        d_low, d_high = d_low[open_], d_high[open_]
     return Peaks(best, at, per_piece)
+
+
+def _reach(v_low, v_high, d_low, d_high, width):
+    """How high a smooth signal can rise over a bracket with these values and slopes at its
+    ends: the higher end plus half the width times the steeper slope (a quadratic's)."""
+    return np.maximum(v_low, v_high) + 0.5 * width * np.maximum(d_low, -d_high)
 
 
 def _hermite_maximum(v0, v1, m0, m1) -> np.ndarray:
@@ -242,11 +270,11 @@ class MotionPeaks:
     t_lowest: np.ndarray | None = None
 
 
-def motion_peaks(machine: Machine, motion: PlanMotion, points: int, floor=None, steps: int = 2,
+def motion_peaks(machine: Machine, motion: PlanMotion, points: int, floor=None,
                  joints: bool = False, jerk: bool = False) -> MotionPeaks:
     """The exact maxima of the rod signals (``rod_signals``) of ``motion``, and with ``joints``
     its joint-range extrema: each piece of the motion searched between its own knots in its own
-    time (``points`` per smooth interval; ``floor``, ``steps``: see ``peaks_of``), with the
+    time (``points`` per smooth interval; ``floor``: see ``peaks_of``), with the
     signals' time derivatives from the motion's own jerks (rod jerk from third-order jets). With
     ``jerk`` the rod jerk is searched too, its derivative from fourth-order jets and the motion's
     fourth derivative (each piece's ``with_snap(t)``: q and its first four time derivatives). The one-sided
@@ -272,7 +300,7 @@ def motion_peaks(machine: Machine, motion: PlanMotion, points: int, floor=None, 
 
         rod_grid = getattr(piece, "rod_grid", None)
         grid = rod_grid(machine) if rod_grid is not None and not (joints or jerk) else None
-        piece_peaks = peaks_of(evaluate, knots, points, floor, grid=grid, steps=steps)
+        piece_peaks = peaks_of(evaluate, knots, points, floor, grid=grid)
         found.append(Peaks(piece_peaks.value, piece_peaks.at + start, piece_peaks.per_piece))
     if len(found) == 1:
         best = found[0]

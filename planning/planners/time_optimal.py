@@ -29,6 +29,7 @@ from planning.planners.boundary import START_HOLD, forwards_from_rest, path_rate
 from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
 from planning.planners.controllable_sets import controllable_sets
 from planning.planners.forward_pass import greedy_steps
+from planning.planners.interval_gains import relative_gains
 from planning.planners.load_limits import (STRETCH_BAND, check_feasible_at_some_speed,
                                            dense_load_check)
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
@@ -45,11 +46,12 @@ NAME = "toppra"
 GRID_POINTS = 201
 """toppra grid points along s, at least."""
 GRID_POINTS_PER_INTERVAL = 32
-"""toppra grid points per smooth interval of the path (a spline's waypoint interval), at least.
-TOPP-RA's constant s'' per interval costs time in proportion to the interval's length where an
-acceleration limit binds (the law's s'' must meet it at both ends): on random joint walks of
-12-100 waypoints 8 per interval were 0.66-0.81 % above the phase-plane optimum, 32 are within
-0.4 % (``benchmarks.toppra_optimality``)."""
+"""toppra grid points per smooth interval of the path (a spline's waypoint interval), at least,
+on the first grid; then the grid follows where the law's constant s'' costs time
+(``_gain_cuts``). On random joint walks of 12-100 waypoints 8 per interval were 0.66-0.81 %
+above the phase-plane optimum (FINDINGS F13), 32 0.35-0.39 %, and up to 0.85 % on tip splines
+through 12-30 waypoints; with the cuts within 0.27 % (``benchmarks.toppra_optimality``). Fewer
+first (16) gave more overshoots to refine on long walks, which cost more than they saved."""
 TOPPRA_MARGIN = 1e-4
 """Relative margin toppra's rows keep below every limit, for what happens between the three
 points of each interval where they are held (it costs at most about 1e-4 of the duration)."""
@@ -58,6 +60,18 @@ END_GRADING = 0.9
 costs most time, is (1 - END_GRADING) of the mean; (1 + END_GRADING) in the middle."""
 REFINEMENTS = 4
 """Rounds of local grid refinement where the exact peak search finds an overshoot."""
+GAIN_TOLERANCE = 1.5e-3
+"""Relative gain in s'^2 over a grid interval that following the rows' bound on s'' along it
+would give, above which the interval is cut (``_gain_cuts``): the time lost by the law's
+constant s'' per interval, where an acceleration limit binds, grows with the intervals' length
+and how fast the bound varies along them (a tip spline through many waypoints near the range's
+bends), which no fixed grid follows."""
+GAIN_CUTS = 16
+"""Pieces an interval is cut into at most in one round (``_gain_cuts``)."""
+GAIN_FLOOR = 5e-4
+"""Least estimated gain (relative to the duration) worth a solve of a finer grid."""
+GAIN_ROUNDS = 1
+"""Rounds of cutting where the law's constant s'' costs time (``_gain_cuts``)."""
 TIGHTENINGS = 3
 """Rounds in which a law from a moving state, which cannot be stretched, has its rows held
 tighter where a dynamic limit is crossed between its grid points (``_solve``)."""
@@ -92,7 +106,7 @@ def seam_rows(problem: PlanProblem, path, s, c1, c2) -> tuple[np.ndarray, ...]:
     return rows.a, rows.b, rows.bound
 
 
-def interval_rows(grid, rows_at_points, rows_at_middles, tighter=None):
+def interval_rows(grid, rows_at_points, rows_at_middles, tighter=None, bounds=None):
     """Rows in (u_i, x_i) of every grid interval [s_i, s_i+1] held at its start, its middle and
     its end, and the bound on x at each grid point: (a, b, c) (N, R) and x_max (N,).
 
@@ -108,14 +122,11 @@ def interval_rows(grid, rows_at_points, rows_at_middles, tighter=None):
     last point keeps its own rows. ``tighter`` (N-1,): every row of each interval held that much
     tighter (relative to its bound), for a law from a moving state, which cannot be stretched
     to cover a dynamic limit crossed between its points (``_solve``), except at the first
-    point: the start's own rows and the bound on its x stay as they are.
+    point: the start's own rows and the bound on its x stay as they are. ``bounds``: their
+    ``x_bounds``, when the caller has them.
     """
     (a, b, c), (am, bm, cm) = rows_at_points, rows_at_middles
-    on_x = np.all(a == 0, axis=0) & np.all(b >= 0, axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x_max = np.min(np.where(b[:, on_x] > 0, c[:, on_x] / b[:, on_x], np.inf), axis=1,
-                       initial=X_CAP)
-    bends = 2.0 * x_bound_bends(x_max, bm[:, on_x], cm[:, on_x])
+    on_x, x_max, bends = bounds or x_bounds(rows_at_points, rows_at_middles)
     cm = np.where(on_x, cm * (1.0 - bends)[:, None], cm)
     each = np.zeros(grid.size - 1) if tighter is None else np.asarray(tighter, dtype=float)
     around = np.maximum(np.append(bends + each, 0.0), np.insert(bends + each, 0, 0.0))
@@ -135,6 +146,18 @@ def interval_rows(grid, rows_at_points, rows_at_middles, tighter=None):
     return (np.hstack([a, last(a_mid, own_a), last(a_end, a)]),
             np.hstack([b, last(bm, own_b), last(b[1:], b)]),
             np.hstack([c, last(cm, own_c), last(c_end, c)]), x_max)
+
+
+def x_bounds(rows_at_points, rows_at_middles):
+    """The rows on x alone (R,) bool, the bound they put on x at the grid points (N,) and how
+    much tighter it is held over each interval where it bends up, relative (N-1,): twice
+    ``x_bound_bends`` (``interval_rows``)."""
+    (a, b, c), (_am, bm, cm) = rows_at_points, rows_at_middles
+    on_x = np.all(a == 0, axis=0) & np.all(b >= 0, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_max = np.min(np.where(b[:, on_x] > 0, c[:, on_x] / b[:, on_x], np.inf), axis=1,
+                       initial=X_CAP)
+    return on_x, x_max, 2.0 * x_bound_bends(x_max, bm[:, on_x], cm[:, on_x])
 
 
 def x_bound_bends(bound, b_middle, c_middle) -> np.ndarray:
@@ -287,7 +310,7 @@ def _exact_peaks(problem, path, coefficients: _Coefficients, law: "ConstantAccel
         [np.full(6, d), np.full(6, d * d), [d]])
     piece = ToppraSegment(path, law, 1.0, coefficients)
     motion = PlanMotion.of_piece(piece, 1.0, law.switch_times)
-    return motion_peaks(problem.machine, motion, 3, floor=unit_limits, steps=2).signals, \
+    return motion_peaks(problem.machine, motion, 3, floor=unit_limits).signals, \
         unit_limits
 
 
@@ -376,6 +399,41 @@ def _refine(grid: np.ndarray, over: np.ndarray) -> np.ndarray:
     i = np.nonzero(near)[0]
     extra = grid[i, None] + np.diff(grid)[i, None] * np.array([0.25, 0.5, 0.75])
     return np.union1d(grid, extra.ravel())
+
+
+def _gain_cuts(grid, at_points, bounds, rates) -> np.ndarray | None:
+    """(N-1,) how many pieces to cut each grid interval into where the law's constant s'' costs
+    time (1: as it is), or None when that is not worth a solve.
+
+    On an interval where a row of s'' binds, the law's u is the least of the bounds the rows put
+    on it at the interval's start, middle and end; the optimum follows the bound and gains about
+    2 h (their Simpson mean - u) in x = s'^2 over the interval (``interval_gains``; braking the
+    same with the lower bounds). On a bound on x alone (a rod speed, the pump flow) that bends
+    up, the law is held under it by its bend over the interval (``x_bounds``). Both fall as h^2
+    when the interval is cut: the gain relative to x, over ``GAIN_TOLERANCE``, asks for as many
+    pieces (``GAIN_CUTS`` at most). Where the intervals it would cut weigh, by their time, less
+    than ``GAIN_FLOOR`` of the law's duration (the presets), a solve costs more than it gains."""
+    (a, b, c), (am, bm, cm) = at_points
+    _on_x, x_max, bends = bounds
+    x = rates**2
+    h = np.diff(grid)
+    relative = relative_gains(h, x, *(np.asarray(v, dtype=float) for v in (a, b, c, am, bm, cm)))
+    # on a bound on x that bends up, the law is held under it by the bend (``x_bounds``)
+    on_bound = np.maximum(x[:-1] / x_max[:-1], x[1:] / x_max[1:]) >= 1.0 - 2.0 * bends - 1e-6
+    relative = np.maximum(relative, np.where(on_bound, bends, 0.0))
+    pieces = np.clip(np.ceil(relative / GAIN_TOLERANCE), 1.0, GAIN_CUTS)
+    dt = 2.0 * h / (rates[:-1] + rates[1:])
+    if np.sum((dt * relative)[pieces > 1]) < GAIN_FLOOR * np.sum(dt):
+        return None
+    return pieces
+
+
+def _cut(grid, pieces):
+    """``grid`` with each interval cut into ``pieces`` (N-1,) equal ones."""
+    count = pieces.astype(int) - 1
+    k = np.repeat(np.arange(count.size), count)                # the interval of each new point
+    j = np.arange(k.size) - np.repeat(np.cumsum(count) - count, count) + 1
+    return np.union1d(grid, grid[k] + np.diff(grid)[k] * j / pieces[k])
 
 
 def initial_grid(path) -> np.ndarray:
@@ -467,7 +525,7 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
         values = derived(path, "toppra coefficients", evaluated)
     coefficients = _Coefficients(problem.machine, path, grid, values)
     held = held_problem(problem)
-    refinements = tightenings = 0
+    refinements = tightenings = gain_rounds = 0
     # a law from a moving state cannot be stretched: held within the dynamic limits between
     # its grid points too, its rows a little tighter from the start (not at its first point)
     moving = (sd_start > 0.0 or sd_end > 0.0 or hold is not None) and bool(load_limits(problem))
@@ -476,7 +534,8 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
     while True:
         if at_points is None:       # a new grid (a tightening keeps it, and its rows)
             at_points = point_rows(held, path, coefficients)
-        rows = interval_rows(grid, *at_points, tighter)
+            bounds = x_bounds(*at_points)
+        rows = interval_rows(grid, *at_points, tighter, bounds)
         if held_until is not None:
             rows = _held_rows(rows, grid, held_until, hold)
         try:
@@ -518,12 +577,22 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
                                                                 TIGHTENING_BAND)
                 tightenings += 1
                 continue
-        if not breached or refinements == REFINEMENTS:
+        # where the law's constant s'' costs time, cut (with the refinement of a breach, if
+        # any: one solve for both)
+        cuts = (_gain_cuts(grid, at_points, bounds, rates)
+                if not moving and gain_rounds < GAIN_ROUNDS else None)
+        refine = breached and refinements < REFINEMENTS
+        if cuts is None and not refine:
             break
-        grid, old_grid, at_points = _refine(grid, over), grid, None
+        old_grid, at_points = grid, None
+        if refine:
+            grid = _refine(grid, over)
+            refinements += 1
+        if cuts is not None:
+            grid = np.union1d(grid, _cut(old_grid, cuts))
+            gain_rounds += 1
         tighter = tighter[np.searchsorted(old_grid, 0.5 * (grid[:-1] + grid[1:])) - 1]
         coefficients = coefficients.refined(grid)
-        refinements += 1
     if held_until is not None:
         u = np.diff(rates**2) / (2.0 * np.diff(grid))
         first = grid[1:] <= held_until * (1.0 + 1e-12)

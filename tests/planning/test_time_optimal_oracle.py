@@ -10,6 +10,9 @@ import numpy as np
 import pytest
 from scipy.interpolate import make_interp_spline
 
+from application.convert import plan_problem
+from application.schemas.plan import PlanRequest
+from application.settings import ApplicationSettings
 from planning.errors import Unreachable
 from planning.paths.tip_paths import SplinePath
 from planning.planners import plan
@@ -34,14 +37,27 @@ def _spline_through(waypoints):
     return make_interp_spline(knots, waypoints, k=5, bc_type=(natural, natural))
 
 
+def _tip_spline_through(waypoints, bucket_length):
+    """The tip pose (x, y, psi) of s along a Cartesian spline as the API defines it: the C4
+    quintic through the waypoints, s the cumulative chord length in (x, y, l3 psi) (l3 the
+    bucket's length, |O3 tip|), natural ends (restated here from that definition)."""
+    scaled = np.asarray(waypoints) * np.array([1.0, 1.0, bucket_length])
+    chords = np.linalg.norm(np.diff(scaled, axis=0), axis=1)
+    knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
+    natural = [(3, np.zeros(3)), (4, np.zeros(3))]
+    spline = make_interp_spline(knots, waypoints, k=5, bc_type=(natural, natural))
+    return lambda s: spline(s).T
+
+
 def oracle_lengths(machine, path):
     """(M,) s -> (M, 3) cylinder lengths along ``path`` from the oracles' geometry."""
     if isinstance(path, JointPath):
         spline = _spline_through(path.waypoints)
         return lambda s: oracles.cylinder_lengths(machine, spline(s))
     (segment,) = path.segments
-    return lambda s: oracles.cylinder_lengths(machine, oracles.tip_inverse(
-        machine, *segment.pose(s)))
+    pose = (_tip_spline_through(segment.waypoints, machine.segment_lengths[2])
+            if isinstance(segment, SplinePath) else segment.pose)
+    return lambda s: oracles.cylinder_lengths(machine, oracles.tip_inverse(machine, *pose(s)))
 
 
 def oracle_duration(machine, path, limits, points=ORACLE_POINTS):
@@ -87,6 +103,16 @@ def random_walk(machine, count, seed):
     points = [rng.uniform(low, high)]
     while len(points) < count:
         points.append(np.clip(points[-1] + rng.uniform(-0.15, 0.15, 3), low, high))
+    return np.array(points)
+
+
+def random_tip_walk(machine, count, seed):
+    """``count`` tip waypoints (x m, y m, psi rad), a random walk from (2.8, -1.1, -2.4) with
+    steps of up to 0.15 m and 0.15 rad (``seed``s whose spline stays in reach)."""
+    rng = np.random.default_rng(seed)
+    points = [np.array([2.8, -1.1, -2.4])]
+    while len(points) < count:
+        points.append(points[-1] + rng.uniform(-0.15, 0.15, 3))
     return np.array(points)
 
 
@@ -182,3 +208,77 @@ def test_the_pump_flow_holds_where_a_rod_changes_direction(machine, method):
     assert own.max() <= result.peaks.pump_flow <= limit * (1 + 1e-9)
     if method == "toppra":
         assert result.diagnostics.toppra[0].retimed_by == 1.0     # never stretched
+
+
+TIP_WALKS = {"12 waypoints": (12, 1, {}, 40001),
+             "12, by direction": (12, 2, {"max_extend_speed": [0.2, None, 0.3],
+                                          "max_retract_speed": [None, 0.1, None]}, 40001),
+             "20 waypoints": (20, 4, {}, 80001),
+             "30 waypoints": (30, 3, {}, 100001),
+             "30, pump flow": (30, 6, {"max_pump_flow": 1.2e-3}, 100001)}
+"""Random tip walks (``random_tip_walk``: waypoints, seed), their limits and the oracle's points."""
+
+
+def tip_walk_path(machine, count, seed) -> CartesianPath:
+    return CartesianPath((SplinePath(random_tip_walk(machine, count, seed),
+                                     machine.segment_lengths[2]),))
+
+
+@pytest.mark.parametrize("walk", sorted(TIP_WALKS))
+def test_toppra_on_tip_splines_through_many_waypoints_is_within_half_a_percent(machine, walk):
+    """Issue 12 item 3 on Cartesian splines: with 32 grid points per waypoint interval these
+    were 0.60-1.41 % above the optimum (where the rows' bound on s'' varies fast along the path,
+    near its bends, the law's constant s'' per interval costs time); the grid now follows where
+    it does (``time_optimal._gain_cuts``). Held to 0.4 %, a margin under the goal."""
+    count, seed, limits, points = TIP_WALKS[walk]
+    path = tip_walk_path(machine, count, seed)
+    limits = RodLimits.of(machine, **limits)
+    result = plan(PlanProblem(machine, path, limits), "toppra")
+    optimum = oracle_duration(machine, path, limits, points)
+    assert optimum * (1 - 1e-3) <= result.duration <= optimum * 1.004, (result.duration, optimum)
+    assert result.diagnostics.toppra[0].retimed_by == 1.0     # never stretched
+    # within the limits between grid points: tests/planning/test_peaks.py, against the motion
+
+
+CYLINDER_WAYPOINTS = [[1.6517671278870862, 1.9235887167464891, 1.2726458882459226],
+                      [1.6646620806082995, 1.9968392723210693, 1.1863049322423507],
+                      [1.627921279305082, 1.912604273787262, 1.3800719506694794],
+                      [1.5920000844151578, 1.8909258561394595, 1.5115164584491976],
+                      [1.5812465531683966, 1.8222694915763473, 1.5315450280767426],
+                      [1.676198690978402, 2.011428718869186, 1.3706143378231967],
+                      [1.683429703712367, 2.0202836756940634, 1.4134438107997818],
+                      [1.6020148780211738, 1.8734359087020538, 1.5212531471588435]]
+"""Eight cylinder-length waypoints (m; FINDINGS F19: 0.67 % above the optimum with 8 grid points
+per interval)."""
+
+
+def joint_angles_by_bisection(machine, lengths):
+    """(M, 3) joint angles (rad) whose cylinder lengths by the oracles' vector geometry are
+    ``lengths`` (M, 3) m: each length depends on its own joint alone and is monotonic over its
+    range, so bisection on it converges."""
+    low, high = (np.tile(machine.joint_limits[:, k], (len(lengths), 1)) for k in (0, 1))
+    rising = np.diff(oracles.cylinder_lengths(machine, machine.joint_limits.T), axis=0)[0] > 0
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        short = (oracles.cylinder_lengths(machine, middle) < lengths) == rising
+        low, high = np.where(short, middle, low), np.where(short, high, middle)
+    return 0.5 * (low + high)
+
+
+@pytest.mark.parametrize("limits_case", ["machine", "by-direction"])
+def test_toppra_through_cylinder_waypoints_is_within_half_a_percent(machine, limits_case):
+    """FINDINGS F19, through the API's cylinder-length waypoints (``path.kind`` "cylinders"):
+    the reference inverts them by the oracles' geometry and restates the spline through the
+    joint angles (``_spline_through``)."""
+    limits = {"dynamics": False, **{key: dict(zip(("boom", "stick", "bucket"), value))
+                                    for key, value in LIMITS[limits_case].items()}}
+    body = {"path": {"kind": "cylinders", "waypoints": CYLINDER_WAYPOINTS}, "method": "toppra",
+            "limits": {key: ({name: v for name, v in value.items() if v is not None}
+                             if isinstance(value, dict) else value)
+                       for key, value in limits.items()}}
+    problem = plan_problem(PlanRequest.model_validate(body), machine, ApplicationSettings())
+    result = plan(problem, "toppra")
+    joints = JointPath(joint_angles_by_bisection(machine, np.array(CYLINDER_WAYPOINTS)))
+    optimum = oracle_duration(machine, joints, problem.limits, 80001)
+    assert optimum * (1 - 1e-3) <= result.duration <= optimum * 1.004, (result.duration, optimum)
+    assert result.diagnostics.toppra[0].retimed_by == 1.0
