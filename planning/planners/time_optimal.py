@@ -8,8 +8,9 @@ with a planned load cylinder force, outlet pressure and valve capacity), held at
 middle and the end of every grid interval (``interval_rows``). TOPP-RA's two passes are compiled
 (``controllable_sets``, ``forward_pass``; the ``toppra`` library's sets are their test
 reference, ``toppra_library``). Between grid points the law, constant s'' per interval, is
-searched exactly for its peaks; where one exceeds a limit the grid is refined there and the
-problem solved again (``_solve``), never stretched uniformly.
+searched exactly for its peaks; where one exceeds a limit the grid is refined there, where the
+constant s'' costs time it is cut (``_gain_cuts``), and the problem solved again (``_solve``),
+never stretched uniformly.
 """
 
 from __future__ import annotations
