@@ -13,13 +13,18 @@
 2. Simulated, same controller, same duration: the jerk-limited plan and the TOPP-RA plan
    stretched to the jerk-limited duration; peak rod and tip errors (and when the tip's happen)
    under the tuned PID with the valve feedforward, the paper's Table 1 gains with it, and the
-   feedforward alone.
+   feedforward alone; then the tuned PID and the feedforward alone on a plant without cylinder
+   friction and leaks (what the feedforward's model leaves out); each also for the start pose
+   held at rest as long (the errors' floor without any motion); then the goal's ratios.
 3. Replans on a real uvicorn: ``benchmarks.replan``'s table (a levelling plan's state at
    ``--replans`` samples sent as the start of a new line, request to answer per method, and
    where the time goes).
 4. With ``--gap`` only: where the jerk-limited plan's extra time over TOPP-RA comes from, on our
    two paths: the same NLP at 32 and 128 intervals (discretisation) with the machine file's jerk
-   limits times 1, 2, 4, 16 and 100 (the jerk limit itself).
+   limits times 1, 2, 4, 16 and 100 (the jerk limit itself); then the plans from TOPP-RA's law
+   as the initial guess instead of the quintic (a local optimum?), and two lower bounds: the
+   phase-plane least time (``tests/oracles.py``) without and with the third-order velocity
+   limit (the jerk rows' own speed limit).
 5. With ``--own-replans`` only: replans from the jerk-limited plan's own states (FINDINGS F17):
    the joint move, a levelling line and a digging parabola planned from rest, then from their
    states at 5 ... 98 % of the way (q', q'', and q''' as ``start_jerk`` or not) onto the rest of
@@ -40,6 +45,7 @@ from application.schemas.plan import PlanRequest
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan
 from planning.simulation.closed_loop import simulate
+from planning.trajectory import JointTrajectory
 from service.settings import Settings
 from tests import oracles
 
@@ -98,28 +104,60 @@ def plans_table(settings, machine, calls: int) -> dict:
 # The tuned PID with the valve feedforward (what /simulate runs by default), the paper's Table 1
 # gains with the same feedforward, and the feedforward alone: with no feedback the error is the
 # feedforward's model error, which says whether the plan's acceleration steps are what is left.
-CONTROLLERS = ("tuned", "paper_table1", "none")
+# Then the tuned PID and the feedforward alone on a plant without what the feedforward does not
+# model (cylinder friction, the valve edges' and piston seals' leaks): what the plans' shapes
+# leave the controller when the feedforward's model is the plant.
+NO_LEAKS = {"valve_leakage_m3pspa": 0.0, "cylinder_leakage_m3pspa": 0.0}
+CONTROLLERS = (("tuned", {}), ("paper_table1", {}), ("none", {}),
+               ("tuned, plant = model", {"friction": False, "hydraulics": NO_LEAKS}),
+               ("none, plant = model", {"friction": False, "hydraulics": NO_LEAKS}))
 
 
 def simulation_table(settings, machine, durations: dict) -> None:
     print("\n| path | plan (same duration) | T (s) | controller | rod peak error boom / stick / "
           "bucket (mm) | tip peak error x / y (mm) | tip peaks at t, x / y (s) |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
+    errors = {}
     for name, body in PATHS.items():
         duration = durations[name]
-        for label, method in (("TOPP-RA stretched", "toppra"), ("jerk-limited", "jerk_limited")):
-            result = plan(_problem(body, settings, machine, method=method, duration=duration),
-                          method)
-            for controller in CONTROLLERS:
-                run = simulate(machine, result.joints, controller=controller)
+        plans = [(label, method, plan(_problem(body, settings, machine, method=method,
+                                                duration=duration), method).joints)
+                 for label, method in (("TOPP-RA stretched", "toppra"),
+                                       ("jerk-limited", "jerk_limited"))]
+        plans.append(("standing still", "still", _standing_still(plans[0][2])))
+        for label, method, joints in plans:
+            for controller, plant in CONTROLLERS:
+                run = simulate(machine, joints, controller=controller.split(",")[0], **plant)
                 s = run.summary
+                errors[name, controller, method] = np.concatenate(
+                    [s.max_abs_error, [s.tip_max_abs_error_x, s.tip_max_abs_error_y]])
                 rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)
                 # when the peaks happen: at the ends (the plan's start and stop) or in between
                 at = " / ".join(f"{run.t[np.argmax(np.abs(e))]:.2f}"
                                 for e in (run.tip.error_x, run.tip.error_y))
-                print(f"| {name} | {label} | {result.duration:.3f} | {controller} | {rods} | "
+                print(f"| {name} | {label} | {joints.duration:.3f} | {controller} | {rods} | "
                       f"{s.tip_max_abs_error_x * 1e3:.2f} / {s.tip_max_abs_error_y * 1e3:.2f} | "
                       f"{at} |")
+    # the goal: the jerk-limited plan's peak errors at most half the stretched TOPP-RA plan's
+    # (and how much of TOPP-RA's is there standing still: the floor the plans' shapes sit on)
+    print("\n| path | controller | jerk-limited / TOPP-RA peak error, rods boom / stick / bucket "
+          "| tip x / y | at most 0.5 | standing still / TOPP-RA, tip x / y |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for name in PATHS:
+        for controller, _plant in CONTROLLERS:
+            ratio = errors[name, controller, "jerk_limited"] / errors[name, controller, "toppra"]
+            floor = errors[name, controller, "still"] / errors[name, controller, "toppra"]
+            print(f"| {name} | {controller} | {' / '.join(f'{r:.2f}' for r in ratio[:3])} | "
+                  f"{ratio[3]:.2f} / {ratio[4]:.2f} | {'yes' if ratio.max() <= 0.5 else 'no'} | "
+                  f"{floor[3]:.2f} / {floor[4]:.2f} |")
+
+
+def _standing_still(joints: JointTrajectory) -> JointTrajectory:
+    """The start pose of ``joints`` held at rest at its sample times: what the simulation's
+    errors are without any motion."""
+    n = joints.t.size
+    rest = np.zeros((n, 3))
+    return JointTrajectory(joints.t, np.repeat(joints.q[:1], n, axis=0), rest, rest, rest)
 
 
 def gap_table(settings, machine) -> None:
@@ -144,6 +182,85 @@ def gap_table(settings, machine) -> None:
                                     "jerk_limited").duration
                 cells.append(f"{duration:.4f} (+{duration / toppra - 1:.1%})")
             print(f"| {name} | {toppra:.4f} | x{factor} | {' | '.join(cells)} |", flush=True)
+    # a local optimum? The same plans from TOPP-RA's time-optimal law as the initial guess
+    # (its s, s', s'' at the knots, stretched to 1, 1.2 and 1.5 times its duration; the jerk on
+    # each interval from its s'' steps) instead of the quintic's
+    print("\n| path | jerk-limited T (s), from the quintic guess | from TOPP-RA's law x1 / "
+          "x1.2 / x1.5 (s) | phase plane (s) | phase plane under the third-order velocity "
+          "limit (s) |")
+    print("| --- | --- | --- | --- | --- |")
+    for name in ("joint, 2 waypoints", "cartesian spline, 3 waypoints"):
+        problem = _problem(PATHS[name], settings, machine, method="jerk_limited")
+        cells = []
+        for stretch in (1.0, 1.2, 1.5):
+            with mock.patch.object(nlp, "guess_law", _toppra_guess(problem, stretch)):
+                cells.append(f"{plan(problem, 'jerk_limited').duration:.6f}")
+        plain, capped = _third_order_bound(problem)
+        print(f"| {name} | {plan(problem, 'jerk_limited').duration:.6f} | "
+              f"{' / '.join(cells)} | {plain:.4f} | {capped:.4f} |", flush=True)
+
+
+def _third_order_bound(problem, points: int = 401) -> tuple[float, float]:
+    """(the phase-plane least time under the rod speed and acceleration limits, the same under
+    the third-order velocity limit too) along the problem's one segment (s): the largest s' at
+    each of ``points`` values of s from which some s'' and s^(3) keep every rod's acceleration
+    and jerk rows (a 2-variable LP, bisected in s') caps x = s'^2 of ``oracles
+    .time_optimal_duration`` on 4,001 points. Both bound any jerk-limited plan from below,
+    the second more tightly where the jerk rows alone slow the path."""
+    from scipy.optimize import linprog
+
+    from planning.optimisation.jerk_limited import rod_path_derivatives
+    from planning.planners.time_optimal import checked_paths
+
+    limits = problem.limits
+    (path, _tip), = checked_paths(problem)
+    s = np.linspace(0.0, 1.0, 4001)
+    _length, c1, c2, c3 = rod_path_derivatives(problem.machine, path, s)
+    a, j = limits.max_acceleration, limits.max_jerk
+    speeds = (limits.max_extend_speed, limits.max_retract_speed)
+    plain, _x, curve = oracles.time_optimal_duration(s, c1, c2, a, *speeds, profile=True)
+
+    def feasible(i, v):          # rows in (s'', s^(3)) at (s_i, s' = v)
+        rows = np.concatenate([np.stack([c1[i], np.zeros(3)], axis=1),
+                               np.stack([3.0 * c2[i] * v, c1[i]], axis=1)])
+        room = np.concatenate([a - c2[i] * v * v, j - c3[i] * v**3])
+        low = np.concatenate([-a - c2[i] * v * v, -j - c3[i] * v**3])
+        return linprog([0.0, 0.0], A_ub=np.vstack([rows, -rows]), b_ub=np.concatenate(
+            [room, -low]), bounds=[(None, None)] * 2, method="highs").status == 0
+
+    where = np.linspace(0, s.size - 1, points).astype(int)
+    caps = []
+    for i in where:
+        low, high = 0.0, float(np.sqrt(min(curve[i], 1e4)))
+        if not feasible(i, high):
+            for _ in range(40):
+                middle = (low + high) / 2.0
+                low, high = (middle, high) if feasible(i, middle) else (low, middle)
+            high = low
+        caps.append(high)
+    capped = oracles.time_optimal_duration(s, c1, c2, a, *speeds,
+                                           velocity_cap=np.interp(s, s[where], caps) ** 2)
+    return plain, capped
+
+
+def _toppra_guess(problem, stretch: float):
+    """A stand-in for ``optimisation.jerk_limited.guess_law`` from rest: TOPP-RA's law along the
+    problem's one segment lasting ``stretch`` times its duration, at the layout's knots."""
+    from planning.planners.time_optimal import checked_paths, kinematic_law
+
+    (path, _tip), = checked_paths(problem)
+    law = kinematic_law(problem, path)
+
+    def guess_law(_duration, _boundary, layout):
+        duration = law.duration * stretch
+        n = layout.intervals
+        s, s1, s2, _ = law.unit(np.linspace(0.0, 1.0, n + 1))
+        states = np.stack([s, s1 / duration, s2 / duration**2], axis=1)
+        states[0], states[-1] = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)
+        jerks = np.diff(states[:, 2]) / (duration / n)
+        return np.concatenate([states.ravel(), jerks, [duration]])
+
+    return guess_law
 
 
 OWN_FRACTIONS = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95,

@@ -100,7 +100,7 @@ def rod_coefficients_by_differences(lengths_of_s, s, step=1e-4):
 
 def time_optimal_duration(s, c1, c2, max_acceleration, max_extend_speed, max_retract_speed,
                           pistons=None, annuli=None, max_pump_flow=None, sd_start=0.0,
-                          sd_end=0.0, profile=False):
+                          sd_end=0.0, profile=False, velocity_cap=None):
     """The shortest time (s) to follow a path s in [0, 1] under rod limits, by phase-plane
     integration in x = (ds/dt)^2 on the grid ``s`` (N,): the velocity limit curve from the speed,
     pump-flow and acceleration limits at each point, a backward pass of the largest x from which
@@ -110,7 +110,7 @@ def time_optimal_duration(s, c1, c2, max_acceleration, max_extend_speed, max_ret
 
     Explicit Euler along s with the limits held at the grid points: its error falls as 1/N (about
     1e-4 at 20,000 points on the test paths). With ``profile``: (duration, x (N,), the velocity
-    limit curve (N,)).
+    limit curve (N,)). ``velocity_cap`` (N,): a further bound on x at the grid points (1/s^2).
     """
     s = np.asarray(s, dtype=float)
     delta = np.diff(s)
@@ -140,6 +140,8 @@ def time_optimal_duration(s, c1, c2, max_acceleration, max_extend_speed, max_ret
                 bound = (gamma[:, k] - alpha[:, j]) / slope
                 ok = moving[:, j] & moving[:, k] & (slope > 0)
                 limit = np.minimum(limit, np.where(ok, bound, np.inf))
+    if velocity_cap is not None:
+        limit = np.minimum(limit, velocity_cap)
     n = s.size
     # backward pass: the largest controllable x at each point
     reach = np.empty(n)
