@@ -217,6 +217,28 @@ def _force_signals(hydraulics, motion: RodMotion, limits: tuple | None = None) -
                           axis=1)
 
 
+MOTION_CANDIDATES = 3
+"""Local maxima of each force signal refined by ``ForcePeaks.of_motion``, at most."""
+KNOT_SIDE = 1e-12
+"""Relative step (of the time, s) inside a smooth interval at which its one-sided value at a
+knot is taken: a force jumps where an acceleration switches, and a time on a knot belongs to
+one side only."""
+
+
+def _knot_sides(motion) -> np.ndarray:
+    """Times (s) just inside both ends and at the middle of every smooth interval of a
+    ``PlanMotion`` (its pieces' ``knots``), empty for a motion without knots."""
+    knots = getattr(motion, "knots", None)
+    if not knots:
+        return np.zeros(0)
+    ends = [start + np.asarray(k, dtype=float) for start, k in zip(motion.starts, knots)]
+    low, high = (np.concatenate([e[:-1] for e in ends]), np.concatenate([e[1:] for e in ends]))
+    step = KNOT_SIDE * np.maximum(np.abs(high), 1.0)
+    wide = high - low > 4.0 * step
+    low, high, step = low[wide], high[wide], step[wide]
+    return np.concatenate([low + step, high - step])
+
+
 @dataclass(frozen=True)
 class ForcePeaks:
     """Per cylinder, (3,) each: the largest |required force| (N), the forces available (relief x
@@ -247,9 +269,12 @@ class ForcePeaks:
     def of_motion(cls, machine, load: Load, motion, times,
                   sampled: RodMotion | None = None) -> "ForcePeaks":
         """The peaks of a continuous joint motion (``motion.at(t)`` -> q, q', q'', ...): on
-        ``times`` (s; ``sampled``: the caller's rod motion there, if it has it), then the
-        highest local maximum there within ``REFINE_BAND`` of each signal's largest refined
-        around it (``refined_maxima``)."""
+        ``times`` (s; ``sampled``: the caller's rod motion there, if it has it) and, for a
+        ``PlanMotion``, on each side of every knot and in the middle of every smooth interval
+        (where an acceleration switches, a force jumps: its peak may be a one-sided value
+        between two samples), then the highest ``MOTION_CANDIDATES`` local maxima of each
+        signal within ``REFINE_BAND`` of its largest refined around them
+        (``refined_maxima``)."""
         hydraulics = circuit(machine)
         limits = _force_limits(hydraulics)
 
@@ -260,7 +285,14 @@ class ForcePeaks:
         times = np.asarray(times, dtype=float)
         values = (signals_at(times) if sampled is None
                   else _force_signals(hydraulics, sampled, limits))
-        return cls._of_signals(hydraulics, refined_maxima(signals_at, times, values)[0])
+        sides = _knot_sides(motion)
+        if sides.size:
+            times = np.concatenate([times, sides])
+            values = np.concatenate([values, signals_at(sides)])
+            order = np.argsort(times, kind="stable")
+            times, values = times[order], values[order]
+        return cls._of_signals(hydraulics, refined_maxima(signals_at, times, values,
+                                                          candidates=MOTION_CANDIDATES)[0])
 
     @staticmethod
     def worst(peaks: list["ForcePeaks"]) -> "ForcePeaks":

@@ -94,3 +94,46 @@ def test_a_valve_that_cannot_move_the_rod_has_a_finite_ratio_over_one(machine):
                   0.0, 1e7 if extending else -1e7)
     assert 1.0 <= peaks.peak_valve_ratio[0] < 1e3
     assert peaks.peak_valve_ratio[0] >= 0.999 * force[k] / zero
+
+
+def _valve_ratios(machine, model, motion, t):
+    """|v| / the open valve's speed at the reference force (the machine's valve law), (N, 3)."""
+    from planning.simulation.hydraulics import HydraulicParameters, open_valve_speed_squared
+
+    params = HydraulicParameters.from_machine(machine)
+    q, qd = motion.at(np.atleast_1d(t))[:2]
+    force = _forces(machine, model, motion, t)
+    lever = np.column_stack([(cylinder_lengths(machine, q + 1e-6 * e)[:, j]
+                              - cylinder_lengths(machine, q - 1e-6 * e)[:, j]) / 2e-6
+                             for j, e in enumerate(np.eye(3))])
+    v = lever * qd
+    open_speed = np.column_stack([np.sqrt(np.maximum(open_valve_speed_squared(
+        cylinder, params, force[:, j], True) * (v[:, j] >= 0) + open_valve_speed_squared(
+        cylinder, params, force[:, j], False) * (v[:, j] < 0), 0.0))
+        for j, cylinder in enumerate(machine_cylinders(machine))])
+    return np.abs(v) / open_speed
+
+
+@pytest.mark.parametrize("dynamics", [False, True])
+def test_a_valve_peak_at_an_acceleration_switch_between_samples_is_found(machine, dynamics):
+    """TOPP-RA switches s'' between its grid points: the rod force, and the valve ratio with it,
+    jumps there, and its peak is the value on one side of the switch, between two samples (the
+    attack found the summary 2.5 % below the motion, dynamics off, and 7.7e-7 with them on).
+    Reference: the valve ratio from the independent forces on 400,001 times, then 2,001 times
+    around each of the 40 highest."""
+    problem = PlanProblem(machine, CartesianPath((ParabolaPath(
+        (0.09189248839438824, -3.1917855205019983), (0.2705776416371326, -2.7406052705022255),
+        -0.13928530964306526, (-3.924736252193589, -2.7716470456818323)),), "digging"),
+        RodLimits.of(machine, max_extend_speed=[0.07531258743597911, None, 0.3695146205862135]),
+        load=Load(0.0), dynamic_limits=dynamics, sample_time=0.005)
+    result = plan(problem, "toppra")
+    model = urdf_model(machine, 0.0)
+    t = np.linspace(0.0, result.motion.duration, 400_001)
+    ratios = _valve_ratios(machine, model, result.motion, t)
+    for column in range(3):
+        best = ratios[:, column].max()
+        for k in np.argsort(-ratios[:, column])[:40]:
+            around = np.linspace(t[max(k - 1, 0)], t[min(k + 1, t.size - 1)], 2_001)
+            best = max(best, _valve_ratios(machine, model, result.motion, around)[:, column].max())
+        assert result.force_peaks.peak_valve_ratio[column] >= best * (1.0 - 1e-9)
+        assert result.force_peaks.peak_valve_ratio[column] <= best * (1.0 + 1e-6)
