@@ -29,12 +29,23 @@ def _short(value: Any) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def _problem(item: dict, body: Any) -> str:
-    """One pydantic error item: the field as written, the message, the value and the limit."""
+def _schema(title: str):
+    """The request schema a validation error's ``title`` names, or None."""
+    from application.schemas.kinematics import KinematicsRequest
+    from application.schemas.plan import PlanRequest
+    from application.schemas.simulate import SimulateRequest
+
+    return {schema.__name__: schema for schema in (PlanRequest, SimulateRequest,
+                                                   KinematicsRequest)}.get(title)
+
+
+def _problem(item: dict, body: Any, model=None) -> str:
+    """One pydantic error item: the field as written, the message, the value and the limit
+    (``model``: the schema validated, for the limits pydantic's errors do not carry)."""
     field = field_of(item, body) or "request"
     text = f"{field}: {str(item.get('msg', 'invalid')).removeprefix('Value error, ')}"
     if item.get("type") != "missing" and "input" in item and item["loc"]:
-        limit = bound_of(item)
+        limit = bound_of(item, model)
         text += f" (value {_short(item['input'])}"
         text += f", limit {_short(limit)})" if limit is not None else ")"
     return text
@@ -47,7 +58,8 @@ def describe(exc: BaseException, body: Any = None) -> str:
     ``body`` is the request as given (to name fields as written).
     """
     if isinstance(exc, pydantic.ValidationError):
-        lines = [_problem(item, body) for item in exc.errors(include_url=False)]
+        model = _schema(exc.title)
+        lines = [_problem(item, body, model) for item in exc.errors(include_url=False)]
         if len(lines) == 1:
             return f"invalid request: {lines[0]}"
         return f"invalid request, {len(lines)} problems:\n" + "\n".join(f"  {line}" for line in lines)

@@ -454,3 +454,11 @@ def test_long_runs_show_progress_on_stderr_only(capsys):
     lines = err.splitlines()
     assert code == 0 and lines[0].startswith("[1/1] planning with quintic and simulating")
     assert re.fullmatch(r"done in \d+\.\d s", lines[1]) and "[1/1]" not in out
+
+
+def test_a_request_file_with_a_field_the_schema_lacks_names_the_fields_it_has(capsys, tmp_path):
+    request = tmp_path / "plan.json"
+    request.write_text('{"scenario": "paper-digging", "limits": {"max_sped": 0.1}}')
+    code, _, err = run(capsys, "plan", "--request", str(request))
+    assert code == 2 and "Traceback" not in err
+    assert "limits.max_sped" in err and "limit [" in err and "'max_extend_speed'" in err
