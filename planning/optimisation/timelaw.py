@@ -81,7 +81,13 @@ class PiecewiseCubic(_Knotted):
         """
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
         i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, self.jerk.shape[0] - 1)
-        tau = (t - self.knots[i])[:, None]
+        return self.evaluate_in(i, t - self.knots[i])
+
+    def evaluate_in(self, i, offset) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``evaluate`` on the intervals ``i`` (M,) at ``offset`` (M,) s from their start knots:
+        the side of a knot a caller chose, whatever the rounding of a time next to it."""
+        i = np.asarray(i, dtype=int)
+        tau = np.asarray(offset, dtype=float)[:, None]
         p, v, a, u = self.position[i], self.velocity[i], self.acceleration[i], self.jerk[i]
         return (p + tau * (v + tau * (a / 2 + tau * u / 6)),
                 v + tau * (a + tau * u / 2),

@@ -66,12 +66,19 @@ class CubicTimeLaw:
     def __init__(self, law) -> None:
         self.law = law
         self.duration = law.duration
-        self.switch_times = tuple(law.knots[1:-1] / law.duration)
+        self.edges = law.knots / law.duration
+        self.switch_times = tuple(self.edges[1:-1])
 
     def unit(self, tau):
-        t = np.asarray(tau, dtype=float) * self.duration
+        # The interval is chosen in tau, against the switch times the peak search brackets
+        # with: a tau one float inside a switch stays on its side (tau x T may round across
+        # the knot, and the jerk jumps there).
+        tau = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0, 1.0)
+        i = np.clip(np.searchsorted(self.edges, tau, side="right") - 1, 0,
+                    self.law.jerk.shape[0] - 1)
+        offset = np.clip((tau - self.edges[i]) * self.duration, 0.0, self.law.steps[i])
         return tuple(column[:, 0] * self.duration**k
-                     for k, column in enumerate(self.law.evaluate(t)))
+                     for k, column in enumerate(self.law.evaluate_in(i, offset)))
 
     def unit_snap(self, tau):
         """d^4 s / dtau^4: 0, d^3 s / dtau^3 is constant between the knots (where the peak search of the

@@ -98,6 +98,37 @@ def test_the_summary_rod_jerk_is_the_exact_peak_of_the_motion(machine, path):
     summary is that peak to 2e-11 relative, neither below nor above it (a grid of 32 points per
     interval refined 201-fold, as before, was 1e-10 below it on digging)."""
     result = plan(PlanProblem(machine, path, RodLimits.of(machine)), "jerk_limited")
+    peak = _exact_jerk_peak(machine, result)
+    assert np.all(np.abs(result.peaks.jerk / peak - 1.0) < 2e-11), result.peaks.jerk / peak - 1
+    assert np.all(result.peaks.jerk <= machine.max_jerks * (1 + 1e-9))
+
+
+def test_a_rod_jerk_peak_on_the_left_of_a_switch_is_in_the_summary(machine):
+    """The attack's F30: the bucket's jerk peaks on the left side of a switch, where it jumps;
+    the summary had the right side's value (1.1 % low): a time one float inside the switch in
+    the law's normalised time rounded across the knot in seconds."""
+    from application.convert import plan_problem
+    from application.schemas.plan import PlanRequest
+    from application.settings import ApplicationSettings
+
+    request = PlanRequest.model_validate({
+        "path": {"kind": "cylinders", "waypoints": [
+            [1.42885771637824, 1.4453267356278308, 1.0889020158978884],
+            [1.6287763595468747, 1.9837132266551336, 1.3842740623583905],
+            [1.5448389489491388, 1.6983357066987061, 1.3009520331067799],
+            [1.0797638383885761, 1.451832191979078, 1.4356268422035516],
+            [1.0618802858963123, 1.8121840641076798, 1.6010110133368782]]},
+        "method": "jerk_limited", "sample_time": 0.02,
+        "limits": {"max_retract_speed": {"stick": 0.2598855731612861,
+                                         "bucket": 0.2849195667183686}}})
+    result = plan(plan_problem(request, machine, ApplicationSettings(plan_budget_s=300.0)),
+                  "jerk_limited")
+    peak = _exact_jerk_peak(machine, result)     # (the differences' error: ~2e-11 here)
+    assert np.all(np.abs(result.peaks.jerk / peak - 1.0) < 1e-10), result.peaks.jerk / peak - 1
+
+
+def _exact_jerk_peak(machine, result) -> np.ndarray:
+    """(3,) the largest |rod jerk| of the returned motion by brute force (see above)."""
     duration = result.duration
     knots = np.asarray(result.diagnostics.switch_times)
     sides = np.concatenate([knots - 1e-12 * duration, knots + 1e-12 * duration])
@@ -110,8 +141,7 @@ def test_the_summary_rod_jerk_is_the_exact_peak_of_the_motion(machine, path):
         near = np.concatenate([np.linspace(low, high, 2001),
                                sides[(sides > low) & (sides < high)]])
         peak[j] = max(peak[j], _rod_jerk_of_motion(machine, result.motion, near)[:, j].max())
-    assert np.all(np.abs(result.peaks.jerk / peak - 1.0) < 2e-11), result.peaks.jerk / peak - 1
-    assert np.all(result.peaks.jerk <= machine.max_jerks * (1 + 1e-9))
+    return peak
 
 
 @pytest.mark.parametrize("joint, travel", [(1, 0.6), (1, 0.15), (0, 0.5), (2, 1.0)])
