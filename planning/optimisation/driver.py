@@ -140,13 +140,17 @@ class _Run:
         if frozen is not None and repairable:
             frozen.reset()
         passes = repairs = 0
+        # the first pass from a point of another problem (cold) only gives the points the
+        # rows are taken at next: solved roughly (``nlp.PASS_OPTIONS``), and always followed
+        # by a pass at the full tolerance
+        rough = frozen is not None and multipliers is None
         while True:
             if frozen is not None:
                 frozen.freeze(*self.f.row_points(x0))
             # past the deadline: BudgetExceeded, given the plan's time and budget by plan()
             outcome = self.solver.solve(x0, self.f.bounds(duration, margin, shrink),
                                         self.f.parameters(weight, scale), self.deadline,
-                                        multipliers)
+                                        multipliers, rough=rough)
             self.iterations += outcome.iterations
             self.solve_time += outcome.wall_time
             self.passes += 1
@@ -160,8 +164,9 @@ class _Run:
             elif (repairable and repairs < REPAIRS
                   and frozen.repair(points[0], *self.f.dense_row_points(outcome.x))):
                 repairs += 1
-            else:
+            elif not rough:
                 break
+            rough = False
             x0, multipliers = outcome.x, outcome.multipliers
         return outcome
 

@@ -31,7 +31,8 @@ from planning.kinematics.jet import Jet
 from planning.optimisation.frozen_rows import (PASSES, REPAIR_PER_INTERVAL, REPAIRS,
                                                ROWS_PER_POINT, FrozenRows,
                                                symbolic_rows)
-from planning.optimisation.nlp import CALLBACK_STEP, IPOPT_OPTIONS, WARM_START_OPTIONS
+from planning.optimisation.nlp import (CALLBACK_STEP, IPOPT_OPTIONS, PASS_OPTIONS,
+                                       WARM_START_OPTIONS)
 from planning.optimisation.solver import SOLVERS, BuiltSolver, DeadlineCallback, Bounds
 from planning.optimisation.timelaw import PiecewiseCubic
 from planning.planners.problem import MAX_DURATION, MIN_DURATION
@@ -304,6 +305,9 @@ class JerkSolver(BuiltSolver):
         self._warm_function = ca.nlpsol(
             "jerk_limited_warm", "ipopt", nlp,
             {**options, "ipopt": {**IPOPT_OPTIONS, **WARM_START_OPTIONS}})
+        self._pass_function = ca.nlpsol(
+            "jerk_limited_pass", "ipopt", nlp,
+            {**options, "ipopt": {**IPOPT_OPTIONS, **COLD_OPTIONS, **PASS_OPTIONS}})
         self.build_time = time.perf_counter() - start
         self.size = x.shape[0] + g.shape[0]      # what the solver cache bounds (solver.py)
 
@@ -451,6 +455,9 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
               else initial)
         multipliers = None
         repairs = 0
+        # the first pass, from a point of another problem, only gives the points the rows are
+        # taken at next: solved roughly, and always followed by a pass at the full tolerance
+        rough = load is not None
         for passes in range(1, PASSES + REPAIRS + 2):
             extra = np.zeros(0)
             if load is not None:
@@ -461,7 +468,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
             outcome = solver.solve(x0, _bounds(layout, limits, boundary, duration, margin,
                                                solver.kinds, frozen if load else None,
                                                tightening),
-                                   p, deadline, multipliers)
+                                   p, deadline, multipliers, rough=rough)
             iterations += outcome.iterations
             wall += outcome.wall_time
             if load is None or not outcome.success:
@@ -473,8 +480,9 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
             elif repairs < REPAIRS and frozen.repair(points[0], *_dense(
                     _law(outcome.x, layout, boundary))):
                 repairs += 1
-            else:
+            elif not rough:
                 break
+            rough = False
             x0, multipliers = outcome.x, outcome.multipliers     # the next pass: warm
     return Solution(_law(outcome.x, layout, boundary), outcome.status, iterations, wall,
                     build_time, passes, outcome.x)

@@ -155,7 +155,8 @@ def solve_path_min_jerk(machine: Machine, q_of_s: Callable, limits: RodLimits | 
                         duration: float | None = None, *, parameters=None,
                         time_weight: float = DEFAULT_TIME_WEIGHT,
                         intervals: int = DEFAULT_PATH_INTERVALS,
-                        budget_s: float = DEFAULT_BUDGET_S, load=None) -> MinJerkResult:
+                        budget_s: float = DEFAULT_BUDGET_S, load=None,
+                        derivatives=None) -> MinJerkResult:
     """Minimum joint jerk along the path ``q_of_s``, rest to rest, s from 0 to 1.
 
     ``q_of_s(s)`` takes a CasADi SX scalar and returns the 3 joint angles (rad) as a CasADi
@@ -168,6 +169,9 @@ def solve_path_min_jerk(machine: Machine, q_of_s: Callable, limits: RodLimits | 
     Other arguments and errors as ``solve_joint_min_jerk``; ``Unreachable`` if the path leaves a
     joint range. ``load``: s (M,) -> the rows of a planned load's dynamic limits along the path
     (``planning.constraints``), held at the knots and interval middles (``frozen_rows``).
+    ``derivatives``: s (M,) -> (q, dq/ds, d2q/ds2, d3q/ds3) (M, 3) each of the same path
+    evaluated numerically (numpy), for the motion returned and its checks; by default the
+    CasADi expression's, evaluated point by point.
     """
     if not callable(q_of_s):
         raise InvalidProblem("q_of_s must be callable", field="path")
@@ -179,6 +183,6 @@ def solve_path_min_jerk(machine: Machine, q_of_s: Callable, limits: RodLimits | 
     time_weight = _positive(time_weight, "time_weight")
     budget_s = _positive(budget_s, "budget_s")
     n = _count(intervals, "intervals", MIN_INTERVALS)
-    formulation = PathFormulation(machine, q_of_s, parameters, limits, n, load)
+    formulation = PathFormulation(machine, q_of_s, parameters, limits, n, load, derivatives)
     formulation.check_path()
     return driver.solve(formulation, machine, duration, time_weight, budget_s)

@@ -38,6 +38,17 @@ WARM_START_OPTIONS = {
     "mu_init": 1e-6,
 }
 
+PASS_OPTIONS = {
+    # A solve whose solution only gives the points at which the next solve takes its frozen
+    # rows (``frozen_rows``: the first pass of a planned load's dynamic limits, from the guess;
+    # the rows are taken again at its solution and solved at the full tolerance from there):
+    # its last digits are thrown away. The presets as /plan plans them: min_jerk 20 + 12 -> 12
+    # + 12 iterations (digging), 23 + 13 -> 14 + 13 (levelling); jerk_limited 17 + 10 -> 11 +
+    # 12, 23 + 13 -> 16 + 12; the same plans to 2e-5 of their jerk, 1e-6 of their duration.
+    # (1e-4 and 1e-2 stop at the same iterations: Ipopt's absolute criteria then stop it.)
+    "tol": 1e-3,
+}
+
 CALLBACK_STEP = 1
 """Iterations between deadline checks (a check costs about 60 us)."""
 

@@ -91,7 +91,7 @@ class PathFormulation:
     intervals."""
 
     def __init__(self, machine: Machine, q_of_s, parameters: np.ndarray, limits: RodLimits,
-                 intervals: int, load=None) -> None:
+                 intervals: int, load=None, derivatives=None) -> None:
         self.machine = machine
         self.limits = limits
         self.flow = pump_limited(machine, limits)
@@ -102,7 +102,11 @@ class PathFormulation:
         self._m0 = self._u0 + intervals
         self.size = self._m0 + MIDDLE * intervals + 1
         functions = self._stacks()
-        self.path = PathEvaluator(functions.path_stack, self.path_parameters)
+        self.path = (derivatives if derivatives is not None
+                     else PathEvaluator(functions.path_stack, self.path_parameters))
+        """s (M,) -> (q, q_s, q_ss, q_sss) (M, 3) each: the path's derivatives, numerically,
+        for the motion, its checks and the guess (``derivatives`` when given: the same path
+        evaluated by numpy, several times faster on many points than the CasADi stack)."""
         self._path_values = PathEvaluator(functions.path_values, self.path_parameters)
         self._rod_motion = PathEvaluator(functions.rod_motion, self.path_parameters)
         self._travel_cache: np.ndarray | None = None

@@ -24,7 +24,8 @@ import casadi as ca
 import numpy as np
 
 from planning.errors import BudgetExceeded
-from planning.optimisation.nlp import NlpSpec, ipopt_solvers
+from planning.optimisation.nlp import (PASS_OPTIONS, WARM_START_OPTIONS, NlpSpec,
+                                       ipopt_solvers)
 from planning.optimisation.stacks import BUILD_LOCK
 
 SUCCESS = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
@@ -112,7 +113,8 @@ class BuiltSolver:
     def __init__(self, name: str, spec: NlpSpec) -> None:
         start = time.perf_counter()
         self._callback = DeadlineCallback(spec.x.shape[0], spec.rows, spec.p.shape[0])
-        self._function, self._warm_function = ipopt_solvers(name, spec, self._callback)
+        self._function, self._warm_function, self._pass_function = ipopt_solvers(
+            name, spec, self._callback, ({}, WARM_START_OPTIONS, PASS_OPTIONS))
         self.build_time = time.perf_counter() - start
         self.size = spec.x.shape[0] + spec.rows
         """Size units (decision variables + constraint rows): what the cache bounds."""
@@ -120,9 +122,12 @@ class BuiltSolver:
     _warm_function = None
     """The Ipopt function that starts from a primal-dual point (``WARM_START_OPTIONS``); None:
     every solve is cold."""
+    _pass_function = None
+    """The Ipopt function of a solve whose solution only gives the point at which a next solve's
+    rows are taken (``PASS_OPTIONS``: a looser tolerance); None: such solves are cold."""
 
     def solve(self, x0, bounds: Bounds, p, deadline: float,
-              multipliers: Multipliers | None = None) -> SolveOutcome:
+              multipliers: Multipliers | None = None, rough: bool = False) -> SolveOutcome:
         """Run Ipopt from ``x0`` (and ``multipliers``, from a solution of the same or a nearby
         problem: a warm start); ``BudgetExceeded`` if ``deadline`` passes first."""
         if time.perf_counter() >= deadline:
@@ -132,6 +137,8 @@ class BuiltSolver:
         start = time.perf_counter()
         warm = multipliers is not None and self._warm_function is not None
         function = self._warm_function if warm else self._function
+        if rough and not warm and self._pass_function is not None:
+            function = self._pass_function
         extra = {"lam_x0": multipliers.lam_x, "lam_g0": multipliers.lam_g} if warm else {}
         result = function(x0=x0, p=p, lbx=bounds.lbx, ubx=bounds.ubx, lbg=bounds.lbg,
                           ubg=bounds.ubg, **extra)

@@ -137,14 +137,18 @@ def _solve(problem: PlanProblem, duration: float | None, deadline: float,
                     "jerk_limited plan them from a moving state)")
     families = [_path_parameters(problem, tip_path) for tip_path in problem.path.segments]
     loads = [_load_rows(problem, tip_path) for tip_path in problem.path.segments]
+    # the same paths by numpy (the inverse kinematics' jets), for the motions and their checks
+    paths = [checked_tip_following_path(problem.machine, tip_path).derivatives
+             for tip_path in problem.path.segments]
 
     def solve_all(durations):
         return [solve_path_min_jerk(problem.machine, _path_family(problem.machine, kind),
                                     problem.limits, segment_duration, parameters=parameters,
                                     time_weight=weight, intervals=DEFAULT_PATH_INTERVALS,
-                                    budget_s=_left(problem, deadline), load=load)
-                for (kind, parameters), segment_duration, load
-                in zip(families, durations, loads)]
+                                    budget_s=_left(problem, deadline), load=load,
+                                    derivatives=path)
+                for (kind, parameters), segment_duration, load, path
+                in zip(families, durations, loads, paths)]
 
     if duration is None or len(families) == 1:
         return solve_all([duration] * len(families))
