@@ -339,7 +339,9 @@ def solve(formulation: Formulation, machine, duration: float | None, time_weight
     within ``budget_s`` (s) counted from now: a solver build for a new structure included."""
     started = time.perf_counter()
     deadline = started + budget_s
-    pool = SOLVERS.pool(formulation.key, lambda: BuiltSolver("min_jerk", formulation.spec()))
+    passes = getattr(formulation, "frozen", None) is not None
+    pool = SOLVERS.pool(formulation.key,
+                        lambda: BuiltSolver("min_jerk", formulation.spec(), passes))
     with pool.checkout() as (solver, build_time):
         run = _Run(formulation, solver, machine, budget_s, deadline)
         try:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -109,10 +110,11 @@ class RodSeries:
     def degree(self) -> int:
         return self.c1.shape[1] - 1
 
-    @property
+    @cached_property
     def parameters(self) -> np.ndarray:
         """The solver parameters: the series of c1, c2, c3, then of their first and second
-        derivatives in s (each padded to the same width), cylinder by cylinder."""
+        derivatives in s (each padded to the same width), cylinder by cylinder (computed once:
+        every pass of a solve takes them)."""
         width = self.c1.shape[1]
 
         def derivative(c, order):
@@ -305,9 +307,10 @@ class JerkSolver(BuiltSolver):
         self._warm_function = ca.nlpsol(
             "jerk_limited_warm", "ipopt", nlp,
             {**options, "ipopt": {**IPOPT_OPTIONS, **WARM_START_OPTIONS}})
-        self._pass_function = ca.nlpsol(
-            "jerk_limited_pass", "ipopt", nlp,
-            {**options, "ipopt": {**IPOPT_OPTIONS, **COLD_OPTIONS, **PASS_OPTIONS}})
+        if layout.load_rows:    # its frozen rows' first pass (``solve``)
+            self._pass_function = ca.nlpsol(
+                "jerk_limited_pass", "ipopt", nlp,
+                {**options, "ipopt": {**IPOPT_OPTIONS, **COLD_OPTIONS, **PASS_OPTIONS}})
         self.build_time = time.perf_counter() - start
         self.size = x.shape[0] + g.shape[0]      # what the solver cache bounds (solver.py)
 

@@ -25,6 +25,10 @@ IPOPT_OPTIONS = {
     # Ipopt's default acceptable point may violate constraints by 1e-2: far too loose for
     # waypoints and the dynamics; the dense re-check would catch it, but better not to return it.
     "acceptable_constr_viol_tol": 1e-7,
+    # (Measured and not kept: Ipopt's fast_step_computation and MUMPS without its scaling each
+    # took 5-10 % off Ipopt's time on the presets in the same iterations, but with the first a
+    # three-waypoint plan under a pump-flow limit no longer converged, and with the second a
+    # 1e-6 rad move stopped at 1.6 ms, not the 8.4 ms its jerk asks for.)
 }
 
 WARM_START_OPTIONS = {
@@ -36,6 +40,12 @@ WARM_START_OPTIONS = {
     "warm_start_bound_push": 1e-9,
     "warm_start_mult_bound_push": 1e-9,
     "mu_init": 1e-6,
+    # From a solution of a nearby problem, the optimality tolerance (of the NLP scaled so that
+    # its objective is near 1) 1e-6 instead of Ipopt's 1e-8: the presets' last pass 12-13 -> 9
+    # iterations, their jerk within 1e-5 of the 1e-8 solution, far inside the 0.5 % accuracy
+    # (``test_min_jerk_accuracy.py``). Not from a guess: a 1e-6 rad move's free-time solve then
+    # stopped on its flat objective at 1.6 ms, not the 8.4 ms its jerk asks for.
+    "tol": 1e-6,
 }
 
 PASS_OPTIONS = {

@@ -38,7 +38,9 @@ CACHE_UNITS = 30_000
 cache keeps built; least recently used structures are dropped past it. A unit costs about 18 kB
 of resident memory once built with its warm-start variant (14 kB without it: the resident
 growth of building the joint problems of 3, 4 and 5 waypoints, 145 against 111 MB), so the
-cache holds about 0.55 GB at most, as it did with 40,000 units before the warm variant. (Dropped
+cache holds about 0.55 GB at most, as it did with 40,000 units before the warm variant. A
+structure with a planned load's frozen rows also builds the first-pass variant: about 21 kB a
+unit (the same joint problems with all three variants, 181 MB). (Dropped
 solvers' memory is not always returned to the OS: the service also replaces a worker process
 whose memory passes a limit, see its settings.)"""
 
@@ -110,11 +112,15 @@ class SolveOutcome:
 class BuiltSolver:
     """An Ipopt function for one structure with its deadline callback. One thread at a time."""
 
-    def __init__(self, name: str, spec: NlpSpec) -> None:
+    def __init__(self, name: str, spec: NlpSpec, passes: bool = False) -> None:
+        """``passes``: the problem has frozen rows, solved in passes (``frozen_rows``): also
+        build the variant for a first pass (``PASS_OPTIONS``)."""
         start = time.perf_counter()
         self._callback = DeadlineCallback(spec.x.shape[0], spec.rows, spec.p.shape[0])
-        self._function, self._warm_function, self._pass_function = ipopt_solvers(
-            name, spec, self._callback, ({}, WARM_START_OPTIONS, PASS_OPTIONS))
+        variants = ({}, WARM_START_OPTIONS) + ((PASS_OPTIONS,) if passes else ())
+        self._function, self._warm_function, *rest = ipopt_solvers(name, spec, self._callback,
+                                                                    variants)
+        self._pass_function = rest[0] if rest else None
         self.build_time = time.perf_counter() - start
         self.size = spec.x.shape[0] + spec.rows
         """Size units (decision variables + constraint rows): what the cache bounds."""
@@ -123,8 +129,9 @@ class BuiltSolver:
     """The Ipopt function that starts from a primal-dual point (``WARM_START_OPTIONS``); None:
     every solve is cold."""
     _pass_function = None
-    """The Ipopt function of a solve whose solution only gives the point at which a next solve's
-    rows are taken (``PASS_OPTIONS``: a looser tolerance); None: such solves are cold."""
+    """The Ipopt function of a solve whose solution only gives the points at which the next
+    solve's rows are taken (``PASS_OPTIONS``: a looser tolerance); None: such solves run at the
+    full tolerance."""
 
     def solve(self, x0, bounds: Bounds, p, deadline: float,
               multipliers: Multipliers | None = None, rough: bool = False) -> SolveOutcome:
