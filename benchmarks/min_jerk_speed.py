@@ -1,6 +1,6 @@
 """Minimum-jerk solve times: the first (cold) call with its one-time solver build, then warm calls.
 
-    python -m benchmarks.min_jerk_speed [--calls 20] [--cpu]
+    python -m benchmarks.min_jerk_speed [--calls 20] [--cpu] [--presets] [--budget 10]
 
 Prints a table: case, duration mode, planned T, Ipopt iterations, the cold call and its build
 time, and the median / p90 / fastest of ``--calls`` warm calls (the same problem again, the built
@@ -8,11 +8,14 @@ solver reused), for joint waypoints, a joint-space path and the presets' Cartesi
 the planner, as `/plan` runs them). Everything in one process; the first row also pays for the
 linkage's derivative stack, built once per machine. ``--cpu``: the process's CPU time
 (``time.process_time``) instead of wall time, steadier on a machine loaded by other jobs.
+``--presets``: the presets' rows only. ``--budget``: the plans' time budget (s), the one-time
+builds included (a loaded machine can take longer than the default 10 s to build a solver).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 
@@ -35,24 +38,29 @@ def curved_path(s):
                         for j in range(3)])
 
 
-def cases(machine):
+def cases(machine, budget: float = 10.0):
     quintic = {name: plan(PlanProblem(machine=machine, path=JointPath(w),
                                       limits=RodLimits.of(machine)), "quintic").duration
                for name, w in (("two", TWO), ("three", THREE))}
     return [
-        ("joint, 2 waypoints", "free", lambda: solve_joint_min_jerk(machine, TWO)),
+        ("joint, 2 waypoints", "free",
+         lambda: solve_joint_min_jerk(machine, TWO, budget_s=budget)),
         ("joint, 2 waypoints", f"{quintic['two']:.3f} s",
-         lambda: solve_joint_min_jerk(machine, TWO, duration=quintic["two"])),
-        ("joint, 3 waypoints", "free", lambda: solve_joint_min_jerk(machine, THREE)),
+         lambda: solve_joint_min_jerk(machine, TWO, duration=quintic["two"],
+                                      budget_s=budget)),
+        ("joint, 3 waypoints", "free",
+         lambda: solve_joint_min_jerk(machine, THREE, budget_s=budget)),
         ("joint, 3 waypoints", f"{quintic['three']:.3f} s",
-         lambda: solve_joint_min_jerk(machine, THREE, duration=quintic["three"])),
-        ("path, curved", "free", lambda: solve_path_min_jerk(machine, curved_path)),
+         lambda: solve_joint_min_jerk(machine, THREE, duration=quintic["three"],
+                                      budget_s=budget)),
+        ("path, curved", "free", lambda: solve_path_min_jerk(machine, curved_path,
+                                                             budget_s=budget)),
         ("path, curved", "2.000 s", lambda: solve_path_min_jerk(machine, curved_path,
-                                                                duration=2.0)),
+                                                                duration=2.0, budget_s=budget)),
     ]
 
 
-def preset_cases(machine):
+def preset_cases(machine, budget: float = 10.0):
     """The presets' Cartesian paths through the planner (the time law s(t) along the exact
     inverse kinematics of the path), as `/plan` runs them without HTTP."""
     from application.convert import plan_problem
@@ -64,8 +72,9 @@ def preset_cases(machine):
     rows = []
     for name in scenarios():
         request = scenario_request(name)
-        problem = plan_problem(PlanRequest.model_validate({**request, "method": "min_jerk"}),
-                               machine, settings)
+        problem = dataclasses.replace(plan_problem(
+            PlanRequest.model_validate({**request, "method": "min_jerk"}), machine, settings),
+            budget_s=budget)
         rows.append((f"{name} (path)", "free", lambda problem=problem: _PlanRow(
             plan(problem, "min_jerk"))))
     return rows
@@ -85,12 +94,15 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--calls", type=int, default=20)
     parser.add_argument("--cpu", action="store_true", help="CPU time, not wall time")
+    parser.add_argument("--presets", action="store_true", help="the presets' rows only")
+    parser.add_argument("--budget", type=float, default=10.0, help="plan budget (s)")
     args = parser.parse_args()
     clock = time.process_time if args.cpu else time.perf_counter
     machine = MachineCatalog().get("boreks2201")
     print(f"{'case':24s} {'duration':>9s} {'T (s)':>7s} {'iter':>5s} {'cold (ms)':>10s} "
           f"{'build (ms)':>11s} {'warm p50 (ms)':>14s} {'p90 (ms)':>9s} {'min (ms)':>9s}")
-    for name, mode, call in cases(machine) + preset_cases(machine):
+    rows = [] if args.presets else cases(machine, args.budget)
+    for name, mode, call in rows + preset_cases(machine, args.budget):
         start = clock()
         first = call()
         cold = clock() - start
