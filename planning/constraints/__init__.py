@@ -16,7 +16,8 @@ from scipy.interpolate import CubicSpline
 
 from planning.constraints.base import (PathPoints, RodMotion, Rows, Stretch, shortest_stretch,
                                        stretch_needs)
-from planning.constraints.cylinder_force import FORCE_MARGIN, CylinderForce
+from planning.constraints.compiled_rows import dynamic_needs as compiled_needs
+from planning.constraints.cylinder_force import FORCE_MARGIN, CylinderForce, bound_terms
 from planning.constraints.outlet_pressure import PRESSURE_MARGIN, OutletPressure
 from planning.constraints.pump_flow import PumpFlow
 from planning.constraints.rod_acceleration import RodAcceleration
@@ -30,7 +31,7 @@ from planning.paths.prepared import JET_POINTS, derived, grid_jets
 __all__ = ["CylinderForce", "FORCE_MARGIN", "OutletPressure", "PRESSURE_MARGIN", "PathPoints",
            "PumpFlow", "RodAcceleration", "RodMotion", "RodSpeed", "Rows", "Stretch",
            "VALVE_MARGIN", "ValveCapacity",
-           "dynamic_limits", "kinematic_limits", "motion_points", "path_forces", "rod_motion",
+           "dynamic_limits", "dynamic_needs", "kinematic_limits", "motion_points", "path_forces", "rod_motion",
            "refined_maxima", "shortest_stretch", "stretch_needs", "worst"]
 
 
@@ -55,6 +56,22 @@ def dynamic_limits(machine, limits) -> tuple:
 def rows_at(constraints, points: PathPoints) -> Rows:
     """The rows of ``constraints`` at ``points``, side by side."""
     return Rows.join([c.rows(points) for c in constraints])
+
+
+def dynamic_needs(constraints, points: PathPoints, u, x) -> tuple[np.ndarray, bool]:
+    """For the dynamic limits of ``dynamic_limits`` (cylinder force, outlet pressure, valve
+    capacity): the largest ``stretch_needs`` of their rows at each of the M ``points`` at
+    (u, x) (M,), and whether every row's bound is >= 0 (gravity and soil alone leave them
+    satisfiable), compiled without building the rows (``compiled_rows.dynamic_needs``)."""
+    force, outlet, valve = constraints
+    f = points.forces
+    u, x = (np.require(np.broadcast_to(np.asarray(v, dtype=float), points.c1.shape[:1]),
+                       requirements="W") for v in (u, x))
+    need, lowest = compiled_needs(points.c1, f.inertia, f.quadratic, f.static, f.soil, u, x,
+                                  bound_terms(force.circuit, force.limits), force.force_limits,
+                                  *outlet.kernel_arguments(points), valve.valve,
+                                  valve.margin**2)
+    return need, not np.any(lowest < 0)
 
 
 FORCE_POINTS = JET_POINTS

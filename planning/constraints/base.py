@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planning.constraints.compiled_rows import stretch_needs as compiled_needs
 from planning.dynamics.rod_forces import PathForces
 
 
@@ -96,11 +97,10 @@ class Stretch:
 def stretch_needs(rows: Rows, u, x) -> np.ndarray:
     """(M, R): the least T^2 each row asks of a rest-to-rest law whose (u, x) at 1 s are ``u``,
     ``x`` (M,) at the rows' points, (a u + b x) / bound where a u + b x > 0 (else 0; infinite
-    where the bound is not positive)."""
-    value = rows.a * np.asarray(u)[:, None] + rows.b * np.asarray(x)[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        need = np.where(value > 0, value / np.maximum(rows.bound, 0.0), 0.0)
-    return np.nan_to_num(need, nan=np.inf)
+    where the bound is not positive). Compiled (``compiled_rows.stretch_needs``)."""
+    u, x = (np.require(np.broadcast_to(np.asarray(v, dtype=float), rows.a.shape[:1]),
+                       requirements="W") for v in (u, x))
+    return compiled_needs(rows.a, rows.b, rows.bound, u, x)
 
 
 def shortest_stretch(rows: Rows, u, x) -> Stretch:
@@ -115,10 +115,3 @@ def shortest_stretch(rows: Rows, u, x) -> Stretch:
     index = int(np.argmax(need))
     point, row = np.unravel_index(index, need.shape)
     return Stretch(float(np.sqrt(need.flat[index])), int(point), int(row), impossible)
-
-
-def shortest_at_points(rows: Rows, u, x) -> np.ndarray:
-    """(M,) the shortest duration (s) each point alone allows the law of ``shortest_stretch``
-    (its ``factor`` is their largest)."""
-    return np.sqrt(np.max(stretch_needs(rows, u, x), axis=1, initial=0.0))
-

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.constraints.base import PathPoints, RodMotion, Rows
+from planning.constraints.compiled_rows import force_bound_terms, force_rows
 from planning.machine.model import JOINTS
 
 FORCE_MARGIN = 0.9
@@ -51,19 +52,20 @@ def force_bounds(points: PathPoints, circuit, limits) -> tuple[ForceBound, Force
 
 
 def _force_bounds(points: PathPoints, circuit, limits) -> tuple[ForceBound, ForceBound]:
+    """The bounds of the module docstring, compiled (``compiled_rows.force_bound_terms``)."""
     f = points.forces
-    c1 = points.c1
-    extending, retracting = c1 > 0, c1 < 0
-    friction = []
-    for moving, speed in ((extending, TANGENT_FRACTION * limits.max_extend_speed),
-                          (retracting, TANGENT_FRACTION * limits.max_retract_speed)):
-        friction.append((np.where(moving, circuit.viscous * c1**2 / (2 * speed), 0.0),
-                         np.where(moving, circuit.coulomb + circuit.viscous * speed / 2, 0.0)))
-    (up_b, up_c), (down_b, down_c) = friction
-    upper = ForceBound(f.inertia, f.quadratic + up_b, f.static + np.maximum(f.soil, 0.0) + up_c)
-    lower = ForceBound(f.inertia, f.quadratic - down_b,
-                       f.static + np.minimum(f.soil, 0.0) - down_c)
-    return upper, lower
+    up_b, up_c, down_b, down_c = force_bound_terms(points.c1, f.quadratic, f.static, f.soil,
+                                                   bound_terms(circuit, limits))
+    return ForceBound(f.inertia, up_b, up_c), ForceBound(f.inertia, down_b, down_c)
+
+
+def bound_terms(circuit, limits) -> np.ndarray:
+    """(4, 3): the seal friction's viscous (N s/m) and Coulomb (N) terms, and the rod speeds
+    where its linear bound touches it extending and retracting (m/s): ``compiled_rows``'
+    ``bound_terms``."""
+    return np.array([circuit.viscous, circuit.coulomb,
+                     TANGENT_FRACTION * limits.max_extend_speed,
+                     TANGENT_FRACTION * limits.max_retract_speed], dtype=float)
 
 
 class CylinderForce:
@@ -73,16 +75,16 @@ class CylinderForce:
         self.circuit, self.limits = circuit, limits
         self.extend = margin * circuit.extend_force
         self.retract = margin * circuit.retract_force
+        self.force_limits = np.array([self.extend, self.retract])   # (2, 3), N
 
     def rows(self, points: PathPoints) -> Rows:
         upper, lower = force_bounds(points, self.circuit, self.limits)
-        limit = np.concatenate([np.broadcast_to(self.extend, upper.c.shape),
-                                np.broadcast_to(self.retract, lower.c.shape)], axis=1)
-        return Rows(np.concatenate([upper.a, -lower.a], axis=1),
-                    np.concatenate([upper.b, -lower.b], axis=1),
-                    np.concatenate([self.extend - upper.c, self.retract + lower.c], axis=1),
+        a, b, bound = force_rows(points.c1, upper.a, upper.b, upper.c, lower.b, lower.c,
+                                 self.force_limits)
+        return Rows(a, b, bound,
                     tuple(f"{name} cylinder force {way}" for way in ("extending", "retracting")
-                          for name in JOINTS), limit)
+                          for name in JOINTS),
+                    np.tile(self.force_limits.ravel(), (points.c1.shape[0], 1)))
 
     def ratios(self, motion: RodMotion) -> np.ndarray:
         force = motion.force

@@ -28,6 +28,7 @@ from functools import lru_cache
 import numpy as np
 
 from planning.constraints.base import PathPoints, RodMotion, Rows
+from planning.constraints.compiled_rows import outlet_rows
 from planning.constraints.cylinder_force import force_bounds
 from planning.machine.model import JOINTS
 
@@ -58,6 +59,7 @@ class OutletPressure:
                                          tuple(float(v) for v in vmax))
             self.zero[extending], self.fast[extending] = np.array(zero), np.array(fast)
         self.table = {extending: self._table(extending) for extending in (True, False)}
+        self.arguments = self._kernel_arguments()
 
     def _table(self, extending: bool):
         """(loads, w) (K, 3) each, from the load where w is the rod speed limit to where it is
@@ -70,77 +72,50 @@ class OutletPressure:
                                            -loads if extending else loads, self.pressure)
         return loads, np.minimum.accumulate(speeds, axis=0)   # falling, round-off aside
 
-    def _reach_load(self, extending: np.ndarray, c1: np.ndarray,
-                    tangent_at_speed_limit: bool = False) -> np.ndarray:
-        """(M, 3) the load (N) at which w is the fastest the rod can move at each point,
-        ``|c1| s'_max`` (m/s), for each rod in its direction (interpolated in the table)."""
-        lowest = self._critical(extending, self.fast)
-        if tangent_at_speed_limit or None in self.table.values():
-            return lowest
-        vmax = np.where(extending, self.limits.max_extend_speed, self.limits.max_retract_speed)
-        magnitude = np.abs(c1)
-        with np.errstate(divide="ignore"):
-            path_speed = np.min(np.where(magnitude > 0, vmax / magnitude, np.inf), axis=1,
-                                keepdims=True)
-        # a point where no rod moves (path_speed inf) has no rod to reach anything
-        reach = np.minimum(magnitude * np.where(np.isfinite(path_speed), path_speed, 0.0), vmax)
-        out = lowest.copy()
-        for way in (True, False):
-            loads, speeds = self.table[way]
-            for j in range(3):
-                rows = extending[:, j] == way
-                out[rows, j] = np.interp(-reach[rows, j], -speeds[:, j], loads[:, j])
-        return out
+    def _kernel_arguments(self):
+        """``compiled_rows``' ``outlet`` (8, 3), ``outlet_scalars`` (7,) (the tangent at the
+        reachable speed's load when both tables exist) and ``outlet_tables`` (2, 2, 3, K)."""
+        vmax = ((self.limits.max_extend_speed, self.limits.max_retract_speed)
+                if self.limits is not None else (np.full(3, np.inf),) * 2)
+        c, params = self.circuit, self.circuit.params
+        outlet = np.array([self.zero[True], self.zero[False], self.fast[True],
+                           self.fast[False], *vmax, c.piston_area, c.annulus_area], dtype=float)
+        reachable = None not in self.table.values()
+        scalars = np.array([self.pressure, params.relief_pressure_pa, params.tank_pressure_pa,
+                            params.valve_leakage_m3pspa, params.cylinder_leakage_m3pspa,
+                            SLOPE_STEP, float(reachable)])
+        tables = np.zeros((2, 2, 3, 1))
+        if reachable:
+            tables = np.array([[-self.table[way][1].T for way in (True, False)],
+                               [self.table[way][0].T for way in (True, False)]])
+        return outlet, scalars, np.ascontiguousarray(tables)
 
-    def _critical(self, extending: np.ndarray, loads: dict) -> np.ndarray:
-        """``loads[direction]`` (3,) picked per rod by ``extending`` (bool, (M, 3))."""
-        return np.where(extending, loads[True], loads[False])
-
-    def _tangent(self, extending: np.ndarray, load_at_rest: np.ndarray, lowest: np.ndarray):
-        """(g0, m, L0, valid) of the tangent to w^2 at the points' loads, at least ``lowest``,
-        (M, 3) each, for each rod in its direction (``extending``, bool (M, 3)); not valid
-        where w is infinite there (w then drops straight to 0: the force row holds it)."""
-        l0 = np.clip(load_at_rest, lowest, self._critical(extending, self.zero))
-        loads = np.stack([l0, l0 + SLOPE_STEP, l0 - SLOPE_STEP])
-        force = np.where(extending, -loads, loads)
-        g0, up, down = self.circuit.outlet_speed(extending, force, self.pressure) ** 2
-        valid = np.isfinite(g0)
-        central = np.isfinite(down)
-        with np.errstate(invalid="ignore"):
-            slope = np.where(central, (up - down) / (2 * SLOPE_STEP), (up - g0) / SLOPE_STEP)
-        slope = np.where(valid, np.minimum(slope, 0.0), 0.0)
-        return np.where(valid, g0, 0.0), slope, l0, valid
+    def kernel_arguments(self, points: PathPoints):
+        """(outlet, outlet_scalars, outlet_tables) of ``compiled_rows`` for ``points``: the
+        tangent at the rod speed limit's load with ``points.tangent_at_speed_limit``."""
+        outlet, scalars, tables = self.arguments
+        if points.tangent_at_speed_limit and scalars[-1]:
+            scalars = np.append(scalars[:-1], 0.0)
+        return outlet, scalars, tables
 
     def rows(self, points: PathPoints) -> Rows:
+        """The rows of the module docstring, compiled (``compiled_rows.outlet_rows``): the
+        tangent's load L0 is the load against the motion at rest from the tightening side
+        (retracting L = F <= upper, extending L = -F <= -lower), at least the load where w is
+        the fastest the rod can move at that point, ``|c1| s'_max`` (m/s, s'_max the path speed
+        the rod speed limits allow there; the rod speed limit's with
+        ``tangent_at_speed_limit``), by linear interpolation in the table, and at most L_zero;
+        the slope of w^2 there a central difference of ``SLOPE_STEP`` (one-sided where w is
+        infinite below), never rising."""
         upper, lower = force_bounds(points, self.circuit, self.limits)
-        retracting, extending = points.c1 < 0, points.c1 > 0
-        # the load against the motion at rest, from the tightening side: retracting L = F <=
-        # upper, extending L = -F <= -lower; one tangent per rod, in its direction
-        g, m, l0, valid = self._tangent(extending, np.where(extending, -lower.c, upper.c),
-                                        self._reach_load(extending, points.c1,
-                                                         points.tangent_at_speed_limit))
-        c1sq = points.c1**2
-        retracting_row, extending_row = retracting & valid, extending & valid
-        speed_a = np.where(retracting_row, -m * upper.a,
-                           np.where(extending_row, m * lower.a, 0.0))
-        speed_b = np.where(retracting_row, c1sq - m * upper.b,
-                           np.where(extending_row, c1sq + m * lower.b, 0.0))
-        speed_bound = np.where(retracting_row, g + m * (upper.c - l0),
-                               np.where(extending_row, g - m * (lower.c + l0), 1.0))
-        force_a = np.where(retracting, upper.a, np.where(extending, -lower.a, 0.0))
-        force_b = np.where(retracting, upper.b, np.where(extending, -lower.b, 0.0))
-        force_bound = np.where(retracting, self.zero[False] - upper.c,
-                               np.where(extending, self.zero[True] + lower.c, 1.0))
-        limit = np.where(retracting, self.zero[False], np.where(extending, self.zero[True],
-                                                                np.nan))
-        return Rows(np.concatenate([force_a, speed_a], axis=1),
-                    np.concatenate([force_b, speed_b], axis=1),
-                    np.concatenate([force_bound, speed_bound], axis=1),
+        a, b, bound, limit = outlet_rows(points.c1, upper.a, upper.b, upper.c, lower.b,
+                                         lower.c, *self.kernel_arguments(points))
+        return Rows(a, b, bound,
                     tuple(f"{name} cylinder force against its outlet chamber's relief"
                           for name in JOINTS)
                     + tuple(f"{name} rod speed against its outlet chamber's relief"
                             for name in JOINTS),
-                    np.concatenate([limit, np.full_like(limit, np.nan)], axis=1))
+                    limit)
 
     def outlet_speeds(self, motion: RodMotion) -> np.ndarray:
         """(N, 3) the speed w (m/s) the outlet chamber allows each sample's rod at its force."""

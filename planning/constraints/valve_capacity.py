@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from planning.constraints.base import PathPoints, RodMotion, Rows
+from planning.constraints.compiled_rows import valve_rows
 from planning.constraints.cylinder_force import force_bounds
 from planning.machine.model import JOINTS
 
@@ -28,20 +29,18 @@ class ValveCapacity:
 
     def __init__(self, circuit, limits, margin: float = VALVE_MARGIN) -> None:
         self.circuit, self.limits, self.margin = circuit, limits, margin
+        self.valve = np.array([circuit.extend_open_speed2, circuit.extend_open_slope,
+                               circuit.retract_open_speed2, circuit.retract_open_slope,
+                               circuit.extend_inlet_speed2, circuit.retract_inlet_speed2],
+                              dtype=float)     # (6, 3): ``compiled_rows``' ``valve``
 
     def rows(self, points: PathPoints) -> Rows:
         upper, lower = force_bounds(points, self.circuit, self.limits)
-        c, m2 = self.circuit, self.margin**2
-        extending = points.c1 >= 0
-        bound = np.where(extending, upper.c, lower.c)
-        force_b = np.where(extending, upper.b, lower.b)
-        k = np.where(extending, c.extend_open_speed2, c.retract_open_speed2)
-        slope = np.where(extending, c.extend_open_slope, c.retract_open_slope)
-        inlet = np.where(extending, c.extend_inlet_speed2, c.retract_inlet_speed2)
-        return Rows(np.concatenate([-m2 * slope * upper.a, 0.0 * upper.a], axis=1),
-                    np.concatenate([points.c1**2 - m2 * slope * force_b, points.c1**2], axis=1),
-                    np.concatenate([m2 * (k + slope * bound), m2 * inlet], axis=1),
-                    tuple(f"{name} valve capacity" for name in JOINTS)
+        # in each rod's direction (c1 >= 0 extending) the force bound that tightens the row
+        # (compiled: ``compiled_rows.valve_rows``)
+        a, b, bound = valve_rows(points.c1, upper.a, upper.b, upper.c, lower.b, lower.c,
+                                 self.valve, self.margin**2)
+        return Rows(a, b, bound, tuple(f"{name} valve capacity" for name in JOINTS)
                     + tuple(f"{name} valve inlet speed" for name in JOINTS))
 
     def open_speed(self, motion: RodMotion) -> np.ndarray:

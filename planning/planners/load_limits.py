@@ -8,10 +8,10 @@ import dataclasses
 
 import numpy as np
 
-from planning.constraints import (ForcePeaks, PathPoints, load_limits, motion_points,
-                                  path_forces, refined_maxima, rod_motion, rows_at,
-                                  shortest_stretch, stretch_needs, worst)
-from planning.constraints.base import RodMotion, shortest_at_points
+from planning.constraints import (ForcePeaks, PathPoints, dynamic_needs, load_limits,
+                                  motion_points, path_forces, refined_maxima, rod_motion,
+                                  rows_at, shortest_stretch, stretch_needs, worst)
+from planning.constraints.base import RodMotion
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible
 from planning.kinematics.tip import tip_pose
@@ -85,9 +85,9 @@ def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoad
         return None
     points = dense_points(problem, path, law, coefficients, dense_times)
     s, s1, s2, at = points
-    rows = rows_at(limits, at)
-    return DenseLoadCheck(points, shortest_at_points(rows, s2, s1 * s1),
-                          not np.any(rows.bound < 0), np.asarray(dense_times, dtype=float))
+    need, feasible = dynamic_needs(limits, at, s2, s1 * s1)
+    return DenseLoadCheck(points, np.sqrt(need), feasible,
+                          np.asarray(dense_times, dtype=float))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -250,28 +250,23 @@ def outlet_limited_speed(piston_area, annulus_area, params: HydraulicParameters,
     the pressures split by the areas' cubes whatever the speed (``p_O`` then depends on the
     force alone); the leakage carries part of the outlet flow at low speed, so a slow rod
     keeps the outlet chamber lower."""
-    aa, ab = np.asarray(piston_area, float), np.asarray(annulus_area, float)
-    force = np.asarray(force, dtype=float)
-    ps, pt = params.relief_pressure_pa, params.tank_pressure_pa
-    cl, ci = params.valve_leakage_m3pspa, params.cylinder_leakage_m3pspa
-    extending = np.asarray(extending, dtype=bool)
-    outlet, inlet = np.where(extending, ab, aa), np.where(extending, aa, ab)
-    against = np.where(extending, -force, force)     # the load against the motion, N
-    p_in = (pressure * outlet - against) / inlet
-    with np.errstate(invalid="ignore", divide="ignore"):
-        root_in = np.sqrt(np.maximum(ps - p_in, 0.0))
-        ratio = np.sqrt(pressure - pt) / root_in
-        leak_out = -cl * (ps + pt - 2 * pressure) + ci * (pressure - p_in)
-        leak_in = cl * (ps + pt - 2 * p_in) + ci * (pressure - p_in)
-        speed = (leak_in * ratio - leak_out) / (inlet * ratio - outlet)
-        opening = (inlet * speed - leak_in) / root_in
     # no positive (o, w) puts the outlet there: the orifices' area split alone (a fast rod, the
-    # leakage negligible) says whether it stays below at every speed or is above even at rest
-    split = pt + outlet**2 * (inlet * ps - outlet * pt + against) / (outlet**3 + inlet**3)
-    speed = np.where((speed > 0) & (opening > 0), speed, np.where(split < pressure, np.inf, 0.0))
-    # an inlet at the supply pressure cannot take more: p_O stays below at any speed; one at
-    # the tank pressure holds no more of the force (the make-up valves feed it): p_O is above
-    return np.where(p_in >= ps, np.inf, np.where(p_in <= pt, 0.0, speed))
+    # leakage negligible) says whether it stays below at every speed or is above even at rest;
+    # an inlet at the supply pressure cannot take more (p_O stays below at any speed), one at
+    # the tank pressure holds no more of the force (the make-up valves feed it: p_O is above).
+    # Compiled, element by element, with the planner's rows that take it
+    # (``planning.constraints.compiled_rows``, imported here: it imports nothing of this).
+    from planning.constraints.compiled_rows import outlet_speeds
+
+    aa, ab, force, extending = np.broadcast_arrays(
+        np.asarray(piston_area, float), np.asarray(annulus_area, float),
+        np.asarray(force, dtype=float), np.asarray(extending, dtype=bool))
+    aa, ab, flat_force, extending = (np.ascontiguousarray(v).ravel()
+                                     for v in (aa, ab, force, extending))
+    return outlet_speeds(aa, ab, flat_force, float(pressure), extending,
+                         params.relief_pressure_pa,
+                         params.tank_pressure_pa, params.valve_leakage_m3pspa,
+                         params.cylinder_leakage_m3pspa).reshape(force.shape)
 
 
 def inlet_speed_squared(cyl: CylinderHydraulics, params: HydraulicParameters, extending: bool,
