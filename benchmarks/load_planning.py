@@ -3,6 +3,7 @@ dynamic limits in TOPP-RA.
 
     python -m benchmarks.load_planning            # both tables
     python -m benchmarks.load_planning --speed    # only the planner timing
+    python -m benchmarks.load_planning --speed --cpu   # its CPU time (a loaded machine)
     python -m benchmarks.load_planning --stronger # only table 3
     python -m benchmarks.load_planning --planned  # only table 1
     python -m benchmarks.load_planning --stronger --load-compensation   # the controller's
@@ -19,7 +20,8 @@ feedforward knows the planned soil only; the PID corrects the rest).
 
 Table 2: the TOPP-RA planner alone (no HTTP) on the presets without a load (the kinematic
 planner), with a load but the dynamic limits off (forces reported only), and on (empty bucket;
-450 kg): medians of interleaved calls on paths planned before (warm caches).
+450 kg): medians of interleaved calls on paths planned before (warm caches); wall time, or
+with ``--cpu`` the CPU time of this thread, which a machine loaded by other work inflates less.
 """
 
 from __future__ import annotations
@@ -126,7 +128,7 @@ def stronger_soil_table(client, factor: float = 1.3, compensation: bool = False)
                           f"{x:.1f} / {y:.1f} | {'yes' if max(x, y) <= 30 else 'no'} |")
 
 
-def speed(calls: int) -> None:
+def speed(calls: int, clock=time.perf_counter) -> None:
     from planning.dynamics.load import Load
     from planning.machine.catalog import MachineCatalog
     from planning.planners import plan
@@ -154,9 +156,9 @@ def speed(calls: int) -> None:
         durations = {name: plan(problem, "toppra").duration for name, problem in cases.items()}
         for _ in range(calls):          # interleaved, so a busy machine slows every case alike
             for name, problem in cases.items():
-                started = time.perf_counter()
+                started = clock()
                 plan(problem, "toppra")
-                times[name].append(time.perf_counter() - started)
+                times[name].append(clock() - started)
         base = statistics.median(times["no load (kinematic, no forces)"])
         off = statistics.median(times["dynamics off"])
         for name in cases:
@@ -171,11 +173,13 @@ def main() -> None:
     parser.add_argument("--stronger", action="store_true", help="only table 3")
     parser.add_argument("--planned", action="store_true", help="only table 1")
     parser.add_argument("--calls", type=int, default=40, help="timed calls per case")
+    parser.add_argument("--cpu", action="store_true",
+                        help="the planner's CPU time in this thread instead of wall time")
     parser.add_argument("--load-compensation", action="store_true",
                         help="simulate with the controller's load compensation on")
     args = parser.parse_args()
     if not (args.stronger or args.planned):
-        speed(args.calls)
+        speed(args.calls, time.thread_time if args.cpu else time.perf_counter)
     if not args.speed:
         client = TestClient(create_app(Settings.from_environment().model_copy(
             update={"log_level": "warning"})))
