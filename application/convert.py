@@ -22,8 +22,14 @@ def path_of(spec, machine: Machine):
     if spec.kind == "joint":
         return JointPath(np.array(spec.waypoints, dtype=float))
     if spec.kind == "cylinders":
-        return JointPath(joint_angles(machine, np.array(spec.waypoints, dtype=float),
-                                      field="path.waypoints", rows=True))
+        lengths = np.array(spec.waypoints, dtype=float)
+        still = np.all(np.abs(np.diff(lengths, axis=0)) < 1e-12, axis=1)
+        if still.any():        # named in the lengths the client gave, not their joint angles
+            i = int(np.argmax(still))
+            raise InvalidProblem(f"waypoints {i} and {i + 1} are equal: every segment must move",
+                                 field=f"path.waypoints.{i + 1}", value=lengths[i + 1].tolist(),
+                                 limit=f"different from path.waypoints.{i} by 1e-12 m or more")
+        return JointPath(joint_angles(machine, lengths, field="path.waypoints", rows=True))
     if spec.kind == "levelling":
         psi = spec.bucket_angle
         return CartesianPath((LinePath(tuple(spec.start), tuple(spec.end), (psi, psi)),),
@@ -107,34 +113,48 @@ def boundary_state(request: PlanRequest, machine: Machine, path) -> BoundaryStat
 
 def as_given(error: PlanningError, request: PlanRequest, problem: PlanProblem) -> PlanningError:
     """``error`` as the client wrote the request: when it names a joint boundary rate
-    (``start_velocity.boom``...) that the request gave as the rod rate (``start_rod_velocity``),
-    it names the rod field, and a joint rate it refuses (``InvalidProblem``: a rate that must be
-    zero, or that misses the path) becomes the rod rate (m/s, m/s^2), its limit too. Any other
-    error is returned as it is."""
+    (``start_velocity``, ``start_velocity.boom``...) that the request gave as the rod rate
+    (``start_rod_velocity``...), it names the rod field, with the rod rates sent as its value and
+    its limit in rod rates (m/s, m/s^2) too:
+
+    - a joint rate refused (3 rates, or one joint's: must be zero, misses the path) is converted
+      by the linkage at the path's end pose (L' = L_th th', L'' = L_thth th'^2 + L_th th'');
+    - a rate along the path refused as too fast (a path rate s' or s'' and the fastest one, one
+      number each) gives the rod rates sent scaled by fastest / given (rod rates along the path
+      are proportional to it);
+    - a rod rate already (``Infeasible`` of one joint: a rod past its limit) stays as it is.
+
+    Any other error is returned as it is."""
     base, _, joint = (error.field or "").partition(".")
     end, _, rate = base.partition("_")
     rod_field = f"{end}_rod_{rate}"
     if rate not in ("velocity", "acceleration") or getattr(request, rod_field, None) is None:
         return error
     renamed = rod_field + (f".{joint}" if joint else "")
+    sent = getattr(request, rod_field).as_list()
     value, limit = error.value, error.limit
-    if isinstance(error, InvalidProblem):
-        q = end_poses(problem.machine, problem.path)[0 if end == "start" else 1]
-        _length, first, second = (a[0] for a in cylinder_derivatives(problem.machine, q[None]))
-        qd = getattr(problem.boundary, f"{end}_velocity")
-        offset = second * qd**2 if rate == "acceleration" else np.zeros(3)
-        j = JOINTS.index(joint) if joint else None
+    q = end_poses(problem.machine, problem.path)[0 if end == "start" else 1]
+    _length, first, second = (a[0] for a in cylinder_derivatives(problem.machine, q[None]))
+    qd = getattr(problem.boundary, f"{end}_velocity")
+    offset = second * qd**2 if rate == "acceleration" else np.zeros(3)
+    j = JOINTS.index(joint) if joint else None
 
-        def rod(joint_rate):
-            numbers = np.asarray(joint_rate if joint_rate is not None else [], dtype=object)
-            if numbers.size not in (1, 3) or not all(isinstance(x, (int, float))
-                                                     for x in numbers.ravel()):
-                return joint_rate          # not a rate (None, the methods that can hold it...)
-            rods = first * np.asarray(joint_rate, dtype=float) + offset
-            return float(rods[j]) if j is not None else rods.tolist()
+    def rod(joint_rate):
+        numbers = np.asarray(joint_rate if joint_rate is not None else [], dtype=object)
+        if numbers.size not in (1, 3) or not all(isinstance(x, (int, float))
+                                                 for x in numbers.ravel()):
+            return joint_rate              # not a rate (None, the methods that can hold it...)
+        rods = first * np.asarray(joint_rate, dtype=float) + offset
+        return float(rods[j]) if j is not None else rods.tolist()
 
-        sent = getattr(request, rod_field).as_list()
-        value, limit = (sent[j] if j is not None else sent), rod(limit)
+    if j is not None:
+        if isinstance(error, InvalidProblem):
+            value, limit = sent[j], rod(limit)
+    elif isinstance(value, (list, tuple)) and len(value) == 3:
+        value, limit = sent, rod(limit)
+    elif isinstance(value, (int, float)) and value:
+        scale = limit / value if isinstance(limit, (int, float)) else None
+        value, limit = sent, None if scale is None else [r * scale for r in sent]
     return type(error)(f"{renamed} (converted to the joint rate {error.field} at the path's "
                        f"{'first' if end == 'start' else 'last'} pose): {error.message}",
                        field=renamed, value=value, limit=limit, details=error.details)

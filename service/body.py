@@ -37,10 +37,10 @@ from service.refusals import InvalidBody, UnsupportedMediaType
 
 JSON_MEDIA = re.compile(r"^\s*application/([a-z0-9.+-]*\+)?json\s*(;.*)?$", re.IGNORECASE)
 UNPARSED = frozenset({"json_invalid", "json_type", "string_unicode"})
+"""pydantic error types that mean the body is not readable JSON at all."""
 MAX_NESTING = 200
 """Levels of arrays and objects inside the body's outermost value that pydantic's JSON parser
 reads (its recursion limit); deeper is a 422 naming it."""
-"""pydantic error types that mean the body is not readable JSON at all."""
 
 STRINGS = re.compile(rb'"([^"]*)"(\s*:)?')
 """A JSON string and, when it is a key, the colon after it: in a body without a backslash no

@@ -42,6 +42,9 @@ STATUS = {
 ECHO_CHARS = 200
 """Longest echo of a request value in an error, characters of its JSON text (longer ones are cut
 to a string ending in ``...``): an error never grows with the body that caused it."""
+LIMIT_CHARS = 1000
+"""Longest limit in an error, characters of its JSON text: a limit comes from the schema or the
+planner, never from the body (the field names a schema has there fit whole)."""
 MESSAGE_CHARS = 1000
 """Longest error message, characters."""
 MOST_DETAILS = 20
@@ -130,7 +133,7 @@ def error_body(code: str, message: str, field: str | None = None, value: Any = N
                limit: Any = None, details: list | None = None) -> dict:
     return {"error": {"code": code, "message": safe_text(message),
                       "field": None if field is None else safe_text(field, ECHO_CHARS),
-                      "value": echo(value), "limit": echo(limit),
+                      "value": echo(value), "limit": echo(limit, LIMIT_CHARS),
                       "details": details or []}}
 
 
@@ -157,7 +160,7 @@ def validation_error_body(errors: list[dict], body: Any, model=None) -> dict:
     ``model``: the schema validated, for the limits its errors' contexts do not carry."""
     details = [{"field": safe_text(field_of(item, body), ECHO_CHARS),
                 "message": safe_text(item.get("msg", "")), "value": echo(item.get("input")),
-                "limit": echo(bound_of(item, model))}
+                "limit": echo(bound_of(item, model), LIMIT_CHARS)}
                for item in errors[:MOST_DETAILS]]
     first = details[0] if details else {"field": None, "message": "invalid request", "value": None,
                                         "limit": None}

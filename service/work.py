@@ -31,12 +31,15 @@ def process_catalog(models_dir: Path) -> MachineCatalog:
 
 @contextmanager
 def _the_requests_budget(budget_s: float, left_s: float):
-    """A ``BudgetExceeded`` raised with what was ``left_s`` of the request's ``budget_s`` (s)
-    names the request's: the limit ``budget_s``, the value the seconds spent since the request
-    arrived (the time before the work began counted)."""
+    """A ``BudgetExceeded`` of the work given what was ``left_s`` of the request's ``budget_s``
+    (s; one naming ``left_s`` as its limit) names the request's: the limit ``budget_s``, the
+    value the seconds spent since the request arrived (the time before the work began counted).
+    (A plan inside a simulation has a budget of its own, and keeps its error as it is.)"""
     try:
         yield
     except BudgetExceeded as error:
+        if not (isinstance(error.limit, (int, float)) and abs(error.limit - left_s) <= 1e-9):
+            raise
         spent = error.value if isinstance(error.value, (int, float)) else left_s
         raise BudgetExceeded(error.message, field=error.field or "budget_s",
                              value=float(spent) + max(budget_s - left_s, 0.0),
@@ -53,8 +56,9 @@ def plan_in_process(settings: Settings, body: PlanRequest, media: str, budget_s:
 def simulate_in_process(settings: Settings, body: SimulateRequest, media: str,
                         budget_s: float) -> bytes:
     """``simulate_response`` in a worker process, within what is left of the budget (s)."""
-    settings = settings.model_copy(update={"simulation_budget_s": budget_s})
-    return simulate_response(process_catalog(settings.models_dir), settings, body, media)
+    with _the_requests_budget(settings.simulation_budget_s, budget_s):
+        settings = settings.model_copy(update={"simulation_budget_s": budget_s})
+        return simulate_response(process_catalog(settings.models_dir), settings, body, media)
 
 
 

@@ -76,9 +76,11 @@ class SplinePath:
         chords = np.linalg.norm(np.diff(scaled, axis=0), axis=1)
         if np.any(chords < 1e-9):
             i = int(np.argmax(chords < 1e-9))
-            raise InvalidProblem(f"tip waypoints {i} and {i + 1} are equal: every segment must move",
-                                 field=f"path.waypoints.{i + 1}", value=points[i + 1].tolist(),
-                                 limit=f"different from path.waypoints.{i}")
+            raise InvalidProblem(
+                f"tip waypoints {i} and {i + 1} are equal (within 1e-9 m, the bucket angle's "
+                f"change counted at the bucket's length): every segment must move",
+                field=f"path.waypoints.{i + 1}", value=points[i + 1].tolist(),
+                limit=f"different from path.waypoints.{i} by 1e-9 m or more")
         knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
         object.__setattr__(self, "knots", knots)
         if len(points) == 2:      # a natural quintic through two points is a straight line

@@ -353,7 +353,9 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
             report["stretch"], report["margin"] = factor, margin
             return law.stretched(factor), peaks.scaled(factor), report, load_stretch
         report["stretch"], report["margin"] = 1.0, margin
-        if factor <= ACCEPTED:
+        # the ratios themselves, not their roots: an acceleration ratio of 1 + 2e-9 has a
+        # square root within ACCEPTED
+        if max(rate, acceleration, jerk, dynamic) <= ACCEPTED:
             return law, peaks, report, load_stretch
         if boundary.holds_jerk and _held_jerk_ratio(problem, path, law) > ACCEPTED:
             # the held start jerk is over its limit within the held interval itself (a jerk

@@ -246,10 +246,18 @@ def test_a_number_that_is_not_finite_gets_the_fields_range_as_limit(client, text
                                   prop.get("maximum", prop.get("exclusiveMaximum"))]
 
 
-def test_a_field_the_schema_lacks_gets_the_names_it_has_as_limit(client):
-    error = client.post("/plan", json={"path": JOINT, "limits": {"max_sped": 0.1}}).json()["error"]
-    assert error["field"] == "limits.max_sped" and error["value"] == 0.1
-    assert set(error["limit"]) == set(SPEC["components"]["schemas"]["LimitOverrides"]["properties"])
+@pytest.mark.parametrize("url, body, field, schema", [
+    ("/plan", {"path": JOINT, "limits": {"max_sped": 0.1}}, "limits.max_sped", "LimitOverrides"),
+    ("/plan", {"path": JOINT, "zz": 0.1}, "zz", "PlanRequest"),
+    ("/simulate", {"plan": {"path": JOINT}, "zz": 0.1}, "zz", "SimulateRequest"),
+])
+def test_a_field_the_schema_lacks_gets_the_names_it_has_as_limit(client, url, body, field,
+                                                                  schema):
+    """Every name, not a list cut to a string (the request's 19 names are longer than a
+    value's echo)."""
+    error = client.post(url, json=body).json()["error"]
+    assert error["field"] == field and error["value"] == 0.1
+    assert set(error["limit"]) == set(SPEC["components"]["schemas"][schema]["properties"])
 
 
 def test_nesting_past_the_parsers_limit_names_it(client):
@@ -265,6 +273,8 @@ def test_nesting_past_the_parsers_limit_names_it(client):
 @pytest.mark.parametrize("path", [
     {"kind": "joint", "waypoints": [[0.0, -1.5, -1.5], [0.0, -1.5, -1.5], [0.3, -1.2, -1.0]]},
     {"kind": "cartesian", "waypoints": [[3.0, -1.0, -2.4], [3.0, -1.0, -2.4]]},
+    {"kind": "cartesian", "waypoints": [[3.0, -1.0, -2.4], [3.0 + 1e-10, -1.0, -2.4]]},
+    {"kind": "cylinders", "waypoints": [[1.3, 1.7, 1.2], [1.3, 1.7, 1.2], [1.4, 1.6, 1.3]]},
 ])
 def test_equal_consecutive_waypoints_name_the_one_they_must_differ_from(client, path):
     error = client.post("/plan", json={"path": path}).json()["error"]
