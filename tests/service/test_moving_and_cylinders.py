@@ -314,3 +314,25 @@ def test_an_lspb_start_too_fast_to_brake_names_the_fastest_rate(client):
     assert 0 < error["limit"] < speed
     assert from_rate(error["limit"] * (1 - 1e-4)).status_code == 200
     assert from_rate(error["limit"] * (1 + 1e-3)).status_code == 422
+
+
+@pytest.mark.parametrize("method", ["toppra", "lspb"])
+def test_a_rod_start_too_fast_along_the_path_names_the_fastest_rod_rates(client, method):
+    """The fastest start a method can plan, named in the rod rates the client gave: the same
+    direction, scaled; a start just under it plans, one just over it is refused."""
+    path = {"kind": "joint", "waypoints": JOINTS[:2]}
+    joints = client.post("/plan", json={"path": path, "sample_time": 0.001}).json()["cylinders"]
+    along = np.array([joints[name]["velocity"][1] for name in ("boom", "stick", "bucket")])
+    sent = (along / np.abs(along).max() * 0.6).tolist()
+
+    def start(rates):
+        return client.post("/plan", json={"path": path, "method": method, "start_rod_velocity":
+                                           dict(zip(("boom", "stick", "bucket"), rates))})
+
+    error = assert_error(start(sent), 422, "infeasible", "start_rod_velocity")
+    assert error["value"] == pytest.approx(sent, rel=1e-12)
+    fastest = np.array(error["limit"])
+    scale = fastest / np.array(sent)
+    assert np.allclose(scale, scale[0], rtol=1e-9) and 0.0 < scale[0] < 1.0
+    assert start((fastest * (1 - 1e-3)).tolist()).status_code == 200
+    assert start((fastest * (1 + 1e-2)).tolist()).status_code == 422
