@@ -68,8 +68,7 @@ class DenseLoadCheck:
 
         def need(t):
             _, s1, s2, points = dense_points(problem, path, law, coefficients, t)
-            return stretch_needs(rows_at(limits, points), s2, s1 * s1).max(axis=1,
-                                                                            keepdims=True)
+            return dynamic_needs(limits, points, s2, s1 * s1)[0][:, None]
 
         best, _ = refined_maxima(need, self.times, self.shortest[:, None] ** 2,
                                  STRETCH_CANDIDATES, np.array([floor**2]), STRETCH_BAND)

@@ -567,8 +567,9 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
         if not breached and load_stretch is not None:
             # checked exactly, from rest too (the plan takes it as the exact stretch): the
             # dense check's local maxima that could reach the duration refined (none when
-            # they are all below it by more than the band refined)
-            if (1.0 - STRETCH_BAND) * law.duration <= load_stretch <= law.duration:
+            # they are all below it by more than the band refined), also where the dense
+            # check asks for a stretch (its largest is then the least the law needs)
+            if load_stretch >= (1.0 - STRETCH_BAND) * law.duration:
                 load_stretch = dynamic.exact(problem, path, law, full_coefficients(
                     problem.machine, path), law.duration)
         if not breached and moving and load_stretch is not None:
