@@ -9,8 +9,9 @@ from application.schemas.plan import PlanRequest
 from application.settings import ApplicationSettings
 from planning.dynamics.load import Load
 from planning.errors import InvalidProblem, PlanningError
-from planning.kinematics.cylinders import cylinder_derivatives, joint_angles
+from planning.kinematics.cylinders import cylinder_motion, joint_angles
 from planning.machine.model import JOINTS, Machine
+from planning.paths.joint_paths import refuse_repeated
 from planning.paths.tip_paths import LinePath, ParabolaPath, SplinePath
 from planning.planners.boundary import end_poses, joint_rates_from_rods
 from planning.planners.problem import (BoundaryState, CartesianPath, JointPath, PlanProblem,
@@ -23,12 +24,7 @@ def path_of(spec, machine: Machine):
         return JointPath(np.array(spec.waypoints, dtype=float))
     if spec.kind == "cylinders":
         lengths = np.array(spec.waypoints, dtype=float)
-        still = np.all(np.abs(np.diff(lengths, axis=0)) < 1e-12, axis=1)
-        if still.any():        # named in the lengths the client gave, not their joint angles
-            i = int(np.argmax(still))
-            raise InvalidProblem(f"waypoints {i} and {i + 1} are equal: every segment must move",
-                                 field=f"path.waypoints.{i + 1}", value=lengths[i + 1].tolist(),
-                                 limit=f"different from path.waypoints.{i} by 1e-12 m or more")
+        refuse_repeated(lengths, "m")    # in the lengths the client gave, not their angles
         return JointPath(joint_angles(machine, lengths, field="path.waypoints", rows=True))
     if spec.kind == "levelling":
         psi = spec.bucket_angle
@@ -134,9 +130,7 @@ def as_given(error: PlanningError, request: PlanRequest, problem: PlanProblem) -
     sent = getattr(request, rod_field).as_list()
     value, limit = error.value, error.limit
     q = end_poses(problem.machine, problem.path)[0 if end == "start" else 1]
-    _length, first, second = (a[0] for a in cylinder_derivatives(problem.machine, q[None]))
     qd = getattr(problem.boundary, f"{end}_velocity")
-    offset = second * qd**2 if rate == "acceleration" else np.zeros(3)
     j = JOINTS.index(joint) if joint else None
 
     def rod(joint_rate):
@@ -144,8 +138,11 @@ def as_given(error: PlanningError, request: PlanRequest, problem: PlanProblem) -
         if numbers.size not in (1, 3) or not all(isinstance(x, (int, float))
                                                  for x in numbers.ravel()):
             return joint_rate              # not a rate (None, the methods that can hold it...)
-        rods = first * np.asarray(joint_rate, dtype=float) + offset
-        return float(rods[j]) if j is not None else rods.tolist()
+        given = np.broadcast_to(np.asarray(joint_rate, dtype=float), (3,))   # (each rod has
+        motion = (cylinder_motion(problem.machine, q[None], given[None], np.zeros((1, 3)))[1]
+                  if rate == "velocity" else      # its own joint: one joint's is its column)
+                  cylinder_motion(problem.machine, q[None], qd[None], given[None])[2])[0]
+        return float(motion[j]) if j is not None else motion.tolist()
 
     if j is not None:
         if isinstance(error, InvalidProblem):

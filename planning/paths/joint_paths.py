@@ -43,13 +43,20 @@ def check_joint_waypoints(machine: Machine, waypoints) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise InvalidProblem("waypoints must be finite", field="path.waypoints")
     check_joint_angles(machine, array, field="path.waypoints", rows=True)
-    still = np.all(np.abs(np.diff(array, axis=0)) < 1e-12, axis=1)
+    refuse_repeated(array, "rad")
+    return array
+
+
+def refuse_repeated(waypoints: np.ndarray, unit: str) -> None:
+    """``InvalidProblem`` naming the first of the (M, 3) ``waypoints`` (joint angles in rad, or
+    rod lengths in m: ``unit``) equal to the one before it, to 1e-12 in every column (every
+    segment must move)."""
+    still = np.all(np.abs(np.diff(waypoints, axis=0)) < 1e-12, axis=1)
     if still.any():
         i = int(np.argmax(still))
         raise InvalidProblem(f"waypoints {i} and {i + 1} are equal: every segment must move",
-                             field=f"path.waypoints.{i + 1}", value=array[i + 1].tolist(),
-                             limit=f"different from path.waypoints.{i} by 1e-12 rad or more")
-    return array
+                             field=f"path.waypoints.{i + 1}", value=waypoints[i + 1].tolist(),
+                             limit=f"different from path.waypoints.{i} by 1e-12 {unit} or more")
 
 
 class JointPathOfS(Protocol):
