@@ -218,7 +218,7 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
             "shortest_duration": result.shortest_duration,
             "sample_count": int(joints.t.size),
             "sample_time": request.sample_time,
-            "cylinders": {name: {key: None if values is None else float(values[j])
+            "cylinders": {name: {key: _finite_or_none(values, j)
                                  for key, values in per_cylinder.items()}
                           for j, name in enumerate(JOINTS)},
             "peak_pump_flow": peaks.pump_flow,
@@ -230,3 +230,11 @@ def plan_payload(machine: Machine, result: PlanResult, request: PlanRequest) -> 
             "scenario": request.scenario,
         },
     }
+
+
+def _finite_or_none(values, j: int):
+    """A summary value of cylinder ``j`` as a float, or None where it has none (a method that
+    does not bound the jerk) or it is unbounded (a valve that cannot move its rod)."""
+    if values is None or not np.isfinite(values[j]):
+        return None
+    return float(values[j])

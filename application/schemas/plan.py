@@ -446,12 +446,12 @@ class CylinderSummary(Schema):
                                                  "annulus area, N (plans use at most 0.9 of it).")
     peak_force_ratio: float = Field(description="Largest required over available force, in the "
                                                 "direction the force acts, -.")
-    peak_valve_ratio: float = Field(description="Largest rod speed over the speed the fully "
-                                                "open valve passes against that force, - "
-                                                "(plans keep it at most 0.9 with dynamics on; "
-                                                "where the open valve cannot move the rod at "
-                                                "all, the force over the force at which its "
-                                                "speed falls to 0, at least 1).")
+    peak_valve_ratio: Optional[float] = Field(
+        description="Largest rod speed over the speed the fully open valve passes against "
+                    "that force, - (plans keep it at most 0.9 with dynamics on; null where the "
+                    "open valve cannot move the rod at all against the force needed, which "
+                    "only a plan made with `limits.dynamics` false can ask: the ratio is "
+                    "unbounded there).")
     peak_outlet_ratio: float = Field(description="Largest rod speed over the steady speed at "
                                                  "which its outlet chamber reaches 0.97 x the "
                                                  "port relief against that force (a load "

@@ -180,7 +180,8 @@ def refined_maxima(signals_at, times, values, candidates: int = REFINE_CANDIDATE
     rises[1:-1] = (values[1:-1] > values[:-2]) & (values[1:-1] >= values[2:])
     rises[0], rises[-1] = values[0] > values[1], values[-1] > values[-2]
     target = best if floor is None else np.maximum(best, floor)
-    close = rises & (values >= target - band * np.abs(target)) & (best > 0)
+    with np.errstate(invalid="ignore"):     # an unbounded signal (inf) has nothing to refine
+        close = rises & (values >= target - band * np.abs(target)) & (best > 0)
     # at most ``candidates`` per signal, the highest
     order = np.argsort(-np.where(close, values, -np.inf), axis=0)[:candidates]
     keep = np.take_along_axis(close, order, axis=0)

@@ -51,18 +51,15 @@ class ValveCapacity:
         return np.sqrt(np.minimum(c.open_valve_speed2(motion.velocity, motion.force), inlet))
 
     def ratios(self, motion: RodMotion) -> np.ndarray:
-        """|v| / (margin x the open valve's speed) of each moving sample (0 at rest); where the
-        open valve cannot move the rod that way at all (speed 0), F / F_zero instead, F_zero the
-        force at which its speed falls to 0: then at least 1, and finite (unlike |v| / 0)."""
-        c = self.circuit
+        """|v| / (margin x the open valve's speed) of each moving sample (0 at rest); infinite
+        where the open valve cannot move the rod that way at all against the force (its speed
+        is 0): the ratio grows without bound as the force nears that edge, so no finite value
+        there would be the motion's peak. (A force that far is beyond the relief force too,
+        which ``constraints.worst`` names first.)"""
         speed = np.abs(motion.velocity)
-        extending = motion.velocity >= 0
-        at_zero_force = np.where(extending, c.extend_open_speed2, c.retract_open_speed2)
-        slope = np.where(extending, c.extend_open_slope, c.retract_open_slope)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = speed / (self.margin * self.open_speed(motion))
-            beyond = -motion.force * slope / at_zero_force
-        return np.where(speed > 0, np.where(np.isfinite(ratio), ratio, beyond), 0.0)
+        return np.where(speed > 0, np.where(np.isfinite(ratio), ratio, np.inf), 0.0)
 
     def describe(self, motion: RodMotion, sample: int, column: int) -> str:
         return (f"{JOINTS[column]} rod speed {abs(motion.velocity[sample, column]):.4f} m/s "

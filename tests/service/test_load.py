@@ -35,7 +35,9 @@ def test_dynamics_on_by_default_off_on_request(client):
     on = _plan(client, method="toppra", load={"payload": 450})
     off = _plan(client, method="toppra", load={"payload": 450}, limits={"dynamics": False})
     assert on["summary"]["duration"] > off["summary"]["duration"]
-    assert max(c["peak_valve_ratio"] for c in off["summary"]["cylinders"].values()) > 0.9
+    # null: the open valve cannot move that rod at all somewhere (unbounded)
+    assert any(c["peak_valve_ratio"] is None or c["peak_valve_ratio"] > 0.9
+               for c in off["summary"]["cylinders"].values())
     empty = _plan(client, method="toppra")
     assert empty["summary"]["duration"] != on["summary"]["duration"]
 

@@ -68,13 +68,12 @@ def test_force_peaks_are_the_motions_and_never_below_a_sample(machine, method, p
             _peak(machine, model, result.motion, column), rel=1e-6)
 
 
-def test_a_valve_that_cannot_move_the_rod_has_a_finite_ratio_over_one(machine):
+def test_a_valve_that_cannot_move_the_rod_has_an_unbounded_ratio(machine):
     """A plan made without dynamic limits whose boom needs 11 x its relief force: the open
-    valve cannot move that rod at all (its speed is 0), and the summary says so with the force
-    over the force at which the open valve's speed falls to 0 (found here from the simulator's
-    valve law by root search): at least 1 and finite. It was 1.8e308 (numpy's largest float)."""
-    from scipy.optimize import brentq
-
+    valve cannot move that rod at all there (its speed by the simulator's valve law, found here
+    at the samples, is 0), so the ratio of rod speed to it grows without bound as the force
+    nears that edge and the summary's peak is infinite (it was a finite F / F_zero that the
+    motion next to the edge exceeded 2x, F33; before that 1.8e308), the force ratio over 1."""
     from planning.planners.problem import JointPath
     from planning.simulation.hydraulics import HydraulicParameters, open_valve_speed_squared
     from planning.simulation.soil import SOILS
@@ -84,16 +83,32 @@ def test_a_valve_that_cannot_move_the_rod_has_a_finite_ratio_over_one(machine):
         [0.6965430211231729, -1.1691300462890144, -0.831052635944534]])), RodLimits.of(machine),
         load=Load(450.0, SOILS["II"]), dynamic_limits=False)
     result = plan(problem, "toppra")
-    peaks = result.force_peaks
     params = HydraulicParameters.from_machine(machine)
     boom = machine_cylinders(machine)[0]
-    force = result.forces[:, 0]
-    k = int(np.argmax(np.abs(force)))
-    extending = result.cylinders.velocity[k, 0] >= 0
-    zero = brentq(lambda f: open_valve_speed_squared(boom, params, f, extending),
-                  0.0, 1e7 if extending else -1e7)
-    assert 1.0 <= peaks.peak_valve_ratio[0] < 1e3
-    assert peaks.peak_valve_ratio[0] >= 0.999 * force[k] / zero
+    velocity, force = result.cylinders.velocity[:, 0], result.forces[:, 0]
+    blocked = [k for k in range(velocity.size) if velocity[k] != 0.0
+               and open_valve_speed_squared(boom, params, force[k], velocity[k] >= 0) <= 0.0]
+    assert blocked
+    assert result.force_peaks.peak_valve_ratio[0] == np.inf
+    assert result.force_peaks.peak_force_ratio[0] > 1.0
+
+
+def test_an_unbounded_valve_ratio_is_null_in_the_answer(client):
+    """The attack's F33 request (a kinematic plan whose boom valve cannot move the rod against
+    580 kg somewhere): `peak_valve_ratio` is null for that cylinder, finite for the others."""
+    body = {"path": {"kind": "levelling", "start": [4.243621189851894, -2.552616192365385],
+                     "end": [4.180487968736119, -1.462834092594271],
+                     "bucket_angle": -0.7207955784620985},
+            "method": "quintic", "sample_time": 0.02,
+            "limits": {"dynamics": False, "max_retract_speed": {"stick": 0.11911218901072795}},
+            "load": {"payload": 579.6334075527977}}
+    response = client.post("/plan", json=body)
+    assert response.status_code == 200, response.text
+    summary = response.json()["summary"]["cylinders"]
+    assert summary["boom"]["peak_valve_ratio"] is None
+    assert summary["boom"]["peak_force_ratio"] > 1.0
+    for name in ("stick", "bucket"):
+        assert np.isfinite(summary[name]["peak_valve_ratio"])
 
 
 def _valve_ratios(machine, model, motion, t):
