@@ -52,11 +52,15 @@ PASS_OPTIONS = {
     # A solve whose solution only gives the points at which the next solve takes its frozen
     # rows (``frozen_rows``: the first pass of a planned load's dynamic limits, from the guess;
     # the rows are taken again at its solution and solved at the full tolerance from there):
-    # its last digits are thrown away. The presets as /plan plans them: min_jerk 20 + 12 -> 12
-    # + 12 iterations (digging), 23 + 13 -> 14 + 13 (levelling); jerk_limited 17 + 10 -> 11 +
-    # 12, 23 + 13 -> 16 + 12; the same plans to 2e-5 of their jerk, 1e-6 of their duration.
-    # (1e-4 and 1e-2 stop at the same iterations: Ipopt's absolute criteria then stop it.)
+    # its last digits are thrown away. The presets as /plan plans them: min_jerk 20 + 12 -> 10
+    # + 9 iterations (digging; with ``WARM_START_OPTIONS``' tolerance), 23 + 13 -> 12 + 9
+    # (levelling); jerk_limited 17 + 10 -> 17 in all, 23 + 13 -> 23; the same plans to 1e-5 of
+    # their jerk, 1e-6 of their duration. (Ipopt's absolute criteria, at 1e-4, stopped the
+    # first pass 2-4 iterations later at any tol from 1e-4 to 1e-2; at 1e-2 as at 1e-3. Capped
+    # at 5 or 8 iterations, the next pass took longer on some presets.)
     "tol": 1e-3,
+    "constr_viol_tol": 1e-3,
+    "compl_inf_tol": 1e-3,
 }
 
 CALLBACK_STEP = 1
