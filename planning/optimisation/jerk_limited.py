@@ -34,7 +34,8 @@ from planning.optimisation.frozen_rows import (PASSES, REPAIR_PER_INTERVAL, REPA
                                                symbolic_rows)
 from planning.optimisation.nlp import (CALLBACK_STEP, IPOPT_OPTIONS, PASS_OPTIONS,
                                        WARM_START_OPTIONS)
-from planning.optimisation.solver import SOLVERS, BuiltSolver, DeadlineCallback, Bounds
+from planning.optimisation.solver import (SOLVERS, BuiltSolver, DeadlineCallback, Bounds,
+                                          Multipliers)
 from planning.optimisation.timelaw import PiecewiseCubic
 from planning.planners.problem import MAX_DURATION, MIN_DURATION
 
@@ -352,6 +353,8 @@ class Solution:
     """Solves run (more than one: the dynamic limits' rows were taken again at the solution)."""
     x: np.ndarray | None = None
     """The decision vector (an ``initial`` point for a nearby problem's ``solve``)."""
+    multipliers: Multipliers | None = None
+    """Its multipliers (the ``multipliers`` of a warm start from it)."""
 
 
 KINDS = ("speed", "acceleration", "jerk")
@@ -359,10 +362,12 @@ KINDS = ("speed", "acceleration", "jerk")
 
 
 def _bounds(layout: Layout, limits, boundary: Boundary, duration, margin: float,
-            kinds, load: FrozenRows | None = None, tightening=None) -> Bounds:
+            kinds, load: FrozenRows | None = None, tightening=None,
+            load_margin: float | None = None) -> Bounds:
     """Bounds of the decision and the rows: each kinematic row at 1 - ``margin`` of its limit
     (the held first interval's at the limit), times the least ``tightening`` (intervals, 3
-    kinds, 3 cylinders; factors <= 1) of the intervals it bounds."""
+    kinds, 3 cylinders; factors <= 1) of the intervals it bounds; the dynamic limits' rows at
+    1 - ``load_margin`` (None: ``margin``)."""
     lbx = np.full(layout.size, -np.inf)
     ubx = np.full(layout.size, np.inf)
     states_lb = lbx[:layout.controls].reshape(-1, STATE)
@@ -395,7 +400,7 @@ def _bounds(layout: Layout, limits, boundary: Boundary, duration, margin: float,
     ubg = np.array([0.0 if kind == "dynamics" else upper[kind][j] * f
                     for (kind, j, _first, _i), f in zip(kinds, keep)])
     if load is not None:
-        upper_load = load.upper(1.0 - margin)
+        upper_load = load.upper(1.0 - (margin if load_margin is None else load_margin))
         if boundary.holds_jerk:     # the held first interval: its knot and middle (load points
             # 0 and n - 1) within the limits themselves, as the kinematic rows above
             full = load.upper(1.0).reshape(load.points, load.count)
@@ -439,13 +444,16 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
           duration: float | None, margin: float, deadline: float,
           intervals: int = INTERVALS, load=None,
           rows: int = ROWS_PER_POINT, initial: np.ndarray | None = None,
-          tightening: np.ndarray | None = None) -> Solution:
+          tightening: np.ndarray | None = None,
+          load_margin: float | None = None, multipliers=None) -> Solution:
     """The shortest (or, with ``duration``, a feasible) time law; ``SolveOutcome`` status in the
     solution. ``BudgetExceeded`` past ``deadline`` (perf_counter, s). ``load``: s (M,) -> the
     rows of a planned load's dynamic limits (``planning.constraints``), planned as frozen rows
     (``frozen_rows``: re-solved from the solution while they do not hold at its own points).
     ``initial``: the decision vector to start from (a nearby problem's ``Solution.x``), instead
-    of the quintic guess. ``tightening``: factors of the kinematic rows' bounds (``_bounds``)."""
+    of the quintic guess, and ``multipliers`` its multipliers (a warm start: the same problem
+    with other bounds). ``tightening``: factors of the kinematic rows' bounds, ``load_margin``
+    the dynamic rows' margin (``_bounds``)."""
     layout = Layout(intervals, series.degree)
     if load is not None:
         frozen = FrozenRows.of(load, 2 * layout.intervals - 1, rows)
@@ -456,11 +464,11 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
         deadline += build_time      # a one-time build does not count against the plan's budget
         x0 = (guess_law(duration or guess_duration, boundary, layout) if initial is None
               else initial)
-        multipliers = None
         repairs = 0
         # the first pass, from a point of another problem, only gives the points the rows are
         # taken at next: solved roughly, and always followed by a pass at the full tolerance
-        rough = load is not None
+        # (from a nearby solution's point and multipliers, a re-solve: at the full tolerance)
+        rough = load is not None and multipliers is None
         for passes in range(1, PASSES + REPAIRS + 2):
             extra = np.zeros(0)
             if load is not None:
@@ -470,7 +478,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
                                 [boundary.first_step, 1.0 / guess_duration]])
             outcome = solver.solve(x0, _bounds(layout, limits, boundary, duration, margin,
                                                solver.kinds, frozen if load else None,
-                                               tightening),
+                                               tightening, load_margin),
                                    p, deadline, multipliers, rough=rough)
             iterations += outcome.iterations
             wall += outcome.wall_time
@@ -488,7 +496,7 @@ def solve(series: RodSeries, limits, boundary: Boundary, guess_duration: float,
             rough = False
             x0, multipliers = outcome.x, outcome.multipliers     # the next pass: warm
     return Solution(_law(outcome.x, layout, boundary), outcome.status, iterations, wall,
-                    build_time, passes, outcome.x)
+                    build_time, passes, outcome.x, outcome.multipliers)
 
 
 def _law(x: np.ndarray, layout: Layout, boundary: Boundary) -> PiecewiseCubic:

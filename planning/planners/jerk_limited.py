@@ -230,8 +230,11 @@ def _held_jerk_ratio(problem: PlanProblem, path, law) -> float:
 
 
 TIGHT_MARGIN = 1e-4
-"""Relative margin of the rows of a moving start's plan (the exact re-check tightens the rows of
-an interval where a peak between them crosses a limit)."""
+"""Relative margin of the kinematic rows of a moving start's plan (the exact re-check tightens
+the rows of an interval where a peak between them crosses a limit; the dynamic rows keep
+``MARGIN``). Wider ones save re-solves but lose replans from a plan's own braking states
+(``benchmarks.jerk_limited --own-replans``): 5e-4 one 6.8 % longer than the time left, 1e-3 no
+plan from 98 % of the joint move; 1e-4 plans all 90 within 0.035 %."""
 SHARES = (0.0, 0.5, 0.75, 0.9, 1.0)
 """Shares of a moving start's path acceleration through which its plan is continued, each solve
 starting from the last one's solution, when none was found from the start itself."""
@@ -307,12 +310,14 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
     # may be a previous plan's, riding a limit to brake by the path's end (FINDINGS F17): the
     # rows at nearly the limits, tightened only where the exact peaks cross one.
     margin = MARGIN if boundary.at_rest else TIGHT_MARGIN
+    load_margin = MARGIN
     report = {"iterations": 0, "solve_time": 0.0, "build_time": 0.0,
               "start_jerk_held": boundary.holds_jerk}
-    initial, tightening = None, None
+    initial = multipliers = tightening = None
     for attempt in range(RESOLVES + 1):
         solution = solve(series, problem.limits, boundary, guess, duration, margin, deadline,
-                         load=load, initial=initial, tightening=tightening)
+                         load=load, initial=initial, tightening=tightening,
+                         load_margin=load_margin, multipliers=multipliers)
         report["iterations"] += solution.iterations
         report["solve_time"] += solution.solve_time
         report["build_time"] += solution.build_time
@@ -362,19 +367,31 @@ def _segment(problem: PlanProblem, path, tip_path, boundary, duration, deadline)
             # at its limit pushed past it by the path): no margin elsewhere changes that
             raise _start_jerk_not_held(problem, reason)
         # A rod peak over its limit between the rows: the rows of that interval, kind and
-        # cylinder tightened by what was seen (the peak between them moves down with them).
-        over = by_interval > ACCEPTED
-        tightening = np.ones(by_interval.shape) if tightening is None else tightening
-        tightening[over] /= by_interval[over] * (1.0 + TIGHTENING_EXTRA)
-        # The pump flow (not a row) or a planned load's dynamic limits (where their rows' points
-        # did not settle) over: every row's margin widened by what was seen.
+        # cylinder, and of its neighbours (where the peak moves when they are tightened: one
+        # re-solve instead of two on benchmarks.replan's), tightened by what was seen.
+        over = np.where(by_interval > ACCEPTED, by_interval * (1.0 + TIGHTENING_EXTRA), 1.0)
+        factor = over.copy()
+        factor[1:] = np.maximum(factor[1:], over[:-1])
+        factor[:-1] = np.maximum(factor[:-1], over[1:])
+        tightening = (np.ones(by_interval.shape) if tightening is None else tightening) / factor
+        # The pump flow (not a row: the rates' rows) or a planned load's dynamic limits (where
+        # their rows' points did not settle) over: their rows' margin widened by what was seen.
         flow = (peaks.pump_flow / problem.limits.max_pump_flow
                 if problem.limits.max_pump_flow is not None else 0.0)
-        if max(flow, dynamic) > ACCEPTED:
-            margin = 1.0 - (1.0 - margin) / (max(flow, dynamic) * (1.0 + 1e-3)) + 1e-4
-        initial = solution.x      # the next solve from this one: it differs by the bounds
+        if flow > ACCEPTED:
+            margin = _widened(margin, flow)
+        if dynamic > ACCEPTED:
+            load_margin = _widened(load_margin, dynamic)
+        # the next solve warm from this one (its point and multipliers): only bounds change
+        initial, multipliers = solution.x, solution.multipliers
     raise SolverFailed(f"after {RESOLVES} re-solves at tighter rows the jerk-limited plan from "
                        f"this moving state still finds {reason}", field="method", value=NAME)
+
+
+def _widened(margin: float, ratio: float) -> float:
+    """A rows' margin widened by a peak ``ratio`` (> 1) to its limit seen over it, and a little
+    more (the peak moves with the rows)."""
+    return 1.0 - (1.0 - margin) / (ratio * (1.0 + 1e-3)) + 1e-4
 
 
 def _refuse_too_short(problem: PlanProblem, segments) -> None:
