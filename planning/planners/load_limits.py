@@ -289,29 +289,42 @@ def _infeasible_at_any_speed(problem, q, rows, where, tip_path=None) -> Infeasib
     details = [{"field": "load", "message": f"{label} beyond the relief at rest",
                 "value": {"cylinder": cylinder, "x": x, "y": y, "force_needed": needed,
                           "force_available": available, "force_margin": margin}}]
-    deepest = _deepest_feasible_depth(problem, tip_path)
-    if deepest is not None:
-        details.append({"field": "path.depth", "message": "the deepest cut feasible with this "
-                        "soil and payload (the same start, end and bucket angles)",
-                        "value": deepest})
+    depth = ""
+    if _digs(tip_path):
+        deepest = _deepest_feasible_depth(problem, tip_path)
+        if deepest is None:
+            depth = "; no cut is feasible with this soil and payload, not even a flat one"
+            details.append({"field": "path.depth", "message": "no depth of cut is feasible "
+                            "with this soil and payload (the same start, end and bucket "
+                            "angles), not even 0 m", "value": None})
+        else:
+            depth = f"; the deepest feasible cut is {deepest:.3f} m"
+            details.append({"field": "path.depth", "message": "the deepest cut feasible with "
+                            "this soil and payload (the same start, end and bucket angles)",
+                            "value": deepest})
     load = problem.load
     return Infeasible(
         f"no speed makes this path feasible: at (x, y) = ({x:.3f}, {y:.3f}) m the {cylinder} "
         f"cylinder needs {needed:.0f} N {way} "
         f"(gravity, {load.payload_kg:g} kg payload"
         f"{', soil ' + load.soil.name if load.soil else ''}, friction) against {against}"
-        + (f"; the deepest feasible cut is {deepest:.3f} m" if deepest is not None else ""),
+        + depth,
         field="load", value=needed, limit=available, details=details)
 
 
-def _deepest_feasible_depth(problem, tip_path) -> float | None:
-    """For a digging parabola: the largest depth (m) at which gravity, payload and soil leave
-    every dynamic limit satisfiable at some speed, by bisection; None for other paths."""
-    from planning.paths.joint_paths import TipFollowingPath
+def _digs(tip_path) -> bool:
+    """Whether ``tip_path`` is a digging parabola (a cut below the line of its ends)."""
     from planning.paths.tip_paths import ParabolaPath
 
-    if not isinstance(tip_path, ParabolaPath) or tip_path.depth <= 0:
-        return None
+    return isinstance(tip_path, ParabolaPath) and tip_path.depth > 0
+
+
+def _deepest_feasible_depth(problem, tip_path) -> float | None:
+    """For a digging parabola (``_digs``): the largest depth (m) at which gravity, payload and
+    soil leave every dynamic limit satisfiable at some speed, by bisection; None when not even
+    the flat cut (depth 0) is."""
+    from planning.paths.joint_paths import TipFollowingPath
+
     limits = load_limits(problem)
     s = np.linspace(0.0, 1.0, DEPTH_POINTS)
 
@@ -324,7 +337,7 @@ def _deepest_feasible_depth(problem, tip_path) -> float | None:
     low, high = 0.0, float(tip_path.depth)
     try:
         if not feasible(low):
-            return 0.0
+            return None
         for _ in range(DEPTH_STEPS):
             middle = 0.5 * (low + high)
             low, high = (middle, high) if feasible(middle) else (low, middle)

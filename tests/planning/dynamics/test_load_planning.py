@@ -146,6 +146,35 @@ def test_a_cut_too_deep_for_the_soil_is_infeasible_at_any_speed_with_the_deepest
             plan(deeper, method)
 
 
+def test_a_cut_whose_ends_cannot_be_held_names_no_depth(machine):
+    """900 kg in soil IV (the attack's F35): the boom cannot hold the payload at the cut's start
+    pose at rest (Pinocchio's RNEA on the URDF, gravity only, over the boom's lever from the
+    tests' own vector geometry, against the relief force extending), so no depth is feasible
+    and the refusal says so instead of a deepest cut of 0 m."""
+    from tests.oracles import cylinder_lengths, tip_inverse
+
+    problem = PlanProblem(machine, CartesianPath((dataclasses.replace(DIGGING, depth=0.3),),
+                                                 "digging"), RodLimits.of(machine),
+                          load=Load(900.0, SOILS["IV"]))
+    from planning.simulation.hydraulics import HydraulicParameters
+
+    q = np.atleast_2d(tip_inverse(machine, *DIGGING.start, DIGGING.bucket_angle[0]))[0]
+    model = urdf_model(machine, 900.0)
+    torque = pin.rnea(model, model.createData(), q, np.zeros(3), np.zeros(3))
+    step = np.array([1e-6, 0.0, 0.0])
+    lever = (cylinder_lengths(machine, (q + step)[None])[0, 0]
+             - cylinder_lengths(machine, (q - step)[None])[0, 0]) / 2e-6
+    boom = machine_cylinders(machine)[0]
+    relief_force = HydraulicParameters.from_machine(machine).relief_pressure_pa * boom.piston_area
+    assert abs(torque[0] / lever) > FORCE_MARGIN * relief_force
+    for method in ("quintic", "toppra"):
+        with pytest.raises(Infeasible) as caught:
+            plan(problem, method)
+        facts = {d["field"]: d["value"] for d in caught.value.details}
+        assert "path.depth" in facts and facts["path.depth"] is None
+        assert "no cut is feasible" in str(caught.value)
+
+
 @pytest.mark.parametrize("payload, soil, field", [
     (901.0, None, "load.payload"), (-1.0, None, "load.payload"), (0.0, "V", "load.soil")])
 def test_bad_loads_are_refused_naming_the_field(machine, payload, soil, field):
