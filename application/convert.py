@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from application.encoding import columns
@@ -157,6 +159,22 @@ def as_given(error: PlanningError, request: PlanRequest, problem: PlanProblem) -
                        field=renamed, value=value, limit=limit, details=error.details)
 
 
+@lru_cache(maxsize=64)
+def rod_limits(machine: Machine, max_speed: tuple, max_acceleration: tuple,
+               max_extend_speed: tuple, max_retract_speed: tuple, max_pump_flow: float | None,
+               max_jerk: tuple) -> RodLimits:
+    """``RodLimits.of`` these overrides (tuples of three, None entries the machine's), one
+    object per distinct set: the dynamic limits made from it (``constraints.dynamic_limits``,
+    about 0.2 ms) are kept with it, so the requests that share limits (most: the machine's own)
+    share them too. Its arrays are read-only."""
+    limits = RodLimits.of(machine, max_speed, max_acceleration, max_extend_speed,
+                          max_retract_speed, max_pump_flow, max_jerk)
+    for value in vars(limits).values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return limits
+
+
 def plan_problem(request: PlanRequest, machine: Machine, settings: ApplicationSettings,
                  load: Load | None = None) -> PlanProblem:
     """A ``PlanProblem`` from a validated ``PlanRequest``; ``load``: the default load (a
@@ -167,12 +185,10 @@ def plan_problem(request: PlanRequest, machine: Machine, settings: ApplicationSe
         dynamic_limits=request.limits.dynamics,
         machine=machine,
         path=path,
-        limits=RodLimits.of(machine, request.limits.max_speed.as_list(),
-                            request.limits.max_acceleration.as_list(),
-                            request.limits.max_extend_speed.as_list(),
-                            request.limits.max_retract_speed.as_list(),
-                            pump_flow_limit(request, machine),
-                            request.limits.max_jerk.as_list()),
+        limits=rod_limits(machine, *(tuple(given.as_list()) for given in (
+            request.limits.max_speed, request.limits.max_acceleration,
+            request.limits.max_extend_speed, request.limits.max_retract_speed)),
+            pump_flow_limit(request, machine), tuple(request.limits.max_jerk.as_list())),
         boundary=boundary_state(request, machine, path),
         duration=request.duration,
         sample_time=request.sample_time,

@@ -244,8 +244,8 @@ one side only."""
 
 
 def _knot_sides(motion) -> np.ndarray:
-    """Times (s) just inside both ends and at the middle of every smooth interval of a
-    ``PlanMotion`` (its pieces' ``knots``), empty for a motion without knots."""
+    """Times (s) just inside both ends of every smooth interval of a ``PlanMotion`` (its
+    pieces' ``knots``), empty for a motion without knots."""
     knots = getattr(motion, "knots", None)
     if not knots:
         return np.zeros(0)
@@ -288,9 +288,9 @@ class ForcePeaks:
                   sampled: RodMotion | None = None) -> "ForcePeaks":
         """The peaks of a continuous joint motion (``motion.at(t)`` -> q, q', q'', ...): on
         ``times`` (s; ``sampled``: the caller's rod motion there, if it has it) and, for a
-        ``PlanMotion``, on each side of every knot and in the middle of every smooth interval
-        (where an acceleration switches, a force jumps: its peak may be a one-sided value
-        between two samples), then the highest ``MOTION_CANDIDATES`` local maxima of each
+        ``PlanMotion``, on each side of every knot (where an acceleration switches, a force jumps: its peak may be a one-sided value
+        between two samples; not beside its start and end when ``times`` hold them: there the
+        motion has one side only), then the highest ``MOTION_CANDIDATES`` local maxima of each
         signal within ``REFINE_BAND`` of its largest refined around them
         (``refined_maxima``)."""
         hydraulics = circuit(machine)
@@ -304,6 +304,12 @@ class ForcePeaks:
         values = (signals_at(times) if sampled is None
                   else _force_signals(hydraulics, sampled, limits))
         sides = _knot_sides(motion)
+        if sides.size and times.size:
+            # the motion's own start and end, when sampled, are values of its one side there
+            near = 2.0 * KNOT_SIDE * max(abs(float(times[-1])), 1.0)
+            start, end = float(motion.starts[0]), float(motion.starts[-1])
+            sides = sides[~(((times[0] == start) & (sides - start <= near))
+                            | ((times[-1] == end) & (end - sides <= near)))]
         if sides.size:
             times = np.concatenate([times, sides])
             values = np.concatenate([values, signals_at(sides)])

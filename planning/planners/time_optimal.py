@@ -469,8 +469,13 @@ def path_knots(path) -> np.ndarray | None:
 
 
 def held_problem(problem: PlanProblem) -> PlanProblem:
-    """``problem`` with every kinematic limit ``TOPPRA_MARGIN`` tighter, as toppra holds them."""
-    return dataclasses.replace(problem, limits=_tightened(problem.limits, 1.0 - TOPPRA_MARGIN))
+    """``problem`` with every kinematic limit ``TOPPRA_MARGIN`` tighter, as toppra holds them
+    (the tightened limits made once per ``RodLimits`` object and kept with it, as the dynamic
+    limits made from them are: ``constraints.dynamic_limits``)."""
+    kept = problem.limits.__dict__
+    if "_held" not in kept:
+        kept["_held"] = _tightened(problem.limits, 1.0 - TOPPRA_MARGIN)
+    return dataclasses.replace(problem, limits=kept["_held"])
 
 
 def toppra_rows(problem: PlanProblem, path, coefficients: "_Coefficients", tighter=None):
