@@ -32,7 +32,7 @@ __all__ = ["CylinderForce", "FORCE_MARGIN", "OutletPressure", "PRESSURE_MARGIN",
            "PumpFlow", "RodAcceleration", "RodMotion", "RodSpeed", "Rows", "Stretch",
            "VALVE_MARGIN", "ValveCapacity",
            "dynamic_limits", "dynamic_needs", "kinematic_limits", "motion_points", "path_forces", "rod_motion",
-           "refined_maxima", "shortest_stretch", "stretch_needs", "worst"]
+           "refined_maxima", "shortest_stretch", "side_times", "stretch_needs", "worst"]
 
 
 def kinematic_limits(limits) -> tuple:
@@ -109,9 +109,11 @@ def motion_points(machine, load: Load | None, q, qd, qdd) -> PathPoints:
     return PathPoints(first * qd, second * qd**2 + first * qdd, forces)
 
 
-def rod_motion(machine, load: Load | None, q, qd, qdd, tip=None) -> RodMotion:
-    """Rod velocity, acceleration and (with a load) the required force of a sampled motion."""
-    _, first, second = cylinder_derivatives(machine, q)
+def rod_motion(machine, load: Load | None, q, qd, qdd, tip=None,
+               derivatives=None) -> RodMotion:
+    """Rod velocity, acceleration and (with a load) the required force of a sampled motion
+    (``derivatives``: ``cylinder_derivatives(machine, q)``, if the caller has them)."""
+    _, first, second = derivatives or cylinder_derivatives(machine, q)
     force = (None if load is None
              else RodForceModel.of(machine, load).required(q, qd, qdd, lever=first))
     return RodMotion(first * qd, second * qd**2 + first * qdd, force, tip)
@@ -257,6 +259,20 @@ def _knot_sides(motion) -> np.ndarray:
     return np.concatenate([low + step, high - step])
 
 
+def side_times(motion, times) -> np.ndarray:
+    """The times (s) beside the knots of ``motion`` at which ``ForcePeaks.of_motion`` takes
+    its one-sided values besides ``times`` (s, increasing): ``_knot_sides``, but not beside
+    its start and end when ``times`` hold them (there the motion has one side only)."""
+    sides = _knot_sides(motion)
+    times = np.asarray(times, dtype=float)
+    if sides.size and times.size:
+        near = 2.0 * KNOT_SIDE * max(abs(float(times[-1])), 1.0)
+        start, end = float(motion.starts[0]), float(motion.starts[-1])
+        sides = sides[~(((times[0] == start) & (sides - start <= near))
+                        | ((times[-1] == end) & (end - sides <= near)))]
+    return sides
+
+
 @dataclass(frozen=True)
 class ForcePeaks:
     """Per cylinder, (3,) each: the largest |required force| (N), the forces available (relief x
@@ -284,15 +300,15 @@ class ForcePeaks:
                    best[3:6], best[6:9], best[9:12])
 
     @classmethod
-    def of_motion(cls, machine, load: Load, motion, times,
-                  sampled: RodMotion | None = None) -> "ForcePeaks":
+    def of_motion(cls, machine, load: Load, motion, times, sampled: RodMotion | None = None,
+                  sides: RodMotion | None = None) -> "ForcePeaks":
         """The peaks of a continuous joint motion (``motion.at(t)`` -> q, q', q'', ...): on
         ``times`` (s; ``sampled``: the caller's rod motion there, if it has it) and, for a
-        ``PlanMotion``, on each side of every knot (where an acceleration switches, a force jumps: its peak may be a one-sided value
-        between two samples; not beside its start and end when ``times`` hold them: there the
-        motion has one side only), then the highest ``MOTION_CANDIDATES`` local maxima of each
-        signal within ``REFINE_BAND`` of its largest refined around them
-        (``refined_maxima``)."""
+        ``PlanMotion``, on each side of every knot, where an acceleration switches and a force
+        jumps: its peak may be a one-sided value between two samples (``side_times``;
+        ``sides``: the caller's rod motion there, if it has it), then the highest
+        ``MOTION_CANDIDATES`` local maxima of each signal within ``REFINE_BAND`` of its largest
+        refined around them (``refined_maxima``)."""
         hydraulics = circuit(machine)
         limits = _force_limits(hydraulics)
 
@@ -303,16 +319,14 @@ class ForcePeaks:
         times = np.asarray(times, dtype=float)
         values = (signals_at(times) if sampled is None
                   else _force_signals(hydraulics, sampled, limits))
-        sides = _knot_sides(motion)
-        if sides.size and times.size:
-            # the motion's own start and end, when sampled, are values of its one side there
-            near = 2.0 * KNOT_SIDE * max(abs(float(times[-1])), 1.0)
-            start, end = float(motion.starts[0]), float(motion.starts[-1])
-            sides = sides[~(((times[0] == start) & (sides - start <= near))
-                            | ((times[-1] == end) & (end - sides <= near)))]
-        if sides.size:
-            times = np.concatenate([times, sides])
-            values = np.concatenate([values, signals_at(sides)])
+        knots = side_times(motion, times)
+        if knots.size:
+            times = np.concatenate([times, knots])
+            if sides is not None and sides.velocity.shape[0] != knots.size:
+                raise ValueError(f"sides: the rod motion at the {knots.size} side_times, "
+                                 f"got {sides.velocity.shape[0]}")
+            values = np.concatenate([values, signals_at(knots) if sides is None
+                                     else _force_signals(hydraulics, sides, limits)])
             order = np.argsort(times, kind="stable")
             times, values = times[order], values[order]
         return cls._of_signals(hydraulics, refined_maxima(signals_at, times, values,

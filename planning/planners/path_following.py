@@ -22,7 +22,7 @@ from typing import Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from planning.constraints import ForcePeaks, load_limits
+from planning.constraints import ForcePeaks, load_limits, rod_motion, side_times
 from planning.dynamics.rod_forces import RodForceModel
 from planning.errors import Infeasible, SolverFailed
 from planning.kinematics.cylinders import cylinder_derivatives
@@ -270,8 +270,13 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
                                               for seg, d in zip(segments, durations)))
 
     t = sample_times(problem, duration)
-    joints = JointTrajectory.of(motion, t)
-    derivatives = cylinder_derivatives(problem.machine, joints.q)   # once: cylinders, forces
+    # the samples and, with a load, the knot sides of the force peaks (``side_times``): one
+    # evaluation of the motion and of the linkage for both
+    sides = side_times(motion, t) if problem.load is not None else t[:0]
+    states = motion.at(np.concatenate([t, sides]))
+    joints = JointTrajectory(t, *(x[:t.size] for x in states), motion=motion)
+    both = cylinder_derivatives(problem.machine, states.q)
+    derivatives = tuple(d[:t.size] for d in both)   # once: cylinders, forces
     cylinders = CylinderTrajectory.from_joints(problem.machine, joints, derivatives)
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
     path_error = 0.0
@@ -295,10 +300,14 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
                                 segment_durations=tuple(durations),
                                 switch_times=tuple(switch_times),
                                 max_path_error=path_error if followed_path else None)
-    force_peaks = forces = None
+    force_peaks = forces = side_motion = None
     if problem.load is not None:        # the exact required force at every sample
         forces = RodForceModel.of(problem.machine, problem.load).required(
             joints.q, joints.qd, joints.qdd, lever=derivatives[1])
+        if sides.size:
+            side_motion = rod_motion(problem.machine, problem.load,
+                                     *(x[t.size:] for x in states[:3]),
+                                     derivatives=tuple(d[t.size:] for d in both))
     # without planned dynamic limits the force peaks are the motion's only (assemble_result's)
     if problem.load is not None and load_limits(problem):   # on the law's dense grid too
         from planning.planners.load_limits import segment_force_peaks
@@ -309,7 +318,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
             for seg, d, points in zip(segments, durations, dense)])
     return assemble_result(method, problem, joints, shortest_duration=shortest,
                            peaks=peaks, diagnostics=extra, tip=tip, cylinders=cylinders,
-                           force_peaks=force_peaks, forces=forces)
+                           force_peaks=force_peaks, forces=forces, sides=side_motion)
 
 
 def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):

@@ -115,14 +115,15 @@ def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, 
                     shortest_duration: float, peaks: CylinderPeaks,
                     diagnostics: PlanDiagnostics | None = None, tip=None,
                     cylinders: CylinderTrajectory | None = None,
-                    force_peaks=None, forces=None) -> PlanResult:
+                    force_peaks=None, forces=None, sides=None) -> PlanResult:
     """A ``PlanResult`` from the plan's motion sampled (``JointTrajectory.of``): cylinders by
     the chain rule, tip by FK
     (``tip``, ``cylinders``: the caller's ``tip_pose(machine, q)`` and cylinder motion when it
     already has them). With a load, the required rod forces at the samples (``forces``: the
     caller's, else from the joint motion), and their peaks: the motion's own, refined around the
-    samples' local maxima (``ForcePeaks.of_motion``), and the caller's ``force_peaks`` from a
-    denser grid where they are higher."""
+    samples' local maxima (``ForcePeaks.of_motion``; ``sides``: the caller's rod motion at its
+    ``side_times``, if it has it), and the caller's ``force_peaks`` from a denser grid where
+    they are higher."""
     from planning.constraints import ForcePeaks, RodMotion, rod_motion
 
     machine = problem.machine
@@ -139,7 +140,8 @@ def assemble_result(method: str, problem: PlanProblem, joints: JointTrajectory, 
         else:       # the rods' motion is the cylinders' (the same chain rule)
             sampled = RodMotion(cylinders.velocity, cylinders.acceleration, forces)
         # the motion's own peaks, refined around the samples' maxima: never below a sample
-        refined = ForcePeaks.of_motion(machine, problem.load, joints.motion, joints.t, sampled)
+        refined = ForcePeaks.of_motion(machine, problem.load, joints.motion, joints.t, sampled,
+                                       sides)
         force_peaks = refined if force_peaks is None else ForcePeaks.worst([force_peaks,
                                                                             refined])
     return PlanResult(method=method, joints=joints, cylinders=cylinders,
