@@ -22,7 +22,10 @@ once, with ``Retry-After``. Each lane keeps one spare worker process started and
 killed for overrunning its budget, lost mid-request (a 503 ``worker_lost``) or dead while idle
 is replaced by the spare at once, and a new spare starts in the background, so one overrunning
 request does not take its lane down for a worker's start-up (seconds, minutes on a loaded
-machine). A fresh worker warms up between its tasks (``worker.warm_between_tasks``).
+machine). A spare warms up while it waits (``worker.warm_between_tasks``); a serving worker
+started without a warm spare to take its place starts cold (its libraries loaded, no warm-up
+step: a request never waits behind one) and changes places with the spare once the spare has
+warmed (``WorkerPool._promote``). Without spares a serving worker warms between its tasks.
 """
 
 from __future__ import annotations
@@ -44,7 +47,8 @@ from anyio.to_thread import run_sync
 from planning.errors import BudgetExceeded, PlanningError
 from service.metrics import Metrics
 from service.refusals import ServiceError
-from service.worker import load_libraries, read_frame, write_frame
+from service.worker import (load_libraries, read_frame, warm_between_tasks, warm_up_done,
+                            write_frame)
 
 log = logging.getLogger("backhoe.service")
 
@@ -159,6 +163,10 @@ class WorkerPool:
         self._standby: list[_Worker] = []
         self._starting: set[_Worker] = set()
         """Spares still starting (killed too when the pool closes)."""
+        self._promoting = False
+        self._cold: set[_Worker] = set()
+        """Serving workers started without their warm-up (``_warm_calls``), each to be
+        replaced by a warm spare as soon as one is ready and it is idle (``_promote``)."""
         self._renewing = 0
         self._admitted = 0
         self._generation = 0
@@ -191,6 +199,7 @@ class WorkerPool:
             self._workers.clear()
             self._standby = []
             self._starting = set()
+            self._cold = set()
             self._idle = queue.Queue()
         for worker in workers:
             worker.kill()
@@ -213,6 +222,7 @@ class WorkerPool:
                 if worker not in self._workers:
                     return                  # already being replaced
                 self._workers.discard(worker)
+                self._cold.discard(worker)
             generation = self._generation
             spare = None
             while self._standby and spare is None:
@@ -238,27 +248,47 @@ class WorkerPool:
         for _ in range(self.spares):
             self._start_spare(generation)
 
-    def _start_spare(self, generation: int) -> None:
-        threading.Thread(target=self._renew, args=(generation, True), daemon=True,
+    def _start_spare(self, generation: int, worker: _Worker | None = None) -> None:
+        threading.Thread(target=self._renew, args=(generation, True, worker), daemon=True,
                          name="worker-spare").start()
 
-    def _renew(self, generation: int, spare: bool) -> None:
+    def _warm_calls(self) -> tuple[tuple[Callable, tuple], tuple[Callable, tuple]]:
+        """(function, args) a fresh serving worker runs first, and a spare's. A warm-up run
+        between tasks (``worker.warm_between_tasks``) in a pool with spares is not run by a
+        serving worker: it starts cold, its spare warms (it has no tasks), and once the spare is
+        done the two change places (``_promote``), so a request never waits behind a warm-up
+        step (a solver's build or a compiled kernel's load: up to seconds, not to be cut short).
+        Without spares a serving worker warms between its tasks (a request waits for one step
+        at most)."""
+        if self.warm is None:
+            return (load_libraries, ()), (load_libraries, ())
+        if self.spares and self.warm[0] is warm_between_tasks:
+            return (load_libraries, ()), self.warm
+        return self.warm, self.warm
+
+    def _renew(self, generation: int, spare: bool, fresh: _Worker | None = None) -> None:
         """Start and warm a worker: a serving one (counted in ``_renewing`` until it is idle),
-        or a ``spare`` for the standby list."""
-        fresh = None
+        or a ``spare`` for the standby list (``fresh``: a started worker to warm as one, listed
+        in ``_starting`` by the caller)."""
         try:
             if generation != self._generation:
-                return
-            fresh = _Worker()
-            with self._lock:
-                if generation != self._generation:
+                if fresh is not None:
                     fresh.kill()
-                    return
-                if spare:
-                    self._starting.add(fresh)
-                else:
-                    self._workers.add(fresh)
-            function, args = self.warm or (load_libraries, ())
+                return
+            if fresh is None:
+                fresh = _Worker()
+                with self._lock:
+                    if generation != self._generation:
+                        fresh.kill()
+                        return
+                    if spare:
+                        self._starting.add(fresh)
+                    else:
+                        self._workers.add(fresh)
+            function, args = self._warm_calls()[1 if spare else 0]
+            if not spare and self.warm is not None and function is not self.warm[0]:
+                with self._lock:
+                    self._cold.add(fresh)
             ok, value, _, _ = fresh.call(function, args, float("inf"))
             if not ok:
                 log.error("worker warm-up failed: %r", value)
@@ -291,8 +321,62 @@ class WorkerPool:
         else:
             self._idle.put(fresh)
 
+    PROMOTE_POLL_S = 1.0
+    """Seconds between asks whether a spare has finished its warm-up while a serving worker
+    started cold (``_promote``)."""
+
+    def _promote(self, generation: int) -> None:
+        """If a spare has finished its warm-up, put it in the place of an idle serving worker
+        that started cold, which then warms as the next spare. The spare is off the standby
+        list while it is asked (an answer waits for its current warm-up step)."""
+        try:
+            with self._lock:
+                if generation != self._generation or not self._cold or not self._standby:
+                    return
+                spare = self._standby.pop()
+                self._starting.add(spare)
+            try:
+                ok, done, _, _ = spare.call(warm_up_done, (), float("inf"))
+            except EOFError:
+                ok = done = None
+            with self._lock:
+                self._starting.discard(spare)
+            if ok is None:                  # it died: another spare
+                spare.kill()
+                self._start_spare(generation)
+                return
+            if ok and done:
+                idle = self._idle
+                for _ in range(idle.qsize()):
+                    try:
+                        worker = idle.get_nowait()
+                    except queue.Empty:
+                        break
+                    with self._lock:
+                        swap = (generation == self._generation and worker in self._cold
+                                and worker in self._workers)
+                        if swap:
+                            self._workers.discard(worker)
+                            self._cold.discard(worker)
+                            self._workers.add(spare)
+                            self._starting.add(worker)
+                    if swap:
+                        idle.put(spare)
+                        self._start_spare(generation, worker)   # it warms, then stands by
+                        return
+                    idle.put(worker)
+            with self._lock:            # not done, or no cold worker idle: back on standby
+                if generation == self._generation:
+                    self._standby.append(spare)
+                    return
+            spare.kill()
+        finally:
+            self._promoting = False
+
     def _watch(self, generation: int) -> None:
-        """Replace workers that die while idle, before a request meets them."""
+        """Replace workers that die while idle, before a request meets them, and have a warm
+        spare take the place of a worker that started cold (``_promote``)."""
+        next_ask = 0.0
         while generation == self._generation:
             time.sleep(0.2)
             idle = self._idle
@@ -311,6 +395,11 @@ class WorkerPool:
             for worker in dead:
                 worker.kill()
                 self._start_spare(generation)
+            now = time.monotonic()
+            if self._cold and self._standby and not self._promoting and now >= next_ask:
+                next_ask, self._promoting = now + self.PROMOTE_POLL_S, True
+                threading.Thread(target=self._promote, args=(generation,), daemon=True,
+                                 name="worker-promote").start()
 
     # -- work ------------------------------------------------------------------------------
     async def _take(self, idle: queue.Queue, deadline: float) -> _Worker | None:

@@ -11,7 +11,10 @@ re-imports the parent's main module, so the service also runs from a plain scrip
 A fresh worker warms up between tasks (``warm_between_tasks``): it takes requests as soon as its
 libraries are loaded, and runs the next warm-up step only while no task is waiting, so a
 replaced worker never holds its lane for the whole warm-up (a request waits for one step at
-most).
+most). Where the pool keeps a spare, no serving worker warms at all: the spare warms (it has no
+tasks) and, once it is done (``warm_up_done``), takes the place of a serving worker that
+started cold, which warms in turn as the next spare (``execution.WorkerPool``): no request
+waits behind a step.
 """
 
 from __future__ import annotations
@@ -83,6 +86,11 @@ def warm_between_tasks(steps: Callable[..., Iterator], *args) -> bool:
     load_libraries()
     _warming = iter(steps(*args))
     return True
+
+
+def warm_up_done() -> bool:
+    """Whether this worker has run every step of its warm-up (``warm_between_tasks``)."""
+    return _warming is None
 
 
 IDLE_BEFORE_WARMING_S = 0.1

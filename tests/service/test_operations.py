@@ -180,6 +180,46 @@ def test_a_fresh_worker_serves_between_its_warm_up_steps():
         executor.close()
 
 
+def test_a_request_at_a_fresh_lane_never_waits_behind_a_warm_up_step():
+    """With a spare, the serving worker starts cold and the spare warms: the first request is
+    answered at once (a warm-up step here takes 1 s), and once the spare has warmed the two
+    change places, so later requests meet a warm worker and the cold one warms as the spare."""
+    steps = 4                                   # 4 s of warm-up, 1 s a step
+    executor = Executor(2, Metrics(), spares=1)
+    executor.start((warm_between_tasks, (workload.slow_warm_up, steps, 1.0)))
+    pool = executor.pool
+    try:
+        deadline = time.monotonic() + 120
+        while not executor.status()["ready"]:   # the libraries are loaded
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+
+        async def progress():
+            started = time.perf_counter()
+            done = await executor.run_in_process("plan", "progress", 5.0,
+                                                  workload.warm_up_progress)
+            return done, time.perf_counter() - started
+
+        waits = []
+        for _ in range(5):                  # while the spare warms: never behind a step
+            done, waited = anyio.run(progress)
+            assert done == 0, done          # the serving worker runs no step
+            waits.append(waited)
+            time.sleep(0.2)
+        assert max(waits) < 0.9, waits
+        deadline = time.monotonic() + 180
+        while anyio.run(progress)[0] != steps:      # the warm spare has taken its place
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+        deadline = time.monotonic() + 60
+        while not pool._standby:            # and the cold one stands by, warming
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        assert not pool._cold
+    finally:
+        executor.close()
+
+
 def test_a_worker_that_died_idle_is_replaced_without_a_503():
     body = {"scenario": "paper-digging", "method": "toppra", "sample_time": 0.05}
     with TestClient(app_with()) as client:

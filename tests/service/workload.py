@@ -19,11 +19,11 @@ STEP_S = 0.25
 steps_done = 0
 
 
-def slow_warm_up(steps: int):
-    """A warm-up of ``steps`` steps of ``STEP_S`` each (``worker.warm_between_tasks``)."""
+def slow_warm_up(steps: int, step_s: float = STEP_S):
+    """A warm-up of ``steps`` steps of ``step_s`` s each (``worker.warm_between_tasks``)."""
     global steps_done
     for _ in range(steps):
-        time.sleep(STEP_S)
+        time.sleep(step_s)
         steps_done += 1
         yield steps_done
 
