@@ -2,6 +2,7 @@
 
     python -m benchmarks.replan [--replans 10] [--sample-time 0.005] [--methods quintic,lspb]
     python -m benchmarks.replan --cpu [--replans 10] [--methods ...]   # CPU time in process only
+    python -m benchmarks.replan --stages [--methods ...]   # where a replan's CPU time goes
 
 A levelling plan's state at ``--replans`` samples (15 % to 85 % of it) is sent as the start of
 a new line to x = 0.8 m at the same height and bucket angle, for each method: a new path every
@@ -207,6 +208,123 @@ def cpu_table(replans: int, sample_time: float | None = None, methods: tuple = M
     print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
 
 
+STAGES_OF = {
+    "quintic": ("planning.planners.quintic:_shortest_on_path", "the duration search"),
+    "lspb": ("planning.planners.lspb:moving_trapezoid", "the duration search"),
+    "toppra": ("planning.planners.time_optimal:_solve", "the solve (rows, passes, checks)"),
+    "jerk_limited": ("planning.planners.jerk_limited:plan", "the plan"),
+}
+"""Each method's own part of a replan, timed by ``stages_table``."""
+COMMON_STAGES = (
+    ("application.convert:plan_problem", "the planning problem"),
+    ("planning.paths.joint_paths:checked_tip_following_path", "the path's check (IK along it)"),
+    ("planning.constraints:_path_forces", "the path's force terms (jets, dynamics, spline)"),
+    ("planning.planners.path_following:unit_peaks", "exact rod peaks (quintic, LSPB)"),
+    ("planning.planners.time_optimal:_exact_peaks", "exact rod peaks (TOPP-RA)"),
+    ("planning.planners.load_limits:dense_load_check", "dense dynamic check (TOPP-RA)"),
+    ("planning.planners.path_following:plan_segments", "samples, forces, force peaks"),
+    ("planning.constraints:ForcePeaks.of_motion", "  of which the exact force peaks"),
+    ("planning.planners.load_limits:segment_force_peaks", "  of which the dense force peaks"),
+    ("application.convert:plan_payload", "the payload"),
+    ("application.answers:render", "the answer's bytes (orjson)"),
+)
+"""(module:function, what it is) timed in every replan by ``stages_table``."""
+
+
+class _Timed:
+    """Functions replaced, for the table, by wrappers adding their CPU time (``thread_time``,
+    outermost calls only) to ``seconds``; put back by ``restore``."""
+
+    def __init__(self, targets) -> None:
+        import importlib
+        import sys
+
+        self.seconds, self._undo = {}, []
+        for target in targets:
+            module_name, name = target.split(":")
+            owner = importlib.import_module(module_name)
+            *path, leaf = name.split(".")
+            for part in path:
+                owner = getattr(owner, part)
+            original = getattr(owner, leaf)
+            wrapper = self._wrapper(target, original)
+            self.seconds[target] = 0.0
+            # the owner's attribute, and every module that imported the function by name
+            places = [owner] + ([m for m in list(sys.modules.values())
+                                 if getattr(m, leaf, None) is original] if not path else [])
+            for place in places:
+                self._undo.append((place, leaf, place.__dict__.get(leaf, original)))
+                setattr(place, leaf, wrapper)
+
+    def _wrapper(self, target, original):
+        depth = [0]
+
+        def timed(*args, **kwargs):
+            depth[0] += 1
+            started = time.thread_time()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                depth[0] -= 1
+                if not depth[0]:
+                    self.seconds[target] += time.thread_time() - started
+        return timed
+
+    def restore(self) -> None:
+        for place, leaf, value in reversed(self._undo):
+            setattr(place, leaf, value)
+
+
+def stages_table(replans: int, sample_time: float | None = None, methods: tuple = METHODS,
+                 runs: int = 5) -> None:
+    """Print where a replan's CPU time goes in this process (no server): the bodies of
+    ``replan_table``, each planned ``runs`` times afresh (its prepared path forgotten first),
+    the CPU time (``time.thread_time``) of each stage per replan, the mean over them. Stages
+    overlap where one calls another: the path's force terms and the exact rod peaks are made
+    inside the method's own part, the force peaks inside "samples, forces, force peaks"."""
+    from planning.paths.joint_paths import PREPARED_TIP_PATHS
+
+    settings = Settings.from_environment()
+    catalog = MachineCatalog(settings.models_dir)
+    print(f"load average {os.getloadavg()[0]:.1f} at the start\n")
+    columns = {}
+    for method in methods:
+        first = json.loads(plan_response(catalog, settings, PlanRequest.model_validate(
+            {"scenario": "paper-levelling", "method": method}), "json"))
+        bodies = replan_bodies(first, method, replans, sample_time)
+        stage_times(bodies[0][0], catalog, settings)        # warm
+        own = STAGES_OF.get(method)
+        timed = _Timed([target for target, _ in COMMON_STAGES] + ([own[0]] if own else []))
+        try:
+            total = 0.0
+            for _ in range(runs):
+                for data, _ in bodies:
+                    PREPARED_TIP_PATHS.clear()
+                    started = time.thread_time()
+                    stage_times(data, catalog, settings)
+                    total += time.thread_time() - started
+        finally:
+            timed.restore()
+        count = runs * len(bodies)
+        columns[method] = {"all": total / count,
+                           **{key: value / count for key, value in timed.seconds.items()}}
+    print("| stage (CPU per replan, ms) | " + " | ".join(methods) + " |")
+    print("| --- " * (len(methods) + 1) + "|")
+    rows = [("all", "the whole replan in process (validation to bytes)"),
+            ("own", "the method's own part (see below)")] + list(COMMON_STAGES)
+    for key, label in rows:
+        cells = []
+        for method in methods:
+            target = STAGES_OF[method][0] if key == "own" and method in STAGES_OF else key
+            value = columns[method].get(target)
+            cells.append("-" if not value else f"{value * 1e3:.2f}")
+        print(f"| {label} | " + " | ".join(cells) + " |")
+    print("\nstages overlap where one calls another (the force terms and the exact rod peaks "
+          "inside the method's own part); the method's own part: " + "; ".join(f"{m}: {STAGES_OF[m][1]} ({STAGES_OF[m][0]})"
+                                                 for m in methods if m in STAGES_OF))
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--replans", type=int, default=10)
@@ -215,9 +333,13 @@ def main() -> None:
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--cpu", action="store_true",
                         help="only the CPU time of each replan in this process (cpu_table)")
+    parser.add_argument("--stages", action="store_true",
+                        help="where a replan's CPU time goes, stage by stage (stages_table)")
     arguments = parser.parse_args()
     methods = tuple(arguments.methods.split(","))
-    if arguments.cpu:
+    if arguments.stages:
+        stages_table(arguments.replans, arguments.sample_time, methods)
+    elif arguments.cpu:
         cpu_table(arguments.replans, arguments.sample_time, methods)
     else:
         replan_table(arguments.replans, arguments.sample_time, methods)
