@@ -138,6 +138,15 @@ class _Worker:
                 pass
 
 
+def _taken(idle: queue.Queue):
+    """Each worker idle in ``idle`` now, taken off it (the caller puts back what it keeps)."""
+    for _ in range(idle.qsize()):
+        try:
+            yield idle.get_nowait()
+        except queue.Empty:
+            return
+
+
 class WorkerPool:
     """``size`` worker processes, one task each at a time; dead, killed or retiring workers are
     replaced by fresh ones, which run ``warm`` (at least ``load_libraries``) before taking
@@ -347,11 +356,7 @@ class WorkerPool:
                 return
             if ok and done:
                 idle = self._idle
-                for _ in range(idle.qsize()):
-                    try:
-                        worker = idle.get_nowait()
-                    except queue.Empty:
-                        break
+                for worker in _taken(idle):
                     with self._lock:
                         swap = (generation == self._generation and worker in self._cold
                                 and worker in self._workers)
@@ -380,11 +385,7 @@ class WorkerPool:
         while generation == self._generation:
             time.sleep(0.2)
             idle = self._idle
-            for _ in range(idle.qsize()):
-                try:
-                    worker = idle.get_nowait()
-                except queue.Empty:
-                    break
+            for worker in _taken(idle):
                 if worker.alive():
                     idle.put(worker)
                 else:
