@@ -3,6 +3,7 @@
     python -m benchmarks.replan [--replans 10] [--sample-time 0.005] [--methods quintic,lspb]
     python -m benchmarks.replan --cpu [--replans 10] [--methods ...]   # CPU time in process only
     python -m benchmarks.replan --stages [--methods ...]   # where a replan's CPU time goes
+    python -m benchmarks.replan --hop      # the worker hand-off's round trip by answer size
 
 A levelling plan's state at ``--replans`` samples (15 % to 85 % of it) is sent as the start of
 a new line to x = 0.8 m at the same height and bucket angle, for each method: a new path every
@@ -325,6 +326,42 @@ def stages_table(replans: int, sample_time: float | None = None, methods: tuple 
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
 
+def reply_of(size: int, _budget_s: float) -> bytes:
+    """``size`` bytes: a worker task for ``hop_table`` (module-level: it is pickled by name)."""
+    return b"x" * size
+
+
+def hop_table(calls: int = 200, sizes: tuple = (1, 333_000)) -> None:
+    """Print the round trip (ms, median of ``calls``) of a task whose answer is ``sizes`` bytes
+    (a replan's is about 333 kB at 5 ms samples) through a worker pool as the service runs it
+    (``execution.WorkerPool.run``: the thread, the pipes and the pickles, no HTTP)."""
+    import anyio
+
+    from benchmarks.replan import reply_of     # by its module's name, not __main__'s
+    from service.execution import WorkerPool
+
+    pool = WorkerPool(1, 4, 1500.0, spares=0)
+    pool.start()
+    try:
+        while not pool.status()["ready"]:
+            time.sleep(0.1)
+        print(f"server idle {wait_until_idle():.1f} s after ready, load average "
+              f"{os.getloadavg()[0]:.1f}\n\n| answer (bytes) | round trip p50 (ms) |\n| --- | --- |")
+
+        async def round_trips(size: int) -> list[float]:
+            walls = []
+            for _ in range(calls):
+                started = time.perf_counter()
+                await pool.run(reply_of, (size,), time.perf_counter() + 10.0)
+                walls.append(time.perf_counter() - started)
+            return walls
+
+        for size in sizes:
+            print(f"| {size} | {statistics.median(anyio.run(round_trips, size)) * 1e3:.3f} |")
+    finally:
+        pool.close()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--replans", type=int, default=10)
@@ -335,9 +372,13 @@ def main() -> None:
                         help="only the CPU time of each replan in this process (cpu_table)")
     parser.add_argument("--stages", action="store_true",
                         help="where a replan's CPU time goes, stage by stage (stages_table)")
+    parser.add_argument("--hop", action="store_true",
+                        help="the worker hand-off's round trip by answer size (hop_table)")
     arguments = parser.parse_args()
     methods = tuple(arguments.methods.split(","))
-    if arguments.stages:
+    if arguments.hop:
+        hop_table()
+    elif arguments.stages:
         stages_table(arguments.replans, arguments.sample_time, methods)
     elif arguments.cpu:
         cpu_table(arguments.replans, arguments.sample_time, methods)

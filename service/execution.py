@@ -85,20 +85,6 @@ class Overloaded(ServiceError):
     retry_after_s = RETRY_AFTER_S
 
 
-PIPE_BYTES = 1 << 20
-"""Bytes the reply pipe holds (Linux's default most, ``/proc/sys/fs/pipe-max-size``): a plan's
-answer (a few hundred kB) then crosses in one write instead of a context switch per 64 kB."""
-
-
-def _widen(stream) -> None:
-    """The pipe behind ``stream`` made to hold ``PIPE_BYTES`` where the OS allows it."""
-    try:
-        import fcntl
-        fcntl.fcntl(stream.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
-    except (ImportError, AttributeError, OSError):    # not Linux, or not permitted: 64 kB
-        pass
-
-
 class _Worker:
     """One ``python -m service.worker`` process and its pipes."""
 
@@ -112,7 +98,6 @@ class _Worker:
         self.process = subprocess.Popen(
             [sys.executable, "-m", "service.worker"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, env=environment, start_new_session=True)
-        _widen(self.process.stdout)
 
     def alive(self) -> bool:
         return self.process.poll() is None
