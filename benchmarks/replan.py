@@ -9,7 +9,7 @@ A levelling plan's state at ``--replans`` samples (15 % to 85 % of it) is sent a
 a new line to x = 0.8 m at the same height and bucket angle, for each method: a new path every
 request, as a replan is, one client on one keep-alive connection, the server on loopback (one web
 process, its two worker processes), timed once the server's processes are idle (``/readyz``
-answers while the workers still warm up and start their spares). Printed per method (medians over the replans): p50 and p90
+answers while the spares still warm up and change places with the serving workers). Printed per method (medians over the replans): p50 and p90
 request to answer; from the answers' ``Server-Timing``, the time in the worker process
 (``work``: validation done, the plan and its bytes) and the rest of the server's time
 (``total`` - ``work``: the web process's HTTP, validation and routing, the hop to the worker and
@@ -126,7 +126,7 @@ def replan_table(replans: int, sample_time: float | None = None,
     print(f"sample_time {sample_time if sample_time is not None else 'default (0.005)'} s, "
           f"load average {os.getloadavg()[0]:.1f} at the start")
     with live_server("/readyz", env={"BACKHOE_LOG_LEVEL": "warning"}, timeout_s=300) as url:
-        # /readyz answers while the workers still warm up and start their spares: timings taken
+        # /readyz answers while the spares still warm up and change places: timings taken
         # then measured that competition (the quintic, first in the table, at 4x its planner)
         print(f"server idle {wait_until_idle():.1f} s after /readyz", flush=True)
         print("\n| method | replans | answered | p50 request to answer (ms) | p90 (ms) | "

@@ -84,7 +84,7 @@ def wait_until_idle(window_s: float = 1.0, busy_fraction: float = 0.05, windows:
     """Wait until this process's child processes (a server started by the benchmark, its worker
     processes) together use under ``busy_fraction`` of a core for ``windows`` windows of
     ``window_s`` in a row, at most ``timeout_s``: seconds waited. A server answers ``/readyz``
-    while its workers still warm up between requests and start their spares (about 11 CPU-s
+    while its spare workers still start and warm up (about 11 CPU-s
     on the Boreks 2201): a timing taken then measures the warm-up's competition for the
     cores, not the request. Linux only (``/proc``)."""
     started = time.perf_counter()
