@@ -70,7 +70,7 @@ def dynamic_needs(constraints, points: PathPoints, u, x) -> tuple[np.ndarray, bo
     need, lowest = compiled_needs(points.c1, f.inertia, f.quadratic, f.static, f.soil, u, x,
                                   bound_terms(force.circuit, force.limits), force.force_limits,
                                   *outlet.kernel_arguments(points), valve.valve,
-                                  valve.margin**2)
+                                  valve.margin**2, points.own(), points.friction_credit)
     return need, not np.any(lowest < 0)
 
 

@@ -43,6 +43,22 @@ class PathPoints:
     the point's reachable speed's (``outlet_pressure``): what an NLP's frozen rows take, as
     safe and smoother along the path (the reachable speed's load moves sharply where the rod
     that limits the path speed changes, which the rows frozen at an NLP's nodes do not follow)."""
+    own_speed: np.ndarray | None = None
+    """(M, 3) |rod speed| (m/s) of a plan at these points, or None: the rows' tangents (the seal
+    friction's viscous bound, the outlet chamber's w(L)^2) are then taken there, where that
+    plan is (``own_speeds``): rows as safe as any, and exact for that plan, so that a plan
+    re-solved under them is held to the exact limits where it binds them."""
+
+    friction_credit: bool = False
+    """With ``own_speed``: the rows that seal friction eases count it at the own speed as a
+    tangent (``compiled_rows._bounds``): no longer safe, a first-order model of the exact
+    limits about that plan, for a search whose answer the exact limits then decide (LSPB's
+    shape)."""
+
+    def own(self) -> np.ndarray:
+        """``own_speed`` for the compiled rows: (M, 3), or (0, 3) when none is given."""
+        return (np.zeros((0, 3)) if self.own_speed is None
+                else np.ascontiguousarray(self.own_speed, dtype=float))
 
 
 @dataclass(frozen=True)

@@ -55,17 +55,19 @@ def _force_bounds(points: PathPoints, circuit, limits) -> tuple[ForceBound, Forc
     """The bounds of the module docstring, compiled (``compiled_rows.force_bound_terms``)."""
     f = points.forces
     up_b, up_c, down_b, down_c = force_bound_terms(points.c1, f.quadratic, f.static, f.soil,
-                                                   bound_terms(circuit, limits))
+                                                   bound_terms(circuit, limits), points.own(),
+                                                   points.friction_credit)
     return ForceBound(f.inertia, up_b, up_c), ForceBound(f.inertia, down_b, down_c)
 
 
 def bound_terms(circuit, limits) -> np.ndarray:
-    """(4, 3): the seal friction's viscous (N s/m) and Coulomb (N) terms, and the rod speeds
-    where its linear bound touches it extending and retracting (m/s): ``compiled_rows``'
-    ``bound_terms``."""
+    """(5, 3): the seal friction's viscous (N s/m) and Coulomb (N) terms, the rod speeds
+    where its linear bound touches it extending and retracting (m/s), and the Coulomb term's
+    smoothing speed (m/s): ``compiled_rows``' ``bound_terms``."""
     return np.array([circuit.viscous, circuit.coulomb,
                      TANGENT_FRACTION * limits.max_extend_speed,
-                     TANGENT_FRACTION * limits.max_retract_speed], dtype=float)
+                     TANGENT_FRACTION * limits.max_retract_speed,
+                     np.broadcast_to(circuit.smoothing_speed, (3,))], dtype=float)
 
 
 class CylinderForce:

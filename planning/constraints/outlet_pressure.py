@@ -109,7 +109,7 @@ class OutletPressure:
         infinite below), never rising."""
         upper, lower = force_bounds(points, self.circuit, self.limits)
         a, b, bound, limit = outlet_rows(points.c1, upper.a, upper.b, upper.c, lower.b,
-                                         lower.c, *self.kernel_arguments(points))
+                                         lower.c, *self.kernel_arguments(points), points.own())
         return Rows(a, b, bound,
                     tuple(f"{name} cylinder force against its outlet chamber's relief"
                           for name in JOINTS)

@@ -28,11 +28,18 @@ def _points(problem, path, coefficients, s) -> PathPoints:
     return PathPoints(c1, c2, path_forces(problem.machine, path, problem.load, s))
 
 
-def dense_points(problem, path, law, coefficients, dense_times):
+def dense_points(problem, path, law, coefficients, dense_times, reference=None,
+                 credit: bool = False):
     """(s, s', s'' of ``law`` at 1 s (M,) each, the path's points there) at ``dense_times``:
-    what the dense dynamic check and the segment's force peaks both take."""
+    what the dense dynamic check and the segment's force peaks both take. ``reference`` (s):
+    the points carry the own rod speeds of the law stretched to it (``PathPoints.own_speed``;
+    ``credit``: its ``friction_credit``)."""
     s, s1, s2, _ = law.unit(dense_times)
-    return s, s1, s2, _points(problem, path, coefficients, s)
+    points = _points(problem, path, coefficients, s)
+    if reference is not None:
+        points = dataclasses.replace(points, own_speed=np.abs(points.c1 * s1[:, None])
+                                     / reference, friction_credit=credit)
+    return s, s1, s2, points
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +52,8 @@ class DenseLoadCheck:
     shortest: np.ndarray
     feasible: bool
     times: np.ndarray | None = None     # the law's normalised times of ``points``
+    reference: float | None = None      # the duration (s) whose own speeds its tangents take
+    credit: bool = False                # and friction credited there (``dense_points``)
 
     def over(self, grid: np.ndarray, duration: float) -> np.ndarray:
         """(N-1,) bool: the intervals of ``grid`` (in s) with a point that asks for more than
@@ -67,7 +76,8 @@ class DenseLoadCheck:
         limits = load_limits(problem)
 
         def need(t):
-            _, s1, s2, points = dense_points(problem, path, law, coefficients, t)
+            _, s1, s2, points = dense_points(problem, path, law, coefficients, t,
+                                             self.reference, self.credit)
             return dynamic_needs(limits, points, s2, s1 * s1)[0][:, None]
 
         best, _ = refined_maxima(need, self.times, self.shortest[:, None] ** 2,
@@ -75,18 +85,21 @@ class DenseLoadCheck:
         return float(np.sqrt(best[0])) if np.isfinite(best[0]) else np.inf
 
 
-def dense_load_check(problem, path, law, coefficients, dense_times) -> DenseLoadCheck | None:
+def dense_load_check(problem, path, law, coefficients, dense_times,
+                     reference: float | None = None,
+                     credit: bool = False) -> DenseLoadCheck | None:
     """``DenseLoadCheck`` of ``law`` along ``path`` at ``dense_times`` (None without dynamic
     limits): what ``law_stretch`` finds on a grid, point by point, for a planner that refines where a
-    limit is crossed between its own points."""
+    limit is crossed between its own points; ``reference`` (s), ``credit`` as
+    ``dense_points``."""
     limits = load_limits(problem)
     if not limits:
         return None
-    points = dense_points(problem, path, law, coefficients, dense_times)
+    points = dense_points(problem, path, law, coefficients, dense_times, reference, credit)
     s, s1, s2, at = points
     need, feasible = dynamic_needs(limits, at, s2, s1 * s1)
     return DenseLoadCheck(points, np.sqrt(need), feasible,
-                          np.asarray(dense_times, dtype=float))
+                          np.asarray(dense_times, dtype=float), reference, credit)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,12 +156,15 @@ def motion_stretch(problem, motion, times, tip_path=None, floor: float | None = 
     if not limits:
         return 0.0
 
-    def at(t):
+    def at(t, reference=None):
         q, qd, qdd = motion.at(t)[:3]
-        rows = rows_at(limits, motion_points(problem.machine, problem.load, q, qd, qdd))
-        return rows, np.zeros(t.size), np.ones(t.size), lambda k: q[k:k + 1]
+        points = motion_points(problem.machine, problem.load, q, qd, qdd)
+        if reference is not None:
+            points = dataclasses.replace(points, own_speed=np.abs(points.c1) / reference)
+        return rows_at(limits, points), np.zeros(t.size), np.ones(t.size), lambda k: q[k:k + 1]
 
-    return _refined_stretch(problem, at, times, tip_path, floor)
+    return _own_speed_rounds(lambda reference, known=None: _refined_stretch(
+        problem, lambda t: at(t, reference), times, tip_path, floor), floor)
 
 
 def law_stretch(problem, path, law, coefficients, times, tip_path=None,
@@ -163,12 +179,56 @@ def law_stretch(problem, path, law, coefficients, times, tip_path=None,
     if not limits:
         return 0.0
 
-    def at(t):
-        s, s1, s2, points = dense_points(problem, path, law, coefficients, t)
+    def at(t, reference=None):
+        s, s1, s2, points = dense_points(problem, path, law, coefficients, t, reference)
         return (rows_at(limits, points), s2, s1 * s1,
                 lambda k: path.derivatives(s[k:k + 1], order=2)[0])
 
-    return _refined_stretch(problem, at, times, tip_path, floor, known)
+    return _own_speed_rounds(lambda reference, known=known: _refined_stretch(
+        problem, lambda t: at(t, reference), times, tip_path, floor, known), floor)
+
+
+OWN_ROUNDS = 6
+"""Re-solves at most with the rows' tangents at the plan's own rod speeds (``own_speed_rounds``)."""
+OWN_TOLERANCE = 1e-5
+"""Relative change of the duration at which those re-solves stop."""
+
+
+def own_speed_rounds(solve, first: float, floor: float | None, rounds: int = OWN_ROUNDS,
+                     tolerance: float = OWN_TOLERANCE):
+    """The rows' tangents (the seal friction's viscous bound, the outlet chamber's w(L)^2) taken
+    again where the plan is: ``solve(reference)`` -> (duration (s), what) solves under the rows
+    with their tangents at the own rod speeds of the plan of duration ``reference`` (s) (the
+    rows exact for that plan, ``PathPoints.own_speed``); from ``first`` (the duration under the
+    rows at their default tangents), while that shortens the plan by more than ``tolerance``
+    relative, at most ``rounds`` times. Every tangent is safe, so every answer holds the exact
+    limits; the plan of duration ``reference`` holds the rows taken at its own speeds, so each
+    answer is at most its reference (to round-off) and the rounds settle where the rows are
+    exact: at the shortest duration under the exact limits where they bind. (the shortest
+    duration (s), its ``what``: the first ``solve``'s None if none was shorter). None
+    ``floor``, or ``first`` at or below it (s, the duration the caller compares it with: the
+    planned load does not set the plan), makes none."""
+    best, what = first, None
+    if floor is None or not first > floor or not np.isfinite(first):
+        return best, what
+    reference = first
+    for _ in range(rounds):
+        found, found_what = solve(reference)
+        if found < best:
+            best, what = found, found_what
+        if not found < reference * (1.0 - tolerance):
+            break
+        reference = found
+    return best, what
+
+
+def _own_speed_rounds(stretch, floor: float | None) -> float:
+    """``own_speed_rounds`` of a law or motion stretch: ``stretch(reference)`` -> the least
+    stretch with the tangents at the own speeds of the law stretched to ``reference`` (None:
+    at their defaults)."""
+    first = stretch(None)
+    return own_speed_rounds(lambda reference: (stretch(reference, None), None), first,
+                            floor)[0]
 
 
 def _refined_stretch(problem, at, times, tip_path, floor: float | None,
@@ -377,3 +437,72 @@ def motion_reason(problem, motion, times) -> str:
     """A phrase naming the dynamic limit a continuous motion breaks most at ``times`` (s)."""
     q, qd, qdd = motion.at(np.asarray(times, dtype=float))[:3]
     return worst(load_limits(problem), rod_motion(problem.machine, problem.load, q, qd, qdd))[1]
+
+
+EXACT_MARGIN = 1e-7
+"""Largest value over limit (less 1) the exact search of a law's shortest duration aims below."""
+EXACT_TOLERANCE = 1e-6
+"""Relative width of the bracket at which that search stops (its answer its feasible end)."""
+EXACT_STEPS = 40
+"""Evaluations of the exact limits that search makes at most."""
+EXACT_CANDIDATES = 3
+"""Local maxima of each ratio refined by ``law_ratio``, at most (the highest near its largest)."""
+
+
+def law_ratio(problem, path, law, coefficients, duration: float, times) -> float:
+    """The largest value over limit of the dynamic limits on ``law`` stretched to ``duration``
+    (s), each limit's own ``ratios`` of the rod motion (exact seal friction, the soil at its
+    smoothed magnitude: what the plan's samples and summary report), not its rows: at ``times``
+    (normalised) and every local maximum near 1 or above refined between them
+    (``refined_maxima``)."""
+    limits = load_limits(problem)
+
+    def ratios(t):
+        motion = _segment_motion(problem, path, law, duration, coefficients, t)
+        return np.concatenate([limit.ratios(motion) for limit in limits], axis=1)
+
+    times = np.asarray(times, dtype=float)
+    values = ratios(times)
+    best, _ = refined_maxima(ratios, times, values, EXACT_CANDIDATES,
+                             np.ones(values.shape[1]), STRETCH_BAND)
+    return float(best.max())
+
+
+def exact_law_shortest(problem, path, law, coefficients, times, low: float,
+                       high: float) -> float:
+    """The shortest duration (s) of ``law``'s shape in [``low``, ``high``] under the dynamic
+    limits exactly (``law_ratio`` at most 1 - ``EXACT_MARGIN``): ``high`` a duration that holds
+    them (the rows' answer: every row is safe), ``low`` the shortest the other limits allow.
+    Their rows bound what is not linear in the law's (s'', s'^2) from the safe side (the outlet
+    chamber's w(L)^2 by a tangent, the seal friction by its largest magnitude where it eases a
+    row): here the limits decide. A bracket [infeasible, feasible] narrowed by regula falsi
+    (Illinois) to ``EXACT_TOLERANCE``; the answer is its feasible end, checked."""
+    def excess(duration: float) -> float:
+        return law_ratio(problem, path, law, coefficients, duration, times) - 1.0 + EXACT_MARGIN
+
+    f_low = excess(low)
+    if f_low <= 0.0:
+        return low
+    f_high = excess(high)
+    if f_high > 0.0:        # the rows' answer is not met by the limits' own check: keep it
+        return high
+    side = 0
+    for _ in range(EXACT_STEPS):
+        if high - low <= EXACT_TOLERANCE * high:
+            break
+        trial = (low * f_high - high * f_low) / (f_high - f_low)
+        # keep the trial inside the bracket, away from its ends (round-off, flat sides)
+        width = high - low
+        trial = min(max(trial, low + 0.02 * width), high - 0.02 * width)
+        f_trial = excess(trial)
+        if f_trial > 0.0:
+            low, f_low = trial, f_trial
+            if side == -1:
+                f_high *= 0.5
+            side = -1
+        else:
+            high, f_high = trial, f_trial
+            if side == 1:
+                f_low *= 0.5
+            side = 1
+    return high

@@ -38,7 +38,7 @@ from planning.interpolation.time_laws import TrapezoidLaw
 from planning.paths.joint_paths import checked_tip_following_path, straight_joint_path
 from planning.constraints import PathPoints, path_forces, planned_limits, rows_at
 from planning.planners.diagnostics import PlanDiagnostics, TrapezoidRates
-from planning.planners.load_limits import check_feasible_at_some_speed
+from planning.planners.load_limits import check_feasible_at_some_speed, own_speed_rounds
 from planning.planners.path_following import (MARGIN, Segment, full_coefficients, law_stretch,
                                               plan_segments, unit_peaks)
 from planning.planners.problem import JointPath, PlanProblem, PlanResult
@@ -61,15 +61,20 @@ END_REFINE_ROUNDS = 2
 """Rounds of refinement: both ends found to 2/1000 / 17^2 of s, about 7e-6."""
 
 
-def _rows(problem, path, s, c1, c2, factor: float = 1.0):
+def _rows(problem, path, s, c1, c2, factor: float = 1.0, own=None):
     """(a, b, bound) (M, R) of every planned limit's rows (``planning.constraints``: the
     dynamic ones too with a load) at points s (M,) of ``path`` with rod coefficients c1, c2,
-    positive bounds times ``factor``."""
+    positive bounds times ``factor``; ``own``: a trapezoid's path rate s' (1/s) as a function
+    of s, at whose rod speeds the rows' tangents are taken, the friction credited where it
+    eases a row (``PathPoints.own_speed``, ``friction_credit``: a model for the search, the
+    exact limits decide the duration)."""
     constraints = planned_limits(problem)
     forces = None
     if len(constraints) > 3:
         forces = path_forces(problem.machine, path, problem.load, s)
-    rows = rows_at(constraints, PathPoints(c1, c2, forces))
+    speed = None if own is None else np.abs(c1) * own(s)[:, None]
+    rows = rows_at(constraints, PathPoints(c1, c2, forces, own_speed=speed,
+                                           friction_credit=own is not None))
     return rows.a, rows.b, rows.bound * np.where(rows.bound > 0, factor, 1.0)
 
 
@@ -186,13 +191,46 @@ def _window(index: int, size: int, width: int, stride: int = 1) -> np.ndarray:
     return np.unique(np.clip(np.arange(index - width, index + width + 1, stride), 0, size - 1))
 
 
+OWN_ROUNDS = 4
+"""Searches at most with the dynamic rows' tangents at the last answer's own rod speeds."""
+
+
 def best_trapezoid(problem: PlanProblem, path, tip_path=None) -> tuple[float, float]:
     """(x, y): the blend end and brake start in s of the shortest trapezoid from rest to rest
     along ``path`` (x = y: a triangle), every planned limit counted where it can bind: the
-    accelerating rows over [0, x], the cruise's over [x, y], the braking rows over [y, 1]."""
+    accelerating rows over [0, x], the cruise's over [x, y], the braking rows over [y, 1].
+    With dynamic limits, searched again with their rows' tangents at the own rod speeds of
+    the last answer (``load_limits.own_speed_rounds``: each search's rows are safe, and exact
+    for the answer they were taken at)."""
     full = full_coefficients(problem.machine, path)
+    x, y, duration = _search(problem, path, full, tip_path)
+    if len(planned_limits(problem)) <= 3:
+        return x, y
+    found = {duration: (x, y)}
+
+    def again(reference: float):
+        x, y = found[reference]
+        v = (2.0 + x - y) / reference               # the cruise rate, 1/s
+
+        def rate(s):
+            return np.sqrt(np.maximum(np.minimum.reduce([
+                v * v * s / x if x > 0 else np.full_like(s, np.inf), np.full_like(s, v * v),
+                v * v * (1.0 - s) / (1.0 - y) if y < 1 else np.full_like(s, np.inf)]), 0.0))
+
+        x, y, duration = _search(problem, path, full, tip_path, rate)
+        found[duration] = (x, y)
+        return duration, (x, y)
+
+    _, better = own_speed_rounds(again, duration, 0.0, OWN_ROUNDS)
+    return better if better is not None else (x, y)
+
+
+def _search(problem: PlanProblem, path, full, tip_path=None, own=None):
+    """(x, y, duration (s) under the rows) of ``best_trapezoid``'s search, its rows' tangents
+    at the rod speeds of the path rate ``own`` (s -> s', 1/s) if given."""
     s, velocity = full.s, full.velocity
-    search = _RestSearch.of_rows(s, *_rows(problem, path, s, velocity, full.curvature))
+    search = _RestSearch.of_rows(s, *_rows(problem, path, s, velocity, full.curvature,
+                                           own=own))
     coarse = np.unique(np.concatenate([np.arange(0, s.size, COARSE_STRIDES[0]), [s.size - 1]]))
     found = search.best(coarse, coarse, COARSE_CANDIDATES)
     if not math.isfinite(found[0][2]):
@@ -213,12 +251,13 @@ def best_trapezoid(problem: PlanProblem, path, tip_path=None) -> tuple[float, fl
             for k in (i, m)])
         added = np.setdiff1d(added, s)
         x, y = s[i], s[m]
-        search = search.with_points(added, *_rows(problem, path, added, *full.at(added)))
+        search = search.with_points(added, *_rows(problem, path, added, *full.at(added),
+                                                  own=own))
         s = search.s
         i, m = int(np.searchsorted(s, x)), int(np.searchsorted(s, y))
         width = END_REFINE_POINTS // 2 + 2          # the bracket refined, and its ends
-        i, m, _ = search.best(_window(i, s.size, width), _window(m, s.size, width))[0]
-    return float(search.s[i]), float(search.s[m])
+        i, m, duration = search.best(_window(i, s.size, width), _window(m, s.size, width))[0]
+    return float(search.s[i]), float(search.s[m]), duration
 
 
 def _fastest(problem: PlanProblem, path, tip_path=None) -> tuple[Segment, TrapezoidRates]:

@@ -60,6 +60,11 @@ class Segment:
     tip_path: object = None   # the tip path it follows, for the path error; None in joint space
     moving: bool = False      # it starts or ends moving: its law cannot be stretched in time
     load_stretch: float | None = None   # the law's ``law_stretch``, if known
+    load_exact: bool = False    # ``load_stretch`` is the exact limits' (``exact_law_shortest``)
+    load_safe: float | None = None
+    """s: from this duration on the law holds its rows (so the limits) when it is stretched;
+    below it, down to ``shortest``, only the exact check says (None: at every duration from
+    ``shortest``, the rows decided it)."""
     dense_points: tuple | None = None   # the law's ``load_limits.dense_points``, if known
 
 
@@ -263,6 +268,7 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
             f"duration {duration:.4f} s is too short: {reason}; the shortest feasible duration "
             f"is {math.ceil(shortest * 1e4) / 1e4:.4f} s", field="duration", value=duration,
             limit=shortest)
+    _check_stretched(problem, segments, durations, duration, shortest)
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     starts[-1] = duration
     pieces = tuple(SegmentMotion(seg.path, seg.law, d) for seg, d in zip(segments, durations))
@@ -321,6 +327,30 @@ def plan_segments(problem: PlanProblem, method: str, segments: Sequence[Segment]
                            force_peaks=force_peaks, forces=forces, sides=side_motion)
 
 
+def _check_stretched(problem: PlanProblem, segments, durations, duration: float,
+                     shortest: float) -> None:
+    """``Infeasible`` where a segment stretched to a duration between its shortest and its
+    ``load_safe`` breaks a dynamic limit (the exact check, ``load_limits.law_ratio``): a law
+    at an outlet chamber's limit while it lowers a load does not always come back within it
+    when slowed down (slower lowering raises the outlet's pressure)."""
+    from planning.planners.load_limits import EXACT_MARGIN, law_ratio, segment_reason
+
+    for seg, d in zip(segments, durations):
+        if seg.load_safe is None or not seg.shortest * (1.0 + 1e-9) < d < seg.load_safe:
+            continue
+        coefficients = full_coefficients(problem.machine, seg.path)
+        times = dense_times(seg.law)
+        if law_ratio(problem, seg.path, seg.law, coefficients, d, times) > 1.0 - EXACT_MARGIN:
+            safe = sum(s.load_safe if s.load_safe is not None else s.shortest for s in segments)
+            raise Infeasible(
+                f"duration {duration:.4f} s: the plan stretched to it breaks a limit "
+                f"({segment_reason(problem, seg.path, seg.law, d, coefficients, times)}); it "
+                f"keeps every limit at its shortest, {math.ceil(shortest * 1e4) / 1e4:.4f} s"
+                + (f", and from {math.ceil(safe * 1e4) / 1e4:.4f} s on"
+                   if math.isfinite(safe) else ""), field="duration", value=duration,
+                limit=shortest)
+
+
 def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
     """(segments with their shortest durations held to the dynamic limits too, exactly
     (``law_stretch``), the index of the last segment whose shortest a dynamic limit sets, or
@@ -328,7 +358,7 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
     dynamic limits))."""
     if not load_limits(problem):
         return segments, None, [None] * len(segments)
-    from planning.planners.load_limits import dense_points
+    from planning.planners.load_limits import dense_points, exact_law_shortest
     out, reason, dense = [], None, []
     for i, seg in enumerate(segments):
         coefficients = full_coefficients(problem.machine, seg.path)
@@ -339,6 +369,12 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
         if found is None:
             found = law_stretch(problem, seg.path, seg.law, seg.tip_path, seg.shortest)
         factor = found * (1.0 + MARGIN)
+        safe = math.inf if seg.load_exact else None
+        if factor > seg.shortest and not seg.moving and not seg.load_exact:
+            # the rows' answer holds the limits; the limits themselves decide how much shorter
+            safe = factor
+            factor = exact_law_shortest(problem, seg.path, seg.law, coefficients,
+                                        dense_times(seg.law), seg.shortest, factor)
         if factor > seg.shortest and seg.moving:
             # stretching would change its boundary rates: the planner broke a dynamic limit
             from planning.planners.load_limits import segment_reason
@@ -350,5 +386,7 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
         if factor > seg.shortest:
             seg = dataclasses.replace(seg, shortest=factor)
             reason = i
+        if safe is not None and safe > seg.shortest:
+            seg = dataclasses.replace(seg, load_safe=safe)
         out.append(seg)
     return out, reason, dense

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.constraints import (PathPoints, load_limits, path_forces, planned_limits,
-                                  rows_at)
+                                  rows_at, stretch_needs)
 from planning.errors import Infeasible, InvalidProblem, SolverFailed
 from planning.paths.joint_paths import checked_joint_path, checked_tip_following_path
 from planning.paths.prepared import derived
@@ -31,8 +31,9 @@ from planning.planners.diagnostics import PlanDiagnostics, ToppraReport
 from planning.planners.controllable_sets import controllable_sets
 from planning.planners.forward_pass import greedy_steps
 from planning.planners.interval_gains import relative_gains
-from planning.planners.load_limits import (STRETCH_BAND, check_feasible_at_some_speed,
-                                           dense_load_check)
+from planning.planners.load_limits import (EXACT_MARGIN, STRETCH_BAND,
+                                           check_feasible_at_some_speed, dense_load_check,
+                                           law_ratio, own_speed_rounds)
 from planning.planners.path_following import (COEFFICIENT_POINTS, MARGIN, Segment,
                                               SegmentMotion, dense_times, full_coefficients,
                                               path_coefficients, plan_segments)
@@ -79,6 +80,11 @@ tighter where a dynamic limit is crossed between its grid points (``_solve``).""
 TIGHTENING_BAND = 1e-6
 """Intervals whose dense check asks for more than (1 - this) of the law's duration are held
 tighter: those on a dynamic limit at their grid points, where it can be crossed between them."""
+OWN_TIGHTENING = 1e-4
+"""Relative tightening of every row of a law solved with its dynamic rows at an earlier law's
+own rod speeds, friction credited (``_own_speed_solve``): that model is exact at the earlier
+law only, and a law stretched does not come back within an outlet chamber's limit it crosses
+(slower lowering raises its pressure), so it is held a little inside."""
 MOVING_TIGHTENING = 2e-5
 """Relative tightening of the rows of a law from a moving state from its first solve, but for
 its first point: between its grid points a law on a dynamic limit crosses it by up to about 1e-5
@@ -96,15 +102,26 @@ the grid, as the law presses into it."""
 
 
 
-def seam_rows(problem: PlanProblem, path, s, c1, c2) -> tuple[np.ndarray, ...]:
+def seam_rows(problem: PlanProblem, path, s, c1, c2, own=None) -> tuple[np.ndarray, ...]:
     """Every limit of ``planning.constraints`` (rod speed by direction, rod acceleration, pump
     flow; with a load, cylinder force and valve capacity) as rows ``a u + b x <= bound`` in
-    (u, x) = (s'', s'^2) at (M,) points ``s`` with rod coefficients c1, c2 (M, 3): (M, R) each."""
+    (u, x) = (s'', s'^2) at (M,) points ``s`` with rod coefficients c1, c2 (M, 3): (M, R) each;
+    ``own``: a law whose rod speeds the dynamic rows' tangents are taken at (``own_rate``,
+    ``PathPoints.own_speed``)."""
     constraints = planned_limits(problem)
     forces = (path_forces(problem.machine, path, problem.load, s)
               if len(constraints) > 3 else None)
-    rows = rows_at(constraints, PathPoints(c1, c2, forces))
+    speed = None if own is None or forces is None else np.abs(c1) * own_rate(own, s)[:, None]
+    rows = rows_at(constraints, PathPoints(c1, c2, forces, own_speed=speed,
+                                           friction_credit=speed is not None))
     return rows.a, rows.b, rows.bound
+
+
+def own_rate(law, s) -> np.ndarray:
+    """The path rate s' (1/s) of a ``ConstantAccelerationLaw`` at its own duration at (M,)
+    points ``s``: s'^2 is linear in s on each of its grid intervals."""
+    rates = law.rates / law.duration
+    return np.sqrt(np.maximum(np.interp(s, law.grid, rates * rates), 0.0))
 
 
 def interval_rows(grid, rows_at_points, rows_at_middles, tighter=None, bounds=None):
@@ -484,14 +501,14 @@ def toppra_rows(problem: PlanProblem, path, coefficients: "_Coefficients", tight
     return interval_rows(coefficients.grid, *point_rows(problem, path, coefficients), tighter)
 
 
-def point_rows(problem: PlanProblem, path, coefficients: "_Coefficients"):
+def point_rows(problem: PlanProblem, path, coefficients: "_Coefficients", own=None):
     """The seam's rows (a, b, c) at the points of ``coefficients.grid`` and at the middles of its
-    intervals, from one evaluation."""
+    intervals, from one evaluation (``own`` as ``seam_rows``)."""
     grid = coefficients.grid
     middles = 0.5 * (grid[:-1] + grid[1:])
     both = seam_rows(problem, path, np.concatenate([grid, middles]),
                      *(np.concatenate([p, m]) for p, m in zip(coefficients.points[:2],
-                                                              coefficients.middles[:2])))
+                                                              coefficients.middles[:2])), own)
     return tuple(r[:grid.size] for r in both), tuple(r[grid.size:] for r in both)
 
 
@@ -508,13 +525,19 @@ def _held_rows(rows, grid, until: float, acceleration: float):
 
 
 def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.0,
-           hold: float | None = None):
+           hold: float | None = None, own=None, grid=None, light: bool = False):
     """toppra's time law along one segment (held within every limit between grid points, by local
     refinement where the exact peak search finds an overshoot), its exact peaks stretched to
     1 s, and what it reports. ``hold``: the path acceleration s'' (1/s^2) held from the start,
-    moving or at rest, for ``START_HOLD`` (a first interval at that s'')."""
+    moving or at rest, for ``START_HOLD`` (a first interval at that s''). ``own``: an earlier
+    law, at whose rod speeds the dynamic rows' tangents are taken (``seam_rows``); the dense
+    check then takes them at the new law's own (the friction credited in both: ``seam_rows``).
+    ``grid``: the grid to start from (the earlier law's, refined where it needed it), if not
+    ``initial_grid``'s. ``light``: the law of the first solve alone, unchecked (for the next
+    solve's tangents)."""
     started = time.perf_counter()
-    grid = initial_grid(path)
+    start_grid = grid
+    grid = initial_grid(path) if grid is None else grid
     held_until = None
     if hold is not None:
         held_until = sd_start * START_HOLD + 0.5 * hold * START_HOLD**2
@@ -524,7 +547,7 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
         later = grid[grid > held_until * (1.0 + 1e-6)]
         grid = np.concatenate([[0.0, held_until], later])
     values = None
-    if held_until is None:      # the first grid is the path's own: kept with a prepared path
+    if held_until is None and start_grid is None:   # the path's own: kept with a prepared path
         def evaluated():
             first = _Coefficients(problem.machine, path, grid)
             return first.points, first.middles
@@ -535,11 +558,12 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
     # a law from a moving state cannot be stretched: held within the dynamic limits between
     # its grid points too, its rows a little tighter from the start (not at its first point)
     moving = (sd_start > 0.0 or sd_end > 0.0 or hold is not None) and bool(load_limits(problem))
-    tighter = np.full(grid.size - 1, MOVING_TIGHTENING if moving else 0.0)
+    tighter = np.full(grid.size - 1, MOVING_TIGHTENING if moving
+                      else OWN_TIGHTENING if own is not None else 0.0)
     load_stretch = at_points = None
     while True:
         if at_points is None:       # a new grid (a tightening keeps it, and its rows)
-            at_points = point_rows(held, path, coefficients)
+            at_points = point_rows(held, path, coefficients, own)
             bounds = x_bounds(*at_points)
         rows = interval_rows(grid, *at_points, tighter, bounds)
         if held_until is not None:
@@ -556,13 +580,17 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
             tighter = np.where(np.arange(tighter.size) < free, 0.0, tighter)
             continue
         law = ConstantAccelerationLaw(grid, rates)
+        if light:
+            return law
         found, limits = _exact_peaks(problem, path, coefficients, law)
         ratio = np.max(found.per_piece / limits, axis=1)
         over = ratio > 1.0 - 0.5 * TOPPRA_MARGIN
         # the dynamic limits between the rows' points, on the dense check's own grid (a notch
         # in them, the outlet chamber's near its zero-speed load, is narrower than an interval)
         dynamic = (dense_load_check(problem, path, law, full_coefficients(problem.machine, path),
-                                    dense_times(law)) if load_limits(problem) else None)
+                                    dense_times(law), None if own is None else law.duration,
+                                    own is not None)
+                   if load_limits(problem) else None)
         breached = ratio.max() > 1.0
         if dynamic is not None:
             dynamic_over = dynamic.over(grid, law.duration * (1.0 + DYNAMIC_REFINE_ABOVE))
@@ -614,6 +642,67 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
                         "refinements": refinements, "tightenings": tightenings,
                         "worst_ratio": float(ratio.max()),
                         "solve_time": time.perf_counter() - started}, dynamic, load_stretch
+
+
+OWN_ROUNDS = 4
+"""Solves at most with the dynamic rows' tangents at the last law's own rod speeds."""
+OWN_TOLERANCE = 1e-4
+"""Relative change of the duration at which they stop."""
+OWN_BAND = 1e-3
+"""An outlet chamber's row binds where it asks for this fraction of the law's duration or more."""
+
+
+def _own_speed_solve(problem: PlanProblem, path, sd_start: float, sd_end: float,
+                     hold: float | None, duration: float | None = None):
+    """``_solve`` and whether its load stretch is exact (False: the plan's check takes it), then,
+    from rest to rest where an outlet chamber's row binds (its w(L)^2 is held by a tangent,
+    taken at the load where w is the rod's reachable speed: below the limit where the law is
+    slower, and the seal friction is counted at its largest where it eases the row), solved
+    again with every dynamic row's tangents at the last law's own rod speeds and the friction
+    there counted where it eases a row too (``load_limits.own_speed_rounds``, with
+    ``PathPoints.friction_credit``: a model exact at that law, no longer a bound), until the
+    duration settles (every row a little tighter, ``OWN_TIGHTENING``). That law is taken if the
+    exact limits hold it (``law_ratio``, each limit's own check on its dense grid, refined) and
+    it is shorter than the first. Laws whose outlet rows do not bind, laws from or to a moving
+    state (which cannot be stretched), and a plan of a given duration at least the first's
+    (``duration``, s: the first law, whose rows hold it at every longer duration, stretched to
+    it; a law at the exact outlet limit does not always come back within it when slowed down)
+    are solved once."""
+    first = _solve(problem, path, sd_start, sd_end, hold)
+    law, dynamic = first[0], first[3]
+    planned = max(law.duration, first[4] or 0.0)   # s, stretched where its check asks
+    if (dynamic is None or sd_start > 0.0 or sd_end > 0.0 or hold is not None
+            or (duration is not None and duration >= planned)
+            or not _outlet_binds(problem, dynamic, law.duration)):
+        return first, False
+    laws = {planned: law}
+
+    def again(reference: float):        # the rows only, on the earlier law's grid
+        earlier = laws[reference]
+        law = _solve(problem, path, sd_start, sd_end, hold, own=earlier, grid=earlier.grid,
+                     light=True)
+        laws[law.duration] = law
+        return law.duration, law
+
+    _, last = own_speed_rounds(again, planned, 0.0, OWN_ROUNDS, OWN_TOLERANCE)
+    if last is None:
+        return first, False
+    solved = _solve(problem, path, sd_start, sd_end, hold, own=last, grid=last.grid)
+    law = solved[0]
+    ratio = law_ratio(problem, path, law, full_coefficients(problem.machine, path),
+                      law.duration, dense_times(law))
+    if ratio > 1.0 - EXACT_MARGIN or law.duration >= planned:
+        return first, False     # (a stretch would not help: slower lowering raises the outlet's)
+    return solved[:4] + (law.duration,), True
+
+
+def _outlet_binds(problem: PlanProblem, dynamic, duration: float) -> bool:
+    """Whether an outlet chamber's row asks for ``OWN_BAND`` of ``duration`` (s) or more on the
+    dense check's points (``DenseLoadCheck``)."""
+    s, s1, s2, points = dynamic.points
+    outlet = load_limits(problem)[1]
+    need = stretch_needs(outlet.rows(points), s2, s1 * s1).max(initial=0.0)
+    return bool(np.sqrt(need) >= (1.0 - OWN_BAND) * duration)
 
 
 def _boundary_rates(problem: PlanProblem, paths) -> tuple[float, float, float | None]:
@@ -668,9 +757,11 @@ def plan(problem: PlanProblem) -> PlanResult:
     segments, reports = [], []
     for k, (path, tip_path) in enumerate(paths):
         try:
-            law, peaks, report, dynamic, load_stretch = _solve(
+            (law, peaks, report, dynamic, load_stretch), exact = _own_speed_solve(
                 problem, path, sd_start if k == 0 else 0.0,
-                sd_end if k == len(paths) - 1 else 0.0, hold if k == 0 else None)
+                sd_end if k == len(paths) - 1 else 0.0, hold if k == 0 else None,
+                # a duration given: this segment's share of it is known only for one segment
+                problem.duration if len(paths) == 1 or problem.duration is None else np.inf)
         except (Infeasible, SolverFailed):
             # no motion at all where gravity and soil alone break a limit: say where and why
             check_feasible_at_some_speed(problem, path, path_coefficients(problem, path),
@@ -685,6 +776,7 @@ def plan(problem: PlanProblem) -> PlanResult:
         known = {} if dynamic is None else {"dense_points": dynamic.points}
         if load_stretch is not None:      # else the plan's check names it
             known["load_stretch"] = load_stretch
+            known["load_exact"] = exact
         segments.append(Segment(path, law, shortest, peaks, tip_path, moving, **known))
         reports.append(ToppraReport(**report))
     if (sd_start or sd_end or hold is not None) and problem.duration is not None:
