@@ -439,26 +439,32 @@ def motion_reason(problem, motion, times) -> str:
     return worst(load_limits(problem), rod_motion(problem.machine, problem.load, q, qd, qdd))[1]
 
 
-EXACT_MARGIN = 1e-7
+EXACT_MARGIN = 1e-6
 """Largest value over limit (less 1) the exact search of a law's shortest duration aims below."""
 EXACT_TOLERANCE = 1e-6
 """Relative width of the bracket at which that search stops (its answer its feasible end)."""
+EXACT_RAISES = 8
+"""Steps up from the rows' answer at most where the limits' check finds it over by round-off."""
 EXACT_STEPS = 40
 """Evaluations of the exact limits that search makes at most."""
 EXACT_CANDIDATES = 3
 """Local maxima of each ratio refined by ``law_ratio``, at most (the highest near its largest)."""
 
 
-def law_ratio(problem, path, law, coefficients, duration: float, times) -> float:
+def law_ratio(problem, path, law, duration: float, times) -> float:
     """The largest value over limit of the dynamic limits on ``law`` stretched to ``duration``
-    (s), each limit's own ``ratios`` of the rod motion (exact seal friction, the soil at its
-    smoothed magnitude: what the plan's samples and summary report), not its rows: at ``times``
-    (normalised) and every local maximum near 1 or above refined between them
+    (s), each limit's own ``ratios`` of the rod motion, not its rows: the exact required force
+    of the joint motion (``rod_motion``: what the plan's samples and summary report) at
+    ``times`` (normalised) and every local maximum near 1 or above refined between them
     (``refined_maxima``)."""
+    from planning.planners.path_following import SegmentMotion
+
     limits = load_limits(problem)
+    piece = SegmentMotion(path, law, duration)
 
     def ratios(t):
-        motion = _segment_motion(problem, path, law, duration, coefficients, t)
+        q, qd, qdd = piece(np.asarray(t) * duration)[:3]
+        motion = rod_motion(problem.machine, problem.load, q, qd, qdd)
         return np.concatenate([limit.ratios(motion) for limit in limits], axis=1)
 
     times = np.asarray(times, dtype=float)
@@ -468,8 +474,7 @@ def law_ratio(problem, path, law, coefficients, duration: float, times) -> float
     return float(best.max())
 
 
-def exact_law_shortest(problem, path, law, coefficients, times, low: float,
-                       high: float) -> float:
+def exact_law_shortest(problem, path, law, times, low: float, high: float) -> float:
     """The shortest duration (s) of ``law``'s shape in [``low``, ``high``] under the dynamic
     limits exactly (``law_ratio`` at most 1 - ``EXACT_MARGIN``): ``high`` a duration that holds
     them (the rows' answer: every row is safe), ``low`` the shortest the other limits allow.
@@ -478,14 +483,22 @@ def exact_law_shortest(problem, path, law, coefficients, times, low: float,
     row): here the limits decide. A bracket [infeasible, feasible] narrowed by regula falsi
     (Illinois) to ``EXACT_TOLERANCE``; the answer is its feasible end, checked."""
     def excess(duration: float) -> float:
-        return law_ratio(problem, path, law, coefficients, duration, times) - 1.0 + EXACT_MARGIN
+        return law_ratio(problem, path, law, duration, times) - 1.0 + EXACT_MARGIN
 
     f_low = excess(low)
     if f_low <= 0.0:
         return low
-    f_high = excess(high)
-    if f_high > 0.0:        # the rows' answer is not met by the limits' own check: keep it
-        return high
+    f_high, answer = excess(high), high
+    for k in range(EXACT_RAISES):
+        if f_high <= 0.0:
+            break
+        # the rows' answer at the limit to round-off (their tangents exact there, the force
+        # terms interpolated along the path): a little longer, as the limits' check asks
+        low, f_low = high, f_high
+        high *= 1.0 + EXACT_MARGIN * 4.0**k
+        f_high = excess(high)
+    if f_high > 0.0:        # (slower is not always within: the rows' answer, as it was)
+        return answer
     side = 0
     for _ in range(EXACT_STEPS):
         if high - low <= EXACT_TOLERANCE * high:

@@ -340,7 +340,7 @@ def _check_stretched(problem: PlanProblem, segments, durations, duration: float,
             continue
         coefficients = full_coefficients(problem.machine, seg.path)
         times = dense_times(seg.law)
-        if law_ratio(problem, seg.path, seg.law, coefficients, d, times) > 1.0 - EXACT_MARGIN:
+        if law_ratio(problem, seg.path, seg.law, d, times) > 1.0 - EXACT_MARGIN:
             safe = sum(s.load_safe if s.load_safe is not None else s.shortest for s in segments)
             raise Infeasible(
                 f"duration {duration:.4f} s: the plan stretched to it breaks a limit "
@@ -373,8 +373,8 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
         if factor > seg.shortest and not seg.moving and not seg.load_exact:
             # the rows' answer holds the limits; the limits themselves decide how much shorter
             safe = factor
-            factor = exact_law_shortest(problem, seg.path, seg.law, coefficients,
-                                        dense_times(seg.law), seg.shortest, factor)
+            factor = exact_law_shortest(problem, seg.path, seg.law, dense_times(seg.law),
+                                        seg.shortest, factor)
         if factor > seg.shortest and seg.moving:
             # stretching would change its boundary rates: the planner broke a dynamic limit
             from planning.planners.load_limits import segment_reason

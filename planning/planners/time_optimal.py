@@ -667,12 +667,13 @@ def _own_speed_solve(problem: PlanProblem, path, sd_start: float, sd_end: float,
     state (which cannot be stretched), and a plan of a given duration at least the first's
     (``duration``, s: the first law, whose rows hold it at every longer duration, stretched to
     it; a law at the exact outlet limit does not always come back within it when slowed down)
-    are solved once."""
+    are solved once, and so are paths where gravity and soil alone break a row somewhere (the
+    plan's check names it: no speed helps, with the soil at its full magnitude)."""
     first = _solve(problem, path, sd_start, sd_end, hold)
     law, dynamic = first[0], first[3]
     planned = max(law.duration, first[4] or 0.0)   # s, stretched where its check asks
-    if (dynamic is None or sd_start > 0.0 or sd_end > 0.0 or hold is not None
-            or (duration is not None and duration >= planned)
+    if (dynamic is None or not dynamic.feasible or sd_start > 0.0 or sd_end > 0.0
+            or hold is not None or (duration is not None and duration >= planned)
             or not _outlet_binds(problem, dynamic, law.duration)):
         return first, False
     laws = {planned: law}
@@ -689,8 +690,7 @@ def _own_speed_solve(problem: PlanProblem, path, sd_start: float, sd_end: float,
         return first, False
     solved = _solve(problem, path, sd_start, sd_end, hold, own=last, grid=last.grid)
     law = solved[0]
-    ratio = law_ratio(problem, path, law, full_coefficients(problem.machine, path),
-                      law.duration, dense_times(law))
+    ratio = law_ratio(problem, path, law, law.duration, dense_times(law))
     if ratio > 1.0 - EXACT_MARGIN or law.duration >= planned:
         return first, False     # (a stretch would not help: slower lowering raises the outlet's)
     return solved[:4] + (law.duration,), True

@@ -144,13 +144,17 @@ def test_a_moving_start_quintic_is_not_refused_for_a_pose_only_a_trial_duration_
 @pytest.mark.parametrize("tip_path", [DIGGING, LEVELLING], ids=["digging", "levelling"])
 @pytest.mark.parametrize("payload", [0.0, 200.0, 450.0])
 def test_toppra_keeps_its_dynamic_rows_between_its_dense_points(machine, tip_path, payload):
-    """TOPP-RA's load stretch is exact: by brute force on 100,001 times of the returned motion,
-    no row of the dynamic limits asks for a longer plan (``motion_stretch`` at those times
-    only, not refined: the rows of the motion's exact forces). Where its dense check asked for
-    a stretch the plan took that grid's largest: the 450 kg dig was 1.47025 s where its boom
-    force row asks for 1.47113 s (5.9e-4 over its rows), the empty dig 4.6e-7 over."""
+    """TOPP-RA's load stretch is exact: by brute force on the returned motion (20,001 times,
+    refined: ``test_exact_outlet._worst_exact``, Pinocchio's RNEA on the URDF, the exact
+    friction, the valve law and the chamber balance), no dynamic limit is crossed. Where its
+    dense check asked for a stretch the plan took that grid's largest: the 450 kg dig was
+    1.47025 s where its boom force row asks for 1.47113 s (5.9e-4 over its rows), the empty dig
+    4.6e-7 over. (The plans are held to the limits now, not to their rows, which bound the
+    friction and the outlet chamber from the safe side: a plan may break a row and keep the
+    limit, ``test_exact_outlet``.)"""
+    from tests.planning.dynamics.test_exact_outlet import _worst_exact
+
     problem = PlanProblem(machine, CartesianPath((tip_path,)), RodLimits.of(machine),
                           load=Load(payload))
     result = plan(problem, "toppra")
-    times = np.linspace(0.0, result.joints.t[-1], 100_001)
-    assert motion_stretch(problem, result.joints.motion, times, floor=None) <= 1.0 + 1e-10
+    assert _worst_exact(machine, payload, result.motion) <= 1.0 + 1e-9

@@ -200,7 +200,12 @@ def test_load_aware_toppra_is_within_one_percent_of_the_phase_plane_optimum(mach
     problem = PlanProblem(machine, CartesianPath((tip_path,), "digging"), RodLimits.of(machine),
                           load=Load(payload, soil))
     ours = plan(problem, "toppra").duration
-    assert abs(ours - oracle) <= 0.01 * oracle, (ours, oracle)
+    # within 1 % of the optimum under the rows, or shorter: where an outlet chamber's row binds
+    # (the 450 kg digs), TOPP-RA is planned under the limits themselves, which those rows (a
+    # tangent, the friction's bound) hold conservatively (``test_exact_outlet``: against the
+    # optimum under the exact limits)
+    assert ours <= 1.01 * oracle, (ours, oracle)
+    assert ours >= (0.95 if "450" in case else 0.99) * oracle, (ours, oracle)
 
 
 OUTLET_CASES = ("digging, 450 kg", "digging, 450 kg, soil I")
