@@ -83,10 +83,21 @@ class Circuit:
     def outlet_speed(self, extending: bool, force, pressure: float) -> np.ndarray:
         """(N, 3) steady rod speed (m/s) above which the outlet chamber rises past ``pressure``
         (Pa) against ``force`` (N); inf: never, 0: even at rest (``hydraulics.
-        outlet_limited_speed``, the one definition)."""
-        from planning.simulation.hydraulics import outlet_limited_speed
-        return outlet_limited_speed(self.piston_area, self.annulus_area, self.params, force,
-                                    pressure, extending)
+        outlet_limited_speed``, the one definition, here by its compiled arithmetic,
+        ``compiled_rows.outlet_speed``: a plan's exact checks ask for it on thousands of
+        samples)."""
+        from planning.constraints.compiled_rows import outlet_speeds
+
+        force = np.asarray(force, dtype=float)
+        shape = np.broadcast_shapes(force.shape, np.shape(extending), self.piston_area.shape)
+        p = self.params
+        def flat(v, kind=float):
+            return np.require(np.broadcast_to(v, shape), dtype=kind, requirements="CW").ravel()
+
+        return outlet_speeds(flat(self.piston_area), flat(self.annulus_area), flat(force),
+                             float(pressure), flat(extending, bool),
+                             p.relief_pressure_pa, p.tank_pressure_pa, p.valve_leakage_m3pspa,
+                             p.cylinder_leakage_m3pspa).reshape(shape)
 
 
 @lru_cache(maxsize=8)

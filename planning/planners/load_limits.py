@@ -453,18 +453,18 @@ EXACT_CANDIDATES = 3
 
 def law_ratio(problem, path, law, duration: float, times) -> float:
     """The largest value over limit of the dynamic limits on ``law`` stretched to ``duration``
-    (s), each limit's own ``ratios`` of the rod motion, not its rows: the exact required force
-    of the joint motion (``rod_motion``: what the plan's samples and summary report) at
-    ``times`` (normalised) and every local maximum near 1 or above refined between them
-    (``refined_maxima``)."""
-    from planning.planners.path_following import SegmentMotion
+    (s), each limit's own ``ratios`` of the rod motion, not its rows (the exact seal friction,
+    the soil at its smoothed magnitude: as the plan's samples and summary report them; the
+    force terms interpolated along the path as the rows take them, to about 1e-9 of the force,
+    which ``EXACT_MARGIN`` covers) at ``times`` (normalised) and every local maximum near 1 or
+    above refined between them (``refined_maxima``)."""
+    from planning.planners.path_following import full_coefficients
 
     limits = load_limits(problem)
-    piece = SegmentMotion(path, law, duration)
+    coefficients = full_coefficients(problem.machine, path)
 
     def ratios(t):
-        q, qd, qdd = piece(np.asarray(t) * duration)[:3]
-        motion = rod_motion(problem.machine, problem.load, q, qd, qdd)
+        motion = _segment_motion(problem, path, law, duration, coefficients, t)
         return np.concatenate([limit.ratios(motion) for limit in limits], axis=1)
 
     times = np.asarray(times, dtype=float)

@@ -46,6 +46,10 @@ MARGIN = 1e-9
 """Relative margin on the limits: peaks are exact (``peaks.peaks_of``), so only round-off."""
 GRID_MARGIN = 1e-5
 """Relative margin on the limits still checked on a grid (``dense_times``): the dynamic ones."""
+EXACT_WORTH = 1e-4
+"""A segment's rows' stretch is searched down to what the exact dynamic limits allow
+(``load_limits.exact_law_shortest``) only where it is longer than the segment's shortest by
+more than this (relative): a smaller one costs more than it gains."""
 
 
 @dataclass(frozen=True)
@@ -358,7 +362,7 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
     dynamic limits))."""
     if not load_limits(problem):
         return segments, None, [None] * len(segments)
-    from planning.planners.load_limits import dense_points, exact_law_shortest
+    from planning.planners.load_limits import EXACT_MARGIN, dense_points, exact_law_shortest
     out, reason, dense = [], None, []
     for i, seg in enumerate(segments):
         coefficients = full_coefficients(problem.machine, seg.path)
@@ -370,11 +374,16 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
             found = law_stretch(problem, seg.path, seg.law, seg.tip_path, seg.shortest)
         factor = found * (1.0 + MARGIN)
         safe = math.inf if seg.load_exact else None
-        if factor > seg.shortest and not seg.moving and not seg.load_exact:
+        if (factor > seg.shortest * (1.0 + EXACT_WORTH) and not seg.moving
+                and not seg.load_exact):
             # the rows' answer holds the limits; the limits themselves decide how much shorter
             safe = factor
             factor = exact_law_shortest(problem, seg.path, seg.law, dense_times(seg.law),
                                         seg.shortest, factor)
+        elif factor > seg.shortest and not seg.moving and not seg.load_exact:
+            # the rows' tangents at the law's own speeds are exact to round-off where they
+            # bind (``load_limits.law_stretch``): a margin for it
+            factor = found * (1.0 + EXACT_MARGIN)
         if factor > seg.shortest and seg.moving:
             # stretching would change its boundary rates: the planner broke a dynamic limit
             from planning.planners.load_limits import segment_reason

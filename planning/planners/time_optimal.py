@@ -533,8 +533,8 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
     law, at whose rod speeds the dynamic rows' tangents are taken (``seam_rows``); the dense
     check then takes them at the new law's own (the friction credited in both: ``seam_rows``).
     ``grid``: the grid to start from (the earlier law's, refined where it needed it), if not
-    ``initial_grid``'s. ``light``: the law of the first solve alone, unchecked (for the next
-    solve's tangents)."""
+    ``initial_grid``'s. ``light``: (the law of the first solve alone, unchecked, and its grid's
+    ``_Coefficients``)."""
     started = time.perf_counter()
     start_grid = grid
     grid = initial_grid(path) if grid is None else grid
@@ -581,7 +581,7 @@ def _solve(problem: PlanProblem, path, sd_start: float = 0.0, sd_end: float = 0.
             continue
         law = ConstantAccelerationLaw(grid, rates)
         if light:
-            return law
+            return law, coefficients
         found, limits = _exact_peaks(problem, path, coefficients, law)
         ratio = np.max(found.per_piece / limits, axis=1)
         over = ratio > 1.0 - 0.5 * TOPPRA_MARGIN
@@ -676,18 +676,27 @@ def _own_speed_solve(problem: PlanProblem, path, sd_start: float, sd_end: float,
             or hold is not None or (duration is not None and duration >= planned)
             or not _outlet_binds(problem, dynamic, law.duration)):
         return first, False
-    laws = {planned: law}
+    laws = {planned: (law, None)}
 
     def again(reference: float):        # the rows only, on the earlier law's grid
-        earlier = laws[reference]
-        law = _solve(problem, path, sd_start, sd_end, hold, own=earlier, grid=earlier.grid,
-                     light=True)
-        laws[law.duration] = law
-        return law.duration, law
+        earlier = laws[reference][0]
+        law, coefficients = _solve(problem, path, sd_start, sd_end, hold, own=earlier,
+                                   grid=earlier.grid, light=True)
+        laws[law.duration] = law, coefficients
+        return law.duration, (law, coefficients)
 
-    _, last = own_speed_rounds(again, planned, 0.0, OWN_ROUNDS, OWN_TOLERANCE)
-    if last is None:
+    _, settled = own_speed_rounds(again, planned, 0.0, OWN_ROUNDS, OWN_TOLERANCE)
+    if settled is None:
         return first, False
+    last, coefficients = settled
+    # checked as a solve checks it (the exact rod peaks), and by the exact dynamic limits
+    found, limits = _exact_peaks(problem, path, coefficients, last)
+    worst = float(np.max(found.per_piece / limits))
+    if (worst <= 1.0 and last.duration < planned and law_ratio(
+            problem, path, last, last.duration, dense_times(last)) <= 1.0 - EXACT_MARGIN):
+        report = {**first[2], "toppra_duration": last.duration,
+                  "grid_points": int(last.grid.size), "worst_ratio": worst}
+        return (last, cylinder_peaks(found.value), report, None, last.duration), True
     solved = _solve(problem, path, sd_start, sd_end, hold, own=last, grid=last.grid)
     law = solved[0]
     ratio = law_ratio(problem, path, law, law.duration, dense_times(law))
