@@ -23,6 +23,7 @@ import numpy as np
 
 from planning.constraints import (PathPoints, load_limits, path_forces, planned_limits,
                                   rows_at, stretch_needs)
+from planning.dynamics.rod_forces import PathForces
 from planning.errors import Infeasible, InvalidProblem, SolverFailed
 from planning.paths.joint_paths import checked_joint_path, checked_tip_following_path
 from planning.paths.prepared import derived
@@ -707,10 +708,15 @@ def _own_speed_solve(problem: PlanProblem, path, sd_start: float, sd_end: float,
 
 def _outlet_binds(problem: PlanProblem, dynamic, duration: float) -> bool:
     """Whether an outlet chamber's row asks for ``OWN_BAND`` of ``duration`` (s) or more on the
-    dense check's points (``DenseLoadCheck``)."""
+    dense check's points (``DenseLoadCheck``): its rows taken only where some dynamic row does."""
+    near = dynamic.shortest >= (1.0 - OWN_BAND) * duration
+    if not near.any():
+        return False
     s, s1, s2, points = dynamic.points
+    forces = PathForces.from_stacked(points.forces.stacked()[near])
     outlet = load_limits(problem)[1]
-    need = stretch_needs(outlet.rows(points), s2, s1 * s1).max(initial=0.0)
+    rows = outlet.rows(PathPoints(points.c1[near], points.c2[near], forces))
+    need = stretch_needs(rows, s2[near], (s1 * s1)[near]).max(initial=0.0)
     return bool(np.sqrt(need) >= (1.0 - OWN_BAND) * duration)
 
 
