@@ -59,6 +59,12 @@ STRETCH_SLACK = 1e-9
 """Relative extra on an exact stretch factor: scaled by it exactly, the peak lands on
 ``ACCEPTED_RATIO`` and rounding puts it above about half the time (0.99999000000000002 on
 paper-levelling), which threw away a good plan for a re-solve at a needlessly tight margin."""
+STRETCH_KEPT = 2e-3
+"""A free-time rest-to-rest plan that crosses a limit between its rows is slowed down uniformly
+when that costs at most this (relative); a larger slow-down is kept only if tightening the rows
+where it crosses and solving again (``tightened``) gives no faster plan. F34's fastest plan
+under a pump-flow limit crossed the stick's acceleration limit by 1.8 % inside its first
+interval: slowed down 0.9 %, 1.2708 s; tightened there, 1.2613 s."""
 MAX_TIGHTENINGS = 2
 TIGHTENING = 1.5
 """A row's margin grows by this times what the motion crossed its limit by near it (-)..."""
@@ -189,10 +195,11 @@ class _Run:
         formulation's ``constraint_margin``."""
         margin = self.margin if margin is None else margin
         shrink = 0.0
+        slowed: _Verified | None = None     # a free-time plan slowed down by more than a margin
         for attempt in range(tightenings + 1):
             outcome = self._solve(x0, duration, weight, scale, margin, shrink, multipliers)
             if not outcome.success:
-                return None, outcome
+                return slowed, outcome
             motion = self.f.motion(outcome.x)
             error = self.f.waypoint_error(motion)
             if error > WAYPOINT_TOLERANCE:
@@ -202,15 +209,23 @@ class _Run:
             rods_ok = check.ratio <= ACCEPTED_RATIO
             range_ok = check.range_excess <= RANGE_TOLERANCE
             if rods_ok and range_ok:
-                return _Verified(motion, check, margin, 1.0, outcome.status), outcome
+                plan = _Verified(motion, check, margin, 1.0, outcome.status)
+                if slowed is not None and slowed.motion.duration < motion.duration:
+                    plan = slowed
+                return plan, outcome
             if duration is None and self.f.rest_to_rest and range_ok:
                 factor = (1.0 + STRETCH_SLACK) * max(
                     check.rate_ratio / ACCEPTED_RATIO,
                     math.sqrt(check.acceleration_ratio / ACCEPTED_RATIO))
                 stretched = motion.stretched(factor)
-                check = self.check(stretched)
-                if check.ratio <= ACCEPTED_RATIO:
-                    return _Verified(stretched, check, margin, factor, outcome.status), outcome
+                stretched_check = self.check(stretched)
+                if stretched_check.ratio <= ACCEPTED_RATIO:
+                    plan = _Verified(stretched, stretched_check, margin, factor, outcome.status)
+                    if factor <= 1.0 + STRETCH_KEPT or attempt == tightenings:
+                        return plan, outcome
+                    # slowing it all down for one crossing costs the whole plan: tighten the
+                    # rows where it crosses and solve again, keeping the faster of the two
+                    slowed = plan
             if attempt == tightenings:
                 break
             if not rods_ok:
@@ -223,7 +238,7 @@ class _Run:
                 shrink += 2.0 * check.range_excess + 1e-9
             x0, multipliers = outcome.x, outcome.multipliers
         self.unverified = check.range_reason or check.reason
-        return None, outcome
+        return slowed, outcome
 
     def tightened(self, motion, margin, check: DenseCheck, max_margin: float,
                   everywhere: bool = False):
@@ -325,7 +340,7 @@ class _Run:
         # the slowed-down fastest plan keeps every row at any margin up to 1 - its peak ratio:
         # a tightening within that has a feasible start, however close to the shortest duration
         plan, _outcome = self.verified(self.f.decision(start), duration, 0.0, scale,
-                                       margin=fastest.margin, max_margin=1.0 - slowed.ratio)
+                                       max_margin=1.0 - slowed.ratio)
         if plan is not None:
             return plan
         factor = duration / fastest.motion.duration

@@ -14,24 +14,25 @@ interval, with integral of jerk^2 = sum h (j^2 + j j+ + j+^2) / 3. Where no limi
 optimum's jerk is a quadratic in time: a continuous piecewise-linear jerk follows it to O(h^4)
 in the jerk integral, a piecewise-constant one (the formulation before) only to O(h^2) (rest to
 rest: 0.87 % above the exact quintic at 24 intervals, 0.0003 % with constant snap). Waypoint i is
-the knot i n. Rod rows (``rod_rows.py``: speed, acceleration and flow) sit at every interior
-knot and at the middle of every interval, whose (q, qd, qdd) are decision variables tied to the
-quartic (as in the path problem): a constant jerk's rod acceleration is nearly linear inside an
-interval and peaks at the knots, a continuous jerk's bulges between them (with speed rows alone
-at the middles the free-time plan through THREE crossed the acceleration limit and was slowed
-down 1.3 % at 12 intervals, 6.8 % at 8). Joint ranges are bounds on every knot and rows at seven
-points inside every interval (the eighths; the exact quartic there): with knots alone a plan
-through a waypoint 0.25 mrad inside a range overshot it between them by up to 0.8 mrad, more
-than narrowing the other knots' ranges could repair, and at 12 intervals five points per
-interval still left it 0.02 mrad out.
+the knot i n. Rod rows (``rod_rows.py``: speed, acceleration and flow) sit at every interior knot,
+at the middle of every interval and at two more points beside the ends (``EDGE_POINTS``), whose (q,
+qd, qdd) are decision variables tied to the quartic (as in the path problem): a constant jerk's rod
+acceleration is nearly linear inside an interval and peaks at the knots, a continuous jerk's bulges
+between them (with speed rows alone at the middles the free-time plan through THREE crossed the
+acceleration limit and was slowed down 1.3 % at 12 intervals, 6.8 % at 8). Joint ranges are bounds
+on every knot and rows at seven points inside every interval (the eighths; the exact quartic
+there): with knots alone a plan through a waypoint 0.25 mrad inside a range overshot it between
+them by up to 0.8 mrad, more than narrowing the other knots' ranges could repair, and at 12
+intervals five points per interval still left it 0.02 mrad out.
 
 Decision vector: knot states [q(3), qd(3), qdd(3), qddd(3)] for knots 0..N, then snaps u(3) for
-intervals 0..N-1, then the middle states [q(3), qd(3), qdd(3)] of intervals 0..N-1, then the S
-segment durations. Parameters: [time weight / scale, 1 / scale]; the objective
-is (integral of jerk^2 + time weight * T) / scale, scale making it of order one at the initial
-guess. Everything else (waypoints, boundary state, limits, duration) is a bound, so one built
-solver serves every problem with the same machine, S and n (and whether the pump flow is limited,
-which adds flow rows).
+intervals 0..N-1, then the inner states [q(3), qd(3), qdd(3)] (the middles of intervals 0..N-1,
+then the ``EDGE_POINTS``), then the S segment durations, then (with a pump-flow limit) the three
+flow slack variables of every rod point (``rod_rows``), in the rod points' order. Parameters: [time
+weight / scale, 1 / scale]; the objective is (integral of jerk^2 + time weight * T) / scale, scale
+making it of order one at the initial guess. Everything else (waypoints, boundary state, limits,
+duration) is a bound, so one built solver serves every problem with the same machine, S and n (and
+whether the pump flow is limited, which adds flow rows).
 """
 
 from __future__ import annotations
@@ -41,17 +42,12 @@ import numpy as np
 
 from planning.errors import InvalidProblem
 from planning.interpolation.quintic import QuinticSpline
-from planning.kinematics.cylinders import cylinder_lengths
+from planning.kinematics.cylinders import cylinder_lengths, cylinder_motion
 from planning.machine.model import Machine
 from planning.optimisation.frozen_rows import FrozenJointRows, symbolic_joint_rows
 from planning.optimisation.motion import JointMotion
 from planning.optimisation.nlp import NlpSpec
-from planning.optimisation.rod_rows import (
-    RodLayout,
-    RodPoint,
-    flow_coefficients,
-    rod_bounds,
-)
+from planning.optimisation.rod_rows import RodLayout, RodPoint, flow_slack, rod_bounds
 from planning.optimisation.solver import Bounds
 from planning.optimisation.stacks import cylinder_stack
 from planning.optimisation.timelaw import PiecewiseQuartic
@@ -63,6 +59,12 @@ MIDDLE = 9
 """(q, qd, qdd) at the middle of each interval: decision variables tied to the quartic, so that
 the middle gets full rod rows like a knot."""
 GUESS_POINTS_PER_SEGMENT = 40
+EDGE_POINTS = ((0, 0.75), (-1, 0.25))
+"""(interval, fraction of its length) of the two inner points beside the ends, besides the
+middles: there the state is fixed at the end knot, which has no rod rows, and a rod acceleration
+held at the middle and the far knot alone can bulge between them by 12.5 % (a quadratic through
+0, 1, 1 peaks at 1.125 at three quarters). F34's fastest plan crossed the bucket's acceleration
+limit by 11.8 % there and was slowed down 5.8 % to clear it."""
 RANGE_ROW_POINTS = tuple(np.arange(1, 8) / 8)
 """Where inside each interval (fraction of its length) the joint ranges are rows."""
 
@@ -83,10 +85,19 @@ def rest_to_rest_time(distance: np.ndarray, speed: np.ndarray, acceleration: np.
                     distance / speed + speed / acceleration)
 
 
-def machine_flow_coefficients(machine: Machine) -> np.ndarray:
-    """(8, 3) pump-flow row coefficients (m^2) from the machine's cylinder areas."""
-    return flow_coefficients([c.piston_area for c in machine.cylinders],
-                             [c.annulus_area for c in machine.cylinders])
+def machine_flow_areas(machine: Machine) -> np.ndarray:
+    """(2, 3) m^2: the cylinders' piston and annulus areas, for the flow rows (``RodLayout``)."""
+    return np.array([[c.piston_area for c in machine.cylinders],
+                     [c.annulus_area for c in machine.cylinders]])
+
+
+def rod_point_flows(machine: Machine, motion, times: np.ndarray) -> np.ndarray:
+    """(3 P,) m^3/s: the flow slack variables' values of ``motion`` at the rod points ``times``
+    (P,) s, flattened point by point as in the decision vector."""
+    states = motion.sample(times)
+    _lengths, velocity, _acceleration = cylinder_motion(machine, states.q, states.qd,
+                                                        states.qdd)
+    return flow_slack(*machine_flow_areas(machine), velocity).ravel()
 
 
 def pump_limited(machine: Machine, limits: RodLimits) -> bool:
@@ -128,9 +139,15 @@ class JointFormulation:
         self.n = intervals_per_segment
         self.intervals = self.segments * self.n
         self._u0 = STATE * (self.intervals + 1)
+        self.inner = ([(k, 0.5) for k in range(self.intervals)]
+                      + [(k % self.intervals, fraction) for k, fraction in EDGE_POINTS])
+        """(interval, fraction of its length) of the inner points whose (q, qd, qdd) are
+        decision variables with rod rows: every middle, then the ``EDGE_POINTS``."""
+        self.rod_points = self.intervals - 1 + len(self.inner)
         self._m0 = self._u0 + 3 * self.intervals
-        self._d0 = self._m0 + MIDDLE * self.intervals
-        self.size = self._d0 + self.segments
+        self._d0 = self._m0 + MIDDLE * len(self.inner)
+        self._f0 = self._d0 + self.segments
+        self.size = self._f0 + (3 * self.rod_points if self.flow else 0)
         self.frozen = (None if load is None
                        else FrozenJointRows.of(load, 2 * self.intervals - 1))
         """A planned load's dynamic limits (``frozen_rows``) at the interior knots and the
@@ -169,17 +186,20 @@ class JointFormulation:
                                                                  self.frozen.count)
                                 if self.frozen else 0))
         stack = cylinder_stack(self.machine)
-        durations = x[self._d0:]
+        durations = x[self._d0:self._f0]
         g, jerk = [], 0
         for k in range(self.intervals):
             h = durations[k // self.n] / self.n
             state, u = self._interval(x, k)
             nxt = x[STATE * (k + 1):STATE * (k + 2)]
             g.append(nxt - ca.vertcat(*advance(*state, u, h)))
-            m = self._m0 + MIDDLE * k
-            g.append(x[m:m + MIDDLE] - ca.vertcat(*advance(*state, u, h / 2)[:3]))
             j = state[3]
             jerk += h * ca.sumsqr(j) + h**2 * ca.dot(j, u) + h**3 / 3 * ca.sumsqr(u)
+        for r, (k, fraction) in enumerate(self.inner):
+            h = durations[k // self.n] / self.n
+            state, u = self._interval(x, k)
+            m = self._m0 + MIDDLE * r
+            g.append(x[m:m + MIDDLE] - ca.vertcat(*advance(*state, u, fraction * h)[:3]))
         g.append(ca.sum1(durations))
         for k in range(self.intervals):     # the quartic inside each interval
             h = durations[k // self.n] / self.n
@@ -190,12 +210,13 @@ class JointFormulation:
             g.append(symbolic_joint_rows(p[2:], self._load_points(x, lambda v: ca.vertcat(*v)),
                                          self.frozen.count))
         points = []
-        for i in ([STATE * k for k in range(1, self.intervals)]
-                  + [self._m0 + MIDDLE * k for k in range(self.intervals)]):
+        for r, i in enumerate([STATE * k for k in range(1, self.intervals)]
+                              + [self._m0 + MIDDLE * e for e in range(len(self.inner))]):
+            f = self._f0 + 3 * r
             points.append(RodPoint(stack(x[i:i + 3]), (i, i + 1, i + 2), (i + 3, i + 4, i + 5),
-                                   (i + 6, i + 7, i + 8)))
-        layout = RodLayout(points, [],
-                           machine_flow_coefficients(self.machine) if self.flow else None)
+                                   (i + 6, i + 7, i + 8),
+                                   flow=(f, f + 1, f + 2) if self.flow else None))
+        layout = RodLayout(points, [], machine_flow_areas(self.machine) if self.flow else None)
         return NlpSpec(x, p, p[1] * jerk + p[0] * ca.sum1(durations), ca.vertcat(*g), layout)
 
     # -- numbers for one solve -----------------------------------------------------------------
@@ -217,11 +238,11 @@ class JointFormulation:
                                                                 b.start_acceleration])
         states_lb[-1, 3:9] = states_ub[-1, 3:9] = np.concatenate([b.end_velocity,
                                                                   b.end_acceleration])
-        lbx[self._d0:], ubx[self._d0:] = MIN_DURATION, MAX_DURATION
-        rod_lower, rod_upper = rod_bounds(self.limits, margin, 2 * self.intervals - 1, 0,
-                                          self.flow)
+        lbx[self._d0:self._f0], ubx[self._d0:self._f0] = MIN_DURATION, MAX_DURATION
+        lbx[self._f0:] = 0.0
+        rod_lower, rod_upper = rod_bounds(self.limits, margin, self.rod_points, 0, self.flow)
         total = [duration, duration] if duration is not None else [-np.inf, np.inf]
-        zeros = np.zeros((STATE + MIDDLE) * self.intervals)
+        zeros = np.zeros(STATE * self.intervals + MIDDLE * len(self.inner))
         rows = self.intervals * len(RANGE_ROW_POINTS)
         load_upper = (self.frozen.upper(1.0 - float(np.min(margin))) if self.frozen
                       else np.zeros(0))
@@ -296,7 +317,7 @@ class JointFormulation:
         t[-1] = duration
         jerk = spline(t, 3)
         snap = np.diff(jerk, axis=0) / steps[:, None]
-        middle = 0.5 * (t[1:] + t[:-1])
+        middle = self._inner_times(t)
         # the quintic may swing out of a joint range between waypoints, where the linkage (its
         # bucket four-bar) may not close: rows of NaN, and Ipopt stops at once; inside, it does
         low, high = self.machine.joint_limits[:, 0], self.machine.joint_limits[:, 1]
@@ -305,7 +326,7 @@ class JointFormulation:
                             snap.ravel(),
                             np.hstack([np.clip(spline(middle), low, high), spline(middle, 1),
                                        spline(middle, 2)]).ravel(), duration * fractions])
-        return x, duration
+        return self._with_flows(x), duration
 
     def duration_lower_bound(self) -> float:
         """A duration (s) no plan can beat: each segment moves every rod by its length change at
@@ -329,7 +350,7 @@ class JointFormulation:
         states = x[:self._u0].reshape(-1, STATE)
         snap = x[self._u0:self._m0].reshape(-1, 3)
         # Ipopt relaxes its bounds by 1e-8: the segments last at least the library's shortest
-        durations = np.clip(x[self._d0:], MIN_DURATION, MAX_DURATION)
+        durations = np.clip(x[self._d0:self._f0], MIN_DURATION, MAX_DURATION)
         steps = np.repeat(durations / self.n, self.n)
         joints = PiecewiseQuartic.integrate(steps, states[0, :3], states[0, 3:6],
                                             states[0, 6:9], states[0, 9:], snap)
@@ -344,17 +365,30 @@ class JointFormulation:
         c = motion.joints
         states = np.hstack([c.position, c.velocity, c.acceleration, c.jerk])
         durations = c.steps.reshape(self.segments, self.n).sum(axis=1)
-        middles = motion.sample(c.knots[:-1] + c.steps / 2)
-        return np.concatenate([states.ravel(), c.snap.ravel(),
-                               np.hstack([middles.q, middles.qd, middles.qdd]).ravel(),
-                               durations])
+        middles = motion.sample(self._inner_times(c.knots))
+        return self._with_flows(np.concatenate([
+            states.ravel(), c.snap.ravel(),
+            np.hstack([middles.q, middles.qd, middles.qdd]).ravel(), durations]))
 
-    @staticmethod
-    def rod_point_times(motion: JointMotion) -> np.ndarray:
-        """(2 N - 1,) s: where the rod rows are, in their order (interior knots, then interval
-        middles)."""
+    def _with_flows(self, x: np.ndarray) -> np.ndarray:
+        """``x`` without its flow slack variables, completed with their values at its motion
+        (none without a pump-flow limit)."""
+        if not self.flow:
+            return x
+        motion = self.motion(x)
+        return np.concatenate([x, rod_point_flows(self.machine, motion,
+                                                  self.rod_point_times(motion))])
+
+    def _inner_times(self, knots: np.ndarray) -> np.ndarray:
+        """(len(inner),) s: the inner points' times, from the knot times (N + 1,) s."""
+        k, fraction = (np.array(column) for column in zip(*self.inner))
+        return knots[k] + fraction * (knots[k + 1] - knots[k])
+
+    def rod_point_times(self, motion: JointMotion) -> np.ndarray:
+        """(``rod_points``,) s: where the rod rows are, in their order (interior knots, then
+        the inner points)."""
         knots = motion.knots
-        return np.concatenate([knots[1:-1], (knots[:-1] + knots[1:]) / 2])
+        return np.concatenate([knots[1:-1], self._inner_times(knots)])
 
     def waypoint_times(self, motion: JointMotion) -> np.ndarray:
         """(M,) s: when the motion passes the waypoints."""

@@ -20,7 +20,7 @@ adds (-10, -100, -90) deg, SMALL = (0, -90, -60) -> (2, -88, -58) deg):
   (DIG: 788 against 954 rad^2/s^5). SMALL takes 0.332 s (fastest 0.261 s, quintic 0.299 s): for
   small moves the jerk term, not the rods, sets the pace. At 1e3 DIG is slower than the quintic
   planner (1.214 s); at 1e5 plans are practically the fastest, at 1.2 to 3.8 times the jerk.
-- ``intervals_per_segment`` 24 for one segment, 12 from two or with a pump-flow limit (joint;
+- ``intervals_per_segment`` 24 for one segment (36 under a pump-flow limit), 12 from two on (joint;
   ``default_intervals_per_segment``): the plan is a C3 piecewise quartic,
   constant snap on each interval (``joint_problem``), and rest to rest its jerk integral is
   0.005 % above the exact quintic's at 12 (8: 0.024 %, 24: 0.0003 %: about 1 / n^4). Where a
@@ -69,21 +69,26 @@ DEFAULT_INTERVALS_PER_SEGMENT = 12
 DEFAULT_JOINT_INTERVALS = 24
 """Intervals through joint waypoints shared by their segments, at least
 ``DEFAULT_INTERVALS_PER_SEGMENT`` per segment."""
+DEFAULT_PUMP_INTERVALS = 36
+"""Intervals of one segment under a pump-flow limit (``default_intervals_per_segment``)."""
 DEFAULT_PATH_INTERVALS = 24
 DEFAULT_BUDGET_S = 10.0
 MIN_INTERVALS = 4
 MAX_WAYPOINTS = MIN_JERK_WAYPOINTS      # (planning.planners.problem: the API's spec states it)
 
 
-def default_intervals_per_segment(segments: int, pump_flow: bool) -> int:
+def default_intervals_per_segment(segments: int, pump_flow: bool = False) -> int:
     """Default constant-snap intervals per segment for ``segments`` segments: 24 for one, 12
-    from two on or with the pump flow limited. No solver is larger than two segments' were: its
-    build, which cannot be interrupted and counts against a plan's budget, grows with the
-    intervals (three waypoints at 24 each ran past the 10 s budget on a loaded machine), and the
-    eight flow rows per point make its problems far harder (three waypoints' fastest plan under
-    a pump-flow limit: 77 Ipopt iterations at 12 intervals, not converged after 155 at 24)."""
-    if pump_flow:
-        return DEFAULT_INTERVALS_PER_SEGMENT
+    from two on. No solver is larger than two segments' were: its build, which cannot be
+    interrupted and counts against a plan's budget, grows with the intervals (three waypoints at
+    24 each ran past the 10 s budget on a loaded machine). One segment under a pump-flow limit
+    gets 36, as many as three waypoints' solver has: a plan riding the pump limit converges
+    slowly in n (F34's at 1.30 s: 6.4 % above a converged reference at 24, 2.5 % at 36; its
+    shortest 1.2614 s against 1.2562 s, the reference's about 1.254 s). Its flow rows lifted
+    onto slack variables (``rod_rows``) converge at any of these; the eight sign-pattern rows
+    they replaced kept it at 12 (17 % above the reference at 1.36 s)."""
+    if pump_flow and segments == 1:
+        return DEFAULT_PUMP_INTERVALS
     return max(DEFAULT_INTERVALS_PER_SEGMENT, DEFAULT_JOINT_INTERVALS // segments)
 
 

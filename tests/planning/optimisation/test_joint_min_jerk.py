@@ -199,7 +199,7 @@ def test_concurrent_calls_agree_with_sequential_ones(machine):
 def test_sampling_is_exact_and_clipped(machine):
     result = solve_joint_min_jerk(machine, THREE, duration=3.0)
     knots = result.knots
-    n = default_intervals_per_segment(2, pump_flow=False)
+    n = default_intervals_per_segment(2)
     assert knots[0] == 0 and knots[-1] == pytest.approx(3.0) and knots.size == 2 * n + 1
     # constant snap per interval: the jerk is linear inside an interval
     inside = knots[5] + np.array([0.1, 0.5, 0.9]) * (knots[6] - knots[5])
