@@ -60,11 +60,12 @@ STRETCH_SLACK = 1e-9
 ``ACCEPTED_RATIO`` and rounding puts it above about half the time (0.99999000000000002 on
 paper-levelling), which threw away a good plan for a re-solve at a needlessly tight margin."""
 STRETCH_KEPT = 2e-3
-"""A free-time rest-to-rest plan that crosses a limit between its rows is slowed down uniformly
-when that costs at most this (relative); a larger slow-down is kept only if tightening the rows
-where it crosses and solving again (``tightened``) gives no faster plan. F34's fastest plan
-under a pump-flow limit crossed the stick's acceleration limit by 1.8 % inside its first
-interval: slowed down 0.9 %, 1.2708 s; tightened there, 1.2613 s."""
+"""The fastest plan (whose duration a refusal names as the shortest) that crosses a limit between
+its rows is slowed down uniformly when that costs at most this (relative); a larger slow-down is
+kept only if tightening the rows where it crosses and solving again (``tightened``) gives no
+faster plan. F34's fastest plan under a pump-flow limit crossed the stick's acceleration limit
+by 1.8 % inside its first interval: slowed down 0.9 %, 1.2708 s; tightened there, 1.2613 s.
+(Every free-time plan so: paper-levelling 2.049 -> 2.042 s, but 21 -> 28 iterations.)"""
 MAX_TIGHTENINGS = 2
 TIGHTENING = 1.5
 """A row's margin grows by this times what the motion crossed its limit by near it (-)..."""
@@ -187,12 +188,13 @@ class _Run:
 
     def verified(self, x0, duration: float | None, weight: float, scale: float,
                  margin: float | None = None, tightenings: int = MAX_TIGHTENINGS,
-                 multipliers: Multipliers | None = None, max_margin: float = 1.0
-                 ) -> tuple[_Verified | None, SolveOutcome]:
+                 multipliers: Multipliers | None = None, max_margin: float = 1.0,
+                 stretch_kept: float = math.inf) -> tuple[_Verified | None, SolveOutcome]:
         """Solve (warm with ``multipliers``), re-check densely, stretch or tighten (warm from
         the last solution, the margin at most ``max_margin``); (None, outcome) if Ipopt fails or
         the re-check still fails after ``tightenings`` re-solves. ``margin`` defaults to the
-        formulation's ``constraint_margin``."""
+        formulation's ``constraint_margin``. A free-time stretch by more than ``stretch_kept``
+        (relative) is kept only if a tightened re-solve is no faster."""
         margin = self.margin if margin is None else margin
         shrink = 0.0
         slowed: _Verified | None = None     # a free-time plan slowed down by more than a margin
@@ -221,7 +223,7 @@ class _Run:
                 stretched_check = self.check(stretched)
                 if stretched_check.ratio <= ACCEPTED_RATIO:
                     plan = _Verified(stretched, stretched_check, margin, factor, outcome.status)
-                    if factor <= 1.0 + STRETCH_KEPT or attempt == tightenings:
+                    if factor <= 1.0 + stretch_kept or attempt == tightenings:
                         return plan, outcome
                     # slowing it all down for one crossing costs the whole plan: tighten the
                     # rows where it crosses and solve again, keeping the faster of the two
@@ -280,9 +282,11 @@ class _Run:
         return SolverFailed(f"the optimiser stopped without a plan ({what}): Ipopt status "
                             f"{outcome.status} after {outcome.iterations} iterations")
 
-    def free(self, weight: float, what: str = "plan of any duration") -> _Verified:
+    def free(self, weight: float, what: str = "plan of any duration",
+             stretch_kept: float = math.inf) -> _Verified:
         x0, guess_duration = self.f.guess(None, weight)
-        plan, outcome = self.verified(x0, None, weight, self.scale(x0, weight, guess_duration))
+        plan, outcome = self.verified(x0, None, weight, self.scale(x0, weight, guess_duration),
+                                      stretch_kept=stretch_kept)
         if plan is None:
             raise self._failure(outcome, what)
         return plan
@@ -293,9 +297,9 @@ class _Run:
         than the ``wanted`` duration (s): the frozen dynamic rows' passes may settle elsewhere at
         one weight than at another (a 450 kg cut: 1.3764 s at the fastest weight, 1.3726 s at
         the default one, whose duration was then refused)."""
-        plan = self.free(SHORTEST_TIME_WEIGHT, "plan of any duration")
+        plan = self.free(SHORTEST_TIME_WEIGHT, "plan of any duration", STRETCH_KEPT)
         if plan.stretch > 1.0 + self.margin or plan.motion.duration > wanted:
-            other = self.free(SHORTEST_RETRY_WEIGHT, "plan of any duration")
+            other = self.free(SHORTEST_RETRY_WEIGHT, "plan of any duration", STRETCH_KEPT)
             if other.motion.duration < plan.motion.duration:
                 plan = other
         self.shortest = math.ceil(plan.motion.duration * 1e4 - 1e-6) / 1e4
