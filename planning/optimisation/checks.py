@@ -14,7 +14,7 @@ import numpy as np
 from planning.kinematics.cylinders import cylinder_motion
 from planning.machine.model import JOINTS, Machine
 from planning.optimisation.motion import JointMotion, PathMotion
-from planning.optimisation.rod_rows import FLOW_ROWS, flow_slack
+from planning.optimisation.rod_rows import flow_coefficients
 from planning.planners.problem import CylinderPeaks, RodLimits
 from planning.planners.peaks import motion_peaks
 from planning.planners.sampling import rate_ratios
@@ -81,8 +81,7 @@ def row_ratios(machine: Machine, motion: JointMotion | PathMotion, limits: RodLi
                per_interval: int = DENSE_POINTS_PER_INTERVAL) -> tuple[np.ndarray, np.ndarray]:
     """(t (M,) s, ratios (M, R)): on a grid of ``per_interval`` points per interval, each rod
     row's value over its limit, in the rod rows' order at a point (``rod_rows.rod_bounds``):
-    speed by direction, |acceleration|, then (with a pump-flow limit) the flow rows: 0 for each
-    cylinder's two slack rows (their bound is 0, which no margin moves), then the pump flow."""
+    speed by direction, |acceleration|, then (with a pump-flow limit) the eight flow rows."""
     knots = motion.knots
     t = np.unique(np.concatenate([np.linspace(knots[i], knots[i + 1], per_interval + 1)
                                   for i in range(knots.size - 1)]))
@@ -92,6 +91,6 @@ def row_ratios(machine: Machine, motion: JointMotion | PathMotion, limits: RodLi
                        -velocity / limits.max_retract_speed),
               np.abs(acceleration) / limits.max_acceleration]
     if limits.max_pump_flow is not None:
-        flow = flow_slack(limits.piston_area, limits.annulus_area, velocity).sum(axis=1)
-        ratios += [np.zeros((t.size, FLOW_ROWS - 1)), flow[:, None] / limits.max_pump_flow]
+        ratios.append(velocity @ flow_coefficients(limits.piston_area, limits.annulus_area).T
+                      / limits.max_pump_flow)
     return t, np.hstack(ratios)

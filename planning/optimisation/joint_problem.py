@@ -27,8 +27,7 @@ intervals five points per interval still left it 0.02 mrad out.
 
 Decision vector: knot states [q(3), qd(3), qdd(3), qddd(3)] for knots 0..N, then snaps u(3) for
 intervals 0..N-1, then the inner states [q(3), qd(3), qdd(3)] (the middles of intervals 0..N-1,
-then the ``EDGE_POINTS``), then the S segment durations, then (with a pump-flow limit) the three
-flow slack variables of every rod point (``rod_rows``), in the rod points' order. Parameters: [time
+then the ``EDGE_POINTS``), then the S segment durations. Parameters: [time
 weight / scale, 1 / scale]; the objective is (integral of jerk^2 + time weight * T) / scale, scale
 making it of order one at the initial guess. Everything else (waypoints, boundary state, limits,
 duration) is a bound, so one built solver serves every problem with the same machine, S and n (and
@@ -42,12 +41,17 @@ import numpy as np
 
 from planning.errors import InvalidProblem
 from planning.interpolation.quintic import QuinticSpline
-from planning.kinematics.cylinders import cylinder_lengths, cylinder_motion
+from planning.kinematics.cylinders import cylinder_lengths
 from planning.machine.model import Machine
 from planning.optimisation.frozen_rows import FrozenJointRows, symbolic_joint_rows
 from planning.optimisation.motion import JointMotion
 from planning.optimisation.nlp import NlpSpec
-from planning.optimisation.rod_rows import RodLayout, RodPoint, flow_slack, rod_bounds
+from planning.optimisation.rod_rows import (
+    RodLayout,
+    RodPoint,
+    flow_coefficients,
+    rod_bounds,
+)
 from planning.optimisation.solver import Bounds
 from planning.optimisation.stacks import cylinder_stack
 from planning.optimisation.timelaw import PiecewiseQuartic
@@ -85,19 +89,10 @@ def rest_to_rest_time(distance: np.ndarray, speed: np.ndarray, acceleration: np.
                     distance / speed + speed / acceleration)
 
 
-def machine_flow_areas(machine: Machine) -> np.ndarray:
-    """(2, 3) m^2: the cylinders' piston and annulus areas, for the flow rows (``RodLayout``)."""
-    return np.array([[c.piston_area for c in machine.cylinders],
-                     [c.annulus_area for c in machine.cylinders]])
-
-
-def rod_point_flows(machine: Machine, motion, times: np.ndarray) -> np.ndarray:
-    """(3 P,) m^3/s: the flow slack variables' values of ``motion`` at the rod points ``times``
-    (P,) s, flattened point by point as in the decision vector."""
-    states = motion.sample(times)
-    _lengths, velocity, _acceleration = cylinder_motion(machine, states.q, states.qd,
-                                                        states.qdd)
-    return flow_slack(*machine_flow_areas(machine), velocity).ravel()
+def machine_flow_coefficients(machine: Machine) -> np.ndarray:
+    """(8, 3) pump-flow row coefficients (m^2) from the machine's cylinder areas."""
+    return flow_coefficients([c.piston_area for c in machine.cylinders],
+                             [c.annulus_area for c in machine.cylinders])
 
 
 def pump_limited(machine: Machine, limits: RodLimits) -> bool:
@@ -146,8 +141,7 @@ class JointFormulation:
         self.rod_points = self.intervals - 1 + len(self.inner)
         self._m0 = self._u0 + 3 * self.intervals
         self._d0 = self._m0 + MIDDLE * len(self.inner)
-        self._f0 = self._d0 + self.segments
-        self.size = self._f0 + (3 * self.rod_points if self.flow else 0)
+        self.size = self._d0 + self.segments
         self.frozen = (None if load is None
                        else FrozenJointRows.of(load, 2 * self.intervals - 1))
         """A planned load's dynamic limits (``frozen_rows``) at the interior knots and the
@@ -186,7 +180,7 @@ class JointFormulation:
                                                                  self.frozen.count)
                                 if self.frozen else 0))
         stack = cylinder_stack(self.machine)
-        durations = x[self._d0:self._f0]
+        durations = x[self._d0:]
         g, jerk = [], 0
         for k in range(self.intervals):
             h = durations[k // self.n] / self.n
@@ -210,13 +204,12 @@ class JointFormulation:
             g.append(symbolic_joint_rows(p[2:], self._load_points(x, lambda v: ca.vertcat(*v)),
                                          self.frozen.count))
         points = []
-        for r, i in enumerate([STATE * k for k in range(1, self.intervals)]
-                              + [self._m0 + MIDDLE * e for e in range(len(self.inner))]):
-            f = self._f0 + 3 * r
+        for i in ([STATE * k for k in range(1, self.intervals)]
+                  + [self._m0 + MIDDLE * e for e in range(len(self.inner))]):
             points.append(RodPoint(stack(x[i:i + 3]), (i, i + 1, i + 2), (i + 3, i + 4, i + 5),
-                                   (i + 6, i + 7, i + 8),
-                                   flow=(f, f + 1, f + 2) if self.flow else None))
-        layout = RodLayout(points, [], machine_flow_areas(self.machine) if self.flow else None)
+                                   (i + 6, i + 7, i + 8)))
+        layout = RodLayout(points, [],
+                           machine_flow_coefficients(self.machine) if self.flow else None)
         return NlpSpec(x, p, p[1] * jerk + p[0] * ca.sum1(durations), ca.vertcat(*g), layout)
 
     # -- numbers for one solve -----------------------------------------------------------------
@@ -238,8 +231,7 @@ class JointFormulation:
                                                                 b.start_acceleration])
         states_lb[-1, 3:9] = states_ub[-1, 3:9] = np.concatenate([b.end_velocity,
                                                                   b.end_acceleration])
-        lbx[self._d0:self._f0], ubx[self._d0:self._f0] = MIN_DURATION, MAX_DURATION
-        lbx[self._f0:] = 0.0
+        lbx[self._d0:], ubx[self._d0:] = MIN_DURATION, MAX_DURATION
         rod_lower, rod_upper = rod_bounds(self.limits, margin, self.rod_points, 0, self.flow)
         total = [duration, duration] if duration is not None else [-np.inf, np.inf]
         zeros = np.zeros(STATE * self.intervals + MIDDLE * len(self.inner))
@@ -326,7 +318,7 @@ class JointFormulation:
                             snap.ravel(),
                             np.hstack([np.clip(spline(middle), low, high), spline(middle, 1),
                                        spline(middle, 2)]).ravel(), duration * fractions])
-        return self._with_flows(x), duration
+        return x, duration
 
     def duration_lower_bound(self) -> float:
         """A duration (s) no plan can beat: each segment moves every rod by its length change at
@@ -350,7 +342,7 @@ class JointFormulation:
         states = x[:self._u0].reshape(-1, STATE)
         snap = x[self._u0:self._m0].reshape(-1, 3)
         # Ipopt relaxes its bounds by 1e-8: the segments last at least the library's shortest
-        durations = np.clip(x[self._d0:self._f0], MIN_DURATION, MAX_DURATION)
+        durations = np.clip(x[self._d0:], MIN_DURATION, MAX_DURATION)
         steps = np.repeat(durations / self.n, self.n)
         joints = PiecewiseQuartic.integrate(steps, states[0, :3], states[0, 3:6],
                                             states[0, 6:9], states[0, 9:], snap)
@@ -366,18 +358,9 @@ class JointFormulation:
         states = np.hstack([c.position, c.velocity, c.acceleration, c.jerk])
         durations = c.steps.reshape(self.segments, self.n).sum(axis=1)
         middles = motion.sample(self._inner_times(c.knots))
-        return self._with_flows(np.concatenate([
-            states.ravel(), c.snap.ravel(),
-            np.hstack([middles.q, middles.qd, middles.qdd]).ravel(), durations]))
-
-    def _with_flows(self, x: np.ndarray) -> np.ndarray:
-        """``x`` without its flow slack variables, completed with their values at its motion
-        (none without a pump-flow limit)."""
-        if not self.flow:
-            return x
-        motion = self.motion(x)
-        return np.concatenate([x, rod_point_flows(self.machine, motion,
-                                                  self.rod_point_times(motion))])
+        return np.concatenate([states.ravel(), c.snap.ravel(),
+                               np.hstack([middles.q, middles.qd, middles.qdd]).ravel(),
+                               durations])
 
     def _inner_times(self, knots: np.ndarray) -> np.ndarray:
         """(len(inner),) s: the inner points' times, from the knot times (N + 1,) s."""

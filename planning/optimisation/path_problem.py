@@ -16,9 +16,7 @@ Gauss-Legendre quadrature. The rod rows (``rod_rows.py``, at the interior knots 
 every interval) use L_j(q_j(s)) as a function of s (``stacks.path_stacks``); s' >= 0 at the knots
 keeps the motion moving forward along the path.
 
-Decision vector: (s, s', s'', s''') for knots 0..N, s'''' for intervals 0..N-1, the middle
-states (s, s', s'') of intervals 0..N-1, then T, then (with a pump-flow limit) the three flow slack
-variables of every rod point (``rod_rows``), in the rod points' order. Parameters:
+Decision vector: (s, s', s'', s''') for knots 0..N, s'''' for intervals 0..N-1, then T. Parameters:
 [time weight / scale, 1 / scale, path parameters...]. The path's own joint ranges are checked
 before solving (``check_path``): the time law cannot leave the path.
 """
@@ -33,10 +31,9 @@ import numpy as np
 from planning.errors import InvalidProblem, Unreachable
 from planning.machine.model import JOINTS, Machine
 from planning.optimisation.joint_problem import (
-    machine_flow_areas,
+    machine_flow_coefficients,
     pump_limited,
     rest_to_rest_time,
-    rod_point_flows,
 )
 from planning.optimisation.frozen_rows import REPAIR_PER_INTERVAL, FrozenRows, symbolic_rows
 from planning.optimisation.motion import PathMotion
@@ -103,9 +100,7 @@ class PathFormulation:
         self.intervals = intervals
         self._u0 = STATE * (intervals + 1)
         self._m0 = self._u0 + intervals
-        self._t = self._m0 + MIDDLE * intervals
-        self._f0 = self._t + 1
-        self.size = self._f0 + (3 * (2 * intervals - 1) if self.flow else 0)
+        self.size = self._m0 + MIDDLE * intervals + 1
         functions = self._stacks()
         self.path = (derivatives if derivatives is not None
                      else PathEvaluator(functions.path_stack, self.path_parameters))
@@ -185,7 +180,7 @@ class PathFormulation:
                            if self.frozen else 0)
         p = ca.SX.sym("p", 2 + self.path_parameters.size + load_parameters)
         path_p = p[2:2 + self.path_parameters.size]
-        duration = x[self._t]
+        duration = x[-1]
         h = duration / steps
 
         def state(k):
@@ -219,12 +214,6 @@ class PathFormulation:
                     sdd + dt * (sddd + dt * u / 2), sddd + dt * u)
 
         points = []
-
-        def point(i):
-            f = self._f0 + 3 * len(points)
-            return RodPoint(rod_stack(x[i], path_p), (i,) * 3, (i + 1,) * 3, (i + 2,) * 3,
-                            flow=(f, f + 1, f + 2) if self.flow else None)
-
         for k in range(steps):
             u = x[self._u0 + k]
             step = advance(*state(k), jerk(k), u, h)
@@ -239,10 +228,12 @@ class PathFormulation:
                                     jerk_rows(stacks[k + 1], state(k + 1), jerk(k + 1), 1.0)):
                 residuals.append(value)
                 jacobians.append(jacobian)
-            points.append(point(m))
+            points.append(RodPoint(rod_stack(x[m], path_p), (m,) * 3, (m + 1,) * 3, (m + 2,) * 3))
         for k in range(1, steps):
-            points.append(point(STATE * k))
-        layout = RodLayout(points, [], machine_flow_areas(self.machine) if self.flow else None)
+            i = STATE * k
+            points.append(RodPoint(rod_stack(x[i], path_p), (i,) * 3, (i + 1,) * 3, (i + 2,) * 3))
+        layout = RodLayout(points, [], machine_flow_coefficients(self.machine) if self.flow
+                           else None)
         if self.frozen:
             g.append(symbolic_rows(p[2 + self.path_parameters.size:],
                                    self._load_points(lambda i: x[i]), self.frozen.count))
@@ -269,10 +260,9 @@ class PathFormulation:
         states_lb[0, :3] = states_ub[0, :3] = (0.0, 0.0, 0.0)
         states_lb[-1, :3] = states_ub[-1, :3] = (1.0, 0.0, 0.0)
         if duration is None:
-            lbx[self._t], ubx[self._t] = MIN_DURATION, MAX_DURATION
+            lbx[-1], ubx[-1] = MIN_DURATION, MAX_DURATION
         else:
-            lbx[self._t] = ubx[self._t] = duration
-        lbx[self._f0:] = 0.0
+            lbx[-1] = ubx[-1] = duration
         rod_lower, rod_upper = rod_bounds(self.limits, margin, 2 * self.intervals - 1, 0,
                                           self.flow)
         zeros = np.zeros((STATE + MIDDLE) * self.intervals)
@@ -334,8 +324,7 @@ class PathFormulation:
         snap = np.diff(s3) * n / duration**4          # the quintic's s'''' is linear: exact
         law = PiecewiseQuartic.integrate(np.full(n, duration / n), [0.0], [0.0], [0.0],
                                          states[0, 3:], snap[:, None])
-        return self._with_flows(np.concatenate([states.ravel(), snap, self._middles(law),
-                                                [duration]])), duration
+        return np.concatenate([states.ravel(), snap, self._middles(law), [duration]]), duration
 
     def _quintic_jerk(self) -> float:
         """Integral of the summed squared joint jerk (rad^2/s^5) of the path followed by the
@@ -366,7 +355,7 @@ class PathFormulation:
 
     def motion(self, x: np.ndarray) -> PathMotion:
         """The exact motion of a decision vector: the time law integrated from rest at s = 0."""
-        duration = min(max(x[self._t], MIN_DURATION), MAX_DURATION)   # Ipopt relaxes bounds by 1e-8
+        duration = min(max(x[-1], MIN_DURATION), MAX_DURATION)   # Ipopt relaxes bounds by 1e-8
         steps = np.full(self.intervals, duration / self.intervals)
         law = PiecewiseQuartic.integrate(steps, [0.0], [0.0], [0.0], [x[3]],
                                          x[self._u0:self._u0 + self.intervals, None])
@@ -377,17 +366,8 @@ class PathFormulation:
         """The decision vector of a motion with this structure (to warm-start from it)."""
         law = motion.time_law
         states = np.hstack([law.position, law.velocity, law.acceleration, law.jerk])
-        return self._with_flows(np.concatenate([states.ravel(), law.snap[:, 0],
-                                                self._middles(law), [law.duration]]))
-
-    def _with_flows(self, x: np.ndarray) -> np.ndarray:
-        """``x`` without its flow slack variables, completed with their values at its motion
-        (none without a pump-flow limit)."""
-        if not self.flow:
-            return x
-        motion = self.motion(x)
-        return np.concatenate([x, rod_point_flows(self.machine, motion,
-                                                  self.rod_point_times(motion))])
+        return np.concatenate([states.ravel(), law.snap[:, 0], self._middles(law),
+                               [law.duration]])
 
     @staticmethod
     def rod_point_times(motion: PathMotion) -> np.ndarray:

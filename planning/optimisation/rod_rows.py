@@ -13,28 +13,18 @@ F^(k) = d^k F_j / dz^k from a derivative stack (``stacks.py``), the knot quantit
 Every row is a linear combination of knot quantities whose weights are constants or a constant
 times one step-length variable h:
 
-- at a knot: its three speeds and three accelerations, and, when the pump flow is limited, the
-  flow lifted onto three slack variables f_j >= 0 of the decision vector (``RodPoint.flow``):
-  A_piston,j v_j - f_j <= 0 and -A_annulus,j v_j - f_j <= 0 for each cylinder, then
-  sum_j f_j <= Q. Every feasible f_j is at least max(A_piston,j v_j, -A_annulus,j v_j), the oil
-  cylinder j draws, and those values are feasible whenever the pump flow
-  sum_j max(A_piston,j v_j, -A_annulus,j v_j) is within Q: exactly the pump-flow limit, in 7
-  rows linear in (v, f). The 8 rows of the flow's sign patterns they replaced
-  (sum_j C[k, j] v_j <= Q, C[k, j] the piston area of cylinder j if bit j of k is set, minus its
-  annulus area otherwise) hold the same set, but where rods stop 2^(stopped rods) of them are
-  active at once with linearly dependent gradients; the lifted rows stay independent there (two
-  rows in the two variables v_j, f_j). (On F34's plan both give the same plan, in about as many
-  iterations: what that plan needed was more intervals, ``joint_problem.EDGE_POINTS`` and a
-  tightening instead of a slow-down in ``driver``.)
+- at a knot: its three speeds and three accelerations, and, when the pump flow is limited, the 8
+  flow rows sum_j C[k, j] v_j, one per sign pattern k (C[k, j] is the piston area of cylinder j if
+  bit j of k is set, minus its annulus area otherwise), whose largest value is
+  sum_j max(A_piston v_j, -A_annulus v_j), the oil the rods draw;
 - at the middle of an interval of length h between two knots: the rod speed there by cubic
   Hermite interpolation, (v_left + v_right) / 2 + h (a_left - a_right) / 8 (the rod acceleration is
-  the rod speed's time derivative; no flow rows: a layout with a pump-flow limit puts its middles
-  in ``points``, with their own states and slack variables). With constant jerk, thetadot is a
-  quadratic in time, so this is the rod speed itself up to the variation of F' inside the interval.
-  Without these rows a plan that only has to respect its limits at the knots can, when time is what
-  matters, let the rod speed bulge between them (the rod acceleration swinging from +limit to
-  -limit inside each interval); with them a quadratic held at both ends and its middle has nowhere
-  to bulge. The rod acceleration needs no such row: with constant jerk it is nearly
+  the rod speed's time derivative), and its flow rows. With constant jerk, thetadot is a
+  quadratic in time, so this is the rod speed itself up to the variation of F' inside the
+  interval. Without these rows a plan that only has to respect its limits at the knots can, when
+  time is what matters, let the rod speed bulge between them (the rod acceleration swinging from
+  +limit to -limit inside each interval); with them a quadratic held at both ends and its middle
+  has nowhere to bulge. The rod acceleration needs no such row: with constant jerk it is nearly
   linear inside an interval.
 
 The derivatives are written out by hand from the stacks, so CasADi's automatic differentiation
@@ -58,32 +48,28 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-FLOW_ROWS = 7
-"""Flow rows at a point: two per cylinder (f_j over its piston and annulus flow), then the sum."""
+FLOW_ROWS = 8
 
 
-def flow_slack(piston_area, annulus_area, velocity) -> np.ndarray:
-    """(P, 3) m^3/s: the flow slack variables' values at rod velocities ``velocity`` (P, 3) m/s,
-    max(A_piston v_j, -A_annulus v_j): the oil each cylinder draws (the rows' least values)."""
-    velocity = np.asarray(velocity, dtype=float)
-    return np.maximum(velocity * np.asarray(piston_area, dtype=float),
-                      -velocity * np.asarray(annulus_area, dtype=float))
+def flow_coefficients(piston_area, annulus_area) -> np.ndarray:
+    """(8, 3) C: row k takes the piston area (m^2) of cylinder j if bit j of k is set, else minus
+    its annulus area; max_k C[k] @ v is the pump flow (m^3/s) of rod velocities v (m/s)."""
+    bits = (np.arange(FLOW_ROWS)[:, None] >> np.arange(3)) & 1
+    return np.where(bits == 1, np.asarray(piston_area, dtype=float),
+                    -np.asarray(annulus_area, dtype=float))
 
 
 @dataclass(frozen=True)
 class RodPoint:
     """A knot. ``stack`` (3, 5) SX: column k is d^k L_j / dz^k; the index tuples give the
     position in the decision vector of z_j, zd_j and zdd_j for cylinder j. ``rows`` False: the
-    knot only serves its neighbouring midpoints (a boundary knot whose state is fixed). ``flow``:
-    the positions of the point's three flow slack variables f_j (m^3/s, bounded below by 0), when
-    the layout limits the pump flow."""
+    knot only serves its neighbouring midpoints (a boundary knot whose state is fixed)."""
 
     stack: ca.SX
     z: tuple[int, int, int]
     zd: tuple[int, int, int]
     zdd: tuple[int, int, int]
     rows: bool = True
-    flow: tuple[int, int, int] | None = None
 
 
 @dataclass(frozen=True)
@@ -103,8 +89,7 @@ class RodLayout:
 
     points: list[RodPoint]
     midpoints: list[RodMidpoint]
-    flow: np.ndarray | None = None
-    """(2, 3) m^2: the cylinders' piston and annulus areas, when the pump flow is limited."""
+    flow: np.ndarray | None = None      # (8, 3) from ``flow_coefficients``
 
     @property
     def point_rows(self) -> int:
@@ -112,7 +97,7 @@ class RodLayout:
 
     @property
     def midpoint_rows(self) -> int:
-        return 3
+        return 3 + (FLOW_ROWS if self.flow is not None else 0)
 
     @property
     def rows(self) -> int:
@@ -165,14 +150,10 @@ def rod_rows(layout: RodLayout, x: ca.SX, lam: ca.SX) -> RodRows:
     multiplier = defaultdict(lambda: 0)     # (point, joint, 0 speed | 1 acceleration) -> mu
     cross = defaultdict(lambda: 0)          # (step column, point, joint, kind) -> coefficient
 
-    def emit(terms, linear=()) -> None:
-        """One row: terms (constant weight, step weight, step column, (point, joint, kind)),
-        plus ``linear`` terms (weight, column): weight * x[column]."""
+    def emit(terms) -> None:
+        """One row: terms (constant weight, step weight, step column, (point, joint, kind))."""
         r = len(rows)
         value = 0
-        for weight, column in linear:
-            value += weight * x[column]
-            jacobian[(r, column)] += weight
         for constant, per_step, column, key in terms:
             p, j, kind = key
             quantity = quantities[p][j][kind]
@@ -187,8 +168,6 @@ def rod_rows(layout: RodLayout, x: ca.SX, lam: ca.SX) -> RodRows:
         rows.append(value)
 
     flow = layout.flow
-    if flow is not None and layout.midpoints:
-        raise ValueError("interpolated midpoints carry no flow rows: make them points")
     for p, point in enumerate(layout.points):
         if not point.rows:
             continue
@@ -196,10 +175,8 @@ def rod_rows(layout: RodLayout, x: ca.SX, lam: ca.SX) -> RodRows:
             for j in range(3):
                 emit([(1.0, 0.0, 0, (p, j, kind))])
         if flow is not None:
-            for j in range(3):
-                emit([(float(flow[0, j]), 0.0, 0, (p, j, 0))], [(-1.0, point.flow[j])])
-                emit([(-float(flow[1, j]), 0.0, 0, (p, j, 0))], [(-1.0, point.flow[j])])
-            emit([], [(1.0, column) for column in point.flow])
+            for k in range(FLOW_ROWS):
+                emit([(float(flow[k, j]), 0.0, 0, (p, j, 0)) for j in range(3)])
     for middle in layout.midpoints:
         c = middle.step_scale / 8.0
 
@@ -211,6 +188,9 @@ def rod_rows(layout: RodLayout, x: ca.SX, lam: ca.SX) -> RodRows:
 
         for j in range(3):
             emit(hermite(j))
+        if flow is not None:
+            for k in range(FLOW_ROWS):
+                emit([term for j in range(3) for term in hermite(j, float(flow[k, j]))])
 
     hessian = defaultdict(lambda: 0)
 
@@ -243,14 +223,13 @@ def rod_bounds(limits, margin, knots: int, midpoints: int,
     row of every knot ((knots, point rows): speeds, accelerations, then the flow rows).
 
     Speeds within [-max_retract_speed, max_extend_speed] (m/s), accelerations within
-    +-max_acceleration (m/s^2), each cylinder's flow at most its slack variable (0 on the
-    difference, which no margin changes) and the slacks' sum at most max_pump_flow (m^3/s).
+    +-max_acceleration (m/s^2), flow rows at most max_pump_flow (m^3/s).
     """
-    pump = [(np.full(FLOW_ROWS, -np.inf),
-             np.concatenate([np.zeros(FLOW_ROWS - 1), [limits.max_pump_flow]]))] if flow else []
+    pump = [(np.full(FLOW_ROWS, -np.inf), np.full(FLOW_ROWS, limits.max_pump_flow))] \
+        if flow else []
     point = [(-limits.max_retract_speed, limits.max_extend_speed),
              (-limits.max_acceleration, limits.max_acceleration)] + pump
-    middle = [point[0]]
+    middle = [point[0]] + pump
     margin = np.asarray(margin, dtype=float)
     bounds = []
     for side in (0, 1):

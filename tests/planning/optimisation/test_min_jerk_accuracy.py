@@ -132,8 +132,7 @@ def _joint_reference(machine, start, end, duration, limits, intervals):
     with a pump-flow limit each of the 8 linear branches of the flow (the piston or the annulus
     area of each cylinder times its rod speed, summed) within it there too; rod rates from
     ``oracles.symbolic_cylinder_lengths`` (the pins' rotations and the circle intersection),
-    nothing of the planner's linkage, jets or formulation (which lifts the flow onto slack
-    variables instead)."""
+    nothing of the planner's linkage, jets or formulation."""
     q, qd, qdd, jerk = (ca.SX.sym(name, 3) for name in ("q", "qd", "qdd", "jerk"))
     gradient = ca.jacobian(oracles.symbolic_cylinder_lengths(machine, q), q)
     speed = gradient @ qd
