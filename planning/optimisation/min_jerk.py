@@ -83,8 +83,8 @@ def default_intervals_per_segment(segments: int, pump_flow: bool = False) -> int
     interrupted and counts against a plan's budget, grows with the intervals (three waypoints at
     24 each ran past the 10 s budget on a loaded machine). One segment under a pump-flow limit
     gets 36, as many as three waypoints' solver has: a plan riding the pump limit converges
-    slowly in n (F34's at 1.30 s: 6.4 % above a converged reference at 24, 2.5 % at 36; its
-    shortest 1.2614 s against 1.2562 s, the reference's about 1.254 s)."""
+    slowly in n (F34's at 1.30 s: 6.3 % above a converged reference at 24, 2.6 % at 36; its
+    shortest 1.2613 s against 1.2562 s, the reference's about 1.254 s)."""
     if pump_flow and segments == 1:
         return DEFAULT_PUMP_INTERVALS
     return max(DEFAULT_INTERVALS_PER_SEGMENT, DEFAULT_JOINT_INTERVALS // segments)
