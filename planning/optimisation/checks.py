@@ -25,6 +25,8 @@ DENSE_POINTS_PER_INTERVAL = 16
 
 GAUSS_POINTS = 6
 """Gauss-Legendre points per interval for a path motion's jerk integral (exact to degree 11)."""
+GAUSS = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+"""Their nodes and weights on [-1, 1] (taken once: about 0.1 ms each time)."""
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,24 @@ class DenseCheck:
     range_reason: str            # names the joint, or "" when inside
     points: int
 
+    def stretched(self, factor: float, limits: RodLimits) -> DenseCheck:
+        """The check of the same motion ``factor`` times slower (``motion.stretched``): its
+        peaks scaled exactly (rates / factor, accelerations / factor^2), the joint path and its
+        range excursion the same: what ``dense_check`` of the stretched motion finds, to
+        rounding, without evaluating it again."""
+        return _check(self.peaks.scaled(factor), limits, self.range_excess, self.range_reason,
+                      self.points)
+
+
+def _check(peaks: CylinderPeaks, limits: RodLimits, range_excess: float, range_reason: str,
+           points: int) -> DenseCheck:
+    """A ``DenseCheck`` of ``peaks`` against ``limits``, with the joints' range excursion."""
+    rate, acceleration, rate_reason, acceleration_reason = rate_ratios(peaks, limits)
+    ratio, reason = (rate, rate_reason) if rate >= acceleration else \
+        (acceleration, acceleration_reason)
+    return DenseCheck(peaks, ratio, reason, rate, acceleration, range_excess, range_reason,
+                      points)
+
 
 def dense_check(machine: Machine, motion: JointMotion | PathMotion, limits: RodLimits,
                 per_interval: int = DENSE_POINTS_PER_INTERVAL) -> DenseCheck:
@@ -48,18 +68,15 @@ def dense_check(machine: Machine, motion: JointMotion | PathMotion, limits: RodL
     refined around every maximum."""
     found = motion_peaks(machine, PlanMotion.of_piece(motion.sample, motion.duration,
                                                       motion.knots), per_interval, joints=True)
-    peaks, highest, lowest = found.rods, found.highest, found.lowest
-    rate, acceleration, rate_reason, acceleration_reason = rate_ratios(peaks, limits)
-    ratio, reason = (rate, rate_reason) if rate >= acceleration else \
-        (acceleration, acceleration_reason)
+    highest, lowest = found.highest, found.lowest
     low, high = machine.joint_limits[:, 0], machine.joint_limits[:, 1]
     excess = np.maximum(low - lowest, highest - high)
     j = int(np.argmax(excess))
     range_excess = max(float(excess[j]), 0.0)
     range_reason = (f"{JOINTS[j]} angle leaves [{low[j]:.6f}, {high[j]:.6f}] rad by "
                     f"{range_excess:.3g} rad") if range_excess > 0 else ""
-    return DenseCheck(peaks, ratio, reason, rate, acceleration, range_excess, range_reason,
-                      per_interval * (motion.knots.size - 1))
+    return _check(found.rods, limits, range_excess, range_reason,
+                  per_interval * (motion.knots.size - 1))
 
 
 def squared_jerk_integral(motion: JointMotion | PathMotion) -> float:
@@ -69,7 +86,7 @@ def squared_jerk_integral(motion: JointMotion | PathMotion) -> float:
     with ``GAUSS_POINTS`` per interval for a ``PathMotion`` (its jerk is smooth inside one)."""
     if isinstance(motion, JointMotion):
         return float(motion.joints.squared_jerk_integral().sum())
-    nodes, weights = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+    nodes, weights = GAUSS
     knots = motion.knots
     half = np.diff(knots)[:, None] / 2
     t = (knots[:-1, None] + half * (nodes + 1)).ravel()

@@ -220,7 +220,7 @@ class _Run:
                     check.rate_ratio / ACCEPTED_RATIO,
                     math.sqrt(check.acceleration_ratio / ACCEPTED_RATIO))
                 stretched = motion.stretched(factor)
-                stretched_check = self.check(stretched)
+                stretched_check = check.stretched(factor, self.limits)
                 if stretched_check.ratio <= ACCEPTED_RATIO:
                     plan = _Verified(stretched, stretched_check, margin, factor, outcome.status)
                     if factor <= 1.0 + stretch_kept or attempt == tightenings:

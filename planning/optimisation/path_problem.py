@@ -35,6 +35,7 @@ from planning.optimisation.joint_problem import (
     pump_limited,
     rest_to_rest_time,
 )
+from planning.optimisation.checks import GAUSS
 from planning.optimisation.frozen_rows import REPAIR_PER_INTERVAL, FrozenRows, symbolic_rows
 from planning.optimisation.motion import PathMotion
 from planning.optimisation.nlp import NlpSpec
@@ -329,7 +330,7 @@ class PathFormulation:
     def _quintic_jerk(self) -> float:
         """Integral of the summed squared joint jerk (rad^2/s^5) of the path followed by the
         quintic time law in 1 s (Gauss-Legendre, 6 points on each of 24 pieces)."""
-        nodes, weights = np.polynomial.legendre.leggauss(6)
+        nodes, weights = GAUSS
         edges = np.linspace(0.0, 1.0, 25)
         half = np.diff(edges)[:, None] / 2
         tau = (edges[:-1, None] + half * (nodes + 1)).ravel()

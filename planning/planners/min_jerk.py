@@ -36,9 +36,12 @@ from planning.planners.sampling import assemble_result, sample_times
 from planning.trajectory import JointTrajectory, PlanMotion
 
 NAME = "min_jerk"
-DENSE_PER_INTERVAL = 64
+DENSE_PER_INTERVAL = 32
 """Grid points per interval that bracket the dynamic limits' and the forces' peaks before they
-are refined (``load_limits.motion_stretch``, ``ForcePeaks.of_motion``)."""
+are refined (``load_limits.motion_stretch``, ``ForcePeaks.of_motion``): 768 a segment of 24
+intervals, about a quintic segment's 1,000 (64 before: on the presets the same stretches to
+1e-12 and the same force peaks to 1e-9, about 2 ms a plan less; even 4 keep the force peak of
+``tests/planning/dynamics/test_exact_load_limits.py``)."""
 
 
 @lru_cache(maxsize=8)
