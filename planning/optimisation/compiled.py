@@ -54,27 +54,46 @@ def compiled(function: ca.Function) -> ca.Function:
     """``function`` compiled (the same inputs and outputs), or ``function`` itself when it cannot
     be. Safe to call from several threads and processes (a library is written to a temporary
     name and renamed into place)."""
-    cc = compiler()
-    if cc is None:
+    if compiler() is None:
         return function
     generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
     generator.add(function)
     source = generator.dump()
-    digest = hashlib.sha256((source + " ".join(FLAGS) + ca.__version__).encode()).hexdigest()
-    name = f"{function.name()}_{digest[:20]}"
+    name = _library_name(function.name(), source)
     with _LOCK:
         if name in _LOADED:
             return _LOADED[name]
-        try:    # any failure (no home directory, a compiler error...) only costs the speed
-            library = cache_directory() / f"{name}.so"
-            if not library.exists():
-                _build(cc, source, library)
+        library = compiled_library(function.name(), source)
+        try:
+            if library is None:
+                raise RuntimeError("no library was built")
             loaded = ca.external(function.name(), str(library), {"enable_fd": True})
         except Exception as error:
             logging.getLogger(__name__).warning("%s runs interpreted: %s", name, error)
             return function
         _LOADED[name] = loaded
         return loaded
+
+
+def _library_name(stem: str, source: str) -> str:
+    digest = hashlib.sha256((source + " ".join(FLAGS) + ca.__version__).encode()).hexdigest()
+    return f"{stem}_{digest[:20]}"
+
+
+def compiled_library(stem: str, source: str) -> Path | None:
+    """The shared library of the C ``source``, built once into the cache directory (named by
+    ``stem`` and a hash of the source); None without a compiler or when the build fails."""
+    cc = compiler()
+    if cc is None:
+        return None
+    library = cache_directory() / f"{_library_name(stem, source)}.so"
+    try:    # any failure (no home directory, a compiler error...) only costs the speed
+        if not library.exists():
+            _build(cc, source, library)
+    except Exception as error:
+        logging.getLogger(__name__).warning("%s not built: %s", library.name, error)
+        return None
+    return library
 
 
 def _build(cc: str, source: str, library: Path) -> None:

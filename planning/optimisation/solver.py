@@ -72,6 +72,97 @@ class DeadlineCallback(ca.Callback):
     def eval(self, _arguments):
         return [1.0 if time.perf_counter() > self.deadline else 0.0]
 
+    @property
+    def function(self) -> ca.Function:
+        """The iteration callback itself."""
+        return self
+
+
+DEADLINE_SOURCE = r"""
+#include <time.h>
+typedef long long int casadi_int;
+static __thread double deadline = 1e300;
+static casadi_int sparsity[7][3] = {{0, 1, 1}, {1, 1, 1}, {0, 1, 1}, {0, 1, 1}, {0, 1, 1},
+                                    {0, 1, 1}, {1, 1, 1}};
+void deadline_set(double at) { deadline = at; }
+void deadline_sizes(casadi_int nx, casadi_int ng, casadi_int np) {
+    sparsity[0][0] = sparsity[3][0] = nx; sparsity[2][0] = sparsity[4][0] = ng;
+    sparsity[5][0] = np;
+}
+int deadline_check(const double** arg, double** res, casadi_int* iw, double* w, int mem) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    if (res[0]) res[0][0] = now.tv_sec + 1e-9 * now.tv_nsec > deadline ? 1.0 : 0.0;
+    return 0;
+}
+casadi_int deadline_check_n_in(void) { return 6; }
+casadi_int deadline_check_n_out(void) { return 1; }
+const casadi_int* deadline_check_sparsity_in(casadi_int i) { return sparsity[i]; }
+const casadi_int* deadline_check_sparsity_out(casadi_int i) { return sparsity[6]; }
+"""
+"""The deadline check in C (``CompiledDeadline``): inputs dense, of nlpsol's outputs' sizes
+(x, f, g, lam_x, lam_g, lam_p; set before each ``casadi.external`` reads them), the deadline
+per thread (each thread runs its own checked-out solvers)."""
+
+_DEADLINE_LOCK = threading.Lock()
+_DEADLINE_LIBRARY: list = []
+
+
+class CompiledDeadline:
+    """``DeadlineCallback``'s check compiled (``compiled.compiled_library``): the same stop, without
+    a call into Python every iteration (about 0.1 ms each: 2-4 ms of a preset's plan). Its
+    ``function`` is the iteration callback; ``deadline`` (perf_counter, s) is set per thread."""
+
+    def __init__(self, library, nx: int, ng: int, np_: int) -> None:
+        self._library = library
+        library.deadline_sizes(nx, ng, np_)
+        self.function = ca.external("deadline_check", library.path)
+
+    @property
+    def deadline(self) -> float:
+        return math.nan     # held by the library, per thread
+
+    @deadline.setter
+    def deadline(self, at: float) -> None:
+        self._library.deadline_set(at)
+
+    @staticmethod
+    def library():
+        """The loaded library (ctypes), or None where it cannot be used: no compiler, or
+        ``time.perf_counter`` not CLOCK_MONOTONIC, the clock the check reads."""
+        with _DEADLINE_LOCK:
+            if not _DEADLINE_LIBRARY:
+                _DEADLINE_LIBRARY.append(_load_deadline_library())
+            return _DEADLINE_LIBRARY[0]
+
+
+def _load_deadline_library():
+    import ctypes
+    from planning.optimisation.compiled import compiled_library
+
+    if "CLOCK_MONOTONIC" not in time.get_clock_info("perf_counter").implementation:
+        return None
+    path = compiled_library("deadline_check", DEADLINE_SOURCE)
+    if path is None:
+        return None
+    library = ctypes.CDLL(str(path))
+    library.deadline_set.argtypes = [ctypes.c_double]
+    library.deadline_sizes.argtypes = [ctypes.c_longlong] * 3
+    library.path = str(path)
+    return library
+
+
+def deadline_callback(nx: int, ng: int, np_: int):
+    """The iteration callback of a solver with ``nx`` variables, ``ng`` rows and ``np_``
+    parameters: its ``function`` for nlpsol's ``iteration_callback``, its ``deadline``
+    (perf_counter, s) to set before a solve. Compiled where it can be, else ``DeadlineCallback``
+    (the same stops)."""
+    library = CompiledDeadline.library()
+    if library is not None:
+        with _DEADLINE_LOCK:
+            return CompiledDeadline(library, nx, ng, np_)
+    return DeadlineCallback(nx, ng, np_)
+
 
 @dataclass(frozen=True)
 class Bounds:
@@ -116,10 +207,10 @@ class BuiltSolver:
         """``passes``: the problem has frozen rows, solved in passes (``frozen_rows``): also
         build the variant for a first pass (``PASS_OPTIONS``)."""
         start = time.perf_counter()
-        self._callback = DeadlineCallback(spec.x.shape[0], spec.rows, spec.p.shape[0])
+        self._callback = deadline_callback(spec.x.shape[0], spec.rows, spec.p.shape[0])
         variants = ({}, WARM_START_OPTIONS) + ((PASS_OPTIONS,) if passes else ())
-        self._function, self._warm_function, *rest = ipopt_solvers(name, spec, self._callback,
-                                                                    variants)
+        self._function, self._warm_function, *rest = ipopt_solvers(
+            name, spec, self._callback.function, variants)
         self._pass_function = rest[0] if rest else None
         self.build_time = time.perf_counter() - start
         self.size = spec.x.shape[0] + spec.rows
