@@ -34,8 +34,8 @@ from planning.optimisation.frozen_rows import (PASSES, REPAIR_PER_INTERVAL, REPA
                                                symbolic_rows)
 from planning.optimisation.nlp import (CALLBACK_STEP, IPOPT_OPTIONS, PASS_OPTIONS,
                                        WARM_START_OPTIONS)
-from planning.optimisation.solver import (SOLVERS, BuiltSolver, DeadlineCallback, Bounds,
-                                          Multipliers)
+from planning.optimisation.solver import (SOLVERS, BuiltSolver, Bounds, Multipliers,
+                                          deadline_callback)
 from planning.optimisation.timelaw import PiecewiseCubic
 from planning.planners.problem import MAX_DURATION, MIN_DURATION
 
@@ -70,6 +70,13 @@ COLD_OPTIONS = {"mu_init": 1e-4}
 inside every row, and a small initial barrier parameter saves iterations: 97 against 119 over the
 presets, the joint move and the Cartesian spline of ``benchmarks.jerk_limited`` from cold (1e-2:
 119, 1e-3: 106), the same plans."""
+WARM_OPTIONS = {**WARM_START_OPTIONS, "tol": 1e-5}
+"""Ipopt's options of a solve from a nearby solution (over ``nlp.IPOPT_OPTIONS``; the frozen
+rows' later passes, a moving start's re-solves): ``nlp.WARM_START_OPTIONS`` with an optimality
+tolerance of 1e-5, not min_jerk's 1e-6. The objective is the duration itself, and a plan from
+rest is stretched exactly onto its binding limit afterwards: the presets' last pass 2 iterations
+shorter (17 -> 15 in all on digging, 23 -> 21 on levelling), the plans 3e-5 of their duration
+apart (1e-4: the same iterations)."""
 
 
 def rod_path_derivatives(machine, path, s) -> tuple[np.ndarray, ...]:
@@ -297,9 +304,9 @@ class JerkSolver(BuiltSolver):
         start = time.perf_counter()
         x, p, f, g, kinds, jac_g, hess_lag = _build(layout)
         self.layout, self.kinds = layout, kinds
-        self._callback = DeadlineCallback(x.shape[0], g.shape[0], p.shape[0])
+        self._callback = deadline_callback(x.shape[0], g.shape[0], p.shape[0])
         options = {"print_time": False, "calc_lam_p": False, "jac_g": jac_g,
-                   "hess_lag": hess_lag, "iteration_callback": self._callback,
+                   "hess_lag": hess_lag, "iteration_callback": self._callback.function,
                    "iteration_callback_step": CALLBACK_STEP}
         nlp = {"x": x, "p": p, "f": f, "g": g}
         self._function = ca.nlpsol("jerk_limited", "ipopt", nlp,
@@ -307,7 +314,7 @@ class JerkSolver(BuiltSolver):
         # the warm variant (``BuiltSolver.solve`` with multipliers) shares the derivatives
         self._warm_function = ca.nlpsol(
             "jerk_limited_warm", "ipopt", nlp,
-            {**options, "ipopt": {**IPOPT_OPTIONS, **WARM_START_OPTIONS}})
+            {**options, "ipopt": {**IPOPT_OPTIONS, **WARM_OPTIONS}})
         if layout.load_rows:    # its frozen rows' first pass (``solve``)
             self._pass_function = ca.nlpsol(
                 "jerk_limited_pass", "ipopt", nlp,
