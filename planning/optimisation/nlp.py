@@ -64,7 +64,8 @@ PASS_OPTIONS = {
 }
 
 CALLBACK_STEP = 1
-"""Iterations between deadline checks (a check costs about 60 us)."""
+"""Iterations between deadline checks (compiled, ``solver.CompiledDeadline``, a check costs
+next to nothing; the Python one, without a compiler, 60-150 us)."""
 
 
 @dataclass(frozen=True)
@@ -155,7 +156,7 @@ def ipopt_solvers(name: str, spec: NlpSpec, iteration_callback: ca.Function | No
         if grad_f is not None:
             options["grad_f"] = grad_f
         if iteration_callback is not None:
-            # A Python callback costs ~60 us a call: every iteration, for a deadline.
+            # every iteration, for a deadline (``solver.deadline_callback``)
             options["iteration_callback"] = iteration_callback
             options["iteration_callback_step"] = CALLBACK_STEP
         functions.append(ca.nlpsol(name, "ipopt", {"x": spec.x, "p": spec.p, "f": spec.f,
