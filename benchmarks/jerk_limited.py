@@ -13,15 +13,17 @@
 2. Simulated, same controller, same duration: the jerk-limited plan and the TOPP-RA plan
    stretched to the jerk-limited duration; peak rod and tip errors (and when the tip's happen)
    under the tuned PID with the valve feedforward, the paper's Table 1 gains with it, and the
-   feedforward alone; then the tuned PID and the feedforward alone on a plant without cylinder
-   friction and leaks (what the feedforward's model leaves out); each also for the start pose
-   held at rest as long (the errors' floor without any motion); then the goal's ratios.
+   feedforward alone; then the tuned PID on plants the controller's model does not know
+   (masses 20 % over, leaks three times the machine file's); each also for the start pose held
+   at rest as long (the errors' floor without any motion); then the goal's ratios.
 3. Replans on a real uvicorn: ``benchmarks.replan``'s table (a levelling plan's state at
    ``--replans`` samples sent as the start of a new line, request to answer per method, and
    where the time goes).
 4. With ``--gap`` only: where the jerk-limited plan's extra time over TOPP-RA comes from, on our
    two paths: the same NLP at 32 and 128 intervals (discretisation) with the machine file's jerk
-   limits times 1, 2, 4, 16 and 100 (the jerk limit itself); then the plans from TOPP-RA's law
+   limits times 1, 2, 4, 16 and 100 (the jerk limit itself); the Cartesian spline at the machine
+   file's limits at 32 to 256 intervals, the rows at 99.5 % and 99.95 % of the limits (what
+   the solver's discretisation and margin leave); then the plans from TOPP-RA's law
    as the initial guess instead of the quintic (a local optimum?), and two lower bounds: the
    phase-plane least time (``tests/oracles.py``) without and with the third-order velocity
    limit (the jerk rows' own speed limit).
@@ -45,6 +47,7 @@ from application.schemas.plan import PlanRequest
 from planning.machine.catalog import MachineCatalog
 from planning.planners import plan
 from planning.simulation.closed_loop import simulate
+from planning.simulation.hydraulics import HydraulicParameters
 from planning.trajectory import JointTrajectory
 from service.settings import Settings
 from tests import oracles
@@ -104,13 +107,12 @@ def plans_table(settings, machine, calls: int) -> dict:
 # The tuned PID with the valve feedforward (what /simulate runs by default), the paper's Table 1
 # gains with the same feedforward, and the feedforward alone: with no feedback the error is the
 # feedforward's model error, which says whether the plan's acceleration steps are what is left.
-# Then the tuned PID and the feedforward alone on a plant without what the feedforward does not
-# model (cylinder friction, the valve edges' and piston seals' leaks): what the plans' shapes
-# leave the controller when the feedforward's model is the plant.
-NO_LEAKS = {"valve_leakage_m3pspa": 0.0, "cylinder_leakage_m3pspa": 0.0}
+# Then the tuned PID on plants the controller's model does not know: masses 20 % over the
+# nominal, and leaks three times the machine file's (a worn valve and seals), where the plan's
+# acceleration steps reach a plant the feedforward no longer inverts exactly.
 CONTROLLERS = (("tuned", {}), ("paper_table1", {}), ("none", {}),
-               ("tuned, plant = model", {"friction": False, "hydraulics": NO_LEAKS}),
-               ("none, plant = model", {"friction": False, "hydraulics": NO_LEAKS}))
+               ("tuned, masses +20 %", {"model_error": 1.2}),
+               ("tuned, leaks x3", "leaks x3"))
 
 
 def simulation_table(settings, machine, durations: dict) -> None:
@@ -127,16 +129,17 @@ def simulation_table(settings, machine, durations: dict) -> None:
         plans.append(("standing still", "still", _standing_still(plans[0][2])))
         for label, method, joints in plans:
             for controller, plant in CONTROLLERS:
-                run = simulate(machine, joints, controller=controller.split(",")[0], **plant)
+                run = simulate(machine, joints, controller=controller.split(",")[0],
+                               **_plant_keywords(machine, plant))
                 s = run.summary
                 errors[name, controller, method] = np.concatenate(
                     [s.max_abs_error, [s.tip_max_abs_error_x, s.tip_max_abs_error_y]])
-                rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)
+                rods = " / ".join(f"{e * 1e3:.4f}" for e in s.max_abs_error)
                 # when the peaks happen: at the ends (the plan's start and stop) or in between
                 at = " / ".join(f"{run.t[np.argmax(np.abs(e))]:.2f}"
                                 for e in (run.tip.error_x, run.tip.error_y))
                 print(f"| {name} | {label} | {joints.duration:.3f} | {controller} | {rods} | "
-                      f"{s.tip_max_abs_error_x * 1e3:.2f} / {s.tip_max_abs_error_y * 1e3:.2f} | "
+                      f"{s.tip_max_abs_error_x * 1e3:.4f} / {s.tip_max_abs_error_y * 1e3:.4f} | "
                       f"{at} |")
     # the goal: the jerk-limited plan's peak errors at most half the stretched TOPP-RA plan's
     # (and how much of TOPP-RA's is there standing still: the floor the plans' shapes sit on)
@@ -150,6 +153,15 @@ def simulation_table(settings, machine, durations: dict) -> None:
             print(f"| {name} | {controller} | {' / '.join(f'{r:.2f}' for r in ratio[:3])} | "
                   f"{ratio[3]:.2f} / {ratio[4]:.2f} | {'yes' if ratio.max() <= 0.5 else 'no'} | "
                   f"{floor[3]:.2f} / {floor[4]:.2f} |")
+
+
+def _plant_keywords(machine, plant) -> dict:
+    """``simulate``'s keywords for a row's plant (the leaks scaled from the machine file's)."""
+    if plant != "leaks x3":
+        return plant
+    params = HydraulicParameters.from_machine(machine)
+    return {"hydraulics": {"valve_leakage_m3pspa": 3.0 * params.valve_leakage_m3pspa,
+                           "cylinder_leakage_m3pspa": 3.0 * params.cylinder_leakage_m3pspa}}
 
 
 def _standing_still(joints: JointTrajectory) -> JointTrajectory:
@@ -182,6 +194,28 @@ def gap_table(settings, machine) -> None:
                                     "jerk_limited").duration
                 cells.append(f"{duration:.4f} (+{duration / toppra - 1:.1%})")
             print(f"| {name} | {toppra:.4f} | x{factor} | {' | '.join(cells)} |", flush=True)
+    # what the solver's discretisation and margin leave, at the machine file's jerk limit: the
+    # Cartesian spline at 32 (the planner's) to 256 intervals, the rows at 99.5 % (the planner's
+    # from rest, then stretched exactly onto the binding limit) and at 99.95 % of the limits
+    import planning.planners.jerk_limited as planner
+
+    name = "cartesian spline, 3 waypoints"
+    problem = _problem(PATHS[name], settings, machine, method="jerk_limited")
+    toppra = plan(problem, "toppra").duration
+    print("\n| path | TOPP-RA T (s) | 15 % over it (s) | intervals | jerk-limited T, rows at "
+          "99.5 % (s) | rows at 99.95 % (s) |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for intervals in (32, 64, 128, 256):
+        cells = []
+        for margin in (planner.MARGIN, 5e-4):
+            defaults = (intervals, *nlp.solve.__defaults__[1:])
+            with (mock.patch.object(nlp.solve, "__defaults__", defaults),
+                  mock.patch.object(planner, "MARGIN", margin)):
+                duration = plan(dataclasses.replace(problem, budget_s=600.0),
+                                "jerk_limited").duration
+            cells.append(f"{duration:.6f} (+{duration / toppra - 1:.2%})")
+        print(f"| {name} | {toppra:.4f} | {1.15 * toppra:.4f} | {intervals} | "
+              f"{' | '.join(cells)} |", flush=True)
     # a local optimum? The same plans from TOPP-RA's time-optimal law as the initial guess
     # (its s, s', s'' at the knots, stretched to 1, 1.2 and 1.5 times its duration; the jerk on
     # each interval from its s'' steps) instead of the quintic's

@@ -14,7 +14,8 @@ Through `/simulate` (in process): for `paper-digging` and `paper-levelling` (qui
 their shortest durations), the peak rod tracking error of each cylinder and the tip's peak error
 in x and y, for feedforward only, the tuned PID and the paper's Table 1 gains, then with a full
 bucket (450 kg), soil category II, and plant masses 30 % above the controller's; last, the
-plant's valve and seal leaks three times the machine file's (the controller's model has none). The paper's
+plant's valve and seal leaks three times the machine file's (the controller's model has the machine
+file's). The paper's
 figures (Sections 7-8, Table 1, its own plans on its Simscape model) are printed beside them.
 """
 
@@ -70,8 +71,8 @@ def load_matrix(client: TestClient) -> None:
                                      for c in ("boom", "stick", "bucket"))
                 relief = any(s["cylinders"][c]["relief_opened"] for c in s["cylinders"])
                 print(f"| {soil or 'none'} | {payload} | {planned} | {answer['t'][-1]:.2f} | "
-                      f"{s['tip_max_abs_error_x'] * 1e3:.1f} / "
-                      f"{s['tip_max_abs_error_y'] * 1e3:.1f} | {saturated} | "
+                      f"{s['tip_max_abs_error_x'] * 1e3:.3f} / "
+                      f"{s['tip_max_abs_error_y'] * 1e3:.3f} | {saturated} | "
                       f"{'yes' if relief else 'no'} |", flush=True)
 
 
@@ -87,9 +88,9 @@ def main() -> None:
                       f"{response.json()['error']['message'][:90]}")
                 continue
             s = response.json()["summary"]
-            rods = " / ".join(f"{s['cylinders'][c]['max_abs_error'] * 1e3:.2f}"
+            rods = " / ".join(f"{s['cylinders'][c]['max_abs_error'] * 1e3:.4f}"
                               for c in ("boom", "stick", "bucket"))
-            tip = f"{s['tip_max_abs_error_x'] * 1e3:.1f} / {s['tip_max_abs_error_y'] * 1e3:.1f}"
+            tip = f"{s['tip_max_abs_error_x'] * 1e3:.3f} / {s['tip_max_abs_error_y'] * 1e3:.3f}"
             print(f"{scenario:16s} {name:22s} {rods:>38s} {tip:>20s} {str(s['saturated']):>9s} "
                   f"{s['real_time_factor']:11.0f}")
         without, with_pid, tip = PAPER[scenario]
@@ -98,7 +99,8 @@ def main() -> None:
 
 
 def leak_sensitivity() -> None:
-    """The plant's leaks three times the machine file's (the controller's model has none)."""
+    """The plant's leaks three times the machine file's (the controller's model has the machine
+    file's)."""
     from planning.machine.catalog import MachineCatalog
     from planning.planners import plan
     from planning.simulation.closed_loop import simulate
@@ -113,8 +115,8 @@ def leak_sensitivity() -> None:
         request = PlanRequest.model_validate({"scenario": scenario})
         planned = plan(plan_problem(request, machine, settings), request.method)
         s = simulate(machine, planned.joints, hydraulics=leaks).summary
-        rods = " / ".join(f"{e * 1e3:.2f}" for e in s.max_abs_error)
-        tip = f"{s.tip_max_abs_error_x * 1e3:.1f} / {s.tip_max_abs_error_y * 1e3:.1f}"
+        rods = " / ".join(f"{e * 1e3:.4f}" for e in s.max_abs_error)
+        tip = f"{s.tip_max_abs_error_x * 1e3:.3f} / {s.tip_max_abs_error_y * 1e3:.3f}"
         print(f"{scenario:16s} {'PID, plant leaks x3':22s} {rods:>38s} {tip:>20s} "
               f"{str(s.saturated):>9s}")
 

@@ -9,8 +9,9 @@ Controller (``controller.py``): the feedforward of each hold interval plus, for 
 correction of equation (22) on the rod displacement error (a rod velocity). Actuators:
 
 - ``"hydraulic"`` (default): the valve feedforward of ``feedforward.py`` (the spool command under
-  which the controller's nominal chamber model delivers the planned force at the interval's end:
-  compressibility, the valve gain at the planned pressures and the nominal friction included),
+  which the controller's nominal chamber model, stepped as the plant steps its chambers,
+  delivers the planned force at the interval's end: compressibility, the valve gain at the
+  planned pressures, the nominal leaks and the nominal friction included),
   the correction added through the slope of the valve's steady flow gain at the planned force
   (``reference.py``), clipped to [-1, 1];
 - ``"force"``: an ideal force actuator (no oil, no valve, no stroke-end or pressure limit). It
@@ -22,10 +23,12 @@ correction of equation (22) on the rod displacement error (a rod velocity). Actu
   sampled ``v`` are compared with).
 
 The controller knows the nominal machine: its masses, gravity, the circuit of the machine file
-(supply and tank pressures, bulk modulus, chamber volumes, the valve's orifice law), the
-nominal seal friction and the planned load (``planned_payload_kg``, ``planned_soil``; by default
-the simulated payload and soil). It does not know a load other than the planned one, the mass
-errors (``model_error``), the leaks or the pump's limited flow; those are the plant's. (``friction=False`` drops friction from
+(supply and tank pressures, bulk modulus, chamber volumes, the valve's orifice law, the valve
+edges' and piston seals' nominal leaks), the nominal seal friction and the planned load
+(``planned_payload_kg``, ``planned_soil``; by default the simulated payload and soil). It does
+not know a load other than the planned one, the mass errors (``model_error``), ``hydraulics``
+overrides (leaks other than the machine file's, a softer oil...) or the pump's limited flow;
+those are the plant's. (``friction=False`` drops friction from
 both: it switches the machine's friction model off, not the controller's knowledge of it.)
 
 The start state is steady: the plan's first pose and rates, each cylinder at the valve opening
@@ -177,11 +180,11 @@ def simulate(machine: Machine, plan_joints: JointTrajectory, *, controller="pid"
                soil if planned_soil is SAME else resolve_soil(planned_soil))
     check_joint_angles(machine, plan_joints.q, field="plan.q")
     hydraulic = actuator == "hydraulic"
+    substeps = int(math.ceil(ctrl.sample_time / plant_step - 1e-9))
     plant, reference = _plant_and_reference(machine, plan_joints, ctrl, hydraulic,
                                             float(payload_kg), soil, _mass_scale(model_error),
                                             hydraulics, friction, _supply(machine, supply),
-                                            planned, hold_time)
-    substeps = int(math.ceil(ctrl.sample_time / plant_step - 1e-9))
+                                            planned, hold_time, substeps)
     run = _closed_loop(machine, plant, reference, ctrl, hydraulic,
                        _start_state(plant, plan_joints, hydraulic, friction), substeps,
                        ctrl.sample_time / substeps, started, time_budget_s)
@@ -204,7 +207,7 @@ def _supply(machine: Machine, supply) -> PumpSupply | None:
 
 
 def _plant_and_reference(machine, plan_joints, ctrl, hydraulic, payload_kg, soil, scale,
-                         hydraulics, friction, supply, planned, hold_time):
+                         hydraulics, friction, supply, planned, hold_time, substeps):
     """The plant (payload, soil, mass errors, parameter overrides, supply) and what the
     controller follows, computed on its model (the machine file, the planned load)."""
     plant_model = loaded_model(machine, payload_kg, tuple(float(v) for v in scale))
@@ -227,7 +230,7 @@ def _plant_and_reference(machine, plan_joints, ctrl, hydraulic, payload_kg, soil
                               known_cylinders, friction=friction)
     reference = build_reference(machine, known_plant, plan_joints, ctrl.sample_time, hold_time,
                                 with_mass=not hydraulic, hydraulic=hydraulic,
-                                load=(planned_payload, planned_soil))
+                                load=(planned_payload, planned_soil), substeps=substeps)
     return plant, reference
 
 

@@ -12,10 +12,12 @@ V`` per chamber), so the command that tracks is not the steady flow gain at the 
 
 Per hold interval [t_k, t_{k+1}] the feedforward ``u_k`` is the spool command under which the
 controller's model of these two chambers, started from its own pressures at ``t_k`` with the rod
-moving as planned from ``x_k`` to ``x_{k+1}``, delivers ``A_A p_A - A_B p_B = F_{k+1}`` at the
-interval's end. The model then takes that step, so its pressures are the planned pressures and
-the next interval starts from them (a deadbeat inverse: a force the model misses by clipping is
-asked for again in the next interval). That accounts for
+moving as planned from ``x_k`` to ``x_{k+1}``, delivers ``A_A p_A - A_B p_B = F_{k+1} - E_k /
+Ts`` at the interval's end, ``E_k`` (N s) the impulse of the model's force so far less the
+plan's (``kernel.IMPULSE_GAIN`` says why: the force under a held spool does not follow the plan's
+between the samples, and the rods integrate what that leaves). The model then takes that step,
+so its pressures are the planned pressures and the next interval starts from them (a deadbeat
+inverse: a force the model misses by clipping is asked for again in the next interval). That accounts for
 
 - compressibility: the flow ``A v + (V / beta) dp/dt`` for the planned change of pressure (a
   changing load compresses or expands the oil column before the rod moves);
@@ -25,18 +27,27 @@ asked for again in the next interval). That accounts for
   settle when the valve opens, which a steady inverse cannot see);
 - friction, by the force target.
 
-The chamber step is the plant's: linearly implicit Euler, ``p += h f / (1 - h df/dp)``, with the
-volumes at the step's end and the rod's mean speed over it, here one step of ``Ts`` per interval
-(five steps of 1 ms change the tracking by under 0.01 mm). With the flows linear in ``w = K_v |u|``
-for a given spool direction, the force condition is a quadratic in ``w``, solved in closed form;
-the direction is the one for which the force at ``u = 0`` falls on the wrong side of the target.
+The chamber step is the plant's own (``kernel.chamber_step``: linearly implicit Euler, ``p += h
+f / (1 - h df/dp)``, the volumes at the step's end and the rod's mean speed over it), taken as
+often as the plant takes it: ``substeps`` steps of ``Ts / substeps`` per interval, the rod at
+the plan's displacements at those steps. (One step of ``Ts`` per interval, as before, left the
+model's pressures a first-order discretisation error away from the plant's: 0.37 / 0.32 mm of
+the tooth on feedforward alone, ``paper-digging``, the same for every plan.) The force at the
+interval's end rises monotonically with the signed command (more flow into A and less into B
+either way); the command is its root in [-1, 1] (secant steps from the last interval's, then
+the Illinois rule, to 1e-6 N). The plan's impulse over each interval is the trapezoid on the planned forces at
+the model's steps, as the plant's velocity Verlet applies a force.
 
 What the model knows: the machine file's circuit (supply, tank, bulk modulus, dead volumes, valve
-coefficient and orifice law with its laminar rounding, seal friction), the nominal masses and
-the planned load. It leaves out the leaks (the valve edges' and the piston seal's,
-wear-dependent and not known to a controller), a load other than the planned one and any mass
-error (``model_error``); the PID corrects what they cause. Its pressures start at the nominal steady state of the plan's first
-sample (``hydraulics.hold_pressures``).
+coefficient and orifice law with its laminar rounding, the valve edges' and the piston seal's
+nominal leaks, port reliefs and make-up valves: ``hydraulics.chamber_flow``), seal friction, the
+nominal masses and the planned load. It leaves out leaks other than the machine file's (wear),
+a load other than the planned one and any mass error (``model_error``); the PID corrects what
+they cause. Without the nominal leaks, as before, the model's shut valve held its chambers
+where the plant's leaks drain them: the start pose held still drifted 10-14 mm at the tooth on
+feedforward alone, and under the PID 1.7 / 4.2 mm (``benchmarks.jerk_limited``'s standing-still
+rows). Its pressures start at the nominal steady state of the plan's first sample
+(``hydraulics.hold_pressures``), which the plant starts from too.
 """
 
 from __future__ import annotations
@@ -44,27 +55,36 @@ from __future__ import annotations
 
 import numpy as np
 
-from planning.simulation.hydraulics import CylinderHydraulics, HydraulicParameters
-from planning.simulation.kernel import feedforward_steps
+from planning.simulation.hydraulics import (CylinderHydraulics, HydraulicParameters,
+                                            circuit_constants)
+from planning.simulation.kernel import IMPULSE_GAIN, feedforward_steps
 
 
 def valve_feedforward(params: HydraulicParameters, cylinder: CylinderHydraulics,
                       displacement, force, ts: float, start: tuple[float, float],
-                      leakage: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """One cylinder's feedforward: (u (K,), planned pressures (K + 1, 2) Pa).
+                      substeps: int = 1, impulse=None, impulse_gain: float = IMPULSE_GAIN
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """One cylinder's feedforward: (u (K,), the model's pressures (K ``substeps`` + 1, 2) Pa at
+    its steps).
 
-    ``displacement`` (m) and ``force`` (N) at the K + 1 interval ends (the controller's samples
-    and one more), ``ts`` the interval (s), ``start`` the model's (p_A, p_B) at the first sample.
-    ``u`` is clipped to [-1, 1]; the pressures are the model's under the clipped command.
-    ``leakage`` puts the circuit's leaks (valve edges and piston seal, as ``hydraulics
-    .chamber_flow`` has them) into the model: a model identical to the plant, for the tests.
+    ``displacement`` (m) at the K ``substeps`` + 1 ends of the model's chamber steps (every
+    ``ts / substeps`` from the first sample), ``force`` (N) at the K + 1 interval ends (the
+    controller's samples and one more), ``impulse`` (N s, K) the plan's over each interval
+    (default: the trapezoid of ``force``), ``ts`` the interval (s), ``start`` the model's
+    (p_A, p_B) at the first sample. ``u`` is clipped to [-1, 1]; the pressures are the model's
+    under the clipped command. ``impulse_gain``: the correction of the force targets by the
+    impulse left over (0: the end forces alone).
     """
     c = cylinder
-    leaks = ((params.valve_leakage_m3pspa, params.cylinder_leakage_m3pspa) if leakage
-             else (0.0, 0.0))
-    return feedforward_steps(np.asarray(displacement, dtype=float), np.asarray(force, dtype=float),
-                        ts, float(start[0]), float(start[1]),
-                        (c.piston_area, c.annulus_area, c.stroke, c.dead_volume_piston,
-                         c.dead_volume_rod, c.valve_gain),
-                        (params.relief_pressure_pa, params.tank_pressure_pa,
-                         params.valve_laminar_pressure_pa, params.bulk_modulus_pa, *leaks))
+    x = np.asarray(displacement, dtype=float)
+    f = np.asarray(force, dtype=float)
+    if x.size != (f.size - 1) * substeps + 1:
+        raise ValueError(f"{x.size} displacements for {f.size - 1} intervals of {substeps} "
+                         "steps")
+    impulse = (0.5 * ts * (f[1:] + f[:-1]) if impulse is None
+               else np.asarray(impulse, dtype=float))
+    return feedforward_steps(x, f, impulse, int(substeps), ts / substeps, float(start[0]),
+                             float(start[1]), (c.piston_area, c.annulus_area, c.stroke,
+                                               c.dead_volume_piston, c.dead_volume_rod,
+                                               c.valve_gain), circuit_constants(params),
+                             float(impulse_gain))

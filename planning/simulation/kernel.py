@@ -28,6 +28,16 @@ from numba import njit
 
 from planning.simulation.soil import SMOOTHING_SPEED
 
+IMPULSE_GAIN = 1.0
+"""The valve feedforward's correction of its force targets by the impulse its zero-order hold
+left over (``feedforward_steps``). Between two samples the force under a held spool does not
+follow the plan's (the rod's speed changes the compression within the interval), so matching
+the force at each interval's end alone leaves a bias in the impulse, which the rods integrate:
+0.13 / 0.06 mm of the tooth on ``paper-digging`` on feedforward alone, the same for any plan.
+With the target less ``IMPULSE_GAIN`` times the impulse so far over the plan's, per ``Ts``, the
+impulse's error e follows ``e_{k+1} = (1 - g/2) e_k - (g/2) e_{k-1} + bias_k``, settling at
+``bias / g``: with g = 1 its roots have modulus 0.71 (stable, damped within a few samples)."""
+
 
 @njit(cache=True)
 def orifice(dp, laminar):
@@ -131,54 +141,105 @@ def supply_step(state, command, h, cylinders, circuit, pump, totals):
 
 
 @njit(cache=True)
-def feedforward_steps(x, f, ts, pa, pb, cylinder, circuit):
-    """``valve_feedforward`` on arrays: ``cylinder`` (A_A, A_B, stroke, V0_A, V0_B, K_v),
-    ``circuit`` (p_S, p_T, laminar drop, beta, edge leakage, seal leakage)."""
+def model_interval(pa, pb, command, x, first, substeps, h, cylinder, constants, out):
+    """The controller's chamber model over one hold interval: ``substeps`` steps of ``h`` (s) of
+    the plant's own ``chamber_step`` (both chambers from the step's start pressures, as the
+    plant steps them) under the held spool ``command``, the rod at the planned displacements
+    ``x[first:first + substeps + 1]`` (m); the pressures after each step into ``out[1:]``
+    ((substeps + 1, 2), Pa). Returns the force ``A_A p_A - A_B p_B`` at its end (N) and its
+    impulse over it (N s; the trapezoid on the steps' ends, as the plant's velocity Verlet
+    applies it)."""
     aa, ab, stroke, va0, vb0, kv = cylinder
-    ps, pt, lam, beta, cl, ci = circuit
-    tsb, inv_ts = ts * beta, 1.0 / ts
-    pspt, leak_slope = ps + pt, 2.0 * cl + ci
-    count = x.size - 1
+    opening, gain = kv * abs(command), h * constants[8]
+    force, impulse = aa * pa - ab * pb, 0.0
+    for i in range(substeps):
+        x1 = x[first + i + 1]
+        v = (x1 - x[first + i]) / h
+        new_a = chamber_step(pa, pb, command >= 0.0, opening, aa * v, gain / (va0 + aa * x1),
+                             constants)
+        new_b = chamber_step(pb, pa, command < 0.0, opening, -ab * v,
+                             gain / (vb0 + ab * (stroke - x1)), constants)
+        pa, pb = new_a, new_b
+        out[i + 1, 0], out[i + 1, 1] = pa, pb
+        end = aa * pa - ab * pb
+        impulse += 0.5 * h * (force + end)
+        force = end
+    return force, impulse
+
+
+@njit(cache=True)
+def feedforward_steps(x, f, impulse, substeps, h, pa, pb, cylinder, constants, impulse_gain):
+    """``valve_feedforward`` on arrays: ``x`` (K substeps + 1) the planned rod displacements at
+    the model's steps (m), ``f`` (K + 1) the planned forces at the interval ends (N), ``impulse``
+    (K) the plan's impulse over each interval (N s), ``cylinder`` (A_A, A_B, stroke, V0_A, V0_B,
+    K_v), ``constants`` ``circuit_constants``. Returns the commands (K,) and the model's
+    pressures (K substeps + 1, 2) at its steps.
+
+    Per interval the delivered force at its end rises with the signed command u (opening A to
+    supply and B to tank for u > 0, the reverse below: more flow into A, less into B, either
+    way): u is the root of that monotonic residual in [-1, 1] (clipped where even a fully open
+    valve misses), by secant steps from the last interval's command and slope, kept within a
+    bracket of the root (the Illinois rule once it is bracketed), to 1e-6 N. The target is the
+    planned force at the interval's end less ``impulse_gain`` (``IMPULSE_GAIN``) times the
+    model's impulse so far over the plan's, per ``Ts``."""
+    count = f.size - 1
+    ts = h * substeps
     u_out = np.empty(count)
-    p_out = np.empty((count + 1, 2))
+    p_out = np.empty((x.size, 2))
     p_out[0, 0], p_out[0, 1] = pa, pb
+    trial = np.empty((substeps + 1, 2))
+    last, slope, excess = 0.0, 0.0, 0.0
     for k in range(count):
-        x1 = x[k + 1]
-        v = (x1 - x[k]) * inv_ts
-        a1 = tsb / (va0 + aa * x1)
-        a2 = tsb / (vb0 + ab * (stroke - x1))
-        need = f[k + 1] - (aa * pa - ab * pb)
-        # Each chamber's linearly implicit step is (alpha w + beta) / (e + delta w): w-independent
-        # parts from the rod's motion (and the leaks), the open edge's flow and slope in w.
-        ba = a1 * (cl * (pspt - 2.0 * pa) - ci * (pa - pb) - aa * v)
-        bb = a2 * (cl * (pspt - 2.0 * pb) - ci * (pb - pa) + ab * v)
-        ea, eb = 1.0 + a1 * leak_slope, 1.0 + a2 * leak_slope
-        # force change with the valve shut (the rod's motion compresses the oil column)
-        shut = aa * ba / ea - ab * bb / eb
-        sign = 1.0 if need >= shut else -1.0
-        # the open edges' orifice law (value, slope): A from supply or to tank, B the other way
-        ga, da = orifice(ps - pa if sign > 0.0 else pa - pt, lam)
-        gb, db = orifice(pb - pt if sign > 0.0 else ps - pb, lam)
-        al, bl = sign * a1 * ga, -sign * a2 * gb     # alpha of A and B
-        dl, el = a1 * da, a2 * db                    # delta of A and B
-        # A_A (al w + ba) / (ea + dl w) - A_B (bl w + bb) / (eb + el w) = need, times both
-        # denominators: c2 w^2 + c1 w + c0 = 0, one root w >= 0 on the chosen side
-        c2 = aa * al * el - ab * bl * dl - need * dl * el
-        c1 = aa * (al * eb + ba * el) - ab * (bl * ea + bb * dl) - need * (ea * el + eb * dl)
-        c0 = ea * eb * (shut - need)
-        if c0 > 0.0:
-            c2, c1, c0 = -c2, -c1, -c0
-        disc = c1 * c1 - 4.0 * c2 * c0
-        root = c1 + math.sqrt(disc) if disc > 0.0 else c1
-        w = -2.0 * c0 / root if root > 0.0 else kv
-        u = sign * w / kv
-        if u > 1.0:
-            u, w = 1.0, kv
-        elif u < -1.0:
-            u, w = -1.0, kv
+        first = k * substeps
+        trial[0, 0], trial[0, 1] = p_out[first, 0], p_out[first, 1]
+        need = f[k + 1] - impulse_gain * excess / ts
+        low, high, g_low, g_high = -1.0, 1.0, -math.inf, math.inf
+        u, side = last, 0
+        force, delivered = model_interval(trial[0, 0], trial[0, 1], u, x, first, substeps, h,
+                                        cylinder, constants, trial)
+        g = force - need
+        for _ in range(60):
+            if abs(g) <= 1e-6:
+                break
+            if g < 0.0:
+                low, g_low = u, g
+            else:
+                high, g_high = u, g
+            if math.isfinite(g_low) and math.isfinite(g_high):        # bracketed
+                if high - low <= 1e-15:
+                    break
+                new = low - g_low * (high - low) / (g_high - g_low)
+            else:             # not yet: a secant step on the last slope, past the clip at most
+                if not slope > 0.0:
+                    slope = 1e6
+                new = u - g / slope
+                if new <= low:
+                    new = low if g_low == -math.inf else 0.5 * (u + low)
+                elif new >= high:
+                    new = high if g_high == math.inf else 0.5 * (u + high)
+            if (g < 0.0 and u == 1.0) or (g > 0.0 and u == -1.0):
+                break         # fully open is not enough: clipped
+            old_u, old_g = u, g
+            u = new
+            force, delivered = model_interval(trial[0, 0], trial[0, 1], u, x, first, substeps,
+                                              h, cylinder, constants, trial)
+            g = force - need
+            if u != old_u and (g - old_g) / (u - old_u) > 0.0:
+                slope = (g - old_g) / (u - old_u)
+            # the Illinois rule: a side kept twice in a row has its residual halved
+            if math.isfinite(g_low) and math.isfinite(g_high):
+                if g < 0.0:
+                    if side == -1:
+                        g_high *= 0.5
+                    side = -1
+                else:
+                    if side == 1:
+                        g_low *= 0.5
+                    side = 1
+        last = u
         u_out[k] = u
-        pa, pb = pa + (al * w + ba) / (ea + dl * w), pb + (bl * w + bb) / (eb + el * w)
-        p_out[k + 1, 0], p_out[k + 1, 1] = pa, pb
+        p_out[first + 1:first + substeps + 1] = trial[1:]
+        excess += delivered - impulse[k]
     return u_out, p_out
 
 

@@ -21,7 +21,8 @@ Per hold interval [t_k, t_k + Ts] the feedforward uses:
   matrix, so that the loop's rods do not couple (with the diagonal alone a full bucket's
   coupling put the loop's discrete pole at -1.8 on ``paper-digging``, and it diverged);
 - for the hydraulic actuator, the valve feedforward of ``feedforward.py``: the spool command
-  ``u_k`` under which the controller's nominal chamber model delivers the planned force (inverse
+  ``u_k`` under which the controller's nominal chamber model (the machine file's circuit, its
+  nominal leaks included, stepped as the plant steps it) delivers the planned force (inverse
   dynamics plus nominal seal friction) at the interval's end, compressibility and the valve gain
   at the planned pressures included. The PID's velocity correction ``c`` is added through the
   slope of the steady valve inverse at the planned force (``hydraulics.steady_valve_opening``,
@@ -139,7 +140,7 @@ def controller_times(plan: JointTrajectory, sample_time: float, hold_time: float
 
 def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sample_time: float,
                     hold_time: float, with_mass: bool = True, hydraulic: bool = True,
-                    load: tuple = (0.0, None)) -> Reference:
+                    load: tuple = (0.0, None), substeps: int = 5) -> Reference:
     """The reference and feedforward for ``plan`` on the controller's model: ``known``, a plant
     of the nominal machine with the machine file's circuit, planning for ``load`` (the planned
     payload, kg, and soil, a ``Soil`` or None).
@@ -150,12 +151,13 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
     inverse dynamics with the planned payload, the planned soil's force at the planned motion,
     seal friction). ``hydraulic`` asks for the valve feedforward; without it the force actuator's
     mid-interval forces and, with ``with_mass``, its rod-space inertia matrix (the seal friction
-    in the forces of both unless ``known`` has none).
+    in the forces of both unless ``known`` has none). ``substeps``: the valve feedforward's
+    chamber steps per sample, the plant's (5 at its default step of 1 ms and Ts = 5 ms).
     """
     t = controller_times(plan, sample_time, hold_time)
     knots = np.append(t, t[-1] + sample_time)
     table = known.table
-    knot_q, knot_qd, knot_qdd = joint_state_at(plan, knots)
+    knot_q, knot_qd, _knot_qdd = joint_state_at(plan, knots)
     knot_length, knot_lever = table.levers(knot_q)
     q, qd = knot_q[:-1], knot_qd[:-1]
     displacement = knot_length[:-1] - machine.min_lengths
@@ -181,18 +183,32 @@ def build_reference(machine: Machine, known: Plant, plan: JointTrajectory, sampl
         return Reference(t, q, qd, displacement, velocity, hold_velocity, force,
                          inertia / (mid_lever[:, :, None] * mid_lever[:, None, :]))
     params, cylinders = known.params, known.cylinders
-    force = forces.required(knot_q, knot_qd, knot_qdd, knot_lever)
+    # the rod where the plan has it and the force it needs at each of the model's chamber steps
+    # (every substeps-th a sample), and the plan's impulse over each interval: the trapezoid
+    # on those steps, as the plant's velocity Verlet applies a force (Simpson's rule on the
+    # samples and middles instead doubled the tooth's error of TOPP-RA's plans: its
+    # acceleration steps fall inside the intervals)
+    steps = knots[0] + (sample_time / substeps) * np.arange(t.size * substeps + 1)
+    steps[::substeps] = knots
+    step_q, step_qd, step_qdd = joint_state_at(plan, steps)
+    step_length, step_lever = table.levers(step_q)
+    step_force = forces.required(step_q, step_qd, step_qdd, step_lever)
     if not known.friction:
-        force -= forces.friction(knot_lever * knot_qd)
-    speed = knot_lever * knot_qd
-    knot_x = knot_length - machine.min_lengths
+        step_force -= forces.friction(step_lever * step_qd)
+    step_x = step_length - machine.min_lengths
+    force = step_force[::substeps]
+    impulse = (0.5 * (sample_time / substeps) * (step_force[1:] + step_force[:-1])
+               ).reshape(t.size, substeps, 3).sum(axis=1)
+    speed = knot_lever[0] * knot_qd[0]
     command = np.empty((t.size, 3))
     pressure = np.empty((t.size + 1, 3, 2))
     for j, cyl in enumerate(cylinders):
-        _u, pa, pb = hold_pressures(params, cyl, float(speed[0, j]), float(force[0, j]),
+        _u, pa, pb = hold_pressures(params, cyl, float(speed[j]), float(force[0, j]),
                                     cyl.name)
-        command[:, j], pressure[:, j] = valve_feedforward(params, cyl, knot_x[:, j],
-                                                          force[:, j], sample_time, (pa, pb))
+        command[:, j], model = valve_feedforward(params, cyl, step_x[:, j], force[:, j],
+                                                 sample_time, (pa, pb), substeps,
+                                                 impulse[:, j])
+        pressure[:, j] = model[::substeps]
     # the steady inverse's slopes at the interval's mean planned force (its midpoint to O(Ts^2))
     hold_force = 0.5 * (force[1:] + force[:-1])
     capacity = np.stack([np.array([open_valve_speed_squared(c, params, hold_force[:, j], extend)

@@ -1013,7 +1013,7 @@ function renderSimulation(plan) {
   renderLegend();
   buildArmView();
   $("sim-title").textContent = `(${plan.method}, ${s.controller}, ${s.actuator})`;
-  const mm = (v) => fmt(v * 1000, 2);
+  const mm = (v) => fmt(v * 1000, 3);
   const yes = (b) => b ? '<span class="warn">yes</span>' : "no";
   const rows = JOINTS.map((j) => {
     const c = s.cylinders[j];

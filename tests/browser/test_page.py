@@ -299,7 +299,8 @@ def test_page_plans_draws_compares_simulates_and_shows_errors(server, page):
                                      "rs => rs.map(r => [...r.cells].map(c => c.textContent))")
     assert [r[0] for r in rows] == list(JOINTS)
     errors_mm = [float(r[1]) for r in rows]
-    assert all(0 < e < 50 for e in errors_mm), errors_mm
+    # (under a micrometre on the nominal plant: the valve feedforward's model is its hydraulics)
+    assert all(0 <= e < 50 for e in errors_mm), errors_mm
     assert "tip peak error" in page.inner_text("#sim-summary")
     simulated_path = page.get_attribute(".simulated-tip-path", "d")
     assert len(re.findall("[ML]", simulated_path)) > 100

@@ -39,7 +39,9 @@ def test_simulated_tip_is_the_forward_kinematics_of_the_simulated_joints(client,
 
 @pytest.mark.parametrize("scenario", ["paper-digging", "paper-levelling"])
 def test_pid_at_least_halves_the_peak_rod_error_of_feedforward(client, scenario):
-    plan = {"plan": {"scenario": scenario}}
+    """On masses 20 % over the controller's nominal model (on the nominal machine the
+    feedforward alone tracks to a few hundredths of a millimetre: nothing for the PID)."""
+    plan = {"plan": {"scenario": scenario}, "model_error": 1.2}
     pid = worst_rod_error(simulate(client, **plan))
     feedforward = worst_rod_error(simulate(client, **plan, controller={"kind": "none"}))
     assert pid <= 0.5 * feedforward

@@ -6,7 +6,9 @@ simulator's code that must keep its answers; commit the .npz).
 With case names, only those cases are recorded again (their plans and the other cases kept):
 for a change of the maths of one case. ``digging_force`` was recorded again when the ideal force
 actuator took the seal friction into its forces and the whole rod-space inertia matrix into its
-velocity loop. Each case stores its plan (so planner changes do not move it) and, every ``STRIDE``-th controller
+velocity loop; the five hydraulic cases when the valve feedforward's model took the machine
+file's leaks and the plant's chamber steps (with ``test_recorded.RECORDED_VALVES``, as that test
+runs them; ``levelling_table1`` then no longer grows the oscillation that opened its valves). Each case stores its plan (so planner changes do not move it) and, every ``STRIDE``-th controller
 sample, the plant state (q, qd, chamber pressures) and the held command. Recorded on the commit
 before the numba kernel (one valve model, one PID): the kernel must give the same numbers to 1e-9.
 """

@@ -11,6 +11,7 @@ from planning.kinematics.tip import tip_pose
 from planning.simulation import SimulationResult, simulate
 from planning.simulation.bodies import lumped_bodies
 from planning.simulation.controller import Controller, PidGains
+from planning.simulation.hydraulics import HydraulicParameters
 from planning.simulation.multibody import build_model
 from planning.simulation.urdf import load_model, urdf_path
 from planning.trajectory import JointTrajectory
@@ -73,9 +74,16 @@ def test_holding_still_the_pressures_carry_the_weight(machine, short_move):
 @pytest.mark.parametrize("plan_name", ["digging", "levelling"])
 def test_pid_at_least_halves_the_peak_rod_error_of_feedforward_alone(machine, plan_name,
                                                                      request):
+    """On a plant the controller's model does not know (leaks three times the machine file's,
+    masses 20 % over the nominal): on the nominal plant the feedforward alone tracks to a few
+    hundredths of a millimetre, and the PID has nothing to halve."""
     plan = request.getfixturevalue(plan_name)
-    alone = simulate(machine, plan.joints, controller="none", hold_time=0.5)
-    pid = simulate(machine, plan.joints, controller="pid", hold_time=0.5)
+    params = HydraulicParameters.from_machine(machine)
+    unknown = dict(hold_time=0.5, model_error=1.2, hydraulics={
+        "valve_leakage_m3pspa": 3.0 * params.valve_leakage_m3pspa,
+        "cylinder_leakage_m3pspa": 3.0 * params.cylinder_leakage_m3pspa})
+    alone = simulate(machine, plan.joints, controller="none", **unknown)
+    pid = simulate(machine, plan.joints, controller="pid", **unknown)
     assert pid.summary.max_abs_error.max() <= 0.5 * alone.summary.max_abs_error.max()
     assert pid.summary.rms_error.max() <= 0.5 * alone.summary.rms_error.max()
     for result in (alone, pid):
@@ -83,14 +91,18 @@ def test_pid_at_least_halves_the_peak_rod_error_of_feedforward_alone(machine, pl
 
 
 def test_payload_soil_and_mass_errors_raise_the_tracking_error(machine, digging):
+    """A payload, soil or mass error the controller's model does not know (it plans for an
+    empty bucket and no soil here)."""
     base = simulate(machine, digging.joints)
     assert base.summary.soil is None
-    for kwargs in (dict(payload_kg=450.0), dict(soil="II"), dict(model_error=1.3)):
+    unplanned = dict(planned_payload_kg=0.0, planned_soil=None)
+    for kwargs in (dict(payload_kg=450.0, **unplanned), dict(soil="II", **unplanned),
+                   dict(model_error=1.3)):
         worse = simulate(machine, digging.joints, **kwargs)
         assert worse.summary.max_abs_error.max() > 1.5 * base.summary.max_abs_error.max(), kwargs
         assert worse.summary.tip_max_abs_error_y > base.summary.tip_max_abs_error_y
-    heavier = simulate(machine, digging.joints, soil="IV")
-    lighter = simulate(machine, digging.joints, soil="I")
+    heavier = simulate(machine, digging.joints, soil="IV", **unplanned)
+    lighter = simulate(machine, digging.joints, soil="I", **unplanned)
     assert heavier.summary.max_abs_error.max() > lighter.summary.max_abs_error.max()
     assert heavier.summary.peak_pressure.max() > lighter.summary.peak_pressure.max()
 

@@ -10,9 +10,10 @@ from planning.simulation import feedforward, reference, simulate
 from planning.simulation.closed_loop import MAX_PLANT_STEP
 from planning.simulation.controller import TUNED, pid_update, spool_command
 from planning.simulation.hydraulics import (HydraulicParameters, cylinder_hydraulics,
-                                            steady_valve_opening)
+                                            hold_pressures, steady_valve_opening)
 from planning.simulation.multibody import build_model
 from planning.simulation.reference import build_reference
+from planning.trajectory import JointTrajectory
 from tests.planning.simulation.helpers import make_plant
 
 TS = 0.005
@@ -26,11 +27,14 @@ def circuit(machine):
 
 @pytest.mark.parametrize("j", [0, 1, 2])
 @pytest.mark.parametrize("speed", [0.2, -0.15])
-def test_steady_motion_needs_the_steady_flow_gain(circuit, j, speed):
-    """Constant rod speed against a constant force: after the pressures settle the feedforward
-    is the leak-free steady inverse (``steady_valve_opening``), the chambers at its pressures
-    (``p_S - p_A = A_A^2 m / (A_A^3 + A_B^3)`` extending, m the supply's force margin)."""
-    params, cylinders = circuit
+def test_steady_motion_needs_the_steady_flow_gain(machine, circuit, j, speed):
+    """Constant rod speed against a constant force, a circuit without leaks: after the pressures
+    settle the feedforward is the steady inverse (``steady_valve_opening``), the chambers at its
+    pressures (``p_S - p_A = A_A^2 m / (A_A^3 + A_B^3)`` extending, m the supply's force
+    margin)."""
+    _params, cylinders = circuit
+    params = HydraulicParameters.from_machine(machine, valve_leakage_m3pspa=0.0,
+                                              cylinder_leakage_m3pspa=0.0)
     cyl = cylinders[j]
     force = 0.6 * cyl.sizing_force
     count = 300       # 1.5 s, the rod within 0.5 stroke +- 0.15 m
@@ -51,10 +55,37 @@ def test_steady_motion_needs_the_steady_flow_gain(circuit, j, speed):
 
 
 @pytest.mark.parametrize("j", [0, 1, 2])
-def test_the_model_delivers_the_planned_force_at_every_interval_end(circuit, j):
-    """A force ramp at rest then a start, a reversal and a stop: unless clipped, the model's
-    A_A p_A - A_B p_B equals the planned force at each interval end; holding a rod still while
-    the load rises takes flow (oil compressed), which the steady gain would not give."""
+@pytest.mark.parametrize("speed", [0.0, 0.2, -0.15])
+@pytest.mark.parametrize("substeps", [1, 5])
+def test_with_the_leaks_steady_motion_needs_the_plants_steady_opening(circuit, j, speed,
+                                                                       substeps):
+    """The machine file's circuit, leaks included, at a constant rod speed (standing still too)
+    and force, started in the circuit's steady state (``hold_pressures``: Newton on the flow
+    balances, not the feedforward's stepping): the feedforward keeps its opening and pressures
+    at every sample, whatever the number of chamber steps per sample; standing still a shut
+    valve would let the seal and edge leaks move the pressures, so it is not shut."""
+    params, cylinders = circuit
+    cyl = cylinders[j]
+    force = 0.6 * cyl.sizing_force
+    count = 300
+    x = 0.5 * cyl.stroke + speed * (TS / substeps) * (np.arange(count * substeps + 1)
+                                                      - count * substeps / 2)
+    u0, pa0, pb0 = hold_pressures(params, cyl, speed, force)
+    u, p = feedforward.valve_feedforward(params, cyl, x, np.full(count + 1, force), TS,
+                                         (pa0, pb0), substeps)
+    assert u == pytest.approx(np.full(count, u0), rel=1e-5, abs=1e-9)
+    assert p[-1] == pytest.approx((pa0, pb0), rel=1e-6)
+    if speed == 0.0:
+        assert abs(u0) > 1e-5
+
+
+@pytest.mark.parametrize("j", [0, 1, 2])
+def test_the_model_delivers_the_planned_force_at_every_interval_end(machine, circuit, j):
+    """A force ramp at rest then a start, a reversal and a stop, one chamber step per sample:
+    unless clipped, the model's A_A p_A - A_B p_B equals the planned force at each interval end
+    (the impulse of a force linear between the samples is then the plan's trapezoid, nothing to
+    correct); without leaks, holding a rod still while the load rises takes flow (oil
+    compressed), which the steady gain would not give."""
     params, cylinders = circuit
     cyl = cylinders[j]
     t = TS * np.arange(301)
@@ -66,8 +97,47 @@ def test_the_model_delivers_the_planned_force_at_every_interval_end(circuit, j):
     assert np.all(np.abs(u) < 1.0)
     delivered = cyl.piston_area * p[:, 0] - cyl.annulus_area * p[:, 1]
     assert delivered == pytest.approx(force, rel=1e-9, abs=1e-6)
+    tight = HydraulicParameters.from_machine(machine, valve_leakage_m3pspa=0.0,
+                                             cylinder_leakage_m3pspa=0.0)
+    u, _p = feedforward.valve_feedforward(tight, cyl, x, force, TS, start)
     rest = slice(0, 100)          # the rod still, the force rising
-    assert np.all(u[rest] > 0) and steady_valve_opening(cyl, params, 0.0, force[50]) == 0.0
+    assert np.all(u[rest] > 0) and steady_valve_opening(cyl, tight, 0.0, force[50]) == 0.0
+
+
+@pytest.mark.parametrize("j", [0, 1, 2])
+def test_over_several_steps_a_sample_the_model_keeps_the_plans_impulse(circuit, j):
+    """The same motion and forces, five chamber steps per sample: the force at each interval's
+    end is the plan's less the impulse the model's force has had over the plan's so far (N s,
+    the trapezoid on the model's steps of the pressures it returns, as the plant's velocity
+    Verlet applies a force), per Ts; and that impulse error stays under a tenth of what
+    matching the end forces alone lets it grow to (the pressures' path between the samples is
+    not the plan's, and its error adds up sample after sample)."""
+    params, cylinders = circuit
+    cyl = cylinders[j]
+    substeps = 5
+    t = (TS / substeps) * np.arange(300 * substeps + 1)
+    x = 0.4 * cyl.stroke + 0.05 * np.where(t > 0.5, np.sin(2 * np.pi * (t - 0.5) / 1.0), 0.0)
+    force = cyl.sizing_force * (0.5 + 0.3 * np.minimum(t / 0.5, 1.0))
+    mid = 0.5 * (params.relief_pressure_pa + params.tank_pressure_pa)
+    start = ((force[0] + cyl.annulus_area * mid) / cyl.piston_area, mid)
+    # the plan's impulse over each interval: the trapezoid on the model's steps (N s)
+    ends = np.arange(0, t.size, substeps)
+    step = 0.5 * (TS / substeps) * (force[1:] + force[:-1])
+    planned = step.reshape(-1, substeps).sum(axis=1)
+    u, p = feedforward.valve_feedforward(params, cyl, x, force[ends], TS, start, substeps,
+                                         planned)
+    assert np.all(np.abs(u) < 1.0)
+    model = cyl.piston_area * p[:, 0] - cyl.annulus_area * p[:, 1]
+
+    def excess(pressures):     # (N s) the model's impulse over the plan's, at every step
+        miss = cyl.piston_area * pressures[:, 0] - cyl.annulus_area * pressures[:, 1] - force
+        return np.concatenate([[0.0], np.cumsum(0.5 * (TS / substeps) * (miss[1:] + miss[:-1]))])
+
+    target = force[ends[1:]] - excess(p)[ends[:-1]] / TS
+    assert model[ends[1:]] == pytest.approx(target, rel=1e-9, abs=1e-6)
+    _u, alone = feedforward.valve_feedforward(params, cyl, x, force[ends], TS, start, substeps,
+                                              planned, impulse_gain=0.0)
+    assert np.abs(excess(p)).max() < 0.1 * np.abs(excess(alone)).max()
 
 
 def _steady_inverse_only(monkeypatch):
@@ -83,23 +153,30 @@ def _steady_inverse_only(monkeypatch):
 
 
 def test_a_model_equal_to_the_plant_reproduces_the_plan(machine, digging, monkeypatch):
-    """With the plant's leaks in the controller's model (nominal masses, no payload) the model is
-    the plant but for its one step per sample: feedforward alone tracks to a few hundredths of a
-    millimetre, against millimetres for the steady inverse and tenths for the (leak-free)
-    default."""
-    default = simulate(machine, digging.joints, controller="none", hold_time=0.5)
+    """On the nominal plant (nominal masses, no payload, the machine file's circuit) the
+    controller's model is the plant's hydraulics: feedforward alone tracks every rod to a
+    micrometre or two, against millimetres for the steady inverse."""
+    exact = simulate(machine, digging.joints, controller="none", hold_time=0.5)
     with monkeypatch.context() as patch:
         _steady_inverse_only(patch)
         steady = simulate(machine, digging.joints, controller="none", hold_time=0.5)
-    with monkeypatch.context() as patch:
-        patch.setattr(reference, "valve_feedforward",
-                      lambda *a, **k: feedforward.valve_feedforward(*a, **k, leakage=True))
-        exact = simulate(machine, digging.joints, controller="none", hold_time=0.5)
-    peak = {name: r.summary.max_abs_error.max() for name, r in
-            (("steady", steady), ("default", default), ("exact", exact))}
-    assert peak["exact"] < 5e-5
-    assert peak["exact"] < 0.05 * peak["default"] and peak["default"] < peak["steady"]
+    assert exact.summary.max_abs_error.max() < 2e-6
     assert steady.summary.max_abs_error.max() > 1e-3
+
+
+@pytest.mark.parametrize("controller", ["none", "tuned"])
+def test_the_start_pose_held_still_stays_still(machine, digging, controller):
+    """The plan's first pose held at rest for 2 s (no motion at all: the reference is zero
+    error): the feedforward holds it against the leaks to well under a micrometre per rod
+    (without the nominal leaks in its model it drifted about 1 mm per rod, 10-14 mm at the
+    tooth, on feedforward alone)."""
+    t = np.arange(0.0, 2.0 + 1e-9, 0.01)
+    rest = np.zeros((t.size, 3))
+    still = JointTrajectory(t, np.repeat(digging.joints.q[:1], t.size, axis=0), rest, rest,
+                            rest)
+    run = simulate(machine, still, controller=controller)
+    assert run.summary.max_abs_error.max() < 1e-7
+    assert np.abs(run.cylinders.velocity_actual).max() < 1e-6
 
 
 def test_hydraulic_overrides_perturb_the_plant_not_the_controllers_model(machine, short_move,

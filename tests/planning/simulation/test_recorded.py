@@ -10,8 +10,8 @@ from tests.planning.simulation.record_fixture import CASES, FIXTURE, STRIDE
 
 RECORDED_VALVES = {"makeup_gain_m3pspa": 1.0e-9, "port_relief_gain_m3pspa": 1.0e-9}
 """m^3/(s Pa): the make-up and port relief valves' gains in the machine file when the answers
-were recorded (the Table 1 case opens them; the stiffer valves since are a change of the plant,
-not of the code)."""
+were first recorded (the Table 1 case opened them then; the stiffer valves since are a change of
+the plant, not of the code)."""
 
 
 @pytest.fixture(scope="module")
