@@ -28,6 +28,12 @@ from numba import njit
 
 from planning.simulation.soil import SMOOTHING_SPEED
 
+IMPULSE_CAP = 0.01
+"""The largest impulse correction of a force target, as a share of the cylinder's force at the
+supply pressure (A_A p_S): a plan's step of acceleration inside an interval leaves an impulse
+the model cannot deliver within it; corrected in one interval it opened the valve fully for a
+sample (TOPP-RA's 450 kg dig at the pump's flow), so it is recovered over a few."""
+
 IMPULSE_GAIN = 1.0
 """The valve feedforward's correction of its force targets by the impulse its zero-order hold
 left over (``feedforward_steps``). Between two samples the force under a held spool does not
@@ -192,7 +198,9 @@ def feedforward_steps(x, f, impulse, substeps, h, pa, pb, cylinder, constants, i
     for k in range(count):
         first = k * substeps
         trial[0, 0], trial[0, 1] = p_out[first, 0], p_out[first, 1]
-        need = f[k + 1] - impulse_gain * excess / ts
+        correction = impulse_gain * excess / ts
+        cap = IMPULSE_CAP * cylinder[0] * constants[0]
+        need = f[k + 1] - min(max(correction, -cap), cap)
         low, high, g_low, g_high = -1.0, 1.0, -math.inf, math.inf
         u, side = last, 0
         force, delivered = model_interval(trial[0, 0], trial[0, 1], u, x, first, substeps, h,
