@@ -237,6 +237,9 @@ def _force_signals(hydraulics, motion: RodMotion, limits: tuple | None = None) -
                           axis=1)
 
 
+LEAST_PEAK_POINTS = 129
+"""Points at least on which ``ForcePeaks.of_motion`` brackets a motion's maxima before it
+refines them: coarser samples get a uniform grid beside them (finer ones cost nothing more)."""
 MOTION_CANDIDATES = 3
 """Local maxima of each force signal refined by ``ForcePeaks.of_motion``, at most."""
 KNOT_SIDE = 1e-12
@@ -319,6 +322,14 @@ class ForcePeaks:
         times = np.asarray(times, dtype=float)
         values = (signals_at(times) if sampled is None
                   else _force_signals(hydraulics, sampled, limits))
+        if 1 < times.size < LEAST_PEAK_POINTS:
+            # coarse samples: a grid of the motion's own, so that the peaks do not depend on
+            # the sampling (a sample or two can bracket no maximum at all)
+            grid = np.linspace(times[0], times[-1], LEAST_PEAK_POINTS)[1:-1]
+            times = np.concatenate([times, grid])
+            values = np.concatenate([values, signals_at(grid)])
+            order = np.argsort(times, kind="stable")
+            times, values = times[order], values[order]
         knots = side_times(motion, times)
         if knots.size:
             times = np.concatenate([times, knots])

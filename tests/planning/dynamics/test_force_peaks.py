@@ -68,6 +68,29 @@ def test_force_peaks_are_the_motions_and_never_below_a_sample(machine, method, p
             _peak(machine, model, result.motion, column), rel=1e-6)
 
 
+def test_force_peaks_do_not_depend_on_the_sampling(machine):
+    """The attack's F39: a short quintic whose samples (0.5 s apart: its two ends) bracket no
+    maximum; its summary's peak forces moved with the sampling (6e-9 below the fine samples'
+    here, 1.9e-6 on the attack's 450 kg move). Now the same to 1e-10 whatever the samples, and
+    within 1e-7 of the RNEA reference (whose seal friction, smoothed by tanh, is the planner's
+    to ~3e-9)."""
+    from planning.planners.problem import JointPath
+
+    waypoints = np.array([[-0.21816892573394475, -1.6145940938891274, -0.9594989476560375],
+                          [-0.20816892573394474, -1.6045940938891274, -0.9494989476560375]])
+    peaks = {}
+    for sample_time in (0.5, 0.05, 0.001):
+        result = plan(PlanProblem(machine, JointPath(waypoints), RodLimits.of(machine),
+                                  load=Load(0.0), sample_time=sample_time), "quintic")
+        peaks[sample_time] = result.force_peaks.peak_force
+    for sample_time in (0.5, 0.05):
+        np.testing.assert_allclose(peaks[sample_time], peaks[0.001], rtol=1e-10)
+    model = urdf_model(machine, 0.0)
+    for column in range(3):
+        assert peaks[0.5][column] == pytest.approx(_peak(machine, model, result.motion, column),
+                                                   rel=1e-7)
+
+
 def test_a_valve_that_cannot_move_the_rod_has_an_unbounded_ratio(machine):
     """A plan made without dynamic limits whose boom needs 11 x its relief force: the open
     valve cannot move that rod at all there (its speed by the simulator's valve law, found here
