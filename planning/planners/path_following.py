@@ -66,7 +66,9 @@ class Segment:
     load_stretch: float | None = None   # the law's ``law_stretch``, if known
     load_exact: bool = False    # ``load_stretch`` is the exact limits' (``exact_law_shortest``)
     load_safe: float | None = None
-    """s: from this duration on the law holds its rows (so the limits) when it is stretched;
+    """s: from this duration on the law holds its rows (so the limits) when it is stretched
+    (TOPP-RA's exact law: from it on its first law is planned instead, ``time_optimal
+    ._own_speed_solve``);
     below it, down to ``shortest``, only the exact check says (None: at every duration from
     ``shortest``, the rows decided it)."""
     dense_points: tuple | None = None   # the law's ``load_limits.dense_points``, if known
@@ -352,7 +354,7 @@ def _check_stretched(problem: PlanProblem, segments, durations, duration: float,
                 f"keeps every limit at its shortest, {math.ceil(shortest * 1e4) / 1e4:.4f} s"
                 + (f", and from {math.ceil(safe * 1e4) / 1e4:.4f} s on"
                    if math.isfinite(safe) else ""), field="duration", value=duration,
-                limit=shortest)
+                limit=safe if math.isfinite(safe) else shortest)
 
 
 def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
@@ -373,7 +375,7 @@ def _load_limited(problem: PlanProblem, segments: Sequence[Segment]):
         if found is None:
             found = law_stretch(problem, seg.path, seg.law, seg.tip_path, seg.shortest)
         factor = found * (1.0 + MARGIN)
-        safe = math.inf if seg.load_exact else None
+        safe = (seg.load_safe or math.inf) if seg.load_exact else None
         if (factor > seg.shortest * (1.0 + EXACT_WORTH) and not seg.moving
                 and not seg.load_exact):
             # the rows' answer holds the limits; the limits themselves decide how much shorter

@@ -655,7 +655,8 @@ OWN_BAND = 1e-3
 
 def _own_speed_solve(problem: PlanProblem, path, sd_start: float, sd_end: float,
                      hold: float | None, duration: float | None = None):
-    """``_solve`` and whether its load stretch is exact (False: the plan's check takes it), then,
+    """``_solve`` and, when its load stretch is exact, the first law's duration (s: from it on
+    that law, stretched, is planned instead; None: the plan's check takes the stretch), then,
     from rest to rest where an outlet chamber's row binds (its w(L)^2 is held by a tangent,
     taken at the load where w is the rod's reachable speed: below the limit where the law is
     slower, and the seal friction is counted at its largest where it eases the row), solved
@@ -676,7 +677,7 @@ def _own_speed_solve(problem: PlanProblem, path, sd_start: float, sd_end: float,
     if (dynamic is None or not dynamic.feasible or sd_start > 0.0 or sd_end > 0.0
             or hold is not None or (duration is not None and duration >= planned)
             or not _outlet_binds(problem, dynamic, law.duration)):
-        return first, False
+        return first, None
     laws = {planned: (law, None)}
 
     def again(reference: float):        # the rows only, on the earlier law's grid
@@ -688,7 +689,7 @@ def _own_speed_solve(problem: PlanProblem, path, sd_start: float, sd_end: float,
 
     _, settled = own_speed_rounds(again, planned, 0.0, OWN_ROUNDS, OWN_TOLERANCE)
     if settled is None:
-        return first, False
+        return first, None
     last, coefficients = settled
     # checked as a solve checks it (the exact rod peaks), and by the exact dynamic limits
     found, limits = _exact_peaks(problem, path, coefficients, last)
@@ -697,13 +698,13 @@ def _own_speed_solve(problem: PlanProblem, path, sd_start: float, sd_end: float,
             problem, path, last, last.duration, dense_times(last)) <= 1.0 - EXACT_MARGIN):
         report = {**first[2], "toppra_duration": last.duration,
                   "grid_points": int(last.grid.size), "worst_ratio": worst}
-        return (last, cylinder_peaks(found.value), report, None, last.duration), True
+        return (last, cylinder_peaks(found.value), report, None, last.duration), planned
     solved = _solve(problem, path, sd_start, sd_end, hold, own=last, grid=last.grid)
     law = solved[0]
     ratio = law_ratio(problem, path, law, law.duration, dense_times(law))
     if ratio > 1.0 - EXACT_MARGIN or law.duration >= planned:
-        return first, False     # (a stretch would not help: slower lowering raises the outlet's)
-    return solved[:4] + (law.duration,), True
+        return first, None      # (a stretch would not help: slower lowering raises the outlet's)
+    return solved[:4] + (law.duration,), planned
 
 
 def _outlet_binds(problem: PlanProblem, dynamic, duration: float) -> bool:
@@ -772,7 +773,7 @@ def plan(problem: PlanProblem) -> PlanResult:
     segments, reports = [], []
     for k, (path, tip_path) in enumerate(paths):
         try:
-            (law, peaks, report, dynamic, load_stretch), exact = _own_speed_solve(
+            (law, peaks, report, dynamic, load_stretch), safe = _own_speed_solve(
                 problem, path, sd_start if k == 0 else 0.0,
                 sd_end if k == len(paths) - 1 else 0.0, hold if k == 0 else None,
                 # a duration given: this segment's share of it is known only for one segment
@@ -791,7 +792,9 @@ def plan(problem: PlanProblem) -> PlanResult:
         known = {} if dynamic is None else {"dense_points": dynamic.points}
         if load_stretch is not None:      # else the plan's check names it
             known["load_stretch"] = load_stretch
-            known["load_exact"] = exact
+            known["load_exact"] = safe is not None
+            if safe is not None:
+                known["load_safe"] = safe
         segments.append(Segment(path, law, shortest, peaks, tip_path, moving, **known))
         reports.append(ToppraReport(**report))
     if (sd_start or sd_end or hold is not None) and problem.duration is not None:

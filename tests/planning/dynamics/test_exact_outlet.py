@@ -10,6 +10,8 @@ Before (main at ``170d9c6``, findings F29, F30, F32): `paper-digging` with 450 k
 (+3.0 %).
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -129,3 +131,30 @@ def test_load_aware_toppra_is_within_one_percent_of_the_exact_phase_plane_optimu
     duration = plans["toppra", 450.0].duration
     assert duration <= reference * 1.005, (duration, reference)
     assert duration >= reference * (1.0 - 1e-3), (duration, reference)
+
+
+def test_toppra_given_durations_plan_or_name_the_durations_that_do(machine):
+    """TOPP-RA with 450 kg (the review's R12): its exact law (about 1.433 s) breaks the outlet
+    limit when slowed down a little (slower lowering raises the outlet's pressure), and from its
+    first law's duration (about 1.471 s) on that law is stretched instead. A duration between
+    them that the exact law cannot keep is refused naming the duration from which it plans
+    (value below limit, so a client reading `limit` knows what to send), and that duration and
+    any longer one plan within every exact limit (the reference above)."""
+    from planning.errors import Infeasible
+
+    shortest = plan(_problem(machine, 450.0), "toppra").duration
+    refused = []
+    for duration in (shortest * 1.01, shortest * 1.02, shortest * 1.025):
+        problem = dataclasses.replace(_problem(machine, 450.0), duration=duration)
+        try:
+            result = plan(problem, "toppra")
+        except Infeasible as error:
+            assert error.field == "duration" and error.value == duration
+            assert error.limit > duration
+            refused.append(error.limit)
+            continue
+        assert result.duration == pytest.approx(duration, rel=1e-9)
+        assert _worst_exact(machine, 450.0, result.motion) <= 1.0 + 1e-9
+    for limit in refused:
+        result = plan(dataclasses.replace(_problem(machine, 450.0), duration=limit), "toppra")
+        assert _worst_exact(machine, 450.0, result.motion) <= 1.0 + 1e-9
