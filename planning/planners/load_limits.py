@@ -5,6 +5,7 @@ speed makes a path feasible."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -503,10 +504,13 @@ def exact_law_shortest(problem, path, law, times, low: float, high: float) -> fl
     for _ in range(EXACT_STEPS):
         if high - low <= EXACT_TOLERANCE * high:
             break
-        trial = (low * f_high - high * f_low) / (f_high - f_low)
-        # keep the trial inside the bracket, away from its ends (round-off, flat sides)
         width = high - low
-        trial = min(max(trial, low + 0.02 * width), high - 0.02 * width)
+        if math.isfinite(f_low):
+            trial = (low * f_high - high * f_low) / (f_high - f_low)
+            # keep the trial inside the bracket, away from its ends (round-off, flat sides)
+            trial = min(max(trial, low + 0.02 * width), high - 0.02 * width)
+        else:       # an unbounded ratio (a valve that cannot move its rod): no slope, bisect
+            trial = low + 0.5 * width
         f_trial = excess(trial)
         if f_trial > 0.0:
             low, f_low = trial, f_trial

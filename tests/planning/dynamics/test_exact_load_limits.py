@@ -158,3 +158,19 @@ def test_toppra_keeps_its_dynamic_rows_between_its_dense_points(machine, tip_pat
                           load=Load(payload))
     result = plan(problem, "toppra")
     assert _worst_exact(machine, payload, result.motion) <= 1.0 + 1e-9
+
+
+def test_the_exact_shortest_search_bisects_past_an_unbounded_ratio(monkeypatch):
+    """The review's R3: where the short end's ratio is infinite (a valve that cannot move its
+    rod), the secant step was inf / inf (NaN) and the answer NaN. With a ratio 1.5 s / T beyond
+    an unbounded one below 1.2 s, the shortest duration holding it is 1.5 / (1 - margin) s."""
+    import math
+
+    from planning.planners import load_limits
+
+    monkeypatch.setattr(load_limits, "law_ratio",
+                        lambda problem, path, law, duration, times:
+                        math.inf if duration < 1.2 else 1.5 / duration)
+    found = load_limits.exact_law_shortest(None, None, None, None, 1.0, 2.0)
+    expected = 1.5 / (1.0 - load_limits.EXACT_MARGIN)
+    assert expected <= found <= expected * (1.0 + 2.0 * load_limits.EXACT_TOLERANCE)
