@@ -452,13 +452,13 @@ class CylinderSummary(Schema):
                     "open valve cannot move the rod at all against the force needed, which "
                     "only a plan made with `limits.dynamics` false can ask: the ratio is "
                     "unbounded there).")
-    peak_outlet_ratio: float = Field(description="Largest rod speed over the steady speed at "
-                                                 "which its outlet chamber reaches 0.97 x the "
-                                                 "port relief against that force (a load "
-                                                 "pushing against the motion, such as a full "
-                                                 "bucket lowered), - (plans keep it at most 1 "
-                                                 "with dynamics on; 0 where no speed reaches "
-                                                 "it).")
+    peak_outlet_ratio: Optional[float] = Field(
+        description="Largest rod speed over the steady speed at which its outlet chamber "
+                    "reaches 0.97 x the port relief against that force (a load pushing against "
+                    "the motion, such as a full bucket lowered), - (plans keep it at most 1 "
+                    "with dynamics on; 0 where no speed reaches it; null where even a rod at "
+                    "rest is beyond it, which only a plan made with `limits.dynamics` false can "
+                    "ask: the ratio is unbounded there).")
     peak_jerk: Optional[float] = Field(
         None, description="Largest |rod jerk| of the motion returned (found exactly), m/s^3: "
                           "`jerk_limited` plans "

@@ -122,15 +122,13 @@ class OutletPressure:
         return self.circuit.outlet_speed(motion.velocity > 0, motion.force, self.pressure)
 
     def ratios(self, motion: RodMotion) -> np.ndarray:
-        """|v| / w(L) of each moving sample (0 at rest); where even rest is beyond the limit
-        (w = 0), L / L_zero instead, which is then at least 1 (finite, unlike |v| / 0)."""
+        """|v| / w(L) of each moving sample (0 at rest); infinite where even rest is beyond the
+        limit (w = 0): the ratio grows without bound as the load nears L_zero, so no finite
+        value there would be the motion's peak (as ``ValveCapacity.ratios``)."""
         speed = np.abs(motion.velocity)
         allowed = self.outlet_speeds(motion)
-        extending = motion.velocity > 0
-        load = np.where(extending, -motion.force, motion.force)
-        beyond = load / np.where(extending, self.zero[True], self.zero[False])
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(allowed > 0, speed / allowed, beyond)
+            ratio = np.where(allowed > 0, speed / allowed, np.inf)
         return np.where(speed > 0, ratio, 0.0)
 
     def describe(self, motion: RodMotion, sample: int, column: int) -> str:

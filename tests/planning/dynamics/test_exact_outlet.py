@@ -158,3 +158,28 @@ def test_toppra_given_durations_plan_or_name_the_durations_that_do(machine):
     for limit in refused:
         result = plan(dataclasses.replace(_problem(machine, 450.0), duration=limit), "toppra")
         assert _worst_exact(machine, 450.0, result.motion) <= 1.0 + 1e-9
+
+
+def test_an_outlet_beyond_its_limit_at_rest_has_an_unbounded_ratio(client, machine):
+    """A kinematic plan (dynamics off) lowering 900 kg (the review's R6): where even a boom at
+    rest is beyond its outlet limit (w = 0 by the chamber balance of the reference), the ratio
+    of rod speed to w is unbounded, and the summary says null (it reported a finite L / L_zero
+    the motion next to that edge exceeds)."""
+    from planning.planners.problem import JointPath
+
+    waypoints = [[0.3491, -1.0472, -0.3491], [0.0, -1.5708, -1.0472]]
+    result = plan(PlanProblem(machine, JointPath(np.array(waypoints)), RodLimits.of(machine),
+                              load=Load(900.0), dynamic_limits=False), "toppra")
+    params = HydraulicParameters.from_machine(machine)
+    boom = machine_cylinders(machine)[0]
+    force, velocity = result.forces[:, 0], result.cylinders.velocity[:, 0]
+    retracting = velocity < 0
+    w = np.where(retracting, outlet_speeds(boom, params, force, True),
+                 outlet_speeds(boom, params, -force, False))
+    assert np.any((velocity != 0) & (w == 0))
+    assert result.force_peaks.peak_outlet_ratio[0] == np.inf
+    answer = client.post("/plan", json={"path": {"kind": "joint", "waypoints": waypoints},
+                                        "method": "toppra", "limits": {"dynamics": False},
+                                        "load": {"payload": 900}})
+    assert answer.status_code == 200, answer.text
+    assert answer.json()["summary"]["cylinders"]["boom"]["peak_outlet_ratio"] is None
