@@ -145,7 +145,7 @@ class Controller:
                         f"{self.sample_time} s puts the filter pole 1 - N Ts = "
                         f"{1 - n * self.sample_time:.3f} outside the unit circle: "
                         f"N must be below {2 / self.sample_time:.1f} 1/s",
-                        field=f"controller.n.{JOINTS[j]}", value=n,
+                        field=f"controller.{JOINTS[j]}.n", value=n,
                         limit=2 / self.sample_time)
 
 

@@ -108,7 +108,7 @@ def test_gain_sets_and_overrides_are_used(client):
     ({"supply": "accumulator"}, 422, "supply"),
     ({"actuator": "force", "controller": {"kind": "pid", "load_compensation": True}}, 422,
      "controller.load_compensation"),
-    ({"controller": {"kind": "pid", "boom": {"n": 500.0}}}, 422, "controller.n.boom"),
+    ({"controller": {"kind": "pid", "boom": {"n": 500.0}}}, 422, "controller.boom.n"),
     ({"plan": {"scenario": "paper-digging", "duration": 0.2}}, 422, "duration"),
     ({"plan": {"scenario": "nope"}}, 404, "scenario"),
 ])
