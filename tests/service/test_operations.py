@@ -150,6 +150,14 @@ def test_a_spare_takes_a_killed_workers_place_at_once():
         executor.close()
 
 
+def _wait_until_ready(executor, within_s: float = 120.0) -> None:
+    """Until every worker of ``executor`` is up with its libraries loaded."""
+    deadline = time.monotonic() + within_s
+    while not executor.status()["ready"]:
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+
+
 def test_a_fresh_worker_serves_between_its_warm_up_steps():
     """A replaced worker must not hold its lane for its whole warm-up (the real one takes 12 s on
     a quiet machine, minutes on a loaded one): it serves a request after one step at most, and
@@ -158,10 +166,7 @@ def test_a_fresh_worker_serves_between_its_warm_up_steps():
     executor = Executor(2, Metrics(), spares=0)
     executor.start((warm_between_tasks, (workload.slow_warm_up, steps)))
     try:
-        deadline = time.monotonic() + 120
-        while not executor.status()["ready"]:   # the libraries are loaded
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
+        _wait_until_ready(executor)
 
         async def main():
             started = time.perf_counter()
@@ -189,10 +194,7 @@ def test_a_request_at_a_fresh_lane_never_waits_behind_a_warm_up_step():
     executor.start((warm_between_tasks, (workload.slow_warm_up, steps, 1.0)))
     pool = executor.pool
     try:
-        deadline = time.monotonic() + 120
-        while not executor.status()["ready"]:   # the libraries are loaded
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
+        _wait_until_ready(executor)
 
         async def progress():
             started = time.perf_counter()
