@@ -5,9 +5,10 @@ kinematics and the linkage differentiated four times, 700-3,100 instructions a p
 knot and interval middle, in every function Ipopt calls, every iteration. CasADi's virtual
 machine interprets them; compiled, they run several times faster, and the NLP's functions call
 them (``never_inline`` call nodes) instead of inlining thousands of instructions per point.
-CasADi's own JIT compiles the whole NLP (7.8 MB of C for a preset: 25 s at -O0, 107 s at -O1) in
-every process; here only the small stacks are compiled (about 1-2 s each at -O1), once per
-machine and path family, and the shared library is kept on disk, named by a hash of its C code,
+CasADi's own JIT compiles the whole NLP, far more C, in every process (the README's min_jerk
+speed section); here only the small stacks are compiled (5-72 kB of C, 0.1-0.5 s each at -O1;
+compiled, 1.2-9x faster than interpreted on 1,000 points: ``benchmarks.compile_stacks``), once
+per machine and path family, and the shared library is kept on disk, named by a hash of its C code,
 so later processes (the service's workers, the tests) load it at once.
 
 Without a C compiler (``CC``, default ``gcc``), or when compiling fails, ``compiled`` returns the
@@ -28,7 +29,8 @@ from pathlib import Path
 import casadi as ca
 
 FLAGS = ("-O1", "-shared", "-fPIC")
-"""-O1: a rod stack compiles in about 1.2 s (-O2: 1.8 s, for a few percent)."""
+"""-O1: a rod stack compiles in about 0.4 s, at -O2 in 0.7 s (``benchmarks.compile_stacks``,
+load average 3)."""
 CACHE_ENVIRONMENT = "BACKHOE_COMPILED_DIR"
 """Environment variable naming the cache directory (default ``~/.cache/backhoe-planner``)."""
 
