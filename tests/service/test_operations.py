@@ -150,12 +150,20 @@ def test_a_spare_takes_a_killed_workers_place_at_once():
         executor.close()
 
 
-def _wait_until_ready(executor, within_s: float = 120.0) -> None:
-    """Until every worker of ``executor`` is up with its libraries loaded."""
+def _ready_executor(spares: int, warm, within_s: float = 120.0) -> Executor:
+    """A two-lane executor started with ``warm``, once every worker is up with its libraries
+    loaded (closed if that takes more than ``within_s``)."""
+    executor = Executor(2, Metrics(), spares=spares)
+    executor.start(warm)
     deadline = time.monotonic() + within_s
-    while not executor.status()["ready"]:
-        assert time.monotonic() < deadline
-        time.sleep(0.05)
+    try:
+        while not executor.status()["ready"]:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+    except BaseException:
+        executor.close()
+        raise
+    return executor
 
 
 def test_a_fresh_worker_serves_between_its_warm_up_steps():
@@ -163,11 +171,8 @@ def test_a_fresh_worker_serves_between_its_warm_up_steps():
     a quiet machine, minutes on a loaded one): it serves a request after one step at most, and
     warms on while idle."""
     steps = 60                                   # 15 s of warm-up, 0.25 s a step
-    executor = Executor(2, Metrics(), spares=0)
-    executor.start((warm_between_tasks, (workload.slow_warm_up, steps)))
+    executor = _ready_executor(0, (warm_between_tasks, (workload.slow_warm_up, steps)))
     try:
-        _wait_until_ready(executor)
-
         async def main():
             started = time.perf_counter()
             first = await executor.run_in_process("plan", "progress", 5.0,
@@ -190,12 +195,9 @@ def test_a_request_at_a_fresh_lane_never_waits_behind_a_warm_up_step():
     answered at once (a warm-up step here takes 1 s), and once the spare has warmed the two
     change places, so later requests meet a warm worker and the cold one warms as the spare."""
     steps = 4                                   # 4 s of warm-up, 1 s a step
-    executor = Executor(2, Metrics(), spares=1)
-    executor.start((warm_between_tasks, (workload.slow_warm_up, steps, 1.0)))
+    executor = _ready_executor(1, (warm_between_tasks, (workload.slow_warm_up, steps, 1.0)))
     pool = executor.pool
     try:
-        _wait_until_ready(executor)
-
         async def progress():
             started = time.perf_counter()
             done = await executor.run_in_process("plan", "progress", 5.0,
