@@ -322,22 +322,21 @@ class ForcePeaks:
         times = np.asarray(times, dtype=float)
         values = (signals_at(times) if sampled is None
                   else _force_signals(hydraulics, sampled, limits))
-        if 1 < times.size < LEAST_PEAK_POINTS:
-            # coarse samples: a grid of the motion's own, so that the peaks do not depend on
-            # the sampling (a sample or two can bracket no maximum at all)
-            grid = np.linspace(times[0], times[-1], LEAST_PEAK_POINTS)[1:-1]
-            times = np.concatenate([times, grid])
-            values = np.concatenate([values, signals_at(grid)])
-            order = np.argsort(times, kind="stable")
-            times, values = times[order], values[order]
         knots = side_times(motion, times)
-        if knots.size:
-            times = np.concatenate([times, knots])
-            if sides is not None and sides.velocity.shape[0] != knots.size:
-                raise ValueError(f"sides: the rod motion at the {knots.size} side_times, "
-                                 f"got {sides.velocity.shape[0]}")
-            values = np.concatenate([values, signals_at(knots) if sides is None
-                                     else _force_signals(hydraulics, sides, limits)])
+        if sides is not None and sides.velocity.shape[0] != knots.size:
+            raise ValueError(f"sides: the rod motion at the {knots.size} side_times, "
+                             f"got {sides.velocity.shape[0]}")
+        # coarse samples get a grid of the motion's own, so that the peaks do not depend on
+        # the sampling (a sample or two can bracket no maximum at all)
+        grid = (np.linspace(times[0], times[-1], LEAST_PEAK_POINTS)[1:-1]
+                if 1 < times.size < LEAST_PEAK_POINTS else np.zeros(0))
+        extra = np.concatenate([grid, knots])
+        if extra.size:
+            extra_values = (signals_at(extra) if sides is None else np.concatenate(
+                [signals_at(grid) if grid.size else values[:0],
+                 _force_signals(hydraulics, sides, limits)]))
+            times = np.concatenate([times, extra])
+            values = np.concatenate([values, extra_values])
             order = np.argsort(times, kind="stable")
             times, values = times[order], values[order]
         return cls._of_signals(hydraulics, refined_maxima(signals_at, times, values,
